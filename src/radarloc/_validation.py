@@ -1,0 +1,126 @@
+"""Boundary checks shared by every public function (private module).
+
+Each helper raises :class:`radarloc.errors.ValidationError` with a message that names the
+argument, shows what was received and says what was expected.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .errors import ValidationError
+
+__all__ = ["as_float", "as_positions", "broadcast", "check_positive", "frozen"]
+
+
+def _describe(value: object) -> str:
+    arr = np.asarray(value) if not isinstance(value, np.ndarray) else value
+    if arr.size <= 6:
+        return repr(value) if not isinstance(value, np.ndarray) else np.array2string(arr)
+    return f"array of shape {arr.shape}"
+
+
+def as_float(
+    name: str,
+    value: object,
+    *,
+    nonnegative: bool = False,
+    positive: bool = False,
+    allow_nan: bool = False,
+    ndim: int | None = None,
+) -> np.ndarray:
+    """Convert ``value`` to a float64 array and check it.
+
+    Parameters
+    ----------
+    name : str
+        Argument name used in error messages.
+    value : array_like
+        Real numbers.
+    nonnegative, positive : bool
+        Require ``value >= 0`` or ``value > 0`` (NaN entries are judged by ``allow_nan``).
+    allow_nan : bool
+        Accept NaN entries (infinities are never accepted).
+    ndim : int, optional
+        Required number of dimensions.
+
+    Returns
+    -------
+    numpy.ndarray
+        A float64 array (a copy only where conversion needs one).
+
+    Raises
+    ------
+    ValidationError
+        On complex, non-numeric or non-finite input, or a violated bound.
+    """
+    try:
+        arr = np.asarray(value)
+    except Exception as exc:  # ragged sequences and the like
+        raise ValidationError(f"{name} must be an array of real numbers; got {value!r}") from exc
+    if arr.dtype == object or arr.dtype.kind not in "biuf":
+        if arr.dtype.kind == "c":
+            raise ValidationError(
+                f"{name} must be real, got complex values {_describe(value)}; "
+                "pass magnitudes or real parts explicitly"
+            )
+        raise ValidationError(
+            f"{name} must be an array of real numbers, got dtype {arr.dtype} ({_describe(value)})"
+        )
+    arr = arr.astype(np.float64, copy=False)
+    if ndim is not None and arr.ndim != ndim:
+        raise ValidationError(f"{name} must have {ndim} dimension(s), got shape {arr.shape}")
+    nan = np.isnan(arr)
+    if np.isinf(arr).any():
+        raise ValidationError(f"{name} must be finite, got {_describe(value)}")
+    if nan.any() and not allow_nan:
+        raise ValidationError(f"{name} must not contain NaN, got {_describe(value)}")
+    ok = arr[~nan]
+    if positive and (ok <= 0).any():
+        raise ValidationError(f"{name} must be > 0, got {_describe(value)}")
+    if nonnegative and (ok < 0).any():
+        raise ValidationError(f"{name} must be >= 0, got {_describe(value)}")
+    return arr
+
+
+def as_positions(name: str, value: object, *, dims: Sequence[int] = (2, 3)) -> np.ndarray:
+    """Convert ``value`` to an array of points, coordinates on the last axis.
+
+    Raises
+    ------
+    ValidationError
+        If the last axis is not one of ``dims`` or the values are not finite reals.
+    """
+    arr = as_float(name, value)
+    if arr.ndim == 0 or arr.shape[-1] not in dims:
+        expected = " or ".join(str(d) for d in dims)
+        raise ValidationError(
+            f"{name} must have {expected} coordinates on its last axis, got shape {arr.shape}"
+        )
+    return arr
+
+
+def check_positive(name: str, value: float) -> float:
+    """Return ``value`` as a float after checking it is finite and > 0."""
+    arr = as_float(name, value, positive=True)
+    if arr.ndim != 0:
+        raise ValidationError(f"{name} must be a scalar, got shape {arr.shape}")
+    return float(arr)
+
+
+def broadcast(**arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Broadcast named arrays against each other, naming them if the shapes clash."""
+    try:
+        return tuple(np.broadcast_arrays(*arrays.values()))
+    except ValueError as exc:
+        shapes = ", ".join(f"{k} {np.shape(v)}" for k, v in arrays.items())
+        raise ValidationError(f"batch shapes do not broadcast: {shapes}") from exc
+
+
+def frozen(arr: object, dtype: object = None) -> np.ndarray:
+    """Return a read-only copy of ``arr`` (for result objects)."""
+    out = np.array(arr, dtype=dtype, copy=True)
+    out.setflags(write=False)
+    return out

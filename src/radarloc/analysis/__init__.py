@@ -1,0 +1,45 @@
+"""Accuracy analysis: resolution, detection SNR, error propagation, ambiguity, GDOP."""
+
+from .ambiguity import ambiguity_area
+from .detection import (
+    detection_probability,
+    detection_snr,
+    range_std,
+    rms_bandwidth,
+    toa_std,
+)
+from .gdop import gdop, gdop_map
+from .propagation import (
+    measurement_covariance,
+    method_covariance,
+    method_jacobian,
+    multilateration_covariance,
+    paper_sensors,
+    position_rmse,
+    propagate,
+    rmse_vs_baseline,
+    rmse_vs_cross_range,
+)
+from .resolution import height_resolution, range_resolution
+
+__all__ = [
+    "ambiguity_area",
+    "detection_probability",
+    "detection_snr",
+    "range_std",
+    "rms_bandwidth",
+    "toa_std",
+    "gdop",
+    "gdop_map",
+    "measurement_covariance",
+    "method_covariance",
+    "method_jacobian",
+    "multilateration_covariance",
+    "paper_sensors",
+    "position_rmse",
+    "propagate",
+    "rmse_vs_baseline",
+    "rmse_vs_cross_range",
+    "height_resolution",
+    "range_resolution",
+]

@@ -1,0 +1,78 @@
+"""Command-line interface: ``radarloc`` and ``python -m radarloc``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from . import __version__
+from .errors import RadarlocError
+
+__all__ = ["main"]
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from .demo import DEMO_SENSORS, trilateration_demo
+
+    rows = trilateration_demo(rng=args.seed, bandwidth=args.bandwidth_ghz * 1e9)
+    print(
+        "radarloc demo: three transceivers at x = "
+        + ", ".join(f"{x:+.2f}" for x in DEMO_SENSORS)
+        + f" m on a vertical baseline, {args.bandwidth_ghz:g} GHz, Pd 0.9 / Pfa 1e-6"
+    )
+    print("x: height relative to the central sensor, y: distance from the baseline (m)\n")
+    head = f"{'target':>6}  {'truth x':>8} {'truth y':>8}  {'method':<17} {'est x':>9} {'est y':>9}"
+    head += f"  {'error mm':>9} {'rmse mm':>9}"
+    print(head)
+    print("-" * len(head))
+    last = None
+    for r in rows:
+        if last is not None and r.target != last:
+            print()
+        last = r.target
+        line = f"{r.target:>6}  {r.truth[0]:8.3f} {r.truth[1]:8.3f}  {r.method:<17} "
+        if r.error == r.error:  # not NaN
+            line += f"{r.estimate[0]:9.4f} {r.estimate[1]:9.4f}  {r.error * 1e3:9.2f} "
+        else:
+            line += f"{'no fix: curves do not meet':>30} "
+        print(line + f"{r.predicted_rmse * 1e3:9.2f}")
+    print("\nrmse mm: first-order (Cramer-Rao) prediction for that method at that target.")
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="radarloc",
+        description=(
+            "Automotive radar localization: where is that object, how high is it, and is it "
+            "real or a ghost? Lengths are in metres, frequencies in GHz on the command line."
+        ),
+    )
+    p.add_argument("--version", action="version", version=f"radarloc {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    d = sub.add_parser("demo", help="locate a few targets from three sensors with every method")
+    d.add_argument("--seed", type=int, default=0, help="seed of the range noise (default 0)")
+    d.add_argument(
+        "--bandwidth-ghz", type=float, default=4.0, help="effective bandwidth in GHz (default 4)"
+    )
+    d.set_defaults(func=_cmd_demo)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (0 ok, 2 bad input, 1 failure)."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args))
+    except RadarlocError as exc:
+        print(f"radarloc: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,34 @@
+"""Geometry: positions from range measurements.
+
+Conics and their general intersection, the four closed-form methods of paper 000, and
+weighted least-squares multilateration over any mix of monostatic, bistatic and
+difference measurements.
+"""
+
+from .circle_ellipse import circle_ellipse
+from .circle_hyperbola import circle_hyperbola
+from .conics import Circle, Conic, Ellipse, Hyperbola
+from .intersect import intersect
+from .measurement import MeasurementModel
+from .multilaterate import multilaterate
+from .methods import METHODS, TrilaterationMethod, get_method, solve_from_ranges
+from .two_circles import two_circles
+from .two_hyperbolas import two_hyperbolas
+
+__all__ = [
+    "Circle",
+    "Conic",
+    "Ellipse",
+    "Hyperbola",
+    "intersect",
+    "MeasurementModel",
+    "multilaterate",
+    "METHODS",
+    "TrilaterationMethod",
+    "get_method",
+    "solve_from_ranges",
+    "two_circles",
+    "circle_hyperbola",
+    "circle_ellipse",
+    "two_hyperbolas",
+]

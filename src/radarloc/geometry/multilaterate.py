@@ -1,0 +1,247 @@
+"""Weighted least-squares multilateration over any mix of path-length measurements."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .._validation import as_float, frozen
+from ..errors import ConvergenceWarning, ValidationError
+from ..results import MultilaterationResult
+from .intersect import intersect
+from .measurement import MeasurementModel
+
+__all__ = ["multilaterate"]
+
+
+def _whitener(cov: np.ndarray) -> np.ndarray:
+    """Inverse Cholesky factor ``L^-1`` with ``L L^T = cov`` (..., M, M)."""
+    try:
+        chol = np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError as exc:
+        raise ValidationError("covariance must be symmetric positive definite") from exc
+    eye = np.broadcast_to(np.eye(cov.shape[-1]), cov.shape)
+    return np.linalg.solve(chol, eye)
+
+
+def _pick_pair(model: MeasurementModel) -> tuple[int, int] | None:
+    """Two measurements whose curves are different (for the closed-form start)."""
+    keys = []
+    for m in range(model.size):
+        key = (tuple(np.round(model.anchors[m].ravel(), 12)), tuple(model.weights[m]))
+        keys.append(key)
+    # Prefer circles (monostatic), then anything distinct.
+    order = sorted(range(model.size), key=lambda m: model.weights[m, 1] != 0)
+    for i in order:
+        for j in order:
+            if j > i and keys[i] != keys[j]:
+                return i, j
+    return None
+
+
+def _initial_guess(z: np.ndarray, model: MeasurementModel, forward: np.ndarray) -> np.ndarray:
+    batch = z.shape[:-1]
+    sensors = model.anchors.reshape(-1, model.dim)
+    centroid = sensors.mean(axis=0)
+    # Fallback: straight ahead of the array at the mean one-way range.
+    positive = model.weights.min(axis=1) >= 0
+    if positive.any():
+        rng_est = np.mean(z[..., positive] / model.weights[positive].sum(axis=1), axis=-1)
+    else:
+        rng_est = np.ones(batch) * (np.ptp(sensors, axis=0).max() + 1.0)
+    guess = centroid + forward * rng_est[..., None]
+    pair = _pick_pair(model) if model.dim == 2 else None
+    if pair is None:
+        return guess
+    i, j = pair
+    res = intersect(model.conic(i, z[..., i]), model.conic(j, z[..., j]))
+    pts = res.points  # (..., 4, 2)
+    pred = model.predict(np.nan_to_num(pts))  # (..., 4, M)
+    score = np.sum((pred - z[..., None, :]) ** 2, axis=-1)
+    ahead = (pts - centroid) @ forward >= 0
+    score = np.where(res.valid & ahead, score, np.where(res.valid, 1e300, np.inf))
+    best = np.argmin(score, axis=-1)
+    cand = np.take_along_axis(pts, best[..., None, None], axis=-2)[..., 0, :]
+    found = np.isfinite(np.take_along_axis(score, best[..., None], axis=-1)[..., 0])
+    return np.where(found[..., None], cand, guess)
+
+
+def multilaterate(
+    lengths: object,
+    model: MeasurementModel,
+    *,
+    sigma: object = None,
+    covariance: object = None,
+    initial: object = None,
+    forward: object = None,
+    max_iter: int = 50,
+    xtol: float = 1e-12,
+) -> MultilaterationResult:
+    """Fuse any number of path-length measurements into one position by weighted LS.
+
+    Parameters
+    ----------
+    lengths : array_like, shape (..., M)
+        Measured path lengths, metres, in the order of ``model``'s rows (a monostatic row
+        is the round trip, see `MeasurementModel`).
+    model : MeasurementModel
+        What each measurement is: monostatic, one-way range, bistatic or difference rows, in
+        2-D or 3-D.
+    sigma : array_like, shape (..., M) or scalar, optional
+        Standard deviation of each measurement, metres (independent errors).
+    covariance : array_like, shape (..., M, M), optional
+        Full measurement covariance, m^2 (for correlated measurements such as differences
+        sharing a path). Give ``sigma`` or ``covariance``, not both; with neither, all
+        weights are one (and the returned covariance is in units of the unit variance).
+    initial : array_like, shape (..., D), optional
+        Starting point. By default in 2-D the closed-form intersection of the two most
+        different measurements (`intersect`), choosing the candidate ahead of the array
+        with the smallest residual over all measurements; in 3-D, or where the curves do
+        not meet, the point straight ahead of the sensors' centroid at the mean range.
+    forward : array_like, shape (D,), optional
+        Direction of the field of view, used to resolve the mirror ambiguity of the start
+        (default ``+y``).
+    max_iter : int
+        Maximum Levenberg-Marquardt iterations.
+    xtol : float
+        Convergence when the step is below ``xtol`` times (1 + |position|).
+
+    Returns
+    -------
+    MultilaterationResult
+        ``position`` (..., D), ``covariance`` ``(J^T W J)^-1`` (..., D, D) with NaN where the
+        geometry leaves a direction undetermined (e.g. collinear sensors in 3-D), residuals,
+        cost, ``converged`` and ``n_iter``.
+
+    Raises
+    ------
+    ValidationError
+        Non-finite lengths, wrong shapes, both ``sigma`` and ``covariance``, a covariance that
+        is not positive definite, or fewer measurements than unknowns.
+
+    Warns
+    -----
+    ConvergenceWarning
+        If some batch elements did not converge within ``max_iter``.
+
+    Notes
+    -----
+    Minimises :math:`(z - h(P))^T W (z - h(P))` with :math:`W = C^{-1}` by
+    Levenberg-Marquardt on the whitened residuals. At the optimum the first-order
+    covariance is :math:`(J^T W J)^{-1}`, the Cramer-Rao bound of Gaussian measurement
+    errors, which every closed form of paper 000 can only reach with two measurements.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from radarloc.geometry import MeasurementModel, multilaterate
+    >>> s = np.array([[-0.2, 0.0], [0.0, 0.0], [0.2, 0.0]])
+    >>> model = MeasurementModel.monostatic(s)
+    >>> z = model.predict([0.1, 5.0])
+    >>> np.round(multilaterate(z, model, sigma=1e-3).position, 9).tolist()
+    [0.1, 5.0]
+    """
+    if not isinstance(model, MeasurementModel):
+        raise ValidationError(f"model must be a MeasurementModel, got {type(model).__name__}")
+    z = as_float("lengths", lengths)
+    M, D = model.size, model.dim
+    if z.ndim == 0 or z.shape[-1] != M:
+        raise ValidationError(f"lengths must have {M} values on the last axis, got {z.shape}")
+    if M < D:
+        raise ValidationError(f"{M} measurements cannot determine a {D}-D position")
+    if sigma is not None and covariance is not None:
+        raise ValidationError("give sigma or covariance, not both")
+    if covariance is not None:
+        cov = as_float("covariance", covariance)
+        if cov.shape[-2:] != (M, M):
+            raise ValidationError(f"covariance must have shape (..., {M}, {M}), got {cov.shape}")
+        white = _whitener(cov)
+    else:
+        sd = np.ones(M) if sigma is None else as_float("sigma", sigma, positive=True)
+        try:
+            sd = np.broadcast_to(sd, np.broadcast_shapes(sd.shape, (M,)))
+        except ValueError:
+            raise ValidationError(f"sigma of shape {sd.shape} does not fit {M} measurements") from None
+        white = None
+    fwd = np.zeros(D)
+    fwd[1] = 1.0
+    if forward is not None:
+        fwd = as_float("forward", forward)
+        if fwd.shape != (D,) or not np.linalg.norm(fwd) > 0:
+            raise ValidationError(f"forward must be a nonzero vector of {D} values, got {forward!r}")
+        fwd = fwd / np.linalg.norm(fwd)
+
+    def whiten(v):
+        if white is None:
+            return v / (sd[..., :, None] if v.ndim > z.ndim else sd)
+        return np.einsum("...ij,...j->...i", white, v) if v.ndim == z.ndim else white @ v
+
+    batch = z.shape[:-1]
+    if white is not None:
+        batch = np.broadcast_shapes(batch, white.shape[:-2])
+    elif sd.ndim > 1:
+        batch = np.broadcast_shapes(batch, sd.shape[:-1])
+    z = np.broadcast_to(z, batch + (M,))
+    if initial is None:
+        p = _initial_guess(z, model, fwd)
+    else:
+        p = np.broadcast_to(as_float("initial", initial), batch + (D,)).copy()
+        if p.shape[-1] != D:
+            raise ValidationError(f"initial must have {D} coordinates, got {p.shape}")
+    p = np.array(p, dtype=float)
+
+    def cost_of(pos):
+        e = whiten(z - model.predict(pos))
+        return np.sum(e * e, axis=-1), e
+
+    cost, e = cost_of(p)
+    lam = np.full(batch, 1e-3)
+    converged = np.zeros(batch, dtype=bool)
+    n_iter = np.zeros(batch, dtype=int)
+    eye = np.eye(D)
+    for _ in range(max_iter):
+        active = ~converged
+        if not active.any():
+            break
+        J = whiten(model.jacobian(p))  # (..., M, D)
+        JtJ = np.einsum("...mi,...mj->...ij", J, J)
+        g = np.einsum("...mi,...m->...i", J, e)
+        damp = lam[..., None, None] * (JtJ * eye + 1e-12 * np.trace(JtJ, axis1=-2, axis2=-1)[..., None, None] * eye)
+        try:
+            step = np.linalg.solve(JtJ + damp, g[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            step = np.einsum("...ij,...j->...i", np.linalg.pinv(JtJ + damp), g)
+        step = np.where(np.isfinite(step), step, 0.0)
+        trial = p + step
+        new_cost, new_e = cost_of(trial)
+        better = (new_cost <= cost) & active
+        small = np.linalg.norm(step, axis=-1) <= xtol * (1.0 + np.linalg.norm(p, axis=-1))
+        p = np.where(better[..., None], trial, p)
+        e = np.where(better[..., None], new_e, e)
+        cost = np.where(better, new_cost, cost)
+        lam = np.where(better, np.maximum(lam / 10.0, 1e-12), np.minimum(lam * 10.0, 1e12))
+        n_iter = n_iter + active
+        converged |= active & (small | (cost <= 1e-30))
+    if not converged.all():
+        warnings.warn(
+            f"multilaterate: {int((~converged).sum())} of {converged.size} position(s) did "
+            f"not converge in max_iter={max_iter} iterations",
+            ConvergenceWarning,
+            stacklevel=2,
+        )
+    J = whiten(model.jacobian(p))
+    JtJ = np.einsum("...mi,...mj->...ij", J, J)
+    sv = np.linalg.svd(JtJ, compute_uv=False)
+    rank_ok = sv[..., -1] > 1e-12 * sv[..., 0]
+    safe = np.where(rank_ok[..., None, None], JtJ, eye)
+    cov_p = np.where(rank_ok[..., None, None], np.linalg.inv(safe), np.nan)
+    residuals = z - model.predict(p)
+    return MultilaterationResult(
+        position=frozen(p),
+        covariance=frozen(cov_p),
+        residuals=frozen(residuals),
+        cost=frozen(cost),
+        converged=frozen(converged),
+        n_iter=frozen(n_iter),
+    )

@@ -1,0 +1,131 @@
+"""Frozen result objects returned by the numerical core.
+
+Every array on a result is a read-only copy, so a result can be shared and cached safely.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "IntersectStatus",
+    "IntersectionResult",
+    "TrilaterationResult",
+    "MultilaterationResult",
+]
+
+
+class IntersectStatus(enum.IntEnum):
+    """Per-element outcome of :func:`radarloc.geometry.intersect`."""
+
+    #: At least one intersection point; all of them transversal.
+    OK = 0
+    #: The conics touch: a double point was merged into one candidate.
+    TANGENT = 1
+    #: The two conics have no common real point (apart, nested, or near-miss).
+    NO_INTERSECTION = 2
+    #: The two conics are the same curve (or share a component): infinitely many points.
+    COINCIDENT = 3
+    #: One conic is the empty set (ellipse sum below the focal distance, hyperbola
+    #: difference above it).
+    EMPTY_CONIC = 4
+
+
+@dataclass(frozen=True, eq=False)
+class IntersectionResult:
+    """Intersection points of two conics.
+
+    Attributes
+    ----------
+    points : ndarray, shape (..., 4, 2)
+        Intersection points in metres; NaN where ``valid`` is False. Valid points come first,
+        sorted by x then y.
+    valid : ndarray of bool, shape (..., 4)
+        True where the candidate satisfies both (unsquared) curve equations.
+    status : ndarray of int, shape (...)
+        :class:`IntersectStatus` code per batch element.
+    """
+
+    points: np.ndarray
+    valid: np.ndarray
+    status: np.ndarray
+
+    @property
+    def count(self) -> np.ndarray:
+        """Number of distinct intersection points per batch element, shape (...)."""
+        return self.valid.sum(axis=-1)
+
+    def reason(self) -> np.ndarray:
+        """Status as lower-case strings (``'ok'``, ``'tangent'``, ...), shape (...)."""
+        names = np.array([s.name.lower() for s in IntersectStatus])
+        return names[self.status]
+
+
+@dataclass(frozen=True, eq=False)
+class TrilaterationResult:
+    """Candidate positions from a closed-form trilateration method (paper 000, Sect III).
+
+    Attributes
+    ----------
+    points : ndarray, shape (..., n_candidates, 2)
+        Candidates ``(x, y)`` in metres: ``x`` along the baseline, ``y >= 0`` the distance from
+        it (for height finding with a vertical baseline, ``x`` is height). NaN where
+        ``valid`` is False.
+    valid : ndarray of bool, shape (..., n_candidates)
+        True where the candidate is real and consistent with the measurements.
+    method : str
+        Registry name of the method that produced it.
+    """
+
+    points: np.ndarray
+    valid: np.ndarray
+    method: str
+
+    @property
+    def n_candidates(self) -> int:
+        """Number of candidate slots per batch element."""
+        return int(self.points.shape[-2])
+
+    def best(self) -> np.ndarray:
+        """First valid candidate per batch element (NaN if none), shape (..., 2)."""
+        idx = np.argmax(self.valid, axis=-1)
+        pts = np.take_along_axis(self.points, idx[..., None, None], axis=-2)[..., 0, :]
+        return np.where(self.valid.any(axis=-1)[..., None], pts, np.nan)
+
+
+@dataclass(frozen=True, eq=False)
+class MultilaterationResult:
+    """Weighted least-squares position fix from :func:`radarloc.geometry.multilaterate`.
+
+    Attributes
+    ----------
+    position : ndarray, shape (..., D)
+        Estimated target position in metres (D = 2 or 3).
+    covariance : ndarray, shape (..., D, D)
+        First-order covariance ``(J^T W J)^-1`` at the solution, m^2; NaN where the
+        geometry does not determine the position (rank-deficient Jacobian).
+    residuals : ndarray, shape (..., M)
+        Measured minus predicted path lengths at the solution, metres.
+    cost : ndarray, shape (...)
+        Weighted sum of squared residuals (chi-square with M - D degrees of freedom when the
+        covariance given is right).
+    converged : ndarray of bool, shape (...)
+        True where the step and cost tolerances were met within ``max_iter``.
+    n_iter : ndarray of int, shape (...)
+        Iterations used.
+    """
+
+    position: np.ndarray
+    covariance: np.ndarray
+    residuals: np.ndarray
+    cost: np.ndarray
+    converged: np.ndarray
+    n_iter: np.ndarray
+
+    @property
+    def dof(self) -> int:
+        """Degrees of freedom of ``cost``: measurements minus unknowns."""
+        return int(self.residuals.shape[-1] - self.position.shape[-1])
