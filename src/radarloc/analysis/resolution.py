@@ -53,7 +53,9 @@ def height_resolution(
         If False (default) the paper's far-field approximation
         ``dH = dR sqrt(1 + r_G^2 / h_2^2)`` (eq 2). If True, the exact
         ``dH = h_2 - sqrt((r_2 - dR)^2 - r_G^2)`` with ``r_2 = sqrt(r_G^2 + h_2^2)``;
-        NaN where no lower point is resolvable (``r_2 - dR < r_G``).
+        NaN where no lower point is resolvable (``r_2 - dR < r_G``: every point at that
+        ground range lies within one range cell of the top one, so a single sensor
+        cannot separate heights there at all, although eq 2 still returns a value).
 
     Returns
     -------

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..results import TrilaterationResult
+from .._validation import broadcast
 from ._baseline import lengths, make_result, parse_sensors
 from ._circle_focal import circle_focal_roots
 
@@ -58,6 +59,7 @@ def circle_ellipse(r0: object, r_sum: object, *, sensors: object) -> Trilaterati
     x0, x1, x2 = parse_sensors(sensors, 3, "circle_ellipse", [(1, 2)])
     r0 = lengths("r0", r0)
     rs = lengths("r_sum", r_sum)
+    r0, rs, x0, x1, x2 = broadcast(r0=r0, r_sum=rs, sensor0=x0, sensor1=x1, sensor2=x2)
     roots, scale = circle_focal_roots(r0, 0.5 * rs, x0, x1, x2)
     feasible = rs >= np.abs(x2 - x1) * (1 - 1e-12)
     xs = [r[0] for r in roots]

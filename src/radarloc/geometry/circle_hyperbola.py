@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..results import TrilaterationResult
+from .._validation import broadcast
 from ._baseline import lengths, make_result, parse_sensors
 from ._circle_focal import circle_focal_roots
 
@@ -66,6 +67,7 @@ def circle_hyperbola(
     x0, x1, x2 = parse_sensors(sensors, 3, "circle_hyperbola", [(1, 2)])
     r0 = lengths("r0", r0)
     dr = lengths("delta_r", delta_r, signed=True)
+    r0, dr, x0, x1, x2 = broadcast(r0=r0, delta_r=dr, sensor0=x0, sensor1=x1, sensor2=x2)
     a = 0.5 * dr
     roots, scale = circle_focal_roots(r0, a, x0, x1, x2)
     xs, ys, oks = [], [], []

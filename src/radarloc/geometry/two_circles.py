@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..results import TrilaterationResult
+from .._validation import broadcast
 from ._baseline import lengths, make_result, parse_sensors, sqrt_or_nan
 
 __all__ = ["two_circles"]
@@ -57,6 +58,7 @@ def two_circles(r1: object, r2: object, *, sensors: object) -> TrilaterationResu
     x1, x2 = parse_sensors(sensors, 2, "two_circles", [(0, 1)])
     r1 = lengths("r1", r1)
     r2 = lengths("r2", r2)
+    r1, r2, x1, x2 = broadcast(r1=r1, r2=r2, sensor1=x1, sensor2=x2)
     d = x2 - x1
     x = 0.5 * (x1 + x2) + (r1 - r2) * (r1 + r2) / (2.0 * d)  # 000 eq 4
     dx = x - x1

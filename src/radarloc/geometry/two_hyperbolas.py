@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..results import TrilaterationResult
+from .._validation import broadcast
 from ._baseline import lengths, make_result, parse_sensors
 
 __all__ = ["two_hyperbolas"]
@@ -61,6 +62,7 @@ def two_hyperbolas(delta_r1: object, delta_r2: object, *, sensors: object) -> Tr
     x0, x1, x2 = parse_sensors(sensors, 3, "two_hyperbolas", [(0, 1), (0, 2), (1, 2)])
     d1 = lengths("delta_r1", delta_r1, signed=True)
     d2 = lengths("delta_r2", delta_r2, signed=True)
+    d1, d2, x0, x1, x2 = broadcast(delta_r1=d1, delta_r2=d2, sensor0=x0, sensor1=x1, sensor2=x2)
     s1, s2 = x1 - x0, x2 - x0
     det = 4.0 * (s1 * d2 - d1 * s2)
     scale = np.maximum(np.maximum(np.abs(s1), np.abs(s2)), np.maximum(np.abs(d1), np.abs(d2)))
