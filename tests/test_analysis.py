@@ -82,7 +82,9 @@ def test_jacobian_against_finite_differences(method):
     fd = np.empty((2, 2))
     for k in range(2):
         e = np.eye(2)[k] * h
-        fd[:, k] = (solve_point(method, xi + e, sensors) - solve_point(method, xi - e, sensors)) / (2 * h)
+        fd[:, k] = (solve_point(method, xi + e, sensors) - solve_point(method, xi - e, sensors)) / (
+            2 * h
+        )
     np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-8)
 
 
@@ -92,7 +94,9 @@ def test_two_circles_jacobian_is_errata_eq18():
     R1, R2 = np.hypot(p[0], p[1]), np.hypot(p[0] - d, p[1])
     x, y = p
     expected = np.array([[R1 / d, -R2 / d], [R1 * (1 - x / d) / y, R2 * x / (d * y)]])
-    np.testing.assert_allclose(method_jacobian("two_circles", p, sensors=(0.0, d)), expected, rtol=1e-12)
+    np.testing.assert_allclose(
+        method_jacobian("two_circles", p, sensors=(0.0, d)), expected, rtol=1e-12
+    )
 
 
 @pytest.mark.parametrize("method", list(METHODS))
@@ -125,8 +129,12 @@ def test_monte_carlo_covariance_matches_propagation(method):
 
 def test_measurement_covariance_structure():
     s = 1e-3
-    np.testing.assert_allclose(measurement_covariance("circle_hyperbola", s), np.diag([1, 2]) * s * s)
-    np.testing.assert_allclose(measurement_covariance("two_hyperbolas", s), [[2 * s * s, s * s], [s * s, 2 * s * s]])
+    np.testing.assert_allclose(
+        measurement_covariance("circle_hyperbola", s), np.diag([1, 2]) * s * s
+    )
+    np.testing.assert_allclose(
+        measurement_covariance("two_hyperbolas", s), [[2 * s * s, s * s], [s * s, 2 * s * s]]
+    )
 
 
 def test_fig6_ordering():
@@ -182,7 +190,9 @@ def test_ambiguity_area_exact_vs_monte_carlo_and_linear():
 def test_ambiguity_grows_away_and_near_axis():
     lam = C / 2e9
     ant = np.array([[-20 * lam, 0], [20 * lam, 0]])
-    a = ambiguity_area([[0, 10 * lam], [0, 40 * lam], [30 * lam, 1 * lam]], antennas=ant, width=0.1 * lam)
+    a = ambiguity_area(
+        [[0, 10 * lam], [0, 40 * lam], [30 * lam, 1 * lam]], antennas=ant, width=0.1 * lam
+    )
     assert a[0] < a[1] < a[2]
 
 
@@ -210,7 +220,10 @@ def test_gdop_equals_crlb_rmse():
         (lambda: detection_snr(1e-7, 1e-6), "exceed"),
         (lambda: height_resolution(-1, 1, bandwidth=4e9), "ground_range"),
         (lambda: ambiguity_area([0, 1], antennas=[[0, 0], [0, 0]], width=0.1), "coincide"),
-        (lambda: ambiguity_area([0, 1], antennas=[[0, 0], [1, 0]], width=0.1, method="fast"), "method"),
+        (
+            lambda: ambiguity_area([0, 1], antennas=[[0, 0], [1, 0]], width=0.1, method="fast"),
+            "method",
+        ),
         (lambda: method_jacobian("two_circles", [0, 1], sensors=(0, 1, 2)), "2 sensor"),
         (lambda: measurement_covariance("two_circles", [1, 2, 3]), "sigma_range"),
     ],

@@ -35,7 +35,13 @@ def test_version_subprocess(cmd):
 def test_demo_prints_every_method(capsys):
     assert main(["demo", "--seed", "1"]) == 0
     out = capsys.readouterr().out
-    for name in ("two_circles", "circle_hyperbola", "circle_ellipse", "two_hyperbolas", "multilaterate"):
+    for name in (
+        "two_circles",
+        "circle_hyperbola",
+        "circle_ellipse",
+        "two_hyperbolas",
+        "multilaterate",
+    ):
         assert name in out
 
 

@@ -155,20 +155,48 @@ def test_target_on_baseline_and_noisy_miss():
     "call, exc, match",
     [
         (lambda: two_circles(1.0, 1.0, sensors=(0.0, 0.0)), DegenerateGeometryError, "coincide"),
-        (lambda: two_hyperbolas(0.1, 0.1, sensors=(0.0, 0.0, 0.2)), DegenerateGeometryError, "coincide"),
+        (
+            lambda: two_hyperbolas(0.1, 0.1, sensors=(0.0, 0.0, 0.2)),
+            DegenerateGeometryError,
+            "coincide",
+        ),
         (lambda: two_circles(-1.0, 1.0, sensors=(0.0, 1.0)), ValidationError, "r1 must be >= 0"),
         (lambda: two_circles(np.nan, 1.0, sensors=(0.0, 1.0)), ValidationError, "NaN"),
         (lambda: two_circles(np.inf, 1.0, sensors=(0.0, 1.0)), ValidationError, "finite"),
-        (lambda: two_circles([1.0, 2.0], [1.0, 2.0, 3.0], sensors=(0.0, 1.0)), ValidationError, "broadcast"),
+        (
+            lambda: two_circles([1.0, 2.0], [1.0, 2.0, 3.0], sensors=(0.0, 1.0)),
+            ValidationError,
+            "broadcast",
+        ),
         (lambda: two_circles(1.0, 1.0, sensors=(0.0,)), ValidationError, "2 positions"),
         (lambda: two_circles(1.0, 1.0, sensors=None), ValidationError, "sensors="),
         (lambda: circle_ellipse(1.0, "a", sensors=(0, 1, 2)), ValidationError, "r_sum"),
         (lambda: circle_hyperbola(1.0, 1j, sensors=(0, 1, 2)), ValidationError, "complex"),
-        (lambda: solve_from_ranges("three_circles", [1, 1], sensors=(0, 1)), ValidationError, "not one of"),
-        (lambda: solve_from_ranges("two_circles", [1, 1, 1], sensors=(0, 1)), ValidationError, "2 values"),
+        (
+            lambda: solve_from_ranges("three_circles", [1, 1], sensors=(0, 1)),
+            ValidationError,
+            "not one of",
+        ),
+        (
+            lambda: solve_from_ranges("two_circles", [1, 1, 1], sensors=(0, 1)),
+            ValidationError,
+            "2 values",
+        ),
     ],
-    ids=["zero-baseline", "coincident-three", "negative", "nan", "inf", "shapes",
-         "n-sensors", "no-sensors", "string", "complex", "unknown-method", "ranges-shape"],
+    ids=[
+        "zero-baseline",
+        "coincident-three",
+        "negative",
+        "nan",
+        "inf",
+        "shapes",
+        "n-sensors",
+        "no-sensors",
+        "string",
+        "complex",
+        "unknown-method",
+        "ranges-shape",
+    ],
 )
 def test_bad_input(call, exc, match):
     with pytest.raises(exc, match=match):
@@ -179,7 +207,8 @@ pos = st.floats(-2.0, 2.0)
 
 
 @given(
-    x=pos, y=st.floats(0.05, 20.0),
+    x=pos,
+    y=st.floats(0.05, 20.0),
     s=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3, unique=True),
     shift=st.floats(-5, 5),
 )

@@ -39,17 +39,43 @@ def test_two_circles_textbook():
         (Circle([0, 0], 5.0), Circle([11, 0], 5.0), IntersectStatus.NO_INTERSECTION, 0),
         (Circle([0, 0], 5.0), Circle([1, 0], 1.0), IntersectStatus.NO_INTERSECTION, 0),  # nested
         (Circle([0, 0], 5.0), Circle([0, 0], 5.0), IntersectStatus.COINCIDENT, 0),
-        (Circle([0, 0], 5.0), Circle([0, 0], 4.0), IntersectStatus.NO_INTERSECTION, 0),  # concentric
+        (
+            Circle([0, 0], 5.0),
+            Circle([0, 0], 4.0),
+            IntersectStatus.NO_INTERSECTION,
+            0,
+        ),  # concentric
         (Ellipse([-1, 0], [1, 0], 1.0), Circle([0, 0], 1.0), IntersectStatus.EMPTY_CONIC, 0),
         (Hyperbola([-1, 0], [1, 0], 3.0), Circle([0, 0], 1.0), IntersectStatus.EMPTY_CONIC, 0),
-        (Ellipse([-1, 0], [1, 0], 3.0), Ellipse([-1, 0], [1, 0], 3.0), IntersectStatus.COINCIDENT, 0),
-        (Hyperbola([-1, 0], [1, 0], 0.0), Hyperbola([-1, 0], [1, 0], 0.0), IntersectStatus.COINCIDENT, 0),
+        (
+            Ellipse([-1, 0], [1, 0], 3.0),
+            Ellipse([-1, 0], [1, 0], 3.0),
+            IntersectStatus.COINCIDENT,
+            0,
+        ),
+        (
+            Hyperbola([-1, 0], [1, 0], 0.0),
+            Hyperbola([-1, 0], [1, 0], 0.0),
+            IntersectStatus.COINCIDENT,
+            0,
+        ),
         (Circle([0, 0], 5.0), Ellipse([-1, 0], [1, 0], 10.1), IntersectStatus.OK, 4),
         (Circle([0, 0], 5.0), Ellipse([-1, 0], [1, 0], 10.0), IntersectStatus.TANGENT, 2),
     ],
-    ids=["ext-tangent", "int-tangent", "apart", "nested", "same", "concentric",
-         "empty-ellipse", "empty-hyperbola", "same-ellipse", "same-bisector", "4-points",
-         "2-tangencies"],
+    ids=[
+        "ext-tangent",
+        "int-tangent",
+        "apart",
+        "nested",
+        "same",
+        "concentric",
+        "empty-ellipse",
+        "empty-hyperbola",
+        "same-ellipse",
+        "same-bisector",
+        "4-points",
+        "2-tangencies",
+    ],
 )
 def test_special_cases(a, b, status, count):
     res = intersect(a, b)

@@ -1,4 +1,4 @@
-"""radarloc: where is that object, how high is it, and is it real or a ghost?
+"""radarloc: where is that object, how high is it, and is it real or a ghost.
 
 Main entry points
 -----------------

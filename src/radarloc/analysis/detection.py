@@ -55,8 +55,9 @@ def detection_snr(pd: object, pfa: object) -> np.ndarray:
 
 
 def detection_probability(q: object, pfa: object) -> np.ndarray:
-    """Detection probability at signal-to-noise ratio ``q`` (000 eq 22), the inverse of
-    :func:`detection_snr`.
+    """Detection probability at signal-to-noise ratio ``q`` (000 eq 22).
+
+    The inverse of :func:`detection_snr`.
 
     Parameters
     ----------

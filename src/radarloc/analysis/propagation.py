@@ -103,7 +103,9 @@ def measurement_covariance(method: str, sigma_range: object, *, correlated: bool
     s = as_float("sigma_range", sigma_range, positive=True)
     s = np.broadcast_to(s, (m.n_sensors,)) if s.ndim == 0 else s
     if s.shape != (m.n_sensors,):
-        raise ValidationError(f"sigma_range must be a scalar or {m.n_sensors} values, got {s.shape}")
+        raise ValidationError(
+            f"sigma_range must be a scalar or {m.n_sensors} values, got {s.shape}"
+        )
     A = m.range_map
     C = A @ np.diag(s * s) @ A.T
     return C if correlated else np.diag(np.diag(C))

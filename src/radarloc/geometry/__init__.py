@@ -10,8 +10,8 @@ from .circle_hyperbola import circle_hyperbola
 from .conics import Circle, Conic, Ellipse, Hyperbola
 from .intersect import intersect
 from .measurement import MeasurementModel
-from .multilaterate import multilaterate
 from .methods import METHODS, TrilaterationMethod, get_method, solve_from_ranges
+from .multilaterate import multilaterate
 from .two_circles import two_circles
 from .two_hyperbolas import two_hyperbolas
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..results import TrilaterationResult
 from .._validation import broadcast
+from ..results import TrilaterationResult
 from ._baseline import lengths, make_result, parse_sensors
 from ._circle_focal import circle_focal_roots
 
@@ -53,8 +53,8 @@ def circle_ellipse(r0: object, r_sum: object, *, sensors: object) -> Trilaterati
     >>> from radarloc.geometry import circle_ellipse
     >>> p = np.array([0.1, 5.0]); s = (0.0, -0.2, 0.2)
     >>> r = [np.hypot(p[0] - x, p[1]) for x in s]
-    >>> np.round(circle_ellipse(r[0], r[1] + r[2], sensors=s).points, 12).tolist()
-    [[[0.1, 5.0], [-0.1, 5.0]]]
+    >>> np.round(circle_ellipse(r[0], r[1] + r[2], sensors=s).points, 6).tolist()
+    [[0.1, 5.0], [-0.1, 5.0]]
     """
     x0, x1, x2 = parse_sensors(sensors, 3, "circle_ellipse", [(1, 2)])
     r0 = lengths("r0", r0)

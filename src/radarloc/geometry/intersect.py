@@ -121,7 +121,9 @@ def intersect(a: Conic, b: Conic) -> IntersectionResult:
         axis=-2,
     )
     spread = np.max(np.linalg.norm(pts_all - origin[..., None, :], axis=-1), axis=-1)
-    levels = np.maximum(np.abs(np.broadcast_to(a.level, shape)), np.abs(np.broadcast_to(b.level, shape)))
+    levels = np.maximum(
+        np.abs(np.broadcast_to(a.level, shape)), np.abs(np.broadcast_to(b.level, shape))
+    )
     scale = np.maximum(spread, levels)
     scale = np.where(scale > 0, scale, 1.0)
 
@@ -219,7 +221,9 @@ def intersect(a: Conic, b: Conic) -> IntersectionResult:
     # A merged pair is a tangency only where the curves are parallel there (a hyperbola with
     # zero difference is a double line: its double roots are transversal crossings).
     # Back to the user's frame.
-    world = origin[..., None, :] + scale[..., None, None] * np.einsum("...ij,...kj->...ki", rot, cand)
+    world = origin[..., None, :] + scale[..., None, None] * np.einsum(
+        "...ij,...kj->...ki", rot, cand
+    )
     world = np.where(valid[..., None], world, np.nan)
     # Valid first, sorted by x then y.
     key = np.where(valid, 0.0, 1.0)

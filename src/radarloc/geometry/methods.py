@@ -82,9 +82,7 @@ def get_method(name: str) -> TrilaterationMethod:
     try:
         return METHODS[name]
     except (KeyError, TypeError):
-        raise ValidationError(
-            f"method={name!r} is not one of {sorted(METHODS)}"
-        ) from None
+        raise ValidationError(f"method={name!r} is not one of {sorted(METHODS)}") from None
 
 
 def solve_from_ranges(method: str, ranges: object, *, sensors: object) -> TrilaterationResult:

@@ -162,14 +162,18 @@ def multilaterate(
         try:
             sd = np.broadcast_to(sd, np.broadcast_shapes(sd.shape, (M,)))
         except ValueError:
-            raise ValidationError(f"sigma of shape {sd.shape} does not fit {M} measurements") from None
+            raise ValidationError(
+                f"sigma of shape {sd.shape} does not fit {M} measurements"
+            ) from None
         white = None
     fwd = np.zeros(D)
     fwd[1] = 1.0
     if forward is not None:
         fwd = as_float("forward", forward)
         if fwd.shape != (D,) or not np.linalg.norm(fwd) > 0:
-            raise ValidationError(f"forward must be a nonzero vector of {D} values, got {forward!r}")
+            raise ValidationError(
+                f"forward must be a nonzero vector of {D} values, got {forward!r}"
+            )
         fwd = fwd / np.linalg.norm(fwd)
 
     def whiten(v):
@@ -207,7 +211,9 @@ def multilaterate(
         J = whiten(model.jacobian(p))  # (..., M, D)
         JtJ = np.einsum("...mi,...mj->...ij", J, J)
         g = np.einsum("...mi,...m->...i", J, e)
-        damp = lam[..., None, None] * (JtJ * eye + 1e-12 * np.trace(JtJ, axis1=-2, axis2=-1)[..., None, None] * eye)
+        damp = lam[..., None, None] * (
+            JtJ * eye + 1e-12 * np.trace(JtJ, axis1=-2, axis2=-1)[..., None, None] * eye
+        )
         try:
             step = np.linalg.solve(JtJ + damp, g[..., None])[..., 0]
         except np.linalg.LinAlgError:
