@@ -197,3 +197,34 @@ def test_bad_input():
         intersect(Circle(np.zeros((3, 2)), np.ones(3)), Circle(np.zeros((4, 2)), np.ones(4)))
     with pytest.raises(ValidationError, match="complex"):
         Circle([0, 0], 1 + 1j)
+
+
+@given(
+    an=st.lists(st.tuples(coords, coords), min_size=4, max_size=4),
+    levels=st.tuples(st.floats(0, 40), st.floats(-40, 40)),
+    kinds=st.tuples(st.sampled_from(KINDS), st.sampled_from(KINDS)),
+    squeeze=st.sampled_from([1.0, 1e-3, 1e-6]),
+)
+def test_property_never_a_wrong_point(an, levels, kinds, squeeze):
+    """Arbitrary (often non-intersecting, tiny-baseline) conics: every returned point
+    satisfies both unsquared equations; everything else is NaN."""
+    an = np.array(an)
+    an[1] = an[0] + squeeze * (an[1] - an[0])  # near-degenerate focal pairs
+    an[3] = an[2] + squeeze * (an[3] - an[2])
+    assume(np.linalg.norm(an[0] - an[1]) > 0 and np.linalg.norm(an[2] - an[3]) > 0)
+
+    def make(kind, a1, a2, lev):
+        if kind == "circle":
+            return Circle(a1, abs(lev))
+        if kind == "ellipse":
+            return Ellipse(a1, a2, abs(lev))
+        return Hyperbola(a1, a2, lev)
+
+    a = make(kinds[0], an[0], an[1], levels[0])
+    b = make(kinds[1], an[2], an[3], levels[1])
+    res = intersect(a, b)
+    scale = max(np.abs(an).max(), abs(levels[0]), abs(levels[1]), 1e-300)
+    for q in res.points[res.valid]:
+        assert abs(a.residual(q)) <= 1e-8 * scale
+        assert abs(b.residual(q)) <= 1e-8 * scale
+    assert np.isnan(res.points[~res.valid]).all()

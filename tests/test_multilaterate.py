@@ -116,6 +116,7 @@ def test_non_convergence_warns():
         ({"covariance": -np.eye(5)}, "positive definite"),
         ({"covariance": np.eye(3)}, "shape"),
         ({"forward": [0, 0]}, "forward"),
+        ({"lengths": [-1.0, 1, 1, 1, 1]}, "must be >= 0"),
     ],
 )
 def test_bad_input(kwargs, match):
@@ -136,3 +137,33 @@ def test_model_bad_input():
         MeasurementModel.monostatic([[0, 0]]) + MeasurementModel.monostatic([[0, 0, 0]])
     with pytest.raises(ValidationError, match="cannot determine"):
         multilaterate([1.0], MeasurementModel.monostatic([[0, 0]]))
+
+
+from hypothesis import assume, given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@given(
+    x=st.floats(-3, 3),
+    y=st.floats(0.3, 12),
+    d=st.floats(0.02, 1.0),
+    shift=st.floats(-5, 5),
+    angle=st.floats(-np.pi, np.pi),
+)
+def test_property_multilaterate_invariance(x, y, d, shift, angle):
+    """Noise-free fix is exact, and moves with a rigid motion of the whole scene."""
+    s = np.array([[-d, 0.0], [0.0, 0.0], [d, 0.0]])
+    p = np.array([x, y])
+    assume(np.isfinite(np.linalg.cond(MeasurementModel.ranges(s).jacobian(p))))
+    model = MeasurementModel.monostatic(s) + MeasurementModel.bistatic(s[[1]], s[[2]])
+    assume(np.linalg.cond(model.jacobian(p)) < 1e4)
+    res = multilaterate(model.predict(p), model)
+    np.testing.assert_allclose(res.position, p, atol=1e-7)
+    R = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    t = np.array([shift, -shift / 2])
+    moved = MeasurementModel.monostatic(s @ R.T + t) + MeasurementModel.bistatic(
+        s[[1]] @ R.T + t, s[[2]] @ R.T + t
+    )
+    fwd = R @ [0.0, 1.0]
+    res2 = multilaterate(moved.predict(p @ R.T + t), moved, forward=fwd)
+    np.testing.assert_allclose(res2.position, p @ R.T + t, atol=1e-6)

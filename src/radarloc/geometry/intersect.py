@@ -227,7 +227,10 @@ def intersect(a: Conic, b: Conic) -> IntersectionResult:
     world = np.where(valid[..., None], world, np.nan)
     # Valid first, sorted by x then y.
     key = np.where(valid, 0.0, 1.0)
-    order = np.lexsort((np.nan_to_num(world[..., 1]), np.nan_to_num(world[..., 0]), key), axis=-1)
+    # Sort keys rounded to 1e-9 of the scale, so rounding noise cannot swap equal abscissae.
+    kx = np.round(np.nan_to_num(world[..., 0]) / scale[..., None], 9)
+    ky = np.round(np.nan_to_num(world[..., 1]) / scale[..., None], 9)
+    order = np.lexsort((ky, kx, key), axis=-1)
     world = np.take_along_axis(world, order[..., None], axis=-2)
     valid = np.take_along_axis(valid, order, axis=-1)
 

@@ -148,6 +148,12 @@ def multilaterate(
     M, D = model.size, model.dim
     if z.ndim == 0 or z.shape[-1] != M:
         raise ValidationError(f"lengths must have {M} values on the last axis, got {z.shape}")
+    neg = (model.weights.min(axis=1) >= 0) & np.any(z < 0, axis=tuple(range(z.ndim - 1)))
+    if neg.any():
+        raise ValidationError(
+            f"lengths of path-sum measurements {np.nonzero(neg)[0].tolist()} must be >= 0 m "
+            "(only difference rows may be negative)"
+        )
     if M < D:
         raise ValidationError(f"{M} measurements cannot determine a {D}-D position")
     if sigma is not None and covariance is not None:
