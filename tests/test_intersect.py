@@ -168,6 +168,9 @@ def test_property_invariance(p, anchors, kinds, shift, angle):
     a = conic_through(kinds[0], p, an[0], an[1])
     b = conic_through(kinds[1], p, an[2], an[3])
     ga, gb = a.gradient(p), b.gradient(p)
+    # Leave out degenerate curves at p (a hyperbola with |difference| = focal distance is a
+    # ray, an ellipse with sum = focal distance a segment: zero gradient on them).
+    assume(min(np.linalg.norm(ga), np.linalg.norm(gb)) > 1e-3)
     sin = abs(ga[0] * gb[1] - ga[1] * gb[0]) / (np.linalg.norm(ga) * np.linalg.norm(gb))
     assume(sin > 1e-2)
     res = intersect(a, b)

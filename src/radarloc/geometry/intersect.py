@@ -139,8 +139,11 @@ def intersect(a: Conic, b: Conic) -> IntersectionResult:
     fa = _frame_conic(a, origin, rot, scale)
     fb = _frame_conic(b, origin, rot, scale)
     pa, pb = fa[3], fb[3]
-    pa = pa / np.linalg.norm(pa, axis=-1, keepdims=True)
-    pb = pb / np.linalg.norm(pb, axis=-1, keepdims=True)
+    na = np.linalg.norm(pa, axis=-1, keepdims=True)
+    nb = np.linalg.norm(pb, axis=-1, keepdims=True)
+    null = (na[..., 0] < 1e-300) | (nb[..., 0] < 1e-300)  # a conic with no equation left
+    pa = np.divide(pa, na, out=np.zeros_like(pa), where=na >= 1e-300)
+    pb = np.divide(pb, nb, out=np.zeros_like(pb), where=nb >= 1e-300)
 
     # Quadratics in x: a_i x^2 + (B_i y + D_i) x + (C_i y^2 + E_i y + F_i).
     a1, a2 = pa[..., 0:1], pb[..., 0:1]
@@ -153,7 +156,7 @@ def intersect(a: Conic, b: Conic) -> IntersectionResult:
 
     coincident = (np.abs(pa - pb).max(-1) < 1e-12) | (np.abs(pa + pb).max(-1) < 1e-12)
     identically_zero = np.abs(res_poly).max(-1) < 1e-13
-    empty = np.broadcast_to(a.is_empty(), shape) | np.broadcast_to(b.is_empty(), shape)
+    empty = np.broadcast_to(a.is_empty(), shape) | np.broadcast_to(b.is_empty(), shape) | null
 
     yr = polyroots(res_poly)  # (..., 4) complex
     y0 = yr.real
