@@ -93,14 +93,16 @@ def test_closed_form_equals_intersect(method):
             assert np.min(np.linalg.norm(theirs - q, axis=1)) < 1e-9
 
 
-def test_batch_equals_loop_and_broadcasting():
+@pytest.mark.parametrize("method", list(METHODS))
+def test_batch_equals_loop_and_broadcasting(method):
     pts = targets(40, 9)
-    sensors = (0.0, -0.2, 0.2)
+    sensors = (-0.2, 0.2) if method == "two_circles" else (0.0, -0.2, 0.2)
     r = ranges_to(pts, sensors)
-    batch = circle_hyperbola(r[:, 0], r[:, 1] - r[:, 2], sensors=sensors)
+    batch = solve_from_ranges(method, r, sensors=sensors)
     for i in range(40):
-        one = circle_hyperbola(r[i, 0], r[i, 1] - r[i, 2], sensors=sensors)
-        np.testing.assert_array_equal(one.points, batch.points[i])
+        one = solve_from_ranges(method, r[i], sensors=sensors)
+        np.testing.assert_array_equal(one.valid, batch.valid[i])
+        np.testing.assert_allclose(one.points, batch.points[i], rtol=1e-15, atol=1e-15)
     # Sensors as arrays broadcast too (a baseline sweep in one call).
     d = np.array([0.1, 0.2, 0.3])[:, None]
     p = np.array([0.05, 4.0])

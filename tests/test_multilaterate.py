@@ -167,3 +167,15 @@ def test_property_multilaterate_invariance(x, y, d, shift, angle):
     fwd = R @ [0.0, 1.0]
     res2 = multilaterate(moved.predict(p @ R.T + t), moved, forward=fwd)
     np.testing.assert_allclose(res2.position, p @ R.T + t, atol=1e-6)
+
+
+def test_batch_equals_loop():
+    rng = np.random.default_rng(5)
+    model = mixed_model_2d()
+    P = np.c_[rng.uniform(-2, 2, 30), rng.uniform(1, 8, 30)]
+    z = model.predict(P) + rng.normal(0, 1e-3, (30, model.size))
+    batch = multilaterate(z, model, sigma=1e-3)
+    for i in range(30):
+        one = multilaterate(z[i], model, sigma=1e-3)
+        np.testing.assert_allclose(one.position, batch.position[i], atol=1e-9)
+        np.testing.assert_allclose(one.covariance, batch.covariance[i], rtol=1e-9)
