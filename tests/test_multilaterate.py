@@ -179,3 +179,14 @@ def test_batch_equals_loop():
         one = multilaterate(z[i], model, sigma=1e-3)
         np.testing.assert_allclose(one.position, batch.position[i], atol=1e-9)
         np.testing.assert_allclose(one.covariance, batch.covariance[i], rtol=1e-9)
+
+
+def test_3d_closed_form_start_is_exact_for_a_planar_array():
+    # Four transceivers on the bumper plane y = 0 (two heights, two lateral positions).
+    s3 = np.array([[-0.4, 0, 0.3], [0.4, 0, 0.3], [-0.4, 0, 0.6], [0.3, 0, 0.65]])
+    model = MeasurementModel.monostatic(s3)
+    rng = np.random.default_rng(4)
+    P = np.c_[rng.uniform(-3, 3, 200), rng.uniform(1, 20, 200), rng.uniform(0, 2, 200)]
+    res = multilaterate(model.predict(P), model, forward=[0, 1, 0])
+    np.testing.assert_allclose(res.position, P, atol=1e-8)
+    assert res.n_iter.max() <= 1  # the start already solves it

@@ -40,6 +40,42 @@ def _pick_pair(model: MeasurementModel) -> tuple[int, int] | None:
     return None
 
 
+def _linear_start(z: np.ndarray, model: MeasurementModel, forward: np.ndarray):
+    """Closed-form start from the range-like rows (spherical intersection), or None.
+
+    With ``Q = P - s_0`` and ``d_i = s_i - s_0``, ``|Q|^2 = r_0^2`` and ``|Q - d_i|^2 = r_i^2``
+    give the linear equations ``2 d_i . Q = r_0^2 - r_i^2 + |d_i|^2``. Their minimum-norm
+    solution fixes ``Q`` in the span of the sensor offsets; the remaining component (normal
+    to a planar array, or around a linear one) comes from ``|Q| = r_0``, on the side of
+    ``forward``.
+    """
+    rows = [
+        m
+        for m in range(model.size)
+        if model.weights[m, 1] == 0.0 or np.array_equal(model.anchors[m, 0], model.anchors[m, 1])
+    ]
+    if len(rows) < 2:
+        return None
+    pos = model.anchors[rows, 0]
+    r = z[..., rows] / model.weights[rows].sum(axis=1)
+    d = pos[1:] - pos[0]
+    if not np.any(np.linalg.norm(d, axis=1) > 0):
+        return None
+    A = 2.0 * d
+    b = r[..., :1] ** 2 - r[..., 1:] ** 2 + np.sum(d * d, axis=1)
+    u, sv, vt = np.linalg.svd(A, full_matrices=True)
+    rank = int(np.sum(sv > 1e-12 * sv[0]))
+    q = b @ np.linalg.pinv(A, rcond=1e-12).T  # (..., D)
+    null = vt[rank:]  # (D - rank, D)
+    if null.shape[0]:
+        f = null @ forward
+        direction = f @ null if np.linalg.norm(f) > 1e-12 else null[0]
+        direction = direction / np.linalg.norm(direction)
+        rest = np.sqrt(np.maximum(r[..., 0] ** 2 - np.sum(q * q, axis=-1), 0.0))
+        q = q + rest[..., None] * direction
+    return pos[0] + q
+
+
 def _initial_guess(z: np.ndarray, model: MeasurementModel, forward: np.ndarray) -> np.ndarray:
     batch = z.shape[:-1]
     sensors = model.anchors.reshape(-1, model.dim)
@@ -51,7 +87,10 @@ def _initial_guess(z: np.ndarray, model: MeasurementModel, forward: np.ndarray) 
     else:
         rng_est = np.ones(batch) * (np.ptp(sensors, axis=0).max() + 1.0)
     guess = centroid + forward * rng_est[..., None]
-    pair = _pick_pair(model) if model.dim == 2 else None
+    if model.dim == 3:
+        start = _linear_start(z, model, forward)
+        return guess if start is None else np.where(np.isfinite(start), start, guess)
+    pair = _pick_pair(model)
     if pair is None:
         return guess
     i, j = pair
@@ -97,8 +136,10 @@ def multilaterate(
     initial : array_like, shape (..., D), optional
         Starting point. By default in 2-D the closed-form intersection of the two most
         different measurements (`intersect`), choosing the candidate ahead of the array
-        with the smallest residual over all measurements; in 3-D, or where the curves do
-        not meet, the point straight ahead of the sensors' centroid at the mean range.
+        with the smallest residual over all measurements; in 3-D the spherical
+        intersection of the range rows (exact on noise-free data for a planar or spatial
+        array). Where neither applies, the point straight ahead of the sensors' centroid
+        at the mean range.
     forward : array_like, shape (D,), optional
         Direction of the field of view, used to resolve the mirror ambiguity of the start
         (default ``+y``).
