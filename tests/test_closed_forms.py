@@ -38,6 +38,14 @@ def targets(n, seed):
     return np.c_[rng.uniform(-3, 3, n), rng.uniform(0.2, 15, n)]
 
 
+def solve_scene(method, n, seed, *, pair=(-0.3, 0.25), three=(0.05, -0.3, 0.4)):
+    """Random targets, their exact ranges and the method's solution."""
+    pts = targets(n, seed)
+    sensors = pair if method == "two_circles" else three
+    r = ranges_to(pts, sensors)
+    return pts, sensors, r, solve_from_ranges(method, r, sensors=sensors)
+
+
 def conditioning_tol(method, pts, sensors):
     """1e-9 m, widened where the method is ill-conditioned: rounding of the lengths
     (~1e-15 relative) times the Jacobian's norm (000 Sect IV)."""
@@ -48,9 +56,7 @@ def conditioning_tol(method, pts, sensors):
 
 @pytest.mark.parametrize("method", list(METHODS))
 def test_round_trip(method):
-    pts = targets(5000, 1)
-    sensors = (-0.3, 0.25) if method == "two_circles" else (0.05, -0.3, 0.4)
-    res = solve_from_ranges(method, ranges_to(pts, sensors), sensors=sensors)
+    pts, sensors, _, res = solve_scene(method, 5000, 1)
     tol, gain = conditioning_tol(method, pts, sensors)
     err = nearest_error(res, pts)
     good = gain < 1e5  # leave out the (measure-zero) tangent configurations
@@ -68,10 +74,7 @@ def test_round_trip_1e9_for_the_well_conditioned_methods():
 
 @pytest.mark.parametrize("method", list(METHODS))
 def test_closed_form_equals_intersect(method):
-    pts = targets(800, 5)
-    sensors = (-0.3, 0.25) if method == "two_circles" else (0.05, -0.3, 0.4)
-    r = ranges_to(pts, sensors)
-    res = solve_from_ranges(method, r, sensors=sensors)
+    pts, sensors, r, res = solve_scene(method, 800, 5)
     s = np.c_[np.asarray(sensors), np.zeros(len(sensors))]
     if method == "two_circles":
         a, b = Circle(s[0], r[:, 0]), Circle(s[1], r[:, 1])
@@ -95,10 +98,7 @@ def test_closed_form_equals_intersect(method):
 
 @pytest.mark.parametrize("method", list(METHODS))
 def test_batch_equals_loop_and_broadcasting(method):
-    pts = targets(40, 9)
-    sensors = (-0.2, 0.2) if method == "two_circles" else (0.0, -0.2, 0.2)
-    r = ranges_to(pts, sensors)
-    batch = solve_from_ranges(method, r, sensors=sensors)
+    _, sensors, r, batch = solve_scene(method, 40, 9, pair=(-0.2, 0.2), three=(0.0, -0.2, 0.2))
     for i in range(40):
         one = solve_from_ranges(method, r[i], sensors=sensors)
         np.testing.assert_array_equal(one.valid, batch.valid[i])
