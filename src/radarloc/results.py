@@ -15,6 +15,7 @@ __all__ = [
     "IntersectionResult",
     "TrilaterationResult",
     "MultilaterationResult",
+    "SpectralResult",
 ]
 
 
@@ -129,3 +130,65 @@ class MultilaterationResult:
     def dof(self) -> int:
         """Degrees of freedom of ``cost``: measurements minus unknowns."""
         return int(self.residuals.shape[-1] - self.position.shape[-1])
+
+
+@dataclass(frozen=True, eq=False)
+class SpectralResult:
+    """Components of a sum of complex exponentials, from :mod:`radarloc.spectral`.
+
+    The model is ``x[n] = sum_k a_k exp((-d_k + 2j pi f_k / fs) n)``, ``n = 0 .. N-1``.
+    Components are sorted strongest first (by ``|a_k|``); unused slots (when the order
+    differs between batch elements) are NaN and ``valid`` is False there.
+
+    Attributes
+    ----------
+    frequencies : ndarray, shape (..., K)
+        Frequencies in the unit of ``fs`` (cycles/sample for ``fs = 1``), in ``[0, fs)`` for
+        complex data and ``[0, fs/2]`` for real data.
+    amplitudes : ndarray of complex, shape (..., K)
+        Complex amplitudes at ``n = 0``. For real data, the amplitude of the
+        positive-frequency exponential: the real sinusoid is ``2 |a| cos(...)``.
+    damping : ndarray, shape (..., K)
+        Damping ``d_k`` in nepers per sample times ``fs`` (0 for undamped models such as
+        ``fft`` and ``relax``).
+    valid : ndarray of bool, shape (..., K)
+        True for the components that were estimated.
+    cost : ndarray, shape (...)
+        Residual energy ``sum |x - model|^2`` of the fitted model.
+    n_iter : ndarray of int, shape (...)
+        Iterations used (1 for the non-iterative estimators).
+    converged : ndarray of bool, shape (...)
+        False where an iterative estimator stopped at its iteration limit.
+    method : str
+        Registry name of the estimator.
+    fs : float
+        Sample rate the frequencies are expressed in.
+    real : bool
+        True when the data were real (each component stands for a conjugate pair).
+    """
+
+    frequencies: np.ndarray
+    amplitudes: np.ndarray
+    damping: np.ndarray
+    valid: np.ndarray
+    cost: np.ndarray
+    n_iter: np.ndarray
+    converged: np.ndarray
+    method: str
+    fs: float
+    real: bool = False
+
+    @property
+    def order(self) -> np.ndarray:
+        """Number of estimated components per batch element, shape (...)."""
+        return self.valid.sum(axis=-1)
+
+    def model(self, n_samples: int) -> np.ndarray:
+        """The fitted signal, shape (..., n_samples) (real for real data)."""
+        n = np.arange(int(n_samples))
+        f = np.where(self.valid, self.frequencies, 0.0) / self.fs
+        d = np.where(self.valid, self.damping, 0.0) / self.fs
+        a = np.where(self.valid, self.amplitudes, 0.0)
+        z = (-d + 2j * np.pi * f)[..., None] * n
+        out = np.einsum("...k,...kn->...n", a, np.exp(z))
+        return 2.0 * out.real if self.real else out

@@ -1,6 +1,7 @@
-"""Accuracy analysis: resolution, detection SNR, error propagation, ambiguity, GDOP."""
+"""Accuracy analysis: resolution, detection SNR, Cramer-Rao bounds, error propagation, GDOP."""
 
 from .ambiguity import ambiguity_area
+from .crlb import crb_frequency, crb_tones
 from .detection import (
     detection_probability,
     detection_snr,
@@ -24,6 +25,8 @@ from .resolution import height_resolution, range_resolution
 
 __all__ = [
     "ambiguity_area",
+    "crb_frequency",
+    "crb_tones",
     "detection_probability",
     "detection_snr",
     "range_std",

@@ -1,0 +1,277 @@
+"""Machinery shared by the spectral estimators (private module).
+
+Sample validation, model-order arguments, least-squares amplitudes, the Hankel matrix of the
+subspace methods and the packing of per-frame components into a :class:`SpectralResult`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from .._validation import check_positive
+from ..errors import ValidationError
+from ..results import SpectralResult
+
+__all__ = [
+    "as_samples",
+    "check_order",
+    "fit_amplitudes",
+    "hankel",
+    "pack",
+    "select_real",
+]
+
+
+def as_samples(x: object, *, min_samples: int = 2, name: str = "x") -> np.ndarray:
+    """Validate signal samples (samples on the last axis) and return them as an array.
+
+    Real input stays real (float64); anything else becomes complex128.
+
+    Raises
+    ------
+    ValidationError
+        Non-numeric, 0-d, too short or non-finite samples.
+    """
+    try:
+        arr = np.asarray(x)
+    except Exception as exc:
+        raise ValidationError(f"{name} must be an array of samples; got {x!r}") from exc
+    if arr.dtype == object or arr.dtype.kind not in "biufc":
+        raise ValidationError(f"{name} must hold numbers, got dtype {arr.dtype}")
+    if arr.ndim == 0:
+        raise ValidationError(f"{name} must have samples on its last axis, got a scalar {x!r}")
+    if arr.shape[-1] < min_samples:
+        raise ValidationError(
+            f"{name} has {arr.shape[-1]} samples on its last axis (shape {arr.shape}); "
+            f"this estimator needs at least {min_samples}"
+        )
+    if arr.size and not np.isfinite(arr).all():
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        raise ValidationError(f"{name} must be finite; found {arr[bad]!r} at index {bad}")
+    if arr.dtype.kind == "c":
+        return arr.astype(np.complex128, copy=False)
+    return arr.astype(np.float64, copy=False)
+
+
+def check_order(order: object, *, n_samples: int, max_order: int, method: str) -> int:
+    """Check a fixed model order ``K`` against what ``n_samples`` can support."""
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
+        raise ValidationError(
+            f"order={order!r} must be a positive integer or one of 'mdl', 'aic'"
+            + (", 'cfar'" if method == "relax" else "")
+        )
+    k = int(order)
+    if k < 1:
+        raise ValidationError(f"order={k} must be >= 1")
+    if k > max_order:
+        raise ValidationError(
+            f"order={k} is more components than {method} can estimate from {n_samples} samples "
+            f"(at most {max_order})"
+        )
+    return k
+
+
+def check_fs(fs: object) -> float:
+    """Validate the sample rate used to express frequencies."""
+    return check_positive("fs", fs)
+
+
+def hankel(x: np.ndarray, rows: int) -> np.ndarray:
+    """Hankel data matrices ``H[..., i, j] = x[..., i + j]``, shape (..., rows, N - rows + 1).
+
+    A read-only strided view (no copy).
+    """
+    n = x.shape[-1]
+    cols = n - rows + 1
+    view = np.lib.stride_tricks.sliding_window_view(x, cols, axis=-1)
+    return view[..., :rows, :]
+
+
+def fit_amplitudes(x: np.ndarray, z: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Least-squares complex amplitudes of poles ``z`` and the residual energy.
+
+    Parameters
+    ----------
+    x : ndarray, shape (B, N)
+    z : ndarray of complex, shape (B, K)
+    valid : ndarray of bool, shape (B, K)
+
+    Returns
+    -------
+    a : ndarray of complex, shape (B, K) (0 where not valid)
+    cost : ndarray, shape (B,)
+    """
+    n = np.arange(x.shape[-1])
+    zz = np.where(valid, z, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        v = np.where(valid[:, None, :], zz[:, None, :] ** n[None, :, None], 0.0)  # (B, N, K)
+    v = np.nan_to_num(v, nan=0.0, posinf=0.0, neginf=0.0)
+    a = np.einsum("bkn,bn->bk", np.linalg.pinv(v), x.astype(np.complex128))
+    a = np.where(valid, a, 0.0)
+    r = x - np.einsum("bnk,bk->bn", v, a)
+    return a, np.einsum("bn,bn->b", r.conj(), r).real
+
+
+def select_real(z: np.ndarray, valid: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Keep the ``k`` poles of upper-half-plane angle from ``2k`` fitted to real data.
+
+    Poles with ``angle(z) >= 0`` are kept in order of appearance (callers order them by
+    strength); ``z`` of shape (B, 2k) becomes (B, k).
+    """
+    upper = valid & (np.angle(z) >= -1e-12)
+    order = np.argsort(~upper, axis=-1, kind="stable")[:, :k]
+    zk = np.take_along_axis(z, order, axis=-1)
+    vk = np.take_along_axis(upper, order, axis=-1)
+    return zk, vk
+
+
+def real_amplitudes(x: np.ndarray, z: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Amplitudes of conjugate-pair components ``a z^n + conj(a z^n)`` for real ``x``."""
+    k = z.shape[-1]
+    zz = np.concatenate([z, z.conj()], axis=-1)
+    vv = np.concatenate([valid, valid], axis=-1)
+    a, cost = fit_amplitudes(x, zz, vv)
+    return a[:, :k], cost
+
+
+def pack(
+    method: str,
+    batch_shape: tuple[int, ...],
+    freqs: np.ndarray,
+    amps: np.ndarray,
+    damping: np.ndarray,
+    valid: np.ndarray,
+    cost: np.ndarray,
+    *,
+    fs: float,
+    real: bool,
+    n_iter: np.ndarray | None = None,
+    converged: np.ndarray | None = None,
+) -> SpectralResult:
+    """Sort components strongest first, NaN the invalid slots and freeze the result.
+
+    ``freqs`` and ``damping`` are per sample (cycles/sample, nepers/sample), shape (B, K).
+    """
+    b, k = freqs.shape
+    if real:
+        freqs = np.abs((freqs + 0.5) % 1.0 - 0.5)
+    else:
+        freqs = freqs % 1.0
+    key = np.where(valid, -np.abs(amps), np.inf)
+    order = np.argsort(key, axis=-1, kind="stable")
+
+    def take(a: np.ndarray) -> np.ndarray:
+        return np.take_along_axis(a, order, axis=-1)
+
+    freqs, amps, damping, valid = take(freqs), take(amps), take(damping), take(valid)
+    nan = np.where(valid, 1.0, np.nan)
+    shape = (*batch_shape, k)
+
+    def out(a: np.ndarray, dtype: object = None) -> np.ndarray:
+        arr = np.array(a.reshape(shape), dtype=dtype, copy=True)
+        arr.setflags(write=False)
+        return arr
+
+    def per_frame(a: np.ndarray, dtype: object) -> np.ndarray:
+        arr = np.array(np.reshape(a, batch_shape), dtype=dtype, copy=True)
+        arr.setflags(write=False)
+        return arr
+
+    return SpectralResult(
+        frequencies=out(freqs * fs * nan),
+        amplitudes=out(np.where(valid, amps, np.nan + 0j), np.complex128),
+        damping=out(damping * fs * nan),
+        valid=out(valid, bool),
+        cost=per_frame(cost, np.float64),
+        n_iter=per_frame(np.ones(b, int) if n_iter is None else n_iter, np.int64),
+        converged=per_frame(np.ones(b, bool) if converged is None else converged, bool),
+        method=method,
+        fs=fs,
+        real=real,
+    )
+
+
+def by_order(
+    orders: np.ndarray,
+    kmax: int,
+    solve: Callable[[np.ndarray, int], tuple[np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Run ``solve(index, k) -> (z, valid)`` on groups of frames that share a model order.
+
+    Returns poles and validity padded to ``kmax`` slots, shape (B, kmax).
+    """
+    b = orders.shape[0]
+    z = np.zeros((b, kmax), np.complex128)
+    valid = np.zeros((b, kmax), bool)
+    for k in np.unique(orders):
+        idx = np.nonzero(orders == k)[0]
+        if k == 0:
+            continue
+        zk, vk = solve(idx, int(k))
+        z[idx, : zk.shape[-1]] = zk
+        valid[idx, : zk.shape[-1]] = vk
+    return z, valid
+
+
+def resolve_orders(
+    flat: np.ndarray, order: object, *, cap: int, method: str
+) -> tuple[np.ndarray, int]:
+    """Per-frame model orders from ``order`` (an int or a criterion name), and their max.
+
+    Orders count real sinusoids for real data and exponentials otherwise.
+    """
+    from .order import CRITERIA, estimate_order
+
+    n = flat.shape[-1]
+    if isinstance(order, str):
+        if order not in CRITERIA:
+            raise ValidationError(
+                f"order={order!r} must be a positive integer or one of {CRITERIA}"
+            )
+        orders = np.minimum(estimate_order(flat, criterion=order).reshape(-1), cap)  # type: ignore[arg-type]
+        return orders, max(int(orders.max(initial=0)), 1)
+    k = check_order(order, n_samples=n, max_order=cap, method=method)
+    return np.full(flat.shape[0], k), k
+
+
+def finish_poles(
+    method: str,
+    flat: np.ndarray,
+    batch: tuple[int, ...],
+    orders: np.ndarray,
+    kmax: int,
+    poles: Callable[[np.ndarray, int], np.ndarray],
+    *,
+    fs: float,
+) -> SpectralResult:
+    """Shared tail of the subspace methods: poles per order group -> amplitudes -> result.
+
+    ``poles(frames, p)`` returns ``p`` poles for each of the given frames (B', N), shape
+    (B', p). Real data are fitted with ``2 K`` poles; the ``K`` strongest with a
+    non-negative angle are kept and refitted as conjugate pairs.
+    """
+    real = flat.dtype.kind == "f"
+
+    def solve(idx: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        frames = flat[idx]
+        z = poles(frames, 2 * k if real else k)
+        v = np.isfinite(z) & (z != 0)
+        z = np.where(v, z, 0.0)
+        if not real:
+            return z, v
+        a, _ = fit_amplitudes(frames, z, v)
+        rank = np.argsort(np.where(v, -np.abs(a), np.inf), axis=-1, kind="stable")
+        z, v = np.take_along_axis(z, rank, axis=-1), np.take_along_axis(v, rank, axis=-1)
+        return select_real(z, v, k)
+
+    z, valid = by_order(orders, kmax, solve)
+    if real:
+        amps, cost = real_amplitudes(flat, z, valid)
+    else:
+        amps, cost = fit_amplitudes(flat, z, valid)
+    with np.errstate(divide="ignore"):
+        damping = np.where(valid, -np.log(np.where(valid, np.abs(z), 1.0)), 0.0)
+    freqs = np.where(valid, np.angle(z) / (2 * np.pi), 0.0)
+    return pack(method, batch, freqs, amps, damping, valid, cost, fs=fs, real=real)

@@ -1,0 +1,394 @@
+"""RELAX: cyclic nonlinear least squares for a sum of sinusoids (001 eqs 8-13).
+
+Li & Stoica's relaxation algorithm, batched over frames. Each component's frequency is the
+maximiser of the periodogram of its own residual (001 eq 12), found by a zero-padded FFT
+and then refined off the grid by a safeguarded Newton iteration; its amplitude is the
+normalised DTFT at that frequency (eq 13). Components are added one at a time and the
+cyclic updates run until the cost (eq 9) stops falling.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+import scipy.fft
+
+from ..errors import ConvergenceWarning, ValidationError
+from ..results import SpectralResult
+from ._common import as_samples, check_fs, check_order, pack
+from .order import estimate_order
+from .peaks import cfar
+
+__all__ = ["relax"]
+
+_F_TOL = 1e-13  # cycles/sample: far below any Cramer-Rao bound reachable in float64
+
+
+def _dtft(y: np.ndarray, f: np.ndarray, deriv: int) -> tuple[np.ndarray, ...]:
+    """DTFT of rows ``y`` (B, N) at ``f`` (B, c) and its first ``deriv`` f-derivatives."""
+    n = np.arange(y.shape[-1])
+    e = np.exp(-2j * np.pi * f[..., None] * n) * y[:, None, :]
+    out = [e.sum(axis=-1)]
+    w = -2j * np.pi * n
+    for _ in range(deriv):
+        e = e * w
+        out.append(e.sum(axis=-1))
+    return tuple(out)
+
+
+def _refine(y: np.ndarray, f: np.ndarray, half_width: float) -> tuple[np.ndarray, np.ndarray]:
+    """Maximise ``|Y(f)|^2`` near ``f`` (B, c) inside ``f +- half_width``.
+
+    Newton on ``P'(f) = 0`` kept inside a bracket that shrinks by the sign of ``P'``
+    (bisection whenever Newton would leave it). Returns the frequencies and ``|Y(f)|^2``.
+    """
+    lo, hi = f - half_width, f + half_width
+    for _ in range(60):
+        x0, x1, x2 = _dtft(y, f, 2)
+        g = 2.0 * (x0.conj() * x1).real
+        h = 2.0 * ((x1.conj() * x1).real + (x0.conj() * x2).real)
+        lo = np.where(g > 0, f, lo)
+        hi = np.where(g > 0, hi, f)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = f - g / h
+        ok = (h < 0) & (newton > lo) & (newton < hi)
+        new = np.where(ok, newton, 0.5 * (lo + hi))
+        step = np.abs(new - f)
+        f = new
+        if step.max(initial=0.0) < _F_TOL:
+            break
+    (x0,) = _dtft(y, f, 0)
+    return f, np.abs(x0) ** 2
+
+
+def _real_gain(y: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Energy ``y^T P(f) y`` captured by the best real sinusoid at ``f`` (B,) in rows ``y``."""
+    n = np.arange(y.shape[-1])
+    ph = 2 * np.pi * f[:, None] * n
+    c, s = np.cos(ph), np.sin(ph)
+    bc, bs = (c * y).sum(-1), (s * y).sum(-1)
+    gcc, gss, gcs = (c * c).sum(-1), (s * s).sum(-1), (c * s).sum(-1)
+    det = gcc * gss - gcs**2
+    safe = det > 1e-12 * np.maximum(gcc * gss, np.finfo(float).tiny)
+    num = gss * bc**2 - 2 * gcs * bc * bs + gcc * bs**2
+    return np.where(safe, num / np.where(safe, det, 1.0), bc**2 / np.maximum(gcc, 1e-300))
+
+
+def _refine_real(y: np.ndarray, f: np.ndarray, half_width: float) -> np.ndarray:
+    """Polish ``f`` (B,) to the maximiser of the exact real least-squares gain.
+
+    Newton steps on central differences (step ``1e-4 / N``: truncation error ~1e-8
+    relative), each clamped to ``half_width``; stops at 1e-13 cycles/sample.
+    """
+    h = 1e-4 / y.shape[-1]
+    lo, hi = f - half_width, f + half_width
+    for _ in range(8):
+        jm, j0, jp = _real_gain(y, f - h), _real_gain(y, f), _real_gain(y, f + h)
+        g = (jp - jm) / (2 * h)
+        c = (jp - 2 * j0 + jm) / h**2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(c < 0, -g / c, 0.0)
+        new = np.clip(f + np.clip(step, -half_width, half_width), lo, hi)
+        new = np.where(_real_gain(y, new) >= j0, new, f)
+        done = np.abs(new - f).max(initial=0.0) < _F_TOL
+        f = new
+        if done:
+            break
+    return np.clip(f, 0.0, 0.5)
+
+
+def _tone(y: np.ndarray, n_fft: int, n_cand: int, real: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Best single sinusoid in each row of ``y``: the highest refined periodogram peak.
+
+    Refining the top ``n_cand`` grid peaks and keeping the best avoids the limit cycles a
+    single grid peak can cause (shared/NOTES.md).
+    """
+    n = y.shape[-1]
+    p = np.abs(scipy.fft.fft(y, n=n_fft, axis=-1)) ** 2
+    if real:
+        p = p[:, : n_fft // 2 + 1]
+    m = p.shape[-1]
+    left, right = np.roll(p, 1, axis=-1), np.roll(p, -1, axis=-1)
+    if real:
+        left[:, 0] = -np.inf
+        right[:, -1] = -np.inf
+    key = np.where((p > left) & (p >= right), p, -np.inf)
+    c = min(n_cand, m)
+    idx = np.argpartition(-key, c - 1, axis=-1)[:, :c] if c < m else np.argsort(-key)[:, :c]
+    found = np.isfinite(np.take_along_axis(key, idx, axis=-1))
+    idx = np.where(found, idx, np.argmax(p, axis=-1)[:, None])
+    # parabolic start on the log periodogram (000 eq 24), then off-grid refinement
+    lp = np.log(np.maximum(p, np.finfo(float).tiny))
+    ym = np.take_along_axis(lp, (idx - 1) % m, axis=-1)
+    y0 = np.take_along_axis(lp, idx, axis=-1)
+    yp = np.take_along_axis(lp, (idx + 1) % m, axis=-1)
+    den = ym - 2 * y0 + yp
+    delta = np.where(den < 0, 0.5 * (ym - yp) / np.where(den < 0, den, -1.0), 0.0)
+    f0 = (idx + np.clip(delta, -0.5, 0.5)) / n_fft
+    f, pw = _refine(y, f0, 1.0 / n_fft)
+    pw = np.where(found, pw, -np.inf)
+    best = np.argmax(pw, axis=-1)[:, None]
+    f = np.take_along_axis(f, best, axis=-1)[:, 0]
+    if real:
+        f = _refine_real(y, np.clip(np.abs((f + 0.5) % 1.0 - 0.5), 0.0, 0.5), 1.0 / n_fft)
+    (x0,) = _dtft(y, f[:, None], 0)
+    x0 = x0[:, 0]
+    if not real:
+        return f, x0 / n
+    # least squares over exp(+-j w n) for real data: [N c*; c N][a; a*] = [X; X*]
+    nn = np.arange(n)
+    cc = np.exp(2j * np.pi * 2 * f[:, None] * nn).sum(axis=-1)
+    det = n * n - np.abs(cc) ** 2
+    safe = det > 1e-9 * n * n
+    a = np.where(safe, (n * x0 - cc.conj() * x0.conj()) / np.where(safe, det, 1.0), x0 / (2 * n))
+    return f, a
+
+
+def _polish(
+    y: np.ndarray, f: np.ndarray, a: np.ndarray, real: bool, iters: int = 30
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint Levenberg-Marquardt on all (f, a) of each row: the cost eq 9, all at once.
+
+    RELAX's cyclic updates are coordinate descent on eq 9; for components closer than the
+    resolution they crawl (hundreds of cycles). A joint Gauss-Newton step from the cyclic
+    estimate goes to the same least-squares minimum quadratically. Steps only ever lower
+    the cost, so the result is never worse than the cyclic one.
+    """
+    b, k = f.shape
+    n = np.arange(y.shape[-1])
+    lam = np.full(b, 1e-3)
+
+    def resid(ff: np.ndarray, aa: np.ndarray) -> np.ndarray:
+        return y - _component(ff, aa, y.shape[-1], real)
+
+    r = resid(f, a)
+    cost = np.einsum("bn,bn->b", r.conj(), r).real
+    for _ in range(iters):
+        e = np.exp(2j * np.pi * f[..., None] * n)  # (B, K, N)
+        jac = np.concatenate([2j * np.pi * n * a[..., None] * e, e, 1j * e], axis=1)
+        if real:
+            jr, rr = 2.0 * jac.real, r.real
+        else:
+            jr = np.concatenate([jac.real, jac.imag], axis=-1)
+            rr = np.concatenate([r.real, r.imag], axis=-1)
+        jtj = np.einsum("bin,bjn->bij", jr, jr)
+        jtr = np.einsum("bin,bn->bi", jr, rr)
+        diag = np.einsum("bii->bi", jtj)
+        step = np.linalg.solve(
+            jtj + (lam[:, None] * np.maximum(diag, 1e-300))[..., None] * np.eye(3 * k),
+            jtr[..., None],
+        )[..., 0]
+        f_new = f + step[:, :k]
+        a_new = a + step[:, k : 2 * k] + 1j * step[:, 2 * k :]
+        r_new = resid(f_new, a_new)
+        c_new = np.einsum("bn,bn->b", r_new.conj(), r_new).real
+        ok = c_new < cost
+        f = np.where(ok[:, None], f_new, f)
+        a = np.where(ok[:, None], a_new, a)
+        r = np.where(ok[:, None], r_new, r)
+        small = np.abs(step[:, :k]).max(axis=-1) < _F_TOL
+        cost = np.where(ok, c_new, cost)
+        lam = np.where(ok, lam / 10, lam * 10)
+        if (small | (lam > 1e12)).all():
+            break
+    return f, a
+
+
+def _component(f: np.ndarray, a: np.ndarray, n: int, real: bool) -> np.ndarray:
+    """Signals ``a exp(2j pi f n)`` summed over the last axis of (B, k) parameters."""
+    if f.shape[-1] == 0:
+        return np.zeros((f.shape[0], n), np.float64 if real else np.complex128)
+    s = np.einsum("bk,bkn->bn", a, np.exp(2j * np.pi * f[..., None] * np.arange(n)))
+    return 2.0 * s.real if real else s
+
+
+def relax(
+    x: object,
+    order: int | Literal["mdl", "aic", "cfar"] = 1,
+    *,
+    n_fft: int | None = None,
+    max_iter: int = 200,
+    tol: float = 1e-10,
+    n_candidates: int = 3,
+    max_order: int | None = None,
+    pfa: float = 1e-6,
+    fs: float = 1.0,
+) -> SpectralResult:
+    """RELAX estimate of ``K`` sinusoids in white noise, off the FFT grid (001 Sect 3.1).
+
+    Parameters
+    ----------
+    x : array_like, shape (..., N)
+        Samples; frames on the leading axes are processed together. Real input is modelled
+        as real sinusoids (conjugate pairs).
+    order : int or {'mdl', 'aic', 'cfar'}
+        Number of components ``K``; a criterion of :func:`estimate_order`; or ``'cfar'``:
+        add components while the residual's periodogram has a CA-CFAR detection at ``pfa``
+        (up to ``max_order``).
+    n_fft : int, optional
+        Length of the zero-padded FFT for the coarse search; default the next fast length
+        >= ``4 N``.
+    max_iter : int
+        Cyclic iterations allowed per added component.
+    tol : float
+        Practical convergence (Li 1998): stop when the relative fall of the cost (eq 9) in
+        one cycle is below ``tol``, when the largest frequency change is below 1e-13
+        cycles/sample, or when the cost vanishes (noise-free data).
+    n_candidates : int
+        Highest grid peaks refined in each search; the best is kept.
+    max_order : int, optional
+        Cap on ``K`` for ``order='cfar'``; default ``N // 4``.
+    pfa : float
+        False-alarm probability per cell of the ``'cfar'`` stopping rule.
+    fs : float
+        Sample rate: frequencies come back in its unit.
+
+    Returns
+    -------
+    SpectralResult
+        ``n_iter`` counts cyclic iterations over all added components; ``converged`` is False
+        where one of them ran into ``max_iter`` (a :class:`ConvergenceWarning` is issued).
+
+    Notes
+    -----
+    Model and cost (001 eqs 8-9): ``y[n] = sum_k a_k exp(2j pi f_k n) + e[n]``,
+    ``C = || y - sum_k a_k w(f_k) ||^2``. With the other components fixed, the update of
+    component ``k`` from ``y_k = y - sum_{i != k} a_i w(f_i)`` (eq 11) is
+    ``f_k = argmax_f |w(f)^H y_k|^2`` (eq 12) and ``a_k = w(f_k)^H y_k / N`` (eq 13). The
+    maximiser is found on an ``n_fft`` grid, then by Newton's method on the derivative of the
+    periodogram (analytic first and second derivatives) to 1e-13 cycles/sample, so the
+    estimate is the least-squares (maximum-likelihood) one and reaches the Cramer-Rao bound at
+    moderate SNR. For real data the search uses the periodogram of the real residual and the
+    frequency is then polished to the maximiser of the exact real-sinusoid least-squares gain
+    (``cos`` and ``sin`` basis); the amplitude is the least-squares fit of the conjugate
+    pair.
+
+    References
+    ----------
+    J. Li and P. Stoica, "Efficient mixed-spectrum estimation with applications to target
+    feature extraction", IEEE Trans. SP 44(2), 1996, doi:10.1109/78.485923.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from radarloc.spectral import relax
+    >>> n = np.arange(64)
+    >>> x = np.exp(2j * np.pi * 0.200 * n) + 0.5 * np.exp(2j * np.pi * 0.208 * n)
+    >>> r = relax(x, 2)
+    >>> np.round(r.frequencies, 6).tolist()
+    [0.2, 0.208]
+    """
+    xs = as_samples(x, min_samples=4)
+    fs = check_fs(fs)
+    real = xs.dtype.kind == "f"
+    n = xs.shape[-1]
+    batch = xs.shape[:-1]
+    flat = xs.reshape(-1, n)
+    b = flat.shape[0]
+    cap = n // 4 if real else n // 2
+    for name, v, lo in (("max_iter", max_iter, 1), ("n_candidates", n_candidates, 1)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise ValidationError(f"{name}={v!r} must be an integer >= {lo}")
+    if not (isinstance(tol, (int, float)) and 0 <= tol < 1):
+        raise ValidationError(f"tol={tol!r} must be a number in [0, 1)")
+    m = scipy.fft.next_fast_len(4 * n) if n_fft is None else n_fft
+    if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < n:
+        raise ValidationError(f"n_fft={n_fft!r} must be an integer >= the {n} samples")
+    use_cfar = order == "cfar"
+    if use_cfar:
+        kmax = (
+            cap
+            if max_order is None
+            else check_order(max_order, n_samples=n, max_order=cap, method="relax")
+        )
+        orders = np.full(b, kmax)
+    elif isinstance(order, str):
+        orders = estimate_order(flat, criterion=order).reshape(-1)  # type: ignore[arg-type]
+        orders = np.minimum(orders, cap)
+        kmax = max(int(orders.max(initial=0)), 1)
+    else:
+        kmax = check_order(order, n_samples=n, max_order=cap, method="relax")
+        orders = np.full(b, kmax)
+
+    freqs = np.zeros((b, kmax))
+    amps = np.zeros((b, kmax), np.complex128)
+    have = np.zeros((b, kmax), bool)
+    n_iter = np.zeros(b, np.int64)
+    converged = np.ones(b, bool)
+    energy = np.einsum("bn,bn->b", flat.conj(), flat).real
+    floor = 1e-26 * np.maximum(energy, np.finfo(float).tiny)
+    growing = orders > 0
+    for k in range(kmax):
+        act = np.nonzero(growing & (orders > k))[0]
+        if act.size == 0:
+            break
+        y = flat[act] - _component(freqs[act, :k], amps[act, :k], n, real)
+        if use_cfar:
+            cells = np.abs(np.fft.fft(y, axis=-1)) ** 2
+            if real:
+                cells = cells[:, : n // 2 + 1]
+            hit = cfar(
+                cells, pfa=pfa, guard=1, train=min(8, (cells.shape[-1] - 3) // 2), circular=not real
+            ).detections.any(axis=-1)
+            growing[act[~hit]] = False
+            act = act[hit]
+            y = y[hit]
+            if act.size == 0:
+                break
+        f, a = _tone(y, m, n_candidates, real)
+        freqs[act, k], amps[act, k], have[act, k] = f, a, True
+        if k == 0:
+            continue
+        r = flat[act] - _component(freqs[act, : k + 1], amps[act, : k + 1], n, real)
+        cost = np.einsum("bn,bn->b", r.conj(), r).real
+        live = act
+        for _ in range(max_iter):
+            old = freqs[live, : k + 1].copy()
+            for i in range(k + 1):
+                keep = [j for j in range(k + 1) if j != i]
+                yi = flat[live] - _component(freqs[live][:, keep], amps[live][:, keep], n, real)
+                f, a = _tone(yi, m, n_candidates, real)
+                freqs[live, i], amps[live, i] = f, a
+            n_iter[live] += 1
+            freqs[live, : k + 1], amps[live, : k + 1] = _polish(
+                flat[live], freqs[live, : k + 1], amps[live, : k + 1], real
+            )
+            r = flat[live] - _component(freqs[live, : k + 1], amps[live, : k + 1], n, real)
+            new = np.einsum("bn,bn->b", r.conj(), r).real
+            done = (
+                (cost - new <= tol * cost)
+                | (new <= floor[live])
+                | (np.abs(freqs[live, : k + 1] - old).max(axis=-1) < _F_TOL)
+            )
+            cost = new[~done]
+            live = live[~done]
+            if live.size == 0:
+                break
+        else:
+            converged[live] = False
+    if not converged.all():
+        import warnings
+
+        warnings.warn(
+            f"relax: {int((~converged).sum())} of {b} frames reached max_iter={max_iter} "
+            "before practical convergence",
+            ConvergenceWarning,
+            stacklevel=2,
+        )
+    model = _component(np.where(have, freqs, 0.0), np.where(have, amps, 0.0), n, real)
+    res = flat - model
+    cost = np.einsum("bn,bn->b", res.conj(), res).real
+    return pack(
+        "relax",
+        batch,
+        freqs,
+        amps,
+        np.zeros_like(freqs),
+        have,
+        cost,
+        fs=fs,
+        real=real,
+        n_iter=np.maximum(n_iter, 1),
+        converged=converged,
+    )
