@@ -227,8 +227,9 @@ def resolve_orders(
     n = flat.shape[-1]
     if isinstance(order, str):
         if order not in CRITERIA:
+            extra = ("cfar",) if method == "relax" else ()
             raise ValidationError(
-                f"order={order!r} must be a positive integer or one of {CRITERIA}"
+                f"order={order!r} must be a positive integer or one of {CRITERIA + extra}"
             )
         orders = np.minimum(estimate_order(flat, criterion=order).reshape(-1), cap)  # type: ignore[arg-type]
         return orders, max(int(orders.max(initial=0)), 1)

@@ -8,8 +8,14 @@ import numpy as np
 import scipy.fft
 
 from ..results import SpectralResult
-from ._common import as_samples, check_fs, check_order, fit_amplitudes, pack, real_amplitudes
-from .order import estimate_order
+from ._common import (
+    as_samples,
+    check_fs,
+    fit_amplitudes,
+    pack,
+    real_amplitudes,
+    resolve_orders,
+)
 from .peaks import _window, find_peaks, parabolic_interpolation
 
 __all__ = ["fft_peaks"]
@@ -74,12 +80,7 @@ def fft_peaks(
         raise ValidationError(
             f"interpolation={interpolation!r} must be 'log', 'parabolic' or 'none'"
         )
-    if isinstance(order, str):
-        orders = estimate_order(flat, criterion=order).reshape(-1)  # type: ignore[arg-type]
-        kmax = max(int(orders.max(initial=0)), 1)
-    else:
-        kmax = check_order(order, n_samples=n, max_order=n // 2 if real else n, method="fft")
-        orders = np.full(flat.shape[0], kmax)
+    orders, kmax = resolve_orders(flat, order, cap=n // 2 if real else n, method="fft")
     m = scipy.fft.next_fast_len(4 * n) if n_fft is None else int(n_fft)
     if m < n:
         from ..errors import ValidationError

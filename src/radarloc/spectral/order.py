@@ -1,7 +1,8 @@
 """Model-order selection: how many exponentials are in the data (MDL and AIC).
 
-Information-theoretic criteria of Wax & Kailath applied to the eigenvalues of the
-forward-backward smoothed covariance matrix of the samples.
+Information criteria on least-squares fits of ``k = 0, 1, ..., max_order`` components
+(matrix-pencil poles from one SVD, least-squares amplitudes), with the penalty of Djuric
+for sinusoids in white Gaussian noise.
 """
 
 from __future__ import annotations
@@ -11,33 +12,65 @@ from typing import Literal
 import numpy as np
 
 from ..errors import ValidationError
-from ._common import as_samples, hankel
+from ._common import as_samples, fit_amplitudes, hankel
 
-__all__ = ["estimate_order", "CRITERIA"]
+__all__ = ["estimate_order", "order_criterion", "CRITERIA"]
 
 #: Names accepted by :func:`estimate_order` (and by ``order=`` of the estimators).
 CRITERIA: tuple[str, ...] = ("mdl", "aic")
 
 
-def _criterion_values(
-    lam: np.ndarray, snapshots: int, criterion: str, max_order: int
+def order_criterion(
+    x: object,
+    *,
+    criterion: Literal["mdl", "aic"] = "mdl",
+    max_order: int | None = None,
 ) -> np.ndarray:
-    """MDL/AIC for k = 0 .. max_order, shape (B, max_order + 1); ``lam`` descending (B, p)."""
-    p = lam.shape[-1]
-    lam = np.maximum(lam, np.finfo(float).tiny)
-    out = np.empty((lam.shape[0], max_order + 1))
-    for k in range(max_order + 1):
-        tail = lam[:, k:]
-        m = p - k
-        log_geo = np.log(tail).mean(axis=-1)
-        log_ari = np.log(tail.mean(axis=-1))
-        fit = -snapshots * m * (log_geo - log_ari)  # >= 0, the log-likelihood term
-        free = k * (2 * p - k)
-        if criterion == "mdl":
-            out[:, k] = fit + 0.5 * free * np.log(snapshots)
-        else:
-            out[:, k] = 2.0 * fit + 2.0 * free
-    return out
+    """Values of the criterion for ``k = 0 .. max_order`` components, shape (..., max_order + 1).
+
+    See :func:`estimate_order` for the parameters and the formulas.
+    """
+    if criterion not in CRITERIA:
+        raise ValidationError(f"criterion={criterion!r} must be one of {CRITERIA}")
+    xs = as_samples(x, min_samples=4)
+    real = xs.dtype.kind == "f"
+    per = 2 if real else 1
+    n = xs.shape[-1]
+    lp = n // 3
+    cap = max((lp - 1) // per, 0)
+    if max_order is None:
+        kmax = min(cap, 16)
+    else:
+        if isinstance(max_order, bool) or not isinstance(max_order, (int, np.integer)):
+            raise ValidationError(f"max_order={max_order!r} must be an integer")
+        kmax = int(max_order)
+        if not 0 <= kmax <= cap:
+            raise ValidationError(
+                f"max_order={kmax} must be between 0 and {cap} for {n} samples"
+            )
+    batch = xs.shape[:-1]
+    flat = xs.reshape(-1, n)
+    b = flat.shape[0]
+    y = hankel(flat.astype(np.complex128), n - lp)
+    _, _, vh = np.linalg.svd(y, full_matrices=False)
+    energy = np.einsum("bn,bn->b", flat.conj(), flat).real
+    cost = np.empty((b, kmax + 1))
+    cost[:, 0] = energy
+    for k in range(1, kmax + 1):
+        p = per * k
+        w = np.swapaxes(vh[:, :p, :], -1, -2)
+        z = np.linalg.eigvals(np.linalg.pinv(w[:, :-1, :]) @ w[:, 1:, :])
+        v = np.isfinite(z)
+        _, cost[:, k] = fit_amplitudes(flat, np.where(v, z, 0.0), v)
+    sigma2 = np.maximum(cost / n, np.finfo(float).tiny * np.maximum(energy, 1.0)[:, None] + 1e-300)
+    # -2 log-likelihood: 2 N ln sigma^2 (complex) or N ln sigma^2 (real), up to a constant
+    nll = (n if real else 2 * n) * np.log(sigma2)
+    k = np.arange(kmax + 1)
+    if criterion == "mdl":
+        pen = 5.0 * k * np.log(n)  # 2 x (1/2 ln N per amplitude/phase, 3/2 ln N per frequency)
+    else:
+        pen = 6.0 * k  # 2 x 3 real parameters per component
+    return (nll + pen).reshape(*batch, kmax + 1)
 
 
 def estimate_order(
@@ -45,7 +78,6 @@ def estimate_order(
     *,
     criterion: Literal["mdl", "aic"] = "mdl",
     max_order: int | None = None,
-    rows: int | None = None,
 ) -> np.ndarray:
     """Estimate the number of exponentials (or real sinusoids) in each frame.
 
@@ -54,12 +86,10 @@ def estimate_order(
     x : array_like, shape (..., N)
         Samples; real input counts real sinusoids (a conjugate pair each).
     criterion : {'mdl', 'aic'}
-        Minimum description length (consistent; the default) or Akaike's criterion (tends to
-        overestimate at high SNR).
+        Minimum description length (consistent; the default) or Akaike's criterion (more
+        components at high SNR).
     max_order : int, optional
-        Largest order considered; default ``rows - 2``.
-    rows : int, optional
-        Size ``M`` of the smoothing window (the covariance is ``M x M``); default ``N // 2``.
+        Largest order considered; default ``min(16, N // 3 - 1)`` (halved for real data).
 
     Returns
     -------
@@ -68,24 +98,26 @@ def estimate_order(
 
     Notes
     -----
-    With ``lambda_1 >= ... >= lambda_M`` the eigenvalues of the smoothed covariance from
-    ``L = 2 (N - M + 1)`` forward-backward snapshots,
+    With ``sigma_k^2`` the mean squared residual of a least-squares fit of ``k`` components
+    (matrix-pencil poles, pencil ``N // 3``; least-squares amplitudes) and ``N`` samples of
+    complex data,
 
     .. math::
 
-        \\mathrm{MDL}(k) = -L (M-k) \\log\\frac{g_k}{a_k} + \\tfrac12 k (2M-k) \\log L,
-        \\qquad
-        \\mathrm{AIC}(k) = -2 L (M-k) \\log\\frac{g_k}{a_k} + 2 k (2M-k),
+        \\mathrm{MDL}(k) = 2 N \\ln \\sigma_k^2 + 5 k \\ln N, \\qquad
+        \\mathrm{AIC}(k) = 2 N \\ln \\sigma_k^2 + 6 k
 
-    where ``g_k`` and ``a_k`` are the geometric and arithmetic means of the ``M - k``
-    smallest eigenvalues. The smoothed snapshots are not independent, so the criteria are
-    heuristics here; they are reliable for components that are resolved (apart by more than
-    about ``1 / M`` cycles/sample) and well above the noise.
+    (``N ln sigma^2`` for real data). The MDL penalty charges ``(1/2) ln N`` per amplitude
+    and phase and ``(3/2) ln N`` per frequency, as Djuric derived for sinusoids (their
+    frequencies are determined to ``N^{-3/2}``). Eigenvalue-based criteria (Wax & Kailath)
+    on a smoothed covariance were tried first and overestimated the order in 15-30 % of
+    frames at 20 dB with N = 64, because a single snapshot gives too few smoothed snapshots
+    for the noise eigenvalues to be equal.
 
     References
     ----------
-    M. Wax and T. Kailath, "Detection of signals by information theoretic criteria",
-    IEEE Trans. ASSP 33(2), 1985, doi:10.1109/TASSP.1985.1164557.
+    P. M. Djuric, "A model selection rule for sinusoids in white Gaussian noise", IEEE Trans.
+    SP 44(7), 1996, doi:10.1109/78.510633.
 
     Examples
     --------
@@ -98,28 +130,5 @@ def estimate_order(
     >>> int(estimate_order(x))
     2
     """
-    if criterion not in CRITERIA:
-        raise ValidationError(f"criterion={criterion!r} must be one of {CRITERIA}")
-    xs = as_samples(x, min_samples=4)
-    real = xs.dtype.kind == "f"
-    n = xs.shape[-1]
-    m = n // 2 if rows is None else int(rows)
-    if not 2 <= m <= n - 1:
-        raise ValidationError(f"rows={rows!r} must be between 2 and N - 1 = {n - 1}")
-    kmax = m - 2 if max_order is None else int(max_order) * (2 if real else 1)
-    if not 0 <= kmax <= m - 1:
-        raise ValidationError(
-            f"max_order={max_order!r} must be between 0 and {(m - 1) // (2 if real else 1)} "
-            f"with rows={m}"
-        )
-    batch = xs.shape[:-1]
-    flat = xs.reshape(-1, n).astype(np.complex128)
-    h = hankel(flat, m)  # (B, M, L)
-    hfb = np.concatenate([h, np.flip(h, axis=-2).conj()], axis=-1)
-    s = np.linalg.svd(hfb, compute_uv=False)
-    lam = s**2 / hfb.shape[-1]
-    vals = _criterion_values(lam, hfb.shape[-1], criterion, kmax)
-    k = np.argmin(vals, axis=-1)
-    if real:
-        k = (k + 1) // 2
-    return k.reshape(batch).astype(np.int64)
+    vals = order_criterion(x, criterion=criterion, max_order=max_order)
+    return np.argmin(vals, axis=-1).astype(np.int64)

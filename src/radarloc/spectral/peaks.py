@@ -164,7 +164,7 @@ def parabolic_interpolation(
     The parabola is not the shape of a spectral peak, so ``delta`` is biased, periodically in
     the true offset. Worst bias for one noise-free tone over offsets in ``[-1/2, 1/2]`` bin,
     in bins of the unpadded grid ``1/N`` (N = 64, measured by
-    ``tests/spectral/test_peaks.py``):
+    ``tests/test_peaks.py``):
 
     ============  =========  ==========  =========  ==========
     zero padding  boxcar     boxcar log  Hann       Hann log

@@ -95,15 +95,19 @@ def prony(
         _, _, vh = np.linalg.svd(d, full_matrices=True)
         vn = np.swapaxes(vh[:, p:, :], -1, -2).conj()  # null-space basis, (B, L + 1, L + 1 - p)
         c = vn[:, 0, :].conj()  # u = Vn c / |c|^2 has u_0 = 1 and minimum norm
-        u = np.einsum("bij,bj->bi", vn, c) / np.einsum("bj,bj->b", c.conj(), c).real[:, None]
+        c2 = np.einsum("bj,bj->b", c.conj(), c).real
+        ok = c2 > 1e-30
+        u = np.einsum("bij,bj->bi", vn, c) / np.where(ok, c2, 1.0)[:, None]
+        u[~ok] = 0.0  # no null vector with u_0 != 0 (e.g. all-zero data): no poles
+        u[:, 0] = 1.0
         # zeros of sum_i u_i w^(L - i): eigenvalues of the companion matrix (batched)
         comp = np.zeros((u.shape[0], lp, lp), np.complex128)
-        comp[:, 0, :] = -u[:, 1:] / u[:, :1]
+        comp[:, 0, :] = -u[:, 1:]
         comp[:, np.arange(1, lp), np.arange(lp - 1)] = 1.0
         w = np.linalg.eigvals(comp)
         pick = np.argsort(-np.abs(w), axis=-1)[:, :p]
         w = np.take_along_axis(w, pick, axis=-1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return 1.0 / w
+        small = np.abs(w) < 1e-12
+        return np.where(small, np.nan, 1.0 / np.where(small, 1.0, w))
 
     return finish_poles("prony", flat, batch, orders, kmax, poles, fs=fs)

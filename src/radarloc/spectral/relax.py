@@ -16,8 +16,7 @@ import scipy.fft
 
 from ..errors import ConvergenceWarning, ValidationError
 from ..results import SpectralResult
-from ._common import as_samples, check_fs, check_order, pack
-from .order import estimate_order
+from ._common import as_samples, check_fs, check_order, pack, resolve_orders
 from .peaks import cfar
 
 __all__ = ["relax"]
@@ -303,13 +302,8 @@ def relax(
             else check_order(max_order, n_samples=n, max_order=cap, method="relax")
         )
         orders = np.full(b, kmax)
-    elif isinstance(order, str):
-        orders = estimate_order(flat, criterion=order).reshape(-1)  # type: ignore[arg-type]
-        orders = np.minimum(orders, cap)
-        kmax = max(int(orders.max(initial=0)), 1)
     else:
-        kmax = check_order(order, n_samples=n, max_order=cap, method="relax")
-        orders = np.full(b, kmax)
+        orders, kmax = resolve_orders(flat, order, cap=cap, method="relax")
 
     freqs = np.zeros((b, kmax))
     amps = np.zeros((b, kmax), np.complex128)

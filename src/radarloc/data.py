@@ -1,0 +1,137 @@
+"""Radar data containers shared by simulation and file readers.
+
+Simulated and recorded data produce the same types, so every estimator and pipeline stage
+accepts both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._validation import as_positions, frozen
+from .errors import ValidationError
+from .waveform import FMCW, SteppedFrequency
+
+__all__ = ["FMCWData", "SweepData"]
+
+
+def _pairs(pairs: object, n_sensors: int) -> np.ndarray:
+    pr = np.asarray(pairs)
+    if pr.ndim != 2 or pr.shape[-1] != 2 or pr.dtype.kind not in "iu":
+        raise ValidationError(f"pairs must be integer (P, 2) indices, got {pairs!r}")
+    if (pr < 0).any() or (pr >= n_sensors).any():
+        raise ValidationError(f"pairs {pr.tolist()} index sensors outside 0..{n_sensors - 1}")
+    return frozen(pr.astype(np.int64))
+
+
+def _pair_index(pairs: np.ndarray, tx: int, rx: int) -> int:
+    hit = np.nonzero((pairs[:, 0] == tx) & (pairs[:, 1] == rx))[0]
+    if hit.size == 0:
+        raise ValidationError(
+            f"no channel with transmitter {tx} and receiver {rx}; pairs are {pairs.tolist()}"
+        )
+    return int(hit[0])
+
+
+@dataclass(frozen=True, eq=False)
+class FMCWData:
+    """FMCW beat samples of several transmitter-receiver channels.
+
+    Attributes
+    ----------
+    samples : ndarray, shape (frames, P, chirps, samples_per_chirp)
+        Beat samples, complex for an I/Q receiver, real otherwise.
+    waveform : FMCW
+    pairs : ndarray of int, shape (P, 2)
+        ``(transmitter, receiver)`` sensor indices of each channel.
+    positions : ndarray, shape (S, 3)
+        Sensor positions, metres.
+    truth : object, optional
+        What produced simulated data (the :class:`radarloc.simulation.Echoes`), else None.
+    """
+
+    samples: np.ndarray
+    waveform: FMCW
+    pairs: np.ndarray
+    positions: np.ndarray
+    truth: Any = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.waveform, FMCW):
+            raise ValidationError(f"waveform must be an FMCW, got {self.waveform!r}")
+        x = np.asarray(self.samples)
+        w = self.waveform
+        want = (w.chirps_per_frame, w.samples_per_chirp)
+        if x.ndim != 4 or x.shape[2:] != want:
+            raise ValidationError(
+                f"samples must have shape (frames, P, {want[0]}, {want[1]}), got {x.shape}"
+            )
+        if (x.dtype.kind == "c") != w.complex_beat:
+            raise ValidationError(
+                f"samples dtype {x.dtype} does not match complex_beat={w.complex_beat}"
+            )
+        pos = as_positions("positions", self.positions, dims=(3,)).reshape(-1, 3)
+        pr = _pairs(self.pairs, pos.shape[0])
+        if pr.shape[0] != x.shape[1]:
+            raise ValidationError(f"{pr.shape[0]} pairs for {x.shape[1]} channels in samples")
+        object.__setattr__(self, "samples", frozen(x))
+        object.__setattr__(self, "pairs", pr)
+        object.__setattr__(self, "positions", frozen(pos))
+
+    def channel(self, tx: int, rx: int) -> np.ndarray:
+        """Samples of one channel, shape (frames, chirps, samples_per_chirp)."""
+        return self.samples[:, _pair_index(self.pairs, tx, rx)]
+
+    def integrated(self) -> np.ndarray:
+        """Chirps averaged coherently (001 sums them), shape (frames, P, samples_per_chirp).
+
+        Averaging ``M`` identical chirps raises the per-sample SNR by ``M`` (10 log10 M dB).
+        """
+        return self.samples.mean(axis=2)
+
+
+@dataclass(frozen=True, eq=False)
+class SweepData:
+    """Stepped-frequency S-parameters of several channels (a VNA measurement).
+
+    Attributes
+    ----------
+    s : ndarray of complex, shape (frames, P, points)
+        ``S_rx,tx(f)`` of each channel: ``(i, i)`` a reflection ``S_ii``, ``(j, i)`` the
+        transmission ``S_ij`` from port ``j`` to port ``i``.
+    sweep : SteppedFrequency
+    pairs : ndarray of int, shape (P, 2)
+        ``(transmitter, receiver)`` port indices.
+    positions : ndarray, shape (S, 3)
+    truth : object, optional
+    """
+
+    s: np.ndarray
+    sweep: SteppedFrequency
+    pairs: np.ndarray
+    positions: np.ndarray
+    truth: Any = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.sweep, SteppedFrequency):
+            raise ValidationError(f"sweep must be a SteppedFrequency, got {self.sweep!r}")
+        x = np.asarray(self.s)
+        if x.ndim != 3 or x.shape[-1] != self.sweep.points or x.dtype.kind != "c":
+            raise ValidationError(
+                f"s must be complex with shape (frames, P, {self.sweep.points}), "
+                f"got {x.dtype} {x.shape}"
+            )
+        pos = as_positions("positions", self.positions, dims=(3,)).reshape(-1, 3)
+        pr = _pairs(self.pairs, pos.shape[0])
+        if pr.shape[0] != x.shape[1]:
+            raise ValidationError(f"{pr.shape[0]} pairs for {x.shape[1]} channels in s")
+        object.__setattr__(self, "s", frozen(x))
+        object.__setattr__(self, "pairs", pr)
+        object.__setattr__(self, "positions", frozen(pos))
+
+    def sparam(self, receiver: int, transmitter: int) -> np.ndarray:
+        """``S_receiver,transmitter`` (0-based ports), shape (frames, points)."""
+        return self.s[:, _pair_index(self.pairs, transmitter, receiver)]

@@ -1,0 +1,183 @@
+"""Signal synthesis: FMCW beat samples and stepped-frequency S-parameters of a scene."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validation import as_float
+from ..data import FMCWData, SweepData
+from ..errors import ValidationError
+from ..waveform import FMCW, SteppedFrequency
+from .paths import Echoes, echo_paths
+from .scene import Scene
+
+__all__ = ["fmcw_beat", "sweep_sparameters", "noise_variance"]
+
+
+def _frames(frames: object) -> int:
+    if isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) or frames < 1:
+        raise ValidationError(f"frames={frames!r} must be an integer >= 1")
+    return int(frames)
+
+
+def noise_variance(
+    echoes: Echoes, *, snr_db: float | None, noise_std: float | None, real: bool
+) -> float:
+    """Noise variance per sample from a per-sample SNR of the strongest echo, or absolute.
+
+    ``snr_db`` is ``10 log10(P_s / sigma^2)`` per sample, ``P_s`` the power of the strongest
+    echo over all channels (``|A|^2`` for a complex exponential, ``|A|^2 / 2`` for a real
+    sinusoid) and ``sigma^2 = E|e|^2`` the noise power of one sample. After an ``N``-point
+    FFT (no window) that echo's peak stands ``snr_db + 10 log10 N`` dB above the noise, and
+    averaging ``M`` chirps adds ``10 log10 M`` dB more.
+    """
+    if snr_db is not None and noise_std is not None:
+        raise ValidationError("give snr_db or noise_std, not both")
+    if noise_std is not None:
+        return float(as_float("noise_std", noise_std, nonnegative=True)) ** 2
+    if snr_db is None:
+        return 0.0
+    q = float(as_float("snr_db", snr_db))
+    peak = float(np.max(np.abs(echoes.amplitudes), initial=0.0)) ** 2
+    if peak == 0:
+        raise ValidationError("snr_db needs at least one echo with non-zero amplitude")
+    return (0.5 * peak if real else peak) / 10 ** (q / 10)
+
+
+def _noise(rng: np.random.Generator, shape: tuple[int, ...], var: float, real: bool) -> np.ndarray:
+    if real:
+        return np.sqrt(var) * rng.standard_normal(shape)
+    return np.sqrt(var / 2) * (rng.standard_normal(shape) + 1j * rng.standard_normal(shape))
+
+
+def fmcw_beat(
+    scene: Scene,
+    waveform: FMCW,
+    *,
+    frames: int = 1,
+    snr_db: float | None = None,
+    noise_std: float | None = None,
+    pairs: object = None,
+    rng: object = None,
+) -> FMCWData:
+    """Beat samples of every channel of ``scene`` for an FMCW chirp sequence (001 Sect 2-3).
+
+    Parameters
+    ----------
+    scene : Scene
+    waveform : FMCW
+        Real or complex (I/Q) beat, ``chirps_per_frame`` chirps per frame.
+    frames : int
+        Independent noise realisations of the (static) scene.
+    snr_db : float, optional
+        Per-sample SNR of the strongest echo (see :func:`noise_variance`); no noise when
+        both ``snr_db`` and ``noise_std`` are None.
+    noise_std : float, optional
+        Absolute noise standard deviation per sample instead (``sqrt(E|e|^2)``).
+    pairs : array_like of int, shape (P, 2), optional
+        ``(transmitter, receiver)`` channels; default every pair.
+    rng : None, int or numpy.random.Generator
+        Seed or generator for the noise.
+
+    Returns
+    -------
+    FMCWData
+        ``samples`` of shape (frames, P, chirps, samples_per_chirp); ``truth`` holds the
+        :class:`Echoes`.
+
+    Notes
+    -----
+    Dechirping the echo of path length ``L`` (delay ``tau = L / c``) of a chirp
+    ``exp(2j pi (f0 t + S t^2 / 2))`` gives
+    ``A exp(2j pi (f0 tau + S tau t - S tau^2 / 2))``, ``t = n / fs``: a beat at
+    ``S tau = S L / c``, which :meth:`FMCW.range_from_beat` maps to ``L / 2`` (the range
+    for a monostatic echo, half the path for a bistatic one). A real beat is the real part.
+    The scene is static: every chirp of a frame carries the same echoes.
+
+    Examples
+    --------
+    >>> from radarloc.simulation import Scene, Sensor, Scatterers, fmcw_beat
+    >>> from radarloc.waveform import FMCW
+    >>> w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6,
+    ...          samples_per_chirp=256, sample_rate=4e6)
+    >>> scene = Scene([Sensor((0, 0, 0.5))], Scatterers.point((0, 4.0, 0.5)))
+    >>> fmcw_beat(scene, w, frames=2, snr_db=20, rng=0).samples.shape
+    (2, 1, 1, 256)
+    """
+    if not isinstance(waveform, FMCW):
+        raise ValidationError(f"waveform must be an FMCW, got {type(waveform).__name__}")
+    nf = _frames(frames)
+    gen = np.random.default_rng(rng)
+    echoes = echo_paths(scene, pairs)
+    real = not waveform.complex_beat
+    var = noise_variance(echoes, snr_db=snr_db, noise_std=noise_std, real=real)
+    p = echoes.pairs.shape[0]
+    tau = np.where(echoes.exists, echoes.delays, 0.0).reshape(p, -1)  # (P, E)
+    amp = np.where(echoes.exists, echoes.amplitudes, 0.0).reshape(p, -1)
+    t = np.arange(waveform.samples_per_chirp) / waveform.sample_rate
+    s, f0 = waveform.slope, waveform.carrier
+    clean = np.zeros((p, waveform.samples_per_chirp), np.complex128)
+    step = max(1, 2**22 // max(t.size * p, 1))
+    for e0 in range(0, tau.shape[1], step):
+        tt, aa = tau[:, e0 : e0 + step, None], amp[:, e0 : e0 + step, None]
+        phase = f0 * tt + s * tt * t - 0.5 * s * tt**2
+        clean += (aa * np.exp(2j * np.pi * phase)).sum(axis=1)
+    if real:
+        clean = clean.real
+    shape = (nf, p, waveform.chirps_per_frame, waveform.samples_per_chirp)
+    samples = np.broadcast_to(clean[None, :, None, :], shape)
+    if var > 0:
+        samples = samples + _noise(gen, shape, var, real)
+    return FMCWData(samples, waveform, echoes.pairs, scene.positions, truth=echoes)
+
+
+def sweep_sparameters(
+    scene: Scene,
+    sweep: SteppedFrequency,
+    *,
+    frames: int = 1,
+    snr_db: float | None = None,
+    noise_std: float | None = None,
+    pairs: object = None,
+    rng: object = None,
+) -> SweepData:
+    """Stepped-frequency S-parameters of every channel (002: S11, S22 and S21).
+
+    Parameters
+    ----------
+    scene : Scene
+        Each sensor is a VNA port.
+    sweep : SteppedFrequency
+    frames, snr_db, noise_std, pairs, rng
+        As :func:`fmcw_beat` (the SNR is per frequency point).
+
+    Returns
+    -------
+    SweepData
+        ``s`` of shape (frames, P, points): ``S(f) = sum_e A_e exp(-2j pi f L_e / c)``.
+
+    Notes
+    -----
+    Antenna responses, cables and the scatterers' frequency dependence are not modelled
+    (an ideal, calibrated measurement); spreading loss is frequency independent.
+    """
+    if not isinstance(sweep, SteppedFrequency):
+        raise ValidationError(f"sweep must be a SteppedFrequency, got {type(sweep).__name__}")
+    nf = _frames(frames)
+    gen = np.random.default_rng(rng)
+    echoes = echo_paths(scene, pairs)
+    var = noise_variance(echoes, snr_db=snr_db, noise_std=noise_std, real=False)
+    p = echoes.pairs.shape[0]
+    tau = np.where(echoes.exists, echoes.delays, 0.0).reshape(p, -1)
+    amp = np.where(echoes.exists, echoes.amplitudes, 0.0).reshape(p, -1)
+    f = sweep.frequencies
+    clean = np.zeros((p, f.size), np.complex128)
+    step = max(1, 2**22 // max(f.size * p, 1))
+    for e0 in range(0, tau.shape[1], step):
+        tt, aa = tau[:, e0 : e0 + step, None], amp[:, e0 : e0 + step, None]
+        clean += (aa * np.exp(-2j * np.pi * f * tt)).sum(axis=1)
+    shape = (nf, p, f.size)
+    s = np.broadcast_to(clean[None], shape)
+    if var > 0:
+        s = s + _noise(gen, shape, var, False)
+    return SweepData(s, sweep, echoes.pairs, scene.positions, truth=echoes)

@@ -1,0 +1,260 @@
+"""Spectral estimators: round trips, resolution, Cramer-Rao efficiency, model order, bad input.
+
+Frequencies are in cycles/sample; the Rayleigh resolution of N samples is 1/N.
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from radarloc import ConvergenceWarning, ValidationError
+from radarloc.analysis import crb_frequency, crb_tones
+from radarloc.spectral import (
+    ESTIMATORS,
+    esprit,
+    estimate,
+    estimate_order,
+    fft_peaks,
+    matrix_pencil,
+    prony,
+    relax,
+)
+
+N_ALL = sorted(ESTIMATORS)
+
+
+def tones(f, a, n, *, noise_var=0.0, rng=None, damping=None):
+    """sum_k a_k exp((-d_k + 2j pi f_k) n) + complex white noise of power noise_var."""
+    f, a = np.atleast_1d(f), np.atleast_1d(np.asarray(a, complex))
+    d = np.zeros(np.broadcast_shapes(f.shape, a.shape)) if damping is None else damping
+    idx = np.arange(n)
+    x = (a[..., None] * np.exp((-d + 2j * np.pi * f)[..., None] * idx)).sum(axis=-2)
+    if noise_var:
+        g = np.random.default_rng(rng)
+        x = x + np.sqrt(noise_var / 2) * (
+            g.standard_normal(x.shape) + 1j * g.standard_normal(x.shape)
+        )
+    return x
+
+
+def monte_carlo_frames(n, snr_db, trials, rng):
+    g = np.random.default_rng(rng)
+    f0 = g.uniform(0.05, 0.45, trials)
+    ph = np.exp(1j * g.uniform(0, 2 * np.pi, trials))
+    s2 = 10 ** (-snr_db / 10)
+    x = ph[:, None] * np.exp(2j * np.pi * f0[:, None] * np.arange(n))
+    x = x + np.sqrt(s2 / 2) * (g.standard_normal(x.shape) + 1j * g.standard_normal(x.shape))
+    return x, f0, s2
+
+
+@pytest.mark.parametrize("method", N_ALL)
+def test_noise_free_single_tone_every_estimator(method):
+    x = tones(0.1234567, 1.5 * np.exp(0.7j), 64)
+    r = estimate(x, method)
+    tol = 2e-4 / 64 if method == "fft" else 1e-9  # fft: interpolation bias (peaks.py table)
+    assert abs(r.frequencies[0] - 0.1234567) < tol
+    assert abs(r.amplitudes[0] - 1.5 * np.exp(0.7j)) < (5e-3 if method == "fft" else 1e-8)
+    assert r.method == method and r.order == 1
+
+
+@pytest.mark.parametrize("method", ["matrix_pencil", "esprit", "prony", "relax"])
+def test_noise_free_four_close_tones_exact(method):
+    f = np.array([0.1, 0.1 + 1 / 64, 0.3, 0.31])
+    a = np.array([1.0, 0.8j, -0.6, 0.5 + 0.5j])
+    r = estimate(tones(f, a, 64), method, 4)
+    order = np.argsort(r.frequencies)
+    tol = 1e-7 if method == "relax" else 1e-9
+    np.testing.assert_allclose(r.frequencies[order], f, atol=tol)
+    np.testing.assert_allclose(r.amplitudes[order], a, atol=1e-5 if method == "relax" else 1e-8)
+    assert r.cost < 1e-10
+
+
+@pytest.mark.parametrize("method", ["matrix_pencil", "prony", "esprit"])
+def test_damped_exponentials(method):
+    f, d = np.array([0.15, 0.4]), np.array([0.02, 0.005])
+    x = tones(f, [2.0, 1.0j], 48, damping=d)
+    kw = {"forward_backward": False} if method == "esprit" else {}
+    r = estimate(x, method, 2, **kw)
+    order = np.argsort(r.frequencies)
+    np.testing.assert_allclose(r.frequencies[order], f, atol=1e-9)
+    np.testing.assert_allclose(r.damping[order], d, atol=1e-9)
+
+
+@pytest.mark.parametrize("method", N_ALL)
+def test_real_input_real_sinusoids(method):
+    n = np.arange(128)
+    x = 1.0 * np.cos(2 * np.pi * 0.12 * n + 0.3) + 0.4 * np.cos(2 * np.pi * 0.33 * n - 1.0)
+    r = estimate(x, method, 2)
+    assert r.real
+    order = np.argsort(r.frequencies)
+    tol = 1e-4 / 128 if method == "fft" else 1e-8
+    np.testing.assert_allclose(r.frequencies[order], [0.12, 0.33], atol=tol)
+    # amplitude of the positive-frequency exponential: the cosine amplitude / 2
+    np.testing.assert_allclose(np.abs(r.amplitudes[order]), [0.5, 0.2], atol=5e-3)
+    np.testing.assert_allclose(r.model(128), x, atol=2e-2 if method == "fft" else 1e-6)
+
+
+@pytest.mark.parametrize("phase", [0.0, np.pi / 2, np.pi, 3 * np.pi / 2])
+@pytest.mark.parametrize("method", ["relax", "matrix_pencil"])
+def test_half_rayleigh_pair_split_at_30_db(method, phase):
+    # Issue 3 bar: separation 0.5 / N, SNR 30 dB per tone -> errors < 0.05 / N. The FFT
+    # merges the pair (checked below). N = 128; the CRB of each frequency here is about
+    # 0.0026 / N, so 0.05 / N is ~19 sigma.
+    n = 128
+    f = np.array([0.2, 0.2 + 0.5 / n])
+    x = tones(f, [1.0, np.exp(1j * phase)], n, noise_var=1e-3, rng=int(phase * 10))
+    r = estimate(x, method, 2)
+    err = np.abs(np.sort(r.frequencies) - f) * n
+    assert err.max() < 0.05, err
+    merged = np.sort(fft_peaks(x, 2).frequencies)
+    assert np.abs(merged - f).max() * n > 0.05  # the periodogram cannot split them
+
+
+def test_crb_formula_against_fisher_information():
+    # One tone: var(f) >= 6 / ((2 pi)^2 SNR N (N^2 - 1)) (Rife & Boorstyn 1974)
+    for n, snr in ((16, 10.0), (256, 100.0)):
+        one = crb_tones([0.2], [np.sqrt(snr)], n, 1.0)[0]
+        np.testing.assert_allclose(one, crb_frequency(n, snr), rtol=1e-9)
+    # well separated tones decouple: each bound is its single-tone bound
+    two = crb_tones([0.1, 0.4], [1.0, 2.0], 128, 0.01)
+    np.testing.assert_allclose(two, [crb_frequency(128, 100.0), crb_frequency(128, 400.0)],
+                               rtol=2e-2)
+
+
+@pytest.mark.parametrize(
+    ("method", "bound"),
+    [("relax", 1.2), ("matrix_pencil", 1.2), ("esprit", 1.2), ("prony", 1.5), ("fft", 1.8)],
+)
+def test_single_tone_rmse_near_crb(method, bound):
+    # Issue 3 bar for relax and matrix pencil: RMSE within 1.2 x sqrt(CRB) at >= 20 dB.
+    # CRB: var(f) = 6 / ((2 pi)^2 SNR N (N^2 - 1)), SNR = |a|^2 / sigma^2 per sample.
+    # 1000 trials: the RMSE estimate has ~2.2 % relative spread; measured ratios are
+    # relax 1.00, matrix pencil 1.06-1.08, esprit 1.05-1.07, prony 1.28-1.34 (L = N/2) and
+    # fft 1.5-1.65 (Hann window, the price of its low sidelobes).
+    n, snr_db = 64, 20.0
+    x, f0, s2 = monte_carlo_frames(n, snr_db, 1000, rng=12345)
+    r = estimate(x, method)
+    rmse = np.sqrt(np.mean((r.frequencies[:, 0] - f0) ** 2))
+    ratio = rmse / np.sqrt(crb_frequency(n, 1 / s2))
+    assert 0.9 < ratio < bound, ratio
+
+
+def test_batch_equals_loop():
+    g = np.random.default_rng(3)
+    x = tones(g.uniform(0, 1, (2, 3, 2)), g.standard_normal((2, 3, 2)) + 1j, 40,
+              noise_var=0.01, rng=4)
+    for method in N_ALL:
+        batch = estimate(x, method, 2)
+        assert batch.frequencies.shape == (2, 3, 2)
+        for i in np.ndindex(2, 3):
+            one = estimate(x[i], method, 2)
+            np.testing.assert_allclose(batch.frequencies[i], one.frequencies, atol=1e-12)
+            np.testing.assert_allclose(batch.amplitudes[i], one.amplitudes, atol=1e-10)
+
+
+def test_results_are_frozen():
+    r = relax(tones(0.2, 1.0, 16))
+    with pytest.raises(ValueError, match="read-only"):
+        r.frequencies[0] = 0.0
+
+
+def test_model_reconstructs_noise_free_input():
+    f, a = [0.05, 0.2, 0.6], [1.0, 0.5j, 0.25]
+    x = tones(f, a, 50)
+    for method in ("relax", "matrix_pencil", "esprit", "prony"):
+        r = estimate(x, method, 3)
+        np.testing.assert_allclose(r.model(50), x, atol=1e-6)
+
+
+def test_relax_close_equal_tones_converge_quickly():
+    # shared/NOTES.md: equal-amplitude K = 4 with a pair one bin apart cycled in a plain
+    # RELAX. Our joint polish + best-of-3 candidates: converged, few cycles.
+    n = 256
+    f = np.array([0.1, 0.1 + 1 / n, 0.3, 0.35])
+    g = np.random.default_rng(9)
+    ph = np.exp(1j * g.uniform(0, 2 * np.pi, (50, 4)))
+    x = tones(f, ph, n, noise_var=0.01, rng=10)
+    r = relax(x, 4)
+    assert r.converged.all() and r.n_iter.max() <= 20
+    err = np.abs(np.sort(r.frequencies, axis=-1) - f).max() * n
+    assert err < 0.05
+
+
+def test_relax_warns_when_it_runs_out_of_iterations():
+    x = tones([0.2, 0.2 + 0.4 / 64, 0.21], [1, 1, 1], 64, noise_var=1e-4, rng=1)
+    with pytest.warns(ConvergenceWarning, match="max_iter=1"):
+        r = relax(x, 3, max_iter=1, tol=0.0)
+    assert not r.converged
+
+
+def test_model_order_mdl_aic_and_cfar():
+    g = np.random.default_rng(5)
+    f = np.array([0.1, 0.3, 0.7])
+    ph = np.exp(1j * g.uniform(0, 2 * np.pi, (100, 3)))
+    x = tones(f, ph, 64, noise_var=0.01, rng=6)  # 20 dB per tone
+    mdl = estimate_order(x)
+    aic = estimate_order(x, criterion="aic")
+    assert np.mean(mdl == 3) >= 0.95
+    assert (aic >= mdl).all()
+    r = relax(x, "cfar", pfa=1e-4)
+    assert np.mean(r.order == 3) >= 0.9
+    r = matrix_pencil(x, "mdl")
+    assert r.frequencies.shape[-1] == mdl.max()
+    # pure noise: no components above the CFAR threshold, order 0 almost always
+    noise = tones(np.zeros((50, 1)), np.zeros((50, 1)), 64, noise_var=1.0, rng=8)
+    assert np.mean(relax(noise, "cfar", pfa=1e-4).order == 0) >= 0.9
+
+
+def test_real_order_counts_sinusoids():
+    n = np.arange(128)
+    x = np.cos(2 * np.pi * 0.1 * n) + np.cos(2 * np.pi * 0.3 * n)
+    x = x + 0.05 * np.random.default_rng(0).standard_normal(128)
+    assert int(estimate_order(x)) == 2
+
+
+@pytest.mark.parametrize("method", N_ALL)
+def test_bad_input_is_named(method):
+    with pytest.raises(ValidationError, match="samples"):
+        estimate(np.zeros(0, complex), method)
+    with pytest.raises(ValidationError, match="samples"):
+        estimate(np.ones(2, complex), method)
+    with pytest.raises(ValidationError, match="finite"):
+        estimate(np.array([1, 2, np.nan, 4, 5, 6], complex), method)
+    with pytest.raises(ValidationError, match="finite"):
+        estimate(np.array([1, 2, np.inf, 4, 5, 6]), method)
+    with pytest.raises(ValidationError, match="order=40"):
+        estimate(np.ones(16, complex), method, 40)
+    with pytest.raises(ValidationError, match="order"):
+        estimate(np.ones(16, complex), method, 0)
+    with pytest.raises(ValidationError, match="order"):
+        estimate(np.ones(16, complex), method, "many")
+    with pytest.raises(ValidationError, match="fs"):
+        estimate(np.ones(16, complex), method, 1, fs=-1.0)
+
+
+def test_bad_options_and_method():
+    with pytest.raises(ValidationError, match="not a spectral estimator"):
+        estimate(np.ones(8), "music")
+    with pytest.raises(ValidationError, match="pencil"):
+        matrix_pencil(np.ones(16, complex), 2, pencil=1)
+    with pytest.raises(ValidationError, match="prediction_order"):
+        prony(np.ones(16, complex), 2, prediction_order=15)
+    with pytest.raises(ValidationError, match="rows"):
+        esprit(np.ones(16, complex), 2, rows=2)
+    with pytest.raises(ValidationError, match="n_fft"):
+        relax(np.ones(16, complex), n_fft=8)
+    with pytest.raises(ValidationError, match="window"):
+        fft_peaks(np.ones(16, complex), window="nope")
+    with pytest.raises(ValidationError, match="interpolation"):
+        fft_peaks(np.ones(16, complex), interpolation="cubic")
+    with pytest.raises(ValidationError, match="must hold numbers"):
+        relax(np.array(["a", "b", "c", "d"]))
+
+
+def test_no_warnings_on_zero_signal():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for method in N_ALL:
+            r = estimate(np.zeros(32, complex), method)
+            assert r.frequencies.shape == (1,)
