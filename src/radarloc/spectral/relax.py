@@ -36,26 +36,33 @@ def _dtft(y: np.ndarray, f: np.ndarray, deriv: int) -> tuple[np.ndarray, ...]:
     return tuple(out)
 
 
-def _refine(y: np.ndarray, f: np.ndarray, half_width: float) -> tuple[np.ndarray, np.ndarray]:
-    """Maximise ``|Y(f)|^2`` near ``f`` (B, c) inside ``f +- half_width``.
+def _refine(
+    y: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iter: int = 60
+) -> tuple[np.ndarray, np.ndarray]:
+    """Maximise ``|Y(f)|^2`` from ``f`` (B, c) inside the bracket ``[lo, hi]``.
 
     Newton on ``P'(f) = 0`` kept inside a bracket that shrinks by the sign of ``P'``
-    (bisection whenever Newton would leave it). Returns the frequencies and ``|Y(f)|^2``.
+    (bisection whenever Newton would leave it). Rows stop individually once their step is
+    below 1e-13 cycles/sample. Returns the frequencies and ``|Y(f)|^2``.
     """
-    lo, hi = f - half_width, f + half_width
-    for _ in range(60):
-        x0, x1, x2 = _dtft(y, f, 2)
+    f, lo, hi = f.copy(), lo.copy(), hi.copy()
+    live = np.arange(f.shape[0])
+    for _ in range(max_iter):
+        fl = f[live]
+        x0, x1, x2 = _dtft(y[live], fl, 2)
         g = 2.0 * (x0.conj() * x1).real
         h = 2.0 * ((x1.conj() * x1).real + (x0.conj() * x2).real)
-        lo = np.where(g > 0, f, lo)
-        hi = np.where(g > 0, hi, f)
+        lo[live] = np.where(g > 0, fl, lo[live])
+        hi[live] = np.where(g > 0, hi[live], fl)
         with np.errstate(divide="ignore", invalid="ignore"):
-            newton = f - g / h
-        ok = (h < 0) & (newton > lo) & (newton < hi)
-        new = np.where(ok, newton, 0.5 * (lo + hi))
-        step = np.abs(new - f)
-        f = new
-        if step.max(initial=0.0) < _F_TOL:
+            newton = fl - g / h
+        ok = (h < 0) & (newton >= lo[live]) & (newton <= hi[live])
+        new = np.where(ok, newton, 0.5 * (lo[live] + hi[live]))
+        f[live] = new
+        # converged: a Newton step below tolerance, or a bracket narrower than it
+        moving = np.where(ok, np.abs(new - fl), hi[live] - lo[live]).max(axis=-1) >= _F_TOL
+        live = live[moving]
+        if live.size == 0:
             break
     (x0,) = _dtft(y, f, 0)
     return f, np.abs(x0) ** 2
@@ -125,10 +132,17 @@ def _tone(y: np.ndarray, n_fft: int, n_cand: int, real: bool) -> tuple[np.ndarra
     den = ym - 2 * y0 + yp
     delta = np.where(den < 0, 0.5 * (ym - yp) / np.where(den < 0, den, -1.0), 0.0)
     f0 = (idx + np.clip(delta, -0.5, 0.5)) / n_fft
-    f, pw = _refine(y, f0, 1.0 / n_fft)
+    # a few Newton steps on every candidate pick the best; only that one is refined fully
+    grid = idx / n_fft
+    lo, hi = grid - 1.0 / n_fft, grid + 1.0 / n_fft
+    f, pw = _refine(y, f0, lo, hi, max_iter=1)
     pw = np.where(found, pw, -np.inf)
     best = np.argmax(pw, axis=-1)[:, None]
-    f = np.take_along_axis(f, best, axis=-1)[:, 0]
+
+    def pick(a: np.ndarray) -> np.ndarray:
+        return np.take_along_axis(a, best, axis=-1)
+
+    f = _refine(y, pick(f), pick(lo), pick(hi))[0][:, 0]
     if real:
         f = _refine_real(y, np.clip(np.abs((f + 0.5) % 1.0 - 0.5), 0.0, 0.5), 1.0 / n_fft)
     (x0,) = _dtft(y, f[:, None], 0)
@@ -152,46 +166,56 @@ def _polish(
     RELAX's cyclic updates are coordinate descent on eq 9; for components closer than the
     resolution they crawl (hundreds of cycles). A joint Gauss-Newton step from the cyclic
     estimate goes to the same least-squares minimum quadratically. Steps only ever lower
-    the cost, so the result is never worse than the cyclic one.
+    the cost, so the result is never worse than the cyclic one. Rows stop on their own when
+    the frequency step is below 1e-13 cycles/sample or the cost stops falling (1e-14
+    relative).
     """
+    f, a = f.copy(), a.copy()
     b, k = f.shape
     n = np.arange(y.shape[-1])
     lam = np.full(b, 1e-3)
-
-    def resid(ff: np.ndarray, aa: np.ndarray) -> np.ndarray:
-        return y - _component(ff, aa, y.shape[-1], real)
-
-    r = resid(f, a)
+    r = y - _component(f, a, y.shape[-1], real)
     cost = np.einsum("bn,bn->b", r.conj(), r).real
+    live = np.arange(b)
+    eye = np.eye(3 * k)
     for _ in range(iters):
-        e = np.exp(2j * np.pi * f[..., None] * n)  # (B, K, N)
-        jac = np.concatenate([2j * np.pi * n * a[..., None] * e, e, 1j * e], axis=1)
+        fl, al, rl = f[live], a[live], r[live]
+        e = np.exp(2j * np.pi * fl[..., None] * n)  # (B', K, N)
+        jac = np.concatenate([2j * np.pi * n * al[..., None] * e, e, 1j * e], axis=1)
         if real:
-            jr, rr = 2.0 * jac.real, r.real
+            jr, rr = 2.0 * jac.real, rl.real
         else:
             jr = np.concatenate([jac.real, jac.imag], axis=-1)
-            rr = np.concatenate([r.real, r.imag], axis=-1)
+            rr = np.concatenate([rl.real, rl.imag], axis=-1)
         jtj = np.einsum("bin,bjn->bij", jr, jr)
         jtr = np.einsum("bin,bn->bi", jr, rr)
-        diag = np.einsum("bii->bi", jtj)
-        step = np.linalg.solve(
-            jtj + (lam[:, None] * np.maximum(diag, 1e-300))[..., None] * np.eye(3 * k),
-            jtr[..., None],
-        )[..., 0]
-        f_new = f + step[:, :k]
-        a_new = a + step[:, k : 2 * k] + 1j * step[:, 2 * k :]
-        r_new = resid(f_new, a_new)
+        diag = np.maximum(np.einsum("bii->bi", jtj), 1e-300)
+        step = np.linalg.solve(jtj + (lam[live, None] * diag)[..., None] * eye, jtr[..., None])
+        step = step[..., 0]
+        f_new = fl + step[:, :k]
+        a_new = al + step[:, k : 2 * k] + 1j * step[:, 2 * k :]
+        r_new = y[live] - _component(f_new, a_new, y.shape[-1], real)
         c_new = np.einsum("bn,bn->b", r_new.conj(), r_new).real
-        ok = c_new < cost
-        f = np.where(ok[:, None], f_new, f)
-        a = np.where(ok[:, None], a_new, a)
-        r = np.where(ok[:, None], r_new, r)
+        ok = c_new < cost[live]
+        gain = cost[live] - c_new
+        f[live] = np.where(ok[:, None], f_new, fl)
+        a[live] = np.where(ok[:, None], a_new, al)
+        r[live] = np.where(ok[:, None], r_new, rl)
+        cost[live] = np.where(ok, c_new, cost[live])
+        lam[live] = np.where(ok, lam[live] / 10, lam[live] * 10)
         small = np.abs(step[:, :k]).max(axis=-1) < _F_TOL
-        cost = np.where(ok, c_new, cost)
-        lam = np.where(ok, lam / 10, lam * 10)
-        if (small | (lam > 1e12)).all():
+        flat_cost = ok & (gain <= 1e-14 * cost[live])
+        stop = small | flat_cost | (lam[live] > 1e8)
+        live = live[~stop]
+        if live.size == 0:
             break
     return f, a
+
+
+def _signals(f: np.ndarray, a: np.ndarray, n: int, real: bool) -> np.ndarray:
+    """Each component's signal, shape (B, k, N)."""
+    s = a[..., None] * np.exp(2j * np.pi * f[..., None] * np.arange(n))
+    return 2.0 * s.real if real else s
 
 
 def _component(f: np.ndarray, a: np.ndarray, n: int, real: bool) -> np.ndarray:
@@ -339,11 +363,15 @@ def relax(
         live = act
         for _ in range(max_iter):
             old = freqs[live, : k + 1].copy()
+            comp = _signals(freqs[live, : k + 1], amps[live, : k + 1], n, real)
+            total = comp.sum(axis=1)
             for i in range(k + 1):
-                keep = [j for j in range(k + 1) if j != i]
-                yi = flat[live] - _component(freqs[live][:, keep], amps[live][:, keep], n, real)
+                yi = flat[live] - (total - comp[:, i])
                 f, a = _tone(yi, m, n_candidates, real)
                 freqs[live, i], amps[live, i] = f, a
+                new_i = _signals(f[:, None], a[:, None], n, real)[:, 0]
+                total = total - comp[:, i] + new_i
+                comp[:, i] = new_i
             n_iter[live] += 1
             freqs[live, : k + 1], amps[live, : k + 1] = _polish(
                 flat[live], freqs[live, : k + 1], amps[live, : k + 1], real
