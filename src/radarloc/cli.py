@@ -41,6 +41,17 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+REPRODUCTIONS = {"laribi-table1": "001 Table 1: multipath height errors, paper's method and ours"}
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import laribi_table1
+
+    if args.name == "laribi-table1":
+        print(laribi_table1(estimates=args.estimates, rng=args.seed).format())
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="radarloc",
@@ -57,6 +68,15 @@ def _parser() -> argparse.ArgumentParser:
         "--bandwidth-ghz", type=float, default=4.0, help="effective bandwidth in GHz (default 4)"
     )
     d.set_defaults(func=_cmd_demo)
+    r = sub.add_parser("reproduce", help="reproduce a paper's table or figure by simulation")
+    r.add_argument(
+        "name",
+        choices=sorted(REPRODUCTIONS),
+        help="; ".join(f"{k}: {v}" for k, v in REPRODUCTIONS.items()),
+    )
+    r.add_argument("--estimates", type=int, default=10, help="estimates per cell (default 10)")
+    r.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    r.set_defaults(func=_cmd_reproduce)
     return p
 
 

@@ -16,6 +16,8 @@ __all__ = [
     "TrilaterationResult",
     "MultilaterationResult",
     "SpectralResult",
+    "HeightStatus",
+    "HeightResult",
 ]
 
 
@@ -192,3 +194,57 @@ class SpectralResult:
         z = (-d + 2j * np.pi * f)[..., None] * n
         out = np.einsum("...k,...kn->...n", a, np.exp(z))
         return 2.0 * out.real if self.real else out
+
+
+class HeightStatus(enum.IntEnum):
+    """Per-target outcome of the multipath height finders."""
+
+    #: Direct and indirect echoes found; the height is estimated.
+    OK = 0
+    #: No indirect echo was found at a longer range than the direct one (height NaN).
+    NO_INDIRECT = 1
+    #: The fit put the indirect echo on the direct one: the height is unresolved (0 +- std).
+    MERGED = 2
+
+
+@dataclass(frozen=True, eq=False)
+class HeightResult:
+    """Targets found by a multipath height finder (:mod:`radarloc.multipath`).
+
+    Attributes
+    ----------
+    direct : ndarray, shape (T,)
+        Range of the direct echo ``AB`` (half the round trip), metres.
+    indirect : ndarray, shape (T,)
+        Length of the ground-reflected one-way path ``ACB``, metres (NaN if not found).
+    height : ndarray, shape (T,)
+        Target height above the ground, metres (NaN if not found).
+    height_std : ndarray, shape (T,)
+        One-sigma uncertainty of ``height`` from the fit (NaN where not available, as for
+        the paper's method).
+    ground_distance : ndarray, shape (T,)
+        Horizontal distance, metres.
+    amplitudes : ndarray of complex, shape (T, 3)
+        Fitted amplitudes of the direct, mixed and double-bounce echoes (NaN if unknown).
+    status : ndarray of int, shape (T,)
+        :class:`HeightStatus` per target.
+    method : str
+        ``'paper'`` (001 Sect 3.2, eq 6) or ``'exact'`` (model fit, exact geometry).
+    """
+
+    direct: np.ndarray
+    indirect: np.ndarray
+    height: np.ndarray
+    height_std: np.ndarray
+    ground_distance: np.ndarray
+    amplitudes: np.ndarray
+    status: np.ndarray
+    method: str
+
+    def __len__(self) -> int:
+        return int(self.direct.shape[0])
+
+    def reason(self) -> np.ndarray:
+        """Status as lower-case strings, shape (T,)."""
+        names = np.array([s.name.lower() for s in HeightStatus])
+        return names[self.status]

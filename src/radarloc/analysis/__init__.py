@@ -5,6 +5,7 @@ from .crlb import crb_frequency, crb_tones
 from .detection import (
     detection_probability,
     detection_snr,
+    radar_snr,
     range_std,
     rms_bandwidth,
     toa_std,
@@ -29,6 +30,7 @@ __all__ = [
     "crb_tones",
     "detection_probability",
     "detection_snr",
+    "radar_snr",
     "range_std",
     "rms_bandwidth",
     "toa_std",

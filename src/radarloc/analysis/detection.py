@@ -14,6 +14,7 @@ __all__ = [
     "rms_bandwidth",
     "toa_std",
     "range_std",
+    "radar_snr",
 ]
 
 
@@ -108,3 +109,70 @@ def range_std(q: object, effective_bandwidth: object) -> np.ndarray:
     0.37
     """
     return C * toa_std(q, effective_bandwidth) / 2.0
+
+
+BOLTZMANN = 1.380649e-23  # J/K (exact, SI 2019)
+
+
+def radar_snr(
+    *,
+    transmit_power: float,
+    wavelength: float,
+    rcs: object,
+    range_tx: object,
+    range_rx: object = None,
+    tx_gain_db: float = 0.0,
+    rx_gain_db: float = 0.0,
+    noise_figure_db: float = 0.0,
+    noise_bandwidth: float,
+    losses_db: float = 0.0,
+    temperature: float = 290.0,
+) -> np.ndarray:
+    r"""Per-sample SNR of a point target from the radar equation (linear, not dB).
+
+    .. math::
+
+        \mathrm{SNR} = \frac{P_t G_t G_r \lambda^2 \sigma}
+        {(4\pi)^3 R_t^2 R_r^2 \, k T_0 B_n F L}
+
+    Parameters
+    ----------
+    transmit_power : float
+        ``P_t``, watts.
+    wavelength : float
+        ``lambda``, metres.
+    rcs : array_like
+        ``sigma``, m^2 (10 dBsm = 10 m^2).
+    range_tx, range_rx : array_like
+        Transmitter-target and target-receiver distances, metres (``range_rx`` defaults to
+        ``range_tx``: monostatic).
+    tx_gain_db, rx_gain_db, noise_figure_db, losses_db : float
+        Antenna gains (dBi), receiver noise figure and system losses (dB).
+    noise_bandwidth : float
+        ``B_n``, Hz: the sample rate for complex (I/Q) samples, half of it for real ones.
+    temperature : float
+        Reference noise temperature ``T_0``, K.
+
+    Returns
+    -------
+    ndarray
+        SNR per sample before any coherent integration.
+
+    Examples
+    --------
+    >>> from radarloc.analysis import radar_snr
+    >>> q = radar_snr(transmit_power=0.01, wavelength=299792458 / 78.5e9, rcs=10.0,
+    ...               range_tx=5.0, tx_gain_db=12, rx_gain_db=12, noise_figure_db=14,
+    ...               losses_db=6, noise_bandwidth=4e6)
+    >>> round(10 * float(np.log10(q)), 1)
+    22.7
+    """
+    pt = float(as_float("transmit_power", transmit_power, positive=True))
+    lam = float(as_float("wavelength", wavelength, positive=True))
+    sig = as_float("rcs", rcs, nonnegative=True)
+    rt = as_float("range_tx", range_tx, positive=True)
+    rr = rt if range_rx is None else as_float("range_rx", range_rx, positive=True)
+    bn = float(as_float("noise_bandwidth", noise_bandwidth, positive=True))
+    t0 = float(as_float("temperature", temperature, positive=True))
+    db = 10 ** ((tx_gain_db + rx_gain_db - noise_figure_db - losses_db) / 10)
+    return pt * db * lam**2 * sig / ((4 * np.pi) ** 3 * rt**2 * rr**2 * BOLTZMANN * t0 * bn)
