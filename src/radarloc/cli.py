@@ -48,7 +48,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import laribi_table1
 
     if args.name == "laribi-table1":
-        print(laribi_table1(estimates=args.estimates, rng=args.seed).format())
+        print(laribi_table1(estimates=args.estimates, snr_db=args.snr_db, rng=args.seed).format())
     return 0
 
 
@@ -76,6 +76,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--estimates", type=int, default=10, help="estimates per cell (default 10)")
     r.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    r.add_argument(
+        "--snr-db",
+        type=float,
+        default=None,
+        help="per-sample SNR at the reference (laribi-table1: direct echo at 5 m; "
+        "default from the radar equation, 22.7 dB)",
+    )
     r.set_defaults(func=_cmd_reproduce)
     return p
 

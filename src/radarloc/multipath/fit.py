@@ -41,6 +41,65 @@ def _columns(w: FMCW, r1: np.ndarray, dr: np.ndarray, n: int) -> np.ndarray:
     return _tones(w, ranges.reshape(*ranges.shape[:-2], -1), n)
 
 
+def _fit(
+    w: FMCW,
+    x: np.ndarray,
+    theta0: np.ndarray,
+    t_n: int,
+    spread: float,
+    real: bool,
+    max_nfev: int = 200,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Least-squares fit of ``theta`` = (AB..., dr...); (theta, amplitudes, residual, jac)."""
+    n = x.shape[-1]
+
+    def cols(theta: np.ndarray) -> np.ndarray:
+        v = _columns(w, theta[:t_n], theta[t_n:], n)
+        return np.concatenate([v.real, -v.imag], axis=-1) if real else v
+
+    def residual(theta: np.ndarray) -> np.ndarray:
+        r = _project(cols(theta), x)[1]
+        return r if real else np.concatenate([r.real, r.imag])
+
+    lo = np.zeros(2 * t_n)
+    hi = np.r_[np.full(t_n, np.inf), np.full(t_n, 1.5 * spread)]
+    scale = np.full(2 * t_n, w.range_resolution)
+    th0 = np.clip(theta0, lo, np.nextafter(hi, 0))
+    sol = scipy.optimize.least_squares(
+        residual,
+        th0,
+        bounds=(lo, hi),
+        method="trf",
+        x_scale=scale,
+        xtol=1e-14,
+        ftol=1e-14,
+        gtol=1e-14,
+        max_nfev=max_nfev,
+    )
+    amps, resid = _project(cols(sol.x), x)
+    if real:  # Re(A e) = Re(A) Re(e) - Im(A) Im(e): columns (Re e, -Im e)
+        k = amps.shape[-1] // 2
+        amps = amps[:k] + 1j * amps[k:]
+    return sol.x, amps, resid, sol.jac
+
+
+def _plausible(a: np.ndarray, a_ref: float) -> bool:
+    """Two-ray sanity of one target's (direct, mixed, double) amplitudes.
+
+    No echo may exceed ``30 a_ref`` (``a_ref`` the strongest peak of the windowed profile):
+    such echoes cancel each other, fitting noise with near-coincident tones. (Real echoes
+    can exceed ``a_ref`` several times where the direct and ground paths interfere
+    destructively, so the bound is loose.) And the mixed echo may not be much
+    weaker than the two-ray model's ``|a_mid|^2 = 4 |a_direct| |a_double|`` predicts (a
+    factor 10 in power is allowed for antenna patterns and noise): that pattern is a fit
+    shifted by one echo.
+    """
+    a = np.abs(a)
+    if a.max(initial=0.0) > 30 * a_ref:
+        return False
+    return bool(a[1] ** 2 >= 0.1 * 4 * a[0] * a[2])
+
+
 def _project(v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Least-squares amplitudes and residuals for columns ``v`` (..., n, k)."""
     a = np.einsum("...kn,...n->...k", np.linalg.pinv(v, rcond=1e-10), x)
@@ -49,7 +108,7 @@ def _project(v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _grid_init(
     y: np.ndarray, w: FMCW, guess: float, spread: float, n_start: int = 4
-) -> tuple[float, float]:
+) -> list[tuple[float, float]]:
     """Best ``(AB, ACB - AB)`` of one target on a fine grid, by FFT and closed-form Grams.
 
     With free complex amplitudes the projected cost of three tones at normalised frequencies
@@ -63,8 +122,10 @@ def _grid_init(
     yf = np.fft.fft(y, m)  # p_i = e_i^H y for e_i = exp(2j pi nu_i n), nu_i = k_i / m
     per_m = float(w.range_from_beat(w.sample_rate / m))  # metres per padded bin
     k0 = int(round(guess / per_m))
-    k1 = np.arange(k0 - 24, k0 + 25) % m  # +- 1.5 cells (16 bins a cell)
     bmax = max(2, 2 * int(np.ceil(spread / per_m / 2)))
+    # the guess is the group's strongest peak: direct, mixed or (rarely) double echo, so
+    # AB lies from a whole spread below it to 1.5 cells (16 bins a cell) above
+    k1 = np.arange(k0 - bmax - 24, k0 + 25) % m
     b = np.arange(0, bmax + 1, 2)
     d = np.fft.fft(np.ones(n), m).conj()  # d[j] = sum_n exp(2j pi j n / m)
     # Gram of columns at offsets (0, b/2, b): G[i, k] = d[(o_k - o_i) mod m]
@@ -84,16 +145,9 @@ def _grid_init(
                 peak &= core >= pad[1 + di : pad.shape[0] - 1 + di, 1 + dj : pad.shape[1] - 1 + dj]
     cand = np.argwhere(peak)
     order = np.argsort(-gain[peak])[:n_start]
-    best, best_cost = (
-        (float(k1[cand[order[0], 0]] * per_m), float(b[cand[order[0], 1]] * per_m)),
-        np.inf,
-    )
-    for i, j in cand[order]:
-        r1, dr = _refine_one(y, w, float(k1[i] * per_m), float(b[j] * per_m), spread)
-        c = float(np.linalg.norm(_project(_columns(w, np.array([r1]), np.array([dr]), n), y)[1]))
-        if c < best_cost:
-            best, best_cost = (r1, dr), c
-    return best
+    return [
+        _refine_one(y, w, float(k1[i] * per_m), float(b[j] * per_m), spread) for i, j in cand[order]
+    ]
 
 
 def _refine_one(y: np.ndarray, w: FMCW, r1: float, dr: float, spread: float) -> tuple[float, float]:
@@ -132,7 +186,8 @@ def detect_targets(
     Peaks of the Hann-windowed, 4x zero-padded profile above :func:`adaptive_threshold` and
     within ``dynamic_range_db`` of the strongest peak (Hann sidelobes are 31 dB down) are
     grouped when closer than ``max_spread`` metres (the spread ``ACB - AB`` of one target's
-    echoes); each group's nearest peak is the guess for its direct echo.
+    echoes); each group's strongest peak is returned (the direct echo or one of the ground
+    echoes; :func:`fit_multipath` searches the direct range below it).
     """
     w = waveform
     xs = np.asarray(x)
@@ -154,13 +209,16 @@ def detect_targets(
         return np.zeros(0)
     pos, _ = parabolic_interpolation(spec, idx[None, :], log=True, circular=False)
     r = np.interp(pos[0], np.arange(ranges.size), ranges)
-    groups = [[r[0]]]
-    for v in r[1:]:
+    pk = spec[idx]
+    groups, powers = [[r[0]]], [[pk[0]]]
+    for v, q in zip(r[1:], pk[1:], strict=True):
         if v - groups[-1][0] <= max_spread:
             groups[-1].append(v)
+            powers[-1].append(q)
         else:
             groups.append([v])
-    return np.array([g[0] for g in groups])
+            powers.append([q])
+    return np.array([g[int(np.argmax(p))] for g, p in zip(groups, powers, strict=True)])
 
 
 def fit_multipath(
@@ -182,7 +240,8 @@ def fit_multipath(
     sensor_height : float
         ``h_s``, metres.
     direct_guess : array_like, shape (T,)
-        Rough direct ranges of the ``T`` targets (:func:`detect_targets`), metres.
+        Strongest-peak ranges of the ``T`` targets (:func:`detect_targets`), metres: the
+        direct range is searched from ``max_spread`` below to 1.5 cells above each.
     max_spread : float
         Largest ``ACB - AB`` searched, metres (``4 h_s h_max / (AB + ACB)``).
 
@@ -196,10 +255,16 @@ def fit_multipath(
     Notes
     -----
     Initialisation: for each target in turn (the others' current models subtracted) a grid
-    over ``AB`` (+- one resolution cell around the guess, 1/8 cell steps) and
+    over ``AB`` (see ``direct_guess``, 1/16 cell steps) and
     ``ACB - AB`` (0 to ``max_spread``, 1/8 cell steps) minimises the projected residual;
-    then all ``2 T`` ranges are refined together by trust-region least squares with
-    ``ACB >= AB``. The residual's variance gives the noise level, so no SNR is needed.
+    the best few grid optima are refined, and the cheapest whose amplitudes pass the
+    two-ray sanity check (``_plausible``) is kept; then all targets are refined together by
+    trust-region least squares with ``ACB >= AB``. The check rules out fits a free model can
+    prefer at low SNR (the pattern shifted by one echo, or near-cancelling huge
+    amplitudes); a continuous fit
+    of the constrained two-ray amplitudes ``(a, 2 a beta, a beta^2)`` was tried and slid into
+    such degenerate solutions, so the amplitudes stay free. The
+    residual's variance gives the noise level, so no SNR is needed.
     """
     w = waveform
     if not isinstance(w, FMCW):
@@ -226,7 +291,6 @@ def fit_multipath(
         xs = np.fft.ifft(spec)
     xs = xs.astype(np.complex128)
     t_n = guess.size
-    res_cell = w.range_resolution
     if t_n == 0:
         empty = frozen(np.zeros(0))
         return HeightResult(
@@ -241,45 +305,36 @@ def fit_multipath(
         )
     r1 = guess.copy()
     dr = np.zeros(t_n)
-    for _sweep in range(2):
+    a_ref = float(np.abs(range_profile(xs, window="hann", n_fft=4 * n)).max())
+    for _sweep in range(1 if t_n == 1 else 2):
         for t in range(t_n):
             others = [k for k in range(t_n) if k != t]
-            y = _project(_columns(w, r1[others], dr[others], n), xs)[1] if others else xs
-            r1[t], dr[t] = _grid_init(y, w, r1[t], spread)
+            y = xs
+            if others:
+                y = _project(_columns(w, r1[others], dr[others], n), xs)[1]
+            scored = []
+            for c1, c2 in _grid_init(y, w, r1[t], spread):
+                th = np.array([c1, c2])
+                amp, res = _project(_columns(w, th[:1], th[1:], n), y)
+                scored.append((float(np.vdot(res, res).real), not _plausible(amp, a_ref), th))
+            # plausible starts first (two-ray amplitude pattern), then by cost
+            best = min(scored, key=lambda c: (c[1], c[0]))
+            best = (best[0], best[2])
+            r1[t], dr[t] = best[1]
 
-    def model_columns(r1: np.ndarray, dr: np.ndarray) -> np.ndarray:
-        v = _columns(w, r1, dr, n)
-        return np.concatenate([v.real, -v.imag], axis=-1) if real else v
-
-    def residual(theta: np.ndarray) -> np.ndarray:
-        r = _project(model_columns(theta[:t_n], theta[t_n:]), x_fit)[1]
-        return r if real else np.concatenate([r.real, r.imag])
-
-    lo = np.r_[np.zeros(t_n), np.zeros(t_n)]
-    hi = np.r_[np.full(t_n, np.inf), np.full(t_n, spread * 1.5)]
-    theta0 = np.clip(np.r_[r1, dr], lo, np.nextafter(hi, 0))
-    sol = scipy.optimize.least_squares(
-        residual,
-        theta0,
-        bounds=(lo, hi),
-        method="trf",
-        x_scale=res_cell,
-        xtol=1e-14,
-        ftol=1e-14,
-        gtol=1e-14,
-        max_nfev=200,
-    )
-    r1, dr = sol.x[:t_n], sol.x[t_n:]
-    amps, resid = _project(model_columns(r1, dr), x_fit)
-    if real:  # Re(A e) = Re(A) Re(e) - Im(A) Im(e): columns (Re e, -Im e)
-        amps = amps[: 3 * t_n] + 1j * amps[3 * t_n :]
-    dof = max((n if real else 2 * n) - 2 * t_n - 6 * t_n, 1)
+    start = np.r_[r1, dr]
+    theta, amps, resid, jac = _fit(w, x_fit, start, t_n, spread, real)
+    if not all(_plausible(amps[3 * t : 3 * t + 3], a_ref) for t in range(t_n)):
+        # the joint fit slid into near-cancelling echoes: keep the grid start
+        theta, amps, resid, jac = _fit(w, x_fit, start, t_n, spread, real, max_nfev=1)
+    r1, dr = theta[:t_n], theta[t_n : 2 * t_n]
+    n_lin = 6 * t_n  # real linear parameters
+    dof = max((n if real else 2 * n) - theta.size - n_lin, 1)
     s2 = float(np.vdot(resid, resid).real) / dof
-    jac = sol.jac
     try:
         cov = s2 * np.linalg.inv(jac.T @ jac)
     except np.linalg.LinAlgError:
-        cov = np.full((2 * t_n, 2 * t_n), np.nan)
+        cov = np.full((theta.size, theta.size), np.nan)
     acb = r1 + dr
     h = exact_height(r1, acb, hs)
     grad = height_gradient(r1, acb, hs)  # (T, 2) wrt (AB, ACB)
@@ -356,5 +411,9 @@ def height_finder(
         )
     guess = detect_targets(x, w, min_range=min_range, pfa=pfa, max_spread=max_spread)
     return fit_multipath(
-        x, w, sensor_height=sensor_height, direct_guess=guess, max_spread=max_spread
+        x,
+        w,
+        sensor_height=sensor_height,
+        direct_guess=guess,
+        max_spread=max_spread,
     )

@@ -150,6 +150,7 @@ def laribi_table1(
     estimates: int = 10,
     heights: object = None,
     ranges: object = None,
+    snr_db: float | None = None,
     rng: object = None,
 ) -> Table1Result:
     """Simulate 001's measurement campaign and run both height finders on it.
@@ -160,6 +161,9 @@ def laribi_table1(
         Estimates per cell (001: 10), each from 256 frames summed.
     heights, ranges : array_like, optional
         Subsets of the grid (default the paper's: 0.29-1.44 m, 5-2 m).
+    snr_db : float, optional
+        Per-sample SNR of the direct echo at 5 m, overriding the radar-equation value of
+        :func:`laribi_scenario` (22.7 dB); nearer targets are stronger by ``1/R^4``.
     rng : None, int or numpy.random.Generator
 
     Returns
@@ -175,7 +179,8 @@ def laribi_table1(
     gen = np.random.default_rng(rng)
     # noise level: the direct echo of the reference reflector at 5 m has snr_db_at_5m
     ref_amp = np.sqrt(REFERENCE_RCS) / REFERENCE_RANGE**2
-    noise_std = ref_amp / 10 ** (sc.snr_db_at_5m / 20)
+    snr = sc.snr_db_at_5m if snr_db is None else float(snr_db)
+    noise_std = ref_amp / 10 ** (snr / 20)
     sensor = Sensor((0.0, 0.0, SENSOR_HEIGHT), pattern=sc.pattern)
     shape = (rs.size, hs.size)
     out = {k: np.zeros(shape) for k in ("paper", "exact", "std")}
