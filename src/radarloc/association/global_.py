@@ -1,0 +1,244 @@
+"""radarloc's association: gated hypotheses, likelihood scores, one global assignment.
+
+Every candidate position comes from one pair of detections of two seed channels (N^2, not the
+papers' N^3); the other channels are searched only near the position it predicts (sorted
+search), so the work grows as N^2 log N. Each hypothesis is refined by `multilaterate`
+over all its detections and scored by its residuals; a 0/1 integer program then picks the
+best set of hypotheses that uses each detection at most once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.optimize
+import scipy.sparse
+import scipy.stats
+
+from .._validation import as_float
+from ..errors import ValidationError
+from ..geometry import MeasurementModel, intersect, multilaterate
+from ._candidates import as_detections, pair_points
+from .result import AssociationResult, make_result
+
+__all__ = ["associate"]
+
+
+def _seed_rows(model: MeasurementModel, det: list[np.ndarray]) -> tuple[int, int]:
+    """Two rows whose curves cross well: prefer range rows of distinct, far-apart sensors."""
+    best, pair = -1.0, None
+    m = model.size
+    for a in range(m):
+        for b in range(a + 1, m):
+            if det[a].size == 0 or det[b].size == 0:
+                continue
+            ca = model.anchors[a].mean(axis=0)
+            cb = model.anchors[b].mean(axis=0)
+            sep = float(np.linalg.norm(ca - cb))
+            mono = (model.weights[a, 1] == 0 or np.array_equal(*model.anchors[a])) + (
+                model.weights[b, 1] == 0 or np.array_equal(*model.anchors[b])
+            )
+            key = sep + 1e3 * mono
+            if key > best and sep > 0:
+                best, pair = key, (a, b)
+    if pair is None:
+        raise ValidationError("association needs detections in two channels with different sensors")
+    return pair
+
+
+def associate(
+    detections: Sequence[object],
+    model: MeasurementModel,
+    *,
+    sigma: object,
+    gate: float = 4.0,
+    min_support: int | None = None,
+    front: bool = True,
+    seed_rows: tuple[int, int] | None = None,
+    merge_distance: float | None = None,
+) -> AssociationResult:
+    """Associate detections of several channels into targets, and label the ghosts.
+
+    Parameters
+    ----------
+    detections : sequence of array_like
+        One 1-D array per row of ``model``: the path lengths detected in that channel,
+        metres (a monostatic row is the round trip, as `MeasurementModel` defines). NaN
+        entries and empty arrays are allowed (missed detections, a silent channel).
+    model : MeasurementModel
+        The channels (2-D): monostatic, bistatic, range or difference rows, any number.
+    sigma : float or array_like, shape (M,)
+        Standard deviation of a detection in each channel, metres.
+    gate : float
+        Gate in standard deviations: a detection joins a hypothesis if within ``gate``
+        sigma of the predicted path length; a hypothesis is kept if its chi-square is below
+        the ``gate``-sigma quantile.
+    min_support : int, optional
+        Fewest channels a hypothesis must use (default: all of them when there are at most
+        three, else all but one).
+    front : bool
+        Keep only points with ``y >= 0`` (sensors on the x axis look forward).
+    seed_rows : (int, int), optional
+        The two channels whose detection pairs generate the candidates (default: two range
+        rows with far-apart sensors).
+    merge_distance : float, optional
+        Hypotheses closer than this (metres) that use the same detections are one; default
+        ``sigma`` max.
+
+    Returns
+    -------
+    AssociationResult
+        Every hypothesis that passed the gates: the chosen ones labelled ``'real'`` (or
+        ``'ambiguous'`` when a rival sharing a detection scores within 1 of it), the rest
+        ``'ghost'``; positions refined over all used detections with their covariance.
+
+    Notes
+    -----
+    Score of a hypothesis using detections ``u`` with normalised residuals ``z_u``:
+    ``w = sum_u (gate^2 - z_u^2)`` (a log-likelihood ratio against clutter, up to
+    constants), so hypotheses explaining more detections better score higher. The
+    selection maximises the total score with each detection used at most once, solved
+    exactly by `scipy.optimize.milp`.
+    """
+    det = as_detections(detections, model)
+    m = model.size
+    sig = np.broadcast_to(as_float("sigma", sigma, positive=True), (m,)).astype(float)
+    g = float(as_float("gate", gate, positive=True))
+    need = (m if m <= 3 else m - 1) if min_support is None else int(min_support)
+    if not 2 <= need <= m:
+        raise ValidationError(f"min_support={min_support!r} must be between 2 and {m}")
+    merge = float(sig.max()) if merge_distance is None else float(merge_distance)
+    total = sum(d.size for d in det)
+    if total == 0 or sum(d.size > 0 for d in det) < 2:
+        return make_result(
+            np.zeros((0, 2)),
+            np.zeros((0, 2, 2)),
+            np.zeros(0, "<U9"),
+            np.zeros(0),
+            np.zeros((0, m), int),
+            "global",
+        )
+    a, b = _seed_rows(model, det) if seed_rows is None else seed_rows
+    pts, ia, ib = pair_points(model, a, b, det[a], det[b], front=front)
+    if pts.shape[0] == 0:
+        return make_result(
+            np.zeros((0, 2)),
+            np.zeros((0, 2, 2)),
+            np.zeros(0, "<U9"),
+            np.zeros(0),
+            np.zeros((0, m), int),
+            "global",
+        )
+    # gate every other channel around the predicted path length (sorted search)
+    used = np.full((pts.shape[0], m), -1, np.int64)
+    used[:, a], used[:, b] = ia, ib
+    pred = model.predict(pts)  # (P, M)
+    for r in range(m):
+        if r in (a, b) or det[r].size == 0:
+            continue
+        order = np.argsort(det[r])
+        srt = det[r][order]
+        k = (
+            np.clip(np.searchsorted(srt, pred[:, r]), 1, srt.size - 1)
+            if srt.size > 1
+            else (np.zeros(pts.shape[0], int))
+        )
+        if srt.size > 1:
+            left, right = srt[k - 1], srt[k]
+            pick = np.where(np.abs(left - pred[:, r]) <= np.abs(right - pred[:, r]), k - 1, k)
+        else:
+            pick = k
+        close = np.abs(srt[pick] - pred[:, r]) <= g * sig[r] * 2.0
+        used[close, r] = order[pick[close]]
+    support = (used >= 0).sum(axis=1)
+    keep = support >= need
+    pts, used = pts[keep], used[keep]
+    if pts.shape[0] == 0:
+        return make_result(
+            np.zeros((0, 2)),
+            np.zeros((0, 2, 2)),
+            np.zeros(0, "<U9"),
+            np.zeros(0),
+            np.zeros((0, m), int),
+            "global",
+        )
+    used = np.unique(used, axis=0)
+    # refine each hypothesis over its detections (missing rows get no weight)
+    lengths = np.zeros(used.shape)
+    sigmas = np.broadcast_to(sig, used.shape).copy()
+    for r in range(m):
+        has = used[:, r] >= 0
+        lengths[has, r] = det[r][used[has, r]]
+    start = _start_points(model, used, lengths, a, b, front)
+    pred0 = model.predict(start)
+    lengths = np.where(used >= 0, lengths, pred0)
+    sigmas = np.where(used >= 0, sigmas, 1e9)
+    fix = multilaterate(lengths, model, sigma=sigmas, initial=start)
+    z = np.where(used >= 0, fix.residuals / sig, 0.0)
+    chi2 = (z**2).sum(axis=1)
+    dof = np.maximum((used >= 0).sum(axis=1) - 2, 1)
+    ok = chi2 <= scipy.stats.chi2.ppf(scipy.stats.norm.cdf(g) * 2 - 1, dof)
+    if front:
+        ok &= fix.position[:, 1] >= -merge
+    used, pos, cov, z = used[ok], fix.position[ok], fix.covariance[ok], z[ok]
+    score = np.where(used >= 0, g**2 - z**2, 0.0).sum(axis=1)
+    chosen = _select(used, score, [d.size for d in det])
+    label = np.where(chosen, "real", "ghost").astype("<U9")
+    # ambiguous: a rival hypothesis shares a detection and scores nearly as well
+    for t in np.nonzero(chosen)[0]:
+        share = ((used == used[t]) & (used >= 0)).any(axis=1)
+        share[t] = False
+        if (share & ~chosen & (score >= score[t] - 1.0)).any():
+            label[t] = "ambiguous"
+    return make_result(pos, cov, label, score, used, "global")
+
+
+def _start_points(
+    model: MeasurementModel, used: np.ndarray, lengths: np.ndarray, a: int, b: int, front: bool
+) -> np.ndarray:
+    """The seed-pair intersection of each hypothesis that best fits its other detections."""
+    res = intersect(model.conic(a, lengths[:, a]), model.conic(b, lengths[:, b]))
+    cand, valid = res.points, res.valid  # (H, 4, 2), (H, 4)
+    if front:
+        valid = valid & (np.nan_to_num(cand[..., 1], nan=-1.0) >= 0)
+    pred = model.predict(np.nan_to_num(cand))  # (H, 4, M)
+    err = np.where(used[:, None, :] >= 0, (pred - lengths[:, None, :]) ** 2, 0.0).sum(-1)
+    best = np.argmin(np.where(valid, err, np.inf), axis=1)
+    return np.nan_to_num(cand[np.arange(used.shape[0]), best])
+
+
+def _select(used: np.ndarray, score: np.ndarray, sizes: list[int]) -> np.ndarray:
+    """Maximise the total score with each detection in at most one chosen hypothesis."""
+    h = used.shape[0]
+    if h == 0:
+        return np.zeros(0, bool)
+    pos = score > 0
+    offsets = np.cumsum([0, *sizes])
+    rows, cols = [], []
+    for r in range(used.shape[1]):
+        has = np.nonzero(used[:, r] >= 0)[0]
+        rows.append(offsets[r] + used[has, r])
+        cols.append(has)
+    rows_a = np.concatenate(rows)
+    cols_a = np.concatenate(cols)
+    a = scipy.sparse.csr_array((np.ones(rows_a.size), (rows_a, cols_a)), shape=(offsets[-1], h))
+    res = scipy.optimize.milp(
+        -np.where(pos, score, 0.0),
+        constraints=scipy.optimize.LinearConstraint(a, -np.inf, 1.0),
+        integrality=np.ones(h),
+        bounds=scipy.optimize.Bounds(0, np.where(pos, 1.0, 0.0)),
+        options={"time_limit": 30.0},
+    )
+    if res.x is None:  # no solution in time: greedy by score
+        chosen = np.zeros(h, bool)
+        taken = np.zeros(offsets[-1], bool)
+        for t in np.argsort(-score):
+            if not pos[t]:
+                break
+            idx = [offsets[r] + used[t, r] for r in range(used.shape[1]) if used[t, r] >= 0]
+            if not taken[idx].any():
+                chosen[t] = True
+                taken[idx] = True
+        return chosen
+    return res.x > 0.5
