@@ -54,6 +54,6 @@ def pair_points(
     res = intersect(model.conic(row_a, ga), model.conic(row_b, gb))
     pts, ok = res.points, res.valid  # (Na, Nb, 4, 2), (Na, Nb, 4)
     if front:
-        ok = ok & (np.nan_to_num(pts[..., 1], nan=-1.0) >= 0)
+        ok = ok & (np.nan_to_num(pts[..., 1], nan=-1.0) >= -1e-9)
     ia, ib, k = np.nonzero(ok)
     return pts[ia, ib, k], ia, ib

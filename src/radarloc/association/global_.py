@@ -9,6 +9,7 @@ best set of hypotheses that uses each detection at most once.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -17,12 +18,22 @@ import scipy.sparse
 import scipy.stats
 
 from .._validation import as_float
-from ..errors import ValidationError
+from ..errors import ConvergenceWarning, ValidationError
 from ..geometry import MeasurementModel, intersect, multilaterate
 from ._candidates import as_detections, pair_points
 from .result import AssociationResult, make_result
 
 __all__ = ["associate"]
+
+
+def _collapse(d: np.ndarray, tol: float) -> np.ndarray:
+    """Sort one channel's detections and merge runs closer than ``tol`` (duplicates)."""
+    d = np.sort(d)
+    if d.size < 2:
+        return d
+    start = np.r_[True, np.diff(d) > tol]
+    groups = np.cumsum(start) - 1
+    return np.bincount(groups, weights=d) / np.bincount(groups)
 
 
 def _seed_rows(model: MeasurementModel, det: list[np.ndarray]) -> tuple[int, int]:
@@ -57,6 +68,7 @@ def associate(
     front: bool = True,
     seed_rows: tuple[int, int] | None = None,
     merge_distance: float | None = None,
+    share_cost: float | None = None,
 ) -> AssociationResult:
     """Associate detections of several channels into targets, and label the ghosts.
 
@@ -65,7 +77,9 @@ def associate(
     detections : sequence of array_like
         One 1-D array per row of ``model``: the path lengths detected in that channel,
         metres (a monostatic row is the round trip, as `MeasurementModel` defines). NaN
-        entries and empty arrays are allowed (missed detections, a silent channel).
+        entries and empty arrays are allowed (missed detections, a silent channel);
+        detections closer than ``sigma / 2`` in one channel are merged (duplicates).
+        ``used`` indexes each channel's detections after sorting and merging.
     model : MeasurementModel
         The channels (2-D): monostatic, bistatic, range or difference rows, any number.
     sigma : float or array_like, shape (M,)
@@ -83,8 +97,11 @@ def associate(
         The two channels whose detection pairs generate the candidates (default: two range
         rows with far-apart sensors).
     merge_distance : float, optional
-        Hypotheses closer than this (metres) that use the same detections are one; default
-        ``sigma`` max.
+        Tolerance (metres) below the x axis for ``front``; default the largest ``sigma``.
+    share_cost : float, optional
+        Score cost of letting one detection serve two hypotheses (two targets unresolved in
+        that channel); default ``gate^2`` (a ghost reusing real detections in all channels
+        then cannot pay for itself). ``inf`` forbids sharing.
 
     Returns
     -------
@@ -98,8 +115,8 @@ def associate(
     Score of a hypothesis using detections ``u`` with normalised residuals ``z_u``:
     ``w = sum_u (gate^2 - z_u^2)`` (a log-likelihood ratio against clutter, up to
     constants), so hypotheses explaining more detections better score higher. The
-    selection maximises the total score with each detection used at most once, solved
-    exactly by `scipy.optimize.milp`.
+    selection maximises the total score with each detection used at most once (or twice,
+    paying ``share_cost``), solved exactly by `scipy.optimize.milp`.
     """
     det = as_detections(detections, model)
     m = model.size
@@ -109,6 +126,8 @@ def associate(
     if not 2 <= need <= m:
         raise ValidationError(f"min_support={min_support!r} must be between 2 and {m}")
     merge = float(sig.max()) if merge_distance is None else float(merge_distance)
+    share_cost = g**2 if share_cost is None else float(share_cost)
+    det = [_collapse(d, 0.5 * sig[r]) for r, d in enumerate(det)]
     total = sum(d.size for d in det)
     if total == 0 or sum(d.size > 0 for d in det) < 2:
         return make_result(
@@ -174,16 +193,18 @@ def associate(
     pred0 = model.predict(start)
     lengths = np.where(used >= 0, lengths, pred0)
     sigmas = np.where(used >= 0, sigmas, 1e9)
-    fix = multilaterate(lengths, model, sigma=sigmas, initial=start)
+    with warnings.catch_warnings():  # a hypothesis that does not converge is just dropped
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        fix = multilaterate(lengths, model, sigma=sigmas, initial=start)
     z = np.where(used >= 0, fix.residuals / sig, 0.0)
     chi2 = (z**2).sum(axis=1)
     dof = np.maximum((used >= 0).sum(axis=1) - 2, 1)
-    ok = chi2 <= scipy.stats.chi2.ppf(scipy.stats.norm.cdf(g) * 2 - 1, dof)
+    ok = (chi2 <= scipy.stats.chi2.ppf(scipy.stats.norm.cdf(g) * 2 - 1, dof)) & fix.converged
     if front:
         ok &= fix.position[:, 1] >= -merge
     used, pos, cov, z = used[ok], fix.position[ok], fix.covariance[ok], z[ok]
     score = np.where(used >= 0, g**2 - z**2, 0.0).sum(axis=1)
-    chosen = _select(used, score, [d.size for d in det])
+    chosen = _select(used, score, [d.size for d in det], share_cost)
     label = np.where(chosen, "real", "ghost").astype("<U9")
     # ambiguous: a rival hypothesis shares a detection and scores nearly as well
     for t in np.nonzero(chosen)[0]:
@@ -208,13 +229,20 @@ def _start_points(
     return np.nan_to_num(cand[np.arange(used.shape[0]), best])
 
 
-def _select(used: np.ndarray, score: np.ndarray, sizes: list[int]) -> np.ndarray:
-    """Maximise the total score with each detection in at most one chosen hypothesis."""
+def _select(used: np.ndarray, score: np.ndarray, sizes: list[int], share_cost: float) -> np.ndarray:
+    """Maximise the total score; a detection may serve two hypotheses at ``share_cost``.
+
+    Two targets unresolved in one channel leave one detection for both ("merged"); letting
+    a detection be shared once, at a cost, keeps both, while a ghost, which reuses the
+    detections of real targets in every channel, pays the cost in every channel and loses.
+    Solved exactly as a 0/1 program (`scipy.optimize.milp`); greedy if that fails.
+    """
     h = used.shape[0]
     if h == 0:
         return np.zeros(0, bool)
     pos = score > 0
     offsets = np.cumsum([0, *sizes])
+    n_det = int(offsets[-1])
     rows, cols = [], []
     for r in range(used.shape[1]):
         has = np.nonzero(used[:, r] >= 0)[0]
@@ -222,23 +250,27 @@ def _select(used: np.ndarray, score: np.ndarray, sizes: list[int]) -> np.ndarray
         cols.append(has)
     rows_a = np.concatenate(rows)
     cols_a = np.concatenate(cols)
-    a = scipy.sparse.csr_array((np.ones(rows_a.size), (rows_a, cols_a)), shape=(offsets[-1], h))
+    a = scipy.sparse.csr_array((np.ones(rows_a.size), (rows_a, cols_a)), shape=(n_det, h))
+    a = scipy.sparse.hstack([a, -scipy.sparse.eye_array(n_det)]).tocsr()
+    can_share = np.isfinite(share_cost)
     res = scipy.optimize.milp(
-        -np.where(pos, score, 0.0),
+        np.r_[-np.where(pos, score, 0.0), np.full(n_det, share_cost if can_share else 0.0)],
         constraints=scipy.optimize.LinearConstraint(a, -np.inf, 1.0),
-        integrality=np.ones(h),
-        bounds=scipy.optimize.Bounds(0, np.where(pos, 1.0, 0.0)),
+        integrality=np.ones(h + n_det),
+        bounds=scipy.optimize.Bounds(
+            0, np.r_[np.where(pos, 1.0, 0.0), np.full(n_det, 1.0 if can_share else 0.0)]
+        ),
         options={"time_limit": 30.0},
     )
-    if res.x is None:  # no solution in time: greedy by score
-        chosen = np.zeros(h, bool)
-        taken = np.zeros(offsets[-1], bool)
-        for t in np.argsort(-score):
-            if not pos[t]:
-                break
-            idx = [offsets[r] + used[t, r] for r in range(used.shape[1]) if used[t, r] >= 0]
-            if not taken[idx].any():
-                chosen[t] = True
-                taken[idx] = True
-        return chosen
-    return res.x > 0.5
+    if res.x is not None:
+        return res.x[:h] > 0.5
+    chosen = np.zeros(h, bool)  # greedy fallback, no sharing
+    taken = np.zeros(n_det, bool)
+    for t in np.argsort(-score):
+        if not pos[t]:
+            break
+        idx = [offsets[r] + used[t, r] for r in range(used.shape[1]) if used[t, r] >= 0]
+        if not taken[idx].any():
+            chosen[t] = True
+            taken[idx] = True
+    return chosen

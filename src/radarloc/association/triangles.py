@@ -27,10 +27,10 @@ def two_antenna_model(antennas: object) -> MeasurementModel:
     return MeasurementModel.monostatic(ant) + MeasurementModel.bistatic(ant[[0]], ant[[1]])
 
 
-def _front_points(res, p_ref=None):
+def _front_points(res) -> np.ndarray:
+    """Valid intersections with ``y >= 0`` (1 nm tolerance: points on the axis count)."""
     pts = np.where(res.valid[..., None], res.points, np.nan)
-    pts = np.where((pts[..., 1:2] >= 0), pts, np.nan)
-    return pts  # (..., 4, 2), NaN where not a front intersection
+    return np.where(pts[..., 1:2] >= -1e-9, pts, np.nan)  # (..., 4, 2)
 
 
 def triangle_search(

@@ -1,0 +1,264 @@
+"""002 Figs 7 and 8 by simulation: the 8-scatterer scene and ghost counts vs scatterers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import frozen
+from ..association import (
+    associate,
+    detection_score,
+    ghost_upper_bound,
+    phantom_rejection,
+    triangle_search,
+    two_antenna_model,
+)
+from ..constants import C
+from ..errors import ValidationError
+from ..geometry import MeasurementModel
+from ..simulation import Scatterers, Scene, Sensor, sweep_sparameters
+from ..spectral import sweep_delays
+from ..waveform import SteppedFrequency
+
+__all__ = [
+    "FIG7_SCATTERERS",
+    "RABE_SWEEP",
+    "ANTENNAS",
+    "TRIPLE",
+    "sweep_detections",
+    "fig7",
+    "fig8",
+    "Fig7Result",
+    "Fig8Result",
+]
+
+#: 002's set-up: antennas 1 m apart, 2 GHz (1-3 GHz; 401 points: 30 m unambiguous range).
+ANTENNAS = np.array([[-0.5, 0.0], [0.5, 0.0]])
+#: A third, central sensor for 000's method (three collinear transceivers).
+TRIPLE = np.array([[0.0, 0.0], [-0.5, 0.0], [0.5, 0.0]])
+RABE_SWEEP = SteppedFrequency(start=1e9, stop=3e9, points=401)
+
+#: Our stand-in for 002 Fig 7 (its coordinates are in the missing figure): 8 scatterers in
+#: the 20 m x 10 m field with the features the text describes: s1-s3 radially within
+#: d_ant / 2 of each other, s5-s7 far apart but at nearly equal ranges, s4 and s8 apart.
+FIG7_SCATTERERS = np.array(
+    [
+        [-1.0, 3.0],
+        [0.2, 3.25],
+        [1.3, 3.05],
+        [-6.0, 5.0],
+        [-7.0, 7.3],
+        [0.5, 10.0],
+        [7.5, 6.7],
+        [8.5, 2.0],
+    ]
+)
+
+
+def sweep_detections(
+    positions: np.ndarray,
+    sensors: np.ndarray,
+    *,
+    channels: list[tuple[int, int]],
+    snr_db: float = 35.0,
+    order: object = "known",
+    estimator: str = "prony",
+    rng: object = None,
+) -> list[np.ndarray]:
+    """Simulate S-parameters of point scatterers and return path lengths per channel.
+
+    ``channels`` are (transmit port, receive port) pairs; ``estimator`` is a spectral
+    registry name (002 used Prony); ``order='known'`` gives it the true number of
+    scatterers (as 002, whose Prony step resolves "the number of targets"). Equal scatterer
+    amplitudes, ``1/(R_t R_r)`` spreading, ``snr_db`` per frequency point for the strongest
+    echo.
+    """
+    pos3 = np.column_stack([positions, np.zeros(len(positions))])
+    sens = [Sensor((x, y, 0.0)) for x, y in sensors]
+    pts = Scatterers(pos3, np.ones(len(positions)), tuple(f"s{i + 1}" for i in range(len(pos3))))
+    scene = Scene(sens, pts)
+    data = sweep_sparameters(scene, RABE_SWEEP, snr_db=snr_db, pairs=channels, rng=rng)
+    k = len(positions) if order == "known" else order
+    out = []
+    for p in range(len(channels)):
+        r = sweep_delays(data.s[0, p], RABE_SWEEP, method=estimator, order=k)
+        out.append(np.sort(r.delays[r.valid] * C))
+    return out
+
+
+def _triple_model() -> MeasurementModel:
+    return MeasurementModel.monostatic(TRIPLE)
+
+
+@dataclass(frozen=True, eq=False)
+class Fig7Result:
+    """What each algorithm made of the Fig 7 scene."""
+
+    truth: np.ndarray
+    results: dict
+    scores: dict
+
+    def format(self) -> str:
+        """A table: per algorithm, scatterers found, ghosts kept, F1."""
+        lines = [
+            "002 Fig 7 by simulation: 8 scatterers, antennas 1 m apart, 2 GHz, SNR 35 dB, Prony",
+            "",
+            f"{'algorithm':<34} {'found':>5} {'ghosts kept':>11} {'marked real':>11} {'F1':>5}",
+        ]
+        for name, (found, ghosts, marked, f1) in self.scores.items():
+            lines.append(f"{name:<34} {found:>5} {ghosts:>11} {marked:>11} {f1:5.2f}")
+        lines.append("")
+        lines.append("found: true scatterers among the points an algorithm reports as real;")
+        lines.append("ghosts kept: reported points that match no scatterer (0.2 m gate).")
+        return "\n".join(lines)
+
+
+def _score(res, truth: np.ndarray, gate: float) -> tuple[int, int, int, float]:
+    rep = res.reported()
+    sc = detection_score(rep, truth, gate=gate)
+    return sc.true_positives, sc.false_positives, int(len(rep)), sc.f1
+
+
+def fig7(
+    *, snr_db: float = 35.0, rng: object = 0, gate: float = 0.2, estimator: str = "prony"
+) -> Fig7Result:
+    """Run 002's triangle search, 000's phantom rejection and ours on the Fig 7 scene.
+
+    Every algorithm gets the same detections (``estimator`` on the simulated S-parameters;
+    002 used Prony).
+    """
+    gen = np.random.default_rng(rng)
+    truth = FIG7_SCATTERERS
+    two = sweep_detections(
+        truth,
+        ANTENNAS,
+        channels=[(0, 0), (1, 1), (0, 1)],
+        snr_db=snr_db,
+        rng=gen,
+        estimator=estimator,
+    )
+    three = sweep_detections(
+        truth,
+        TRIPLE,
+        channels=[(0, 0), (1, 1), (2, 2)],
+        snr_db=snr_db,
+        rng=gen,
+        estimator=estimator,
+    )
+    sigma = 0.01  # m of path length: a generous Prony accuracy at 35 dB, 2 GHz
+    results = {
+        "002 triangles (130 % limit)": triangle_search(two, ANTENNAS, limit="130%"),
+        "002 triangles (eq 4 bound)": triangle_search(two, ANTENNAS, limit="bound"),
+        "000 phantom rejection (3 sensors)": phantom_rejection(
+            [v / 2 for v in three], sensors=TRIPLE[:, 0], sigma_range=sigma / 2
+        ),
+        "radarloc global (2 antennas)": associate(two, two_antenna_model(ANTENNAS), sigma=sigma),
+        "radarloc global (3 sensors)": associate(three, _triple_model(), sigma=sigma),
+    }
+    scores = {k: _score(v, truth, gate) for k, v in results.items()}
+    return Fig7Result(truth=frozen(truth), results=results, scores=scores)
+
+
+@dataclass(frozen=True, eq=False)
+class Fig8Result:
+    """Mean ghosts kept and F1 vs number of scatterers, per algorithm."""
+
+    sizes: np.ndarray
+    ghosts: dict
+    f1: dict
+    bound: np.ndarray
+    trials: int
+    estimator: str = "esprit"
+
+    def format(self) -> str:
+        """Ghost counts and F1 per size, with 002's eq 4 bound."""
+        names = list(self.ghosts)
+        short = {n: n.split("(")[0].strip()[:18] for n in names}
+        lines = [
+            f"002 Fig 8 by simulation: mean ghosts kept and F1, {self.trials} random scenes a "
+            f"size (x in [-10, 10] m, y in [0.5, 10] m), {self.estimator} ranges",
+            "",
+            "N_s  eq4 | " + " | ".join(f"{short[n]:>18}" for n in names),
+            "         | " + " | ".join(f"{'ghosts    F1':>18}" for _ in names),
+        ]
+        for i, n_s in enumerate(self.sizes):
+            cells = [f"{self.ghosts[n][i]:8.2f} {self.f1[n][i]:9.3f}" for n in names]
+            lines.append(f"{n_s:3d} {self.bound[i]:4d} | " + " | ".join(cells))
+        lines.append("")
+        lines += [f"{short[n]}: {n}" for n in names]
+        return "\n".join(lines)
+
+
+def fig8(
+    *,
+    sizes: object = range(2, 16),
+    trials: int = 200,
+    snr_db: float = 35.0,
+    rng: object = 0,
+    gate: float = 0.2,
+    estimator: str = "esprit",
+) -> Fig8Result:
+    """Random scenes of each size through every algorithm (002 Fig 8 and the issue's bar).
+
+    All algorithms get the same detections from ``estimator`` (default ESPRIT: with 15
+    scatterers Prony's path lengths have a 2 cm 95th percentile and miss 1-2 % of echoes,
+    which caps every association; see docs/association.md).
+    """
+    ns_all = np.array(list(sizes), int)
+    if ns_all.size == 0 or (ns_all < 1).any():
+        raise ValidationError(f"sizes={sizes!r} must be positive integers")
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise ValidationError(f"trials={trials!r} must be an integer >= 1")
+    gen = np.random.default_rng(rng)
+    names = [
+        "002 triangles (130 % limit)",
+        "000 phantom rejection (3 sensors)",
+        "radarloc global (2 antennas)",
+        "radarloc global (3 sensors)",
+    ]
+    ghosts = {n: np.zeros(ns_all.size) for n in names}
+    f1 = {n: np.zeros(ns_all.size) for n in names}
+    model2, model3 = two_antenna_model(ANTENNAS), _triple_model()
+    sigma = 0.01
+    for i, ns in enumerate(ns_all):
+        for _ in range(trials):
+            truth = np.column_stack([gen.uniform(-10, 10, ns), gen.uniform(0.5, 10, ns)])
+            two = sweep_detections(
+                truth,
+                ANTENNAS,
+                channels=[(0, 0), (1, 1), (0, 1)],
+                snr_db=snr_db,
+                rng=gen,
+                estimator=estimator,
+            )
+            three = sweep_detections(
+                truth,
+                TRIPLE,
+                channels=[(0, 0), (1, 1), (2, 2)],
+                snr_db=snr_db,
+                rng=gen,
+                estimator=estimator,
+            )
+            res = {
+                names[0]: triangle_search(two, ANTENNAS, limit="130%"),
+                names[1]: phantom_rejection(
+                    [v / 2 for v in three], sensors=TRIPLE[:, 0], sigma_range=sigma / 2
+                ),
+                names[2]: associate(two, model2, sigma=sigma),
+                names[3]: associate(three, model3, sigma=sigma),
+            }
+            for n, r in res.items():
+                sc = detection_score(r.reported(), truth, gate=gate)
+                ghosts[n][i] += sc.false_positives / trials
+                f1[n][i] += sc.f1 / trials
+    bound = np.array([ghost_upper_bound(int(n)) for n in ns_all])
+    return Fig8Result(
+        sizes=frozen(ns_all),
+        ghosts=ghosts,
+        f1=f1,
+        bound=frozen(bound),
+        trials=trials,
+        estimator=estimator,
+    )

@@ -1,0 +1,167 @@
+"""Association and ghosts: theory check values, the papers' algorithms, the global method."""
+
+import numpy as np
+import pytest
+
+from radarloc import ValidationError
+from radarloc.association import (
+    associate,
+    axis_ghost_condition,
+    detection_score,
+    ghost_free_spacing,
+    ghost_upper_bound,
+    is_ghost_free,
+    ospa,
+    phantom_rejection,
+    triangle_search,
+    two_antenna_model,
+)
+from radarloc.constants import C
+from radarloc.geometry import MeasurementModel
+
+ANTS = np.array([[-0.5, 0.0], [0.5, 0.0]])
+
+
+def noisy(model, pts, sigma, rng, *, drop=()):
+    g = np.random.default_rng(rng)
+    lengths = model.predict(pts)
+    out = []
+    for m in range(model.size):
+        keep = np.ones(len(pts), bool)
+        for row, idx in drop:
+            if row == m:
+                keep[idx] = False
+        out.append(g.permutation(lengths[keep, m] + sigma * g.standard_normal(keep.sum())))
+    return out
+
+
+def test_theory_check_values():
+    assert ghost_upper_bound(8) == 24  # 002: "the theoretical limit of 24"
+    assert [ghost_upper_bound(n) for n in (1, 2, 3, 4, 5)] == [0, 0, 2, 4, 8]
+    np.testing.assert_allclose(ghost_free_spacing(2e9), C / 2e9)
+    assert is_ghost_free(0.1, 2e9) and not is_ghost_free(1.0, 2e9)
+    # eq 1: r12 = r11, r32 = r11 + d, t2 / 2 = r11 + d / 2
+    assert axis_ghost_condition(3.0, 3.0, 4.0, 7.0, 1.0)
+    assert not axis_ghost_condition(3.0, 3.0, 4.2, 7.0, 1.0)
+    with pytest.raises(ValidationError, match="order"):
+        ghost_upper_bound(8, order=5)
+
+
+def test_axis_ghosts_exist_where_eq1_says():
+    # three scatterers on the y axis spaced so that eq 1 holds -> two ghosts on the x axis
+    d = 1.0
+    model = two_antenna_model(ANTS)
+    r11 = 3.0
+    ys = [np.sqrt(r**2 - 0.25) for r in (r11, r11 + d / 2, r11 + d)]
+    pts = np.column_stack([np.zeros(3), ys])
+    L = model.predict(pts)
+    assert axis_ghost_condition(L[0, 0] / 2, L[0, 1] / 2, L[2, 1] / 2, L[1, 2], d, tol=1e-9)
+    res = triangle_search([L[:, 0], L[:, 1], L[:, 2]], ANTS, limit="none")
+    # the ghosts are tangencies of circles centred on the axis (x = +-3.5): numerically a
+    # double root, so at least one of the pair is recovered exactly
+    on_axis = res.positions[np.abs(res.positions[:, 1]) < 1e-6]
+    assert len(on_axis) >= 1
+    np.testing.assert_allclose(np.abs(on_axis[:, 0]), 3.5, atol=1e-6)
+    assert (res.label[np.abs(res.positions[:, 1]) < 1e-6] == "ghost").all()
+
+
+def test_triangle_search_marks_unique_information():
+    model = two_antenna_model(ANTS)
+    pts = np.array([[-3.0, 4.0], [2.5, 6.0], [0.0, 9.0]])
+    det = noisy(model, pts, 0.002, 1)
+    res = triangle_search(det, ANTS)
+    sc = detection_score(res.positions[res.label == "real"], pts, gate=0.05)
+    assert sc.recall == 1.0 and sc.precision == 1.0
+    assert res.method == "triangles" and np.isnan(res.covariance).all()
+
+
+def test_phantom_rejection_000_fig4():
+    # 000 Fig 4: two sensors, two targets -> 4 'two circles' points, 2 phantoms; the central
+    # sensor's 'circle and hyperbola' points confirm only the real ones
+    xs = (0.0, -0.2, 0.2)
+    pts = np.array([[0.1, 3.0], [-0.15, 3.4]])
+    sensors = np.array([[x, 0.0] for x in xs])
+    r = np.linalg.norm(pts[:, None, :] - sensors[None], axis=-1)  # (targets, sensors)
+    res = phantom_rejection([r[:, 0], r[:, 1], r[:, 2]], sensors=xs, sigma_range=1e-4)
+    assert len(res) >= 3  # N^2 = 4 pairs, of which the circles of at least 3 meet
+    np.testing.assert_allclose(np.sort(res.real[:, 0]), np.sort(pts[:, 0]), atol=1e-6)
+    assert (res.label == "ghost").sum() == len(res) - 2
+
+
+def test_global_finds_every_target_and_no_ghost():
+    model = two_antenna_model(ANTS)
+    g = np.random.default_rng(2)
+    pts = np.column_stack([g.uniform(-8, 8, 10), g.uniform(1, 10, 10)])
+    res = associate(noisy(model, pts, 0.003, 3), model, sigma=0.003)
+    sc = detection_score(res.reported(), pts, gate=0.1)
+    assert sc.f1 == 1.0, sc
+    # covariance is the multilateration CRLB-like (J^T W J)^-1: errors consistent with it
+    real = res.label != "ghost"
+    assert (np.linalg.eigvalsh(res.covariance[real]) > 0).all()
+
+
+def test_global_with_three_and_four_sensors_and_a_silent_channel():
+    s = np.array([[-0.6, 0.0], [-0.2, 0.0], [0.2, 0.0], [0.6, 0.0]])
+    model = MeasurementModel.monostatic(s)
+    pts = np.array([[-2.0, 3.0], [1.0, 5.0], [3.0, 4.0], [0.0, 8.0]])
+    full = noisy(model, pts, 0.002, 4)
+    res = associate(full, model, sigma=0.002)
+    assert detection_score(res.reported(), pts, gate=0.1).f1 == 1.0
+    # one channel silent: with 4 channels a hypothesis may miss one
+    silent = [full[0], full[1], np.array([]), full[3]]
+    res = associate(silent, model, sigma=0.002)
+    assert detection_score(res.reported(), pts, gate=0.1).f1 == 1.0
+    # a target missed in one channel only
+    some = noisy(model, pts, 0.002, 5, drop=[(2, 1)])
+    res = associate(some, model, sigma=0.002)
+    assert detection_score(res.reported(), pts, gate=0.1).recall == 1.0
+
+
+def test_permuting_detections_permutes_nothing():
+    model = two_antenna_model(ANTS)
+    pts = np.array([[-3.0, 4.0], [2.5, 6.0], [0.0, 9.0], [4.0, 3.0]])
+    det = noisy(model, pts, 0.002, 6)
+    a = associate(det, model, sigma=0.002)
+    g = np.random.default_rng(7)
+    b = associate([g.permutation(d) for d in det], model, sigma=0.002)
+    key = lambda r: np.round(np.sort(r.reported(), axis=0), 9)  # noqa: E731
+    np.testing.assert_array_equal(key(a), key(b))
+
+
+def test_empty_duplicate_and_nan_detections():
+    model = two_antenna_model(ANTS)
+    assert len(associate([[], [], []], model, sigma=0.01)) == 0
+    pts = np.array([[1.0, 5.0]])
+    L = model.predict(pts)[0]
+    # duplicates (a detector reporting the same echo twice) and NaN (a miss) are harmless
+    res = associate([[L[0], L[0], np.nan], [L[1]], [L[2], L[2]]], model, sigma=0.01)
+    assert detection_score(res.reported(), pts, gate=0.05).f1 == 1.0
+    with pytest.raises(ValidationError, match="detection lists"):
+        associate([[1.0], [2.0]], model, sigma=0.01)
+    with pytest.raises(ValidationError, match="negative"):
+        associate([[-1.0], [2.0], [3.0]], model, sigma=0.01)
+    with pytest.raises(ValidationError, match="sigma"):
+        associate([[1.0], [2.0], [3.0]], model, sigma=0.0)
+
+
+def test_global_scales_without_cubic_growth():
+    # 100 targets, 3 sensors: associated correctly (timing belongs to benchmarks)
+    s = np.array([[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
+    model = MeasurementModel.monostatic(s)
+    g = np.random.default_rng(8)
+    pts = np.column_stack([g.uniform(-20, 20, 100), g.uniform(2, 40, 100)])
+    res = associate(noisy(model, pts, 0.001, 9), model, sigma=0.001)
+    sc = detection_score(res.reported(), pts, gate=0.2)
+    assert sc.f1 >= 0.97, sc
+
+
+def test_metrics():
+    t = np.array([[0.0, 1.0], [5.0, 5.0]])
+    e = np.array([[0.05, 1.0], [9.0, 9.0], [5.0, 5.1]])
+    sc = detection_score(e, t, gate=0.2)
+    assert (sc.true_positives, sc.false_positives, sc.false_negatives) == (2, 1, 0)
+    assert sc.precision == pytest.approx(2 / 3) and sc.recall == 1.0
+    assert ospa(t, t, cutoff=1.0) == 0.0
+    assert ospa([], t, cutoff=2.0) == 2.0
+    # one extra far point: (0.05 + 0.1 + c) / 3 with c = 1
+    assert ospa(e, t, cutoff=1.0) == pytest.approx((0.05 + 0.1 + 1.0) / 3)
