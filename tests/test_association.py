@@ -165,3 +165,24 @@ def test_metrics():
     assert ospa([], t, cutoff=2.0) == 2.0
     # one extra far point: (0.05 + 0.1 + c) / 3 with c = 1
     assert ospa(e, t, cutoff=1.0) == pytest.approx((0.05 + 0.1 + 1.0) / 3)
+
+
+def test_fig7_bar_and_papers_reported():
+    from radarloc.reproduce.rabe2009 import fig7
+
+    res = fig7(rng=0)
+    found, ghosts, _, _ = res.scores["radarloc global (2 antennas)"]
+    assert found == 8 and ghosts <= 1  # issue 4 bar on the Fig 7 scene
+    assert set(res.scores) >= {"002 triangles (130 % limit)", "000 phantom rejection (3 sensors)"}
+
+
+def test_fig8_small_run_orders_the_methods():
+    # a reduced Fig 8 (the full one is `radarloc reproduce rabe-fig8 --estimates 200`)
+    from radarloc.reproduce.rabe2009 import fig8
+
+    res = fig8(sizes=[3, 8], trials=4, rng=1)
+    ours = res.f1["radarloc global (2 antennas)"]
+    assert (ours >= 0.9).all()
+    assert ours.mean() >= res.f1["000 phantom rejection (3 sensors)"].mean()
+    np.testing.assert_array_equal(res.bound, [2, 24])
+    assert "eq4" in res.format()

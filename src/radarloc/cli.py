@@ -41,14 +41,25 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-REPRODUCTIONS = {"laribi-table1": "001 Table 1: multipath height errors, paper's method and ours"}
+REPRODUCTIONS = {
+    "laribi-table1": "001 Table 1: multipath height errors, paper's method and ours",
+    "rabe-fig7": "002 Fig 7: the 8-scatterer scene through every association algorithm",
+    "rabe-fig8": "002 Fig 8: ghosts kept and F1 vs number of scatterers, every algorithm",
+}
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import laribi_table1
+    from .reproduce.rabe2009 import fig7, fig8
 
     if args.name == "laribi-table1":
         print(laribi_table1(estimates=args.estimates, snr_db=args.snr_db, rng=args.seed).format())
+    elif args.name == "rabe-fig7":
+        snr = 35.0 if args.snr_db is None else args.snr_db
+        print(fig7(snr_db=snr, rng=args.seed).format())
+    elif args.name == "rabe-fig8":
+        snr = 35.0 if args.snr_db is None else args.snr_db
+        print(fig8(trials=args.estimates, snr_db=snr, rng=args.seed).format())
     return 0
 
 
@@ -74,7 +85,12 @@ def _parser() -> argparse.ArgumentParser:
         choices=sorted(REPRODUCTIONS),
         help="; ".join(f"{k}: {v}" for k, v in REPRODUCTIONS.items()),
     )
-    r.add_argument("--estimates", type=int, default=10, help="estimates per cell (default 10)")
+    r.add_argument(
+        "--estimates",
+        type=int,
+        default=10,
+        help="estimates per cell (laribi-table1) or scenes per size (rabe-fig8); default 10",
+    )
     r.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
     r.add_argument(
         "--snr-db",
