@@ -186,3 +186,23 @@ def test_fig8_small_run_orders_the_methods():
     assert ours.mean() >= res.f1["000 phantom rejection (3 sensors)"].mean()
     np.testing.assert_array_equal(res.bound, [2, 24])
     assert "eq4" in res.format()
+
+
+def test_000_table1_false_heights_removed_by_the_comparison():
+    # 000 Table I: a mannequin's two reflection points seen by three transceivers on a
+    # vertical baseline; 'circle and hyperbola' alone gives each point twice (the +- of
+    # eq 11: a true and a false height); comparing with 'two circles' keeps the true ones.
+    xs = (0.0, -0.18, 0.18)  # central, lower, upper sensor heights relative to the central
+    heights = np.array([0.386, 0.579]) - 0.45  # reflection points relative to the central one
+    dist = 2.0
+    sensors = np.array([[x, 0.0] for x in xs])
+    pts = np.column_stack([heights, np.full(2, dist)])
+    r = np.linalg.norm(pts[:, None, :] - sensors[None], axis=-1)
+    from radarloc.geometry import circle_hyperbola
+
+    ch = circle_hyperbola(r[:, 0], r[:, 1] - r[:, 2], sensors=xs, check_sign=False)
+    assert ch.valid.all()  # two candidates each, one of them false
+    false = ch.points[np.abs(ch.points[..., 0] - heights[:, None]) > 1e-6]
+    assert len(false) == 2
+    res = phantom_rejection([r[:, 0], r[:, 1], r[:, 2]], sensors=xs, sigma_range=2e-4)
+    np.testing.assert_allclose(np.sort(res.real[:, 0]), np.sort(heights), atol=1e-6)

@@ -258,3 +258,18 @@ def test_no_warnings_on_zero_signal():
         for method in N_ALL:
             r = estimate(np.zeros(32, complex), method)
             assert r.frequencies.shape == (1,)
+
+
+def test_matrix_pencil_truncated_svd_matches_full():
+    # long records use scipy's truncated SVD; the poles equal the full-SVD ones
+    from radarloc.spectral._common import hankel
+    from radarloc.spectral.matrix_pencil import principal_right, shift_invariant_poles
+
+    x = tones([0.1, 0.1 + 1 / 1200, 0.3], [1.0, 0.8j, 0.5], 1200, noise_var=0.01, rng=2)
+    y = hankel(x[None].astype(complex), 1200 - 400)
+    _, _, vh = np.linalg.svd(y, full_matrices=False)
+    full = np.sort_complex(shift_invariant_poles(np.swapaxes(vh[:, :3, :], -1, -2))[0])
+    fast = np.sort_complex(shift_invariant_poles(principal_right(y, 3))[0])
+    np.testing.assert_allclose(fast, full, atol=1e-9)
+    r = matrix_pencil(x, 3)
+    np.testing.assert_allclose(np.sort(r.frequencies), [0.1, 0.1 + 1 / 1200, 0.3], atol=2e-5)

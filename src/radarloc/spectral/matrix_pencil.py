@@ -24,6 +24,29 @@ def _pencil_length(pencil: object, n: int, p: int) -> int:
     return int(lp)
 
 
+def principal_right(y: np.ndarray, p: int) -> np.ndarray:
+    """The ``p`` principal right singular vectors of each matrix (B, r, c), as (B, c, p).
+
+    Large matrices with few components use a truncated Lanczos SVD
+    (`scipy.sparse.linalg.svds`): shared/NOTES.md measured 22 ms against 0.2-0.35 s for the
+    full SVD at 1601 points. Small ones use LAPACK's full SVD, which is faster there.
+    """
+    b, r, c = y.shape
+    if min(r, c) < 256 or 3 * p >= min(r, c):
+        _, _, vh = np.linalg.svd(y, full_matrices=False)
+        return np.swapaxes(vh[:, :p, :], -1, -2)
+    import scipy.sparse.linalg
+
+    out = np.empty((b, c, p), np.complex128)
+    for i in range(b):
+        # deterministic start vector, so results do not depend on a global random state
+        v0 = np.ones(min(r, c), np.complex128)
+        _, sv, vh = scipy.sparse.linalg.svds(np.ascontiguousarray(y[i]), k=p, v0=v0, tol=1e-12)
+        order = np.argsort(-sv)
+        out[i] = vh[order].T
+    return out
+
+
 def shift_invariant_poles(w: np.ndarray) -> np.ndarray:
     """Poles from a basis ``w`` (B, L, p) of a Vandermonde column space: eig(pinv(W_) W^)."""
     phi = np.linalg.pinv(w[:, :-1, :]) @ w[:, 1:, :]
@@ -92,8 +115,6 @@ def matrix_pencil(
     def poles(frames: np.ndarray, p: int) -> np.ndarray:
         lp = _pencil_length(pencil, n, p)
         y = hankel(frames.astype(np.complex128), n - lp)  # (B, N - L, L + 1)
-        _, _, vh = np.linalg.svd(y, full_matrices=False)
-        w = np.swapaxes(vh[:, :p, :], -1, -2)  # (B, L + 1, p)
-        return shift_invariant_poles(w)
+        return shift_invariant_poles(principal_right(y, p))
 
     return finish_poles("matrix_pencil", flat, batch, orders, kmax, poles, fs=fs)

@@ -1,0 +1,89 @@
+"""Straightforward reference implementations the benchmarks time ours against.
+
+These are deliberately plain (what a careful engineer writes first). They are not part of
+the package and not used by it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.optimize
+
+
+def relax_reference(x: np.ndarray, k: int, *, n_fft: int | None = None, tol: float = 1e-6):
+    """Per-frame RELAX: zero-padded FFT coarse peak, bounded scalar refinement of each
+    frequency (``minimize_scalar``, xatol 1e-8), cyclic updates to a 1e-6 relative cost
+    change. ``x`` is (B, N); returns frequencies (B, k) in cycles/sample.
+    """
+    b, n = x.shape
+    m = n_fft or 4 * n
+    idx = np.arange(n)
+    out = np.zeros((b, k))
+    for row in range(b):
+        y = x[row]
+        f = np.zeros(k)
+        a = np.zeros(k, complex)
+
+        def fit(res):
+            spec = np.abs(np.fft.fft(res, m)) ** 2
+            j = int(np.argmax(spec))
+
+            def neg(ff):
+                return -(abs(np.exp(-2j * np.pi * ff * idx) @ res) ** 2)
+
+            r = scipy.optimize.minimize_scalar(
+                neg,
+                bounds=((j - 1) / m, (j + 1) / m),
+                method="bounded",
+                options={"xatol": 1e-8},
+            )
+            ff = r.x
+            return ff, (np.exp(-2j * np.pi * ff * idx) @ res) / n
+
+        def model(skip=None, f=f, a=a):
+            s = np.zeros(n, complex)
+            for i in range(k):
+                if i != skip and a[i] != 0:
+                    s += a[i] * np.exp(2j * np.pi * f[i] * idx)
+            return s
+
+        for kk in range(k):
+            f[kk], a[kk] = fit(y - model())
+            cost = np.inf
+            for _ in range(100):
+                for i in range(kk + 1):
+                    a[i] = 0
+                    f[i], a[i] = fit(y - model(skip=i))
+                new = float(np.sum(np.abs(y - model()) ** 2))
+                if abs(cost - new) <= tol * new:
+                    break
+                cost = new
+        out[row] = np.mod(f, 1.0)
+    return out
+
+
+def matrix_pencil_reference(x: np.ndarray, k: int) -> np.ndarray:
+    """Full-SVD matrix pencil (L = N/3), frequencies (B, k)."""
+    b, n = x.shape
+    lp = n // 3
+    out = np.zeros((b, k))
+    for row in range(b):
+        y = np.lib.stride_tricks.sliding_window_view(x[row], lp + 1)[: n - lp]
+        _, _, vh = np.linalg.svd(y, full_matrices=False)
+        w = vh[:k].T
+        z = np.linalg.eigvals(np.linalg.pinv(w[:-1]) @ w[1:])
+        out[row] = np.mod(np.angle(z) / (2 * np.pi), 1.0)
+    return out
+
+
+def two_circles_reference(r1: np.ndarray, r2: np.ndarray, d: float):
+    """Plain numpy 'two circles' (000 eq 4) with temporaries, sensors at 0 and d."""
+    x = (r1**2 - r2**2 + d**2) / (2 * d)
+    y = np.sqrt(np.maximum(r1**2 - x**2, 0.0))
+    return x, y
+
+
+def memory_floor(a: np.ndarray, b: np.ndarray, out1: np.ndarray, out2: np.ndarray) -> None:
+    """Copy the same bytes the closed form reads and writes: the streaming floor."""
+    np.copyto(out1, a)
+    np.copyto(out2, b)

@@ -1,0 +1,213 @@
+"""radarloc benchmarks: our median time against a reference measured in the same run.
+
+Usage: ``python benchmarks/run.py [--quick] [--out results.json]`` (``make bench``). Every
+row prints both times, their ratio and the accuracy of each side, so no speed-up can hide a
+loss of accuracy. Set OPENBLAS_NUM_THREADS=1 (the Makefile does): per-frame work is
+parallelised across frames, not inside BLAS (shared/NOTES.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import resource
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import references  # noqa: E402
+
+from radarloc.analysis import crb_tones  # noqa: E402
+from radarloc.association import associate, detection_score  # noqa: E402
+from radarloc.geometry import MeasurementModel, two_circles  # noqa: E402
+from radarloc.spectral import matrix_pencil, relax  # noqa: E402
+
+
+def median_time(fn, repeat: int) -> float:
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return float(np.median(ts))
+
+
+def tones(f, a, n, frames, snr_db, rng):
+    g = np.random.default_rng(rng)
+    idx = np.arange(n)
+    ph = np.exp(2j * np.pi * g.uniform(0, 1, (frames, len(f))))
+    x = (a * ph)[:, None, :] * np.exp(2j * np.pi * np.asarray(f) * idx[:, None])
+    x = x.sum(-1)
+    s2 = 10 ** (-snr_db / 10)
+    return x + np.sqrt(s2 / 2) * (g.standard_normal(x.shape) + 1j * g.standard_normal(x.shape)), s2
+
+
+def rmse_ratio(est, f, a, n, s2):
+    e = np.sort(est, axis=-1) - np.sort(f)
+    crb = np.sqrt(crb_tones(np.sort(f), np.asarray(a)[np.argsort(f)], n, s2))
+    return float(np.max(np.sqrt(np.mean(e**2, axis=0)) / crb))
+
+
+def case_relax(name, f, frames, repeat, rows):
+    n, a = 256, np.ones(len(f))
+    x, s2 = tones(f, a, n, frames, 20.0, 1)
+    k = len(f)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ours = relax(x, k)
+    ref = references.relax_reference(x, k)
+    t_ours = median_time(lambda: relax(x, k), repeat) / frames
+    t_ref = median_time(lambda: references.relax_reference(x, k), max(1, repeat // 2)) / frames
+    rows.append(
+        dict(
+            case=name,
+            ours_s=t_ours,
+            ref_s=t_ref,
+            unit="s/frame",
+            ours_acc=rmse_ratio(ours.frequencies, f, a, n, s2),
+            ref_acc=rmse_ratio(ref, f, a, n, s2),
+            acc="RMSE/sqrt(CRB)",
+            reference="per-frame numpy RELAX (minimize_scalar, 1e-6 cost)",
+        )
+    )
+
+
+def case_mp(frames, repeat, rows):
+    n = 1601
+    f = np.array([0.1, 0.1 + 1.5 / n, 0.3])
+    a = np.array([1.0, 0.8, 0.5])
+    x, s2 = tones(f, a, n, frames, 20.0, 2)
+    ours = matrix_pencil(x, 3)
+    ref = references.matrix_pencil_reference(x, 3)
+    t_ours = median_time(lambda: matrix_pencil(x, 3), repeat) / frames
+    t_ref = median_time(lambda: references.matrix_pencil_reference(x, 3), repeat) / frames
+    rows.append(
+        dict(
+            case="matrix_pencil N=1601 K=3",
+            ours_s=t_ours,
+            ref_s=t_ref,
+            unit="s/frame",
+            ours_acc=rmse_ratio(ours.frequencies, f, a, n, s2),
+            ref_acc=rmse_ratio(ref, f, a, n, s2),
+            acc="RMSE/sqrt(CRB)",
+            reference="full-SVD matrix pencil",
+        )
+    )
+
+
+def case_two_circles(npairs, repeat, rows):
+    g = np.random.default_rng(3)
+    r1 = g.uniform(5, 6, npairs)
+    r2 = r1 + g.uniform(-0.1, 0.1, npairs)
+    o1, o2 = np.empty_like(r1), np.empty_like(r2)
+    t_ours = median_time(lambda: two_circles(r1, r2, sensors=(0.0, 0.2)), repeat)
+    t_ref = median_time(lambda: references.two_circles_reference(r1, r2, 0.2), repeat)
+    t_mem = median_time(lambda: references.memory_floor(r1, r2, o1, o2), repeat)
+    rows.append(
+        dict(
+            case=f"two_circles {npairs:.0e} pairs",
+            ours_s=t_ours,
+            ref_s=t_ref,
+            unit="s",
+            ours_acc=npairs / t_ours / 1e6,
+            ref_acc=npairs / t_ref / 1e6,
+            acc="M pairs/s",
+            reference="plain numpy eq 4",
+            floor_s=t_mem,
+            floor_ratio=t_mem / t_ours,
+        )
+    )
+
+
+def case_association(sizes, rows):
+    s = np.array([[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
+    model = MeasurementModel.monostatic(s)
+    g = np.random.default_rng(4)
+    times, f1 = [], []
+    for n in sizes:
+        pts = np.column_stack([g.uniform(-20, 20, n), g.uniform(2, 40, n)])
+        det = [L + 0.001 * g.standard_normal(n) for L in model.predict(pts).T]
+        t = median_time(lambda det=det: associate(det, model, sigma=0.001), 3)
+        res = associate(det, model, sigma=0.001)
+        times.append(t)
+        f1.append(detection_score(res.reported(), pts, gate=0.2).f1)
+    slope = float(np.polyfit(np.log(sizes), np.log(times), 1)[0])
+    for n, t, f in zip(sizes, times, f1, strict=True):
+        rows.append(
+            dict(
+                case=f"associate {n} targets x 3 sensors",
+                ours_s=t,
+                ref_s=float("nan"),
+                unit="s",
+                ours_acc=f,
+                ref_acc=float("nan"),
+                acc="F1",
+                reference="-",
+                exponent=slope,
+            )
+        )
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--quick", action="store_true", help="small sizes, for CI smoke use")
+    p.add_argument("--out", default="benchmarks/results.json", help="JSON output path")
+    args = p.parse_args(argv)
+    q = args.quick
+    rows: list[dict] = []
+    case_relax("relax K=2 separated", np.array([0.1, 0.3]), 20 if q else 200, 3, rows)
+    case_relax(
+        "relax K=4 close pair",
+        np.array([0.1, 0.1 + 0.8 / 256, 0.3, 0.35]),
+        10 if q else 100,
+        3,
+        rows,
+    )
+    case_mp(2 if q else 10, 3, rows)
+    case_two_circles(10**5 if q else 10**7, 5, rows)
+    case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)
+    head = (
+        f"{'case':<34} {'ours':>11} {'reference':>11} {'ratio':>7}  "
+        f"{'ours acc':>9} {'ref acc':>9}  accuracy"
+    )
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        ratio = r["ref_s"] / r["ours_s"] if np.isfinite(r["ref_s"]) else float("nan")
+        r["speedup"] = ratio
+        print(
+            f"{r['case']:<34} {r['ours_s']:11.3e} {r['ref_s']:11.3e} {ratio:7.2f}  "
+            f"{r['ours_acc']:9.3f} {r['ref_acc']:9.3f}  {r['acc']}"
+        )
+    extra = [r for r in rows if "floor_ratio" in r]
+    for r in extra:
+        print(
+            f"  {r['case']}: memory-copy floor {r['floor_s']:.3e} s -> ours at "
+            f"{r['floor_ratio']:.2f} of the floor"
+        )
+    exps = {r["exponent"] for r in rows if "exponent" in r}
+    for e in exps:
+        print(f"  association time grows as N^{e:.2f} (10..{rows[-1]['case'].split()[1]} targets)")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"  peak resident memory of this run: {peak:.0f} MiB")
+    meta = dict(
+        machine=platform.machine(),
+        processor=platform.processor(),
+        python=platform.python_version(),
+        numpy=np.__version__,
+        quick=q,
+        peak_rss_mib=peak,
+    )
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(dict(meta=meta, rows=rows), indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
