@@ -63,6 +63,86 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _table(title: str, objs, truth_labels, truth_pos) -> list[str]:
+    import numpy as np
+
+    lines = [
+        title,
+        f"{'#':>2} {'range m':>8} {'height m':>9} {'sigma h mm':>10}  {'label':<9} "
+        f"{'traversable':<11}  nearest truth",
+        "-" * 74,
+    ]
+    for i in range(len(objs)):
+        x, y, z = objs.positions[i]
+        sz = objs.covariance[i, 2, 2]
+        sz = f"{np.sqrt(sz) * 1e3:10.1f}" if np.isfinite(sz) else f"{'':>10}"
+        d = np.hypot(truth_pos[:, 1] - y, truth_pos[:, 2] - (z if np.isfinite(z) else 0.0))
+        k = int(np.argmin(d))
+        near = f"{truth_labels[k]} ({truth_pos[k, 1]:.2f} m, {truth_pos[k, 2]:.2f} m)"
+        lines.append(
+            f"{i:>2} {y:8.3f} {z:9.3f} {sz}  {objs.label[i]:<9} {objs.traversable[i]:<11}  {near}"
+        )
+    return lines + [""]
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .errors import ValidationError
+    from .io import write_objects_csv, write_results_json
+    from .pipeline import ObjectList, Pipeline
+    from .scenario import builtin_scene
+
+    if args.scenario is not None:
+        raise ValidationError(
+            f"scenario files are not supported yet (got {args.scenario!r}); "
+            "run without an argument for the built-in scene"
+        )
+    import numpy as np
+
+    scene = builtin_scene(rng=args.seed)
+    stack = Pipeline(
+        estimator="matrix_pencil",
+        order="mdl",
+        sigma=0.001,
+        ground_clearance=0.18,
+        vehicle_height=2.1,
+    ).run(scene.sweep_data)
+    radar = Pipeline(ground_clearance=0.18, vehicle_height=2.1).run(scene.fmcw_data)
+    print(
+        "radarloc run: built-in scene (three 300 GHz transceivers stacked at 0.45/0.63/0.81 m, "
+        "2-18 GHz; a 77 GHz FMCW radar at 0.56 m)\n"
+    )
+    t = scene.truth
+    for line in _table(
+        "Vertical stack (000 trilateration, radarloc association):",
+        stack,
+        t["stack"]["labels"],
+        t["stack"]["positions"],
+    ):
+        print(line)
+    for line in _table(
+        "77 GHz radar (001 multipath, exact height):",
+        radar,
+        t["radar"]["labels"],
+        t["radar"]["positions"],
+    ):
+        print(line)
+    both = ObjectList(
+        positions=np.vstack([stack.positions, radar.positions]),
+        covariance=np.vstack([stack.covariance, radar.covariance]),
+        label=np.concatenate([stack.label, radar.label]),
+        score=np.concatenate([stack.score, radar.score]),
+        traversable=np.concatenate([stack.traversable, radar.traversable]),
+        source=np.concatenate([stack.source, radar.source]),
+    )
+    out = Path(args.out)
+    j = write_results_json(out / "results.json", both, meta={"scene": "builtin", "seed": args.seed})
+    c = write_objects_csv(out / "objects.csv", both)
+    print(f"wrote {j} and {c} (no figure yet: plotting is not built)")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="radarloc",
@@ -79,6 +159,16 @@ def _parser() -> argparse.ArgumentParser:
         "--bandwidth-ghz", type=float, default=4.0, help="effective bandwidth in GHz (default 4)"
     )
     d.set_defaults(func=_cmd_demo)
+    run = sub.add_parser("run", help="the main job: data -> labelled objects (built-in scene)")
+    run.add_argument(
+        "scenario",
+        nargs="?",
+        default=None,
+        help="scenario TOML (not supported yet; omit for the built-in scene)",
+    )
+    run.add_argument("--out", default="radarloc-out", help="output folder (default radarloc-out)")
+    run.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    run.set_defaults(func=_cmd_run)
     r = sub.add_parser("reproduce", help="reproduce a paper's table or figure by simulation")
     r.add_argument(
         "name",

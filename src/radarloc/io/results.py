@@ -1,0 +1,101 @@
+"""Object lists as JSON (versioned schema) and CSV, written atomically."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..pipeline import ObjectList
+
+__all__ = ["RESULTS_SCHEMA_VERSION", "write_results_json", "write_objects_csv", "atomic_write"]
+
+#: Version of the JSON results schema (bump on incompatible changes).
+RESULTS_SCHEMA_VERSION = 1
+
+
+def atomic_write(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to a temporary file in the same folder, then rename it over ``path``.
+
+    An interrupted write leaves the previous file intact.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
+
+
+def _num(v: float) -> float | None:
+    return None if not np.isfinite(v) else float(v)
+
+
+def _objects(objs: ObjectList) -> list[dict]:
+    out = []
+    for i in range(len(objs)):
+        x, y, z = objs.positions[i]
+        out.append(
+            {
+                "x_m": _num(x),
+                "y_m": _num(y),
+                "z_m": _num(z),
+                "covariance_m2": [[_num(v) for v in row] for row in objs.covariance[i]],
+                "label": str(objs.label[i]),
+                "score": _num(objs.score[i]),
+                "traversable": str(objs.traversable[i]),
+                "source": str(objs.source[i]),
+            }
+        )
+    return out
+
+
+def write_results_json(path: str | os.PathLike, objects: ObjectList, *, meta: dict) -> Path:
+    """Write ``{"schema": 1, "radarloc": version, "meta": ..., "objects": [...]}``.
+
+    Lengths in metres (``x_m`` cross-range, ``y_m`` range, ``z_m`` height; null where not
+    measured), covariance in m^2, labels as strings.
+    """
+    doc = {
+        "schema": RESULTS_SCHEMA_VERSION,
+        "radarloc": __version__,
+        "meta": meta,
+        "objects": _objects(objects),
+    }
+    return atomic_write(path, json.dumps(doc, indent=1) + "\n")
+
+
+def write_objects_csv(path: str | os.PathLike, objects: ObjectList) -> Path:
+    """One row per object: x_m, y_m, z_m, sigma_z_m, label, score, traversable, source."""
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["x_m", "y_m", "z_m", "sigma_z_m", "label", "score", "traversable", "source"])
+    for i in range(len(objects)):
+        x, y, z = objects.positions[i]
+        sz = (
+            np.sqrt(objects.covariance[i, 2, 2]) if np.isfinite(objects.covariance[i, 2, 2]) else ""
+        )
+        w.writerow(
+            ["" if not np.isfinite(v) else f"{v:.6f}" for v in (x, y, z)]
+            + [
+                "" if sz == "" else f"{sz:.6f}",
+                objects.label[i],
+                f"{objects.score[i]:.3f}",
+                objects.traversable[i],
+                objects.source[i],
+            ]
+        )
+    return atomic_write(path, buf.getvalue())

@@ -1,0 +1,279 @@
+"""The main job: radar data of one frame in, a labelled object list out.
+
+Stages are chosen by registry name: the spectral estimator (:data:`radarloc.spectral.
+ESTIMATORS`), the association method (:data:`ASSOCIATION_METHODS`) and the height method
+(``'exact'`` or ``'paper'``, :mod:`radarloc.multipath`).
+
+- Stepped-frequency data of several channels (`SweepData`, as 002): delays per channel ->
+  path lengths -> association in the plane of the sensors -> positions, covariance, labels.
+- FMCW data (`FMCWData`): each monostatic channel's beat samples -> multipath height finder
+  -> range, height, uncertainty and traversability per object.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validation import frozen
+from .association import associate, triangle_search
+from .constants import C
+from .data import FMCWData, SweepData
+from .errors import ValidationError
+from .geometry import MeasurementModel
+from .multipath import height_finder, paper_height_finder, traversability
+from .spectral import ESTIMATORS, sweep_delays
+
+__all__ = ["PipelineConfig", "ObjectList", "Pipeline", "run_pipeline", "ASSOCIATION_METHODS"]
+
+
+def _assoc_global(det, model, positions, cfg):
+    return associate(det, model, sigma=cfg.sigma, gate=cfg.gate)
+
+
+def _assoc_triangles(det, model, positions, cfg):
+    if model.size != 3:
+        raise ValidationError("association 'triangles' (002) needs exactly S11, S22 and S21")
+    return triangle_search(det, positions[:2, :2])
+
+
+#: Association methods by name: ``f(detections, model, sensor_positions, config)``.
+ASSOCIATION_METHODS: dict[str, Callable] = {"global": _assoc_global, "triangles": _assoc_triangles}
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    """What the pipeline runs.
+
+    Attributes
+    ----------
+    estimator : str
+        Spectral estimator for delays (stepped-frequency data).
+    order : int or str
+        Model order for it (a number, or ``'mdl'`` / ``'aic'``).
+    association : str
+        ``'global'`` (radarloc) or ``'triangles'`` (002).
+    sigma : float
+        Path-length standard deviation of a detection, metres (association gate unit).
+    gate : float
+        Association gate in sigmas.
+    height : str
+        ``'exact'`` (model fit) or ``'paper'`` (001 eq 6) for FMCW data.
+    sensor_height : float, optional
+        Height of an FMCW sensor above the ground, metres; default its z coordinate.
+    ground_clearance, vehicle_height : float
+        For the traversability labels, metres.
+    """
+
+    estimator: str = "esprit"
+    order: object = "mdl"
+    association: str = "global"
+    sigma: float = 0.01
+    gate: float = 4.0
+    height: str = "exact"
+    sensor_height: float | None = None
+    ground_clearance: float = 0.15
+    vehicle_height: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.estimator not in ESTIMATORS:
+            raise ValidationError(
+                f"estimator={self.estimator!r} is not one of {sorted(ESTIMATORS)}"
+            )
+        if self.association not in ASSOCIATION_METHODS:
+            raise ValidationError(
+                f"association={self.association!r} is not one of {sorted(ASSOCIATION_METHODS)}"
+            )
+        if self.height not in ("exact", "paper"):
+            raise ValidationError(f"height={self.height!r} must be 'exact' or 'paper'")
+        if not (np.isfinite(self.sigma) and self.sigma > 0):
+            raise ValidationError(f"sigma={self.sigma!r} must be > 0 m")
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectList:
+    """Objects found in one frame.
+
+    Attributes
+    ----------
+    positions : ndarray, shape (K, 3)
+        ``(x, y, z)`` in metres: cross-range, range and height (NaN where a stage does not
+        measure it, e.g. ``x`` for a single FMCW sensor, ``z`` for planar association).
+    covariance : ndarray, shape (K, 3, 3)
+        m^2, NaN where unknown.
+    label : ndarray of str, shape (K,)
+        ``'real'``, ``'ghost'`` or ``'ambiguous'``.
+    score : ndarray, shape (K,)
+    traversable : ndarray of str, shape (K,)
+        ``'drive_over'``, ``'drive_under'``, ``'obstacle'`` or ``'unknown'`` (heights are
+        above the ground when the sensors' z is measured from the ground).
+    source : ndarray of str, shape (K,)
+        Which stage produced each object (``'association:global'``, ``'height:exact'``).
+    details : dict
+        The stages' own result objects.
+    """
+
+    positions: np.ndarray
+    covariance: np.ndarray
+    label: np.ndarray
+    score: np.ndarray
+    traversable: np.ndarray
+    source: np.ndarray
+    details: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.positions.shape[0])
+
+    def reported(self) -> ObjectList:
+        """Only the objects not labelled ghost."""
+        keep = self.label != "ghost"
+        return ObjectList(
+            self.positions[keep],
+            self.covariance[keep],
+            self.label[keep],
+            self.score[keep],
+            self.traversable[keep],
+            self.source[keep],
+            self.details,
+        )
+
+
+def _plane_axis(positions: np.ndarray) -> int:
+    """Return the coordinate the sensors' baseline runs along: 0 (x) or 2 (z, as in 000).
+
+    The association then works in the plane of that axis and the range axis ``y``.
+    """
+    spread = np.ptp(positions, axis=0)
+    if spread[0] > 0:
+        return 0
+    if spread[2] > 0:
+        return 2
+    raise ValidationError("the sensors must differ in x or in z to locate anything")
+
+
+def _channel_model(positions: np.ndarray, pairs: np.ndarray, axis: int) -> MeasurementModel:
+    rows = []
+    plane = positions[:, [axis, 1]]
+    for tx, rx in pairs:
+        a, b = plane[tx], plane[rx]
+        if tx == rx:
+            rows.append(MeasurementModel.monostatic(a[None]))
+        else:
+            rows.append(MeasurementModel.bistatic(a[None], b[None]))
+    model = rows[0]
+    for r in rows[1:]:
+        model = model + r
+    return model
+
+
+class Pipeline:
+    """A configured pipeline; call :meth:`run` on each frame's data.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from radarloc.pipeline import Pipeline
+    >>> from radarloc.simulation import Scene, Sensor, Scatterers, sweep_sparameters
+    >>> from radarloc.waveform import SteppedFrequency
+    >>> ants = [Sensor((-0.5, 0, 0)), Sensor((0.5, 0, 0))]
+    >>> pts = Scatterers(np.array([[-2.0, 4.0, 0], [3.0, 6.0, 0]]), [1, 1], ("a", "b"))
+    >>> data = sweep_sparameters(Scene(ants, pts), SteppedFrequency(1e9, 3e9, 401),
+    ...                          snr_db=35, pairs=[(0, 0), (1, 1), (0, 1)], rng=0)
+    >>> objs = Pipeline(order=2).run(data).reported()
+    >>> np.round(objs.positions[:, :2], 2).tolist()
+    [[-2.0, 4.0], [3.0, 6.0]]
+    """
+
+    def __init__(self, config: PipelineConfig | None = None, **options: object) -> None:
+        if config is not None and options:
+            raise ValidationError("give a PipelineConfig or keyword options, not both")
+        self.config = config if config is not None else PipelineConfig(**options)
+
+    def run(self, data: SweepData | FMCWData) -> ObjectList:
+        """Process one frame (the first frame of ``data``)."""
+        if isinstance(data, SweepData):
+            return self._run_sweep(data)
+        if isinstance(data, FMCWData):
+            return self._run_fmcw(data)
+        raise ValidationError(f"data must be SweepData or FMCWData, got {type(data).__name__}")
+
+    def _run_sweep(self, data: SweepData) -> ObjectList:
+        cfg = self.config
+        det = []
+        for p in range(data.pairs.shape[0]):
+            r = sweep_delays(data.s[0, p], data.sweep, method=cfg.estimator, order=cfg.order)
+            det.append(np.sort(r.delays[r.valid] * C))
+        axis = _plane_axis(data.positions)
+        model = _channel_model(data.positions, data.pairs, axis)
+        plane = data.positions[:, [axis, 1]]
+        res = ASSOCIATION_METHODS[cfg.association](det, model, plane, cfg)
+        k = len(res)
+        pos = np.full((k, 3), np.nan)
+        pos[:, axis], pos[:, 1] = res.positions[:, 0], res.positions[:, 1]
+        cov = np.full((k, 3, 3), np.nan)
+        ix = np.array([axis, 1])
+        cov[:, ix[:, None], ix[None, :]] = res.covariance
+        trav = np.full(k, "unknown", "<U11")
+        if axis == 2 and k:  # a vertical stack (000) measures height: label it too
+            trav = traversability(
+                pos[:, 2],
+                np.sqrt(np.abs(cov[:, 2, 2])),
+                ground_clearance=cfg.ground_clearance,
+                vehicle_height=cfg.vehicle_height,
+            ).label
+        return ObjectList(
+            positions=frozen(pos),
+            covariance=frozen(cov),
+            label=res.label,
+            score=res.score,
+            traversable=frozen(np.asarray(trav, "<U11")),
+            source=frozen(np.full(k, f"association:{cfg.association}", "<U24")),
+            details={"detections": det, "association": res},
+        )
+
+    def _run_fmcw(self, data: FMCWData) -> ObjectList:
+        cfg = self.config
+        rows, results = [], {}
+        for p, (tx, rx) in enumerate(data.pairs):
+            if tx != rx:
+                continue  # multipath heights need a monostatic channel
+            hs = cfg.sensor_height if cfg.sensor_height is not None else data.positions[tx, 2]
+            finder = height_finder if cfg.height == "exact" else paper_height_finder
+            res = finder(data.samples[0, p], data.waveform, sensor_height=float(hs))
+            results[(int(tx), int(rx))] = res
+            sensor = data.positions[tx]
+            for t in range(len(res)):
+                y = sensor[1] + res.ground_distance[t]
+                rows.append((sensor[0], y, res.height[t], res.height_std[t]))
+        k = len(rows)
+        pos = np.array([r[:3] for r in rows], float).reshape(k, 3)
+        hstd = np.array([r[3] for r in rows], float)
+        cov = np.full((k, 3, 3), np.nan)
+        cov[:, 2, 2] = hstd**2
+        pos[:, 0] = np.nan  # a single radar does not measure cross-range
+        trav = (
+            traversability(
+                pos[:, 2],
+                hstd,
+                ground_clearance=cfg.ground_clearance,
+                vehicle_height=cfg.vehicle_height,
+            )
+            if k
+            else None
+        )
+        return ObjectList(
+            positions=frozen(pos),
+            covariance=frozen(cov),
+            label=frozen(np.full(k, "real", "<U9")),
+            score=frozen(np.zeros(k)),
+            traversable=frozen(trav.label if k else np.zeros(0, "<U11")),
+            source=frozen(np.full(k, f"height:{cfg.height}", "<U24")),
+            details={"heights": results, "traversability": trav},
+        )
+
+
+def run_pipeline(data: SweepData | FMCWData, **options: object) -> ObjectList:
+    """``Pipeline(**options).run(data)``: the function beside the class."""
+    return Pipeline(**options).run(data)

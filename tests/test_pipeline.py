@@ -1,0 +1,53 @@
+"""The main job: simulated frames through the pipeline, and `radarloc run`."""
+
+import json
+
+import numpy as np
+import pytest
+
+from radarloc import ValidationError
+from radarloc.cli import main
+from radarloc.pipeline import Pipeline, PipelineConfig, run_pipeline
+from radarloc.scenario import builtin_scene
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return builtin_scene(rng=0)
+
+
+def test_vertical_stack_finds_every_point_with_heights(scene):
+    objs = Pipeline(estimator="matrix_pencil", sigma=0.001).run(scene.sweep_data).reported()
+    truth = scene.truth["stack"]["positions"]
+    assert len(objs) == len(truth)
+    for p in truth:
+        d = np.hypot(objs.positions[:, 1] - p[1], objs.positions[:, 2] - p[2])
+        assert d.min() < 0.01
+    assert np.isnan(objs.positions[:, 0]).all()  # a vertical stack does not see cross-range
+
+
+def test_fmcw_heights_and_traversability(scene):
+    objs = run_pipeline(scene.fmcw_data, ground_clearance=0.18, vehicle_height=2.1)
+    np.testing.assert_allclose(objs.positions[:, 2], [0.15, 2.4], atol=0.01)
+    assert objs.traversable.tolist() == ["drive_over", "drive_under"]
+
+
+def test_config_rejects_unknown_stages():
+    with pytest.raises(ValidationError, match="estimator"):
+        PipelineConfig(estimator="music")
+    with pytest.raises(ValidationError, match="association"):
+        PipelineConfig(association="hungarian")
+    with pytest.raises(ValidationError, match="SweepData or FMCWData"):
+        Pipeline().run(np.zeros(4))
+
+
+def test_radarloc_run_writes_results(tmp_path, capsys):
+    assert main(["run", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "ceiling beam" in out and "drive_under" in out
+    doc = json.loads((tmp_path / "results.json").read_text())
+    assert doc["schema"] == 1 and len(doc["objects"]) >= 6
+    rows = (tmp_path / "objects.csv").read_text().splitlines()
+    assert rows[0].startswith("x_m,y_m,z_m") and len(rows) == len(doc["objects"]) + 1
+    assert not list(tmp_path.glob(".*"))  # no temporary files left behind
+    assert main(["run", "scene.toml"]) == 2
