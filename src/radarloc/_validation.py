@@ -12,7 +12,14 @@ import numpy as np
 
 from .errors import ValidationError
 
-__all__ = ["as_float", "as_positions", "broadcast", "check_positive", "frozen"]
+__all__ = [
+    "as_float",
+    "as_positions",
+    "broadcast",
+    "broadcast_shape",
+    "check_positive",
+    "frozen",
+]
 
 
 def _describe(value: object) -> str:
@@ -114,6 +121,15 @@ def broadcast(**arrays: np.ndarray) -> tuple[np.ndarray, ...]:
     """Broadcast named arrays against each other, naming them if the shapes clash."""
     try:
         return tuple(np.broadcast_arrays(*arrays.values()))
+    except ValueError as exc:
+        shapes = ", ".join(f"{k} {np.shape(v)}" for k, v in arrays.items())
+        raise ValidationError(f"batch shapes do not broadcast: {shapes}") from exc
+
+
+def broadcast_shape(**arrays: np.ndarray) -> tuple[int, ...]:
+    """The common batch shape of named arrays, naming them if the shapes clash."""
+    try:
+        return np.broadcast_shapes(*(np.shape(v) for v in arrays.values()))
     except ValueError as exc:
         shapes = ", ".join(f"{k} {np.shape(v)}" for k, v in arrays.items())
         raise ValidationError(f"batch shapes do not broadcast: {shapes}") from exc

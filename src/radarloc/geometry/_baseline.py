@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import as_float, frozen
+from .._validation import as_float
 from ..errors import DegenerateGeometryError, ValidationError
 from ..results import TrilaterationResult
 
@@ -43,14 +43,30 @@ def lengths(name: str, value: object, *, signed: bool = False) -> np.ndarray:
 def sqrt_or_nan(v: np.ndarray, tol: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Square root where ``v >= -tol`` (clipping the rounding error to zero), else NaN."""
     ok = v >= -tol
-    return np.where(ok, np.sqrt(np.maximum(v, 0.0)), np.nan), ok
+    y = np.sqrt(np.maximum(v, 0.0))
+    if not np.all(ok):
+        y = np.where(ok, y, np.nan)
+    return y, ok
 
 
 def make_result(xs: list, ys: list, valids: list, method: str) -> TrilaterationResult:
-    """Stack candidate coordinates (each (...)) into a TrilaterationResult."""
-    x = np.stack(np.broadcast_arrays(*xs), axis=-1)
-    y = np.stack(np.broadcast_arrays(*ys), axis=-1)
-    v = np.stack(np.broadcast_arrays(*valids), axis=-1) & np.isfinite(x) & np.isfinite(y)
-    pts = np.stack([x, y], axis=-1)
-    pts = np.where(v[..., None], pts, np.nan)
-    return TrilaterationResult(points=frozen(pts), valid=frozen(v), method=method)
+    """Stack candidate coordinates (each (...)) into a TrilaterationResult.
+
+    Writes straight into fresh output arrays (no stacking temporaries) and freezes them
+    in place: the arrays are new, so no defensive copy is needed.
+    """
+    shape = np.broadcast_shapes(*(np.shape(a) for a in (*xs, *ys, *valids)))
+    k = len(xs)
+    pts = np.empty((*shape, k, 2))
+    v = np.empty((*shape, k), bool)
+    for i, (x, y, ok) in enumerate(zip(xs, ys, valids, strict=True)):
+        good = np.logical_and(ok, np.isfinite(x))
+        good &= np.isfinite(y)
+        pts[..., i, 0] = x
+        pts[..., i, 1] = y
+        v[..., i] = good
+    if not v.all():
+        pts[~v] = np.nan
+    pts.setflags(write=False)
+    v.setflags(write=False)
+    return TrilaterationResult(points=pts, valid=v, method=method)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import broadcast
+from .._validation import broadcast_shape
 from ..results import TrilaterationResult
 from ._baseline import lengths, make_result, parse_sensors, sqrt_or_nan
 
@@ -58,10 +58,15 @@ def two_circles(r1: object, r2: object, *, sensors: object) -> TrilaterationResu
     x1, x2 = parse_sensors(sensors, 2, "two_circles", [(0, 1)])
     r1 = lengths("r1", r1)
     r2 = lengths("r2", r2)
-    r1, r2, x1, x2 = broadcast(r1=r1, r2=r2, sensor1=x1, sensor2=x2)
-    d = x2 - x1
-    x = 0.5 * (x1 + x2) + (r1 - r2) * (r1 + r2) / (2.0 * d)  # 000 eq 4
+    broadcast_shape(r1=r1, r2=r2, sensor1=x1, sensor2=x2)
+    d = x2 - x1  # sensors are usually scalars: keep them small, let numpy broadcast
+    x = r1 - r2
+    x *= r1 + r2
+    x /= 2.0 * d
+    x += 0.5 * (x1 + x2)  # 000 eq 4
     dx = x - x1
+    q = r1 - dx
+    q *= r1 + dx
     scale = np.maximum(np.maximum(r1, r2), np.abs(d))
-    y, ok = sqrt_or_nan((r1 - dx) * (r1 + dx), 1e-12 * scale * scale)
+    y, ok = sqrt_or_nan(q, 1e-12 * scale * scale)
     return make_result([x], [y], [ok], "two_circles")

@@ -24,10 +24,24 @@ __all__ = ["relax"]
 _F_TOL = 1e-13  # cycles/sample: far below any Cramer-Rao bound reachable in float64
 
 
+def _phasors(f: np.ndarray, n: int, sign: float = 1.0) -> np.ndarray:
+    """``exp(sign 2j pi f k)`` for ``k = 0 .. n-1``, shape (*f.shape, n), by repeated products.
+
+    A cumulative product costs a fraction of ``n`` complex exponentials; its relative error
+    grows like ``k`` ulps (1e-12 at 4096 samples), far below any estimate's spread.
+    """
+    out = np.empty((*f.shape, n), np.complex128)
+    out[..., 0] = 1.0
+    if n > 1:
+        out[..., 1:] = np.exp(sign * 2j * np.pi * f)[..., None]
+        np.cumprod(out, axis=-1, out=out)
+    return out
+
+
 def _dtft(y: np.ndarray, f: np.ndarray, deriv: int) -> tuple[np.ndarray, ...]:
     """DTFT of rows ``y`` (B, N) at ``f`` (B, c) and its first ``deriv`` f-derivatives."""
     n = np.arange(y.shape[-1])
-    e = np.exp(-2j * np.pi * f[..., None] * n) * y[:, None, :]
+    e = _phasors(f, y.shape[-1], -1.0) * y[:, None, :]
     out = [e.sum(axis=-1)]
     w = -2j * np.pi * n
     for _ in range(deriv):
@@ -135,8 +149,10 @@ def _tone(y: np.ndarray, n_fft: int, n_cand: int, real: bool) -> tuple[np.ndarra
     # a few Newton steps on every candidate pick the best; only that one is refined fully
     grid = idx / n_fft
     lo, hi = grid - 1.0 / n_fft, grid + 1.0 / n_fft
-    f, pw = _refine(y, f0, lo, hi, max_iter=1)
-    pw = np.where(found, pw, -np.inf)
+    # screen the candidates by the vertex of the log-parabola (the refined peak height to a
+    # fraction of a per cent with 4x padding); only the best is refined
+    pw = np.where(found, y0 - 0.25 * (ym - yp) * np.clip(delta, -0.5, 0.5), -np.inf)
+    f = f0
     best = np.argmax(pw, axis=-1)[:, None]
 
     def pick(a: np.ndarray) -> np.ndarray:
@@ -180,7 +196,7 @@ def _polish(
     eye = np.eye(3 * k)
     for _ in range(iters):
         fl, al, rl = f[live], a[live], r[live]
-        e = np.exp(2j * np.pi * fl[..., None] * n)  # (B', K, N)
+        e = _phasors(fl, y.shape[-1])  # (B', K, N)
         jac = np.concatenate([2j * np.pi * n * al[..., None] * e, e, 1j * e], axis=1)
         if real:
             jr, rr = 2.0 * jac.real, rl.real
@@ -214,7 +230,7 @@ def _polish(
 
 def _signals(f: np.ndarray, a: np.ndarray, n: int, real: bool) -> np.ndarray:
     """Each component's signal, shape (B, k, N)."""
-    s = a[..., None] * np.exp(2j * np.pi * f[..., None] * np.arange(n))
+    s = a[..., None] * _phasors(f, n)
     return 2.0 * s.real if real else s
 
 
@@ -222,7 +238,7 @@ def _component(f: np.ndarray, a: np.ndarray, n: int, real: bool) -> np.ndarray:
     """Signals ``a exp(2j pi f n)`` summed over the last axis of (B, k) parameters."""
     if f.shape[-1] == 0:
         return np.zeros((f.shape[0], n), np.float64 if real else np.complex128)
-    s = np.einsum("bk,bkn->bn", a, np.exp(2j * np.pi * f[..., None] * np.arange(n)))
+    s = np.einsum("bk,bkn->bn", a, _phasors(f, n))
     return 2.0 * s.real if real else s
 
 
@@ -373,9 +389,15 @@ def relax(
                 total = total - comp[:, i] + new_i
                 comp[:, i] = new_i
             n_iter[live] += 1
-            freqs[live, : k + 1], amps[live, : k + 1] = _polish(
-                flat[live], freqs[live, : k + 1], amps[live, : k + 1], real
-            )
+            # the joint polish only where components are closer than two resolution cells
+            # (coordinate descent crawls there); separated ones converge in a cycle or two
+            fk = np.sort(np.mod(freqs[live, : k + 1], 1.0), axis=-1)
+            gaps = np.diff(np.concatenate([fk, fk[:, :1] + 1.0], axis=-1), axis=-1)
+            close = live[gaps.min(axis=-1) < 2.0 / n]
+            if close.size:
+                freqs[close, : k + 1], amps[close, : k + 1] = _polish(
+                    flat[close], freqs[close, : k + 1], amps[close, : k + 1], real
+                )
             r = flat[live] - _component(freqs[live, : k + 1], amps[live, : k + 1], n, real)
             new = np.einsum("bn,bn->b", r.conj(), r).real
             done = (
