@@ -206,8 +206,11 @@ def _polish(
         jtj = np.einsum("bin,bjn->bij", jr, jr)
         jtr = np.einsum("bin,bn->bi", jr, rr)
         diag = np.maximum(np.einsum("bii->bi", jtj), 1e-300)
-        step = np.linalg.solve(jtj + (lam[live, None] * diag)[..., None] * eye, jtr[..., None])
-        step = step[..., 0]
+        lhs = jtj + (lam[live, None] * diag)[..., None] * eye
+        try:
+            step = np.linalg.solve(lhs, jtr[..., None])[..., 0]
+        except np.linalg.LinAlgError:  # coincident or vanished components: least norm
+            step = np.einsum("bij,bj->bi", np.linalg.pinv(lhs), jtr)
         f_new = fl + step[:, :k]
         a_new = al + step[:, k : 2 * k] + 1j * step[:, 2 * k :]
         r_new = y[live] - _component(f_new, a_new, y.shape[-1], real)
