@@ -66,21 +66,29 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _table(title: str, objs, truth_labels, truth_pos) -> list[str]:
     import numpy as np
 
+    def num(v: float, w: int) -> str:
+        return f"{v:{w}.3f}" if np.isfinite(v) else f"{'-':>{w}}"
+
     lines = [
         title,
-        f"{'#':>2} {'range m':>8} {'height m':>9} {'sigma h mm':>10}  {'label':<9} "
-        f"{'traversable':<11}  nearest truth",
-        "-" * 74,
+        f"{'#':>2} {'x m':>7} {'range m':>8} {'height m':>9} {'sigma h mm':>10}  "
+        f"{'label':<9} {'traversable':<11}  nearest truth",
+        "-" * 82,
     ]
     for i in range(len(objs)):
         x, y, z = objs.positions[i]
         sz = objs.covariance[i, 2, 2]
-        sz = f"{np.sqrt(sz) * 1e3:10.1f}" if np.isfinite(sz) else f"{'':>10}"
-        d = np.hypot(truth_pos[:, 1] - y, truth_pos[:, 2] - (z if np.isfinite(z) else 0.0))
-        k = int(np.argmin(d))
-        near = f"{truth_labels[k]} ({truth_pos[k, 1]:.2f} m, {truth_pos[k, 2]:.2f} m)"
+        sz = f"{np.sqrt(sz) * 1e3:10.1f}" if np.isfinite(sz) else f"{'-':>10}"
+        dx = truth_pos[:, 0] - x if np.isfinite(x) else 0.0
+        dz = truth_pos[:, 2] - z if np.isfinite(z) else 0.0
+        k = int(np.argmin(np.sqrt(dx**2 + (truth_pos[:, 1] - y) ** 2 + dz**2)))
+        near = (
+            f"{truth_labels[k]} ({truth_pos[k, 0]:.2f}, {truth_pos[k, 1]:.2f}, "
+            f"{truth_pos[k, 2]:.2f}) m"
+        )
         lines.append(
-            f"{i:>2} {y:8.3f} {z:9.3f} {sz}  {objs.label[i]:<9} {objs.traversable[i]:<11}  {near}"
+            f"{i:>2} {num(x, 7)} {num(y, 8)} {num(z, 9)} {sz}  {objs.label[i]:<9} "
+            f"{objs.traversable[i]:<11}  {near}"
         )
     return lines + [""]
 
@@ -88,17 +96,32 @@ def _table(title: str, objs, truth_labels, truth_pos) -> list[str]:
 def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .errors import ValidationError
+    import numpy as np
+
     from .io import write_objects_csv, write_results_json
     from .pipeline import ObjectList, Pipeline
     from .scenario import builtin_scene
 
     if args.scenario is not None:
-        raise ValidationError(
-            f"scenario files are not supported yet (got {args.scenario!r}); "
-            "run without an argument for the built-in scene"
+        from .io import load_scenario, simulate_scenario
+
+        sc = load_scenario(args.scenario)
+        objs = Pipeline(sc.pipeline).run(simulate_scenario(sc))
+        print(
+            f"radarloc run: {args.scenario} ({len(sc.scene.sensors)} sensors, "
+            f"{len(sc.scene.scatterers)} scatterers)\n"
         )
-    import numpy as np
+        for line in _table(
+            "Objects:", objs, sc.scene.scatterers.labels, sc.scene.scatterers.positions
+        ):
+            print(line)
+        out = Path(args.out)
+        j = write_results_json(
+            out / "results.json", objs, meta={"scene": str(args.scenario), "seed": sc.seed}
+        )
+        c = write_objects_csv(out / "objects.csv", objs)
+        print(f"wrote {j} and {c}")
+        return 0
 
     scene = builtin_scene(rng=args.seed)
     stack = Pipeline(
@@ -143,6 +166,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from .io import load_scenario
+
+    sc = load_scenario(args.file)
+    kind = type(sc.waveform).__name__
+    print(
+        f"{args.file}: ok ({len(sc.scene.sensors)} sensors, {len(sc.scene.scatterers)} "
+        f"scatterers, {kind} waveform, pipeline {sc.pipeline.estimator}/"
+        f"{sc.pipeline.association}/{sc.pipeline.height})"
+    )
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="radarloc",
@@ -169,6 +205,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="radarloc-out", help="output folder (default radarloc-out)")
     run.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
     run.set_defaults(func=_cmd_run)
+    v = sub.add_parser("validate", help="check a scenario TOML file without running it")
+    v.add_argument("file", help="scenario TOML")
+    v.set_defaults(func=_cmd_validate)
     r = sub.add_parser("reproduce", help="reproduce a paper's table or figure by simulation")
     r.add_argument(
         "name",

@@ -1,5 +1,23 @@
 """File formats (one module per format). The core never imports this package."""
 
 from .results import RESULTS_SCHEMA_VERSION, write_objects_csv, write_results_json
+from .scenario import (
+    SCENARIO_SCHEMA,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    parse_scenario,
+    simulate_scenario,
+)
 
-__all__ = ["RESULTS_SCHEMA_VERSION", "write_results_json", "write_objects_csv"]
+__all__ = [
+    "RESULTS_SCHEMA_VERSION",
+    "write_results_json",
+    "write_objects_csv",
+    "SCENARIO_SCHEMA",
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "parse_scenario",
+    "simulate_scenario",
+]

@@ -1,0 +1,384 @@
+"""Scenario files (TOML, schema 1): a scene, a waveform, simulation and pipeline options.
+
+Every length key ends in ``_m``, frequencies in ``_hz``, times in ``_s``, angles in
+``_deg``, RCS in ``_m2``. Unknown keys, missing keys, wrong types and impossible values are
+rejected before any work, naming the key path (``sensor[2].position_m``) and what was
+expected. Example (``docs/scenario.md`` lists every key)::
+
+    schema = 1
+    [waveform]
+    kind = "fmcw"
+    carrier_hz = 77e9
+    bandwidth_hz = 3e9
+    chirp_duration_s = 64e-6
+    samples_per_chirp = 256
+    sample_rate_hz = 4e6
+    [[sensor]]
+    position_m = [0.0, 0.0, 0.56]
+    [[target]]
+    kind = "point"
+    position_m = [0.0, 3.0, 0.15]
+    rcs_m2 = 1.0
+    [ground]
+    coefficient = -0.5
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ValidationError
+from ..pipeline import PipelineConfig
+from ..simulation import (
+    AntennaPattern,
+    GroundPlane,
+    Scatterers,
+    Scene,
+    Sensor,
+    beam,
+    curb,
+    pedestrian,
+)
+from ..waveform import FMCW, SteppedFrequency
+
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "parse_scenario",
+    "simulate_scenario",
+    "SCENARIO_SCHEMA",
+]
+
+SCENARIO_SCHEMA = 1
+
+
+class ScenarioError(ValidationError):
+    """A scenario file is not valid; the message names the file and the key."""
+
+
+_NUM = (int, float)
+
+
+def _check_keys(where: str, table: dict, required: set, optional: set) -> None:
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where} must be a table, got {table!r}")
+    unknown = set(table) - required - optional
+    if unknown:
+        raise ScenarioError(
+            f"{where}: unknown key(s) {sorted(unknown)}; expected some of "
+            f"{sorted(required | optional)}"
+        )
+    missing = required - set(table)
+    if missing:
+        raise ScenarioError(f"{where}: missing key(s) {sorted(missing)}")
+
+
+def _num(where: str, v: object, *, positive: bool = False, integer: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, _NUM) or not np.isfinite(v):
+        raise ScenarioError(f"{where} = {v!r} must be a finite number")
+    if integer and not isinstance(v, int):
+        raise ScenarioError(f"{where} = {v!r} must be an integer")
+    if positive and v <= 0:
+        raise ScenarioError(f"{where} = {v!r} must be > 0")
+    return v
+
+
+def _vec(where: str, v: object, n: int) -> list[float]:
+    if not isinstance(v, list) or len(v) != n:
+        raise ScenarioError(f"{where} = {v!r} must be a list of {n} numbers (metres)")
+    return [float(_num(f"{where}[{i}]", x)) for i, x in enumerate(v)]
+
+
+def _wrap(where: str, fn, *args, **kwargs):
+    try:
+        return fn(*args, **kwargs)
+    except ScenarioError:
+        raise
+    except ValidationError as exc:
+        raise ScenarioError(f"{where}: {exc}") from exc
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A parsed scenario: what to simulate and how to process it."""
+
+    scene: Scene
+    waveform: FMCW | SteppedFrequency
+    frames: int
+    snr_db: float | None
+    seed: int
+    pairs: np.ndarray | None
+    pipeline: PipelineConfig
+    source: str
+
+
+def _waveform(t: dict) -> FMCW | SteppedFrequency:
+    kind = t.get("kind")
+    if kind == "fmcw":
+        _check_keys(
+            "waveform",
+            t,
+            {
+                "kind",
+                "carrier_hz",
+                "bandwidth_hz",
+                "chirp_duration_s",
+                "samples_per_chirp",
+                "sample_rate_hz",
+            },
+            {"chirps_per_frame", "complex_beat"},
+        )
+        return _wrap(
+            "waveform",
+            FMCW,
+            carrier=_num("waveform.carrier_hz", t["carrier_hz"], positive=True),
+            bandwidth=_num("waveform.bandwidth_hz", t["bandwidth_hz"], positive=True),
+            chirp_duration=_num("waveform.chirp_duration_s", t["chirp_duration_s"], positive=True),
+            samples_per_chirp=_num(
+                "waveform.samples_per_chirp", t["samples_per_chirp"], integer=True
+            ),
+            sample_rate=_num("waveform.sample_rate_hz", t["sample_rate_hz"], positive=True),
+            chirps_per_frame=_num(
+                "waveform.chirps_per_frame", t.get("chirps_per_frame", 1), integer=True
+            ),
+            complex_beat=t.get("complex_beat", True),
+        )
+    if kind == "stepped":
+        _check_keys("waveform", t, {"kind", "start_hz", "stop_hz", "points"}, set())
+        return _wrap(
+            "waveform",
+            SteppedFrequency,
+            start=_num("waveform.start_hz", t["start_hz"]),
+            stop=_num("waveform.stop_hz", t["stop_hz"], positive=True),
+            points=_num("waveform.points", t["points"], integer=True),
+        )
+    raise ScenarioError(f"waveform.kind = {kind!r} must be 'fmcw' or 'stepped'")
+
+
+def _sensor(i: int, t: dict) -> Sensor:
+    w = f"sensor[{i}]"
+    _check_keys(w, t, {"position_m"}, {"name", "role", "pattern", "beamwidth_deg", "boresight"})
+    pat = AntennaPattern()
+    if "pattern" in t:
+        bw = np.deg2rad(_num(f"{w}.beamwidth_deg", t.get("beamwidth_deg", 180.0), positive=True))
+        bs = _vec(f"{w}.boresight", t.get("boresight", [0.0, 1.0, 0.0]), 3)
+        pat = _wrap(w, AntennaPattern, t["pattern"], bw, tuple(bs))
+    return _wrap(
+        w,
+        Sensor,
+        tuple(_vec(f"{w}.position_m", t["position_m"], 3)),
+        role=t.get("role", "txrx"),
+        pattern=pat,
+        name=str(t.get("name", "")),
+    )
+
+
+def _target(i: int, t: dict) -> Scatterers:
+    w = f"target[{i}]"
+    kind = t.get("kind")
+    label = str(t.get("label", f"{kind}{i}"))
+    if kind == "point":
+        _check_keys(w, t, {"kind", "position_m"}, {"rcs_m2", "amplitude", "label"})
+        if "rcs_m2" in t and "amplitude" in t:
+            raise ScenarioError(f"{w}: give rcs_m2 or amplitude, not both")
+        return _wrap(
+            w,
+            Scatterers.point,
+            _vec(f"{w}.position_m", t["position_m"], 3),
+            _num(f"{w}.amplitude", t.get("amplitude", 1.0)),
+            rcs=_num(f"{w}.rcs_m2", t["rcs_m2"], positive=True) if "rcs_m2" in t else None,
+            label=label,
+        )
+    if kind == "pedestrian":
+        _check_keys(w, t, {"kind", "ground_position_m"}, {"heights_m", "label"})
+        kw = {}
+        if "heights_m" in t:
+            hs = t["heights_m"]
+            if not isinstance(hs, list) or not hs:
+                raise ScenarioError(f"{w}.heights_m must be a non-empty list of metres")
+            kw["heights"] = [_num(f"{w}.heights_m[{j}]", h) for j, h in enumerate(hs)]
+        return _wrap(
+            w,
+            pedestrian,
+            _vec(f"{w}.ground_position_m", t["ground_position_m"], 2),
+            label=label,
+            **kw,
+        )
+    if kind == "curb":
+        _check_keys(w, t, {"kind", "start_m", "end_m"}, {"height_m", "spacing_m", "label"})
+        return _wrap(
+            w,
+            curb,
+            _vec(f"{w}.start_m", t["start_m"], 2),
+            _vec(f"{w}.end_m", t["end_m"], 2),
+            height=_num(f"{w}.height_m", t.get("height_m", 0.15)),
+            spacing=_num(f"{w}.spacing_m", t.get("spacing_m", 0.25), positive=True),
+            label=label,
+        )
+    if kind == "beam":
+        _check_keys(
+            w, t, {"kind", "distance_m", "height_m"}, {"half_width_m", "spacing_m", "label"}
+        )
+        return _wrap(
+            w,
+            beam,
+            _num(f"{w}.distance_m", t["distance_m"]),
+            _num(f"{w}.height_m", t["height_m"], positive=True),
+            half_width=_num(f"{w}.half_width_m", t.get("half_width_m", 4.0)),
+            spacing=_num(f"{w}.spacing_m", t.get("spacing_m", 0.25), positive=True),
+            label=label,
+        )
+    raise ScenarioError(f"{w}.kind = {kind!r} must be 'point', 'pedestrian', 'curb' or 'beam'")
+
+
+def parse_scenario(doc: dict, *, source: str = "<scenario>") -> Scenario:
+    """Validate a scenario document (a parsed TOML table) and build its objects."""
+    try:
+        return _parse(doc, source)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def _parse(doc: dict, source: str) -> Scenario:
+    _check_keys(
+        "scenario",
+        doc,
+        {"schema", "waveform", "sensor", "target"},
+        {"ground", "simulation", "pipeline", "scene"},
+    )
+    if doc["schema"] != SCENARIO_SCHEMA:
+        raise ScenarioError(f"schema = {doc['schema']!r}; this radarloc reads schema 1")
+    wf = _waveform(doc["waveform"])
+    for key in ("sensor", "target"):
+        if not isinstance(doc[key], list) or not doc[key]:
+            raise ScenarioError(f"{key}: need at least one [[{key}]] table")
+    sensors = [_sensor(i, t) for i, t in enumerate(doc["sensor"])]
+    targets = [_target(i, t) for i, t in enumerate(doc["target"])]
+    pts = targets[0]
+    for t in targets[1:]:
+        pts = pts + t
+    ground = None
+    if "ground" in doc:
+        g = doc["ground"]
+        _check_keys(
+            "ground",
+            g,
+            set(),
+            {"height_m", "coefficient", "permittivity_real", "permittivity_imag", "polarisation"},
+        )
+        kw = {"height": _num("ground.height_m", g.get("height_m", 0.0))}
+        if "permittivity_real" in g:
+            kw["permittivity"] = complex(
+                _num("ground.permittivity_real", g["permittivity_real"]),
+                _num("ground.permittivity_imag", g.get("permittivity_imag", 0.0)),
+            )
+            kw["polarisation"] = g.get("polarisation", "h")
+        elif "coefficient" in g:
+            kw["coefficient"] = _num("ground.coefficient", g["coefficient"])
+        ground = _wrap("ground", GroundPlane, **kw)
+    scene_opts = doc.get("scene", {})
+    _check_keys("scene", scene_opts, set(), {"spreading"})
+    scene = _wrap(
+        "scene", Scene, sensors, pts, ground=ground, spreading=scene_opts.get("spreading", "radar")
+    )
+    for i, s in enumerate(sensors):
+        d = np.linalg.norm(pts.positions - np.asarray(s.position), axis=1)
+        if (d < 1e-3).any():
+            k = int(np.argmin(d))
+            raise ScenarioError(
+                f"sensor[{i}] at {list(s.position)} is inside target point {pts.labels[k]!r} "
+                f"({d[k]:.4f} m away); targets must be > 1 mm from sensors"
+            )
+    sim = doc.get("simulation", {})
+    _check_keys("simulation", sim, set(), {"frames", "snr_db", "seed", "pairs"})
+    frames = int(_num("simulation.frames", sim.get("frames", 1), integer=True))
+    if frames < 1:
+        raise ScenarioError(f"simulation.frames = {frames} must be >= 1")
+    snr = sim.get("snr_db")
+    if snr is not None:
+        snr = float(_num("simulation.snr_db", snr))
+    seed = int(_num("simulation.seed", sim.get("seed", 0), integer=True))
+    pairs = None
+    if "pairs" in sim:
+        p = sim["pairs"]
+        if not isinstance(p, list) or not all(isinstance(q, list) and len(q) == 2 for q in p):
+            raise ScenarioError(f"simulation.pairs = {p!r} must be a list of [tx, rx] pairs")
+        pairs = np.array(p, dtype=np.int64)
+        if (pairs < 0).any() or (pairs >= len(sensors)).any():
+            raise ScenarioError(
+                f"simulation.pairs {p!r} index sensors outside 0..{len(sensors) - 1}"
+            )
+    pl = doc.get("pipeline", {})
+    names = {
+        "estimator": "estimator",
+        "order": "order",
+        "association": "association",
+        "sigma_m": "sigma",
+        "gate": "gate",
+        "height": "height",
+        "sensor_height_m": "sensor_height",
+        "ground_clearance_m": "ground_clearance",
+        "vehicle_height_m": "vehicle_height",
+    }
+    _check_keys("pipeline", pl, set(), set(names))
+    cfg = _wrap("pipeline", PipelineConfig, **{names[k]: v for k, v in pl.items()})
+    return Scenario(
+        scene=scene,
+        waveform=wf,
+        frames=frames,
+        snr_db=snr,
+        seed=seed,
+        pairs=pairs,
+        pipeline=cfg,
+        source=source,
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file.
+
+    Raises
+    ------
+    ScenarioError
+        Unreadable file, TOML syntax (with its line and column), or an invalid key.
+    """
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(f"{p}: cannot read the scenario file ({exc.strerror})") from None
+    try:
+        doc = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{p}: TOML syntax error: {exc}") from None
+    return parse_scenario(doc, source=str(p))
+
+
+def simulate_scenario(scenario: Scenario):
+    """Simulate the scenario's data: `FMCWData` or `SweepData` for its waveform."""
+    from ..simulation import fmcw_beat, sweep_sparameters
+
+    if isinstance(scenario.waveform, FMCW):
+        return fmcw_beat(
+            scenario.scene,
+            scenario.waveform,
+            frames=scenario.frames,
+            snr_db=scenario.snr_db,
+            pairs=scenario.pairs,
+            rng=scenario.seed,
+        )
+    return sweep_sparameters(
+        scenario.scene,
+        scenario.waveform,
+        frames=scenario.frames,
+        snr_db=scenario.snr_db,
+        pairs=scenario.pairs,
+        rng=scenario.seed,
+    )
