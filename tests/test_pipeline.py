@@ -49,5 +49,6 @@ def test_radarloc_run_writes_results(tmp_path, capsys):
     assert doc["schema"] == 1 and len(doc["objects"]) >= 6
     rows = (tmp_path / "objects.csv").read_text().splitlines()
     assert rows[0].startswith("x_m,y_m,z_m") and len(rows) == len(doc["objects"]) + 1
+    assert (tmp_path / "objects.png").read_bytes()[:4] == b"\x89PNG"
     assert not list(tmp_path.glob(".*"))  # no temporary files left behind
     assert main(["run", "scene.toml"]) == 2

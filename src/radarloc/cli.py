@@ -162,7 +162,56 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     j = write_results_json(out / "results.json", both, meta={"scene": "builtin", "seed": args.seed})
     c = write_objects_csv(out / "objects.csv", both)
-    print(f"wrote {j} and {c} (no figure yet: plotting is not built)")
+    fig = _figure(
+        out / "objects.png", both, np.vstack([t["stack"]["positions"], t["radar"]["positions"]])
+    )
+    print(f"wrote {j}, {c} and {fig}")
+    return 0
+
+
+def _figure(path, objects, truth):
+    """Save the object list beside the truth as a PNG (matplotlib's Agg backend)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .io.results import atomic_write_bytes
+    from .plotting import plot_objects
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    plot_objects(objects, truth=truth, ax=ax)
+    ax.set_title("radarloc run: objects (colour = traversability) and truth (+)")
+    import io as _io
+
+    buf = _io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def _cmd_tof(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .constants import C
+    from .io import read_touchstone
+    from .spectral import sweep_delays
+
+    data = read_touchstone(args.file)
+    order = args.order if args.order in ("mdl", "aic") else int(args.order)
+    print(
+        f"{args.file}: {data.sweep.points} points, {data.sweep.start / 1e9:g}-"
+        f"{data.sweep.stop / 1e9:g} GHz, method {args.method}, order {args.order}"
+    )
+    print(f"{'S':>4} {'delay ns':>10} {'path m':>9} {'|a|':>10}")
+    for p, (tx, rx) in enumerate(data.pairs):
+        r = sweep_delays(data.s[0, p], data.sweep, method=args.method, order=order)
+        for k in np.argsort(np.where(r.valid, r.delays, np.inf)):
+            if r.valid[k]:
+                print(
+                    f"S{rx + 1}{tx + 1} {r.delays[k] * 1e9:10.4f} {r.delays[k] * C:9.4f} "
+                    f"{abs(r.amplitudes[k]):10.3e}"
+                )
     return 0
 
 
@@ -205,6 +254,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="radarloc-out", help="output folder (default radarloc-out)")
     run.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
     run.set_defaults(func=_cmd_run)
+    tof = sub.add_parser("tof", help="time of flight of every S-parameter of a Touchstone file")
+    tof.add_argument("file", help=".s1p / .s2p / .snp file (uniform frequency grid)")
+    tof.add_argument("--method", default="prony", help="spectral estimator (default prony)")
+    tof.add_argument("--order", default="mdl", help="echoes per channel, or mdl/aic (default mdl)")
+    tof.set_defaults(func=_cmd_tof)
     v = sub.add_parser("validate", help="check a scenario TOML file without running it")
     v.add_argument("file", help="scenario TOML")
     v.set_defaults(func=_cmd_validate)

@@ -9,6 +9,7 @@ from .scenario import (
     parse_scenario,
     simulate_scenario,
 )
+from .touchstone import read_touchstone, write_touchstone
 
 __all__ = [
     "RESULTS_SCHEMA_VERSION",
@@ -20,4 +21,6 @@ __all__ = [
     "load_scenario",
     "parse_scenario",
     "simulate_scenario",
+    "read_touchstone",
+    "write_touchstone",
 ]

@@ -9,12 +9,21 @@ import os
 import tempfile
 from pathlib import Path
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
 import numpy as np
 
 from .. import __version__
 from ..pipeline import ObjectList
 
-__all__ = ["RESULTS_SCHEMA_VERSION", "write_results_json", "write_objects_csv", "atomic_write"]
+__all__ = [
+    "RESULTS_SCHEMA_VERSION",
+    "write_results_json",
+    "write_objects_csv",
+    "atomic_write",
+    "atomic_write_bytes",
+]
 
 #: Version of the JSON results schema (bump on incompatible changes).
 RESULTS_SCHEMA_VERSION = 1
@@ -33,6 +42,25 @@ def atomic_write(path: str | os.PathLike, text: str) -> Path:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual file mode
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Binary :func:`atomic_write` (for images)."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual file mode
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

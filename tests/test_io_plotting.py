@@ -1,0 +1,77 @@
+"""Touchstone round trip and `radarloc tof`; plotting functions return what they drew."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from radarloc import ValidationError  # noqa: E402
+from radarloc.association import associate, two_antenna_model  # noqa: E402
+from radarloc.cli import main  # noqa: E402
+from radarloc.constants import C  # noqa: E402
+from radarloc.io import read_touchstone, write_touchstone  # noqa: E402
+from radarloc.plotting import plot_association, plot_objects, plot_range_profile  # noqa: E402
+from radarloc.simulation import Scatterers, Scene, Sensor, fmcw_beat, sweep_sparameters  # noqa: E402
+from radarloc.spectral import beat_ranges, sweep_delays  # noqa: E402
+from radarloc.waveform import FMCW, SteppedFrequency  # noqa: E402
+
+
+@pytest.fixture
+def two_port(tmp_path):
+    ants = [Sensor((-0.5, 0, 0)), Sensor((0.5, 0, 0))]
+    pts = Scatterers(np.array([[-2.0, 4.0, 0], [3.0, 6.0, 0]]), [1, 1], ("a", "b"))
+    data = sweep_sparameters(Scene(ants, pts), SteppedFrequency(1e9, 3e9, 401), snr_db=40,
+                             pairs=[(0, 0), (1, 0), (0, 1), (1, 1)], rng=0)
+    return data, write_touchstone(tmp_path / "two.s2p", data)
+
+
+def test_touchstone_round_trip_and_tof(two_port, capsys):
+    data, path = two_port
+    back = read_touchstone(path)
+    np.testing.assert_allclose(back.s, data.s, atol=1e-12)
+    np.testing.assert_array_equal(back.pairs, data.pairs)
+    for p in range(4):
+        r = sweep_delays(back.s[0, p], back.sweep, method="prony", order=2)
+        np.testing.assert_allclose(np.sort(r.delays * C), np.sort(data.truth.lengths[p, :, 0]),
+                                   atol=2e-3)
+    assert main(["tof", str(path), "--order", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "S21" in out and "S11" in out
+
+
+def test_touchstone_errors(tmp_path):
+    with pytest.raises(ValidationError, match="no such Touchstone"):
+        read_touchstone(tmp_path / "none.s2p")
+    bad = tmp_path / "bad.s2p"
+    bad.write_text("# GHz S RI R 50\n1 2 3\nnot numbers\n")
+    with pytest.raises(ValidationError, match="not a readable Touchstone"):
+        read_touchstone(bad)
+    assert main(["tof", str(bad)]) == 2
+
+
+def test_plots_return_their_artists(two_port):
+    data, _ = two_port
+    model = two_antenna_model(np.array([[-0.5, 0.0], [0.5, 0.0]]))
+    det = [np.sort(sweep_delays(data.s[0, p], data.sweep, order=2).delays * C)
+           for p in (0, 3, 1)]
+    res = associate(det, model, sigma=0.01)
+    fig, ax = plt.subplots()
+    drawn = plot_association(res, [[-0.5, 0], [0.5, 0]], truth=[[-2, 4], [3, 6]], ax=ax)
+    assert drawn["real"] is not None and drawn["truth"] is not None
+    w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
+             sample_rate=4e6)
+    x = fmcw_beat(Scene([Sensor((0, 0, 0.5))], Scatterers.point((0, 4.0, 0.5))), w,
+                  snr_db=20, rng=1).samples[0, 0, 0]
+    lines = plot_range_profile(x, w, estimate=beat_ranges(x, w), ax=ax)
+    assert len(lines["estimates"]) == 1
+    plt.close(fig)
+    from radarloc.pipeline import Pipeline
+    from radarloc.scenario import builtin_scene
+
+    objs = Pipeline().run(builtin_scene().fmcw_data)
+    out = plot_objects(objs)
+    assert out["objects"].get_offsets().shape == (2, 2)
+    plt.close("all")
