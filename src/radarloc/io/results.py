@@ -6,11 +6,8 @@ import csv
 import io
 import json
 import os
-import tempfile
+import uuid
 from pathlib import Path
-
-_UMASK = os.umask(0)
-os.umask(_UMASK)
 
 import numpy as np
 
@@ -29,43 +26,30 @@ __all__ = [
 RESULTS_SCHEMA_VERSION = 1
 
 
-def atomic_write(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to a temporary file in the same folder, then rename it over ``path``.
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to a fresh temporary file beside ``path``, then rename it over ``path``.
 
-    An interrupted write leaves the previous file intact.
+    An interrupted write leaves the previous file intact (the rename is atomic on POSIX);
+    the file gets the usual permissions (the process umask applies).
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+    tmp = target.parent / f".{target.name}.{uuid.uuid4().hex}.tmp"
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual file mode
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return target
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    """Binary :func:`atomic_write` (for images)."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
+        with open(tmp, "xb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual file mode
         os.replace(tmp, target)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
     return target
+
+
+def atomic_write(path: str | os.PathLike, text: str) -> Path:
+    """Text (UTF-8) version of :func:`atomic_write_bytes`."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def _num(v: float) -> float | None:
