@@ -4,6 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import radarloc
@@ -68,3 +69,26 @@ def test_reproduce_commands(capsys):
     assert "estimates=0" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["reproduce", "no-such-figure"])
+
+
+@pytest.mark.parametrize("name", ["shishanov-fig2", "shishanov-fig6", "shishanov-fig11",
+                                  "rabe-fig3"])
+def test_theory_reproductions_write_csv_and_png(name, tmp_path, capsys):
+    assert main(["reproduce", name, "--out", str(tmp_path)]) == 0
+    csv = (tmp_path / f"{name}.csv").read_text().splitlines()
+    assert len(csv) > 10 and "," in csv[0]
+    assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_000_fig2_conclusion_and_where_eq2_fails():
+    # 000: "to measure the height of a pedestrian at a distance over 50 m, the signal
+    # bandwidth should be 8 GHz or higher" (eq 2). The exact geometry says more: at 50 m
+    # a 1.2 m-high point lies within one 8 GHz range cell (1.9 cm) of every lower point
+    # at that ground range, so only 16 GHz resolves heights there (recorded in the docs).
+    from radarloc.reproduce.shishanov2019 import fig2
+
+    f = fig2()
+    i50 = int(np.argmin(abs(f.x - 50)))
+    assert np.isfinite(f.curves["eq 2, 8 GHz"][i50])
+    assert np.isnan(f.curves["exact, 4 GHz"][i50]) and np.isnan(f.curves["exact, 8 GHz"][i50])
+    assert np.isfinite(f.curves["exact, 16 GHz"][i50])

@@ -45,6 +45,16 @@ REPRODUCTIONS = {
     "laribi-table1": "001 Table 1: multipath height errors, paper's method and ours",
     "rabe-fig7": "002 Fig 7: the 8-scatterer scene through every association algorithm",
     "rabe-fig8": "002 Fig 8: ghosts kept and F1 vs number of scatterers, every algorithm",
+    "shishanov-fig2": "000 Fig 2: height resolution vs range (4, 8, 16 GHz; eq 2 and exact)",
+    "shishanov-fig6": "000 Fig 6: RMSE vs sensor spacing, four methods",
+    "shishanov-fig11": "000 Fig 11: RMSE vs cross-range",
+    "rabe-fig3": "002 Fig 3: ambiguity area vs position",
+}
+CURVES = {
+    "shishanov-fig2": "fig2",
+    "shishanov-fig6": "fig6",
+    "shishanov-fig11": "fig11",
+    "rabe-fig3": "rabe_fig3",
 }
 
 
@@ -60,7 +70,37 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     elif args.name == "rabe-fig8":
         snr = 35.0 if args.snr_db is None else args.snr_db
         print(fig8(trials=args.estimates, snr_db=snr, rng=args.seed).format())
+    elif args.name in CURVES:
+        from .reproduce import shishanov2019
+
+        cur = getattr(shishanov2019, CURVES[args.name])()
+        print(cur.format(every=max(1, cur.x.size // 12)))
+        if args.out:
+            _save_curves(cur, args.out, args.name)
     return 0
+
+
+def _save_curves(cur, out: str, name: str) -> None:
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import io as _io
+
+    import matplotlib.pyplot as plt
+
+    from .io.results import atomic_write, atomic_write_bytes
+
+    folder = Path(out)
+    csv = atomic_write(folder / f"{name}.csv", cur.csv())
+    fig, ax = plt.subplots(figsize=(6, 4))
+    cur.plot(ax=ax)
+    buf = _io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    png = atomic_write_bytes(folder / f"{name}.png", buf.getvalue())
+    print(f"wrote {csv} and {png}")
 
 
 def _table(title: str, objs, truth_labels, truth_pos) -> list[str]:
@@ -275,6 +315,7 @@ def _parser() -> argparse.ArgumentParser:
         help="estimates per cell (laribi-table1) or scenes per size (rabe-fig8); default 10",
     )
     r.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    r.add_argument("--out", default=None, help="folder for CSV + PNG (theory figures)")
     r.add_argument(
         "--snr-db",
         type=float,
@@ -298,6 +339,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RadarlocError as exc:
         print(f"radarloc: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `radarloc ... | head`: the reader left, not an error
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
