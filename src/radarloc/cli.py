@@ -96,6 +96,7 @@ def _save_curves(cur, out: str, name: str) -> None:
     csv = atomic_write(folder / f"{name}.csv", cur.csv())
     fig, ax = plt.subplots(figsize=(6, 4))
     cur.plot(ax=ax)
+    fig.tight_layout()
     buf = _io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)
     plt.close(fig)
