@@ -92,3 +92,11 @@ def test_000_fig2_conclusion_and_where_eq2_fails():
     assert np.isfinite(f.curves["eq 2, 8 GHz"][i50])
     assert np.isnan(f.curves["exact, 4 GHz"][i50]) and np.isnan(f.curves["exact, 8 GHz"][i50])
     assert np.isfinite(f.curves["exact, 16 GHz"][i50])
+
+
+def test_000_fig12_by_simulation():
+    from radarloc.reproduce.shishanov2019 import fig12
+
+    f = fig12(samples=2, rng=3)
+    for name in ("two circles", "circle and hyperbola"):
+        np.testing.assert_allclose(f.curves[name], f.x, atol=2e-3)

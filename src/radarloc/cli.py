@@ -48,12 +48,14 @@ REPRODUCTIONS = {
     "shishanov-fig2": "000 Fig 2: height resolution vs range (4, 8, 16 GHz; eq 2 and exact)",
     "shishanov-fig6": "000 Fig 6: RMSE vs sensor spacing, four methods",
     "shishanov-fig11": "000 Fig 11: RMSE vs cross-range",
+    "shishanov-fig12": "000 Fig 12: estimated vs true height at 5 m (simulated stack)",
     "rabe-fig3": "002 Fig 3: ambiguity area vs position",
 }
 CURVES = {
     "shishanov-fig2": "fig2",
     "shishanov-fig6": "fig6",
     "shishanov-fig11": "fig11",
+    "shishanov-fig12": "fig12",
     "rabe-fig3": "rabe_fig3",
 }
 

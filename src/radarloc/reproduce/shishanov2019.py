@@ -16,7 +16,7 @@ from ..analysis import (
 )
 from ..constants import METHODS, C
 
-__all__ = ["Curves", "fig2", "fig6", "fig11", "rabe_fig3"]
+__all__ = ["Curves", "fig2", "fig6", "fig11", "fig12", "rabe_fig3"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,4 +159,49 @@ def rabe_fig3(*, n: int = 41) -> Curves:
         "x lambda_c",
         "area lambda_c^2",
         "antennas at +-20 lambda_c, 2 dr_amb = 0.1 lambda_c, with the ellipse",
+    )
+
+
+def fig12(*, snr_db: float = 30.0, samples: int = 20, rng: object = 0) -> Curves:
+    """000 Fig 12 by simulation: estimated vs true height of a corner reflector at 5 m.
+
+    Three transceivers on a vertical 0.36 m baseline (-0.18, 0, +0.18 m about the central
+    one), a 2-18 GHz sweep (16 GHz, 9.4 mm resolution), ``snr_db`` per frequency point,
+    matrix-pencil ranges; each point is the mean of ``samples`` estimates (000: 20). Heights
+    are relative to the central sensor.
+    """
+    from ..geometry import circle_hyperbola, two_circles
+    from ..simulation import Scatterers, Scene, Sensor, sweep_sparameters
+    from ..spectral import sweep_delays
+    from ..waveform import SteppedFrequency
+
+    gen = np.random.default_rng(rng)
+    sweep = SteppedFrequency(start=2e9, stop=18e9, points=1601)
+    zs = (0.0, -0.18, 0.18)  # central, lower, upper
+    stack = [Sensor((0.0, 0.0, z)) for z in zs]
+    heights = np.linspace(-0.3, 0.6, 10)
+    est2, est_ch = np.zeros(heights.size), np.zeros(heights.size)
+    for i, h in enumerate(heights):
+        scene = Scene(stack, Scatterers.point((0.0, 5.0, h)), spreading="none")
+        data = sweep_sparameters(
+            scene, sweep, frames=samples, snr_db=snr_db, pairs=[(0, 0), (1, 1), (2, 2)], rng=gen
+        )
+        r = np.stack(
+            [
+                sweep_delays(data.s[:, p], sweep, method="matrix_pencil").ranges[:, 0]
+                for p in range(3)
+            ],
+            axis=-1,
+        )  # (samples, 3) one-way ranges
+        est2[i] = np.nanmean(two_circles(r[:, 1], r[:, 2], sensors=zs[1:]).best()[:, 0])
+        ch = circle_hyperbola(r[:, 0], r[:, 1] - r[:, 2], sensors=zs)
+        est_ch[i] = np.nanmean(ch.best()[:, 0])
+    return Curves(
+        "000 Fig 12",
+        heights,
+        {"theory (true height)": heights, "two circles": est2, "circle and hyperbola": est_ch},
+        "true height m",
+        "estimated height m",
+        f"corner reflector at 5 m, 0.36 m baseline, 16 GHz, {snr_db:g} dB, mean of {samples}",
+        log_y=False,
     )
