@@ -75,3 +75,25 @@ def test_plots_return_their_artists(two_port):
     out = plot_objects(objs)
     assert out["objects"].get_offsets().shape == (2, 2)
     plt.close("all")
+
+
+def test_npz_round_trip_both_kinds(two_port, tmp_path):
+    from radarloc.io import load_npz, save_npz
+
+    data, _ = two_port
+    back = load_npz(save_npz(tmp_path / "sweep.npz", data))
+    np.testing.assert_array_equal(back.s, data.s)
+    assert back.sweep == data.sweep
+    w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=64,
+             sample_rate=1e6, chirps_per_frame=2, complex_beat=False)
+    f = fmcw_beat(Scene([Sensor((0, 0, 0.5))], Scatterers.point((0, 4.0, 0.5))), w, frames=3,
+                  snr_db=20, rng=1)
+    back = load_npz(save_npz(tmp_path / "beat.npz", f))
+    np.testing.assert_array_equal(back.samples, f.samples)
+    assert back.waveform == w
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(ValidationError, match="not a radarloc .npz"):
+        load_npz(bad)
+    with pytest.raises(ValidationError, match="no such file"):
+        load_npz(tmp_path / "none.npz")

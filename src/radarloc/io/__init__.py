@@ -1,5 +1,6 @@
 """File formats (one module per format). The core never imports this package."""
 
+from .npz import load_npz, save_npz
 from .results import RESULTS_SCHEMA_VERSION, write_objects_csv, write_results_json
 from .scenario import (
     SCENARIO_SCHEMA,
@@ -23,4 +24,6 @@ __all__ = [
     "simulate_scenario",
     "read_touchstone",
     "write_touchstone",
+    "save_npz",
+    "load_npz",
 ]
