@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -69,8 +70,8 @@ def load_npz(path: str | os.PathLike) -> FMCWData | SweepData:
             d = {k: z[k] for k in z.files}
     except FileNotFoundError:
         raise ValidationError(f"{p}: no such file") from None
-    except (OSError, ValueError) as exc:
-        raise ValidationError(f"{p}: not a radarloc .npz file ({exc})") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise ValidationError(f"{p}: not a radarloc .npz file ({exc or 'empty'})") from None
     try:
         if int(d["schema"]) != NPZ_SCHEMA:
             raise ValidationError(f"{p}: schema {int(d['schema'])}; this radarloc reads 1")
