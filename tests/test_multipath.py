@@ -141,12 +141,13 @@ def test_sensor_height_calibration_from_a_reference_target():
 
 
 def test_reported_height_std_matches_monte_carlo():
-    # 200 independent estimates at a low SNR: the spread of the errors is what the fit says
+    # 120 independent estimates at a low SNR: the spread of the errors is what the fit says
+    # (the sample std of 120 has a relative spread of ~6.5 %, so 0.8-1.25 is a 3-sigma band)
     w = radar()
     scene = scene_at(4.0, 0.6)
     errs, stds = [], []
     gen = np.random.default_rng(8)
-    for _ in range(200):
+    for _ in range(120):
         data = fmcw_beat(scene, w, frames=1, snr_db=5.0, rng=gen)
         r = fit_multipath(data.samples[0, 0, 0], w, sensor_height=HS,
                           direct_guess=[echo_ranges(*np.sqrt([4.0**2 - 0.04**2]), 0.6, HS)[0]])

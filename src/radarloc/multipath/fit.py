@@ -166,8 +166,9 @@ def _refine_one(y: np.ndarray, w: FMCW, r1: float, dr: float, spread: float) -> 
         bounds=(np.zeros(2), hi),
         method="trf",
         x_scale=w.range_resolution,
-        xtol=1e-12,
-        max_nfev=60,
+        xtol=1e-8,  # a start for the joint fit, which polishes to 1e-14
+        ftol=1e-10,
+        max_nfev=30,
     )
     return float(sol.x[0]), float(sol.x[1])
 
