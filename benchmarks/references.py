@@ -87,3 +87,57 @@ def memory_floor(a: np.ndarray, b: np.ndarray, out1: np.ndarray, out2: np.ndarra
     """Copy the same bytes the closed form reads and writes: the streaming floor."""
     np.copyto(out1, a)
     np.copyto(out2, b)
+
+
+def relax_reference_batched(
+    x: np.ndarray, k: int, *, n_fft: int | None = None, tol: float = 1e-6, max_iter: int = 100
+):
+    """Batched straightforward RELAX: all frames at once, one grid peak per search,
+    golden-section refinement (vectorised over frames) to 1e-8 cycles/sample, cyclic
+    updates to a 1e-6 relative cost change. ``x`` is (B, N); frequencies (B, k)."""
+    b, n = x.shape
+    m = n_fft or 4 * n
+    idx = np.arange(n)
+    gr = (np.sqrt(5) - 1) / 2
+
+    def power(res, f):
+        return np.abs(np.einsum("bn,bn->b", np.exp(-2j * np.pi * f[:, None] * idx), res)) ** 2
+
+    def fit(res):
+        j = np.argmax(np.abs(np.fft.fft(res, m, axis=-1)), axis=-1)
+        lo, hi = (j - 1) / m, (j + 1) / m
+        c, d = hi - gr * (hi - lo), lo + gr * (hi - lo)
+        pc, pd = power(res, c), power(res, d)
+        while (hi - lo).max() > 1e-8:
+            left = pc > pd
+            hi = np.where(left, d, hi)
+            lo = np.where(left, lo, c)
+            c2 = hi - gr * (hi - lo)
+            d2 = lo + gr * (hi - lo)
+            c, d = c2, d2
+            pc, pd = power(res, c), power(res, d)
+        f = 0.5 * (lo + hi)
+        a = np.einsum("bn,bn->b", np.exp(-2j * np.pi * f[:, None] * idx), res) / n
+        return f, a
+
+    f = np.zeros((b, k))
+    a = np.zeros((b, k), complex)
+
+    def model(skip=None, upto=k):
+        s = np.zeros((b, n), complex)
+        for i in range(upto):
+            if i != skip:
+                s += a[:, i : i + 1] * np.exp(2j * np.pi * f[:, i : i + 1] * idx)
+        return s
+
+    for kk in range(k):
+        f[:, kk], a[:, kk] = fit(x - model(upto=kk))
+        cost = np.full(b, np.inf)
+        for _ in range(max_iter):
+            for i in range(kk + 1):
+                f[:, i], a[:, i] = fit(x - model(skip=i, upto=kk + 1))
+            new = np.sum(np.abs(x - model(upto=kk + 1)) ** 2, axis=-1)
+            if (np.abs(cost - new) <= tol * new).all():
+                break
+            cost = new
+    return np.mod(f, 1.0)

@@ -62,20 +62,27 @@ def case_relax(name, f, frames, repeat, rows):
         warnings.simplefilter("ignore")
         ours = relax(x, k)
     ref = references.relax_reference(x, k)
+    refb = references.relax_reference_batched(x, k)
     t_ours = median_time(lambda: relax(x, k), repeat) / frames
     t_ref = median_time(lambda: references.relax_reference(x, k), max(1, repeat // 2)) / frames
-    rows.append(
-        dict(
-            case=name,
-            ours_s=t_ours,
-            ref_s=t_ref,
-            unit="s/frame",
-            ours_acc=rmse_ratio(ours.frequencies, f, a, n, s2),
-            ref_acc=rmse_ratio(ref, f, a, n, s2),
-            acc="RMSE/sqrt(CRB)",
-            reference="per-frame numpy RELAX (minimize_scalar, 1e-6 cost)",
+    t_refb = median_time(lambda: references.relax_reference_batched(x, k), repeat) / frames
+    acc = rmse_ratio(ours.frequencies, f, a, n, s2)
+    for label, t, r, what in (
+        ("", t_ref, ref, "per-frame numpy RELAX (minimize_scalar, 1e-6 cost)"),
+        (" (batched ref)", t_refb, refb, "batched numpy RELAX (golden section, 1e-6 cost)"),
+    ):
+        rows.append(
+            dict(
+                case=name + label,
+                ours_s=t_ours,
+                ref_s=t,
+                unit="s/frame",
+                ours_acc=acc,
+                ref_acc=rmse_ratio(r, f, a, n, s2),
+                acc="RMSE/sqrt(CRB)",
+                reference=what,
+            )
         )
-    )
 
 
 def case_mp(frames, repeat, rows):
