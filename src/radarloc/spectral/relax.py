@@ -124,7 +124,6 @@ def _tone(y: np.ndarray, n_fft: int, n_cand: int, real: bool) -> tuple[np.ndarra
     Refining the top ``n_cand`` grid peaks and keeping the best avoids the limit cycles a
     single grid peak can cause (shared/NOTES.md).
     """
-    n = y.shape[-1]
     p = np.abs(scipy.fft.fft(y, n=n_fft, axis=-1)) ** 2
     if real:
         p = p[:, : n_fft // 2 + 1]
@@ -139,10 +138,10 @@ def _tone(y: np.ndarray, n_fft: int, n_cand: int, real: bool) -> tuple[np.ndarra
     found = np.isfinite(np.take_along_axis(key, idx, axis=-1))
     idx = np.where(found, idx, np.argmax(p, axis=-1)[:, None])
     # parabolic start on the log periodogram (000 eq 24), then off-grid refinement
-    lp = np.log(np.maximum(p, np.finfo(float).tiny))
-    ym = np.take_along_axis(lp, (idx - 1) % m, axis=-1)
-    y0 = np.take_along_axis(lp, idx, axis=-1)
-    yp = np.take_along_axis(lp, (idx + 1) % m, axis=-1)
+    tiny = np.finfo(float).tiny  # logs of the three samples only, not the whole spectrum
+    ym = np.log(np.maximum(np.take_along_axis(p, (idx - 1) % m, axis=-1), tiny))
+    y0 = np.log(np.maximum(np.take_along_axis(p, idx, axis=-1), tiny))
+    yp = np.log(np.maximum(np.take_along_axis(p, (idx + 1) % m, axis=-1), tiny))
     den = ym - 2 * y0 + yp
     delta = np.where(den < 0, 0.5 * (ym - yp) / np.where(den < 0, den, -1.0), 0.0)
     f0 = (idx + np.clip(delta, -0.5, 0.5)) / n_fft
@@ -158,7 +157,27 @@ def _tone(y: np.ndarray, n_fft: int, n_cand: int, real: bool) -> tuple[np.ndarra
     def pick(a: np.ndarray) -> np.ndarray:
         return np.take_along_axis(a, best, axis=-1)
 
-    f = _refine(y, pick(f), pick(lo), pick(hi))[0][:, 0]
+    return _finish_tone(y, pick(f), pick(lo), pick(hi), n_fft, real)
+
+
+def _tone_local(
+    y: np.ndarray, f: np.ndarray, n_fft: int, real: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Re-estimate a component near its previous frequency ``f`` (B,): no FFT search.
+
+    Used after the first cyclic sweep, once every component sits on its own peak; the
+    maximiser within one padded bin of ``f`` is the same one the global search would find.
+    """
+    f = f[:, None]
+    return _finish_tone(y, f, f - 1.0 / n_fft, f + 1.0 / n_fft, n_fft, real)
+
+
+def _finish_tone(
+    y: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndarray, n_fft: int, real: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Refine one frequency per row (B, 1) inside its bracket; return (f, amplitude)."""
+    n = y.shape[-1]
+    f = _refine(y, f, lo, hi)[0][:, 0]
     if real:
         f = _refine_real(y, np.clip(np.abs((f + 0.5) % 1.0 - 0.5), 0.0, 0.5), 1.0 / n_fft)
     (x0,) = _dtft(y, f[:, None], 0)
@@ -298,7 +317,9 @@ def relax(
     ``C = || y - sum_k a_k w(f_k) ||^2``. With the other components fixed, the update of
     component ``k`` from ``y_k = y - sum_{i != k} a_i w(f_i)`` (eq 11) is
     ``f_k = argmax_f |w(f)^H y_k|^2`` (eq 12) and ``a_k = w(f_k)^H y_k / N`` (eq 13). The
-    maximiser is found on an ``n_fft`` grid, then by Newton's method on the derivative of the
+    maximiser is found on an ``n_fft`` grid (the first sweep after adding a component; later
+    sweeps search within one padded bin of the current value, where the global maximiser
+    then lies), then by Newton's method on the derivative of the
     periodogram (analytic first and second derivatives) to 1e-13 cycles/sample, so the
     estimate is the least-squares (maximum-likelihood) one and reaches the Cramer-Rao bound at
     moderate SNR. For real data the search uses the periodogram of the real residual and the
@@ -380,13 +401,16 @@ def relax(
         r = flat[act] - _component(freqs[act, : k + 1], amps[act, : k + 1], n, real)
         cost = np.einsum("bn,bn->b", r.conj(), r).real
         live = act
-        for _ in range(max_iter):
+        for cycle in range(max_iter):
             old = freqs[live, : k + 1].copy()
             comp = _signals(freqs[live, : k + 1], amps[live, : k + 1], n, real)
             total = comp.sum(axis=1)
             for i in range(k + 1):
                 yi = flat[live] - (total - comp[:, i])
-                f, a = _tone(yi, m, n_candidates, real)
+                if cycle == 0:  # global search (001 eq 12) on the first sweep
+                    f, a = _tone(yi, m, n_candidates, real)
+                else:
+                    f, a = _tone_local(yi, freqs[live, i], m, real)
                 freqs[live, i], amps[live, i] = f, a
                 new_i = _signals(f[:, None], a[:, None], n, real)[:, 0]
                 total = total - comp[:, i] + new_i
