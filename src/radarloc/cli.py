@@ -163,7 +163,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             out / "results.json", objs, meta={"scene": str(args.scenario), "seed": sc.seed}
         )
         c = write_objects_csv(out / "objects.csv", objs)
-        print(f"wrote {j} and {c}")
+        fig = _figure(out / "objects.png", objs, sc.scene.scatterers.positions)
+        print(f"wrote {j}, {c} and {fig}")
         return 0
 
     scene = builtin_scene(rng=args.seed)
