@@ -79,7 +79,9 @@ def plot_association(result, sensors, *, truth=None, ax=None):
 
 
 def plot_objects(objects, *, truth=None, ax=None):
-    """Object list in the (range, height) plane, coloured by traversability.
+    """Object list in the (range, height) plane, or in plan view without heights.
+
+    Points are coloured by traversability.
 
     Returns
     -------
@@ -89,14 +91,19 @@ def plot_objects(objects, *, truth=None, ax=None):
     ax = _axes(ax)
     colours = {"drive_over": "C2", "drive_under": "C0", "obstacle": "C3", "unknown": "0.5"}
     pos = objects.positions
-    keep = np.isfinite(pos[:, 2])
+    # (range, height) when heights are measured, else the plan view (cross-range, range)
+    if np.isfinite(pos[:, 2]).any():
+        (a, b), labels = (1, 2), ("range y (m)", "height z (m)")
+    else:
+        (a, b), labels = (0, 1), ("cross-range x (m)", "range y (m)")
+    keep = np.isfinite(pos[:, a]) & np.isfinite(pos[:, b])
     c = [colours.get(str(t), "0.5") for t in objects.traversable[keep]]
-    out = {"objects": ax.scatter(pos[keep, 1], pos[keep, 2], c=c, marker="s", label="objects")}
+    out = {"objects": ax.scatter(pos[keep, a], pos[keep, b], c=c, marker="s", label="objects")}
     out["truth"] = None
     if truth is not None:
         t = np.asarray(truth, float)
-        out["truth"] = ax.scatter(t[:, 1], t[:, 2], marker="+", c="k", s=80, label="truth")
-    ax.set_xlabel("range y (m)")
-    ax.set_ylabel("height z (m)")
+        out["truth"] = ax.scatter(t[:, a], t[:, b], marker="+", c="k", s=80, label="truth")
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
     ax.legend(loc="best", fontsize="small")
     return out
