@@ -26,6 +26,18 @@ from .result import AssociationResult, make_result
 __all__ = ["associate"]
 
 
+def _empty(m: int) -> AssociationResult:
+    """The result with no points, for ``m`` channels."""
+    return make_result(
+        np.zeros((0, 2)),
+        np.zeros((0, 2, 2)),
+        np.zeros(0, "<U9"),
+        np.zeros(0),
+        np.zeros((0, m), int),
+        "global",
+    )
+
+
 def _collapse(d: np.ndarray, tol: float) -> np.ndarray:
     """Sort one channel's detections and merge runs closer than ``tol`` (duplicates)."""
     d = np.sort(d)
@@ -130,25 +142,11 @@ def associate(
     det = [_collapse(d, 0.5 * sig[r]) for r, d in enumerate(det)]
     total = sum(d.size for d in det)
     if total == 0 or sum(d.size > 0 for d in det) < 2:
-        return make_result(
-            np.zeros((0, 2)),
-            np.zeros((0, 2, 2)),
-            np.zeros(0, "<U9"),
-            np.zeros(0),
-            np.zeros((0, m), int),
-            "global",
-        )
+        return _empty(m)
     a, b = _seed_rows(model, det) if seed_rows is None else seed_rows
     pts, ia, ib = pair_points(model, a, b, det[a], det[b], front=front)
     if pts.shape[0] == 0:
-        return make_result(
-            np.zeros((0, 2)),
-            np.zeros((0, 2, 2)),
-            np.zeros(0, "<U9"),
-            np.zeros(0),
-            np.zeros((0, m), int),
-            "global",
-        )
+        return _empty(m)
     # gate every other channel around the predicted path length (sorted search)
     used = np.full((pts.shape[0], m), -1, np.int64)
     used[:, a], used[:, b] = ia, ib
@@ -174,14 +172,7 @@ def associate(
     keep = support >= need
     pts, used = pts[keep], used[keep]
     if pts.shape[0] == 0:
-        return make_result(
-            np.zeros((0, 2)),
-            np.zeros((0, 2, 2)),
-            np.zeros(0, "<U9"),
-            np.zeros(0),
-            np.zeros((0, m), int),
-            "global",
-        )
+        return _empty(m)
     used = np.unique(used, axis=0)
     # refine each hypothesis over its detections (missing rows get no weight)
     lengths = np.zeros(used.shape)

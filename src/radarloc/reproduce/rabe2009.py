@@ -88,6 +88,27 @@ def sweep_detections(
     return out
 
 
+def _both_layouts(truth, *, snr_db, rng, estimator):
+    """Detections of 002's two antennas (S11, S22, S21) and of three monostatic sensors."""
+    two = sweep_detections(
+        truth,
+        ANTENNAS,
+        channels=[(0, 0), (1, 1), (0, 1)],
+        snr_db=snr_db,
+        rng=rng,
+        estimator=estimator,
+    )
+    three = sweep_detections(
+        truth,
+        TRIPLE,
+        channels=[(0, 0), (1, 1), (2, 2)],
+        snr_db=snr_db,
+        rng=rng,
+        estimator=estimator,
+    )
+    return two, three
+
+
 def _triple_model() -> MeasurementModel:
     return MeasurementModel.monostatic(TRIPLE)
 
@@ -131,22 +152,7 @@ def fig7(
     """
     gen = np.random.default_rng(rng)
     truth = FIG7_SCATTERERS
-    two = sweep_detections(
-        truth,
-        ANTENNAS,
-        channels=[(0, 0), (1, 1), (0, 1)],
-        snr_db=snr_db,
-        rng=gen,
-        estimator=estimator,
-    )
-    three = sweep_detections(
-        truth,
-        TRIPLE,
-        channels=[(0, 0), (1, 1), (2, 2)],
-        snr_db=snr_db,
-        rng=gen,
-        estimator=estimator,
-    )
+    two, three = _both_layouts(truth, snr_db=snr_db, rng=gen, estimator=estimator)
     sigma = 0.01  # m of path length: a generous Prony accuracy at 35 dB, 2 GHz
     results = {
         "002 triangles (130 % limit)": triangle_search(two, ANTENNAS, limit="130%"),
@@ -225,22 +231,7 @@ def fig8(
     for i, ns in enumerate(ns_all):
         for _ in range(trials):
             truth = np.column_stack([gen.uniform(-10, 10, ns), gen.uniform(0.5, 10, ns)])
-            two = sweep_detections(
-                truth,
-                ANTENNAS,
-                channels=[(0, 0), (1, 1), (0, 1)],
-                snr_db=snr_db,
-                rng=gen,
-                estimator=estimator,
-            )
-            three = sweep_detections(
-                truth,
-                TRIPLE,
-                channels=[(0, 0), (1, 1), (2, 2)],
-                snr_db=snr_db,
-                rng=gen,
-                estimator=estimator,
-            )
+            two, three = _both_layouts(truth, snr_db=snr_db, rng=gen, estimator=estimator)
             res = {
                 names[0]: triangle_search(two, ANTENNAS, limit="130%"),
                 names[1]: phantom_rejection(
