@@ -14,6 +14,8 @@ from .errors import ValidationError
 
 __all__ = [
     "as_float",
+    "as_int",
+    "is_int",
     "as_positions",
     "broadcast",
     "broadcast_shape",
@@ -107,6 +109,18 @@ def as_positions(name: str, value: object, *, dims: Sequence[int] = (2, 3)) -> n
             f"{name} must have {expected} coordinates on its last axis, got shape {arr.shape}"
         )
     return arr
+
+
+def is_int(value: object) -> bool:
+    """True for Python or numpy integers (not bool)."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+def as_int(name: str, value: object, minimum: int = 1) -> int:
+    """An integer option ``>= minimum``, or a ValidationError naming it."""
+    if not is_int(value) or value < minimum:
+        raise ValidationError(f"{name}={value!r} must be an integer >= {minimum}")
+    return int(value)
 
 
 def check_positive(name: str, value: float) -> float:

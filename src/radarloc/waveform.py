@@ -10,17 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import as_float, check_positive
+from ._validation import as_float, as_int, check_positive
 from .constants import C
 from .errors import ValidationError
 
 __all__ = ["FMCW", "SteppedFrequency"]
-
-
-def _positive_int(name: str, value: object, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValidationError(f"{name}={value!r} must be an integer >= {minimum}")
-    return int(value)
 
 
 @dataclass(frozen=True)
@@ -71,8 +65,8 @@ class FMCW:
     def __post_init__(self) -> None:
         for name in ("carrier", "bandwidth", "chirp_duration", "sample_rate"):
             object.__setattr__(self, name, check_positive(name, getattr(self, name)))
-        _positive_int("samples_per_chirp", self.samples_per_chirp, 2)
-        _positive_int("chirps_per_frame", self.chirps_per_frame)
+        as_int("samples_per_chirp", self.samples_per_chirp, 2)
+        as_int("chirps_per_frame", self.chirps_per_frame)
         if not isinstance(self.complex_beat, bool):
             raise ValidationError(f"complex_beat={self.complex_beat!r} must be True or False")
         span = self.samples_per_chirp / self.sample_rate
@@ -125,7 +119,7 @@ class FMCW:
         Non-negative beat frequencies only (the first ``n_fft // 2`` bins for a real beat,
         all bins up to ``fs`` for a complex one).
         """
-        n = self.samples_per_chirp if n_fft is None else _positive_int("n_fft", n_fft, 2)
+        n = self.samples_per_chirp if n_fft is None else as_int("n_fft", n_fft, 2)
         f = np.arange(n) * self.sample_rate / n
         if not self.complex_beat:
             f = f[: n // 2 + 1]
@@ -161,7 +155,7 @@ class SteppedFrequency:
         e = float(as_float("stop", self.stop, positive=True))
         if not e > s:
             raise ValidationError(f"stop={self.stop!r} Hz must exceed start={self.start!r} Hz")
-        _positive_int("points", self.points, 2)
+        as_int("points", self.points, 2)
         object.__setattr__(self, "start", s)
         object.__setattr__(self, "stop", e)
 

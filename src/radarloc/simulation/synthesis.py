@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import as_float
+from .._validation import as_float, as_int
 from ..data import FMCWData, SweepData
 from ..errors import ValidationError
 from ..waveform import FMCW, SteppedFrequency
@@ -12,12 +12,6 @@ from .paths import Echoes, echo_paths
 from .scene import Scene
 
 __all__ = ["fmcw_beat", "sweep_sparameters", "noise_variance"]
-
-
-def _frames(frames: object) -> int:
-    if isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) or frames < 1:
-        raise ValidationError(f"frames={frames!r} must be an integer >= 1")
-    return int(frames)
 
 
 def noise_variance(
@@ -106,7 +100,7 @@ def fmcw_beat(
     """
     if not isinstance(waveform, FMCW):
         raise ValidationError(f"waveform must be an FMCW, got {type(waveform).__name__}")
-    nf = _frames(frames)
+    nf = as_int("frames", frames)
     gen = np.random.default_rng(rng)
     echoes = echo_paths(scene, pairs)
     real = not waveform.complex_beat
@@ -163,7 +157,7 @@ def sweep_sparameters(
     """
     if not isinstance(sweep, SteppedFrequency):
         raise ValidationError(f"sweep must be a SteppedFrequency, got {type(sweep).__name__}")
-    nf = _frames(frames)
+    nf = as_int("frames", frames)
     gen = np.random.default_rng(rng)
     echoes = echo_paths(scene, pairs)
     var = noise_variance(echoes, snr_db=snr_db, noise_std=noise_std, real=False)

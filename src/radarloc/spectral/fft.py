@@ -7,6 +7,7 @@ from typing import Literal
 import numpy as np
 import scipy.fft
 
+from ..errors import ValidationError
 from ..results import SpectralResult
 from ._common import (
     as_samples,
@@ -16,7 +17,7 @@ from ._common import (
     real_amplitudes,
     resolve_orders,
 )
-from .peaks import _window, find_peaks, parabolic_interpolation
+from .peaks import _n_fft, _window, find_peaks, parabolic_interpolation
 
 __all__ = ["fft_peaks"]
 
@@ -75,17 +76,11 @@ def fft_peaks(
     batch = xs.shape[:-1]
     flat = xs.reshape(-1, n)
     if interpolation not in ("log", "parabolic", "none"):
-        from ..errors import ValidationError
-
         raise ValidationError(
             f"interpolation={interpolation!r} must be 'log', 'parabolic' or 'none'"
         )
     orders, kmax = resolve_orders(flat, order, cap=n // 2 if real else n, method="fft")
-    m = scipy.fft.next_fast_len(4 * n) if n_fft is None else int(n_fft)
-    if m < n:
-        from ..errors import ValidationError
-
-        raise ValidationError(f"n_fft={n_fft!r} must be >= the {n} samples")
+    m = scipy.fft.next_fast_len(4 * n) if n_fft is None else _n_fft(n_fft, n)
     w = _window(window, n)
     spec = np.abs(scipy.fft.fft(flat * w, n=m, axis=-1)) / w.sum()
     if real:

@@ -45,9 +45,7 @@ def order_criterion(
             raise ValidationError(f"max_order={max_order!r} must be an integer")
         kmax = int(max_order)
         if not 0 <= kmax <= cap:
-            raise ValidationError(
-                f"max_order={kmax} must be between 0 and {cap} for {n} samples"
-            )
+            raise ValidationError(f"max_order={kmax} must be between 0 and {cap} for {n} samples")
     batch = xs.shape[:-1]
     flat = xs.reshape(-1, n)
     b = flat.shape[0]

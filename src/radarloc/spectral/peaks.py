@@ -12,7 +12,7 @@ import numpy as np
 import scipy.optimize
 import scipy.signal
 
-from .._validation import as_float
+from .._validation import as_float, as_int, is_int
 from ..errors import ValidationError
 from ._common import as_samples
 
@@ -38,11 +38,7 @@ def _window(name: object, n: int) -> np.ndarray:
 
 
 def _n_fft(n_fft: object, n: int) -> int:
-    if n_fft is None:
-        return n
-    if isinstance(n_fft, bool) or not isinstance(n_fft, (int, np.integer)) or n_fft < n:
-        raise ValidationError(f"n_fft={n_fft!r} must be an integer >= the {n} samples")
-    return int(n_fft)
+    return n if n_fft is None else as_int("n_fft", n_fft, n)
 
 
 def range_profile(x: object, *, window: object = "hann", n_fft: int | None = None) -> np.ndarray:
@@ -111,8 +107,7 @@ def find_peaks(
     p = as_float("power", power)
     if p.ndim == 0 or p.shape[-1] < 3:
         raise ValidationError(f"power needs at least 3 values on its last axis, got {p.shape}")
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
-        raise ValidationError(f"k={k!r} must be a positive integer")
+    as_int("k", k)
     left = np.roll(p, 1, axis=-1)
     right = np.roll(p, -1, axis=-1)
     if not circular:
@@ -277,7 +272,7 @@ def cfar_factor(
 
 def _rank(rank: object, n: int) -> int:
     k = max(1, round(0.75 * n)) if rank is None else rank
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= n:
+    if not is_int(k) or not 1 <= k <= n:
         raise ValidationError(f"rank={rank!r} must be an integer in [1, {n}]")
     return int(k)
 
@@ -322,9 +317,8 @@ def cfar(
     p = as_float("power", power, nonnegative=True)
     if p.ndim == 0:
         raise ValidationError("power must have cells on its last axis")
-    for name, v, lo in (("guard", guard, 0), ("train", train, 1)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-            raise ValidationError(f"{name}={v!r} must be an integer >= {lo}")
+    as_int("guard", guard, 0)
+    as_int("train", train, 1)
     m = p.shape[-1]
     half = guard + train
     if 2 * half + 1 > m:

@@ -46,6 +46,17 @@ def _run(x: np.ndarray, method: str, order: object, options: dict) -> SpectralRe
     return estimate(x, method, order, **options)
 
 
+def _result(tau: np.ndarray, amps: np.ndarray, res: SpectralResult) -> RangeResult:
+    """Delays (s) -> frozen RangeResult with half-path ranges."""
+    return RangeResult(
+        delays=frozen(tau),
+        ranges=frozen(C * tau / 2.0),
+        amplitudes=frozen(amps),
+        valid=res.valid,
+        spectral=res,
+    )
+
+
 def beat_ranges(
     samples: object,
     waveform: FMCW,
@@ -89,14 +100,7 @@ def beat_ranges(
     if "fs" in options:
         raise ValidationError("fs is set by the waveform's sample_rate; do not pass it")
     res = _run(x, method, order, {**options, "fs": waveform.sample_rate})
-    tau = res.frequencies / waveform.slope
-    return RangeResult(
-        delays=frozen(tau),
-        ranges=frozen(C * tau / 2.0),
-        amplitudes=res.amplitudes,
-        valid=res.valid,
-        spectral=res,
-    )
+    return _result(res.frequencies / waveform.slope, res.amplitudes, res)
 
 
 def sweep_delays(
@@ -147,11 +151,4 @@ def sweep_delays(
         raise ValidationError("fs is set by the sweep; do not pass it")
     res = _run(x.conj(), method, order, {**options, "fs": 1.0 / sweep.step})
     tau = res.frequencies
-    amps = res.amplitudes.conj() * np.exp(2j * np.pi * sweep.start * tau)
-    return RangeResult(
-        delays=frozen(tau),
-        ranges=frozen(C * tau / 2.0),
-        amplitudes=frozen(amps),
-        valid=res.valid,
-        spectral=res,
-    )
+    return _result(tau, res.amplitudes.conj() * np.exp(2j * np.pi * sweep.start * tau), res)

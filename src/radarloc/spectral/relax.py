@@ -14,6 +14,7 @@ from typing import Literal
 import numpy as np
 import scipy.fft
 
+from .._validation import as_int
 from ..errors import ConvergenceWarning, ValidationError
 from ..results import SpectralResult
 from ._common import as_samples, check_fs, check_order, pack, resolve_orders
@@ -350,14 +351,11 @@ def relax(
     flat = xs.reshape(-1, n)
     b = flat.shape[0]
     cap = n // 4 if real else n // 2
-    for name, v, lo in (("max_iter", max_iter, 1), ("n_candidates", n_candidates, 1)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-            raise ValidationError(f"{name}={v!r} must be an integer >= {lo}")
+    as_int("max_iter", max_iter)
+    as_int("n_candidates", n_candidates)
     if not (isinstance(tol, (int, float)) and 0 <= tol < 1):
         raise ValidationError(f"tol={tol!r} must be a number in [0, 1)")
-    m = scipy.fft.next_fast_len(4 * n) if n_fft is None else n_fft
-    if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < n:
-        raise ValidationError(f"n_fft={n_fft!r} must be an integer >= the {n} samples")
+    m = scipy.fft.next_fast_len(4 * n) if n_fft is None else as_int("n_fft", n_fft, n)
     use_cfar = order == "cfar"
     if use_cfar:
         kmax = (
