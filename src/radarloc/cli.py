@@ -41,68 +41,117 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-REPRODUCTIONS = {
-    "laribi-table1": "001 Table 1: multipath height errors, paper's method and ours",
-    "rabe-fig7": "002 Fig 7: the 8-scatterer scene through every association algorithm",
-    "rabe-fig8": "002 Fig 8: ghosts kept and F1 vs number of scatterers, every algorithm",
-    "shishanov-fig2": "000 Fig 2: height resolution vs range (4, 8, 16 GHz; eq 2 and exact)",
-    "shishanov-fig6": "000 Fig 6: RMSE vs sensor spacing, four methods",
-    "shishanov-fig11": "000 Fig 11: RMSE vs cross-range",
-    "shishanov-fig12": "000 Fig 12: estimated vs true height at 5 m (simulated stack)",
-    "rabe-fig3": "002 Fig 3: ambiguity area vs position",
-}
-CURVES = {
-    "shishanov-fig2": "fig2",
-    "shishanov-fig6": "fig6",
-    "shishanov-fig11": "fig11",
-    "shishanov-fig12": "fig12",
-    "rabe-fig3": "rabe_fig3",
-}
+def _reproductions() -> dict:
+    """name -> (description, runner(args) -> result with format(), csv() and plot(ax))."""
+    from .reproduce import laribi_table1, rabe2009, shishanov2019 as s
+
+    def snr(args, default):
+        return default if args.snr_db is None else args.snr_db
+
+    def est(args, default):
+        return default if args.estimates is None else args.estimates
+
+    return {
+        "shishanov-fig2": (
+            "000 Fig 2: height resolution vs range (4, 8, 16 GHz; eq 2 and exact)",
+            lambda a: s.fig2(),
+        ),
+        "shishanov-fig6": ("000 Fig 6: RMSE vs sensor spacing, four methods", lambda a: s.fig6()),
+        "shishanov-fig9": (
+            "000 Fig 9: RMSE vs spacing, theory and simulated sweeps (--estimates sweeps)",
+            lambda a: s.fig9(samples=est(a, 100), rng=a.seed),
+        ),
+        "shishanov-fig10": (
+            "000 Fig 10: RMSE vs bandwidth, theory and simulated sweeps (--estimates sweeps)",
+            lambda a: s.fig10(samples=est(a, 100), rng=a.seed),
+        ),
+        "shishanov-fig11": ("000 Fig 11: RMSE vs cross-range", lambda a: s.fig11()),
+        "shishanov-fig12": (
+            "000 Fig 12: estimated vs true height at 5 m (simulated stack)",
+            lambda a: s.fig12(snr_db=snr(a, 30.0), samples=est(a, 20), rng=a.seed),
+        ),
+        "shishanov-table1": (
+            "000 Table I: a mannequin's 2 reflection points, both methods (simulated)",
+            lambda a: s.mannequin_table("I", snr_db=snr(a, 30.0), rng=a.seed),
+        ),
+        "shishanov-table2": (
+            "000 Table II: a dressed mannequin's 5 reflection points (simulated)",
+            lambda a: s.mannequin_table("II", snr_db=snr(a, 30.0), rng=a.seed),
+        ),
+        "laribi-table1": (
+            "001 Table 1: multipath height errors, paper's method and ours (--estimates a cell)",
+            lambda a: laribi_table1(estimates=est(a, 10), snr_db=a.snr_db, rng=a.seed),
+        ),
+        "rabe-fig3": ("002 Fig 3: ambiguity area vs position", lambda a: s.rabe_fig3()),
+        "rabe-fig7": (
+            "002 Fig 7: the 8-scatterer scene through every association algorithm",
+            lambda a: rabe2009.fig7(snr_db=snr(a, 35.0), rng=a.seed),
+        ),
+        "rabe-fig8": (
+            "002 Fig 8: ghosts kept and F1 vs number of scatterers (--estimates scenes a size)",
+            lambda a: rabe2009.fig8(trials=est(a, 20), snr_db=snr(a, 35.0), rng=a.seed),
+        ),
+    }
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import laribi_table1
-    from .reproduce.rabe2009 import fig7, fig8
+    import time
 
-    if args.name == "laribi-table1":
-        print(laribi_table1(estimates=args.estimates, snr_db=args.snr_db, rng=args.seed).format())
-    elif args.name == "rabe-fig7":
-        snr = 35.0 if args.snr_db is None else args.snr_db
-        print(fig7(snr_db=snr, rng=args.seed).format())
-    elif args.name == "rabe-fig8":
-        snr = 35.0 if args.snr_db is None else args.snr_db
-        print(fig8(trials=args.estimates, snr_db=snr, rng=args.seed).format())
-    elif args.name in CURVES:
-        from .reproduce import shishanov2019
-
-        cur = getattr(shishanov2019, CURVES[args.name])()
-        print(cur.format(every=max(1, cur.x.size // 12)))
+    table = _reproductions()
+    names = list(table) if args.name == "all" else [args.name]
+    if args.name == "all" and args.out is None:
+        args.out = "radarloc-reproduce"
+    t_all = time.perf_counter()
+    for k, name in enumerate(names):
+        t0 = time.perf_counter()
+        if len(names) > 1:
+            _status(args, f"[{k + 1}/{len(names)}] {name} ...")
+        res = table[name][1](args)
+        text = res.format(every=max(1, res.x.size // 12)) if hasattr(res, "x") else res.format()
+        print(text)
         if args.out:
-            _save_curves(cur, args.out, args.name)
+            _save_result(res, args.out, name)
+        if len(names) > 1:
+            print()
+            _status(args, f"[{k + 1}/{len(names)}] {name} done in {time.perf_counter() - t0:.1f} s")
+    if len(names) > 1:
+        _status(args, f"all {len(names)} reproductions in {time.perf_counter() - t_all:.0f} s")
     return 0
 
 
-def _save_curves(cur, out: str, name: str) -> None:
-    from pathlib import Path
+def _status(args: argparse.Namespace, text: str) -> None:
+    """A progress line on stderr, unless --quiet."""
+    if not getattr(args, "quiet", False):
+        print(text, file=sys.stderr, flush=True)
+
+
+def _png(draw) -> bytes:
+    """Render ``draw(ax)`` on a fresh 6 x 4 in figure with matplotlib's Agg backend."""
+    import io as _io
 
     import matplotlib
 
     matplotlib.use("Agg")
-    import io as _io
-
     import matplotlib.pyplot as plt
 
-    from .io.results import atomic_write, atomic_write_bytes
-
-    folder = Path(out)
-    csv = atomic_write(folder / f"{name}.csv", cur.csv())
     fig, ax = plt.subplots(figsize=(6, 4))
-    cur.plot(ax=ax)
+    draw(ax)
     fig.tight_layout()
     buf = _io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)
     plt.close(fig)
-    png = atomic_write_bytes(folder / f"{name}.png", buf.getvalue())
+    return buf.getvalue()
+
+
+def _save_result(res, out: str, name: str) -> None:
+    """Write ``name.csv`` and ``name.png`` of a reproduction into ``out`` (atomically)."""
+    from pathlib import Path
+
+    from .io.results import atomic_write, atomic_write_bytes
+
+    folder = Path(out)
+    csv = atomic_write(folder / f"{name}.csv", res.csv())
+    png = atomic_write_bytes(folder / f"{name}.png", _png(lambda ax: res.plot(ax=ax)))
     print(f"wrote {csv} and {png}")
 
 
@@ -215,23 +264,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _figure(path, objects, truth):
     """Save the object list beside the truth as a PNG (matplotlib's Agg backend)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from .io.results import atomic_write_bytes
     from .plotting import plot_objects
 
-    fig, ax = plt.subplots(figsize=(6, 4))
-    plot_objects(objects, truth=truth, ax=ax)
-    ax.set_title("radarloc run: objects (colour = traversability) and truth (+)")
-    import io as _io
+    def draw(ax):
+        plot_objects(objects, truth=truth, ax=ax)
+        ax.set_title("radarloc run: objects (colour = traversability) and truth (+)")
 
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+    return atomic_write_bytes(path, _png(draw))
 
 
 def _cmd_tof(args: argparse.Namespace) -> int:
@@ -306,27 +346,36 @@ def _parser() -> argparse.ArgumentParser:
     v = sub.add_parser("validate", help="check a scenario TOML file without running it")
     v.add_argument("file", help="scenario TOML")
     v.set_defaults(func=_cmd_validate)
-    r = sub.add_parser("reproduce", help="reproduce a paper's table or figure by simulation")
+    r = sub.add_parser(
+        "reproduce",
+        help="reproduce a paper's table or figure by simulation (or all of them)",
+        description="Print a paper result beside ours; --out writes NAME.csv and NAME.png. "
+        "'all' runs every one and writes to --out (default radarloc-reproduce).",
+    )
+    table = _reproductions()
     r.add_argument(
         "name",
-        choices=sorted(REPRODUCTIONS),
-        help="; ".join(f"{k}: {v}" for k, v in REPRODUCTIONS.items()),
+        choices=[*table, "all"],
+        metavar="NAME",
+        help="; ".join(f"{k}: {v[0]}" for k, v in table.items()) + "; all: every one",
     )
     r.add_argument(
         "--estimates",
         type=int,
-        default=10,
-        help="estimates per cell (laribi-table1) or scenes per size (rabe-fig8); default 10",
+        default=None,
+        help="Monte Carlo size: estimates per cell (laribi-table1), scenes per size "
+        "(rabe-fig8, default 20), sweeps per point (shishanov-fig9/10/12)",
     )
     r.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
-    r.add_argument("--out", default=None, help="folder for CSV + PNG (theory figures)")
+    r.add_argument("--out", "--output", default=None, help="folder for NAME.csv + NAME.png")
     r.add_argument(
         "--snr-db",
         type=float,
         default=None,
-        help="per-sample SNR at the reference (laribi-table1: direct echo at 5 m; "
-        "default from the radar equation, 22.7 dB)",
+        help="per-sample SNR in dB (laribi-table1: direct echo at 5 m, default from the radar "
+        "equation, 22.7 dB; simulated stack figures: per frequency point, default 30)",
     )
+    r.add_argument("--quiet", "-q", action="store_true", help="no progress lines on stderr")
     r.set_defaults(func=_cmd_reproduce)
     return p
 
@@ -339,7 +388,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
-        return int(args.func(args))
+        # One BLAS thread: per-frame linear algebra is small, and OpenBLAS's default threads
+        # made truncated SVDs 10 x slower here (shared/NOTES.md). Set it for this call only.
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=1, user_api="blas"):
+            return int(args.func(args))
     except RadarlocError as exc:
         print(f"radarloc: error: {exc}", file=sys.stderr)
         return 2

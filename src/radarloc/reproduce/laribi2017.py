@@ -144,6 +144,44 @@ class Table1Result:
         lines.append("(k): k estimates of the cell found no indirect echo and were left out.")
         return "\n".join(lines)
 
+    def csv(self) -> str:
+        """One row a cell: range, height, 001 measured, 001's method, exact, misses, std (m)."""
+        rows = [
+            "range_m,height_m,measured_m,paper_method_m,exact_m,paper_missing,"
+            "exact_missing,exact_std_m"
+        ]
+        for i, r in enumerate(self.ranges):
+            for j, h in enumerate(self.heights):
+                rows.append(
+                    f"{r:g},{h:g},{self.measured[i, j]:.6g},{self.paper_method[i, j]:.6g},"
+                    f"{self.exact_method[i, j]:.6g},{self.paper_missing[i, j]},"
+                    f"{self.exact_missing[i, j]},{self.exact_std[i, j]:.6g}"
+                )
+        return "\n".join(rows) + "\n"
+
+    def plot(self, ax=None):
+        """Mean |error| vs height at each range: measured, 001's method, exact (log scale)."""
+        if ax is None:
+            import matplotlib.pyplot as plt
+
+            ax = plt.figure().add_subplot()
+        arts = []
+        for i, r in enumerate(self.ranges):
+            c = f"C{i}"
+            arts.append(ax.plot(self.heights, self.measured[i], ":", color=c)[0])
+            arts.append(ax.plot(self.heights, self.paper_method[i], "--", color=c)[0])
+            arts.append(
+                ax.plot(self.heights, self.exact_method[i], "-o", color=c, label=f"{r:g} m")[0]
+            )
+        ax.set_yscale("log")
+        ax.set_xlabel("target height m")
+        ax.set_ylabel("mean |height error| m")
+        ax.set_title(
+            "001 Table 1: dotted measured, dashed eq 6 (simulated), solid exact", fontsize="small"
+        )
+        ax.legend(fontsize="small", title="range")
+        return arts
+
 
 def laribi_table1(
     *,

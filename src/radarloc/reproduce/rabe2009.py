@@ -15,12 +15,10 @@ from ..association import (
     triangle_search,
     two_antenna_model,
 )
-from ..constants import C
 from ..errors import ValidationError
 from ..geometry import MeasurementModel
-from ..simulation import Scatterers, Scene, Sensor, sweep_sparameters
-from ..spectral import sweep_delays
 from ..waveform import SteppedFrequency
+from ._common import sweep_paths
 
 __all__ = [
     "FIG7_SCATTERERS",
@@ -73,19 +71,19 @@ def sweep_detections(
     registry name (002 used Prony); ``order='known'`` gives it the true number of
     scatterers (as 002, whose Prony step resolves "the number of targets"). Equal scatterer
     amplitudes, ``1/(R_t R_r)`` spreading, ``snr_db`` per frequency point for the strongest
-    echo.
+    echo. One frame of :func:`~radarloc.reproduce._common.sweep_paths`, NaNs dropped.
     """
-    pos3 = np.column_stack([positions, np.zeros(len(positions))])
-    sens = [Sensor((x, y, 0.0)) for x, y in sensors]
-    pts = Scatterers(pos3, np.ones(len(positions)), tuple(f"s{i + 1}" for i in range(len(pos3))))
-    scene = Scene(sens, pts)
-    data = sweep_sparameters(scene, RABE_SWEEP, snr_db=snr_db, pairs=channels, rng=rng)
-    k = len(positions) if order == "known" else order
-    out = []
-    for p in range(len(channels)):
-        r = sweep_delays(data.s[0, p], RABE_SWEEP, method=estimator, order=k)
-        out.append(np.sort(r.delays[r.valid] * C))
-    return out
+    paths = sweep_paths(
+        positions,
+        sensors,
+        RABE_SWEEP,
+        channels=channels,
+        snr_db=snr_db,
+        order=order,
+        estimator=estimator,
+        rng=rng,
+    )[0]
+    return [p[np.isfinite(p)] for p in paths]
 
 
 def _both_layouts(truth, *, snr_db, rng, estimator):
@@ -134,6 +132,30 @@ class Fig7Result:
         lines.append("found: true scatterers among the points an algorithm reports as real;")
         lines.append("ghosts kept: reported points that match no scatterer (0.2 m gate).")
         return "\n".join(lines)
+
+    def csv(self) -> str:
+        """One row per algorithm: found, ghosts kept, marked real, F1."""
+        rows = ["algorithm,found,ghosts_kept,marked_real,f1"]
+        rows += [f'"{n}",{a},{b},{c},{f:.4f}' for n, (a, b, c, f) in self.scores.items()]
+        return "\n".join(rows) + "\n"
+
+    def plot(self, ax=None):
+        """The scene: scatterers and the points each algorithm reports as real."""
+        if ax is None:
+            import matplotlib.pyplot as plt
+
+            ax = plt.figure().add_subplot()
+        arts = [ax.plot(*self.truth.T, "k*", ms=12, label="scatterers")[0]]
+        marks = "o^sDv"
+        for i, (n, r) in enumerate(self.results.items()):
+            p = r.reported()
+            arts.append(ax.plot(*p.T, marks[i % 5], mfc="none", ms=6 + 2 * i, label=n)[0])
+        arts.append(ax.plot(*ANTENNAS.T, "k^", label="antennas")[0])
+        ax.set_xlabel("x m")
+        ax.set_ylabel("y m")
+        ax.set_title("002 Fig 7 by simulation: reported targets", fontsize="small")
+        ax.legend(fontsize="x-small")
+        return arts
 
 
 def _score(res, truth: np.ndarray, gate: float) -> tuple[int, int, int, float]:
@@ -195,6 +217,36 @@ class Fig8Result:
         lines.append("")
         lines += [f"{short[n]}: {n}" for n in names]
         return "\n".join(lines)
+
+    def csv(self) -> str:
+        """One row per size: N_s, eq 4 bound, then ghosts and F1 of each algorithm."""
+        names = list(self.ghosts)
+        head = ["n_scatterers", "eq4_bound"]
+        for n in names:
+            head += [f'"{n} ghosts"', f'"{n} f1"']
+        rows = [",".join(head)]
+        for i, n_s in enumerate(self.sizes):
+            cells = [str(n_s), str(self.bound[i])]
+            for n in names:
+                cells += [f"{self.ghosts[n][i]:.4f}", f"{self.f1[n][i]:.4f}"]
+            rows.append(",".join(cells))
+        return "\n".join(rows) + "\n"
+
+    def plot(self, ax=None):
+        """Mean ghosts kept vs number of scatterers per algorithm, with 002's eq 4 bound."""
+        if ax is None:
+            import matplotlib.pyplot as plt
+
+            ax = plt.figure().add_subplot()
+        arts = [ax.plot(self.sizes, self.bound, "k--", label="002 eq 4 bound")[0]]
+        for n in self.ghosts:
+            arts.append(ax.plot(self.sizes, self.ghosts[n], "-o", ms=3, label=n)[0])
+        ax.set_xlabel("number of scatterers")
+        ax.set_ylabel("mean ghosts reported")
+        ax.set_yscale("symlog", linthresh=0.1)
+        ax.set_title(f"002 Fig 8 by simulation ({self.trials} scenes a size)", fontsize="small")
+        ax.legend(fontsize="x-small")
+        return arts
 
 
 def fig8(

@@ -1,4 +1,4 @@
-"""000 theory figures and 002 Fig 3, computed from radarloc.analysis (tables, CSV, PNG)."""
+"""000 figures and tables (theory and simulation) and 002 Fig 3: tables, CSV, PNG."""
 
 from __future__ import annotations
 
@@ -6,22 +6,40 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import frozen
 from ..analysis import (
     ambiguity_area,
     detection_snr,
     height_resolution,
     range_std,
+    rms_bandwidth,
     rmse_vs_baseline,
     rmse_vs_cross_range,
 )
 from ..constants import METHODS, C
+from ..errors import ValidationError
+from ._common import sweep_paths
 
-__all__ = ["Curves", "fig2", "fig6", "fig11", "fig12", "rabe_fig3"]
+__all__ = [
+    "Curves",
+    "fig2",
+    "fig6",
+    "fig9",
+    "fig10",
+    "fig11",
+    "fig12",
+    "rabe_fig3",
+    "mannequin_table",
+    "MannequinTable",
+]
 
 
 @dataclass(frozen=True, eq=False)
 class Curves:
-    """One figure: x values, named curves, axis labels and a caption of the assumptions."""
+    """One figure: x values, named curves, axis labels, a caption of the assumptions and notes.
+
+    ``notes`` are lines that put the paper's stated numbers beside ours.
+    """
 
     name: str
     x: np.ndarray
@@ -30,6 +48,7 @@ class Curves:
     ylabel: str
     caption: str
     log_y: bool = True
+    notes: tuple = ()
 
     def csv(self) -> str:
         """Columns: x, then one per curve."""
@@ -51,6 +70,8 @@ class Curves:
             lines.append(
                 f"{self.x[i]:14.4g} " + " ".join(f"{self.curves[n][i]:16.4g}" for n in names)
             )
+        if self.notes:
+            lines += ["", *self.notes]
         return "\n".join(lines)
 
     def plot(self, ax=None):
@@ -59,14 +80,24 @@ class Curves:
             import matplotlib.pyplot as plt
 
             ax = plt.figure().add_subplot()
-        lines = [ax.plot(self.x, v, label=n)[0] for n, v in self.curves.items()]
+        lines, colours = [], {}
+        for n, v in self.curves.items():
+            head, _, kind = n.rpartition(" ")
+            if kind in _KIND_STYLE:  # "<curve> 000|crb|sim": one colour, a style per kind
+                c = colours.setdefault(head, f"C{len(colours)}")
+                lines.append(ax.plot(self.x, v, _KIND_STYLE[kind], color=c, ms=4, label=n)[0])
+            else:
+                lines.append(ax.plot(self.x, v, label=n)[0])
         if self.log_y:
             ax.set_yscale("log")
         ax.set_xlabel(self.xlabel)
         ax.set_ylabel(self.ylabel)
         ax.set_title(self.name, fontsize="small")
-        ax.legend(fontsize="small")
+        ax.legend(fontsize="x-small", ncol=2 if len(lines) > 6 else 1)
         return lines
+
+
+_KIND_STYLE = {"000": ":", "crb": "-", "sim": "o"}
 
 
 def _sigma_r(bandwidth: float) -> float:
@@ -84,6 +115,24 @@ def fig2() -> Curves:
     for b in (4e9, 8e9, 16e9):
         curves[f"eq 2, {b / 1e9:g} GHz"] = height_resolution(r, 1.2, bandwidth=b)
         curves[f"exact, {b / 1e9:g} GHz"] = height_resolution(r, 1.2, bandwidth=b, exact=True)
+    i50 = int(np.argmin(abs(r - 50.0)))
+    res = {b: C / (2 * b) * 100 for b in (4e9, 8e9, 16e9)}
+    ok = [
+        f"{k.split(', ')[1]}"
+        for k, v in curves.items()
+        if k.startswith("exact") and np.isfinite(v[i50])
+    ]
+    notes = (
+        "range resolution c/2B: 000 says 3.75 / 1.9 / <1 cm; ours "
+        + " / ".join(f"{v:.2f}" for v in res.values())
+        + " cm (4 / 8 / 16 GHz)",
+        "000 (eq 2): over 50 m it takes 8 GHz or more; ours, eq 2 at 50 m: "
+        + ", ".join(
+            f"{b / 1e9:g} GHz {curves[f'eq 2, {b / 1e9:g} GHz'][i50]:.2f} m" for b in (4e9, 8e9)
+        )
+        + "; exact geometry resolves at 50 m only with "
+        + (", ".join(ok) if ok else "none"),
+    )
     return Curves(
         "000 Fig 2",
         r,
@@ -92,10 +141,11 @@ def fig2() -> Curves:
         "height resolution m",
         "pedestrian 1.8 m, sensor 0.6 m (h2 = 1.2 m)",
         log_y=False,
+        notes=notes,
     )
 
 
-def fig6(*, bandwidth: float = 16e9) -> Curves:
+def fig6(*, bandwidth: float = 4e9) -> Curves:
     """000 Fig 6: position RMSE vs sensor spacing, four methods, target at 5 m.
 
     Range error at the detection threshold (Pd 0.9, Pfa 1e-6, 000 eqs 22-23) for
@@ -107,6 +157,15 @@ def fig6(*, bandwidth: float = 16e9) -> Curves:
         m: rmse_vs_baseline(m, d, sigma_range=s, cross_range=0.01 if m == "circle_ellipse" else 0.0)
         for m in METHODS
     }
+    i = int(np.argmin(abs(d - 0.1)))
+    order = sorted(METHODS, key=lambda m: curves[m][i])
+    notes = (
+        "q_out (Pd 0.9, Pfa 1e-6, eq 23): 000 says 16.13; ours "
+        f"{float(detection_snr(0.9, 1e-6)):.2f}",
+        "000: 'circle and ellipse' and 'two hyperbolas' much worse than the other two at small "
+        "baselines; ours at d = 0.1 m, best first: "
+        + ", ".join(f"{m} {curves[m][i] * 1e3:.3g} mm" for m in order),
+    )
     return Curves(
         "000 Fig 6",
         d,
@@ -114,21 +173,29 @@ def fig6(*, bandwidth: float = 16e9) -> Curves:
         "spacing d m",
         "RMSE m",
         f"target at 5 m, sigma_R = {s * 1e3:.3f} mm ({bandwidth / 1e9:g} GHz)",
+        notes=notes,
     )
 
 
-def fig11(*, bandwidth: float = 16e9, spacing: float = 0.2) -> Curves:
+def fig11(*, bandwidth: float = 4e9, spacing: float = 0.2) -> Curves:
     """000 Fig 11: per-coordinate RMSE vs cross-range (height).
 
-    'two circles' and 'circle and hyperbola', target at 5 m, spacing 0.2 m.
+    'two circles' and 'circle and hyperbola', target at 5 m, spacing 0.2 m (000: "baseline
+    40 cm, distance between the positions 20 cm", 4 GHz), abscissa from -5 to 5 m.
     """
-    x = np.linspace(-1.0, 1.0, 41)
+    x = np.linspace(-5.0, 5.0, 41)
     s = _sigma_r(bandwidth)
     curves = {}
     for m in ("two_circles", "circle_hyperbola"):
         e = rmse_vs_cross_range(m, x, sigma_range=s, spacing=spacing)
         curves[f"{m} sigma_x"] = e[:, 0]
         curves[f"{m} sigma_y"] = e[:, 1]
+    c = curves["two_circles sigma_x"]
+    notes = (
+        "000: errors grow by sqrt(2) (the slant range) from 0 to +-5 m and are smallest "
+        f"broadside; ours, two circles sigma_x(5 m) / sigma_x(0) = {c[-1] / c[x.size // 2]:.2f}, "
+        f"minimum at x = {x[int(np.argmin(c))]:g} m",
+    )
     return Curves(
         "000 Fig 11",
         x,
@@ -136,6 +203,7 @@ def fig11(*, bandwidth: float = 16e9, spacing: float = 0.2) -> Curves:
         "cross-range x m",
         "RMSE m",
         f"target at 5 m, spacing {spacing} m, sigma_R = {s * 1e3:.3f} mm",
+        notes=notes,
     )
 
 
@@ -162,6 +230,196 @@ def rabe_fig3(*, n: int = 41) -> Curves:
     )
 
 
+def _stack_ranges(
+    zs: object,
+    points: object,
+    sweep,
+    *,
+    snr_db: float,
+    frames: int,
+    rng: np.random.Generator,
+    order: object = 1,
+    amplitudes: object = None,
+) -> np.ndarray:
+    """Simulated one-way ranges (frames, sensors, K) of monostatic sensors on a baseline.
+
+    000's frame: sensors at ``x = zs`` on the baseline, reflection points ``(x, y)``; each
+    sensor's ``S_ii`` through matrix pencil, no spreading loss, ranges sorted (NaN: not found).
+    """
+    zs = np.asarray(zs, float)
+    return (
+        sweep_paths(
+            points,
+            np.column_stack([zs, np.zeros(zs.size)]),
+            sweep,
+            channels=[(i, i) for i in range(zs.size)],
+            snr_db=snr_db,
+            frames=frames,
+            order=order,
+            estimator="matrix_pencil",
+            spreading="none",
+            amplitudes=amplitudes,
+            rng=rng,
+        )
+        / 2.0
+    )
+
+
+def _snr_for_q(q: float, points: int) -> float:
+    """Per-point SNR (dB) whose coherent integration over ``points`` gives 000's ``q_out``.
+
+    ``q_out^2 = 2 E / N0 = 2 N rho`` for ``N`` points of per-point SNR ``rho`` (then the
+    delay CRB equals 000's ``sigma_tau = 1 / (q_out dw_eff)`` with ``dw_eff = 2 pi B /
+    sqrt(12)``; checked by Monte Carlo in the tests).
+    """
+    return float(10 * np.log10(q * q / (2 * points)))
+
+
+def _mc_methods(r: np.ndarray, d: float) -> dict:
+    """Per-coordinate RMSE of 'two circles' and 'circle and hyperbola' from (frames, 3) ranges.
+
+    Sensors at ``(0, -d, d)`` (central first); the truth is subtracted by the caller.
+    """
+    from ..geometry import circle_hyperbola, two_circles
+
+    p2 = two_circles(r[:, 1], r[:, 2], sensors=(-d, d)).best()
+    ph = circle_hyperbola(r[:, 0], r[:, 1] - r[:, 2], sensors=(0.0, -d, d)).best()
+    return {"two_circles": p2, "circle_hyperbola": ph}
+
+
+def _theory_xy(method: str, d: float, sigma: float, target: tuple) -> np.ndarray:
+    from ..analysis import method_covariance, paper_sensors
+
+    cov = method_covariance(
+        method, list(target), sensors=paper_sensors(method, d), sigma_range=sigma
+    )
+    return np.sqrt(np.diag(cov))
+
+
+_SHORT = {"two_circles": "2c", "circle_hyperbola": "ch"}
+
+
+def _rmse_study(
+    name: str,
+    xs: np.ndarray,
+    setups,
+    *,
+    samples: int,
+    rng: object,
+    xlabel: str,
+    caption: str,
+    notes=None,
+) -> Curves:
+    """Theory and signal-level Monte Carlo per-coordinate RMSE at each x (000 Figs 9-10).
+
+    ``setups(x)`` gives ``(spacing, sweep)``; the target is at 5 m on the perpendicular;
+    ranges from matrix pencil on simulated sweeps at 000's ``q_out``. Two theories: 000's
+    ``sigma_R`` (the swept bandwidth as ``Delta f_eff``) and the Cramer-Rao bound of the flat
+    sweep (its RMS bandwidth, ``sqrt(12)`` times larger errors), which the simulation can reach.
+    """
+    gen = np.random.default_rng(rng)
+    q = float(detection_snr(0.9, 1e-6))
+    target = (0.0, 5.0)
+    curves = {
+        f"{_SHORT[m]} {c} {kind}": np.full(xs.size, np.nan)
+        for m in _SHORT
+        for c in "xy"
+        for kind in ("000", "crb", "sim")
+    }
+    for i, xv in enumerate(xs):
+        d, sweep = setups(xv)
+        r = _stack_ranges(
+            (0.0, -d, d),
+            [target],
+            sweep,
+            snr_db=_snr_for_q(q, sweep.points),
+            frames=samples,
+            rng=gen,
+        )[..., 0]
+        est = _mc_methods(r, d)
+        s000 = _sigma_r(sweep.bandwidth)
+        scrb = float(range_std(q, rms_bandwidth(sweep.bandwidth)))
+        for m in _SHORT:
+            mc = np.sqrt(np.nanmean((est[m] - np.array(target)) ** 2, axis=0))
+            for kind, v in (
+                ("000", _theory_xy(m, d, s000, target)),
+                ("crb", _theory_xy(m, d, scrb, target)),
+                ("sim", mc),
+            ):
+                for j, c in enumerate("xy"):
+                    curves[f"{_SHORT[m]} {c} {kind}"][i] = v[j]
+    caption += (
+        "; 2c = two circles, ch = circle and hyperbola; 000 = 000's sigma_R (Delta f_eff = B), "
+        "crb = flat-sweep bound (B / sqrt 12), sim = matrix pencil on simulated sweeps"
+    )
+    return Curves(
+        name, xs, curves, xlabel, "RMSE m", caption, notes=() if notes is None else notes(curves)
+    )
+
+
+def fig9(*, bandwidth: float = 4e9, samples: int = 100, rng: object = 0) -> Curves:
+    """000 Fig 9: per-coordinate RMSE vs sensor spacing, theory and simulation.
+
+    'two circles' and 'circle and hyperbola', target at 5 m, ``bandwidth`` (000: 4 GHz from
+    2 GHz, 20 MHz steps), 000's ``q_out`` (Pd 0.9, Pfa 1e-6), ``samples`` sweeps a point
+    (000: 100 measurements). The simulation replaces 000's aluminium bars with point
+    targets: matrix-pencil ranges from simulated S-parameters.
+    """
+    from ..waveform import SteppedFrequency
+
+    sweep = SteppedFrequency(start=2e9, stop=2e9 + bandwidth, points=int(bandwidth / 20e6) + 1)
+    s = _sigma_r(bandwidth)
+    d = np.array([0.02, 0.03, 0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3])
+    return _rmse_study(
+        "000 Fig 9",
+        d,
+        lambda di: (di, sweep),
+        samples=samples,
+        rng=rng,
+        xlabel="spacing d m",
+        caption=f"target at 5 m, {bandwidth / 1e9:g} GHz, sigma_R = {s * 1e3:.2f} mm, "
+        f"{samples} sweeps a point",
+        notes=lambda c: (
+            "000 (measured, 4 GHz): sigma_x 2-3 cm at 5-10 cm baseline, 2-4 x the 3.75 cm "
+            "resolution below 5 cm; ours (simulated, two circles) sigma_x "
+            + ", ".join(f"{c['2c x sim'][i] * 100:.1f} cm at d = {d[i]:g} m" for i in (0, 2, 4)),
+            "crb / 000 = sqrt(12) = 3.46: 000's theory puts the swept bandwidth in Delta f_eff; "
+            "the simulation follows the flat-sweep bound",
+        ),
+    )
+
+
+def fig10(*, spacing: float = 0.2, samples: int = 100, rng: object = 0) -> Curves:
+    """000 Fig 10: per-coordinate RMSE vs bandwidth, theory and simulation.
+
+    Spacing ``spacing`` (000: 20 cm), target at 5 m, sweeps from 2 GHz in 20 MHz steps,
+    000's ``q_out``; as :func:`fig9` otherwise.
+    """
+    from ..waveform import SteppedFrequency
+
+    b = np.array([1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0])
+
+    def setup(b_ghz):
+        bw = b_ghz * 1e9
+        sweep = SteppedFrequency(start=2e9, stop=2e9 + bw, points=int(bw / 20e6) + 1)
+        return spacing, sweep
+
+    cur = _rmse_study(
+        "000 Fig 10",
+        b,
+        setup,
+        samples=samples,
+        rng=rng,
+        xlabel="bandwidth GHz",
+        caption=f"target at 5 m, spacing {spacing} m, {samples} sweeps a point",
+        notes=lambda c: (
+            "000: more than 4 GHz gives acceptable accuracy; ours (simulated, two circles) sigma_x "
+            + ", ".join(f"{c['2c x sim'][i] * 100:.2f} cm at {b[i]:g} GHz" for i in (0, 3, 7)),
+        ),
+    )
+    return cur
+
+
 def fig12(*, snr_db: float = 30.0, samples: int = 20, rng: object = 0) -> Curves:
     """000 Fig 12 by simulation: estimated vs true height of a corner reflector at 5 m.
 
@@ -170,32 +428,19 @@ def fig12(*, snr_db: float = 30.0, samples: int = 20, rng: object = 0) -> Curves
     matrix-pencil ranges; each point is the mean of ``samples`` estimates (000: 20). Heights
     are relative to the central sensor.
     """
-    from ..geometry import circle_hyperbola, two_circles
-    from ..simulation import Scatterers, Scene, Sensor, sweep_sparameters
-    from ..spectral import sweep_delays
     from ..waveform import SteppedFrequency
 
     gen = np.random.default_rng(rng)
     sweep = SteppedFrequency(start=2e9, stop=18e9, points=1601)
-    zs = (0.0, -0.18, 0.18)  # central, lower, upper
-    stack = [Sensor((0.0, 0.0, z)) for z in zs]
     heights = np.linspace(-0.3, 0.6, 10)
     est2, est_ch = np.zeros(heights.size), np.zeros(heights.size)
     for i, h in enumerate(heights):
-        scene = Scene(stack, Scatterers.point((0.0, 5.0, h)), spreading="none")
-        data = sweep_sparameters(
-            scene, sweep, frames=samples, snr_db=snr_db, pairs=[(0, 0), (1, 1), (2, 2)], rng=gen
-        )
-        r = np.stack(
-            [
-                sweep_delays(data.s[:, p], sweep, method="matrix_pencil").ranges[:, 0]
-                for p in range(3)
-            ],
-            axis=-1,
-        )  # (samples, 3) one-way ranges
-        est2[i] = np.nanmean(two_circles(r[:, 1], r[:, 2], sensors=zs[1:]).best()[:, 0])
-        ch = circle_hyperbola(r[:, 0], r[:, 1] - r[:, 2], sensors=zs)
-        est_ch[i] = np.nanmean(ch.best()[:, 0])
+        r = _stack_ranges(
+            (0.0, -0.18, 0.18), [(h, 5.0)], sweep, snr_db=snr_db, frames=samples, rng=gen
+        )[..., 0]
+        est = _mc_methods(r, 0.18)
+        est2[i] = np.nanmean(est["two_circles"][:, 0])
+        est_ch[i] = np.nanmean(est["circle_hyperbola"][:, 0])
     return Curves(
         "000 Fig 12",
         heights,
@@ -204,4 +449,192 @@ def fig12(*, snr_db: float = 30.0, samples: int = 20, rng: object = 0) -> Curves
         "estimated height m",
         f"corner reflector at 5 m, 0.36 m baseline, 16 GHz, {snr_db:g} dB, mean of {samples}",
         log_y=False,
+        notes=(
+            "000: good agreement between theory and measurement; ours, largest |mean - truth|: "
+            f"two circles {np.nanmax(abs(est2 - heights)) * 1e3:.3g} mm, circle and hyperbola "
+            f"{np.nanmax(abs(est_ch - heights)) * 1e3:.3g} mm",
+        ),
+    )
+
+
+#: 000 Tables I-II: heights (m) of the mannequin's reflection points by 'two circles'.
+TABLE1_HEIGHTS = (0.386, 0.579)
+TABLE2_HEIGHTS = (0.246, 0.319, 0.465, 0.523, 0.559)
+#: Our assumptions where 000 is silent: the stack's central sensor at 0.405 m (000's
+#: 'circle and hyperbola' pairs of Table II mirror about 0.405 m, as eq 11's +- does about
+#: the central sensor), 0.36 m baseline as Fig 12, the mannequin at 6 m with its
+#: reflection points at different depths (000: "no direct correlation between the distance
+#: to the reflecting point and its height").
+MANNEQUIN_CENTRE = 0.405
+#: 000's 'circle and hyperbola' pairs (m), per reflection point: the root near the 'two
+#: circles' height first, then its mirror (Table I's first point measured 35.6 / 45.2 cm).
+PAPER_CIRCLE_HYPERBOLA = {
+    "I": ((0.356, 0.452), (0.579, 0.231)),
+    "II": ((0.246, 0.564), (0.319, 0.491), (0.465, 0.345), (0.523, 0.287), (0.559, 0.261)),
+}
+MANNEQUIN_DEPTHS = {2: (0.0, 0.05), 5: (0.09, 0.05, 0.0, 0.03, 0.12)}
+
+
+@dataclass(frozen=True, eq=False)
+class MannequinTable:
+    """One of 000's Tables I-II by simulation: reflection-point heights by each method.
+
+    Attributes
+    ----------
+    table : str
+        ``'I'`` or ``'II'``.
+    truth : ndarray, shape (K,)
+        Simulated reflection-point heights (000's 'two circles' values), metres.
+    two_circles : ndarray, shape (K,)
+        Height of the 000-phantom-rejection point nearest each truth (NaN: none within 5 cm).
+    circle_hyperbola : ndarray, shape (K, 2)
+        Both roots of eq 11 for the detections of that point: the true one and its mirror
+        about the central sensor (000's tables list both).
+    radarloc : ndarray, shape (K,)
+        Height from radarloc's global association (NaN: none within 5 cm).
+    ghosts_000, ghosts_radarloc : int
+        Points each method labelled real that match no reflection point.
+    candidates : int
+        'two circles' candidates before rejection (``N1 N2``).
+    """
+
+    table: str
+    truth: np.ndarray
+    two_circles: np.ndarray
+    circle_hyperbola: np.ndarray
+    radarloc: np.ndarray
+    ghosts_000: int
+    ghosts_radarloc: int
+    candidates: int
+    caption: str
+
+    def format(self) -> str:
+        """The paper's table layout in cm, with the truth and radarloc's row added."""
+
+        def cells(v):
+            return " ".join(f"{x * 100:7.1f}" if np.isfinite(x) else f"{'-':>7}" for x in v)
+
+        k = self.truth.size
+        paper = np.array(PAPER_CIRCLE_HYPERBOLA[self.table])
+        lines = [
+            f"000 Table {self.table} by simulation (heights in cm): {self.caption}",
+            "",
+            f"{'reflection point':<28} " + " ".join(f"{i + 1:>7}" for i in range(k)),
+            f"{'simulated (000 measured)':<28} {cells(self.truth)}",
+            f"{'two circles (000 rejection)':<28} {cells(self.two_circles)}",
+            f"{'circle and hyperbola':<28} {cells(self.circle_hyperbola[:, 0])}",
+            f"{'  (its mirror root)':<28} {cells(self.circle_hyperbola[:, 1])}",
+            f"{'000 circle and hyperbola':<28} {cells(paper[:, 0])}",
+            f"{'  (000 mirror root)':<28} {cells(paper[:, 1])}",
+            f"{'radarloc global':<28} {cells(self.radarloc)}",
+            "",
+            f"{self.candidates} 'two circles' candidates; ghosts labelled real: 000 rejection "
+            f"{self.ghosts_000}, radarloc {self.ghosts_radarloc}",
+        ]
+        return "\n".join(lines)
+
+    def csv(self) -> str:
+        """Columns: point, truth, two circles, both circle-hyperbola roots, radarloc (m)."""
+        rows = ["point,truth_m,two_circles_m,circle_hyperbola_m,mirror_m,radarloc_m"]
+        for i in range(self.truth.size):
+            v = (
+                self.truth[i],
+                self.two_circles[i],
+                *self.circle_hyperbola[i],
+                self.radarloc[i],
+            )
+            rows.append(f"{i + 1}," + ",".join(f"{x:.6g}" for x in v))
+        return "\n".join(rows) + "\n"
+
+    def plot(self, ax=None):
+        """Estimated vs true height per method (matplotlib); returns the artists."""
+        if ax is None:
+            import matplotlib.pyplot as plt
+
+            ax = plt.figure().add_subplot()
+        t = self.truth
+        arts = [
+            ax.plot([t.min(), t.max()], [t.min(), t.max()], "k:", label="truth")[0],
+            ax.plot(t, self.two_circles, "o", label="two circles (000)")[0],
+            ax.plot(t, self.circle_hyperbola[:, 0], "s", mfc="none", label="circle & hyperbola")[0],
+            ax.plot(t, self.circle_hyperbola[:, 1], "x", label="its mirror root")[0],
+            ax.plot(t, self.radarloc, "+", ms=12, label="radarloc global")[0],
+        ]
+        ax.set_xlabel("true height m")
+        ax.set_ylabel("estimated height m")
+        ax.set_title(f"000 Table {self.table}", fontsize="small")
+        ax.legend(fontsize="small")
+        return arts
+
+
+def mannequin_table(
+    table: str = "II",
+    *,
+    snr_db: float = 30.0,
+    rng: object = 0,
+    distance: float = 6.0,
+    sigma_range: float = 1e-5,
+) -> MannequinTable:
+    """000 Tables I-II in spirit: a mannequin's reflection points through both methods.
+
+    Three transceivers at ``MANNEQUIN_CENTRE`` and +-0.18 m, 2-18 GHz in 10 MHz steps,
+    ``snr_db`` per frequency point for each point, matrix-pencil ranges with the MDL order,
+    then 000's phantom rejection ('two circles' confirmed by 'circle and hyperbola') and
+    radarloc's global association on the same detections, both told ``sigma_range``
+    (default 10 um: about 3 x the 3-4 um RMS range error measured on these sweeps).
+    """
+    from ..association import associate, phantom_rejection
+    from ..geometry import MeasurementModel, circle_hyperbola
+    from ..waveform import SteppedFrequency
+
+    if table not in ("I", "II"):
+        raise ValidationError(f"table={table!r} must be 'I' or 'II'")
+    gen = np.random.default_rng(rng)
+    h = np.array(TABLE1_HEIGHTS if table == "I" else TABLE2_HEIGHTS)
+    pts = np.column_stack([h, distance + np.array(MANNEQUIN_DEPTHS[h.size])])
+    zs = (MANNEQUIN_CENTRE, MANNEQUIN_CENTRE - 0.18, MANNEQUIN_CENTRE + 0.18)
+    sweep = SteppedFrequency(start=2e9, stop=18e9, points=1601)
+    r = _stack_ranges(zs, pts, sweep, snr_db=snr_db, frames=1, rng=gen, order="mdl")[0]
+    dets = [v[np.isfinite(v)] for v in r]
+    sigma = float(sigma_range)
+    ph = phantom_rejection(dets, sensors=zs, sigma_range=sigma)
+    model = MeasurementModel.monostatic(np.column_stack([zs, np.zeros(3)]))
+    glob = associate([2 * v for v in dets], model, sigma=2 * sigma)
+
+    def nearest(res):
+        real = res.positions[res.label == "real"]
+        out = np.full(h.size, np.nan)
+        used = np.full(h.size, -1)
+        for i, p in enumerate(pts):
+            if len(real):
+                dist = np.hypot(real[:, 0] - p[0], real[:, 1] - p[1])
+                j = int(np.argmin(dist))
+                if dist[j] < 0.05:
+                    out[i], used[i] = real[j, 0], np.flatnonzero(res.label == "real")[j]
+        ghosts = int(len(real) - np.unique(used[used >= 0]).size)
+        return out, used, ghosts
+
+    two, used_ph, g000 = nearest(ph)
+    ours, _, gours = nearest(glob)
+    ch = np.full((h.size, 2), np.nan)
+    for i, j in enumerate(used_ph):
+        if j >= 0 and ph.used[j, 0] >= 0:
+            c, a, b = ph.used[j]
+            res = circle_hyperbola(
+                dets[0][c], dets[1][a] - dets[2][b], sensors=zs, check_sign=False
+            )
+            roots = res.points[res.valid][:, 0]
+            roots = roots[np.argsort(np.abs(roots - h[i]))]
+            ch[i, : roots.size] = roots[:2]
+    return MannequinTable(
+        table=table,
+        truth=frozen(h),
+        two_circles=frozen(two),
+        circle_hyperbola=frozen(ch),
+        radarloc=frozen(ours),
+        ghosts_000=g000,
+        ghosts_radarloc=gours,
+        candidates=int(dets[1].size * dets[2].size),
+        caption=f"mannequin at {distance:g} m, stack at {zs[1]:.3f}/{zs[0]:.3f}/{zs[2]:.3f} m, "
+        f"16 GHz, {snr_db:g} dB per point, matrix pencil + MDL",
     )
