@@ -42,8 +42,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _reproductions() -> dict:
-    """name -> (description, runner(args) -> result with format(), csv() and plot(ax))."""
-    from .reproduce import laribi_table1, rabe2009, shishanov2019 as s
+    """Map name -> (description, runner(args) -> result with format(), csv(), plot(ax))."""
+    from .reproduce import laribi_table1, rabe2009
+    from .reproduce import shishanov2019 as s
 
     def snr(args, default):
         return default if args.snr_db is None else args.snr_db
@@ -152,6 +153,7 @@ def _save_result(res, out: str, name: str) -> None:
     folder = Path(out)
     csv = atomic_write(folder / f"{name}.csv", res.csv())
     png = atomic_write_bytes(folder / f"{name}.png", _png(lambda ax: res.plot(ax=ax)))
+    _WRITTEN.extend([str(csv), str(png)])
     print(f"wrote {csv} and {png}")
 
 
@@ -171,13 +173,15 @@ def _table(title: str, objs, truth_labels, truth_pos) -> list[str]:
         x, y, z = objs.positions[i]
         sz = objs.covariance[i, 2, 2]
         sz = f"{np.sqrt(sz) * 1e3:10.1f}" if np.isfinite(sz) else f"{'-':>10}"
-        dx = truth_pos[:, 0] - x if np.isfinite(x) else 0.0
-        dz = truth_pos[:, 2] - z if np.isfinite(z) else 0.0
-        k = int(np.argmin(np.sqrt(dx**2 + (truth_pos[:, 1] - y) ** 2 + dz**2)))
-        near = (
-            f"{truth_labels[k]} ({truth_pos[k, 0]:.2f}, {truth_pos[k, 1]:.2f}, "
-            f"{truth_pos[k, 2]:.2f}) m"
-        )
+        near = "-"
+        if len(truth_pos):
+            dx = truth_pos[:, 0] - x if np.isfinite(x) else 0.0
+            dz = truth_pos[:, 2] - z if np.isfinite(z) else 0.0
+            k = int(np.argmin(np.sqrt(dx**2 + (truth_pos[:, 1] - y) ** 2 + dz**2)))
+            near = (
+                f"{truth_labels[k]} ({truth_pos[k, 0]:.2f}, {truth_pos[k, 1]:.2f}, "
+                f"{truth_pos[k, 2]:.2f}) m"
+            )
         lines.append(
             f"{i:>2} {num(x, 7)} {num(y, 8)} {num(z, 9)} {sz}  {objs.label[i]:<9} "
             f"{objs.traversable[i]:<11}  {near}"
@@ -185,80 +189,133 @@ def _table(title: str, objs, truth_labels, truth_pos) -> list[str]:
     return lines + [""]
 
 
+def _load_data(args, scenario):
+    """Recorded data named by --data: .npz / .h5 (self-describing) or a DCA1000 .bin."""
+    from pathlib import Path
+
+    from .errors import ValidationError
+    from .io import load_hdf5, load_npz, read_dca1000
+    from .waveform import FMCW
+
+    path = Path(args.data)
+    ext = path.suffix.lower()
+    if ext == ".npz":
+        return load_npz(path)
+    if ext in (".h5", ".hdf5"):
+        return load_hdf5(path)
+    if ext == ".bin":
+        if scenario is None or not isinstance(scenario.waveform, FMCW):
+            raise ValidationError(
+                f"{path}: a DCA1000 capture has no header; give a scenario TOML with its FMCW "
+                "waveform and the antennas as sensors with role 'tx' and 'rx'"
+            )
+        sensors = scenario.scene.sensors
+        tx = [s.position for s in sensors if s.role == "tx"]
+        rx = [s.position for s in sensors if s.role == "rx"]
+        if not tx or not rx:
+            raise ValidationError(
+                f"{path}: the scenario must list the capture's antennas as sensors with role "
+                f"'tx' and 'rx' (got roles {[s.role for s in sensors]})"
+            )
+        return read_dca1000(
+            path,
+            waveform=scenario.waveform,
+            tx_positions=tx,
+            rx_positions=rx,
+            device=args.device,
+            adc_bits=args.adc_bits,
+            partial="drop" if args.drop_partial else "error",
+        )
+    raise ValidationError(f"{path}: unknown data format {ext!r}; expected .npz, .h5 or .bin")
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     import numpy as np
 
-    from .io import write_objects_csv, write_results_json
+    from .io import objects_csv, results_json, write_objects_csv, write_results_json
     from .pipeline import ObjectList, Pipeline
     from .scenario import builtin_scene
 
+    sections = []  # (title, objects, truth labels, truth positions)
+    sc = None
     if args.scenario is not None:
         from .io import load_scenario, simulate_scenario
 
         sc = load_scenario(args.scenario)
+    if args.data is not None:
+        data = _load_data(args, sc)
+        objs = Pipeline(sc.pipeline if sc is not None else None).run(data)
+        header = f"radarloc run: {args.data} ({data.positions.shape[0]} sensors)"
+        labels, truth = (), np.zeros((0, 3))
+        if sc is not None and len(sc.scene.scatterers):
+            labels, truth = sc.scene.scatterers.labels, sc.scene.scatterers.positions
+        sections.append(("Objects:", objs, labels, truth))
+        meta = {"data": str(args.data), "scene": None if sc is None else str(args.scenario)}
+    elif sc is not None:
+        _status(args, f"simulating {args.scenario} ...")
         objs = Pipeline(sc.pipeline).run(simulate_scenario(sc))
-        print(
+        header = (
             f"radarloc run: {args.scenario} ({len(sc.scene.sensors)} sensors, "
-            f"{len(sc.scene.scatterers)} scatterers)\n"
+            f"{len(sc.scene.scatterers)} scatterers)"
         )
-        for line in _table(
-            "Objects:", objs, sc.scene.scatterers.labels, sc.scene.scatterers.positions
-        ):
-            print(line)
-        out = Path(args.out)
-        j = write_results_json(
-            out / "results.json", objs, meta={"scene": str(args.scenario), "seed": sc.seed}
+        sections.append(
+            ("Objects:", objs, sc.scene.scatterers.labels, sc.scene.scatterers.positions)
         )
-        c = write_objects_csv(out / "objects.csv", objs)
-        fig = _figure(out / "objects.png", objs, sc.scene.scatterers.positions)
-        print(f"wrote {j}, {c} and {fig}")
-        return 0
-
-    scene = builtin_scene(rng=args.seed)
-    stack = Pipeline(
-        estimator="matrix_pencil",
-        order="mdl",
-        sigma=0.001,
-        ground_clearance=0.18,
-        vehicle_height=2.1,
-    ).run(scene.sweep_data)
-    radar = Pipeline(ground_clearance=0.18, vehicle_height=2.1).run(scene.fmcw_data)
-    print(
-        "radarloc run: built-in scene (three 300 GHz transceivers stacked at 0.45/0.63/0.81 m, "
-        "2-18 GHz; a 77 GHz FMCW radar at 0.56 m)\n"
-    )
-    t = scene.truth
-    for line in _table(
-        "Vertical stack (000 trilateration, radarloc association):",
-        stack,
-        t["stack"]["labels"],
-        t["stack"]["positions"],
-    ):
-        print(line)
-    for line in _table(
-        "77 GHz radar (001 multipath, exact height):",
-        radar,
-        t["radar"]["labels"],
-        t["radar"]["positions"],
-    ):
-        print(line)
-    both = ObjectList(
-        positions=np.vstack([stack.positions, radar.positions]),
-        covariance=np.vstack([stack.covariance, radar.covariance]),
-        label=np.concatenate([stack.label, radar.label]),
-        score=np.concatenate([stack.score, radar.score]),
-        traversable=np.concatenate([stack.traversable, radar.traversable]),
-        source=np.concatenate([stack.source, radar.source]),
-    )
+        meta = {"scene": str(args.scenario), "seed": sc.seed}
+    else:
+        _status(args, "simulating the built-in scene ...")
+        scene = builtin_scene(rng=args.seed)
+        stack = Pipeline(
+            estimator="matrix_pencil",
+            order="mdl",
+            sigma=0.001,
+            ground_clearance=0.18,
+            vehicle_height=2.1,
+        ).run(scene.sweep_data)
+        radar = Pipeline(ground_clearance=0.18, vehicle_height=2.1).run(scene.fmcw_data)
+        header = (
+            "radarloc run: built-in scene (three 300 GHz transceivers stacked at 0.45/0.63/0.81 "
+            "m, 2-18 GHz; a 77 GHz FMCW radar at 0.56 m)"
+        )
+        t = scene.truth
+        sections.append(
+            (
+                "Vertical stack (000 trilateration, radarloc association):",
+                stack,
+                t["stack"]["labels"],
+                t["stack"]["positions"],
+            )
+        )
+        sections.append(
+            (
+                "77 GHz radar (001 multipath, exact height):",
+                radar,
+                t["radar"]["labels"],
+                t["radar"]["positions"],
+            )
+        )
+        meta = {"scene": "builtin", "seed": args.seed}
+    both = ObjectList.concat(*(sec[1] for sec in sections))
+    truth_all = np.vstack([np.reshape(sec[3], (-1, 3)) for sec in sections])
     out = Path(args.out)
-    j = write_results_json(out / "results.json", both, meta={"scene": "builtin", "seed": args.seed})
+    j = write_results_json(out / "results.json", both, meta=meta)
+    _WRITTEN.append(str(j))
     c = write_objects_csv(out / "objects.csv", both)
-    fig = _figure(
-        out / "objects.png", both, np.vstack([t["stack"]["positions"], t["radar"]["positions"]])
-    )
-    print(f"wrote {j}, {c} and {fig}")
+    _WRITTEN.append(str(c))
+    fig = _figure(out / "objects.png", both, truth_all)
+    _WRITTEN.append(str(fig))
+    if args.format == "json":
+        sys.stdout.write(results_json(both, meta=meta))
+    elif args.format == "csv":
+        sys.stdout.write(objects_csv(both))
+    else:
+        print(header + "\n")
+        for title, objs, labels, truth in sections:
+            for line in _table(title, objs, labels, np.reshape(truth, (-1, 3))):
+                print(line)
+    _status(args, f"wrote {j}, {c} and {fig}")
     return 0
 
 
@@ -328,15 +385,48 @@ def _parser() -> argparse.ArgumentParser:
         "--bandwidth-ghz", type=float, default=4.0, help="effective bandwidth in GHz (default 4)"
     )
     d.set_defaults(func=_cmd_demo)
-    run = sub.add_parser("run", help="the main job: data -> labelled objects (built-in scene)")
+    run = sub.add_parser(
+        "run",
+        help="the main job: data -> labelled objects (built-in scene, a scenario or a file)",
+        description="Locate objects: simulate the built-in scene (no arguments) or a scenario "
+        "TOML, or process recorded data (--data). Prints the objects beside the truth and "
+        "writes results.json, objects.csv and objects.png to --out. Positions: x cross-range, "
+        "y range, z height, metres.",
+    )
     run.add_argument(
         "scenario",
         nargs="?",
         default=None,
-        help="scenario TOML (not supported yet; omit for the built-in scene)",
+        help="scenario TOML (docs/scenario.md); omit for the built-in scene",
     )
-    run.add_argument("--out", default="radarloc-out", help="output folder (default radarloc-out)")
+    run.add_argument(
+        "--data",
+        default=None,
+        help="recorded data instead of a simulation: .npz / .h5 (radarloc layout) or a TI "
+        "DCA1000 .bin capture (needs the scenario for its waveform and tx/rx antennas)",
+    )
+    run.add_argument(
+        "--device",
+        default="xwr18xx",
+        help="DCA1000 lane layout: xwr16xx/18xx/68xx (default xwr18xx) or xwr12xx/14xx",
+    )
+    run.add_argument("--adc-bits", type=int, default=16, help="DCA1000 ADC bits (default 16)")
+    run.add_argument(
+        "--drop-partial",
+        action="store_true",
+        help="drop a trailing incomplete frame of a DCA1000 capture instead of failing",
+    )
+    run.add_argument(
+        "--out", "--output", default="radarloc-out", help="output folder (default radarloc-out)"
+    )
     run.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    run.add_argument(
+        "--format",
+        choices=("table", "json", "csv"),
+        default="table",
+        help="what to print on stdout (default table); the files are written either way",
+    )
+    run.add_argument("--quiet", "-q", action="store_true", help="no progress lines on stderr")
     run.set_defaults(func=_cmd_run)
     tof = sub.add_parser("tof", help="time of flight of every S-parameter of a Touchstone file")
     tof.add_argument("file", help=".s1p / .s2p / .snp file (uniform frequency grid)")
@@ -380,13 +470,37 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+class _Terminated(BaseException):
+    """SIGTERM, turned into an exception so that ``finally`` blocks and temp-file cleanup run."""
+
+
+def _on_sigterm(signum, frame):  # pragma: no cover - exercised by a subprocess test
+    raise _Terminated()
+
+
+#: Files written by the current command, for the message after an interruption.
+_WRITTEN: list[str] = []
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code (0 ok, 2 bad input, 1 failure)."""
+    """Run the command line; returns the exit code.
+
+    0 ok, 2 bad input (a radarloc error: the message names the value), 1 an unexpected
+    failure (with its traceback), 130 / 143 interrupted by SIGINT / SIGTERM. Output files are
+    written atomically, so an interruption leaves every file either as it was or complete.
+    """
+    import signal
+    import threading
+
     parser = _parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
+    _WRITTEN.clear()
+    old = None
+    if threading.current_thread() is threading.main_thread():
+        old = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         # One BLAS thread: per-frame linear algebra is small, and OpenBLAS's default threads
         # made truncated SVDs 10 x slower here (shared/NOTES.md). Set it for this call only.
@@ -402,6 +516,27 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except (KeyboardInterrupt, _Terminated) as exc:
+        done = ", ".join(_WRITTEN) if _WRITTEN else "no files"
+        print(
+            f"radarloc: interrupted; completed and written: {done}; every other output file "
+            "is as it was before this run",
+            file=sys.stderr,
+        )
+        return 143 if isinstance(exc, _Terminated) else 130
+    except Exception:
+        import traceback
+
+        traceback.print_exc()
+        print(
+            "radarloc: internal error (a bug: please report it with the command and the "
+            "traceback above)",
+            file=sys.stderr,
+        )
+        return 1
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
 
 
 if __name__ == "__main__":  # pragma: no cover

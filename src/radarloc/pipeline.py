@@ -65,6 +65,11 @@ class PipelineConfig:
         Height of an FMCW sensor above the ground, metres; default its z coordinate.
     ground_clearance, vehicle_height : float
         For the traversability labels, metres.
+    colocated : float
+        FMCW channels whose transmit and receive antennas are closer than this (metres) are
+        treated as monostatic at their midpoint (a radar chip's separate tx/rx antennas, a
+        few millimetres apart; the path error is ``d^2 / 8 R``). Channels of one radar
+        (midpoints within it of each other) give one height list, from the first channel.
     """
 
     estimator: str = "esprit"
@@ -76,6 +81,7 @@ class PipelineConfig:
     sensor_height: float | None = None
     ground_clearance: float = 0.15
     vehicle_height: float = 2.0
+    colocated: float = 0.05
 
     def __post_init__(self) -> None:
         if self.estimator not in ESTIMATORS:
@@ -90,6 +96,8 @@ class PipelineConfig:
             raise ValidationError(f"height={self.height!r} must be 'exact' or 'paper'")
         if not (np.isfinite(self.sigma) and self.sigma > 0):
             raise ValidationError(f"sigma={self.sigma!r} must be > 0 m")
+        if not (np.isfinite(self.colocated) and self.colocated >= 0):
+            raise ValidationError(f"colocated={self.colocated!r} must be >= 0 m")
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,6 +133,21 @@ class ObjectList:
 
     def __len__(self) -> int:
         return int(self.positions.shape[0])
+
+    @classmethod
+    def concat(cls, *lists: ObjectList) -> ObjectList:
+        """One list of the objects of several (e.g. two sensor systems); details by index."""
+        if not lists:
+            raise ValidationError("concat needs at least one ObjectList")
+        return cls(
+            positions=np.concatenate([o.positions for o in lists]),
+            covariance=np.concatenate([o.covariance for o in lists]),
+            label=np.concatenate([o.label for o in lists]),
+            score=np.concatenate([o.score for o in lists]),
+            traversable=np.concatenate([o.traversable for o in lists]),
+            source=np.concatenate([o.source for o in lists]),
+            details={i: o.details for i, o in enumerate(lists)},
+        )
 
     def reported(self) -> ObjectList:
         """Only the objects not labelled ghost."""
@@ -235,15 +258,19 @@ class Pipeline:
 
     def _run_fmcw(self, data: FMCWData) -> ObjectList:
         cfg = self.config
-        rows, results = [], {}
+        rows, results, radars = [], {}, []
         for p, (tx, rx) in enumerate(data.pairs):
-            if tx != rx:
-                continue  # multipath heights need a monostatic channel
-            hs = cfg.sensor_height if cfg.sensor_height is not None else data.positions[tx, 2]
+            a, b = data.positions[tx], data.positions[rx]
+            if np.linalg.norm(a - b) > cfg.colocated:
+                continue  # multipath heights need a (quasi-)monostatic channel
+            sensor = (a + b) / 2
+            if any(np.linalg.norm(sensor - q) <= cfg.colocated for q in radars):
+                continue  # another channel of a radar already used
+            radars.append(sensor)
+            hs = cfg.sensor_height if cfg.sensor_height is not None else sensor[2]
             finder = height_finder if cfg.height == "exact" else paper_height_finder
             res = finder(data.samples[0, p], data.waveform, sensor_height=float(hs))
             results[(int(tx), int(rx))] = res
-            sensor = data.positions[tx]
             for t in range(len(res)):
                 y = sensor[1] + res.ground_distance[t]
                 rows.append((sensor[0], y, res.height[t], res.height_std[t]))

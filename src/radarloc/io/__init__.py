@@ -1,7 +1,15 @@
 """File formats (one module per format). The core never imports this package."""
 
+from .dca1000 import DCA1000_DEVICES, read_dca1000, write_dca1000
+from .hdf5 import load_hdf5, save_hdf5
 from .npz import load_npz, save_npz
-from .results import RESULTS_SCHEMA_VERSION, write_objects_csv, write_results_json
+from .results import (
+    RESULTS_SCHEMA_VERSION,
+    objects_csv,
+    results_json,
+    write_objects_csv,
+    write_results_json,
+)
 from .scenario import (
     SCENARIO_SCHEMA,
     Scenario,
@@ -16,6 +24,8 @@ __all__ = [
     "RESULTS_SCHEMA_VERSION",
     "write_results_json",
     "write_objects_csv",
+    "results_json",
+    "objects_csv",
     "SCENARIO_SCHEMA",
     "Scenario",
     "ScenarioError",
@@ -26,4 +36,9 @@ __all__ = [
     "write_touchstone",
     "save_npz",
     "load_npz",
+    "save_hdf5",
+    "load_hdf5",
+    "DCA1000_DEVICES",
+    "read_dca1000",
+    "write_dca1000",
 ]

@@ -28,8 +28,8 @@ _FMCW_KEYS = (
 )
 
 
-def save_npz(path: str | os.PathLike, data: FMCWData | SweepData) -> Path:
-    """Write radar data to ``path`` (atomic); :func:`load_npz` reads it back exactly."""
+def to_fields(data: FMCWData | SweepData) -> dict:
+    """The flat field dictionary of :func:`save_npz` (shared with the HDF5 format)."""
     if isinstance(data, FMCWData):
         w = data.waveform
         fields = {
@@ -49,10 +49,46 @@ def save_npz(path: str | os.PathLike, data: FMCWData | SweepData) -> Path:
         }
     else:
         raise ValidationError(f"data must be FMCWData or SweepData, got {type(data).__name__}")
+    return {"schema": NPZ_SCHEMA, "pairs": data.pairs, "positions": data.positions, **fields}
+
+
+def from_fields(d: dict, where: str) -> FMCWData | SweepData:
+    """Rebuild the data from :func:`to_fields`'s dictionary; errors name ``where``."""
+    try:
+        if int(d["schema"]) != NPZ_SCHEMA:
+            raise ValidationError(f"schema {int(d['schema'])}; this radarloc reads 1")
+        kind = str(d["kind"])
+        if kind == "fmcw":
+            w = FMCW(
+                carrier=float(d["waveform_carrier"]),
+                bandwidth=float(d["waveform_bandwidth"]),
+                chirp_duration=float(d["waveform_chirp_duration"]),
+                samples_per_chirp=int(d["waveform_samples_per_chirp"]),
+                sample_rate=float(d["waveform_sample_rate"]),
+                chirps_per_frame=int(d["waveform_chirps_per_frame"]),
+                complex_beat=bool(d["waveform_complex_beat"]),
+            )
+            return FMCWData(np.asarray(d["samples"]), w, d["pairs"], d["positions"])
+        if kind == "sweep":
+            sw = SteppedFrequency(
+                start=float(d["sweep_start"]),
+                stop=float(d["sweep_stop"]),
+                points=int(d["sweep_points"]),
+            )
+            return SweepData(np.asarray(d["s"]), sw, d["pairs"], d["positions"])
+    except KeyError as exc:
+        raise ValidationError(f"{where}: missing field {exc.args[0]!r}") from None
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ValidationError(f"{where}: a field has the wrong type ({exc})") from None
+    except ValidationError as exc:
+        raise ValidationError(f"{where}: {exc}") from None
+    raise ValidationError(f"{where}: unknown kind {kind!r} (expected 'fmcw' or 'sweep')")
+
+
+def save_npz(path: str | os.PathLike, data: FMCWData | SweepData) -> Path:
+    """Write radar data to ``path`` (atomic); :func:`load_npz` reads it back exactly."""
     buf = io.BytesIO()
-    np.savez_compressed(
-        buf, schema=NPZ_SCHEMA, pairs=data.pairs, positions=data.positions, **fields
-    )
+    np.savez_compressed(buf, **to_fields(data))
     return atomic_write_bytes(path, buf.getvalue())
 
 
@@ -72,30 +108,4 @@ def load_npz(path: str | os.PathLike) -> FMCWData | SweepData:
         raise ValidationError(f"{p}: no such file") from None
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise ValidationError(f"{p}: not a radarloc .npz file ({exc or 'empty'})") from None
-    try:
-        if int(d["schema"]) != NPZ_SCHEMA:
-            raise ValidationError(f"{p}: schema {int(d['schema'])}; this radarloc reads 1")
-        kind = str(d["kind"])
-        if kind == "fmcw":
-            w = FMCW(
-                carrier=float(d["waveform_carrier"]),
-                bandwidth=float(d["waveform_bandwidth"]),
-                chirp_duration=float(d["waveform_chirp_duration"]),
-                samples_per_chirp=int(d["waveform_samples_per_chirp"]),
-                sample_rate=float(d["waveform_sample_rate"]),
-                chirps_per_frame=int(d["waveform_chirps_per_frame"]),
-                complex_beat=bool(d["waveform_complex_beat"]),
-            )
-            return FMCWData(d["samples"], w, d["pairs"], d["positions"])
-        if kind == "sweep":
-            sw = SteppedFrequency(
-                start=float(d["sweep_start"]),
-                stop=float(d["sweep_stop"]),
-                points=int(d["sweep_points"]),
-            )
-            return SweepData(d["s"], sw, d["pairs"], d["positions"])
-    except KeyError as exc:
-        raise ValidationError(f"{p}: missing field {exc.args[0]!r}") from None
-    except ValidationError as exc:
-        raise ValidationError(f"{p}: {exc}") from None
-    raise ValidationError(f"{p}: unknown kind {kind!r} (expected 'fmcw' or 'sweep')")
+    return from_fields(d, str(p))

@@ -18,6 +18,8 @@ __all__ = [
     "RESULTS_SCHEMA_VERSION",
     "write_results_json",
     "write_objects_csv",
+    "results_json",
+    "objects_csv",
     "atomic_write",
     "atomic_write_bytes",
 ]
@@ -75,8 +77,8 @@ def _objects(objs: ObjectList) -> list[dict]:
     return out
 
 
-def write_results_json(path: str | os.PathLike, objects: ObjectList, *, meta: dict) -> Path:
-    """Write ``{"schema": 1, "radarloc": version, "meta": ..., "objects": [...]}``.
+def results_json(objects: ObjectList, *, meta: dict) -> str:
+    """``{"schema": 1, "radarloc": version, "meta": ..., "objects": [...]}`` as text.
 
     Lengths in metres (``x_m`` cross-range, ``y_m`` range, ``z_m`` height; null where not
     measured), covariance in m^2, labels as strings.
@@ -87,10 +89,20 @@ def write_results_json(path: str | os.PathLike, objects: ObjectList, *, meta: di
         "meta": meta,
         "objects": _objects(objects),
     }
-    return atomic_write(path, json.dumps(doc, indent=1) + "\n")
+    return json.dumps(doc, indent=1) + "\n"
+
+
+def write_results_json(path: str | os.PathLike, objects: ObjectList, *, meta: dict) -> Path:
+    """Write :func:`results_json` to ``path`` atomically."""
+    return atomic_write(path, results_json(objects, meta=meta))
 
 
 def write_objects_csv(path: str | os.PathLike, objects: ObjectList) -> Path:
+    """Write :func:`objects_csv` to ``path`` atomically."""
+    return atomic_write(path, objects_csv(objects))
+
+
+def objects_csv(objects: ObjectList) -> str:
     """One row per object: x_m, y_m, z_m, sigma_z_m, label, score, traversable, source."""
     buf = io.StringIO()
     w = csv.writer(buf)
@@ -110,4 +122,4 @@ def write_objects_csv(path: str | os.PathLike, objects: ObjectList) -> Path:
                 objects.source[i],
             ]
         )
-    return atomic_write(path, buf.getvalue())
+    return buf.getvalue()

@@ -324,6 +324,7 @@ def _parse(doc: dict, source: str) -> Scenario:
         "sensor_height_m": "sensor_height",
         "ground_clearance_m": "ground_clearance",
         "vehicle_height_m": "vehicle_height",
+        "colocated_m": "colocated",
     }
     _check_keys("pipeline", pl, set(), set(names))
     cfg = _wrap("pipeline", PipelineConfig, **{names[k]: v for k, v in pl.items()})
