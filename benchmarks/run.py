@@ -161,6 +161,48 @@ def case_association(sizes, rows):
         )
 
 
+def case_sweep(trials, rows):
+    """A CPU-bound sweep (association of random scenes) on 1 and 2 LocalCluster workers.
+
+    Both runs include starting their cluster; the datasets must be identical.
+    """
+    from radarloc.analysis.sweep import SweepSpec, run_sweep
+
+    spec = SweepSpec(
+        "association",
+        grid={"scatterers": [8, 10, 12, 14]},
+        fixed={"method": "global3"},
+        trials=trials,
+        seed=3,
+        chunk_trials=max(1, trials // 4),
+    )
+    out = {}
+    t = time.perf_counter()
+    run_sweep(spec, scheduler="inprocess")
+    t_inproc = time.perf_counter() - t
+    for w in (1, 2):
+        t = time.perf_counter()
+        out[w] = run_sweep(spec, scheduler="local", workers=w)
+        out[w + 10] = time.perf_counter() - t
+    same = all(
+        np.array_equal(out[1][v].values, out[2][v].values, equal_nan=True) for v in out[1].data_vars
+    )
+    rows.append(
+        dict(
+            case=f"sweep 16 tasks, 2 workers vs 1 ({'identical' if same else 'DIFFERENT'})",
+            ours_s=out[12],
+            ref_s=out[11],
+            unit="s",
+            ours_acc=float(out[2].f1.mean()),
+            ref_acc=float(out[1].f1.mean()),
+            acc="mean F1",
+            reference="the same sweep on 1 worker",
+            note=f"in-process (no cluster) {t_inproc:.2f} s; each cluster run includes "
+            "starting it and importing radarloc in its workers (~2.4 s here)",
+        )
+    )
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--quick", action="store_true", help="small sizes, for CI smoke use")
@@ -179,6 +221,7 @@ def main(argv=None) -> int:
     case_mp(2 if q else 10, 3, rows)
     case_two_circles(10**5 if q else 10**7, 5, rows)
     case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)
+    case_sweep(4 if q else 96, rows)
     head = (
         f"{'case':<34} {'ours':>11} {'reference':>11} {'ratio':>7}  "
         f"{'ours acc':>9} {'ref acc':>9}  accuracy"
@@ -198,9 +241,15 @@ def main(argv=None) -> int:
             f"  {r['case']}: memory-copy floor {r['floor_s']:.3e} s -> ours at "
             f"{r['floor_ratio']:.2f} of the floor"
         )
-    exps = {r["exponent"] for r in rows if "exponent" in r}
-    for e in exps:
-        print(f"  association time grows as N^{e:.2f} (10..{rows[-1]['case'].split()[1]} targets)")
+    for r in rows:
+        if "note" in r:
+            print(f"  {r['case']}: {r['note']}")
+    exps = [r for r in rows if "exponent" in r]
+    if exps:
+        print(
+            f"  association time grows as N^{exps[-1]['exponent']:.2f} "
+            f"(10..{exps[-1]['case'].split()[1]} targets)"
+        )
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"  peak resident memory of this run: {peak:.0f} MiB")
     meta = dict(

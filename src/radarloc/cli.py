@@ -356,6 +356,84 @@ def _cmd_tof(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress_bar(args: argparse.Namespace, what: str):
+    """``progress(done, total, elapsed)`` printing a bar with the time left on stderr."""
+    tty = sys.stderr.isatty()
+
+    def show(done: int, total: int, elapsed: float) -> None:
+        if getattr(args, "quiet", False):
+            return
+        frac = done / total if total else 1.0
+        left = elapsed / max(frac, 1e-9) * (1 - frac) if done else float("nan")
+        bar = "#" * int(24 * frac)
+        line = (
+            f"{what}: [{bar:<24}] {done}/{total} tasks, {elapsed:.1f} s, ~{left:.1f} s left"
+            if left == left
+            else f"{what}: {done}/{total} tasks"
+        )
+        if tty:
+            print("\r" + line, end="\n" if done == total else "", file=sys.stderr, flush=True)
+        elif done == total or done % max(1, total // 10) == 0:
+            print(line, file=sys.stderr, flush=True)
+
+    return show
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from .analysis.sweep import STUDIES, run_sweep
+    from .io.sweep import SweepStore, load_sweep_spec, save_sweep
+
+    if args.list:
+        for name, st in STUDIES.items():
+            print(f"{name}: {st.doc}")
+            for k, v in st.params.items():
+                print(f"    {k} = {v!r}")
+            print(f"    metrics: {', '.join(st.metrics)}\n")
+        return 0
+    if args.spec is None:
+        from .errors import ValidationError
+
+        raise ValidationError("give a sweep TOML file (or --list to see the studies)")
+    spec = load_sweep_spec(args.spec)
+    out = Path(args.out)
+    store = SweepStore(out, spec)
+    n_tasks = len(spec.tasks())
+    have = len(store.keys())
+    _status(
+        args,
+        f"sweep {args.spec}: study {spec.study}, {'x'.join(map(str, spec.shape))} points x "
+        f"{spec.trials} trials = {n_tasks} tasks ({have} already done in {out})",
+    )
+    ds = run_sweep(
+        spec,
+        store=store,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        retries=args.retries,
+        progress=_progress_bar(args, "sweep"),
+    )
+    nc = save_sweep(ds, out / "sweep.nc")
+    csv = save_sweep(ds, out / "sweep.csv")
+    _WRITTEN.extend([str(nc), str(csv)])
+    df = ds.to_dataframe()
+    with __import__("pandas").option_context("display.width", 160, "display.max_rows", 60):
+        print(df.to_string(float_format=lambda v: f"{v:.4g}"))
+    fails = json.loads(ds.attrs["failures"])
+    print(
+        f"\n{ds.attrs['tasks_computed']} tasks computed, {ds.attrs['tasks_reused']} reused, "
+        f"{len(fails)} failed; wrote {nc} and {csv}"
+    )
+    for f in fails:
+        print(
+            f"failed: point {f['point']} chunk {f['chunk']} {f['params']}: {f['error']}",
+            file=sys.stderr,
+        )
+    return 1 if fails else 0
+
+
 def _cmd_validate(args: argparse.Namespace) -> int:
     from .io import load_scenario
 
@@ -433,6 +511,26 @@ def _parser() -> argparse.ArgumentParser:
     tof.add_argument("--method", default="prony", help="spectral estimator (default prony)")
     tof.add_argument("--order", default="mdl", help="echoes per channel, or mdl/aic (default mdl)")
     tof.set_defaults(func=_cmd_tof)
+    sw = sub.add_parser(
+        "sweep",
+        help="Monte Carlo parameter sweep (embedded Dask cluster or an existing scheduler)",
+        description="Run a sweep TOML (docs/sweeps.md): a grid of study parameters x trials. "
+        "Finished tasks are kept in --out/tasks, so an interrupted sweep re-run with the same "
+        "--out computes only what is missing; results go to --out/sweep.nc and sweep.csv.",
+    )
+    sw.add_argument("spec", nargs="?", default=None, help="sweep TOML file")
+    sw.add_argument("--out", "--output", default="radarloc-sweep", help="output folder")
+    sw.add_argument(
+        "--scheduler",
+        default="auto",
+        help="auto (default: in-process for one task, else a LocalCluster), inprocess, local, "
+        "or a Dask scheduler address tcp://HOST:PORT",
+    )
+    sw.add_argument("--workers", type=int, default=None, help="LocalCluster workers (cores)")
+    sw.add_argument("--retries", type=int, default=2, help="retries of a failing task")
+    sw.add_argument("--list", action="store_true", help="list the studies and their parameters")
+    sw.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    sw.set_defaults(func=_cmd_sweep)
     v = sub.add_parser("validate", help="check a scenario TOML file without running it")
     v.add_argument("file", help="scenario TOML")
     v.set_defaults(func=_cmd_validate)

@@ -349,17 +349,22 @@ def load_scenario(path: str | Path) -> Scenario:
         Unreadable file, TOML syntax (with its line and column), or an invalid key.
     """
     p = Path(path)
+    return parse_scenario(read_toml(p, "scenario"), source=str(p))
+
+
+def read_toml(path: str | Path, what: str) -> dict:
+    """Read a TOML file; any failure is a `ScenarioError` naming the file (and line)."""
+    p = Path(path)
     try:
         raw = p.read_bytes()
     except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read the scenario file ({exc.strerror})") from None
+        raise ScenarioError(f"{p}: cannot read the {what} file ({exc.strerror})") from None
     try:
-        doc = tomllib.loads(raw.decode("utf-8"))
+        return tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{p}: TOML syntax error: {exc}") from None
-    return parse_scenario(doc, source=str(p))
 
 
 def simulate_scenario(scenario: Scenario):
