@@ -99,7 +99,7 @@ def test_fig6_sweep_matches_the_analytic_propagation():
     # well-conditioned methods, and for 'two hyperbolas' at spacings where its linearisation
     # holds, the Monte Carlo RMSE must equal it within Monte Carlo error: the RMSE of n
     # Gaussian draws has relative standard error 1/sqrt(2n) (0.5 % at n = 20000); 4 sigma.
-    spec = load_sweep_spec(EXAMPLES / "fig6_sweep.toml")
+    spec = load_sweep_spec(EXAMPLES / "sweeps" / "fig6.toml")
     ds = run_sweep(spec, scheduler="inprocess")
     tol = 4 / np.sqrt(2 * spec.trials)
     for m in ("two_circles", "circle_hyperbola"):
@@ -212,3 +212,10 @@ def test_studies_are_documented():
     for name, st in STUDIES.items():
         assert st.doc and st.metrics and st.params, name
         assert set(st.samples) == {s for _, s in st.metrics.values()}
+
+
+def test_height_study_smoke():
+    spec = SweepSpec("height", grid={"height_m": [1.0, 2.4]}, trials=2, seed=4)
+    ds = run_sweep(spec, scheduler="inprocess")
+    assert (ds.failed == 0).all()
+    assert (abs(ds.height_bias) < 0.05).all()  # 001's scene at 8 m, 20 dB: ~2-4 mm RMSE

@@ -98,7 +98,9 @@ def plot_objects(objects, *, truth=None, ax=None):
         (a, b), labels = (0, 1), ("cross-range x (m)", "range y (m)")
     keep = np.isfinite(pos[:, a]) & np.isfinite(pos[:, b])
     c = [colours.get(str(t), "0.5") for t in objects.traversable[keep]]
-    out = {"objects": ax.scatter(pos[keep, a], pos[keep, b], c=c, marker="s", label="objects")}
+    out = {"objects": ax.scatter(pos[keep, a], pos[keep, b], c=c, marker="s")}
+    for name in dict.fromkeys(str(t) for t in objects.traversable[keep]):  # legend entries
+        ax.scatter([], [], c=colours.get(name, "0.5"), marker="s", label=name.replace("_", " "))
     out["truth"] = None
     if truth is not None:
         t = np.asarray(truth, float)

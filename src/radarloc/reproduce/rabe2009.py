@@ -131,6 +131,10 @@ class Fig7Result:
         lines.append("")
         lines.append("found: true scatterers among the points an algorithm reports as real;")
         lines.append("ghosts kept: reported points that match no scatterer (0.2 m gate).")
+        lines.append(
+            f"002: at most {ghost_upper_bound(len(self.truth))} ghosts for {len(self.truth)} "
+            "scatterers (eq 4), far fewer in its Fig 7; here, kept by each algorithm: above"
+        )
         return "\n".join(lines)
 
     def csv(self) -> str:
