@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 CONSTRAINTS := requirements/constraints.txt
 
-.PHONY: demo test lint venv clean bench bench-quick
+.PHONY: demo test lint venv clean bench bench-quick fuzz
 
 venv: $(STAMP)
 
@@ -21,7 +21,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests
 
 test: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks fuzz
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest
 
 bench: $(STAMP)
@@ -29,6 +29,9 @@ bench: $(STAMP)
 
 bench-quick: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/run.py --quick
+
+fuzz: $(STAMP)
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python fuzz/run.py --examples $(or $(FUZZ_EXAMPLES),1000)
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache .ruff_cache .hypothesis

@@ -61,3 +61,32 @@ def test_association_never_crashes(d1, d2, dt):
             continue
         assert res.positions.shape[1] == 2 and len(res.label) == len(res)
         assert set(res.label.tolist()) <= {"real", "ghost", "ambiguous"}
+
+
+points = st.lists(
+    st.tuples(st.floats(-8.0, 8.0), st.floats(1.0, 12.0)), min_size=1, max_size=5, unique=True
+)
+
+
+@given(pts=points, perm_seed=st.integers(0, 2**16))
+def test_association_is_invariant_to_the_order_of_detections(pts, perm_seed):
+    """Permuting each channel's detections permutes nothing in the output set."""
+    from radarloc.geometry import MeasurementModel
+
+    truth = np.array(pts)
+    s = np.array([[-0.5, 0.0], [0.0, 0.0], [0.5, 0.0]])
+    model = MeasurementModel.monostatic(s)
+    det = [model.predict(truth)[:, m] for m in range(3)]
+    rng = np.random.default_rng(perm_seed)
+    shuffled = [d[rng.permutation(d.size)] for d in det]
+    a = associate(det, model, sigma=0.005)
+    b = associate(shuffled, model, sigma=0.005)
+
+    def as_set(res):
+        order = np.lexsort((res.positions[:, 1], res.positions[:, 0], res.label))
+        return res.label[order].tolist(), np.round(res.positions[order], 9)
+
+    la, pa = as_set(a)
+    lb, pb = as_set(b)
+    assert la == lb
+    np.testing.assert_allclose(pa, pb, atol=1e-8)

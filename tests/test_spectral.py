@@ -273,3 +273,32 @@ def test_matrix_pencil_truncated_svd_matches_full():
     np.testing.assert_allclose(fast, full, atol=1e-9)
     r = matrix_pencil(x, 3)
     np.testing.assert_allclose(np.sort(r.frequencies), [0.1, 0.1 + 1 / 1200, 0.3], atol=2e-5)
+
+
+def test_prony_root_search_equals_companion_eigenvalues():
+    """Both root paths of Prony (search near the unit circle for large L, the companion
+    matrix's eigenvalues otherwise) give the same poles; the search falls back itself."""
+    import sys
+
+    P = sys.modules["radarloc.spectral.prony"]
+    rng = np.random.default_rng(2)
+    n = 400
+    t = np.arange(n)
+    for f in ([0.1], [0.1, 0.1 + 1.2 / n, 0.37], [0.05, 0.45, 0.9, 0.91]):
+        x = np.exp(2j * np.pi * np.array(f)[:, None] * t).sum(0)
+        x = x + 0.2 * (rng.standard_normal((6, n)) + 1j * rng.standard_normal((6, n)))
+        d = P.hankel(x, n - n // 2)
+        vs = P.principal_right(d, len(f)).conj()
+        g = vs[:, 0, :].conj()
+        u = -np.einsum("bij,bj->bi", vs, g)
+        u[:, 0] += 1.0
+        u /= (1.0 - np.einsum("bj,bj->b", g.conj(), g).real)[:, None]
+        a = np.sort_complex(P.signal_roots(u, len(f)))
+        b = np.sort_complex(P.companion_roots(u, len(f)))
+        np.testing.assert_allclose(a, b, atol=1e-9)
+    # A polynomial with no roots near the unit circle: the search hands over to eig.
+    u = np.zeros((1, 101), complex)
+    u[0, 0], u[0, 100] = 1.0, 3.0**-100
+    np.testing.assert_allclose(
+        np.sort_complex(P.signal_roots(u, 2)), np.sort_complex(P.companion_roots(u, 2))
+    )

@@ -6,6 +6,7 @@ argument, shows what was received and says what was expected.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -16,6 +17,7 @@ __all__ = [
     "as_float",
     "as_int",
     "is_int",
+    "quiet_fp",
     "as_positions",
     "broadcast",
     "broadcast_shape",
@@ -154,3 +156,18 @@ def frozen(arr: object, dtype: object = None) -> np.ndarray:
     out = np.array(arr, dtype=dtype, copy=True)
     out.setflags(write=False)
     return out
+
+
+def quiet_fp(fn):
+    """Run ``fn`` with numpy's floating-point warnings off.
+
+    For functions whose non-finite intermediate values (extreme inputs overflowing) end up
+    flagged invalid or NaN in the result, so a warning from deep inside numpy adds nothing.
+    """
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return fn(*args, **kwargs)
+
+    return wrapper

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import as_float, as_positions
+from .._validation import as_float, as_positions, quiet_fp
 from ..errors import ValidationError
 from ..geometry.measurement import MeasurementModel
 from ..geometry.methods import get_method
@@ -22,6 +22,7 @@ __all__ = [
 ]
 
 
+@quiet_fp
 def propagate(jacobian: object, covariance: object) -> np.ndarray:
     """``J C J^T``: first-order covariance of ``f(xi)`` from that of ``xi``.
 
@@ -53,6 +54,7 @@ def paper_sensors(method: str, spacing: float) -> tuple[float, ...]:
     return (-d, d) if get_method(method).n_sensors == 2 else (0.0, -d, d)
 
 
+@quiet_fp
 def method_jacobian(method: str, points: object, *, sensors: object) -> np.ndarray:
     """Exact first-order Jacobian ``d(x, y) / d(xi1, xi2)`` of a closed-form method.
 
@@ -89,6 +91,7 @@ def method_jacobian(method: str, points: object, *, sensors: object) -> np.ndarr
     return np.where(ok[..., None, None], inv, np.nan)
 
 
+@quiet_fp
 def measurement_covariance(method: str, sigma_range: object, *, correlated: bool = True):
     """Covariance (2, 2) of a method's two measured quantities from range noise.
 

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._validation import as_float
+from .._validation import as_float, quiet_fp
 from ..analysis import method_covariance
 from ..errors import ValidationError
 from ..geometry import circle_hyperbola, two_circles
@@ -15,6 +15,7 @@ from .result import AssociationResult, make_result
 __all__ = ["phantom_rejection"]
 
 
+@quiet_fp
 def phantom_rejection(
     ranges: Sequence[object],
     *,
@@ -88,9 +89,13 @@ def phantom_rejection(
                 sensors=(x0, x1, x2),
                 sigma_range=s,
             )
-            lam = np.linalg.eigvalsh(cov1[n]).max() + np.nanmax(np.linalg.eigvalsh(c2))
+            w2 = np.linalg.eigvalsh(c2)
+            w2 = w2[np.isfinite(w2)]
+            lam = np.linalg.eigvalsh(cov1[n]).max() + (w2.max() if w2.size else np.inf)
             rho = gate * np.sqrt(lam)
-            best = (e / rho, int(k)) if np.isfinite(e) else best
+            if np.isfinite(e):
+                ratio = e / rho if rho > 0 else (0.0 if e == 0 else np.inf)
+                best = (ratio, int(k))
         pos.append(p1[n])
         real = best[0] < 1.0
         lab.append("real" if real else "ghost")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import broadcast
+from .._validation import broadcast, quiet_fp
 from ..results import TrilaterationResult
 from ._baseline import lengths, make_result, parse_sensors
 from ._circle_focal import circle_focal_roots
@@ -12,6 +12,7 @@ from ._circle_focal import circle_focal_roots
 __all__ = ["circle_ellipse"]
 
 
+@quiet_fp
 def circle_ellipse(r0: object, r_sum: object, *, sensors: object) -> TrilaterationResult:
     """Locate a target from the central range and the sum of the side sensors' ranges.
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import broadcast
+from .._validation import broadcast, quiet_fp
 from ..results import TrilaterationResult
 from ._baseline import lengths, make_result, parse_sensors
 from ._circle_focal import circle_focal_roots
@@ -12,6 +12,7 @@ from ._circle_focal import circle_focal_roots
 __all__ = ["circle_hyperbola"]
 
 
+@quiet_fp
 def circle_hyperbola(
     r0: object, delta_r: object, *, sensors: object, check_sign: bool = True
 ) -> TrilaterationResult:

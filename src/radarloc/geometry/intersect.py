@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validation import quiet_fp
 from ..errors import ValidationError
 from ..results import IntersectionResult, IntersectStatus
 from ._poly import polymul, polyroots, polysub, polyval
@@ -53,6 +54,7 @@ def _conic_value(coef, x, y):
     return A * x * x + B * x * y + C * y * y + D * x + E * y + F
 
 
+@quiet_fp
 def intersect(a: Conic, b: Conic) -> IntersectionResult:
     """Intersect two conics (circles, ellipses, hyperbola branches) anywhere in the plane.
 

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import broadcast_shape
+from .._validation import broadcast_shape, quiet_fp
 from ..results import TrilaterationResult
 from ._baseline import lengths, make_result, parse_sensors, sqrt_or_nan
 
 __all__ = ["two_circles"]
 
 
+@quiet_fp
 def two_circles(r1: object, r2: object, *, sensors: object) -> TrilaterationResult:
     """Locate a target from its ranges to two transceivers on a straight baseline.
 

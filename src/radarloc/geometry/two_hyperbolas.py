@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import broadcast
+from .._validation import broadcast, quiet_fp
 from ..results import TrilaterationResult
 from ._baseline import lengths, make_result, parse_sensors
 
 __all__ = ["two_hyperbolas"]
 
 
+@quiet_fp
 def two_hyperbolas(delta_r1: object, delta_r2: object, *, sensors: object) -> TrilaterationResult:
     """Locate a target from two range differences (pure TDOA, no absolute range).
 

@@ -6,6 +6,7 @@ from .npz import load_npz, save_npz
 from .results import (
     RESULTS_SCHEMA_VERSION,
     objects_csv,
+    read_results_json,
     results_json,
     write_objects_csv,
     write_results_json,
@@ -25,6 +26,7 @@ __all__ = [
     "write_results_json",
     "write_objects_csv",
     "results_json",
+    "read_results_json",
     "objects_csv",
     "SCENARIO_SCHEMA",
     "Scenario",

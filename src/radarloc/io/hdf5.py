@@ -74,7 +74,7 @@ def load_hdf5(path: str | os.PathLike, *, group: str = "/") -> FMCWData | SweepD
                     d[k] = g[k][()]
     except ValidationError:
         raise
-    except (OSError, KeyError, ValueError, TypeError) as exc:
+    except (OSError, KeyError, ValueError, TypeError, RuntimeError) as exc:  # h5py's many
         raise ValidationError(f"{p}: not a readable HDF5 file ({exc})") from None
     for k in ("kind",):
         if isinstance(d.get(k), bytes):

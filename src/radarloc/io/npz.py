@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import os
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -102,10 +103,10 @@ def load_npz(path: str | os.PathLike) -> FMCWData | SweepData:
     """
     p = Path(path)
     try:
-        with np.load(p, allow_pickle=False) as z:
+        with open(p, "rb") as fh, np.load(fh, allow_pickle=False) as z:
             d = {k: z[k] for k in z.files}
     except FileNotFoundError:
         raise ValidationError(f"{p}: no such file") from None
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
         raise ValidationError(f"{p}: not a radarloc .npz file ({exc or 'empty'})") from None
     return from_fields(d, str(p))

@@ -19,6 +19,7 @@ __all__ = [
     "write_results_json",
     "write_objects_csv",
     "results_json",
+    "read_results_json",
     "objects_csv",
     "atomic_write",
     "atomic_write_bytes",
@@ -95,6 +96,97 @@ def results_json(objects: ObjectList, *, meta: dict) -> str:
 def write_results_json(path: str | os.PathLike, objects: ObjectList, *, meta: dict) -> Path:
     """Write :func:`results_json` to ``path`` atomically."""
     return atomic_write(path, results_json(objects, meta=meta))
+
+
+def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
+    """Read a file of :func:`write_results_json` back: ``(objects, meta)``.
+
+    Raises
+    ------
+    ValidationError
+        Missing or unreadable file, not JSON, another schema, or an object with a missing or
+        mistyped field (the message names the object and the field).
+    """
+    from ..errors import ValidationError
+
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise ValidationError(f"{p}: no such file") from None
+    except OSError as exc:
+        raise ValidationError(f"{p}: cannot read it ({exc.strerror})") from None
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ValidationError(f"{p}: not a JSON results file ({exc})") from None
+    except RecursionError:
+        raise ValidationError(f"{p}: JSON nested too deeply") from None
+    if not isinstance(doc, dict) or doc.get("schema") != RESULTS_SCHEMA_VERSION:
+        got = doc.get("schema") if isinstance(doc, dict) else type(doc).__name__
+        raise ValidationError(f"{p}: results schema {got!r}; this radarloc reads 1")
+    objs, meta = doc.get("objects"), doc.get("meta", {})
+    if not isinstance(objs, list) or not isinstance(meta, dict):
+        raise ValidationError(f"{p}: 'objects' must be a list and 'meta' an object")
+
+    def num(i, k, v):
+        if v is None:
+            return np.nan
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise ValidationError(f"{p}: objects[{i}].{k} = {v!r} must be a number or null")
+        return float(v)
+
+    def text(i, k, v, allowed=None):
+        if not isinstance(v, str) or (allowed is not None and v not in allowed):
+            want = f"one of {sorted(allowed)}" if allowed else "a string"
+            raise ValidationError(f"{p}: objects[{i}].{k} = {v!r} must be {want}")
+        return v
+
+    n = len(objs)
+    pos, cov = np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan)
+    label, trav, src, score = [], [], [], np.zeros(n)
+    for i, o in enumerate(objs):
+        if not isinstance(o, dict):
+            raise ValidationError(f"{p}: objects[{i}] must be an object")
+        missing = {
+            "x_m",
+            "y_m",
+            "z_m",
+            "covariance_m2",
+            "label",
+            "score",
+            "traversable",
+            "source",
+        } - set(o)
+        if missing:
+            raise ValidationError(f"{p}: objects[{i}] misses {sorted(missing)}")
+        pos[i] = [num(i, k, o[k]) for k in ("x_m", "y_m", "z_m")]
+        c = o["covariance_m2"]
+        if not (
+            isinstance(c, list)
+            and len(c) == 3
+            and all(isinstance(r, list) and len(r) == 3 for r in c)
+        ):
+            raise ValidationError(f"{p}: objects[{i}].covariance_m2 must be 3 x 3")
+        cov[i] = [[num(i, "covariance_m2", v) for v in r] for r in c]
+        score[i] = num(i, "score", o["score"])
+        label.append(text(i, "label", o["label"], {"real", "ghost", "ambiguous"}))
+        trav.append(
+            text(
+                i,
+                "traversable",
+                o["traversable"],
+                {"drive_over", "drive_under", "obstacle", "unknown"},
+            )
+        )
+        src.append(text(i, "source", o["source"]))
+    objects = ObjectList(
+        positions=pos,
+        covariance=cov,
+        label=np.array(label, "<U9"),
+        score=score,
+        traversable=np.array(trav, "<U11"),
+        source=np.array(src, "<U24") if src else np.zeros(0, "<U24"),
+    )
+    return objects, meta
 
 
 def write_objects_csv(path: str | os.PathLike, objects: ObjectList) -> Path:

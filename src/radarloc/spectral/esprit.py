@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import ValidationError
 from ..results import SpectralResult
 from ._common import as_samples, check_fs, finish_poles, hankel, resolve_orders
-from .matrix_pencil import shift_invariant_poles
+from .matrix_pencil import principal_right, shift_invariant_poles
 
 __all__ = ["esprit"]
 
@@ -86,7 +86,8 @@ def esprit(
         h = hankel(frames.astype(np.complex128), int(m))  # (B, M, N - M + 1)
         if forward_backward:
             h = np.concatenate([h, np.flip(h, axis=-2).conj()], axis=-1)
-        u, _, _ = np.linalg.svd(h, full_matrices=False)
-        return shift_invariant_poles(u[:, :, :p])
+        # principal left singular vectors = principal right ones of h^H (truncated SVD for
+        # long signals, as matrix pencil)
+        return shift_invariant_poles(principal_right(np.conj(np.swapaxes(h, -1, -2)), p).conj())
 
     return finish_poles("esprit", flat, batch, orders, kmax, poles, fs=fs)

@@ -1,0 +1,85 @@
+"""Numerical robustness (issue 9): degenerate geometry, extreme SNR, very short/long signals.
+
+No crash, and where the answer is poor the reported uncertainty says so.
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from radarloc import RadarlocError, RadarlocWarning
+from radarloc.analysis import method_covariance
+from radarloc.geometry import MeasurementModel, multilaterate, solve_from_ranges
+from radarloc.multipath import height_finder
+from radarloc.simulation import GroundPlane, Scatterers, Scene, Sensor, fmcw_beat
+from radarloc.spectral import ESTIMATORS, estimate
+from radarloc.waveform import FMCW
+
+
+@pytest.mark.parametrize("method", sorted(ESTIMATORS))
+@pytest.mark.parametrize("n", [2, 3, 8, 4096])
+@pytest.mark.parametrize("snr_db", [-10.0, 80.0])
+def test_estimators_at_extreme_snr_and_lengths(method, n, snr_db):
+    rng = np.random.default_rng(n)
+    t = np.arange(n)
+    x = np.exp(2j * np.pi * 0.123 * t) + 10 ** (-snr_db / 20) * (
+        rng.standard_normal(n) + 1j * rng.standard_normal(n)
+    ) / np.sqrt(2)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RadarlocWarning)
+            r = estimate(x, method, 1)
+    except RadarlocError:
+        assert n < 4  # too short for this estimator's model: a clear error, not a crash
+        return
+    f = r.frequencies[r.valid]
+    assert np.isfinite(f).all()
+    if snr_db == 80.0 and n == 4096:
+        assert abs(f[0] - 0.123) < 1e-6  # and at high SNR it is right
+
+
+def test_trilateration_uncertainty_grows_near_the_baseline_and_with_tiny_baselines():
+    sig = 1e-3
+    # Target nearly on the baseline (y -> 0): the y uncertainty explodes, the fix is flagged
+    # by its covariance rather than being silently wrong.
+    near = method_covariance("two_circles", [0.0, 1e-3], sensors=(-0.1, 0.1), sigma_range=sig)
+    far = method_covariance("two_circles", [0.0, 1.0], sensors=(-0.1, 0.1), sigma_range=sig)
+    assert near[1, 1] > 1e3 * far[1, 1]
+    # Tiny baselines: the cross-range uncertainty scales as 1/d.
+    c = [method_covariance("two_circles", [0.0, 5.0], sensors=(-d, d), sigma_range=sig)
+         for d in (1e-2, 1e-4)]
+    assert 50 < np.sqrt(c[1][0, 0] / c[0][0, 0]) < 200
+    # And the closed form still reproduces a noise-free target at a 0.1 mm baseline.
+    p = np.array([0.02, 5.0])
+    s = (0.0, -1e-4, 1e-4)
+    r = np.hypot(p[0] - np.array(s), p[1])
+    res = solve_from_ranges("circle_hyperbola", r, sensors=s)
+    assert np.min(np.linalg.norm(res.points[res.valid] - p, axis=-1)) < 1e-3
+
+
+def test_multilaterate_on_a_degenerate_layout_reports_it():
+    # Collinear sensors and a target on their line: the position across it is unobservable.
+    s = np.array([[-0.5, 0.0], [0.0, 0.0], [0.5, 0.0]])
+    model = MeasurementModel.ranges(s)
+    try:
+        fix = multilaterate(model.predict([2.0, 0.0]), model, sigma=1e-3)
+    except RadarlocError:
+        return  # a clear degenerate-geometry error is fine
+    assert not np.all(np.isfinite(fix.covariance)) or fix.covariance[1, 1] > 1e-2
+
+
+def test_height_uncertainty_tracks_the_snr():
+    w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
+             sample_rate=4e6, chirps_per_frame=1)
+    scene = Scene([Sensor((0, 0, 0.56))], Scatterers.point((0, 6.0, 1.2), rcs=10.0),
+                  ground=GroundPlane(coefficient=-0.5))
+    stds, errs = {}, {}
+    for snr in (40.0, 5.0):
+        data = fmcw_beat(scene, w, frames=1, snr_db=snr, rng=3)
+        res = height_finder(data.samples[0, 0, 0], w, sensor_height=0.56)
+        k = int(np.argmin(abs(res.ground_distance - 6.0)))
+        stds[snr], errs[snr] = res.height_std[k], abs(res.height[k] - 1.2)
+    assert stds[5.0] > 10 * stds[40.0]  # 35 dB less SNR: the reported sigma grows (~56 x)
+    for snr in stds:
+        assert errs[snr] < 5 * stds[snr] + 1e-4  # and stays honest
