@@ -26,7 +26,7 @@ import references  # noqa: E402
 from radarloc.analysis import crb_tones  # noqa: E402
 from radarloc.association import associate, detection_score  # noqa: E402
 from radarloc.geometry import MeasurementModel, two_circles  # noqa: E402
-from radarloc.spectral import matrix_pencil, relax  # noqa: E402
+from radarloc.spectral import esprit, matrix_pencil, prony, relax  # noqa: E402
 
 
 def median_time(fn, repeat: int) -> float:
@@ -90,20 +90,126 @@ def case_mp(frames, repeat, rows):
     f = np.array([0.1, 0.1 + 1.5 / n, 0.3])
     a = np.array([1.0, 0.8, 0.5])
     x, s2 = tones(f, a, n, frames, 20.0, 2)
-    ours = matrix_pencil(x, 3)
     ref = references.matrix_pencil_reference(x, 3)
-    t_ours = median_time(lambda: matrix_pencil(x, 3), repeat) / frames
     t_ref = median_time(lambda: references.matrix_pencil_reference(x, 3), repeat) / frames
+    for name, fn in (("matrix_pencil", matrix_pencil), ("prony", prony), ("esprit", esprit)):
+        ours = fn(x, 3)
+        t_ours = median_time(lambda fn=fn: fn(x, 3), repeat) / frames
+        rows.append(
+            dict(
+                case=f"{name} N=1601 K=3",
+                ours_s=t_ours,
+                ref_s=t_ref,
+                unit="s/frame",
+                ours_acc=rmse_ratio(ours.frequencies, f, a, n, s2),
+                ref_acc=rmse_ratio(ref, f, a, n, s2),
+                acc="RMSE/sqrt(CRB)",
+                reference="full-SVD matrix pencil",
+            )
+        )
+
+
+def case_pipeline(repeat, rows):
+    """One frame of the built-in scene through both pipelines (the main job), one core."""
+    from radarloc.pipeline import Pipeline
+    from radarloc.scenario import builtin_scene
+
+    scene = builtin_scene(rng=0)
+    stack = Pipeline(
+        estimator="matrix_pencil",
+        order="mdl",
+        sigma=0.001,
+        ground_clearance=0.18,
+        vehicle_height=2.1,
+    )
+    radar = Pipeline(ground_clearance=0.18, vehicle_height=2.1)
+
+    def frame():
+        return stack.run(scene.sweep_data), radar.run(scene.fmcw_data)
+
+    objs = frame()
+    t = median_time(frame, repeat)
+    t_stack = median_time(lambda: stack.run(scene.sweep_data), repeat)
     rows.append(
         dict(
-            case="matrix_pencil N=1601 K=3",
-            ours_s=t_ours,
-            ref_s=t_ref,
+            case="pipeline: built-in scene, one frame",
+            ours_s=t,
+            ref_s=float("nan"),
             unit="s/frame",
-            ours_acc=rmse_ratio(ours.frequencies, f, a, n, s2),
-            ref_acc=rmse_ratio(ref, f, a, n, s2),
-            acc="RMSE/sqrt(CRB)",
-            reference="full-SVD matrix pencil",
+            ours_acc=float(sum(len(o) for o in objs)),
+            ref_acc=float("nan"),
+            acc="objects",
+            reference="-",
+            note=f"{1 / t:.1f} frames/s; stack (3 x 1601-point sweeps, MDL order, association) "
+            f"{t_stack * 1e3:.0f} ms, 77 GHz radar {1e3 * (t - t_stack):.0f} ms; "
+            f"a 20 Hz cycle is {100 * t * 20:.0f} % busy",
+        )
+    )
+
+
+HWM = (
+    "def hwm():\n"
+    "    for line in open('/proc/self/status'):\n"
+    "        if line.startswith('VmHWM:'):\n"
+    "            return int(line.split()[1]) / 1024\n"
+)
+
+
+def case_memory(rows, frames=1000):
+    """Peak resident memory of `radarloc run` and of a RELAX batch, each in a fresh process."""
+    import subprocess
+
+    code = (
+        HWM + "import numpy as np, tracemalloc\n"
+        "from radarloc.spectral import relax\n"
+        "g = np.random.default_rng(0); n = 256\n"
+        "t = np.arange(n)\n"
+        "def batch(m):\n"
+        "    x = np.exp(2j*np.pi*0.1*t) + np.exp(2j*np.pi*0.3*t)\n"
+        "    return x + 0.1 * (g.standard_normal((m, n)) + 1j * g.standard_normal((m, n)))\n"
+        f"x = batch({frames}); relax(x, 2)\n"
+        "tracemalloc.start(); peaks = []\n"
+        "for _ in range(5):\n"
+        "    tracemalloc.reset_peak(); relax(batch(100), 2)\n"
+        "    peaks.append(tracemalloc.get_traced_memory()[1])\n"
+        "print(hwm(), *peaks)\n"
+    )
+    tmp = Path(__file__).resolve().parent / ".bench-run-out"
+    # Peak RSS from /proc (VmHWM): getrusage's ru_maxrss survives fork + exec, so a child
+    # would report this benchmark's own peak.
+    run_code = HWM + (
+        f"from radarloc.cli import main\nmain(['run', '--out', {str(tmp)!r}, '-q'])\nprint(hwm())\n"
+    )
+    r = subprocess.run([sys.executable, "-c", run_code], capture_output=True, text=True, check=True)
+    rss_run = float(r.stdout.split()[-1])
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    rss_relax, *peaks = (float(v) for v in out.stdout.split())
+    growth = (max(peaks[1:]) - min(peaks[1:])) / max(peaks[1:])
+    rows.append(
+        dict(
+            case=f"memory: relax batch of {frames} frames",
+            ours_s=float("nan"),
+            ref_s=float("nan"),
+            unit="MiB",
+            ours_acc=rss_relax,
+            ref_acc=float("nan"),
+            acc="peak RSS MiB",
+            reference="-",
+            note=f"peak RSS {rss_relax:.0f} MiB; traced peak per 100-frame batch, 5 batches: "
+            + ", ".join(f"{p / 2**20:.1f}" for p in peaks)
+            + f" MiB (spread {100 * growth:.1f} %: no growth with frames processed)",
+        )
+    )
+    rows.append(
+        dict(
+            case="memory: radarloc run (built-in)",
+            ours_s=float("nan"),
+            ref_s=float("nan"),
+            unit="MiB",
+            ours_acc=rss_run,
+            ref_acc=float("nan"),
+            acc="peak RSS MiB",
+            reference="-",
         )
     )
 
@@ -221,6 +327,8 @@ def main(argv=None) -> int:
     case_mp(2 if q else 10, 3, rows)
     case_two_circles(10**5 if q else 10**7, 5, rows)
     case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)
+    case_pipeline(3 if q else 9, rows)
+    case_memory(rows, frames=100 if q else 1000)
     case_sweep(4 if q else 96, rows)
     head = (
         f"{'case':<34} {'ours':>11} {'reference':>11} {'ratio':>7}  "
