@@ -97,3 +97,52 @@ def test_npz_round_trip_both_kinds(two_port, tmp_path):
         load_npz(bad)
     with pytest.raises(ValidationError, match="no such file"):
         load_npz(tmp_path / "none.npz")
+
+
+def test_geometry_covariance_and_height_finder_plots(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from radarloc.association import associate
+    from radarloc.geometry import Circle, Ellipse, Hyperbola, MeasurementModel
+    from radarloc.multipath import height_finder
+    from radarloc.plotting import (
+        plot_association,
+        plot_conics,
+        plot_covariance,
+        plot_height_finder,
+    )
+    from radarloc.simulation import GroundPlane, Scatterers, Scene, Sensor, fmcw_beat
+    from radarloc.waveform import FMCW
+
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4))
+    cs = plot_conics(
+        [Circle([0, 0], 5.0), Ellipse([-1, 0], [1, 0], 10.1), Hyperbola([-1, 0], [1, 0], 0.5)],
+        extent=(-6, 6, -6, 6),
+        ax=axes[0],
+    )
+    assert len(cs) == 3 and all(len(c.allsegs[0]) >= 1 for c in cs)  # each curve drawn
+    lines = plot_covariance([[0, 5.0], [1, 4.0], [np.nan, 1]],
+                            [np.diag([0.01, 0.04])] * 3, n_sigma=2, ax=axes[0])
+    assert len(lines) == 2  # the NaN point is skipped
+    x, y = lines[0].get_data()
+    np.testing.assert_allclose([x.max() - x.min(), y.max() - y.min()], [0.4, 0.8], rtol=1e-3)
+    s = np.array([[-0.5, 0.0], [0.0, 0.0], [0.5, 0.0]])
+    model = MeasurementModel.monostatic(s)
+    truth = np.array([[-1.0, 4.0], [1.5, 6.0]])
+    res = associate([model.predict(truth)[:, m] for m in range(3)], model, sigma=0.002)
+    drawn = plot_association(res, s, truth=truth, covariance=True, ax=axes[1])
+    assert len(drawn["covariance"]) == int((res.label == "real").sum()) == 2
+    w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
+             sample_rate=4e6, chirps_per_frame=1)
+    scene = Scene([Sensor((0, 0, 0.56))], Scatterers.point((0, 6.0, 2.4), rcs=10.0),
+                  ground=GroundPlane(coefficient=-0.5))
+    data = fmcw_beat(scene, w, frames=1, snr_db=30.0, rng=0)
+    hr = height_finder(data.samples[0, 0], w, sensor_height=0.56)
+    out = plot_height_finder(data.samples[0, 0], w, hr, ax=axes[2])
+    assert len(out["direct"]) == len(hr) == 1 and len(out["indirect"]) == 2
+    assert "2.40" in out["labels"][0].get_text()
+    fig.savefig(tmp_path / "p.png")
+    plt.close(fig)

@@ -7,7 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_range_profile", "plot_association", "plot_objects"]
+__all__ = [
+    "plot_range_profile",
+    "plot_association",
+    "plot_objects",
+    "plot_conics",
+    "plot_covariance",
+    "plot_height_finder",
+]
 
 
 def _axes(ax):
@@ -51,14 +58,16 @@ def plot_range_profile(samples, waveform, *, estimate=None, window="hann", n_fft
     return {"profile": line, "estimates": marks}
 
 
-def plot_association(result, sensors, *, truth=None, ax=None):
+def plot_association(result, sensors, *, truth=None, covariance=False, ax=None):
     """Sensors, associated points (real / ambiguous / ghost) and the truth, in the plane.
+
+    ``covariance=True`` adds the 2-sigma covariance ellipse of every real point.
 
     Returns
     -------
     dict
         ``{"sensors": PathCollection, "real": ..., "ambiguous": ..., "ghost": ...,
-        "truth": ... or None}``.
+        "truth": ... or None, "covariance": [Line2D, ...]}``.
     """
     ax = _axes(ax)
     s = np.asarray(sensors, float)
@@ -71,10 +80,114 @@ def plot_association(result, sensors, *, truth=None, ax=None):
     if truth is not None:
         t = np.asarray(truth, float)
         out["truth"] = ax.scatter(t[:, 0], t[:, 1], marker="+", c="k", s=80, label="truth")
+    out["covariance"] = []
+    if covariance:
+        real = result.label == "real"
+        out["covariance"] = plot_covariance(
+            result.positions[real], result.covariance[real], n_sigma=2.0, ax=ax
+        )
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(loc="best", fontsize="small")
+    return out
+
+
+def plot_covariance(positions, covariance, *, n_sigma=1.0, ax=None, **style):
+    """Covariance ellipses ``n_sigma`` around 2-D points; returns one line per finite one.
+
+    ``covariance`` is (P, 2, 2) in m^2 (NaN or non-positive-definite ones are skipped).
+    """
+    ax = _axes(ax)
+    t = np.linspace(0, 2 * np.pi, 90)
+    circle = np.stack([np.cos(t), np.sin(t)])
+    out = []
+    for p, c in zip(np.asarray(positions, float), np.asarray(covariance, float), strict=True):
+        if not (np.isfinite(p).all() and np.isfinite(c).all()):
+            continue
+        w, v = np.linalg.eigh(c)
+        if w.min() < 0:
+            continue
+        pts = p[:, None] + n_sigma * (v * np.sqrt(w)) @ circle
+        out.append(ax.plot(pts[0], pts[1], **{"color": "C3", "lw": 0.8, **style})[0])
+    return out
+
+
+def plot_conics(conics, *, extent, n=400, ax=None, **style):
+    """Circles, ellipses and hyperbolas (radarloc.geometry conics) as their zero contours.
+
+    Parameters
+    ----------
+    conics : sequence of Conic
+        Each a single curve (no batch).
+    extent : (xmin, xmax, ymin, ymax)
+        Region to draw, metres.
+
+    Returns
+    -------
+    list
+        One contour set per conic.
+    """
+    ax = _axes(ax)
+    x0, x1, y0, y1 = (float(v) for v in extent)
+    xx, yy = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
+    pts = np.stack([xx, yy], axis=-1)
+    out = []
+    for i, c in enumerate(conics):
+        colour = style.get("colors", f"C{i % 10}")
+        out.append(
+            ax.contour(
+                xx,
+                yy,
+                c.residual(pts),
+                levels=[0.0],
+                colors=colour,
+                linewidths=style.get("linewidths", 0.8),
+            )
+        )
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    return out
+
+
+def plot_height_finder(samples, waveform, result, *, ax=None):
+    """Show the height finder's stages on the range profile.
+
+    Each target's direct echo (AB), its ground-bounce echoes ((AB + ACB) / 2 and ACB, as
+    half round trips) and the height found, annotated.
+
+    Parameters
+    ----------
+    samples : array_like, shape (N,)
+        One chirp (or the frames' average) of the beat signal.
+    waveform : FMCW
+    result : HeightResult
+        From :func:`radarloc.multipath.height_finder` or ``paper_height_finder``.
+
+    Returns
+    -------
+    dict
+        ``{"profile": Line2D, "direct": [...], "indirect": [...], "labels": [...]}``.
+    """
+    ax = _axes(ax)
+    x = np.asarray(samples)
+    drawn = plot_range_profile(x.reshape(-1, x.shape[-1]).mean(axis=0), waveform, ax=ax)
+    out = {"profile": drawn["profile"], "direct": [], "indirect": [], "labels": []}
+    top = ax.get_ylim()[1]
+    for t in range(len(result)):
+        d, i = result.direct[t], result.indirect[t]
+        if np.isfinite(d):
+            out["direct"].append(ax.axvline(d, color="C3", lw=1.0))
+        if np.isfinite(i):
+            out["indirect"].append(ax.axvline(i, color="C2", lw=1.0, ls="--"))
+            out["indirect"].append(ax.axvline((d + i) / 2, color="C2", lw=0.6, ls=":"))
+        h = result.height[t]
+        txt = f"h = {h:.2f} m" if np.isfinite(h) else "no indirect echo"
+        out["labels"].append(
+            ax.text(d, top, txt, rotation=90, va="top", ha="right", fontsize="small")
+        )
+    ax.set_title("height finder: direct (solid), ground-bounce (dashed, dotted)", fontsize="small")
     return out
 
 
