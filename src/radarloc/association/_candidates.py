@@ -6,9 +6,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._validation import as_float
+from .._validation import as_float, quiet_fp
 from ..errors import ValidationError
-from ..geometry import MeasurementModel, intersect
+from ..geometry import Circle, MeasurementModel, intersect
 
 
 def as_detections(values: Sequence[object], model: MeasurementModel) -> list[np.ndarray]:
@@ -34,6 +34,32 @@ def as_detections(values: Sequence[object], model: MeasurementModel) -> list[np.
     return out
 
 
+@quiet_fp
+def _circles(a: Circle, b: Circle) -> tuple[np.ndarray, np.ndarray]:
+    """Both intersections of two batches of circles, (..., 2, 2), and their validity.
+
+    ``x = ((r_a - r_b)(r_a + r_b) + d^2) / 2d`` along the line of centres and ``h = sqrt((r_a
+    - x)(r_a + x))`` across it (the factored forms keep the precision of near-equal radii);
+    tangency within 1e-12 of the scale counts as one double point, as `intersect` does.
+    """
+    ra, rb = np.asarray(a.radius, float), np.asarray(b.radius, float)
+    ca, cb = np.asarray(a.center, float), np.asarray(b.center, float)
+    delta = cb - ca
+    d = np.linalg.norm(delta, axis=-1)
+    d_safe = np.where(d > 0, d, 1.0)
+    u = delta / d_safe[..., None]
+    x = ((ra - rb) * (ra + rb) + d * d) / (2 * d_safe)
+    h2 = (ra - x) * (ra + x)
+    scale = np.maximum(np.maximum(ra, rb), d)
+    ok = (d > 0) & np.isfinite(h2) & (h2 >= -1e-12 * scale * scale)
+    h = np.sqrt(np.maximum(h2, 0.0))
+    base = ca + x[..., None] * u
+    perp = np.stack([-u[..., 1], u[..., 0]], axis=-1)
+    pts = np.stack([base + h[..., None] * perp, base - h[..., None] * perp], axis=-2)
+    ok = np.stack([ok, ok & (h > 0)], axis=-1)  # a tangent pair gives one point
+    return np.where(ok[..., None], pts, np.nan), ok
+
+
 def pair_points(
     model: MeasurementModel,
     row_a: int,
@@ -51,8 +77,12 @@ def pair_points(
     if da.size == 0 or db.size == 0:
         return np.zeros((0, 2)), np.zeros(0, int), np.zeros(0, int)
     ga, gb = np.meshgrid(da, db, indexing="ij")
-    res = intersect(model.conic(row_a, ga), model.conic(row_b, gb))
-    pts, ok = res.points, res.valid  # (Na, Nb, 4, 2), (Na, Nb, 4)
+    ca, cb = model.conic(row_a, ga), model.conic(row_b, gb)
+    if isinstance(ca, Circle) and isinstance(cb, Circle):
+        pts, ok = _circles(ca, cb)  # closed form: ~10x the general quartic
+    else:
+        res = intersect(ca, cb)
+        pts, ok = res.points, res.valid  # (Na, Nb, 4, 2), (Na, Nb, 4)
     if front:
         ok = ok & (np.nan_to_num(pts[..., 1], nan=-1.0) >= -1e-9)
     ia, ib, k = np.nonzero(ok)

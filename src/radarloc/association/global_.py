@@ -19,7 +19,7 @@ import scipy.stats
 
 from .._validation import as_float
 from ..errors import ConvergenceWarning, ValidationError
-from ..geometry import MeasurementModel, intersect, multilaterate
+from ..geometry import MeasurementModel, multilaterate
 from ._candidates import as_detections, pair_points
 from .result import AssociationResult, make_result
 
@@ -170,17 +170,22 @@ def associate(
         used[close, r] = order[pick[close]]
     support = (used >= 0).sum(axis=1)
     keep = support >= need
-    pts, used = pts[keep], used[keep]
+    pts, used, pred = pts[keep], used[keep], pred[keep]
     if pts.shape[0] == 0:
         return _empty(m)
-    used = np.unique(used, axis=0)
-    # refine each hypothesis over its detections (missing rows get no weight)
     lengths = np.zeros(used.shape)
-    sigmas = np.broadcast_to(sig, used.shape).copy()
     for r in range(m):
         has = used[:, r] >= 0
         lengths[has, r] = det[r][used[has, r]]
-    start = _start_points(model, used, lengths, a, b, front)
+    # one hypothesis per distinct detection set, started from the seed intersection that
+    # fits its detections best (the points are already there: no second intersection)
+    err = np.where(used >= 0, (pred - lengths) ** 2, 0.0).sum(axis=1)
+    used, inv = np.unique(used, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    order = np.lexsort((err, inv))
+    first = order[np.r_[True, inv[order][1:] != inv[order][:-1]]]
+    start, lengths = pts[first], lengths[first]
+    sigmas = np.broadcast_to(sig, used.shape).copy()
     pred0 = model.predict(start)
     lengths = np.where(used >= 0, lengths, pred0)
     sigmas = np.where(used >= 0, sigmas, 1e9)
@@ -204,20 +209,6 @@ def associate(
         if (share & ~chosen & (score >= score[t] - 1.0)).any():
             label[t] = "ambiguous"
     return make_result(pos, cov, label, score, used, "global")
-
-
-def _start_points(
-    model: MeasurementModel, used: np.ndarray, lengths: np.ndarray, a: int, b: int, front: bool
-) -> np.ndarray:
-    """The seed-pair intersection of each hypothesis that best fits its other detections."""
-    res = intersect(model.conic(a, lengths[:, a]), model.conic(b, lengths[:, b]))
-    cand, valid = res.points, res.valid  # (H, 4, 2), (H, 4)
-    if front:
-        valid = valid & (np.nan_to_num(cand[..., 1], nan=-1.0) >= 0)
-    pred = model.predict(np.nan_to_num(cand))  # (H, 4, M)
-    err = np.where(used[:, None, :] >= 0, (pred - lengths[:, None, :]) ** 2, 0.0).sum(-1)
-    best = np.argmin(np.where(valid, err, np.inf), axis=1)
-    return np.nan_to_num(cand[np.arange(used.shape[0]), best])
 
 
 def _select(used: np.ndarray, score: np.ndarray, sizes: list[int], share_cost: float) -> np.ndarray:

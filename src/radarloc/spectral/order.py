@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import ValidationError
 from ._common import as_samples, fit_amplitudes, hankel
+from .matrix_pencil import principal_right
 
 __all__ = ["estimate_order", "order_criterion", "CRITERIA"]
 
@@ -50,13 +51,15 @@ def order_criterion(
     flat = xs.reshape(-1, n)
     b = flat.shape[0]
     y = hankel(flat.astype(np.complex128), n - lp)
-    _, _, vh = np.linalg.svd(y, full_matrices=False)
+    # the top per * kmax right singular vectors (truncated SVD for long signals): the
+    # subspaces of every order k are nested in them
+    wall = principal_right(y, per * kmax) if kmax else None
     energy = np.einsum("bn,bn->b", flat.conj(), flat).real
     cost = np.empty((b, kmax + 1))
     cost[:, 0] = energy
     for k in range(1, kmax + 1):
         p = per * k
-        w = np.swapaxes(vh[:, :p, :], -1, -2)
+        w = wall[:, :, :p]
         z = np.linalg.eigvals(np.linalg.pinv(w[:, :-1, :]) @ w[:, 1:, :])
         v = np.isfinite(z)
         _, cost[:, k] = fit_amplitudes(flat, np.where(v, z, 0.0), v)
