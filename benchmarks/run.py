@@ -215,27 +215,36 @@ def case_memory(rows, frames=1000):
 
 
 def case_two_circles(npairs, repeat, rows):
+    from radarloc import _accel
+
     g = np.random.default_rng(3)
     r1 = g.uniform(5, 6, npairs)
     r2 = r1 + g.uniform(-0.1, 0.1, npairs)
     o1, o2 = np.empty_like(r1), np.empty_like(r2)
-    t_ours = median_time(lambda: two_circles(r1, r2, sensors=(0.0, 0.2)), repeat)
+    out = (np.empty((npairs, 1, 2)), np.empty((npairs, 1), bool))
+    two_circles(r1[:10], r2[:10], sensors=(0.0, 0.2))  # compile the kernel first
     t_ref = median_time(lambda: references.two_circles_reference(r1, r2, 0.2), repeat)
     t_mem = median_time(lambda: references.memory_floor(r1, r2, o1, o2), repeat)
-    rows.append(
-        dict(
-            case=f"two_circles {npairs:.0e} pairs",
-            ours_s=t_ours,
-            ref_s=t_ref,
-            unit="s",
-            ours_acc=npairs / t_ours / 1e6,
-            ref_acc=npairs / t_ref / 1e6,
-            acc="M pairs/s",
-            reference="plain numpy eq 4",
-            floor_s=t_mem,
-            floor_ratio=t_mem / t_ours,
+    kind = "numba" if _accel.available() else "numpy"
+    for label, fn in (
+        ("", lambda: two_circles(r1, r2, sensors=(0.0, 0.2))),
+        (" out=", lambda: two_circles(r1, r2, sensors=(0.0, 0.2), out=out)),
+    ):
+        t_ours = median_time(fn, repeat)
+        rows.append(
+            dict(
+                case=f"two_circles {npairs:.0e} pairs{label} ({kind})",
+                ours_s=t_ours,
+                ref_s=t_ref,
+                unit="s",
+                ours_acc=npairs / t_ours / 1e6,
+                ref_acc=npairs / t_ref / 1e6,
+                acc="M pairs/s",
+                reference="plain numpy eq 4",
+                floor_s=t_mem,
+                floor_ratio=t_mem / t_ours,
+            )
         )
-    )
 
 
 def case_association(sizes, rows):

@@ -77,3 +77,14 @@ def test_file_level_errors(tmp_path, capsys):
         load_scenario(tmp_path / "missing.toml")
     assert main(["validate", str(tmp_path / "missing.toml")]) == 2
     assert "cannot read" in capsys.readouterr().err
+
+
+def test_huge_integers_are_rejected_not_crashed(tmp_path):
+    # Found by fuzz/run.py: a 41-digit integer reached np.isfinite and raised TypeError.
+    from radarloc.io import ScenarioError, load_scenario
+
+    src = (Path(__file__).resolve().parents[1] / "examples" / "parking.toml").read_text()
+    bad = tmp_path / "big.toml"
+    bad.write_text(src.replace("samples_per_chirp = 256", "samples_per_chirp = " + "9" * 41))
+    with pytest.raises(ScenarioError, match="samples_per_chirp .* too large"):
+        load_scenario(bad)

@@ -4,15 +4,75 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _accel
 from .._validation import broadcast_shape, quiet_fp
+from ..errors import ValidationError
 from ..results import TrilaterationResult
 from ._baseline import lengths, make_result, parse_sensors, sqrt_or_nan
 
 __all__ = ["two_circles"]
 
 
+def _kernel(r1, r2, x1, x2, pts, valid):  # pragma: no cover - compiled by numba
+    """Run the numpy path's arithmetic, in its order, in one pass over 1-D ranges.
+
+    ``pts`` (n, 2) and ``valid`` (n,) are written; returns the number of invalid inputs
+    (negative or not finite), after which the caller takes the numpy path, which raises the
+    error naming them. Branch-free, so that it streams at memory speed.
+    """
+    d = x2 - x1
+    den = 2.0 * d
+    mid = 0.5 * (x1 + x2)
+    ad = abs(d)
+    inf = np.inf
+    bad = 0
+    for i in range(r1.shape[0]):
+        a = r1[i]
+        b = r2[i]
+        bad += not ((a >= 0.0) & (b >= 0.0) & (a < inf) & (b < inf))
+        x = ((a - b) * (a + b)) / den + mid
+        dx = x - x1
+        q = (a - dx) * (a + dx)
+        s = max(max(a, b), ad)
+        y = np.sqrt(max(q, 0.0))
+        ok = (q >= -(1e-12 * s * s)) & (abs(x) < inf) & (y < inf)
+        pts[i, 0] = x if ok else np.nan
+        pts[i, 1] = y if ok else np.nan
+        valid[i] = ok
+    return bad
+
+
+_compiled = _accel.njit(_kernel)
+
+
+def _check_out(out: object, n: int) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        pts, valid = out  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise ValidationError("out must be a (points, valid) pair of arrays") from None
+    for name, a, shape, dtype in (
+        ("points", pts, (n, 1, 2), np.float64),
+        ("valid", valid, (n, 1), np.bool_),
+    ):
+        if not (
+            isinstance(a, np.ndarray)
+            and a.shape == shape
+            and a.dtype == dtype
+            and a.flags.c_contiguous
+            and a.flags.writeable
+        ):
+            got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
+            raise ValidationError(
+                f"out {name} must be a writeable C-contiguous {np.dtype(dtype)} array of shape "
+                f"{shape}, got {got}"
+            )
+    return pts, valid
+
+
 @quiet_fp
-def two_circles(r1: object, r2: object, *, sensors: object) -> TrilaterationResult:
+def two_circles(
+    r1: object, r2: object, *, sensors: object, out: object = None
+) -> TrilaterationResult:
     """Locate a target from its ranges to two transceivers on a straight baseline.
 
     Parameters
@@ -22,6 +82,11 @@ def two_circles(r1: object, r2: object, *, sensors: object) -> TrilaterationResu
     sensors : (x1, x2)
         Positions of the two transceivers along the baseline (the x axis), metres; scalars
         or arrays that broadcast with the ranges.
+    out : (points, valid), optional
+        Preallocated outputs for 1-D ranges of length ``n``: float64 ``(n, 1, 2)`` and bool
+        ``(n, 1)``, C-contiguous. The result then views them (they stay writeable, for the
+        next call): streaming batches without allocating is what reaches the memory-copy
+        floor (shared/NOTES.md: fresh outputs halve the rate).
 
     Returns
     -------
@@ -57,6 +122,41 @@ def two_circles(r1: object, r2: object, *, sensors: object) -> TrilaterationResu
     [3.0, 4.0]
     """
     x1, x2 = parse_sensors(sensors, 2, "two_circles", [(0, 1)])
+    a, b = np.asarray(r1), np.asarray(r2)
+    fast = (
+        _compiled is not None
+        and _accel.available()
+        and a.ndim == 1
+        and a.shape == b.shape
+        and a.dtype == np.float64
+        and b.dtype == np.float64
+        and x1.ndim == 0
+        and x2.ndim == 0
+    )
+    if out is not None:
+        if a.ndim != 1 or a.shape != b.shape:
+            raise ValidationError("out= needs 1-D r1 and r2 of equal length")
+        pts, valid = _check_out(out, a.shape[0])
+    elif fast:
+        pts, valid = np.empty((a.shape[0], 1, 2)), np.empty((a.shape[0], 1), bool)
+    if fast and _compiled(a, b, float(x1), float(x2), pts.reshape(-1, 2), valid.reshape(-1)) == 0:
+        return _result(pts, valid, out)
+    res = _numpy_path(r1, r2, x1, x2)
+    if out is None:
+        return res
+    pts[...] = res.points
+    valid[...] = res.valid
+    return _result(pts, valid, out)
+
+
+def _result(pts: np.ndarray, valid: np.ndarray, out: object) -> TrilaterationResult:
+    if out is None:  # fresh arrays: freeze them as make_result does
+        pts.setflags(write=False)
+        valid.setflags(write=False)
+    return TrilaterationResult(points=pts, valid=valid, method="two_circles")
+
+
+def _numpy_path(r1, r2, x1, x2) -> TrilaterationResult:
     r1 = lengths("r1", r1)
     r2 = lengths("r2", r2)
     broadcast_shape(r1=r1, r2=r2, sensor1=x1, sensor2=x2)

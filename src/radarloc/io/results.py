@@ -132,7 +132,10 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
             return np.nan
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise ValidationError(f"{p}: objects[{i}].{k} = {v!r} must be a number or null")
-        return float(v)
+        try:
+            return float(v)
+        except OverflowError:
+            raise ValidationError(f"{p}: objects[{i}].{k} is too large for a float") from None
 
     def text(i, k, v, allowed=None):
         if not isinstance(v, str) or (allowed is not None and v not in allowed):

@@ -79,7 +79,11 @@ def _check_keys(where: str, table: dict, required: set, optional: set) -> None:
 
 
 def _num(where: str, v: object, *, positive: bool = False, integer: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, _NUM) or not np.isfinite(v):
+    if isinstance(v, bool) or not isinstance(v, _NUM):
+        raise ScenarioError(f"{where} = {v!r} must be a finite number")
+    if isinstance(v, int) and abs(v) > 2**53:  # beyond exact float64 (and np.isfinite)
+        raise ScenarioError(f"{where} = {v} is too large (at most 2^53 in magnitude)")
+    if not np.isfinite(v):
         raise ScenarioError(f"{where} = {v!r} must be a finite number")
     if integer and not isinstance(v, int):
         raise ScenarioError(f"{where} = {v!r} must be an integer")
