@@ -60,16 +60,18 @@ def _reproductions() -> dict:
         "shishanov-fig6": ("000 Fig 6: RMSE vs sensor spacing, four methods", lambda a: s.fig6()),
         "shishanov-fig9": (
             "000 Fig 9: RMSE vs spacing, theory and simulated sweeps (--estimates sweeps)",
-            lambda a: s.fig9(samples=est(a, 100), rng=a.seed),
+            lambda a: s.fig9(samples=est(a, 100), rng=a.seed, progress=_steps(a, "fig9")),
         ),
         "shishanov-fig10": (
             "000 Fig 10: RMSE vs bandwidth, theory and simulated sweeps (--estimates sweeps)",
-            lambda a: s.fig10(samples=est(a, 100), rng=a.seed),
+            lambda a: s.fig10(samples=est(a, 100), rng=a.seed, progress=_steps(a, "fig10")),
         ),
         "shishanov-fig11": ("000 Fig 11: RMSE vs cross-range", lambda a: s.fig11()),
         "shishanov-fig12": (
             "000 Fig 12: estimated vs true height at 5 m (simulated stack)",
-            lambda a: s.fig12(snr_db=snr(a, 30.0), samples=est(a, 20), rng=a.seed),
+            lambda a: s.fig12(
+                snr_db=snr(a, 30.0), samples=est(a, 20), rng=a.seed, progress=_steps(a, "fig12")
+            ),
         ),
         "shishanov-table1": (
             "000 Table I: a mannequin's 2 reflection points, both methods (simulated)",
@@ -81,7 +83,9 @@ def _reproductions() -> dict:
         ),
         "laribi-table1": (
             "001 Table 1: multipath height errors, paper's method and ours (--estimates a cell)",
-            lambda a: laribi_table1(estimates=est(a, 10), snr_db=a.snr_db, rng=a.seed),
+            lambda a: laribi_table1(
+                estimates=est(a, 10), snr_db=a.snr_db, rng=a.seed, progress=_steps(a, "cells")
+            ),
         ),
         "rabe-fig3": ("002 Fig 3: ambiguity area vs position", lambda a: s.rabe_fig3()),
         "rabe-fig7": (
@@ -90,7 +94,9 @@ def _reproductions() -> dict:
         ),
         "rabe-fig8": (
             "002 Fig 8: ghosts kept and F1 vs number of scatterers (--estimates scenes a size)",
-            lambda a: rabe2009.fig8(trials=est(a, 20), snr_db=snr(a, 35.0), rng=a.seed),
+            lambda a: rabe2009.fig8(
+                trials=est(a, 20), snr_db=snr(a, 35.0), rng=a.seed, progress=_steps(a, "sizes")
+            ),
         ),
     }
 
@@ -118,6 +124,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if len(names) > 1:
         _status(args, f"all {len(names)} reproductions in {time.perf_counter() - t_all:.0f} s")
     return 0
+
+
+def _steps(args: argparse.Namespace, what: str):
+    """``progress(done, total)`` for a reproduction: the bar of `_progress_bar`, timed here."""
+    import time
+
+    bar, t0 = _progress_bar(args, "  " + what, unit="steps"), time.perf_counter()
+    return lambda done, total: bar(done, total, time.perf_counter() - t0)
 
 
 def _status(args: argparse.Namespace, text: str) -> None:
@@ -356,7 +370,7 @@ def _cmd_tof(args: argparse.Namespace) -> int:
     return 0
 
 
-def _progress_bar(args: argparse.Namespace, what: str):
+def _progress_bar(args: argparse.Namespace, what: str, unit: str = "tasks"):
     """``progress(done, total, elapsed)`` printing a bar with the time left on stderr."""
     tty = sys.stderr.isatty()
 
@@ -367,9 +381,9 @@ def _progress_bar(args: argparse.Namespace, what: str):
         left = elapsed / max(frac, 1e-9) * (1 - frac) if done else float("nan")
         bar = "#" * int(24 * frac)
         line = (
-            f"{what}: [{bar:<24}] {done}/{total} tasks, {elapsed:.1f} s, ~{left:.1f} s left"
+            f"{what}: [{bar:<24}] {done}/{total} {unit}, {elapsed:.1f} s, ~{left:.1f} s left"
             if left == left
-            else f"{what}: {done}/{total} tasks"
+            else f"{what}: {done}/{total} {unit}"
         )
         if tty:
             print("\r" + line, end="\n" if done == total else "", file=sys.stderr, flush=True)

@@ -190,6 +190,7 @@ def laribi_table1(
     ranges: object = None,
     snr_db: float | None = None,
     rng: object = None,
+    progress=None,
 ) -> Table1Result:
     """Simulate 001's measurement campaign and run both height finders on it.
 
@@ -202,6 +203,8 @@ def laribi_table1(
     snr_db : float, optional
         Per-sample SNR of the direct echo at 5 m, overriding the radar-equation value of
         :func:`laribi_scenario` (22.7 dB); nearer targets are stronger by ``1/R^4``.
+    progress : callable, optional
+        ``progress(done, total)`` after every cell.
     rng : None, int or numpy.random.Generator
 
     Returns
@@ -245,6 +248,8 @@ def laribi_table1(
                             errs["std"].append(res.height_std[k])
                     else:
                         miss[name][i, j] += 1
+            if progress is not None:
+                progress(i * len(hs) + j + 1, len(rs) * len(hs))
             for name in ("paper", "exact", "std"):
                 out[name][i, j] = np.mean(errs[name]) if errs[name] else np.nan
     measured = np.full(shape, np.nan)

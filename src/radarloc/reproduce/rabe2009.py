@@ -261,12 +261,14 @@ def fig8(
     rng: object = 0,
     gate: float = 0.2,
     estimator: str = "esprit",
+    progress=None,
 ) -> Fig8Result:
     """Random scenes of each size through every algorithm (002 Fig 8 and the issue's bar).
 
     All algorithms get the same detections from ``estimator`` (default ESPRIT: with 15
     scatterers Prony's path lengths have a 2 cm 95th percentile and miss 1-2 % of echoes,
-    which caps every association; see docs/association.md).
+    which caps every association; see docs/association.md). ``progress(done, total)`` is
+    called after every size.
     """
     ns_all = np.array(list(sizes), int)
     if ns_all.size == 0 or (ns_all < 1).any():
@@ -300,6 +302,8 @@ def fig8(
                 sc = detection_score(r.reported(), truth, gate=gate)
                 ghosts[n][i] += sc.false_positives / trials
                 f1[n][i] += sc.f1 / trials
+        if progress is not None:
+            progress(i + 1, ns_all.size)
     bound = np.array([ghost_upper_bound(int(n)) for n in ns_all])
     return Fig8Result(
         sizes=frozen(ns_all),

@@ -309,6 +309,7 @@ def _rmse_study(
     xlabel: str,
     caption: str,
     notes=None,
+    progress=None,
 ) -> Curves:
     """Theory and signal-level Monte Carlo per-coordinate RMSE at each x (000 Figs 9-10).
 
@@ -348,6 +349,8 @@ def _rmse_study(
             ):
                 for j, c in enumerate("xy"):
                     curves[f"{_SHORT[m]} {c} {kind}"][i] = v[j]
+        if progress is not None:
+            progress(i + 1, xs.size)
     caption += (
         "; 2c = two circles, ch = circle and hyperbola; 000 = 000's sigma_R (Delta f_eff = B), "
         "crb = flat-sweep bound (B / sqrt 12), sim = matrix pencil on simulated sweeps"
@@ -357,7 +360,7 @@ def _rmse_study(
     )
 
 
-def fig9(*, bandwidth: float = 4e9, samples: int = 100, rng: object = 0) -> Curves:
+def fig9(*, bandwidth: float = 4e9, samples: int = 100, rng: object = 0, progress=None) -> Curves:
     """000 Fig 9: per-coordinate RMSE vs sensor spacing, theory and simulation.
 
     'two circles' and 'circle and hyperbola', target at 5 m, ``bandwidth`` (000: 4 GHz from
@@ -377,6 +380,7 @@ def fig9(*, bandwidth: float = 4e9, samples: int = 100, rng: object = 0) -> Curv
         samples=samples,
         rng=rng,
         xlabel="spacing d m",
+        progress=progress,
         caption=f"target at 5 m, {bandwidth / 1e9:g} GHz, sigma_R = {s * 1e3:.2f} mm, "
         f"{samples} sweeps a point",
         notes=lambda c: (
@@ -389,7 +393,7 @@ def fig9(*, bandwidth: float = 4e9, samples: int = 100, rng: object = 0) -> Curv
     )
 
 
-def fig10(*, spacing: float = 0.2, samples: int = 100, rng: object = 0) -> Curves:
+def fig10(*, spacing: float = 0.2, samples: int = 100, rng: object = 0, progress=None) -> Curves:
     """000 Fig 10: per-coordinate RMSE vs bandwidth, theory and simulation.
 
     Spacing ``spacing`` (000: 20 cm), target at 5 m, sweeps from 2 GHz in 20 MHz steps,
@@ -411,6 +415,7 @@ def fig10(*, spacing: float = 0.2, samples: int = 100, rng: object = 0) -> Curve
         samples=samples,
         rng=rng,
         xlabel="bandwidth GHz",
+        progress=progress,
         caption=f"target at 5 m, spacing {spacing} m, {samples} sweeps a point",
         notes=lambda c: (
             "000: more than 4 GHz gives acceptable accuracy; ours (simulated, two circles) sigma_x "
@@ -420,7 +425,7 @@ def fig10(*, spacing: float = 0.2, samples: int = 100, rng: object = 0) -> Curve
     return cur
 
 
-def fig12(*, snr_db: float = 30.0, samples: int = 20, rng: object = 0) -> Curves:
+def fig12(*, snr_db: float = 30.0, samples: int = 20, rng: object = 0, progress=None) -> Curves:
     """000 Fig 12 by simulation: estimated vs true height of a corner reflector at 5 m.
 
     Three transceivers on a vertical 0.36 m baseline (-0.18, 0, +0.18 m about the central
@@ -441,6 +446,8 @@ def fig12(*, snr_db: float = 30.0, samples: int = 20, rng: object = 0) -> Curves
         est = _mc_methods(r, 0.18)
         est2[i] = np.nanmean(est["two_circles"][:, 0])
         est_ch[i] = np.nanmean(est["circle_hyperbola"][:, 0])
+        if progress is not None:
+            progress(i + 1, heights.size)
     return Curves(
         "000 Fig 12",
         heights,
