@@ -29,6 +29,23 @@ from radarloc.geometry import MeasurementModel, two_circles  # noqa: E402
 from radarloc.spectral import esprit, matrix_pencil, prony, relax  # noqa: E402
 
 
+def measure_row(case, *, unit, acc, seconds=float("nan"), value=float("nan"), note=None):
+    """A row with no same-run reference (pipeline time, memory): ours only."""
+    row = dict(
+        case=case,
+        ours_s=seconds,
+        ref_s=float("nan"),
+        unit=unit,
+        ours_acc=value,
+        ref_acc=float("nan"),
+        acc=acc,
+        reference="-",
+    )
+    if note is not None:
+        row["note"] = note
+    return row
+
+
 def median_time(fn, repeat: int) -> float:
     ts = []
     for _ in range(repeat):
@@ -111,18 +128,10 @@ def case_mp(frames, repeat, rows):
 
 def case_pipeline(repeat, rows):
     """One frame of the built-in scene through both pipelines (the main job), one core."""
-    from radarloc.pipeline import Pipeline
-    from radarloc.scenario import builtin_scene
+    from radarloc.scenario import builtin_pipelines, builtin_scene
 
     scene = builtin_scene(rng=0)
-    stack = Pipeline(
-        estimator="matrix_pencil",
-        order="mdl",
-        sigma=0.001,
-        ground_clearance=0.18,
-        vehicle_height=2.1,
-    )
-    radar = Pipeline(ground_clearance=0.18, vehicle_height=2.1)
+    stack, radar = builtin_pipelines()
 
     def frame():
         return stack.run(scene.sweep_data), radar.run(scene.fmcw_data)
@@ -131,15 +140,12 @@ def case_pipeline(repeat, rows):
     t = median_time(frame, repeat)
     t_stack = median_time(lambda: stack.run(scene.sweep_data), repeat)
     rows.append(
-        dict(
-            case="pipeline: built-in scene, one frame",
-            ours_s=t,
-            ref_s=float("nan"),
+        measure_row(
+            "pipeline: built-in scene, one frame",
+            seconds=t,
+            value=float(sum(len(o) for o in objs)),
             unit="s/frame",
-            ours_acc=float(sum(len(o) for o in objs)),
-            ref_acc=float("nan"),
             acc="objects",
-            reference="-",
             note=f"{1 / t:.1f} frames/s; stack (3 x 1601-point sweeps, MDL order, association) "
             f"{t_stack * 1e3:.0f} ms, 77 GHz radar {1e3 * (t - t_stack):.0f} ms; "
             f"a 20 Hz cycle is {100 * t * 20:.0f} % busy",
@@ -186,30 +192,19 @@ def case_memory(rows, frames=1000):
     rss_relax, *peaks = (float(v) for v in out.stdout.split())
     growth = (max(peaks[1:]) - min(peaks[1:])) / max(peaks[1:])
     rows.append(
-        dict(
-            case=f"memory: relax batch of {frames} frames",
-            ours_s=float("nan"),
-            ref_s=float("nan"),
+        measure_row(
+            f"memory: relax batch of {frames} frames",
+            value=rss_relax,
             unit="MiB",
-            ours_acc=rss_relax,
-            ref_acc=float("nan"),
             acc="peak RSS MiB",
-            reference="-",
             note=f"peak RSS {rss_relax:.0f} MiB; traced peak per 100-frame batch, 5 batches: "
             + ", ".join(f"{p / 2**20:.1f}" for p in peaks)
             + f" MiB (spread {100 * growth:.1f} %: no growth with frames processed)",
         )
     )
     rows.append(
-        dict(
-            case="memory: radarloc run (built-in)",
-            ours_s=float("nan"),
-            ref_s=float("nan"),
-            unit="MiB",
-            ours_acc=rss_run,
-            ref_acc=float("nan"),
-            acc="peak RSS MiB",
-            reference="-",
+        measure_row(
+            "memory: radarloc run (built-in)", value=rss_run, unit="MiB", acc="peak RSS MiB"
         )
     )
 

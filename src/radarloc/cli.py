@@ -250,7 +250,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     from .io import objects_csv, results_json, write_objects_csv, write_results_json
     from .pipeline import ObjectList, Pipeline
-    from .scenario import builtin_scene
+    from .scenario import builtin_pipelines, builtin_scene
 
     sections = []  # (title, objects, truth labels, truth positions)
     sc = None
@@ -281,14 +281,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     else:
         _status(args, "simulating the built-in scene ...")
         scene = builtin_scene(rng=args.seed)
-        stack = Pipeline(
-            estimator="matrix_pencil",
-            order="mdl",
-            sigma=0.001,
-            ground_clearance=0.18,
-            vehicle_height=2.1,
-        ).run(scene.sweep_data)
-        radar = Pipeline(ground_clearance=0.18, vehicle_height=2.1).run(scene.fmcw_data)
+        stack_pipe, radar_pipe = builtin_pipelines()
+        stack = stack_pipe.run(scene.sweep_data)
+        radar = radar_pipe.run(scene.fmcw_data)
         header = (
             "radarloc run: built-in scene (three 300 GHz transceivers stacked at 0.45/0.63/0.81 "
             "m, 2-18 GHz; a 77 GHz FMCW radar at 0.56 m)"

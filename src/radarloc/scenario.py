@@ -17,7 +17,7 @@ from .data import FMCWData, SweepData
 from .simulation import GroundPlane, Scatterers, Scene, Sensor, fmcw_beat, sweep_sparameters
 from .waveform import FMCW, SteppedFrequency
 
-__all__ = ["BuiltinScene", "builtin_scene"]
+__all__ = ["BuiltinScene", "builtin_scene", "builtin_pipelines"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,3 +64,23 @@ def builtin_scene(*, rng: object = 0) -> BuiltinScene:
         "radar": {"labels": targets.labels, "positions": targets.positions},
     }
     return BuiltinScene(sweep_data=sweep_data, fmcw_data=fmcw_data, truth=truth)
+
+
+def builtin_pipelines():
+    """The two pipelines `radarloc run` applies to the built-in scene: ``(stack, radar)``.
+
+    The stack's sweeps go through matrix pencil with the MDL order and 1 mm path sigma; the
+    77 GHz radar through the exact multipath height finder; both label traversability for
+    0.18 m ground clearance and a 2.1 m high vehicle.
+    """
+    from .pipeline import Pipeline
+
+    stack = Pipeline(
+        estimator="matrix_pencil",
+        order="mdl",
+        sigma=0.001,
+        ground_clearance=0.18,
+        vehicle_height=2.1,
+    )
+    radar = Pipeline(ground_clearance=0.18, vehicle_height=2.1)
+    return stack, radar
