@@ -25,7 +25,7 @@ import references  # noqa: E402
 
 from radarloc.analysis import crb_tones  # noqa: E402
 from radarloc.association import associate, detection_score  # noqa: E402
-from radarloc.geometry import MeasurementModel, two_circles  # noqa: E402
+from radarloc.geometry import MeasurementModel, planar_points, two_circles  # noqa: E402
 from radarloc.spectral import esprit, matrix_pencil, prony, relax  # noqa: E402
 
 
@@ -216,7 +216,7 @@ def case_two_circles(npairs, repeat, rows):
     r1 = g.uniform(5, 6, npairs)
     r2 = r1 + g.uniform(-0.1, 0.1, npairs)
     o1, o2 = np.empty_like(r1), np.empty_like(r2)
-    out = (np.empty((npairs, 1, 2)), np.empty((npairs, 1), bool))
+    out = (planar_points(npairs), np.empty((npairs, 1), bool))
     two_circles(r1[:10], r2[:10], sensors=(0.0, 0.2))  # compile the kernel first
     t_ref = median_time(lambda: references.two_circles_reference(r1, r2, 0.2), repeat)
     t_mem = median_time(lambda: references.memory_floor(r1, r2, o1, o2), repeat)

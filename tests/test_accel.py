@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from radarloc import ValidationError, _accel
-from radarloc.geometry import two_circles
+from radarloc.geometry import planar_points, two_circles
 
 
 def _cases():
@@ -31,15 +31,19 @@ def test_two_circles_kernel_equals_numpy_bit_for_bit(monkeypatch):
         assert not fast.points.flags.writeable and fast.valid.any() and not fast.valid.all()
 
 
+@pytest.mark.parametrize("planar", [True, False])
 @pytest.mark.parametrize("accel", [True, False])
-def test_two_circles_out_and_errors_on_both_paths(monkeypatch, accel):
+def test_two_circles_out_and_errors_on_both_paths(monkeypatch, accel, planar):
     monkeypatch.setattr(_accel, "enabled", accel)
     r1, r2 = _cases()
-    pts, valid = np.empty((r1.size, 1, 2)), np.empty((r1.size, 1), bool)
+    pts = planar_points(r1.size) if planar else np.empty((r1.size, 1, 2))
+    assert pts.shape == (r1.size, 1, 2) and pts.flags.c_contiguous != planar
+    valid = np.empty((r1.size, 1), bool)
     res = two_circles(r1, r2, sensors=(0.0, 0.2), out=(pts, valid))
     assert res.points is pts and res.valid is valid and pts.flags.writeable
     ref = two_circles(r1, r2, sensors=(0.0, 0.2))
     np.testing.assert_array_equal(pts, ref.points)
+    np.testing.assert_array_equal(valid, ref.valid)
     bad = r1.copy()
     bad[7] = -1.0
     with pytest.raises(ValidationError, match="r1"):

@@ -12,7 +12,7 @@ from .intersect import intersect
 from .measurement import MeasurementModel
 from .methods import METHODS, TrilaterationMethod, get_method, solve_from_ranges
 from .multilaterate import multilaterate
-from .two_circles import two_circles
+from .two_circles import planar_points, two_circles
 from .two_hyperbolas import two_hyperbolas
 
 __all__ = [
@@ -28,6 +28,7 @@ __all__ = [
     "get_method",
     "solve_from_ranges",
     "two_circles",
+    "planar_points",
     "circle_hyperbola",
     "circle_ellipse",
     "two_hyperbolas",

@@ -10,15 +10,30 @@ from ..errors import ValidationError
 from ..results import TrilaterationResult
 from ._baseline import lengths, make_result, parse_sensors, sqrt_or_nan
 
-__all__ = ["two_circles"]
+__all__ = ["two_circles", "planar_points"]
 
 
-def _kernel(r1, r2, x1, x2, pts, valid):  # pragma: no cover - compiled by numba
+def planar_points(n: int) -> np.ndarray:
+    """Return an uninitialised float64 ``(n, 1, 2)`` points array with x and y each contiguous.
+
+    A view of a ``(2, n)`` buffer: the layout the compiled kernels write at memory speed
+    (for ``out=``). Indexing and arithmetic work as on any ``(n, 1, 2)`` array.
+
+    >>> planar_points(3).shape
+    (3, 1, 2)
+    """
+    return np.empty((2, int(n))).T[:, None, :]
+
+
+def _kernel(r1, r2, x1, x2, px, py, valid):  # pragma: no cover - compiled by numba
     """Run the numpy path's arithmetic, in its order, in one pass over 1-D ranges.
 
-    ``pts`` (n, 2) and ``valid`` (n,) are written; returns the number of invalid inputs
+    ``px``, ``py`` and ``valid`` (n,) are written; returns the number of invalid inputs
     (negative or not finite), after which the caller takes the numpy path, which raises the
-    error naming them. Branch-free, so that it streams at memory speed.
+    error naming them. Branch-free with separate (planar) x and y outputs, so that LLVM
+    vectorises it (division and square root are correctly rounded in SIMD lanes too: the
+    same bits as numpy) and it streams at memory speed; interleaved ``(x, y)`` stores were
+    not vectorised and ran at a third of that.
     """
     d = x2 - x1
     den = 2.0 * d
@@ -29,15 +44,15 @@ def _kernel(r1, r2, x1, x2, pts, valid):  # pragma: no cover - compiled by numba
     for i in range(r1.shape[0]):
         a = r1[i]
         b = r2[i]
-        bad += not ((a >= 0.0) & (b >= 0.0) & (a < inf) & (b < inf))
+        bad += np.int64(not ((a >= 0.0) & (b >= 0.0) & (a < inf) & (b < inf)))
         x = ((a - b) * (a + b)) / den + mid
         dx = x - x1
         q = (a - dx) * (a + dx)
         s = max(max(a, b), ad)
-        y = np.sqrt(max(q, 0.0))
+        y = np.sqrt(q if q > 0.0 else 0.0)
         ok = (q >= -(1e-12 * s * s)) & (abs(x) < inf) & (y < inf)
-        pts[i, 0] = x if ok else np.nan
-        pts[i, 1] = y if ok else np.nan
+        px[i] = x if ok else np.nan
+        py[i] = y if ok else np.nan
         valid[i] = ok
     return bad
 
@@ -58,13 +73,12 @@ def _check_out(out: object, n: int) -> tuple[np.ndarray, np.ndarray]:
             isinstance(a, np.ndarray)
             and a.shape == shape
             and a.dtype == dtype
-            and a.flags.c_contiguous
             and a.flags.writeable
         ):
             got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
             raise ValidationError(
-                f"out {name} must be a writeable C-contiguous {np.dtype(dtype)} array of shape "
-                f"{shape}, got {got}"
+                f"out {name} must be a writeable {np.dtype(dtype)} array of shape {shape}, "
+                f"got {got}"
             )
     return pts, valid
 
@@ -84,9 +98,11 @@ def two_circles(
         or arrays that broadcast with the ranges.
     out : (points, valid), optional
         Preallocated outputs for 1-D ranges of length ``n``: float64 ``(n, 1, 2)`` and bool
-        ``(n, 1)``, C-contiguous. The result then views them (they stay writeable, for the
+        ``(n, 1)``, writeable. The result then views them (they stay writeable, for the
         next call): streaming batches without allocating is what reaches the memory-copy
-        floor (shared/NOTES.md: fresh outputs halve the rate).
+        floor (shared/NOTES.md: fresh outputs halve the rate). Points in the planar layout
+        of :func:`planar_points` (x and y each contiguous, as fresh results are) stream
+        fastest with the compiled kernel; any other layout works, slower.
 
     Returns
     -------
@@ -138,8 +154,8 @@ def two_circles(
             raise ValidationError("out= needs 1-D r1 and r2 of equal length")
         pts, valid = _check_out(out, a.shape[0])
     elif fast:
-        pts, valid = np.empty((a.shape[0], 1, 2)), np.empty((a.shape[0], 1), bool)
-    if fast and _compiled(a, b, float(x1), float(x2), pts.reshape(-1, 2), valid.reshape(-1)) == 0:
+        pts, valid = planar_points(a.shape[0]), np.empty((a.shape[0], 1), bool)
+    if fast and _compiled(a, b, float(x1), float(x2), pts[:, 0, 0], pts[:, 0, 1], valid[:, 0]) == 0:
         return _result(pts, valid, out)
     res = _numpy_path(r1, r2, x1, x2)
     if out is None:
