@@ -94,7 +94,10 @@ def relax_reference_batched(
 ):
     """Batched straightforward RELAX: all frames at once, one grid peak per search,
     golden-section refinement (vectorised over frames) to 1e-8 cycles/sample, cyclic
-    updates to a 1e-6 relative cost change. ``x`` is (B, N); frequencies (B, k)."""
+    updates to a 1e-6 relative cost change; each frame leaves the cycles when its own cost
+    has converged (what a careful batched version does: waiting for the slowest frame of
+    the batch made the first version of this reference ~20x slower). ``x`` is (B, N);
+    frequencies (B, k)."""
     b, n = x.shape
     m = n_fft or 4 * n
     idx = np.arange(n)
@@ -123,21 +126,25 @@ def relax_reference_batched(
     f = np.zeros((b, k))
     a = np.zeros((b, k), complex)
 
-    def model(skip=None, upto=k):
-        s = np.zeros((b, n), complex)
+    def model(rows, skip=None, upto=k):
+        s = np.zeros((rows.size, n), complex)
         for i in range(upto):
             if i != skip:
-                s += a[:, i : i + 1] * np.exp(2j * np.pi * f[:, i : i + 1] * idx)
+                s += a[rows, i : i + 1] * np.exp(2j * np.pi * f[rows, i : i + 1] * idx)
         return s
 
+    every = np.arange(b)
     for kk in range(k):
-        f[:, kk], a[:, kk] = fit(x - model(upto=kk))
+        f[:, kk], a[:, kk] = fit(x - model(every, upto=kk))
+        live = every
         cost = np.full(b, np.inf)
         for _ in range(max_iter):
             for i in range(kk + 1):
-                f[:, i], a[:, i] = fit(x - model(skip=i, upto=kk + 1))
-            new = np.sum(np.abs(x - model(upto=kk + 1)) ** 2, axis=-1)
-            if (np.abs(cost - new) <= tol * new).all():
+                f[live, i], a[live, i] = fit(x[live] - model(live, skip=i, upto=kk + 1))
+            new = np.sum(np.abs(x[live] - model(live, upto=kk + 1)) ** 2, axis=-1)
+            done = np.abs(cost - new) <= tol * new
+            cost = new[~done]
+            live = live[~done]
+            if live.size == 0:
                 break
-            cost = new
     return np.mod(f, 1.0)

@@ -55,3 +55,72 @@ def test_two_circles_out_and_errors_on_both_paths(monkeypatch, accel, planar):
         two_circles(r1, r2, sensors=(0.0, 0.2), out=(pts[:-1], valid))
     with pytest.raises(ValidationError, match="pair"):
         two_circles(r1, r2, sensors=(0.0, 0.2), out=pts)
+
+
+def _relax_both(monkeypatch, x, order, **kw):
+    import warnings
+
+    from radarloc.spectral import relax
+
+    out = []
+    for on in (True, False):
+        monkeypatch.setattr(_accel, "enabled", on)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            out.append((relax(x, order, **kw), [w.category.__name__ for w in caught]))
+    monkeypatch.setattr(_accel, "enabled", True)
+    return out
+
+
+def _tones(f, a, n, frames, snr_db, seed):
+    g = np.random.default_rng(seed)
+    k = np.arange(n)
+    ph = np.exp(2j * np.pi * g.uniform(0, 1, (frames, len(f))))
+    x = ((np.asarray(a) * ph)[:, None, :] * np.exp(2j * np.pi * np.outer(k, f))).sum(-1)
+    s = 10 ** (-snr_db / 20) / np.sqrt(2)
+    return x + s * (g.standard_normal(x.shape) + 1j * g.standard_normal(x.shape))
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+@pytest.mark.parametrize(
+    "f, a, order, kw",
+    [
+        ([0.1, 0.3], [1, 1], 2, {}),  # separated
+        ([0.1, 0.1 + 0.8 / 256, 0.3, 0.35], [1, 1, 1, 1], 4, {}),  # a pair < 1 bin: polish
+        ([0.2, 0.2 + 0.5 / 256, 0.7], [1, 0.5, 0.1], "cfar", {"pfa": 1e-4}),
+        ([0.05, 0.9], [1, 0.01], "mdl", {}),  # MDL order, a weak tone
+        ([0.123], [1], 3, {"n_fft": 300, "n_candidates": 1}),  # over-fitted, odd grid
+        ([0.2, 0.21], [1, 1], 2, {"max_iter": 1, "tol": 0.0}),  # runs out of iterations
+    ],
+)
+def test_relax_kernel_equals_numpy_path(monkeypatch, f, a, order, kw):
+    """The compiled RELAX (one FFT a frame, Dirichlet kernels) against the numpy path.
+
+    Same algorithm, different arithmetic (closed-form spectra, other summation order): the
+    frequencies agree to 1e-9 cycles/sample (the CRB at 20 dB, N = 256 is ~1e-4), amplitudes
+    to 1e-6 relative (close pairs amplify rounding); iterations, convergence flags and
+    warnings are the same.
+    """
+    x = _tones(f, a, 256, 40, 20.0, 5)
+    (fast, wf), (slow, ws) = _relax_both(monkeypatch, x, order, **kw)
+    np.testing.assert_array_equal(fast.valid, slow.valid)
+    np.testing.assert_allclose(fast.frequencies, slow.frequencies, atol=1e-9, equal_nan=True)
+    np.testing.assert_allclose(
+        fast.amplitudes, slow.amplitudes, rtol=1e-6, atol=1e-9, equal_nan=True
+    )
+    np.testing.assert_array_equal(fast.n_iter, slow.n_iter)
+    np.testing.assert_array_equal(fast.converged, slow.converged)
+    assert wf == ws
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_relax_kernel_noise_free_pure_noise_and_long_frames(monkeypatch):
+    k = np.arange(1601)
+    clean = np.exp(2j * np.pi * 0.3 * k) + 0.3 * np.exp(2j * np.pi * 0.3004 * k)
+    (fast, _), (slow, _) = _relax_both(monkeypatch, clean, 2)
+    np.testing.assert_allclose(np.sort(fast.frequencies), [0.3, 0.3004], atol=1e-12)
+    np.testing.assert_allclose(fast.frequencies, slow.frequencies, atol=1e-12)
+    noise = _tones([0.1], [0.0], 128, 50, 0.0, 9)
+    (fast, _), (slow, _) = _relax_both(monkeypatch, noise, "cfar", pfa=1e-4)
+    np.testing.assert_array_equal(fast.order, slow.order)
+    np.testing.assert_allclose(fast.frequencies, slow.frequencies, atol=1e-9, equal_nan=True)

@@ -31,9 +31,13 @@ def available() -> bool:
     return enabled and _numba is not None
 
 
-def njit(fn):
-    """Compile ``fn`` with numba on first use (no parallelism, IEEE arithmetic), or None."""
+def njit(fn, *, cache: bool = False):
+    """Compile ``fn`` with numba on first use (no parallelism, IEEE arithmetic), or None.
+
+    ``cache=True`` keeps the machine code in ``__pycache__`` beside the source (numba's
+    cache, invalidated when the file changes): for kernels whose compilation takes seconds.
+    """
     if _numba is None:
         return None
     # error_model="numpy": IEEE division (inf/NaN), no Python zero-division check in the loop
-    return _numba.njit(cache=False, nogil=True, fastmath=False, error_model="numpy")(fn)
+    return _numba.njit(cache=cache, nogil=True, fastmath=False, error_model="numpy")(fn)

@@ -18,7 +18,8 @@ from .._validation import as_int
 from ..errors import ConvergenceWarning, ValidationError
 from ..results import SpectralResult
 from ._common import as_samples, check_fs, check_order, pack, resolve_orders
-from .peaks import cfar
+from ._relax_kernel import relax_frames
+from .peaks import cfar, cfar_factor
 
 __all__ = ["relax"]
 
@@ -265,6 +266,79 @@ def _component(f: np.ndarray, a: np.ndarray, n: int, real: bool) -> np.ndarray:
     return 2.0 * s.real if real else s
 
 
+def _numpy_frames(flat, orders, kmax, m, n_candidates, max_iter, tol, floor, use_cfar, pfa, real):
+    """The numpy path of :func:`relax` over frames (B, N): (freqs, amps, have, n_iter, conv)."""
+    b, n = flat.shape
+    freqs = np.zeros((b, kmax))
+    amps = np.zeros((b, kmax), np.complex128)
+    have = np.zeros((b, kmax), bool)
+    n_iter = np.zeros(b, np.int64)
+    converged = np.ones(b, bool)
+    growing = orders > 0
+    for k in range(kmax):
+        act = np.nonzero(growing & (orders > k))[0]
+        if act.size == 0:
+            break
+        y = flat[act] - _component(freqs[act, :k], amps[act, :k], n, real)
+        if use_cfar:
+            cells = np.abs(np.fft.fft(y, axis=-1)) ** 2
+            if real:
+                cells = cells[:, : n // 2 + 1]
+            hit = cfar(
+                cells, pfa=pfa, guard=1, train=min(8, (cells.shape[-1] - 3) // 2), circular=not real
+            ).detections.any(axis=-1)
+            growing[act[~hit]] = False
+            act = act[hit]
+            y = y[hit]
+            if act.size == 0:
+                break
+        f, a = _tone(y, m, n_candidates, real)
+        freqs[act, k], amps[act, k], have[act, k] = f, a, True
+        if k == 0:
+            continue
+        r = flat[act] - _component(freqs[act, : k + 1], amps[act, : k + 1], n, real)
+        cost = np.einsum("bn,bn->b", r.conj(), r).real
+        live = act
+        for cycle in range(max_iter):
+            old = freqs[live, : k + 1].copy()
+            comp = _signals(freqs[live, : k + 1], amps[live, : k + 1], n, real)
+            total = comp.sum(axis=1)
+            for i in range(k + 1):
+                yi = flat[live] - (total - comp[:, i])
+                if cycle == 0:  # global search (001 eq 12) on the first sweep
+                    f, a = _tone(yi, m, n_candidates, real)
+                else:
+                    f, a = _tone_local(yi, freqs[live, i], m, real)
+                freqs[live, i], amps[live, i] = f, a
+                new_i = _signals(f[:, None], a[:, None], n, real)[:, 0]
+                total = total - comp[:, i] + new_i
+                comp[:, i] = new_i
+            n_iter[live] += 1
+            # the joint polish only where components are closer than two resolution cells
+            # (coordinate descent crawls there); separated ones converge in a cycle or two
+            fk = np.sort(np.mod(freqs[live, : k + 1], 1.0), axis=-1)
+            gaps = np.diff(np.concatenate([fk, fk[:, :1] + 1.0], axis=-1), axis=-1)
+            close = live[gaps.min(axis=-1) < 2.0 / n]
+            if close.size:
+                freqs[close, : k + 1], amps[close, : k + 1] = _polish(
+                    flat[close], freqs[close, : k + 1], amps[close, : k + 1], real
+                )
+            r = flat[live] - _component(freqs[live, : k + 1], amps[live, : k + 1], n, real)
+            new = np.einsum("bn,bn->b", r.conj(), r).real
+            done = (
+                (cost - new <= tol * cost)
+                | (new <= floor[live])
+                | (np.abs(freqs[live, : k + 1] - old).max(axis=-1) < _F_TOL)
+            )
+            cost = new[~done]
+            live = live[~done]
+            if live.size == 0:
+                break
+        else:
+            converged[live] = False
+    return freqs, amps, have, n_iter, converged
+
+
 def relax(
     x: object,
     order: int | Literal["mdl", "aic", "cfar"] = 1,
@@ -367,75 +441,27 @@ def relax(
     else:
         orders, kmax = resolve_orders(flat, order, cap=cap, method="relax")
 
-    freqs = np.zeros((b, kmax))
-    amps = np.zeros((b, kmax), np.complex128)
-    have = np.zeros((b, kmax), bool)
-    n_iter = np.zeros(b, np.int64)
-    converged = np.ones(b, bool)
     energy = np.einsum("bn,bn->b", flat.conj(), flat).real
     floor = 1e-26 * np.maximum(energy, np.finfo(float).tiny)
-    growing = orders > 0
-    for k in range(kmax):
-        act = np.nonzero(growing & (orders > k))[0]
-        if act.size == 0:
-            break
-        y = flat[act] - _component(freqs[act, :k], amps[act, :k], n, real)
-        if use_cfar:
-            cells = np.abs(np.fft.fft(y, axis=-1)) ** 2
-            if real:
-                cells = cells[:, : n // 2 + 1]
-            hit = cfar(
-                cells, pfa=pfa, guard=1, train=min(8, (cells.shape[-1] - 3) // 2), circular=not real
-            ).detections.any(axis=-1)
-            growing[act[~hit]] = False
-            act = act[hit]
-            y = y[hit]
-            if act.size == 0:
-                break
-        f, a = _tone(y, m, n_candidates, real)
-        freqs[act, k], amps[act, k], have[act, k] = f, a, True
-        if k == 0:
-            continue
-        r = flat[act] - _component(freqs[act, : k + 1], amps[act, : k + 1], n, real)
-        cost = np.einsum("bn,bn->b", r.conj(), r).real
-        live = act
-        for cycle in range(max_iter):
-            old = freqs[live, : k + 1].copy()
-            comp = _signals(freqs[live, : k + 1], amps[live, : k + 1], n, real)
-            total = comp.sum(axis=1)
-            for i in range(k + 1):
-                yi = flat[live] - (total - comp[:, i])
-                if cycle == 0:  # global search (001 eq 12) on the first sweep
-                    f, a = _tone(yi, m, n_candidates, real)
-                else:
-                    f, a = _tone_local(yi, freqs[live, i], m, real)
-                freqs[live, i], amps[live, i] = f, a
-                new_i = _signals(f[:, None], a[:, None], n, real)[:, 0]
-                total = total - comp[:, i] + new_i
-                comp[:, i] = new_i
-            n_iter[live] += 1
-            # the joint polish only where components are closer than two resolution cells
-            # (coordinate descent crawls there); separated ones converge in a cycle or two
-            fk = np.sort(np.mod(freqs[live, : k + 1], 1.0), axis=-1)
-            gaps = np.diff(np.concatenate([fk, fk[:, :1] + 1.0], axis=-1), axis=-1)
-            close = live[gaps.min(axis=-1) < 2.0 / n]
-            if close.size:
-                freqs[close, : k + 1], amps[close, : k + 1] = _polish(
-                    flat[close], freqs[close, : k + 1], amps[close, : k + 1], real
-                )
-            r = flat[live] - _component(freqs[live, : k + 1], amps[live, : k + 1], n, real)
-            new = np.einsum("bn,bn->b", r.conj(), r).real
-            done = (
-                (cost - new <= tol * cost)
-                | (new <= floor[live])
-                | (np.abs(freqs[live, : k + 1] - old).max(axis=-1) < _F_TOL)
-            )
-            cost = new[~done]
-            live = live[~done]
-            if live.size == 0:
-                break
-        else:
-            converged[live] = False
+    train = min(8, ((n // 2 + 1 if real else n) - 3) // 2)
+    fast = None
+    if not real and (not use_cfar or train >= 1):
+        fast = relax_frames(
+            flat,
+            orders,
+            kmax,
+            n_fft=m,
+            n_candidates=n_candidates,
+            max_iter=max_iter,
+            tol=tol,
+            floor=floor,
+            cfar=(cfar_factor(pfa, 2 * train), 1, train) if use_cfar else None,
+        )
+    if fast is None:
+        fast = _numpy_frames(
+            flat, orders, kmax, m, n_candidates, max_iter, tol, floor, use_cfar, pfa, real
+        )
+    freqs, amps, have, n_iter, converged = fast
     if not converged.all():
         import warnings
 

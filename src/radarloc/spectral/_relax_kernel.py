@@ -1,0 +1,569 @@
+"""Compiled RELAX for complex samples: one FFT a frame, every later spectrum in closed form.
+
+The numpy path of :func:`radarloc.spectral.relax` takes a zero-padded FFT of a residual for
+every global search. Here the data's padded FFT ``Y`` is taken once (by the caller, batched)
+and a residual's spectrum is ``Y`` minus its components' Dirichlet kernels,
+
+    FFT_M(a w(f))[m] = a D(f - m / M),   D(nu) = sum_{n<N} exp(2j pi nu n)
+                                                = (1 - z^N W^(mN)) / (1 - z W^m),
+
+with ``z = exp(2j pi f)`` and ``W = exp(-2j pi / M)`` tabulated: a complex multiply and a
+division a bin instead of an FFT of the residual (near the kernel's peak, where that ratio
+loses digits, ``exp(j pi nu (N - 1)) sin(pi nu N) / sin(pi nu)`` is used). The rest is the
+numpy path's algorithm step for step (candidate peaks, log-parabolic start, bracketed Newton
+on the periodogram's derivative, the cyclic schedule, the joint Levenberg-Marquardt polish
+for close components, the stopping rules), so both give the same estimates to rounding
+(tested, ``tests/test_accel.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _accel
+
+__all__ = ["relax_frames"]
+
+_F_TOL = 1e-13
+_TWO_PI = 2.0 * np.pi
+
+
+def _dirichlet_sub(spec, f, a, wt, wtn, n, scale):  # pragma: no cover - numba
+    """Subtract ``scale * a * D(f - m / M)`` from every bin ``m`` of ``spec``.
+
+    ``wt[m] = W^m`` and ``wtn[m] = W^(m N mod M)``.
+    """
+    m_len = spec.shape[0]
+    fr = f - np.floor(f)
+    zr, zi = np.cos(_TWO_PI * fr), np.sin(_TWO_PI * fr)
+    ph = _TWO_PI * ((fr * n) - np.floor(fr * n))
+    nr0, ni0 = np.cos(ph), np.sin(ph)
+    ca = scale * a
+    car, cai = ca.real, ca.imag
+    for m in range(m_len):  # branch-free, so that it vectorises; near-peak bins redone below
+        w = wt[m]
+        dr = 1.0 - (zr * w.real - zi * w.imag)
+        di = -(zr * w.imag + zi * w.real)
+        w = wtn[m]
+        nr = 1.0 - (nr0 * w.real - ni0 * w.imag)
+        ni = -(nr0 * w.imag + ni0 * w.real)
+        mag = dr * dr + di * di
+        inv = 1.0 / mag if mag > 1e-4 else 1.0
+        qr = (nr * dr + ni * di) * inv
+        qi = (ni * dr - nr * di) * inv
+        spec[m] -= complex(car * qr - cai * qi, car * qi + cai * qr)
+    # bins within 1.6e-3 cycles of f (|1 - z W^m|^2 <= 1e-4): the sine form
+    centre = int(np.floor(fr * m_len + 0.5))
+    reach = int(np.ceil(2e-3 * m_len)) + 1
+    for q in range(centre - reach, centre + reach + 1):
+        m = q % m_len
+        w = wt[m]
+        dr = 1.0 - (zr * w.real - zi * w.imag)
+        di = -(zr * w.imag + zi * w.real)
+        mag = dr * dr + di * di
+        if mag > 1e-4 or (reach * 2 + 1 > m_len and q != m):
+            continue
+        w = wtn[m]
+        nr = 1.0 - (nr0 * w.real - ni0 * w.imag)
+        ni = -(nr0 * w.imag + ni0 * w.real)
+        wrong = complex(nr * dr + ni * di, ni * dr - nr * di)  # what the loop subtracted
+        nu = fr - m / m_len
+        nu -= np.floor(nu + 0.5)
+        if nu == 0.0:
+            d = complex(n, 0.0)
+        else:
+            ph = np.pi * nu * (n - 1)
+            d = complex(np.cos(ph), np.sin(ph)) * (np.sin(np.pi * nu * n) / np.sin(np.pi * nu))
+        spec[m] += ca * wrong - ca * d
+
+
+def _signal(f, a, n, out):  # pragma: no cover - numba
+    """``out[k] = a exp(2j pi f k)`` by repeated products in four interleaved chains.
+
+    ``a z^k`` with ``z^k`` from ``z^(k mod 4)`` times powers of ``z^4``: independent
+    products that pipeline (one chain is latency-bound); rounding grows like ``k / 4`` ulps,
+    below the numpy path's cumulative product.
+    """
+    c = np.cos(_TWO_PI * f)
+    s = np.sin(_TWO_PI * f)
+    # z^0..z^3 and z^4 in real arithmetic
+    p0r, p0i = a.real, a.imag
+    p1r, p1i = p0r * c - p0i * s, p0r * s + p0i * c
+    p2r, p2i = p1r * c - p1i * s, p1r * s + p1i * c
+    p3r, p3i = p2r * c - p2i * s, p2r * s + p2i * c
+    c2, s2 = c * c - s * s, 2.0 * c * s
+    c4, s4 = c2 * c2 - s2 * s2, 2.0 * c2 * s2
+    k = 0
+    while k + 4 <= n:
+        out[k] = complex(p0r, p0i)
+        out[k + 1] = complex(p1r, p1i)
+        out[k + 2] = complex(p2r, p2i)
+        out[k + 3] = complex(p3r, p3i)
+        p0r, p0i = p0r * c4 - p0i * s4, p0r * s4 + p0i * c4
+        p1r, p1i = p1r * c4 - p1i * s4, p1r * s4 + p1i * c4
+        p2r, p2i = p2r * c4 - p2i * s4, p2r * s4 + p2i * c4
+        p3r, p3i = p3r * c4 - p3i * s4, p3r * s4 + p3i * c4
+        k += 4
+    rest = (p0r, p0i, p1r, p1i, p2r, p2i)
+    for q in range(n - k):
+        out[k + q] = complex(rest[2 * q], rest[2 * q + 1])
+
+
+def _dtft3(y, f):  # pragma: no cover - numba
+    """DTFT of ``y`` at ``f`` and its first two f-derivatives (the numpy path's _dtft).
+
+    ``sum_k y_k z^k``, ``sum_k k y_k z^k``, ``sum_k k^2 y_k z^k`` with ``z = exp(-2j pi f)``,
+    in two interleaved chains of ``z^2`` (see :func:`_signal`); the tail sample last.
+    """
+    n = y.shape[0]
+    c = np.cos(_TWO_PI * f)
+    s = -np.sin(_TWO_PI * f)
+    c2 = c * c - s * s
+    s2 = 2.0 * c * s
+    ur, ui = 1.0, 0.0  # z^k, k even
+    vr, vi = c, s  # z^(k+1)
+    a0r = a0i = a1r = a1i = a2r = a2i = 0.0
+    b0r = b0i = b1r = b1i = b2r = b2i = 0.0
+    k = 0
+    while k + 2 <= n:
+        yr, yi = y[k].real, y[k].imag
+        tr, ti = yr * ur - yi * ui, yr * ui + yi * ur
+        kk = float(k)
+        a0r += tr
+        a0i += ti
+        a1r += kk * tr
+        a1i += kk * ti
+        a2r += kk * kk * tr
+        a2i += kk * kk * ti
+        yr, yi = y[k + 1].real, y[k + 1].imag
+        tr, ti = yr * vr - yi * vi, yr * vi + yi * vr
+        kk += 1.0
+        b0r += tr
+        b0i += ti
+        b1r += kk * tr
+        b1i += kk * ti
+        b2r += kk * kk * tr
+        b2i += kk * kk * ti
+        ur, ui = ur * c2 - ui * s2, ur * s2 + ui * c2
+        vr, vi = vr * c2 - vi * s2, vr * s2 + vi * c2
+        k += 2
+    if k < n:
+        yr, yi = y[k].real, y[k].imag
+        tr, ti = yr * ur - yi * ui, yr * ui + yi * ur
+        kk = float(k)
+        a0r += tr
+        a0i += ti
+        a1r += kk * tr
+        a1i += kk * ti
+        a2r += kk * kk * tr
+        a2i += kk * kk * ti
+    s0 = complex(a0r + b0r, a0i + b0i)
+    s1 = complex(a1r + b1r, a1i + b1i)
+    s2_ = complex(a2r + b2r, a2i + b2i)
+    return s0, -_TWO_PI * 1j * s1, -(_TWO_PI**2) * s2_
+
+
+def _dtft0(y, f):  # pragma: no cover - numba
+    return _dtft3(y, f)[0]
+
+
+def _refine(y, f, lo, hi):  # pragma: no cover - numba
+    """Bracketed Newton on the periodogram's derivative (the numpy path's _refine).
+
+    The amplitude at the final ``f`` is ``x0 + x1 (f - f_last)`` from the last evaluation
+    (the step is below 1e-13 cycles/sample: the second-order term is ~1e-20 relative),
+    which spares the numpy path's extra transform.
+    """
+    x0 = 0j
+    x1 = 0j
+    f_last = f
+    for _ in range(60):
+        x0, x1, x2 = _dtft3(y, f)
+        f_last = f
+        g = 2.0 * (x0.conjugate() * x1).real
+        h = 2.0 * ((x1.conjugate() * x1).real + (x0.conjugate() * x2).real)
+        if g > 0:
+            lo = f
+        else:
+            hi = f
+        newton = f - g / h if h != 0.0 else np.nan
+        ok = (h < 0) and (newton >= lo) and (newton <= hi)
+        new = newton if ok else 0.5 * (lo + hi)
+        moving = abs(new - f) if ok else hi - lo
+        f = new
+        if moving < _F_TOL:
+            break
+    if abs(f - f_last) * y.shape[0] > 1e-9:  # stopped on the iteration cap: evaluate anew
+        return f, _dtft0(y, f) / y.shape[0]
+    return f, (x0 + x1 * (f - f_last)) / y.shape[0]
+
+
+def _search(spec, y, n_fft, n_cand, topv, topi):  # pragma: no cover - numba
+    """Best single tone of ``y`` (spectrum ``spec``): the numpy path's _tone."""
+    m_len = spec.shape[0]
+    c = min(n_cand, m_len)
+    for q in range(c):
+        topv[q] = -np.inf
+        topi[q] = -1
+    pmax = -1.0
+    imax = 0
+    prev = spec[m_len - 1].real ** 2 + spec[m_len - 1].imag ** 2
+    cur = spec[0].real ** 2 + spec[0].imag ** 2
+    for m in range(m_len):
+        nxt_i = m + 1 if m + 1 < m_len else 0
+        nxt = spec[nxt_i].real ** 2 + spec[nxt_i].imag ** 2
+        if cur > pmax:
+            pmax = cur
+            imax = m
+        if cur > prev and cur >= nxt and cur > topv[c - 1]:
+            q = c - 1
+            while q > 0 and topv[q - 1] < cur:
+                topv[q] = topv[q - 1]
+                topi[q] = topi[q - 1]
+                q -= 1
+            topv[q] = cur
+            topi[q] = m
+        prev = cur
+        cur = nxt
+    tiny = np.finfo(np.float64).tiny
+    best_pw = -np.inf
+    best_f = 0.0
+    best_i = -1
+    for q in range(c):
+        if topi[q] < 0:
+            continue
+        i = topi[q]
+        pm = spec[(i - 1) % m_len]
+        pp = spec[(i + 1) % m_len]
+        ym = np.log(max(pm.real**2 + pm.imag**2, tiny))
+        y0 = np.log(max(topv[q], tiny))
+        yp = np.log(max(pp.real**2 + pp.imag**2, tiny))
+        den = ym - 2.0 * y0 + yp
+        delta = 0.5 * (ym - yp) / den if den < 0 else 0.0
+        delta = min(max(delta, -0.5), 0.5)
+        pw = y0 - 0.25 * (ym - yp) * delta
+        if pw > best_pw:
+            best_pw = pw
+            best_f = (i + delta) / n_fft
+            best_i = i
+    if best_i < 0:  # no local maximum (a flat spectrum): the largest bin
+        i = imax
+        pm = spec[(i - 1) % m_len]
+        pp = spec[(i + 1) % m_len]
+        ym = np.log(max(pm.real**2 + pm.imag**2, tiny))
+        y0 = np.log(max(pmax, tiny))
+        yp = np.log(max(pp.real**2 + pp.imag**2, tiny))
+        den = ym - 2.0 * y0 + yp
+        delta = 0.5 * (ym - yp) / den if den < 0 else 0.0
+        best_f = (i + min(max(delta, -0.5), 0.5)) / n_fft
+        best_i = i
+    return _refine(y, best_f, (best_i - 1.0) / n_fft, (best_i + 1.0) / n_fft)
+
+
+def _solve(a, b):  # pragma: no cover - numba
+    """Gaussian elimination with partial pivoting; (x, ok)."""
+    n = b.shape[0]
+    a = a.copy()
+    x = b.copy()
+    for col in range(n):
+        piv = col
+        for r in range(col + 1, n):
+            if abs(a[r, col]) > abs(a[piv, col]):
+                piv = r
+        if not abs(a[piv, col]) > 0.0:
+            return x, False
+        if piv != col:
+            for c2 in range(n):
+                a[col, c2], a[piv, c2] = a[piv, c2], a[col, c2]
+            x[col], x[piv] = x[piv], x[col]
+        for r in range(col + 1, n):
+            fac = a[r, col] / a[col, col]
+            if fac != 0.0:
+                for c2 in range(col, n):
+                    a[r, c2] -= fac * a[col, c2]
+                x[r] -= fac * x[col]
+    for col in range(n - 1, -1, -1):
+        s = x[col]
+        for c2 in range(col + 1, n):
+            s -= a[col, c2] * x[c2]
+        x[col] = s / a[col, col]
+    ok = True
+    for i in range(n):
+        if not np.isfinite(x[i]):
+            ok = False
+    return x, ok
+
+
+def _residual_cost(y, f, a, kk, sig, r):  # pragma: no cover - numba
+    """``r = y - sum_k a_k w(f_k)`` over the first ``kk`` components; returns ``|r|^2``."""
+    n = y.shape[0]
+    for t in range(n):
+        r[t] = y[t]
+    for k in range(kk):
+        _signal(f[k], a[k], n, sig)
+        for t in range(n):
+            r[t] -= sig[t]
+    c = 0.0
+    for t in range(n):
+        c += r[t].real ** 2 + r[t].imag ** 2
+    return c
+
+
+def _polish(y, f, a, kk, sig, r, r2, e):  # pragma: no cover - numba
+    """Joint Levenberg-Marquardt on all (f, a) of one frame (the numpy path's _polish)."""
+    n = y.shape[0]
+    p = 3 * kk
+    lam = 1e-3
+    cost = _residual_cost(y, f, a, kk, sig, r)
+    jtj = np.empty((p, p))
+    jtr = np.empty(p)
+    fn = np.empty(kk)
+    an = np.empty(kk, np.complex128)
+    g0 = np.empty((kk, kk), np.complex128)
+    g1 = np.empty((kk, kk), np.complex128)
+    g2 = np.empty((kk, kk), np.complex128)
+    h0 = np.empty(kk, np.complex128)
+    h1 = np.empty(kk, np.complex128)
+    for _ in range(30):
+        for k in range(kk):
+            _signal(f[k], 1.0 + 0j, n, e[k])
+        # J^T J and J^T r from the sums G_p[k, j2] = sum_t t^p conj(e_k) e_l and
+        # h_p[k] = sum_t t^p conj(e_k) r (columns 2j pi t a_k e_k, e_k, 1j e_k)
+        for k in range(kk):
+            for j2 in range(k, kk):
+                s0 = 0j
+                s1 = 0j
+                s2 = 0j
+                for t in range(n):
+                    q = e[k, t].conjugate() * e[j2, t]
+                    s0 += q
+                    s1 += t * q
+                    s2 += (t * t) * q
+                g0[k, j2], g1[k, j2], g2[k, j2] = s0, s1, s2
+                g0[j2, k], g1[j2, k], g2[j2, k] = s0.conjugate(), s1.conjugate(), s2.conjugate()
+            s0 = 0j
+            s1 = 0j
+            for t in range(n):
+                q = e[k, t].conjugate() * r[t]
+                s0 += q
+                s1 += t * q
+            h0[k], h1[k] = s0, s1
+        for k in range(kk):
+            ak = a[k].conjugate()
+            jtr[k] = (-_TWO_PI * 1j * ak * h1[k]).real
+            jtr[kk + k] = h0[k].real
+            jtr[2 * kk + k] = (-1j * h0[k]).real
+            for j2 in range(kk):
+                al = a[j2]
+                jtj[k, j2] = (4.0 * np.pi**2 * ak * al * g2[k, j2]).real
+                jtj[k, kk + j2] = (-_TWO_PI * 1j * ak * g1[k, j2]).real
+                jtj[k, 2 * kk + j2] = (_TWO_PI * ak * g1[k, j2]).real
+                jtj[kk + k, kk + j2] = g0[k, j2].real
+                jtj[kk + k, 2 * kk + j2] = (1j * g0[k, j2]).real
+                jtj[2 * kk + k, 2 * kk + j2] = g0[k, j2].real
+                jtj[2 * kk + k, kk + j2] = (-1j * g0[k, j2]).real
+                jtj[kk + k, j2] = (2j * np.pi * al * g1[j2, k].conjugate()).real
+                jtj[2 * kk + k, j2] = (-1j * 2j * np.pi * al * g1[j2, k].conjugate()).real
+        lhs = jtj.copy()
+        for i in range(p):
+            lhs[i, i] += lam * max(jtj[i, i], 1e-300)
+        step, ok_solve = _solve(lhs, jtr)
+        if not ok_solve:
+            break
+        big = 0.0
+        for k in range(kk):
+            fn[k] = f[k] + step[k]
+            an[k] = a[k] + step[kk + k] + 1j * step[2 * kk + k]
+            big = max(big, abs(step[k]))
+        c_new = _residual_cost(y, fn, an, kk, sig, r2)
+        ok = c_new < cost
+        gain = cost - c_new
+        if ok:
+            for k in range(kk):
+                f[k] = fn[k]
+                a[k] = an[k]
+            for t in range(n):
+                r[t] = r2[t]
+            cost = c_new
+            lam /= 10.0
+        else:
+            lam *= 10.0
+        if big < _F_TOL or (ok and gain <= 1e-14 * cost) or lam > 1e8:
+            break
+
+
+def _cfar_hit(cells, alpha, guard, train):  # pragma: no cover - numba
+    """Any cell above ``alpha`` times its circular CA-CFAR training mean (peaks.cfar)."""
+    m_len = cells.shape[0]
+    half = guard + train
+    for m in range(m_len):
+        s = 0.0
+        for d in range(guard + 1, half + 1):
+            s += cells[(m - d) % m_len] + cells[(m + d) % m_len]
+        if cells[m] > alpha * (s / (2 * train)):
+            return True
+    return False
+
+
+def _frames(
+    y, yf, yn, wm, wmn, wn, wnn, orders, kmax, use_cfar, alpha, guard, train, n_cand, max_iter, tol,
+    floor, freqs, amps, have, n_iter, converged,
+):  # pragma: no cover - numba
+    b_len, n = y.shape
+    m_len = yf.shape[1]
+    spec = np.empty(m_len, np.complex128)
+    cells_c = np.empty(n, np.complex128)
+    cells = np.empty(n)
+    comp = np.empty((kmax, n), np.complex128)
+    total = np.empty(n, np.complex128)
+    yi = np.empty(n, np.complex128)
+    sig = np.empty(n, np.complex128)
+    r = np.empty(n, np.complex128)
+    r2 = np.empty(n, np.complex128)
+    e = np.empty((kmax, n), np.complex128)
+    old = np.empty(kmax)
+    topv = np.empty(max(n_cand, 1))
+    topi = np.empty(max(n_cand, 1), np.int64)
+    fs = np.empty(kmax)
+    gaps = np.empty(kmax)
+    for b in range(b_len):
+        yb = y[b]
+        f = freqs[b]
+        a = amps[b]
+        for k in range(kmax):
+            if k >= orders[b]:
+                break
+            # the residual's padded spectrum: Y minus the k components found so far
+            for m in range(m_len):
+                spec[m] = yf[b, m]
+            for j in range(k):
+                _dirichlet_sub(spec, f[j], a[j], wm, wmn, n, 1.0)
+            if use_cfar:
+                for m in range(n):
+                    cells_c[m] = yn[b, m]
+                for j in range(k):
+                    _dirichlet_sub(cells_c, f[j], a[j], wn, wnn, n, 1.0)
+                for m in range(n):
+                    cells[m] = cells_c[m].real ** 2 + cells_c[m].imag ** 2
+                if not _cfar_hit(cells, alpha, guard, train):
+                    break
+            _residual_cost(yb, f, a, k, sig, yi)
+            fk, ak = _search(spec, yi, m_len, n_cand, topv, topi)
+            f[k] = fk
+            a[k] = ak
+            have[b, k] = True
+            if k == 0:
+                continue
+            cost = _residual_cost(yb, f, a, k + 1, sig, r)
+            done_all = False
+            for cycle in range(max_iter):
+                for i in range(k + 1):
+                    old[i] = f[i]
+                    _signal(f[i], a[i], n, comp[i])
+                for t in range(n):
+                    s = 0j
+                    for i in range(k + 1):
+                        s += comp[i, t]
+                    total[t] = s
+                if cycle == 0:  # spec holds Y minus components 0..k-1 (not k)
+                    _dirichlet_sub(spec, f[k], a[k], wm, wmn, n, 1.0)
+                for i in range(k + 1):
+                    for t in range(n):
+                        yi[t] = yb[t] - (total[t] - comp[i, t])
+                    if cycle == 0:  # global search (001 eq 12): own component back in
+                        _dirichlet_sub(spec, f[i], a[i], wm, wmn, n, -1.0)
+                        fi, ai = _search(spec, yi, m_len, n_cand, topv, topi)
+                        if i < k:  # spec is rebuilt before the next global phase
+                            _dirichlet_sub(spec, fi, ai, wm, wmn, n, 1.0)
+                    else:
+                        fi, ai = _refine(yi, f[i], f[i] - 1.0 / m_len, f[i] + 1.0 / m_len)
+                    f[i] = fi
+                    a[i] = ai
+                    _signal(fi, ai, n, sig)
+                    for t in range(n):
+                        total[t] = total[t] - comp[i, t] + sig[t]
+                        comp[i, t] = sig[t]
+                n_iter[b] += 1
+                for i in range(k + 1):
+                    fs[i] = f[i] - np.floor(f[i])
+                fs[: k + 1].sort()
+                for i in range(k):
+                    gaps[i] = fs[i + 1] - fs[i]
+                gaps[k] = fs[0] + 1.0 - fs[k]
+                if gaps[: k + 1].min() < 2.0 / n:
+                    _polish(yb, f, a, k + 1, sig, r, r2, e)
+                new = _residual_cost(yb, f, a, k + 1, sig, r)
+                moved = 0.0
+                for i in range(k + 1):
+                    moved = max(moved, abs(f[i] - old[i]))
+                if (cost - new <= tol * cost) or (new <= floor[b]) or (moved < _F_TOL):
+                    done_all = True
+                    break
+                cost = new
+            if not done_all:
+                converged[b] = False
+
+
+_kernel = _accel.njit(_frames, cache=True)  # ~10 s to compile: cached
+if _kernel is not None:  # the helpers compile with it (numba resolves them as globals)
+    _dirichlet_sub = _accel.njit(_dirichlet_sub, cache=True)
+    _signal = _accel.njit(_signal, cache=True)
+    _dtft3 = _accel.njit(_dtft3, cache=True)
+    _dtft0 = _accel.njit(_dtft0, cache=True)
+    _refine = _accel.njit(_refine, cache=True)
+    _search = _accel.njit(_search, cache=True)
+    _solve = _accel.njit(_solve, cache=True)
+    _residual_cost = _accel.njit(_residual_cost, cache=True)
+    _polish = _accel.njit(_polish, cache=True)
+    _cfar_hit = _accel.njit(_cfar_hit, cache=True)
+
+
+def _tables(m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``W^k`` and ``W^(k n mod m)`` for ``W = exp(-2j pi / m)``, ``k < m``."""
+    k = np.arange(m)
+    return np.exp(-2j * np.pi * k / m), np.exp(-2j * np.pi * ((k * n) % m) / m)
+
+
+def relax_frames(
+    flat: np.ndarray,
+    orders: np.ndarray,
+    kmax: int,
+    *,
+    n_fft: int,
+    n_candidates: int,
+    max_iter: int,
+    tol: float,
+    floor: np.ndarray,
+    cfar: tuple[float, int, int] | None,
+) -> tuple[np.ndarray, ...] | None:
+    """Run the compiled RELAX on complex frames (B, N); None where numba is unavailable.
+
+    Returns ``(freqs, amps, have, n_iter, converged)`` as the numpy path builds them.
+    """
+    if _kernel is None or not _accel.available():
+        return None
+    import scipy.fft
+
+    b, n = flat.shape
+    flat = np.ascontiguousarray(flat, np.complex128)
+    yf = scipy.fft.fft(flat, n=n_fft, axis=-1)
+    wm, wmn = _tables(n_fft, n)
+    if cfar is not None:
+        yn = scipy.fft.fft(flat, axis=-1)
+        wn, wnn = _tables(n, n)
+        alpha, guard, train = cfar
+    else:
+        yn, wn = np.zeros((b, 1), np.complex128), np.ones(1, np.complex128)
+        wnn = wn
+        alpha, guard, train = 0.0, 0, 1
+    freqs = np.zeros((b, kmax))
+    amps = np.zeros((b, kmax), np.complex128)
+    have = np.zeros((b, kmax), bool)
+    n_iter = np.zeros(b, np.int64)
+    converged = np.ones(b, bool)
+    _kernel(
+        flat, yf, yn, wm, wmn, wn, wnn, orders.astype(np.int64), int(kmax), cfar is not None,
+        float(alpha), int(guard), int(train), int(n_candidates), int(max_iter), float(tol),
+        np.asarray(floor, float), freqs, amps, have, n_iter, converged,
+    )  # fmt: skip
+    return freqs, amps, have, n_iter, converged
