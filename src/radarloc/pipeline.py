@@ -224,10 +224,9 @@ class Pipeline:
 
     def _run_sweep(self, data: SweepData) -> ObjectList:
         cfg = self.config
-        det = []
-        for p in range(data.pairs.shape[0]):
-            r = sweep_delays(data.s[0, p], data.sweep, method=cfg.estimator, order=cfg.order)
-            det.append(np.sort(r.delays[r.valid] * C))
+        # all channels in one call: the estimators batch over leading axes
+        r = sweep_delays(data.s[0], data.sweep, method=cfg.estimator, order=cfg.order)
+        det = [np.sort(r.delays[p][r.valid[p]] * C) for p in range(data.pairs.shape[0])]
         axis = _plane_axis(data.positions)
         model = _channel_model(data.positions, data.pairs, axis)
         plane = data.positions[:, [axis, 1]]

@@ -69,15 +69,17 @@ def builtin_scene(*, rng: object = 0) -> BuiltinScene:
 def builtin_pipelines():
     """The two pipelines `radarloc run` applies to the built-in scene: ``(stack, radar)``.
 
-    The stack's sweeps go through matrix pencil with the MDL order and 1 mm path sigma; the
-    77 GHz radar through the exact multipath height finder; both label traversability for
-    0.18 m ground clearance and a 2.1 m high vehicle.
+    The stack's sweeps go through RELAX with the CFAR stopping rule (components are added
+    while the residual's periodogram holds a detection at 1e-6 false alarms a cell) and
+    1 mm path sigma; the 77 GHz radar through the exact multipath height finder; both label
+    traversability for 0.18 m ground clearance and a 2.1 m high vehicle. (Matrix pencil with
+    the MDL order found the same objects to 0.2 mm at 50-100x the time, issue 7.)
     """
     from .pipeline import Pipeline
 
     stack = Pipeline(
-        estimator="matrix_pencil",
-        order="mdl",
+        estimator="relax",
+        order="cfar",
         sigma=0.001,
         ground_clearance=0.18,
         vehicle_height=2.1,

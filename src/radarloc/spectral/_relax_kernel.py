@@ -18,6 +18,8 @@ for close components, the stopping rules), so both give the same estimates to ro
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .. import _accel
@@ -392,15 +394,22 @@ def _polish(y, f, a, kk, sig, r, r2, e):  # pragma: no cover - numba
             break
 
 
-def _cfar_hit(cells, alpha, guard, train):  # pragma: no cover - numba
-    """Any cell above ``alpha`` times its circular CA-CFAR training mean (peaks.cfar)."""
+def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
+    """Any cell above ``alpha`` times its circular CA-CFAR training mean (peaks.cfar).
+
+    Window sums from a prefix sum over the circularly extended cells: O(M), not O(M train).
+    """
     m_len = cells.shape[0]
     half = guard + train
+    prefix[0] = 0.0
+    for i in range(m_len + 2 * half):
+        prefix[i + 1] = prefix[i] + cells[(i - half) % m_len]
+    scale = alpha / (2 * train)
     for m in range(m_len):
-        s = 0.0
-        for d in range(guard + 1, half + 1):
-            s += cells[(m - d) % m_len] + cells[(m + d) % m_len]
-        if cells[m] > alpha * (s / (2 * train)):
+        # extended index of cell m is m + half; left window [m, m + train), right window
+        # [m + half + guard + 1, m + 2 half + 1)
+        s = prefix[m + train] - prefix[m] + prefix[m + 2 * half + 1] - prefix[m + half + guard + 1]
+        if cells[m] > scale * s:
             return True
     return False
 
@@ -414,6 +423,7 @@ def _frames(
     spec = np.empty(m_len, np.complex128)
     cells_c = np.empty(n, np.complex128)
     cells = np.empty(n)
+    prefix = np.empty(n + 2 * (guard + train) + 1)
     comp = np.empty((kmax, n), np.complex128)
     total = np.empty(n, np.complex128)
     yi = np.empty(n, np.complex128)
@@ -445,7 +455,7 @@ def _frames(
                     _dirichlet_sub(cells_c, f[j], a[j], wn, wnn, n, 1.0)
                 for m in range(n):
                     cells[m] = cells_c[m].real ** 2 + cells_c[m].imag ** 2
-                if not _cfar_hit(cells, alpha, guard, train):
+                if not _cfar_hit(cells, alpha, guard, train, prefix):
                     break
             _residual_cost(yb, f, a, k, sig, yi)
             fk, ak = _search(spec, yi, m_len, n_cand, topv, topi)
@@ -518,10 +528,14 @@ if _kernel is not None:  # the helpers compile with it (numba resolves them as g
     _cfar_hit = _accel.njit(_cfar_hit, cache=True)
 
 
+@functools.lru_cache(maxsize=16)
 def _tables(m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """``W^k`` and ``W^(k n mod m)`` for ``W = exp(-2j pi / m)``, ``k < m``."""
+    """``W^k`` and ``W^(k n mod m)`` for ``W = exp(-2j pi / m)``, ``k < m`` (read-only)."""
     k = np.arange(m)
-    return np.exp(-2j * np.pi * k / m), np.exp(-2j * np.pi * ((k * n) % m) / m)
+    out = np.exp(-2j * np.pi * k / m), np.exp(-2j * np.pi * ((k * n) % m) / m)
+    for t in out:
+        t.setflags(write=False)
+    return out
 
 
 def relax_frames(

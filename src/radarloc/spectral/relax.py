@@ -374,7 +374,8 @@ def relax(
     n_candidates : int
         Highest grid peaks refined in each search; the best is kept.
     max_order : int, optional
-        Cap on ``K`` for ``order='cfar'``; default ``N // 4``.
+        Cap on ``K`` for ``order='cfar'``; default ``N // 4`` (``N // 2`` for complex
+        samples). The result has as many slots as the largest order found (at least one).
     pfa : float
         False-alarm probability per cell of the ``'cfar'`` stopping rule.
     fs : float
@@ -462,6 +463,9 @@ def relax(
             flat, orders, kmax, m, n_candidates, max_iter, tol, floor, use_cfar, pfa, real
         )
     freqs, amps, have, n_iter, converged = fast
+    if use_cfar:  # slots beyond the largest order found stay empty: drop them
+        used = max(int(have.sum(axis=-1).max(initial=0)), 1)
+        freqs, amps, have = freqs[:, :used], amps[:, :used], have[:, :used]
     if not converged.all():
         import warnings
 
