@@ -8,8 +8,9 @@ variable projection, and the height follows exactly from ``ACB^2 - AB^2 = 4 h_s 
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
-import scipy.optimize
 
 from .._validation import as_float, frozen
 from ..constants import C
@@ -41,6 +42,117 @@ def _columns(w: FMCW, r1: np.ndarray, dr: np.ndarray, n: int) -> np.ndarray:
     return _tones(w, ranges.reshape(*ranges.shape[:-2], -1), n)
 
 
+def _model_parts(
+    w: FMCW, theta: np.ndarray, t_n: int, n: int, real: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Columns, their range derivatives and each column's weights for batched ``theta``.
+
+    ``theta`` (S, 2T) = (AB..., ACB - AB...). Returns the complex tones ``e`` (S, n, 3T),
+    ``de/drho`` (S, n, 3T) and ``alpha`` (3,): column ``c = 3 t + i`` lies at range
+    ``AB_t + alpha_i dr_t``.
+    """
+    r1, dr = theta[:, :t_n], theta[:, t_n:]
+    alpha = np.array([0.0, 0.5, 1.0])
+    rho = (r1[..., None] + alpha * dr[..., None]).reshape(theta.shape[0], 3 * t_n)
+    e = _tones(w, rho, n)  # (S, n, 3T)
+    tau = 2.0 * rho / C
+    ts = np.arange(n) / w.sample_rate
+    # d phase / d rho of f0 tau - S tau^2 / 2 + S tau t, times 2j pi
+    rate = (2.0 / C) * (w.carrier - w.slope * tau[:, None, :] + w.slope * ts[:, None])
+    return e, 2j * np.pi * rate * e, alpha
+
+
+def _vp_eval(
+    w: FMCW, x: np.ndarray, theta: np.ndarray, t_n: int, real: bool, jac: bool
+) -> tuple[np.ndarray, ...]:
+    """Variable projection at batched ``theta`` (S, 2T): cost, amplitudes, residual, J.
+
+    Amplitudes are the least-squares ones (pseudo-inverse, rcond 1e-10, as
+    :func:`_project`); ``J`` (S, m, 2T) is Kaufman's Jacobian ``-P_perp (dV/dtheta) a`` of
+    the real-stacked residual (``[Re r, Im r]`` for complex data), the Gauss-Newton matrix
+    of separable least squares and the Fisher information's form for the covariance.
+    """
+    n = x.shape[-1]
+    e, de, alpha = _model_parts(w, theta, t_n, n, real)
+    v = np.concatenate([e.real, -e.imag], axis=-1) if real else e
+    u, sv, vh = np.linalg.svd(v, full_matrices=False)
+    keep = sv > 1e-10 * sv[:, :1]
+    inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+    uk = u * keep[:, None, :]
+    ukh = np.conj(np.swapaxes(uk, 1, 2))  # (S, k, n)
+    uhx = ukh @ x  # (S, k)
+    lin = ((np.conj(np.swapaxes(vh, 1, 2)) * inv[:, None, :]) @ uhx[..., None])[..., 0]
+    resid = x - (uk @ uhx[..., None])[..., 0]
+    stack = resid if real else np.concatenate([resid.real, resid.imag], axis=-1)
+    cost = (stack * stack).sum(axis=-1)
+    amps = lin[:, : 3 * t_n] + 1j * lin[:, 3 * t_n :] if real else lin
+    if not jac:
+        return cost, amps, resid, stack, None
+    # d(model)/d theta_j: sum over the target's three columns of (d rho_c / d theta_j) e'_c A_c
+    contrib = (de * amps[:, None, :]).reshape(theta.shape[0], n, t_n, 3)
+    d_r1 = contrib.sum(axis=-1)  # (S, n, T)
+    d_dr = (contrib * alpha).sum(axis=-1)
+    dm = np.concatenate([d_r1, d_dr], axis=-1)  # (S, n, 2T)
+    if real:
+        dm = dm.real
+    proj = dm - uk @ (ukh @ dm)
+    jm = -proj
+    j_stack = jm if real else np.concatenate([jm.real, jm.imag], axis=1)
+    return cost, amps, resid, stack, j_stack
+
+
+def _vp_lm(
+    w: FMCW,
+    x: np.ndarray,
+    theta0: np.ndarray,
+    t_n: int,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    real: bool,
+    *,
+    max_iter: int,
+    xtol: float,
+) -> tuple[np.ndarray, ...]:
+    """Levenberg-Marquardt on the projected cost from each start in ``theta0`` (S, 2T).
+
+    Steps are clipped to the bounds ``[lo, hi]``; a row stops when its step is below
+    ``xtol`` times the range resolution, when the cost stops falling (1e-15 relative) or
+    when the damping has grown past 1e10. Returns ``theta, cost, amps, resid, J`` per row.
+    """
+    theta = np.clip(theta0, lo, hi).astype(float)
+    cost, amps, resid, stack, jac = _vp_eval(w, x, theta, t_n, real, True)
+    lam = np.full(theta.shape[0], 1e-3)
+    live = np.arange(theta.shape[0])
+    eye = np.eye(theta.shape[1])
+    tol = xtol * w.range_resolution
+    for _ in range(max_iter):
+        if live.size == 0:
+            break
+        jl = jac[live]
+        jlt = np.swapaxes(jl, 1, 2)
+        jtj = jlt @ jl
+        jtr = (jlt @ stack[live][..., None])[..., 0]
+        diag = np.maximum(np.einsum("sii->si", jtj), 1e-300)
+        lhs = jtj + (lam[live, None] * diag)[..., None] * eye
+        try:
+            step = -np.linalg.solve(lhs, jtr[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            step = -np.einsum("sij,sj->si", np.linalg.pinv(lhs), jtr)
+        trial = np.clip(theta[live] + step, lo, hi)
+        c_new, a_new, r_new, s_new, j_new = _vp_eval(w, x, trial, t_n, real, True)
+        ok = c_new < cost[live]
+        gain = cost[live] - c_new
+        moved = np.abs(trial - theta[live]).max(axis=-1)
+        rows = live[ok]
+        theta[rows], cost[rows], amps[rows] = trial[ok], c_new[ok], a_new[ok]
+        resid[rows], stack[rows], jac[rows] = r_new[ok], s_new[ok], j_new[ok]
+        lam[live] = np.where(ok, lam[live] / 10.0, lam[live] * 10.0)
+        flat = ok & (gain <= 1e-15 * c_new)
+        stop = (ok & (moved < tol)) | flat | (lam[live] > 1e10)
+        live = live[~stop]
+    return theta, cost, amps, resid, jac
+
+
 def _fit(
     w: FMCW,
     x: np.ndarray,
@@ -48,39 +160,18 @@ def _fit(
     t_n: int,
     spread: float,
     real: bool,
-    max_nfev: int = 200,
+    max_iter: int = 100,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Least-squares fit of ``theta`` = (AB..., dr...); (theta, amplitudes, residual, jac)."""
-    n = x.shape[-1]
+    """Least-squares fit of ``theta`` = (AB..., dr...); (theta, amplitudes, residual, jac).
 
-    def cols(theta: np.ndarray) -> np.ndarray:
-        v = _columns(w, theta[:t_n], theta[t_n:], n)
-        return np.concatenate([v.real, -v.imag], axis=-1) if real else v
-
-    def residual(theta: np.ndarray) -> np.ndarray:
-        r = _project(cols(theta), x)[1]
-        return r if real else np.concatenate([r.real, r.imag])
-
+    ``max_iter=0`` evaluates the start.
+    """
     lo = np.zeros(2 * t_n)
-    hi = np.r_[np.full(t_n, np.inf), np.full(t_n, 1.5 * spread)]
-    scale = np.full(2 * t_n, w.range_resolution)
-    th0 = np.clip(theta0, lo, np.nextafter(hi, 0))
-    sol = scipy.optimize.least_squares(
-        residual,
-        th0,
-        bounds=(lo, hi),
-        method="trf",
-        x_scale=scale,
-        xtol=1e-14,
-        ftol=1e-14,
-        gtol=1e-14,
-        max_nfev=max_nfev,
+    hi = np.r_[np.full(t_n, np.inf), np.full(t_n, np.nextafter(1.5 * spread, 0))]
+    theta, _, amps, resid, jac = _vp_lm(
+        w, x, theta0[None, :], t_n, lo, hi, real, max_iter=max_iter, xtol=1e-12
     )
-    amps, resid = _project(cols(sol.x), x)
-    if real:  # Re(A e) = Re(A) Re(e) - Im(A) Im(e): columns (Re e, -Im e)
-        k = amps.shape[-1] // 2
-        amps = amps[:k] + 1j * amps[k:]
-    return sol.x, amps, resid, sol.jac
+    return theta[0], amps[0], resid[0], jac[0]
 
 
 def _plausible(a: np.ndarray, a_ref: float) -> bool:
@@ -106,6 +197,22 @@ def _project(v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return a, x - np.einsum("...nk,...k->...n", v, a)
 
 
+@functools.lru_cache(maxsize=32)
+def _inverse_grams(n: int, m: int, bmax: int) -> np.ndarray:
+    """Inverse Grams (B, 3, 3) of three tones at padded-bin offsets ``(0, b/2, b)``.
+
+    ``G[i, k] = d[(o_k - o_i) mod m]`` with ``d[j] = sum_n exp(2j pi j n / m)`` (Dirichlet
+    kernel): they depend on the waveform only, not on the data (read-only).
+    """
+    b = np.arange(0, bmax + 1, 2)
+    d = np.fft.fft(np.ones(n), m).conj()
+    off = np.stack([np.zeros_like(b), b // 2, b], axis=-1)
+    gram = d[(off[:, None, :] - off[:, :, None]) % m]
+    out = np.linalg.pinv(gram, rcond=1e-10, hermitian=True)
+    out.setflags(write=False)
+    return out
+
+
 def _grid_init(
     y: np.ndarray, w: FMCW, guess: float, spread: float, n_start: int = 4
 ) -> list[tuple[float, float]]:
@@ -127,13 +234,17 @@ def _grid_init(
     # AB lies from a whole spread below it to 1.5 cells (16 bins a cell) above
     k1 = np.arange(k0 - bmax - 24, k0 + 25) % m
     b = np.arange(0, bmax + 1, 2)
-    d = np.fft.fft(np.ones(n), m).conj()  # d[j] = sum_n exp(2j pi j n / m)
-    # Gram of columns at offsets (0, b/2, b): G[i, k] = d[(o_k - o_i) mod m]
     off = np.stack([np.zeros_like(b), b // 2, b], axis=-1)  # (B, 3)
-    gram = d[(off[:, None, :] - off[:, :, None]) % m]  # (B, 3, 3)
-    ginv = np.linalg.pinv(gram, rcond=1e-10, hermitian=True)
-    p = yf[(k1[:, None, None] + off[None, :, :]) % m]  # (K1, B, 3)
-    gain = np.einsum("abi,bij,abj->ab", p.conj(), ginv, p).real
+    ginv = _inverse_grams(n, m, bmax)
+    # p_i = yf[k1 + off_i] (the spectrum extended circularly: no modulo per grid point)
+    ext = np.concatenate([yf, yf[: bmax + 1]])
+    p = [ext[k1[:, None] + off[None, :, i]] for i in range(3)]  # 3 x (K1, B)
+    # p^H G^-1 p with G^-1 Hermitian: diagonal terms plus twice the real upper triangle
+    gain = np.zeros(p[0].shape)
+    for i in range(3):
+        gain += ginv[:, i, i].real * (p[i].real ** 2 + p[i].imag ** 2)
+        for j in range(i + 1, 3):
+            gain += 2.0 * (p[i].conj() * (ginv[:, i, j] * p[j])).real
     # the (AB, ACB - AB) valley is long and narrow when the echoes merge: keep the best few
     # local maxima of the grid and let a continuous fit from each decide
     pad = np.pad(gain, 1, constant_values=-np.inf)
@@ -145,32 +256,11 @@ def _grid_init(
                 peak &= core >= pad[1 + di : pad.shape[0] - 1 + di, 1 + dj : pad.shape[1] - 1 + dj]
     cand = np.argwhere(peak)
     order = np.argsort(-gain[peak])[:n_start]
-    return [
-        _refine_one(y, w, float(k1[i] * per_m), float(b[j] * per_m), spread) for i, j in cand[order]
-    ]
-
-
-def _refine_one(y: np.ndarray, w: FMCW, r1: float, dr: float, spread: float) -> tuple[float, float]:
-    """Continuous least-squares fit of one target's (AB, ACB - AB) from a grid point."""
-    n = y.shape[-1]
-
-    def residual(theta: np.ndarray) -> np.ndarray:
-        r = _project(_columns(w, theta[:1], theta[1:], n), y)[1]
-        return np.concatenate([r.real, r.imag])
-
-    hi = np.array([np.inf, 1.5 * spread])
-    x0 = np.clip([r1, dr], 0.0, np.nextafter(hi, 0))
-    sol = scipy.optimize.least_squares(
-        residual,
-        x0,
-        bounds=(np.zeros(2), hi),
-        method="trf",
-        x_scale=w.range_resolution,
-        xtol=1e-8,  # a start for the joint fit, which polishes to 1e-14
-        ftol=1e-10,
-        max_nfev=30,
-    )
-    return float(sol.x[0]), float(sol.x[1])
+    starts = np.array([[k1[i] * per_m, b[j] * per_m] for i, j in cand[order]], float)
+    # a start for the joint fit (which polishes to 1e-12 of a cell): all candidates at once
+    lo, hi = np.zeros(2), np.array([np.inf, np.nextafter(1.5 * spread, 0)])
+    theta = _vp_lm(w, y, starts.reshape(-1, 2), 1, lo, hi, False, max_iter=30, xtol=1e-6)[0]
+    return [(float(r1), float(dr)) for r1, dr in theta]
 
 
 def detect_targets(
@@ -258,9 +348,12 @@ def fit_multipath(
     Initialisation: for each target in turn (the others' current models subtracted) a grid
     over ``AB`` (see ``direct_guess``, 1/16 cell steps) and
     ``ACB - AB`` (0 to ``max_spread``, 1/8 cell steps) minimises the projected residual;
-    the best few grid optima are refined, and the cheapest whose amplitudes pass the
-    two-ray sanity check (``_plausible``) is kept; then all targets are refined together by
-    trust-region least squares with ``ACB >= AB``. The check rules out fits a free model can
+    the best few grid optima are refined (together, as one batch), and the cheapest whose
+    amplitudes pass the two-ray sanity check (``_plausible``) is kept; then all targets are
+    refined together with ``ACB >= AB``, each refinement Levenberg-Marquardt on the
+    variable-projection cost with Kaufman's analytic Jacobian (the amplitudes projected out;
+    earlier versions ran SciPy's trust-region solver on finite differences, the same optima
+    at several times the cost). The check rules out fits a free model can
     prefer at low SNR (the pattern shifted by one echo, or near-cancelling huge
     amplitudes); a continuous fit
     of the constrained two-ray amplitudes ``(a, 2 a beta, a beta^2)`` was tried and slid into
@@ -327,7 +420,7 @@ def fit_multipath(
     theta, amps, resid, jac = _fit(w, x_fit, start, t_n, spread, real)
     if not all(_plausible(amps[3 * t : 3 * t + 3], a_ref) for t in range(t_n)):
         # the joint fit slid into near-cancelling echoes: keep the grid start
-        theta, amps, resid, jac = _fit(w, x_fit, start, t_n, spread, real, max_nfev=1)
+        theta, amps, resid, jac = _fit(w, x_fit, start, t_n, spread, real, max_iter=0)
     r1, dr = theta[:t_n], theta[t_n : 2 * t_n]
     n_lin = 6 * t_n  # real linear parameters
     dof = max((n if real else 2 * n) - theta.size - n_lin, 1)
