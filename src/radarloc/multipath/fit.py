@@ -112,16 +112,20 @@ def _vp_lm(
     *,
     max_iter: int,
     xtol: float,
+    ftol: float = 1e-15,
 ) -> tuple[np.ndarray, ...]:
     """Levenberg-Marquardt on the projected cost from each start in ``theta0`` (S, 2T).
 
-    Steps are clipped to the bounds ``[lo, hi]``; a row stops when its step is below
-    ``xtol`` times the range resolution, when the cost stops falling (1e-15 relative) or
-    when the damping has grown past 1e10. Returns ``theta, cost, amps, resid, J`` per row.
+    Steps are clipped to the bounds ``[lo, hi]``; damping follows Nielsen's gain-ratio
+    rule. A row stops when its step is below ``xtol`` times the range resolution, when a
+    step changes the cost by less than ``ftol`` of it, or when the damping has grown past
+    1e10. Returns
+    ``theta, cost, amps, resid, J`` per row.
     """
     theta = np.clip(theta0, lo, hi).astype(float)
     cost, amps, resid, stack, jac = _vp_eval(w, x, theta, t_n, real, True)
     lam = np.full(theta.shape[0], 1e-3)
+    nu = np.full(theta.shape[0], 2.0)
     live = np.arange(theta.shape[0])
     eye = np.eye(theta.shape[1])
     tol = xtol * w.range_resolution
@@ -143,12 +147,20 @@ def _vp_lm(
         ok = c_new < cost[live]
         gain = cost[live] - c_new
         moved = np.abs(trial - theta[live]).max(axis=-1)
+        # gain ratio against the linear model's predicted fall, for Nielsen's damping update
+        st = trial - theta[live]
+        pred = -2.0 * np.einsum("si,si->s", st, jtr) - np.einsum("si,sij,sj->s", st, jtj, st)
+        rho = np.where(pred > 0, gain / np.where(pred > 0, pred, 1.0), 0.0)
         rows = live[ok]
         theta[rows], cost[rows], amps[rows] = trial[ok], c_new[ok], a_new[ok]
         resid[rows], stack[rows], jac[rows] = r_new[ok], s_new[ok], j_new[ok]
-        lam[live] = np.where(ok, lam[live] / 10.0, lam[live] * 10.0)
-        flat = ok & (gain <= 1e-15 * c_new)
-        stop = (ok & (moved < tol)) | flat | (lam[live] > 1e10)
+        shrink = np.maximum(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+        lam[live] = np.where(ok, lam[live] * shrink, lam[live] * nu[live])
+        nu[live] = np.where(ok, 2.0, 2.0 * nu[live])
+        # converged: a step below tolerance or a cost change within ftol (either sign: at
+        # the optimum a step only changes the cost by rounding)
+        flat = np.abs(gain) <= ftol * cost[live]
+        stop = (moved < tol) | flat | (lam[live] > 1e10)
         live = live[~stop]
     return theta, cost, amps, resid, jac
 
@@ -169,7 +181,7 @@ def _fit(
     lo = np.zeros(2 * t_n)
     hi = np.r_[np.full(t_n, np.inf), np.full(t_n, np.nextafter(1.5 * spread, 0))]
     theta, _, amps, resid, jac = _vp_lm(
-        w, x, theta0[None, :], t_n, lo, hi, real, max_iter=max_iter, xtol=1e-12
+        w, x, theta0[None, :], t_n, lo, hi, real, max_iter=max_iter, xtol=1e-8, ftol=1e-12
     )
     return theta[0], amps[0], resid[0], jac[0]
 
@@ -257,9 +269,11 @@ def _grid_init(
     cand = np.argwhere(peak)
     order = np.argsort(-gain[peak])[:n_start]
     starts = np.array([[k1[i] * per_m, b[j] * per_m] for i, j in cand[order]], float)
-    # a start for the joint fit (which polishes to 1e-12 of a cell): all candidates at once
+    # a start for the joint fit (which polishes to 1e-8 of a cell): all candidates at once
     lo, hi = np.zeros(2), np.array([np.inf, np.nextafter(1.5 * spread, 0)])
-    theta = _vp_lm(w, y, starts.reshape(-1, 2), 1, lo, hi, False, max_iter=30, xtol=1e-6)[0]
+    theta = _vp_lm(
+        w, y, starts.reshape(-1, 2), 1, lo, hi, False, max_iter=10, xtol=1e-5, ftol=1e-9
+    )[0]
     return [(float(r1), float(dr)) for r1, dr in theta]
 
 
@@ -400,7 +414,12 @@ def fit_multipath(
     r1 = guess.copy()
     dr = np.zeros(t_n)
     a_ref = float(np.abs(range_profile(xs, window="hann", n_fft=4 * n)).max())
-    for _sweep in range(1 if t_n == 1 else 2):
+    # a second pass re-initialises each target against the others' first estimates; targets
+    # whose echo groups lie more than 4 resolution cells apart barely interact (the joint
+    # fit below removes what remains), so one pass does
+    gaps = np.diff(np.sort(guess))
+    apart = bool(t_n == 1 or gaps.min() > spread + 4 * w.range_resolution)
+    for _sweep in range(1 if apart else 2):
         for t in range(t_n):
             others = [k for k in range(t_n) if k != t]
             y = xs
