@@ -124,3 +124,32 @@ def test_relax_kernel_noise_free_pure_noise_and_long_frames(monkeypatch):
     (fast, _), (slow, _) = _relax_both(monkeypatch, noise, "cfar", pfa=1e-4)
     np.testing.assert_array_equal(fast.order, slow.order)
     np.testing.assert_allclose(fast.frequencies, slow.frequencies, atol=1e-9, equal_nan=True)
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_multipath_grid_kernel_equals_numpy_and_heights_agree(monkeypatch):
+    from radarloc.multipath import fit as mfit
+    from radarloc.multipath import height_finder
+    from radarloc.scenario import builtin_scene
+
+    data = builtin_scene(rng=3).fmcw_data
+    x = data.samples[0, 0].mean(axis=0)
+    yf = np.fft.fft(x, 16 * x.size)
+    k1 = np.arange(900, 1300)
+    off = np.stack([np.arange(0, 324, 2) * 0, np.arange(0, 324, 2) // 2, np.arange(0, 324, 2)], -1)
+    ginv = mfit._inverse_grams(x.size, 16 * x.size, 322)
+    ext = np.concatenate([yf, yf[:323]])
+    gain, peak = np.empty((k1.size, off.shape[0])), np.empty((k1.size, off.shape[0]), bool)
+    mfit._grid_kernel(ext, k1, off, ginv, gain, peak)
+    g_np, p_np = mfit._grid_numpy(ext, k1, off, ginv)
+    # same arithmetic per point, but numpy's and numba's complex products may round
+    # differently; near-merged columns (b = 2 bins) have Gram inverses ~1e4 times their
+    # entries, where the cancellation leaves ~1e-11 relative
+    np.testing.assert_allclose(gain, g_np, rtol=1e-9)
+    np.testing.assert_array_equal(peak, p_np)
+    res = {}
+    for on in (True, False):
+        monkeypatch.setattr(_accel, "enabled", on)
+        res[on] = height_finder(data.samples[:, 0], data.waveform, sensor_height=0.56)
+    np.testing.assert_allclose(res[True].height, res[False].height, atol=1e-9)
+    np.testing.assert_allclose(res[True].height_std, res[False].height_std, rtol=1e-6)

@@ -12,6 +12,7 @@ import functools
 
 import numpy as np
 
+from .. import _accel
 from .._validation import as_float, frozen
 from ..constants import C
 from ..errors import ValidationError
@@ -209,6 +210,59 @@ def _project(v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return a, x - np.einsum("...nk,...k->...n", v, a)
 
 
+def _grid_numpy(
+    ext: np.ndarray, k1: np.ndarray, off: np.ndarray, ginv: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Grid gains ``p^H G^-1 p`` (K1, B) and their 8-neighbour local maxima (numpy path)."""
+    p = [ext[k1[:, None] + off[None, :, i]] for i in range(3)]  # 3 x (K1, B)
+    # p^H G^-1 p with G^-1 Hermitian: diagonal terms plus twice the real upper triangle
+    gain = np.zeros(p[0].shape)
+    for i in range(3):
+        gain += ginv[:, i, i].real * (p[i].real ** 2 + p[i].imag ** 2)
+        for j in range(i + 1, 3):
+            gain += 2.0 * (p[i].conj() * (ginv[:, i, j] * p[j])).real
+    pad = np.pad(gain, 1, constant_values=-np.inf)
+    core = pad[1:-1, 1:-1]
+    peak = np.ones_like(core, bool)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di or dj:
+                peak &= core >= pad[1 + di : pad.shape[0] - 1 + di, 1 + dj : pad.shape[1] - 1 + dj]
+    return gain, peak
+
+
+def _grid_compiled(ext, k1, off, ginv, gain, peak):  # pragma: no cover - numba
+    """The numpy path's gains and local maxima in two passes (same arithmetic, per point)."""
+    na, nb = gain.shape
+    for a in range(na):
+        for b in range(nb):
+            p0 = ext[k1[a] + off[b, 0]]
+            p1 = ext[k1[a] + off[b, 1]]
+            p2 = ext[k1[a] + off[b, 2]]
+            g = ginv[b, 0, 0].real * (p0.real**2 + p0.imag**2)
+            g += 2.0 * (p0.conjugate() * (ginv[b, 0, 1] * p1)).real
+            g += 2.0 * (p0.conjugate() * (ginv[b, 0, 2] * p2)).real
+            g += ginv[b, 1, 1].real * (p1.real**2 + p1.imag**2)
+            g += 2.0 * (p1.conjugate() * (ginv[b, 1, 2] * p2)).real
+            g += ginv[b, 2, 2].real * (p2.real**2 + p2.imag**2)
+            gain[a, b] = g
+    for a in range(na):
+        for b in range(nb):
+            g = gain[a, b]
+            ok = True
+            for da in range(-1, 2):
+                for db in range(-1, 2):
+                    if da == 0 and db == 0:
+                        continue
+                    i, j = a + da, b + db
+                    if 0 <= i < na and 0 <= j < nb and not g >= gain[i, j]:
+                        ok = False
+            peak[a, b] = ok
+
+
+_grid_kernel = _accel.njit(_grid_compiled, cache=True)
+
+
 @functools.lru_cache(maxsize=32)
 def _inverse_grams(n: int, m: int, bmax: int) -> np.ndarray:
     """Inverse Grams (B, 3, 3) of three tones at padded-bin offsets ``(0, b/2, b)``.
@@ -250,22 +304,12 @@ def _grid_init(
     ginv = _inverse_grams(n, m, bmax)
     # p_i = yf[k1 + off_i] (the spectrum extended circularly: no modulo per grid point)
     ext = np.concatenate([yf, yf[: bmax + 1]])
-    p = [ext[k1[:, None] + off[None, :, i]] for i in range(3)]  # 3 x (K1, B)
-    # p^H G^-1 p with G^-1 Hermitian: diagonal terms plus twice the real upper triangle
-    gain = np.zeros(p[0].shape)
-    for i in range(3):
-        gain += ginv[:, i, i].real * (p[i].real ** 2 + p[i].imag ** 2)
-        for j in range(i + 1, 3):
-            gain += 2.0 * (p[i].conj() * (ginv[:, i, j] * p[j])).real
-    # the (AB, ACB - AB) valley is long and narrow when the echoes merge: keep the best few
-    # local maxima of the grid and let a continuous fit from each decide
-    pad = np.pad(gain, 1, constant_values=-np.inf)
-    core = pad[1:-1, 1:-1]
-    peak = np.ones_like(core, bool)
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            if di or dj:
-                peak &= core >= pad[1 + di : pad.shape[0] - 1 + di, 1 + dj : pad.shape[1] - 1 + dj]
+    if _grid_kernel is not None and _accel.available():
+        gain = np.empty((k1.size, b.size))
+        peak = np.empty((k1.size, b.size), bool)
+        _grid_kernel(ext, k1, off, ginv, gain, peak)
+    else:
+        gain, peak = _grid_numpy(ext, k1, off, ginv)
     cand = np.argwhere(peak)
     order = np.argsort(-gain[peak])[:n_start]
     starts = np.array([[k1[i] * per_m, b[j] * per_m] for i, j in cand[order]], float)
