@@ -74,6 +74,19 @@ def _vp_eval(
     of separable least squares and the Fisher information's form for the covariance.
     """
     n = x.shape[-1]
+    if not real and jac and _vp_kernel is not None and _accel.available():
+        rows = theta.shape[0]
+        cost = np.empty(rows)
+        amps = np.empty((rows, 3 * t_n), np.complex128)
+        resid = np.empty((rows, n), np.complex128)
+        stack = np.empty((rows, 2 * n))
+        j_stack = np.empty((rows, 2 * n, 2 * t_n))
+        _vp_kernel(
+            np.ascontiguousarray(x, np.complex128), np.ascontiguousarray(theta, float), t_n,
+            float(w.carrier), float(w.slope), float(w.sample_rate), float(C),
+            cost, amps, resid, stack, j_stack,
+        )  # fmt: skip
+        return cost, amps, resid, stack, j_stack
     e, de, alpha = _model_parts(w, theta, t_n, n, real)
     v = np.concatenate([e.real, -e.imag], axis=-1) if real else e
     u, sv, vh = np.linalg.svd(v, full_matrices=False)
@@ -100,6 +113,81 @@ def _vp_eval(
     jm = -proj
     j_stack = jm if real else np.concatenate([jm.real, jm.imag], axis=1)
     return cost, amps, resid, stack, j_stack
+
+
+def _vp_complex_rows(
+    x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac
+):  # pragma: no cover - numba
+    """:func:`_vp_eval` for complex samples, row by row, in one compiled pass."""
+    n = x.shape[0]
+    nc = 3 * t_n
+    e = np.empty((n, nc), np.complex128)
+    de = np.empty((n, nc), np.complex128)
+    dm = np.empty((n, 2 * t_n), np.complex128)
+    uhx = np.empty(nc, np.complex128)
+    uhd = np.empty(2 * t_n, np.complex128)
+    for s in range(theta.shape[0]):
+        for c in range(nc):
+            t = c // 3
+            rho = theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]
+            tau = 2.0 * rho / light
+            phase = carrier * tau - 0.5 * slope * tau**2
+            for k in range(n):
+                tk = k / fs
+                v = np.exp(2j * np.pi * (phase + slope * tau * tk))
+                e[k, c] = v
+                de[k, c] = 2j * np.pi * ((2.0 / light) * (carrier - slope * tau + slope * tk)) * v
+        u, sv, vh = np.linalg.svd(e, full_matrices=False)
+        rank = 0
+        for j in range(nc):
+            if sv[j] > 1e-10 * sv[0]:
+                rank += 1
+        for j in range(nc):
+            acc = 0j
+            if j < rank:
+                for k in range(n):
+                    acc += u[k, j].conjugate() * x[k]
+            uhx[j] = acc
+        for c in range(nc):
+            acc = 0j
+            for j in range(rank):
+                acc += vh[j, c].conjugate() * (uhx[j] / sv[j])
+            amps[s, c] = acc
+        total = 0.0
+        for k in range(n):
+            acc = x[k]
+            for j in range(rank):
+                acc -= u[k, j] * uhx[j]
+            resid[s, k] = acc
+            stack[s, k] = acc.real
+            stack[s, n + k] = acc.imag
+            total += acc.real * acc.real + acc.imag * acc.imag
+        cost[s] = total
+        for k in range(n):
+            for t in range(t_n):
+                d1 = 0j
+                d2 = 0j
+                for i in range(3):
+                    q = de[k, 3 * t + i] * amps[s, 3 * t + i]
+                    d1 += q
+                    d2 += (0.5 * i) * q
+                dm[k, t] = d1
+                dm[k, t_n + t] = d2
+        for jj in range(2 * t_n):
+            for j in range(rank):
+                acc = 0j
+                for k in range(n):
+                    acc += u[k, j].conjugate() * dm[k, jj]
+                uhd[j] = acc
+            for k in range(n):
+                acc = dm[k, jj]
+                for j in range(rank):
+                    acc -= u[k, j] * uhd[j]
+                jac[s, k, jj] = -acc.real
+                jac[s, n + k, jj] = -acc.imag
+
+
+_vp_kernel = _accel.njit(_vp_complex_rows, cache=True)
 
 
 def _vp_lm(
