@@ -72,6 +72,8 @@ def rmse_ratio(est, f, a, n, s2):
 
 
 def case_relax(name, f, frames, repeat, rows):
+    from radarloc import _accel
+
     n, a = 256, np.ones(len(f))
     x, s2 = tones(f, a, n, frames, 20.0, 1)
     k = len(f)
@@ -83,18 +85,44 @@ def case_relax(name, f, frames, repeat, rows):
     t_ours = median_time(lambda: relax(x, k), repeat) / frames
     t_ref = median_time(lambda: references.relax_reference(x, k), max(1, repeat // 2)) / frames
     t_refb = median_time(lambda: references.relax_reference_batched(x, k), repeat) / frames
+    kind = "numba" if _accel.available() else "numpy"
     acc = rmse_ratio(ours.frequencies, f, a, n, s2)
-    for label, t, r, what in (
-        ("", t_ref, ref, "per-frame numpy RELAX (minimize_scalar, 1e-6 cost)"),
-        (" (batched ref)", t_refb, refb, "batched numpy RELAX (golden section, 1e-6 cost)"),
-    ):
+    entries = [
+        (f" ({kind})", t_ours, acc, t_ref, ref, "per-frame numpy RELAX (minimize_scalar)"),
+        (
+            f" ({kind}, batched ref)",
+            t_ours,
+            acc,
+            t_refb,
+            refb,
+            "batched numpy RELAX (golden section, 1e-6 cost)",
+        ),
+    ]
+    if _accel.available():  # the pure-numpy path against the same batched reference
+        _accel.enabled = False
+        try:
+            slow = relax(x, k)
+            t_slow = median_time(lambda: relax(x, k), repeat) / frames
+        finally:
+            _accel.enabled = True
+        entries.append(
+            (
+                " (numpy path, batched ref)",
+                t_slow,
+                rmse_ratio(slow.frequencies, f, a, n, s2),
+                t_refb,
+                refb,
+                "batched numpy RELAX (golden section, 1e-6 cost)",
+            )
+        )
+    for label, t_o, acc_o, t, r, what in entries:
         rows.append(
             dict(
                 case=name + label,
-                ours_s=t_ours,
+                ours_s=t_o,
                 ref_s=t,
                 unit="s/frame",
-                ours_acc=acc,
+                ours_acc=acc_o,
                 ref_acc=rmse_ratio(r, f, a, n, s2),
                 acc="RMSE/sqrt(CRB)",
                 reference=what,
@@ -146,7 +174,7 @@ def case_pipeline(repeat, rows):
             value=float(sum(len(o) for o in objs)),
             unit="s/frame",
             acc="objects",
-            note=f"{1 / t:.1f} frames/s; stack (3 x 1601-point sweeps, MDL order, association) "
+            note=f"{1 / t:.1f} frames/s; stack (3 x 1601-point sweeps, RELAX + CFAR, association) "
             f"{t_stack * 1e3:.0f} ms, 77 GHz radar {1e3 * (t - t_stack):.0f} ms; "
             f"a 20 Hz cycle is {100 * t * 20:.0f} % busy",
         )
@@ -242,6 +270,47 @@ def case_two_circles(npairs, repeat, rows):
         )
 
 
+def case_three_sensor(npairs, repeat, rows):
+    """The three-sensor closed forms against a copy of the same bytes they move."""
+    from radarloc import _accel, geometry
+
+    g = np.random.default_rng(4)
+    s = (0.0, -0.2, 0.2)
+    x, y = g.uniform(-3, 3, npairs), g.uniform(1, 8, npairs)
+    r = [np.hypot(x - xs, y) for xs in s]
+    inputs = {
+        "circle_hyperbola": (r[0], r[1] - r[2], 2),
+        "circle_ellipse": (r[0], r[1] + r[2], 2),
+        "two_hyperbolas": (r[1] - r[0], r[2] - r[0], 1),
+    }
+    kind = "numba" if _accel.available() else "numpy"
+    for name, (a, b, k) in inputs.items():
+        fn = getattr(geometry, name)
+        fn(a[:10], b[:10], sensors=s)  # compile
+        out = (planar_points(npairs, k), np.empty((k, npairs), bool).T)
+        # bytes moved: two float64 inputs read; k (x, y) pairs and k flags written
+        src = np.ones(npairs * (16 + 17 * k) // 2, np.uint8)
+        dst = np.empty_like(src)
+        t_mem = median_time(lambda dst=dst, src=src: np.copyto(dst, src), repeat)
+        t_ours = median_time(
+            lambda fn=fn, a=a, b=b, out=out: fn(a, b, sensors=s, out=out), repeat
+        )
+        rows.append(
+            dict(
+                case=f"{name} {npairs:.0e} out= ({kind})",
+                ours_s=t_ours,
+                ref_s=float("nan"),
+                unit="s",
+                ours_acc=npairs / t_ours / 1e6,
+                ref_acc=float("nan"),
+                acc="M pairs/s",
+                reference="memory copy of the same bytes",
+                floor_s=t_mem,
+                floor_ratio=t_mem / t_ours,
+            )
+        )
+
+
 def case_association(sizes, rows):
     s = np.array([[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
     model = MeasurementModel.monostatic(s)
@@ -330,12 +399,13 @@ def main(argv=None) -> int:
     )
     case_mp(2 if q else 10, 3, rows)
     case_two_circles(10**5 if q else 10**7, 5, rows)
+    case_three_sensor(10**5 if q else 10**7, 5, rows)
     case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)
     case_pipeline(3 if q else 9, rows)
     case_memory(rows, frames=100 if q else 1000)
     case_sweep(4 if q else 96, rows)
     head = (
-        f"{'case':<34} {'ours':>11} {'reference':>11} {'ratio':>7}  "
+        f"{'case':<46} {'ours':>11} {'reference':>11} {'ratio':>7}  "
         f"{'ours acc':>9} {'ref acc':>9}  accuracy"
     )
     print(head)
@@ -344,7 +414,7 @@ def main(argv=None) -> int:
         ratio = r["ref_s"] / r["ours_s"] if np.isfinite(r["ref_s"]) else float("nan")
         r["speedup"] = ratio
         print(
-            f"{r['case']:<34} {r['ours_s']:11.3e} {r['ref_s']:11.3e} {ratio:7.2f}  "
+            f"{r['case']:<46} {r['ours_s']:11.3e} {r['ref_s']:11.3e} {ratio:7.2f}  "
             f"{r['ours_acc']:9.3f} {r['ref_acc']:9.3f}  {r['acc']}"
         )
     extra = [r for r in rows if "floor_ratio" in r]

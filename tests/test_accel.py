@@ -153,3 +153,73 @@ def test_multipath_grid_kernel_equals_numpy_and_heights_agree(monkeypatch):
         res[on] = height_finder(data.samples[:, 0], data.waveform, sensor_height=0.56)
     np.testing.assert_allclose(res[True].height, res[False].height, atol=1e-9)
     np.testing.assert_allclose(res[True].height_std, res[False].height_std, rtol=1e-6)
+
+
+def _three_sensor_cases(method):
+    """Inputs of each closed form from random targets, plus its edge cases."""
+    g = np.random.default_rng(1)
+    s = (0.0, -0.2, 0.2)
+    p = np.c_[g.uniform(-3, 3, 4000), g.uniform(0, 8, 4000)]
+    r = [np.hypot(p[:, 0] - x, p[:, 1]) for x in s]
+    r = [v + g.normal(0, 1e-3, v.size) * (g.uniform(size=v.size) < 0.3) for v in r]  # noisy
+    if method == "circle_hyperbola":
+        a, b = np.abs(r[0]), r[1] - r[2]
+        b[:10] = 0.0  # the bisector: a double root
+        b[10:20] = 0.5  # |dR| beyond the sensors' distance
+    elif method == "circle_ellipse":
+        a, b = np.abs(r[0]), np.abs(r[1] + r[2])
+        b[:10] = 0.3  # below the side sensors' distance: empty ellipse
+        a[10:20] = 0.0
+    else:
+        a, b = r[1] - r[0], r[2] - r[0]
+        a[:10], b[:10] = 0.1, 0.1  # degenerate (det = 0 for these sensors? no: no solution)
+        a[10:20], b[10:20] = 0.0, 0.0  # on the perpendicular at infinity
+    return a, b, s
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+@pytest.mark.parametrize("method", ["circle_hyperbola", "circle_ellipse", "two_hyperbolas"])
+def test_three_sensor_kernels_equal_numpy_bit_for_bit(monkeypatch, method):
+    from radarloc import geometry
+
+    fn = getattr(geometry, method)
+    a, b, s = _three_sensor_cases(method)
+    opts = [{}, {"check_sign": False}] if method == "circle_hyperbola" else [{}]
+    for kw in opts:
+        for sensors in (s, (0.05, -0.3, 0.25), (1.0, 2.0, -1.0)):
+            fast = fn(a, b, sensors=sensors, **kw)
+            monkeypatch.setattr(_accel, "enabled", False)
+            slow = fn(a, b, sensors=sensors, **kw)
+            monkeypatch.setattr(_accel, "enabled", True)
+            np.testing.assert_array_equal(fast.valid, slow.valid)
+            np.testing.assert_array_equal(fast.points, slow.points)
+            assert fast.valid.any() and not fast.valid.all()
+            assert not fast.points.flags.writeable
+
+
+@pytest.mark.parametrize("accel", [True, False])
+@pytest.mark.parametrize("method", ["circle_hyperbola", "circle_ellipse", "two_hyperbolas"])
+def test_three_sensor_out_and_errors_on_both_paths(monkeypatch, accel, method):
+    from radarloc import geometry
+
+    monkeypatch.setattr(_accel, "enabled", accel)
+    fn = getattr(geometry, method)
+    a, b, s = _three_sensor_cases(method)
+    k = 1 if method == "two_hyperbolas" else 2
+    ref = fn(a, b, sensors=s)
+    for pts in (planar_points(a.size, k), np.empty((a.size, k, 2))):
+        valid = np.empty((a.size, k), bool)
+        res = fn(a, b, sensors=s, out=(pts, valid))
+        assert res.points is pts and res.valid is valid
+        np.testing.assert_array_equal(pts, ref.points)
+        np.testing.assert_array_equal(valid, ref.valid)
+    bad = a.copy()
+    bad[5] = np.nan
+    with pytest.raises(ValidationError, match="delta_r1|r0"):
+        fn(bad, b, sensors=s)
+    if method != "two_hyperbolas":
+        bad[5] = -1.0
+        with pytest.raises(ValidationError, match="r0"):
+            fn(bad, b, sensors=s, out=(planar_points(a.size, k), np.empty((a.size, k), bool)))
+    with pytest.raises(ValidationError, match="out points"):
+        fn(a, b, sensors=s, out=(np.empty((a.size, 3, 2)), np.empty((a.size, k), bool)))

@@ -5,6 +5,7 @@ weighted least-squares multilateration over any mix of monostatic, bistatic and
 difference measurements.
 """
 
+from ._fast import planar_points
 from .circle_ellipse import circle_ellipse
 from .circle_hyperbola import circle_hyperbola
 from .conics import Circle, Conic, Ellipse, Hyperbola
@@ -12,7 +13,7 @@ from .intersect import intersect
 from .measurement import MeasurementModel
 from .methods import METHODS, TrilaterationMethod, get_method, solve_from_ranges
 from .multilaterate import multilaterate
-from .two_circles import planar_points, two_circles
+from .two_circles import two_circles
 from .two_hyperbolas import two_hyperbolas
 
 __all__ = [

@@ -6,6 +6,7 @@ import numpy as np
 
 from .._validation import broadcast, quiet_fp
 from ..results import TrilaterationResult
+from . import _fast
 from ._baseline import lengths, make_result, parse_sensors
 from ._circle_focal import circle_focal_roots
 
@@ -13,7 +14,9 @@ __all__ = ["circle_ellipse"]
 
 
 @quiet_fp
-def circle_ellipse(r0: object, r_sum: object, *, sensors: object) -> TrilaterationResult:
+def circle_ellipse(
+    r0: object, r_sum: object, *, sensors: object, out: object = None
+) -> TrilaterationResult:
     """Locate a target from the central range and the sum of the side sensors' ranges.
 
     Parameters
@@ -26,6 +29,10 @@ def circle_ellipse(r0: object, r_sum: object, *, sensors: object) -> Trilaterati
     sensors : (x0, x1, x2)
         Positions along the baseline of the central sensor and side sensors 1 and 2,
         metres. The paper's frame is ``(0, -d, d)``.
+    out : (points, valid), optional
+        Preallocated outputs for 1-D inputs of length ``n``: float64 ``(n, 2, 2)`` and bool
+        ``(n, 2)``; the result views them. :func:`planar_points` ``(n, 2)`` is the layout
+        the compiled kernel (``fast`` extra) streams at memory speed.
 
     Returns
     -------
@@ -58,6 +65,17 @@ def circle_ellipse(r0: object, r_sum: object, *, sensors: object) -> Trilaterati
     [[0.1, 5.0], [-0.1, 5.0]]
     """
     x0, x1, x2 = parse_sensors(sensors, 3, "circle_ellipse", [(1, 2)])
+    return _fast.run(
+        "circle_ellipse",
+        r0,
+        r_sum,
+        (x0, x1, x2),
+        lambda: _numpy_path(r0, r_sum, x0, x1, x2),
+        out=out,
+    )
+
+
+def _numpy_path(r0, r_sum, x0, x1, x2) -> TrilaterationResult:
     r0 = lengths("r0", r0)
     rs = lengths("r_sum", r_sum)
     r0, rs, x0, x1, x2 = broadcast(r0=r0, r_sum=rs, sensor0=x0, sensor1=x1, sensor2=x2)

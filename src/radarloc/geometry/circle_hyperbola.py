@@ -6,6 +6,7 @@ import numpy as np
 
 from .._validation import broadcast, quiet_fp
 from ..results import TrilaterationResult
+from . import _fast
 from ._baseline import lengths, make_result, parse_sensors
 from ._circle_focal import circle_focal_roots
 
@@ -14,7 +15,7 @@ __all__ = ["circle_hyperbola"]
 
 @quiet_fp
 def circle_hyperbola(
-    r0: object, delta_r: object, *, sensors: object, check_sign: bool = True
+    r0: object, delta_r: object, *, sensors: object, check_sign: bool = True, out: object = None
 ) -> TrilaterationResult:
     """Locate a target from the central range and the side sensors' range difference.
 
@@ -33,6 +34,10 @@ def circle_hyperbola(
         If True (default), a candidate is valid only on the hyperbola branch the sign of
         ``delta_r`` selects. If False, both roots of eq 11's ``+-`` are valid, as in the
         paper's point set G2 (000 eq 25), where the mirror images are the phantoms.
+    out : (points, valid), optional
+        Preallocated outputs for 1-D inputs of length ``n``: float64 ``(n, 2, 2)`` and bool
+        ``(n, 2)``; the result views them. :func:`planar_points` ``(n, 2)`` is the layout
+        the compiled kernel (``fast`` extra) streams at memory speed.
 
     Returns
     -------
@@ -66,6 +71,18 @@ def circle_hyperbola(
     [0.1, 5.0]
     """
     x0, x1, x2 = parse_sensors(sensors, 3, "circle_hyperbola", [(1, 2)])
+    return _fast.run(
+        "circle_hyperbola",
+        r0,
+        delta_r,
+        (x0, x1, x2),
+        lambda: _numpy_path(r0, delta_r, x0, x1, x2, check_sign),
+        out=out,
+        check_sign=check_sign,
+    )
+
+
+def _numpy_path(r0, delta_r, x0, x1, x2, check_sign) -> TrilaterationResult:
     r0 = lengths("r0", r0)
     dr = lengths("delta_r", delta_r, signed=True)
     r0, dr, x0, x1, x2 = broadcast(r0=r0, delta_r=dr, sensor0=x0, sensor1=x1, sensor2=x2)

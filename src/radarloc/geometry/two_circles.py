@@ -9,20 +9,9 @@ from .._validation import broadcast_shape, quiet_fp
 from ..errors import ValidationError
 from ..results import TrilaterationResult
 from ._baseline import lengths, make_result, parse_sensors, sqrt_or_nan
+from ._fast import planar_points
 
-__all__ = ["two_circles", "planar_points"]
-
-
-def planar_points(n: int) -> np.ndarray:
-    """Return an uninitialised float64 ``(n, 1, 2)`` points array with x and y each contiguous.
-
-    A view of a ``(2, n)`` buffer: the layout the compiled kernels write at memory speed
-    (for ``out=``). Indexing and arithmetic work as on any ``(n, 1, 2)`` array.
-
-    >>> planar_points(3).shape
-    (3, 1, 2)
-    """
-    return np.empty((2, int(n))).T[:, None, :]
+__all__ = ["two_circles"]
 
 
 def _kernel(r1, r2, x1, x2, px, py, valid):  # pragma: no cover - compiled by numba

@@ -6,13 +6,16 @@ import numpy as np
 
 from .._validation import broadcast, quiet_fp
 from ..results import TrilaterationResult
+from . import _fast
 from ._baseline import lengths, make_result, parse_sensors
 
 __all__ = ["two_hyperbolas"]
 
 
 @quiet_fp
-def two_hyperbolas(delta_r1: object, delta_r2: object, *, sensors: object) -> TrilaterationResult:
+def two_hyperbolas(
+    delta_r1: object, delta_r2: object, *, sensors: object, out: object = None
+) -> TrilaterationResult:
     """Locate a target from two range differences (pure TDOA, no absolute range).
 
     Parameters
@@ -23,6 +26,10 @@ def two_hyperbolas(delta_r1: object, delta_r2: object, *, sensors: object) -> Tr
     sensors : (x0, x1, x2)
         Positions along the baseline of the central sensor and side sensors 1 and 2,
         metres. The paper's frame is ``(0, -d, d)``.
+    out : (points, valid), optional
+        Preallocated outputs for 1-D inputs of length ``n``: float64 ``(n, 1, 2)`` and bool
+        ``(n, 1)``; the result views them. :func:`planar_points` ``(n)`` is the layout the
+        compiled kernel (``fast`` extra) streams at memory speed.
 
     Returns
     -------
@@ -61,6 +68,17 @@ def two_hyperbolas(delta_r1: object, delta_r2: object, *, sensors: object) -> Tr
     [0.1, 5.0]
     """
     x0, x1, x2 = parse_sensors(sensors, 3, "two_hyperbolas", [(0, 1), (0, 2), (1, 2)])
+    return _fast.run(
+        "two_hyperbolas",
+        delta_r1,
+        delta_r2,
+        (x0, x1, x2),
+        lambda: _numpy_path(delta_r1, delta_r2, x0, x1, x2),
+        out=out,
+    )
+
+
+def _numpy_path(delta_r1, delta_r2, x0, x1, x2) -> TrilaterationResult:
     d1 = lengths("delta_r1", delta_r1, signed=True)
     d2 = lengths("delta_r2", delta_r2, signed=True)
     d1, d2, x0, x1, x2 = broadcast(delta_r1=d1, delta_r2=d2, sensor0=x0, sensor1=x1, sensor2=x2)
