@@ -139,14 +139,19 @@ def test_multipath_grid_kernel_equals_numpy_and_heights_agree(monkeypatch):
     off = np.stack([np.arange(0, 324, 2) * 0, np.arange(0, 324, 2) // 2, np.arange(0, 324, 2)], -1)
     ginv = mfit._inverse_grams(x.size, 16 * x.size, 322)
     ext = np.concatenate([yf, yf[:323]])
-    gain, peak = np.empty((k1.size, off.shape[0])), np.empty((k1.size, off.shape[0]), bool)
-    mfit._grid_kernel(ext, k1, off, ginv, gain, peak)
+    gain = np.empty((k1.size, off.shape[0]))
+    best = np.empty((2, 6), np.int64)
+    found = mfit._grid_kernel(ext, k1, off, ginv, gain, 6, best[0], best[1])
     g_np, p_np = mfit._grid_numpy(ext, k1, off, ginv)
     # same arithmetic per point, but numpy's and numba's complex products may round
     # differently; near-merged columns (b = 2 bins) have Gram inverses ~1e4 times their
     # entries, where the cancellation leaves ~1e-11 relative
     np.testing.assert_allclose(gain, g_np, rtol=1e-9)
-    np.testing.assert_array_equal(peak, p_np)
+    ii, jj = np.nonzero(p_np)
+    order = np.argsort(-g_np[ii, jj], kind="stable")[:6]
+    assert found == min(6, ii.size) and found >= 2
+    np.testing.assert_array_equal(best[0, :found], ii[order])
+    np.testing.assert_array_equal(best[1, :found], jj[order])
     res = {}
     for on in (True, False):
         monkeypatch.setattr(_accel, "enabled", on)

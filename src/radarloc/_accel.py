@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["available", "njit"]
+import numpy as np
+
+__all__ = ["available", "njit", "solve_small"]
 
 
 def _load():
@@ -41,3 +43,44 @@ def njit(fn, *, cache: bool = False):
         return None
     # error_model="numpy": IEEE division (inf/NaN), no Python zero-division check in the loop
     return _numba.njit(cache=cache, nogil=True, fastmath=False, error_model="numpy")(fn)
+
+
+def _solve_small(a, b):  # pragma: no cover - numba
+    """Solve a small dense system by Gaussian elimination with partial pivoting: (x, ok).
+
+    ``ok`` is False for a singular or non-finite system (the caller falls back).
+    """
+    n = b.shape[0]
+    a = a.copy()
+    x = b.copy()
+    for col in range(n):
+        piv = col
+        for r in range(col + 1, n):
+            if abs(a[r, col]) > abs(a[piv, col]):
+                piv = r
+        if not abs(a[piv, col]) > 0.0:
+            return x, False
+        if piv != col:
+            for c2 in range(n):
+                a[col, c2], a[piv, c2] = a[piv, c2], a[col, c2]
+            x[col], x[piv] = x[piv], x[col]
+        for r in range(col + 1, n):
+            fac = a[r, col] / a[col, col]
+            if fac != 0.0:
+                for c2 in range(col, n):
+                    a[r, c2] -= fac * a[col, c2]
+                x[r] -= fac * x[col]
+    for col in range(n - 1, -1, -1):
+        s = x[col]
+        for c2 in range(col + 1, n):
+            s -= a[col, c2] * x[c2]
+        x[col] = s / a[col, col]
+    ok = True
+    for i in range(n):
+        if not np.isfinite(x[i]):
+            ok = False
+    return x, ok
+
+
+#: Compiled :func:`_solve_small` for the kernels (None without numba).
+solve_small = njit(_solve_small, cache=True)

@@ -13,6 +13,7 @@ import functools
 import numpy as np
 
 from .. import _accel
+from .._accel import solve_small as _solve
 from .._validation import as_float, frozen
 from ..constants import C
 from ..errors import ValidationError
@@ -132,9 +133,16 @@ def _vp_complex_rows(
             rho = theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]
             tau = 2.0 * rho / light
             phase = carrier * tau - 0.5 * slope * tau**2
+            # the tone by repeated products of its per-sample phasor, re-seeded from the exact
+            # exponential every 32 samples (rounding stays below 1e-14)
+            z = np.exp(2j * np.pi * (slope * tau / fs))
+            v = 0j
             for k in range(n):
                 tk = k / fs
-                v = np.exp(2j * np.pi * (phase + slope * tau * tk))
+                if k % 32 == 0:
+                    v = np.exp(2j * np.pi * (phase + slope * tau * tk))
+                else:
+                    v = v * z
                 e[k, c] = v
                 de[k, c] = 2j * np.pi * ((2.0 / light) * (carrier - slope * tau + slope * tk)) * v
         u, sv, vh = np.linalg.svd(e, full_matrices=False)
@@ -190,6 +198,90 @@ def _vp_complex_rows(
 _vp_kernel = _accel.njit(_vp_complex_rows, cache=True)
 
 
+def _vp_lm_complex(
+    x, theta0, t_n, lo, hi, max_iter, tol, ftol, carrier, slope, fs, light,
+    theta, cost, amps, resid, jac,
+):  # pragma: no cover - numba
+    """:func:`_vp_lm` for complex samples, one start after another, compiled.
+
+    The same Levenberg-Marquardt (Nielsen damping, clipped steps, the same stopping rules)
+    on each row; the rows are independent in the numpy path too.
+    """
+    p = theta0.shape[1]
+    n2 = jac.shape[1]
+    t_try = np.empty((1, p))
+    c_try = np.empty(1)
+    a_try = np.empty((1, amps.shape[1]), np.complex128)
+    r_try = np.empty((1, resid.shape[1]), np.complex128)
+    s_try = np.empty((1, n2))
+    j_try = np.empty((1, n2, p))
+    stack = np.empty((1, n2))
+    jtj = np.empty((p, p))
+    jtr = np.empty(p)
+    lhs = np.empty((p, p))
+    for s in range(theta0.shape[0]):
+        for i in range(p):
+            theta[s, i] = min(max(theta0[s, i], lo[i]), hi[i])
+        _vp_kernel(
+            x, theta[s : s + 1], t_n, carrier, slope, fs, light,
+            cost[s : s + 1], amps[s : s + 1], resid[s : s + 1], stack, jac[s : s + 1],
+        )  # fmt: skip
+        lam = 1e-3
+        nu = 2.0
+        for _ in range(max_iter):
+            for i in range(p):
+                acc = 0.0
+                for m in range(n2):
+                    acc += jac[s, m, i] * stack[0, m]
+                jtr[i] = acc
+                for j in range(i, p):
+                    acc = 0.0
+                    for m in range(n2):
+                        acc += jac[s, m, i] * jac[s, m, j]
+                    jtj[i, j] = acc
+                    jtj[j, i] = acc
+            for i in range(p):
+                for j in range(p):
+                    lhs[i, j] = jtj[i, j]
+                lhs[i, i] += lam * max(jtj[i, i], 1e-300)
+            step, ok_solve = _solve(lhs, jtr)
+            if not ok_solve:
+                step = np.linalg.pinv(lhs) @ jtr
+            moved = 0.0
+            for i in range(p):
+                t_try[0, i] = min(max(theta[s, i] - step[i], lo[i]), hi[i])
+                moved = max(moved, abs(t_try[0, i] - theta[s, i]))
+            _vp_kernel(
+                x, t_try, t_n, carrier, slope, fs, light, c_try, a_try, r_try, s_try, j_try
+            )  # fmt: skip
+            ok = c_try[0] < cost[s]
+            gain = cost[s] - c_try[0]
+            pred = 0.0
+            for i in range(p):
+                st = t_try[0, i] - theta[s, i]
+                pred -= 2.0 * st * jtr[i]
+                for j in range(p):
+                    pred -= st * jtj[i, j] * (t_try[0, j] - theta[s, j])
+            rho = gain / pred if pred > 0 else 0.0
+            if ok:
+                theta[s] = t_try[0]
+                cost[s] = c_try[0]
+                amps[s] = a_try[0]
+                resid[s] = r_try[0]
+                stack[0] = s_try[0]
+                jac[s] = j_try[0]
+                lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                nu = 2.0
+            else:
+                lam *= nu
+                nu *= 2.0
+            if moved < tol or abs(gain) <= ftol * cost[s] or lam > 1e10:
+                break
+
+
+_lm_kernel = _accel.njit(_vp_lm_complex, cache=True)
+
+
 def _vp_lm(
     w: FMCW,
     x: np.ndarray,
@@ -211,6 +303,21 @@ def _vp_lm(
     1e10. Returns
     ``theta, cost, amps, resid, J`` per row.
     """
+    if not real and _lm_kernel is not None and _accel.available():
+        rows, p = theta0.shape
+        n = x.shape[-1]
+        theta = np.empty((rows, p))
+        cost = np.empty(rows)
+        amps = np.empty((rows, 3 * t_n), np.complex128)
+        resid = np.empty((rows, n), np.complex128)
+        jac = np.empty((rows, 2 * n, p))
+        _lm_kernel(
+            np.ascontiguousarray(x, np.complex128), np.ascontiguousarray(theta0, float), t_n,
+            np.asarray(lo, float), np.asarray(hi, float), int(max_iter),
+            float(xtol * w.range_resolution), float(ftol), float(w.carrier), float(w.slope),
+            float(w.sample_rate), float(C), theta, cost, amps, resid, jac,
+        )  # fmt: skip
+        return theta, cost, amps, resid, jac
     theta = np.clip(theta0, lo, hi).astype(float)
     cost, amps, resid, stack, jac = _vp_eval(w, x, theta, t_n, real, True)
     lam = np.full(theta.shape[0], 1e-3)
@@ -319,14 +426,19 @@ def _grid_numpy(
     return gain, peak
 
 
-def _grid_compiled(ext, k1, off, ginv, gain, peak):  # pragma: no cover - numba
-    """The numpy path's gains and local maxima in two passes (same arithmetic, per point)."""
+def _grid_compiled(ext, k1, off, ginv, gain, n_start, best_i, best_j):  # pragma: no cover
+    """The numpy path's gains, then its ``n_start`` best 8-neighbour local maxima.
+
+    Returns how many were found; ``best_i``, ``best_j`` hold them, best first. A point is
+    tested for being a local maximum only when it would enter the list.
+    """
     na, nb = gain.shape
     for a in range(na):
+        base = k1[a]
         for b in range(nb):
-            p0 = ext[k1[a] + off[b, 0]]
-            p1 = ext[k1[a] + off[b, 1]]
-            p2 = ext[k1[a] + off[b, 2]]
+            p0 = ext[base + off[b, 0]]
+            p1 = ext[base + off[b, 1]]
+            p2 = ext[base + off[b, 2]]
             g = ginv[b, 0, 0].real * (p0.real**2 + p0.imag**2)
             g += 2.0 * (p0.conjugate() * (ginv[b, 0, 1] * p1)).real
             g += 2.0 * (p0.conjugate() * (ginv[b, 0, 2] * p2)).real
@@ -334,18 +446,36 @@ def _grid_compiled(ext, k1, off, ginv, gain, peak):  # pragma: no cover - numba
             g += 2.0 * (p1.conjugate() * (ginv[b, 1, 2] * p2)).real
             g += ginv[b, 2, 2].real * (p2.real**2 + p2.imag**2)
             gain[a, b] = g
+    found = 0
+    vals = np.full(n_start, -np.inf)
     for a in range(na):
         for b in range(nb):
             g = gain[a, b]
+            if found == n_start and not g > vals[n_start - 1]:
+                continue
             ok = True
             for da in range(-1, 2):
+                i = a + da
+                if i < 0 or i >= na:
+                    continue
                 for db in range(-1, 2):
-                    if da == 0 and db == 0:
-                        continue
-                    i, j = a + da, b + db
-                    if 0 <= i < na and 0 <= j < nb and not g >= gain[i, j]:
+                    j = b + db
+                    if (da != 0 or db != 0) and 0 <= j < nb and not g >= gain[i, j]:
                         ok = False
-            peak[a, b] = ok
+            if not ok:
+                continue
+            q = min(found, n_start - 1)  # insertion position from the end
+            while q > 0 and vals[q - 1] < g:
+                if q < n_start:
+                    vals[q] = vals[q - 1]
+                    best_i[q] = best_i[q - 1]
+                    best_j[q] = best_j[q - 1]
+                q -= 1
+            vals[q] = g
+            best_i[q] = a
+            best_j[q] = b
+            found = min(found + 1, n_start)
+    return found
 
 
 _grid_kernel = _accel.njit(_grid_compiled, cache=True)
@@ -393,14 +523,17 @@ def _grid_init(
     # p_i = yf[k1 + off_i] (the spectrum extended circularly: no modulo per grid point)
     ext = np.concatenate([yf, yf[: bmax + 1]])
     if _grid_kernel is not None and _accel.available():
-        gain = np.empty((k1.size, b.size))
-        peak = np.empty((k1.size, b.size), bool)
-        _grid_kernel(ext, k1, off, ginv, gain, peak)
+        best = np.empty((2, n_start), np.int64)
+        found = _grid_kernel(
+            ext, k1, off, ginv, np.empty((k1.size, b.size)), n_start, best[0], best[1]
+        )
+        ii, jj = best[0, :found], best[1, :found]
     else:
         gain, peak = _grid_numpy(ext, k1, off, ginv)
-    cand = np.argwhere(peak)
-    order = np.argsort(-gain[peak])[:n_start]
-    starts = np.array([[k1[i] * per_m, b[j] * per_m] for i, j in cand[order]], float)
+        ii, jj = np.nonzero(peak)
+        order = np.argsort(-gain[ii, jj], kind="stable")[:n_start]
+        ii, jj = ii[order], jj[order]
+    starts = np.stack([k1[ii] * per_m, b[jj] * per_m], axis=-1).astype(float)
     # a start for the joint fit (which polishes to 1e-8 of a cell): all candidates at once
     lo, hi = np.zeros(2), np.array([np.inf, np.nextafter(1.5 * spread, 0)])
     theta = _vp_lm(

@@ -23,6 +23,7 @@ import functools
 import numpy as np
 
 from .. import _accel
+from .._accel import solve_small as _solve
 
 __all__ = ["relax_frames"]
 
@@ -262,40 +263,6 @@ def _search(spec, y, n_fft, n_cand, topv, topi):  # pragma: no cover - numba
     return _refine(y, best_f, (best_i - 1.0) / n_fft, (best_i + 1.0) / n_fft)
 
 
-def _solve(a, b):  # pragma: no cover - numba
-    """Gaussian elimination with partial pivoting; (x, ok)."""
-    n = b.shape[0]
-    a = a.copy()
-    x = b.copy()
-    for col in range(n):
-        piv = col
-        for r in range(col + 1, n):
-            if abs(a[r, col]) > abs(a[piv, col]):
-                piv = r
-        if not abs(a[piv, col]) > 0.0:
-            return x, False
-        if piv != col:
-            for c2 in range(n):
-                a[col, c2], a[piv, c2] = a[piv, c2], a[col, c2]
-            x[col], x[piv] = x[piv], x[col]
-        for r in range(col + 1, n):
-            fac = a[r, col] / a[col, col]
-            if fac != 0.0:
-                for c2 in range(col, n):
-                    a[r, c2] -= fac * a[col, c2]
-                x[r] -= fac * x[col]
-    for col in range(n - 1, -1, -1):
-        s = x[col]
-        for c2 in range(col + 1, n):
-            s -= a[col, c2] * x[c2]
-        x[col] = s / a[col, col]
-    ok = True
-    for i in range(n):
-        if not np.isfinite(x[i]):
-            ok = False
-    return x, ok
-
-
 def _residual_cost(y, f, a, kk, sig, r):  # pragma: no cover - numba
     """``r = y - sum_k a_k w(f_k)`` over the first ``kk`` components; returns ``|r|^2``."""
     n = y.shape[0]
@@ -522,7 +489,6 @@ if _kernel is not None:  # the helpers compile with it (numba resolves them as g
     _dtft0 = _accel.njit(_dtft0, cache=True)
     _refine = _accel.njit(_refine, cache=True)
     _search = _accel.njit(_search, cache=True)
-    _solve = _accel.njit(_solve, cache=True)
     _residual_cost = _accel.njit(_residual_cost, cache=True)
     _polish = _accel.njit(_polish, cache=True)
     _cfar_hit = _accel.njit(_cfar_hit, cache=True)
