@@ -206,3 +206,32 @@ def test_000_table1_false_heights_removed_by_the_comparison():
     assert len(false) == 2
     res = phantom_rejection([r[:, 0], r[:, 1], r[:, 2]], sensors=xs, sigma_range=2e-4)
     np.testing.assert_allclose(np.sort(res.real[:, 0]), np.sort(heights), atol=1e-6)
+
+
+def test_exhaustive_selection_reaches_the_milp_optimum(monkeypatch):
+    """Enumeration (<= 12 positive hypotheses) and the MILP agree on the optimal value."""
+    from radarloc.association import global_ as g
+
+    def value(chosen, used, score, sizes, share):
+        offsets = np.cumsum([0, *sizes])
+        count = np.zeros(offsets[-1])
+        for t in np.nonzero(chosen)[0]:
+            for r in range(used.shape[1]):
+                if used[t, r] >= 0:
+                    count[offsets[r] + used[t, r]] += 1
+        assert count.max(initial=0) <= (2 if np.isfinite(share) else 1)
+        return score[chosen].sum() - (share * (count > 1).sum() if np.isfinite(share) else 0)
+
+    rng = np.random.default_rng(11)
+    for trial in range(60):
+        sizes = list(rng.integers(1, 5, 3))
+        h = int(rng.integers(1, 12))
+        used = np.stack([rng.integers(-1, s, h) for s in sizes], axis=1)
+        score = rng.normal(5.0, 6.0, h)
+        share = float(rng.choice([4.0, 16.0, np.inf]))
+        fast = g._select(used, score, sizes, share)
+        monkeypatch.setattr(g, "_EXHAUSTIVE", 0)
+        slow = g._select(used, score, sizes, share)
+        monkeypatch.setattr(g, "_EXHAUSTIVE", 12)
+        a, b = value(fast, used, score, sizes, share), value(slow, used, score, sizes, share)
+        assert a == pytest.approx(b, abs=1e-9), trial

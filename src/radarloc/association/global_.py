@@ -211,13 +211,48 @@ def associate(
     return make_result(pos, cov, label, score, used, "global")
 
 
+#: Up to this many positive hypotheses the 0/1 program is solved by enumeration (2^12
+#: subsets in one matrix product: ~0.1 ms against ~2 ms for setting up the MILP).
+_EXHAUSTIVE = 12
+
+
+def _select_exhaustive(
+    rows: np.ndarray, cols: np.ndarray, score: np.ndarray, n_det: int, share_cost: float
+) -> np.ndarray:
+    """:func:`_select`'s program by enumerating the subsets of the positive hypotheses.
+
+    Feasible: every detection used at most twice (once if sharing is off); value: the
+    scores minus ``share_cost`` for each detection used twice. The first best subset in
+    binary counting order is returned (the MILP may return another of equal value).
+    """
+    idx = np.nonzero(score > 0)[0]
+    p = idx.size
+    where = np.full(score.size, -1)
+    where[idx] = np.arange(p)
+    keep = where[cols] >= 0
+    inc = np.zeros((n_det, p))
+    inc[rows[keep], where[cols[keep]]] = 1.0
+    subsets = ((np.arange(2**p)[:, None] >> np.arange(p)) & 1).astype(float)
+    use = subsets @ inc.T  # (2^p, n_det): how often each detection is used
+    can_share = np.isfinite(share_cost)
+    value = subsets @ score[idx]
+    if can_share:
+        value -= share_cost * (use > 1.5).sum(axis=1)
+    value[(use > (2.5 if can_share else 1.5)).any(axis=1)] = -np.inf
+    chosen = np.zeros(score.size, bool)
+    chosen[idx] = subsets[int(np.argmax(value))] > 0.5
+    return chosen
+
+
 def _select(used: np.ndarray, score: np.ndarray, sizes: list[int], share_cost: float) -> np.ndarray:
     """Maximise the total score; a detection may serve two hypotheses at ``share_cost``.
 
     Two targets unresolved in one channel leave one detection for both ("merged"); letting
     a detection be shared once, at a cost, keeps both, while a ghost, which reuses the
     detections of real targets in every channel, pays the cost in every channel and loses.
-    Solved exactly as a 0/1 program (`scipy.optimize.milp`); greedy if that fails.
+    Solved exactly as a 0/1 program (`scipy.optimize.milp`; by enumeration up to
+    ``_EXHAUSTIVE`` positive hypotheses, or directly when nothing conflicts); greedy if the
+    solver fails.
     """
     h = used.shape[0]
     if h == 0:
@@ -232,9 +267,16 @@ def _select(used: np.ndarray, score: np.ndarray, sizes: list[int], share_cost: f
         cols.append(has)
     rows_a = np.concatenate(rows)
     cols_a = np.concatenate(cols)
+    can_share = np.isfinite(share_cost)
+    # no detection wanted by two positive hypotheses: nothing binds, all of them is optimal
+    # (sharing only costs), the program's answer without solving it
+    wanted = np.bincount(rows_a[pos[cols_a]], minlength=n_det)
+    if wanted.max(initial=0) <= 1:
+        return pos.copy()
+    if pos.sum() <= _EXHAUSTIVE:
+        return _select_exhaustive(rows_a, cols_a, score, n_det, share_cost)
     a = scipy.sparse.csr_array((np.ones(rows_a.size), (rows_a, cols_a)), shape=(n_det, h))
     a = scipy.sparse.hstack([a, -scipy.sparse.eye_array(n_det)]).tocsr()
-    can_share = np.isfinite(share_cost)
     res = scipy.optimize.milp(
         np.r_[-np.where(pos, score, 0.0), np.full(n_det, share_cost if can_share else 0.0)],
         constraints=scipy.optimize.LinearConstraint(a, -np.inf, 1.0),
