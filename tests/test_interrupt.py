@@ -81,3 +81,27 @@ def test_killed_runs_leave_old_or_new_files(tmp_path):
         assert not list(d.glob(".*.tmp"))  # cleaned up
     # At least the catchable signals must have arrived while radarloc was running.
     assert 130 in outcomes or 143 in outcomes, outcomes
+
+
+def test_interrupt_turned_into_an_import_error_still_exits_130(monkeypatch, capsys):
+    """A signal inside a C extension's initialisation surfaces as ImportError (its cause the
+    KeyboardInterrupt): still an interruption, exit 130, and the console entry exits hard."""
+    from radarloc import cli
+
+    def boom(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise ImportError("initialization failed") from exc
+
+    monkeypatch.setattr(cli, "_cmd_validate", boom)
+    parser = cli._parser()
+    monkeypatch.setattr(cli, "_parser", lambda: parser)
+    for action in parser._subparsers._group_actions[0].choices.values():
+        if action.get_default("func") is not None and action.prog.endswith("validate"):
+            action.set_defaults(func=boom)
+    cli._HARD_EXIT.clear()
+    assert cli.main(["validate", "x.toml"]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert cli._HARD_EXIT == [True]
+    cli._HARD_EXIT.clear()

@@ -587,6 +587,23 @@ def _on_sigterm(signum, frame):  # pragma: no cover - exercised by a subprocess 
 
 #: Files written by the current command, for the message after an interruption.
 _WRITTEN: list[str] = []
+#: Set when an interruption arrived inside an extension module's import (see :func:`entry`).
+_HARD_EXIT: list[bool] = []
+
+
+def _interruption(exc: BaseException) -> BaseException | None:
+    """The KeyboardInterrupt / SIGTERM behind ``exc``, if one caused it.
+
+    A signal that lands while a C extension initialises (matplotlib's ft2font, say) comes
+    back as an ``ImportError: initialization failed`` whose cause is the interruption.
+    """
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, (KeyboardInterrupt, _Terminated)):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -624,14 +641,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except (KeyboardInterrupt, _Terminated) as exc:
-        done = ", ".join(_WRITTEN) if _WRITTEN else "no files"
-        print(
-            f"radarloc: interrupted; completed and written: {done}; every other output file "
-            "is as it was before this run",
-            file=sys.stderr,
-        )
-        return 143 if isinstance(exc, _Terminated) else 130
-    except Exception:
+        return _interrupted(exc)
+    except Exception as exc:
+        cause = _interruption(exc)
+        if cause is not None:  # an interruption an extension's import turned into an error
+            _HARD_EXIT.append(True)
+            return _interrupted(cause)
         import traceback
 
         traceback.print_exc()
@@ -646,5 +661,32 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, old)
 
 
+def _interrupted(exc: BaseException) -> int:
+    done = ", ".join(_WRITTEN) if _WRITTEN else "no files"
+    print(
+        f"radarloc: interrupted; completed and written: {done}; every other output file "
+        "is as it was before this run",
+        file=sys.stderr,
+    )
+    return 143 if isinstance(exc, _Terminated) else 130
+
+
+def entry() -> None:  # pragma: no cover - the console script; exercised by subprocess tests
+    """The ``radarloc`` command: :func:`main`, then exit with its code.
+
+    After an interruption inside an extension module's initialisation the half-initialised
+    module can abort the interpreter's shutdown (SIGABRT instead of 130/143): then the
+    process exits at once, output files already final or untouched and streams flushed.
+    """
+    code = main()
+    if _HARD_EXIT:
+        import os
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()
