@@ -9,6 +9,7 @@ best set of hypotheses that uses each detection at most once.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Sequence
 
@@ -195,7 +196,8 @@ def associate(
     z = np.where(used >= 0, fix.residuals / sig, 0.0)
     chi2 = (z**2).sum(axis=1)
     dof = np.maximum((used >= 0).sum(axis=1) - 2, 1)
-    ok = (chi2 <= scipy.stats.chi2.ppf(scipy.stats.norm.cdf(g) * 2 - 1, dof)) & fix.converged
+    thr = np.array([_chi2_gate(float(g), int(d)) for d in range(int(dof.max(initial=1)) + 1)])
+    ok = (chi2 <= thr[dof]) & fix.converged
     if front:
         ok &= fix.position[:, 1] >= -merge
     used, pos, cov, z = used[ok], fix.position[ok], fix.covariance[ok], z[ok]
@@ -209,6 +211,12 @@ def associate(
         if (share & ~chosen & (score >= score[t] - 1.0)).any():
             label[t] = "ambiguous"
     return make_result(pos, cov, label, score, used, "global")
+
+
+@functools.lru_cache(maxsize=256)
+def _chi2_gate(g: float, dof: int) -> float:
+    """Chi-square quantile with the coverage of a ``g``-sigma two-sided normal gate."""
+    return float(scipy.stats.chi2.ppf(scipy.stats.norm.cdf(g) * 2 - 1, max(dof, 1)))
 
 
 #: Up to this many positive hypotheses the 0/1 program is solved by enumeration (2^12
