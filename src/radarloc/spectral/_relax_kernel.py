@@ -391,13 +391,16 @@ def _frames(
     cells_c = np.empty(n, np.complex128)
     cells = np.empty(n)
     prefix = np.empty(n + 2 * (guard + train) + 1)
-    comp = np.empty((kmax, n), np.complex128)
+    # per-component signals, grown as components are added (a CFAR run's kmax is N / 2:
+    # allocating kmax x N up front would be N^2 / 2 complex numbers)
+    cap = min(kmax, 8)
+    comp = np.empty((cap, n), np.complex128)
     total = np.empty(n, np.complex128)
     yi = np.empty(n, np.complex128)
     sig = np.empty(n, np.complex128)
     r = np.empty(n, np.complex128)
     r2 = np.empty(n, np.complex128)
-    e = np.empty((kmax, n), np.complex128)
+    e = np.empty((cap, n), np.complex128)
     old = np.empty(kmax)
     topv = np.empty(max(n_cand, 1))
     topi = np.empty(max(n_cand, 1), np.int64)
@@ -431,6 +434,10 @@ def _frames(
             have[b, k] = True
             if k == 0:
                 continue
+            if k + 1 > comp.shape[0]:
+                cap = min(kmax, 2 * comp.shape[0])
+                comp = np.empty((cap, n), np.complex128)
+                e = np.empty((cap, n), np.complex128)
             cost = _residual_cost(yb, f, a, k + 1, sig, r)
             done_all = False
             for cycle in range(max_iter):
