@@ -228,3 +228,21 @@ def test_three_sensor_out_and_errors_on_both_paths(monkeypatch, accel, method):
             fn(bad, b, sensors=s, out=(planar_points(a.size, k), np.empty((a.size, k), bool)))
     with pytest.raises(ValidationError, match="out points"):
         fn(a, b, sensors=s, out=(np.empty((a.size, 3, 2)), np.empty((a.size, k), bool)))
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_kernels_compile_without_a_writable_cache(monkeypatch):
+    """numba raises when no cache location is writable: compile uncached instead."""
+    real = _accel._numba.njit
+
+    def picky(*args, **kw):
+        if kw.get("cache"):
+            raise RuntimeError("cannot cache function: no locator available")
+        return real(*args, **kw)
+
+    monkeypatch.setattr(_accel._numba, "njit", picky)
+
+    def add(a, b):
+        return a + b
+
+    assert _accel.njit(add, cache=True)(2, 3) == 5

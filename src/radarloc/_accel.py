@@ -42,7 +42,13 @@ def njit(fn, *, cache: bool = False):
     if _numba is None:
         return None
     # error_model="numpy": IEEE division (inf/NaN), no Python zero-division check in the loop
-    return _numba.njit(cache=cache, nogil=True, fastmath=False, error_model="numpy")(fn)
+    opts = dict(nogil=True, fastmath=False, error_model="numpy")
+    if cache:
+        try:
+            return _numba.njit(cache=True, **opts)(fn)
+        except RuntimeError:  # no writable cache location (read-only install, no home)
+            pass
+    return _numba.njit(cache=False, **opts)(fn)
 
 
 def _solve_small(a, b):  # pragma: no cover - numba
