@@ -246,3 +246,53 @@ def test_kernels_compile_without_a_writable_cache(monkeypatch):
         return a + b
 
     assert _accel.njit(add, cache=True)(2, 3) == 5
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_closed_form_kernels_bit_identical_on_arbitrary_floats(monkeypatch):
+    """Property: for any finite float64 inputs (huge, tiny, subnormal, -0.0) the kernels and
+    the numpy paths give the same bits, or the same error."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+    from hypothesis.extra import numpy as hnp
+
+    from radarloc import geometry
+
+    floats = st.floats(allow_nan=False, allow_infinity=False, width=64)
+    pairs = st.integers(1, 30).flatmap(
+        lambda n: st.tuples(hnp.arrays(np.float64, n, elements=floats),
+                            hnp.arrays(np.float64, n, elements=floats))
+    )  # fmt: skip
+    layouts = {
+        "two_circles": [(0.0, 0.2), (-1e-3, 5.0)],
+        "circle_hyperbola": [(0.0, -0.2, 0.2), (0.3, 1e-3, 2.0)],
+        "circle_ellipse": [(0.0, -0.2, 0.2), (0.3, 1e-3, 2.0)],
+        "two_hyperbolas": [(0.0, -0.2, 0.2), (0.3, 1e-3, 2.0)],
+    }
+
+    def outcome(fn, a, b, s):
+        try:
+            r = fn(a, b, sensors=s)
+        except ValidationError as exc:
+            return ("error", str(exc).split(":")[0])
+        return (r.points.tobytes(), r.valid.tobytes())
+
+    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(pairs, st.sampled_from(sorted(layouts)), st.integers(0, 1), st.booleans())
+    def check(ab, method, which, nonneg):
+        a, b = ab
+        if nonneg:  # most draws then reach the arithmetic instead of the length check
+            a, b = np.abs(a), np.abs(b)
+        fn = getattr(geometry, method)
+        s = layouts[method][which]
+        _accel.enabled = True
+        fast = outcome(fn, a, b, s)
+        _accel.enabled = False
+        slow = outcome(fn, a, b, s)
+        _accel.enabled = True
+        assert fast == slow
+
+    try:
+        check()
+    finally:
+        _accel.enabled = True
