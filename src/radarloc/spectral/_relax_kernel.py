@@ -413,12 +413,7 @@ def _frames(
         for k in range(kmax):
             if k >= orders[b]:
                 break
-            # the residual's padded spectrum: Y minus the k components found so far
-            for m in range(m_len):
-                spec[m] = yf[b, m]
-            for j in range(k):
-                _dirichlet_sub(spec, f[j], a[j], wm, wmn, n, 1.0)
-            if use_cfar:
+            if use_cfar:  # the stopping rule first: no padded spectrum for a last look
                 for m in range(n):
                     cells_c[m] = yn[b, m]
                 for j in range(k):
@@ -427,6 +422,11 @@ def _frames(
                     cells[m] = cells_c[m].real ** 2 + cells_c[m].imag ** 2
                 if not _cfar_hit(cells, alpha, guard, train, prefix):
                     break
+            # the residual's padded spectrum: Y minus the k components found so far
+            for m in range(m_len):
+                spec[m] = yf[b, m]
+            for j in range(k):
+                _dirichlet_sub(spec, f[j], a[j], wm, wmn, n, 1.0)
             _residual_cost(yb, f, a, k, sig, yi)
             fk, ak = _search(spec, yi, m_len, n_cand, topv, topi)
             f[k] = fk
