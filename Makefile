@@ -24,10 +24,16 @@ test: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks fuzz
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest
 
-bench: $(STAMP)
+BENCH_STAMP := $(VENV)/.bench-stamp
+
+$(BENCH_STAMP): $(STAMP) requirements/bench.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c $(CONSTRAINTS) -r requirements/bench.txt
+	touch $(BENCH_STAMP)
+
+bench: $(BENCH_STAMP)
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/run.py $(BENCH_ARGS)
 
-bench-quick: $(STAMP)
+bench-quick: $(BENCH_STAMP)
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/run.py --quick
 
 fuzz: $(STAMP)

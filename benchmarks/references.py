@@ -148,3 +148,44 @@ def relax_reference_batched(
             if live.size == 0:
                 break
     return np.mod(f, 1.0)
+
+
+def spectrum_modcovar(x: np.ndarray, k: int, order: int = 32) -> np.ndarray:
+    """The 'spectrum' package's modified covariance AR estimate, then the ``k`` roots of the
+    prediction polynomial nearest the unit circle (shared/NOTES.md: its best on tones).
+    ``x`` (B, N); frequencies (B, k)."""
+    import spectrum
+
+    out = np.zeros((x.shape[0], k))
+    for row in range(x.shape[0]):
+        a, _ = spectrum.modcovar(x[row], order)
+        z = np.roots(np.r_[1.0, a])
+        z = z[np.argsort(-np.abs(z))[:k]]
+        out[row] = np.mod(np.angle(z) / (2 * np.pi), 1.0)
+    return out
+
+
+def spectrum_music(x: np.ndarray, k: int, order: int = 20, nfft: int = 4096) -> np.ndarray:
+    """The 'spectrum' package's MUSIC pseudo-spectrum (``pmusic``, its own frequency axis),
+    the ``k`` highest peaks refined by a 3-point parabola. ``x`` (B, N); frequencies (B, k).
+    (Its axis is about a bin low and it ignores samples after index 100 + order: the
+    package's defects, shared/NOTES.md, measured as they are.)"""
+    import spectrum
+
+    out = np.zeros((x.shape[0], k))
+    for row in range(x.shape[0]):
+        p = spectrum.pmusic(x[row], order, NSIG=k, NFFT=nfft)
+        p()
+        psd = np.log(np.maximum(np.asarray(p.psd, float), 1e-300))
+        fr = np.asarray(p.frequencies(), float)
+        left, right = np.roll(psd, 1), np.roll(psd, -1)
+        peaks = np.nonzero((psd > left) & (psd >= right))[0]
+        peaks = peaks[np.argsort(-psd[peaks])[:k]]
+        den = left[peaks] - 2 * psd[peaks] + right[peaks]
+        safe = np.where(den < 0, den, -1.0)
+        delta = np.where(den < 0, 0.5 * (left[peaks] - right[peaks]) / safe, 0.0)
+        step = fr[1] - fr[0]
+        found = fr[peaks] + np.clip(delta, -0.5, 0.5) * step
+        out[row, : found.size] = np.mod(found, 1.0)
+        out[row, found.size :] = np.nan
+    return out

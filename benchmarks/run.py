@@ -130,6 +130,40 @@ def case_relax(name, f, frames, repeat, rows):
         )
 
 
+def case_spectrum(name, f, frames, rows):
+    """RELAX against the 'spectrum' package's estimators on the same frames (issue 7)."""
+    try:
+        import spectrum  # noqa: F401
+    except ImportError:  # `make bench` installs it (requirements/bench.txt)
+        print(f"  {name}: the 'spectrum' package is not installed; skipped", file=sys.stderr)
+        return
+    n, a = 256, np.ones(len(f))
+    x, s2 = tones(f, a, n, frames, 20.0, 2)
+    k = len(f)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ours = relax(x, k)
+        t_ours = median_time(lambda: relax(x, k), 3) / frames
+        for label, fn in (
+            ("spectrum modcovar(32) + roots", references.spectrum_modcovar),
+            ("spectrum pmusic(20)", references.spectrum_music),
+        ):
+            est = fn(x, k)
+            t_ref = median_time(lambda fn=fn: fn(x, k), 1) / frames
+            rows.append(
+                dict(
+                    case=f"{name} vs {label}",
+                    ours_s=t_ours,
+                    ref_s=t_ref,
+                    unit="s/frame",
+                    ours_acc=rmse_ratio(ours.frequencies, f, a, n, s2),
+                    ref_acc=rmse_ratio(np.nan_to_num(est, nan=0.5), f, a, n, s2),
+                    acc="RMSE/sqrt(CRB)",
+                    reference=label,
+                )
+            )
+
+
 def case_mp(frames, repeat, rows):
     n = 1601
     f = np.array([0.1, 0.1 + 1.5 / n, 0.3])
@@ -396,6 +430,10 @@ def main(argv=None) -> int:
         10 if q else 100,
         3,
         rows,
+    )
+    case_spectrum("relax K=2 separated", np.array([0.1, 0.3]), 5 if q else 40, rows)
+    case_spectrum(
+        "relax K=4 close pair", np.array([0.1, 0.1 + 0.8 / 256, 0.3, 0.35]), 5 if q else 40, rows
     )
     case_mp(2 if q else 10, 3, rows)
     case_two_circles(10**5 if q else 10**7, 5, rows)
