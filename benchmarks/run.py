@@ -132,11 +132,22 @@ def case_relax(name, f, frames, repeat, rows):
 
 def case_spectrum(name, f, frames, rows):
     """RELAX against the 'spectrum' package's estimators on the same frames (issue 7)."""
+    import logging
+
     try:
         import spectrum  # noqa: F401
     except ImportError:  # `make bench` installs it (requirements/bench.txt)
         print(f"  {name}: the 'spectrum' package is not installed; skipped", file=sys.stderr)
         return
+    root = logging.getLogger()
+    handlers = list(root.handlers)
+    try:
+        _spectrum_rows(name, f, frames, rows)
+    finally:  # its functions log through the root logger, which adds a handler that then
+        root.handlers[:] = handlers  # prints every INFO line of Dask's loggers
+
+
+def _spectrum_rows(name, f, frames, rows):
     n, a = 256, np.ones(len(f))
     x, s2 = tones(f, a, n, frames, 20.0, 2)
     k = len(f)
@@ -441,7 +452,7 @@ def main(argv=None) -> int:
     case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)
     case_pipeline(3 if q else 9, rows)
     case_memory(rows, frames=100 if q else 1000)
-    case_sweep(4 if q else 96, rows)
+    case_sweep(4 if q else 200, rows)  # ~10 s of work: a cluster start is ~2.4 s a run
     head = (
         f"{'case':<46} {'ours':>11} {'reference':>11} {'ratio':>7}  "
         f"{'ours acc':>9} {'ref acc':>9}  accuracy"
