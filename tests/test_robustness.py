@@ -83,3 +83,32 @@ def test_height_uncertainty_tracks_the_snr():
     assert stds[5.0] > 10 * stds[40.0]  # 35 dB less SNR: the reported sigma grows (~56 x)
     for snr in stds:
         assert errs[snr] < 5 * stds[snr] + 1e-4  # and stays honest
+
+
+@pytest.mark.parametrize("accel", [True, False])
+def test_estimates_are_scale_invariant_to_the_ends_of_the_float_range(monkeypatch, accel):
+    """A tone at 1e-300 or 1e300 is the same tone: powers of such samples would under- or
+    overflow, so RELAX and the multipath fit work at a peak magnitude of 1 (found by probing
+    the compiled paths: both paths returned an arbitrary frequency for a 1e-300 tone, and the
+    fit raised LinAlgError from inside numpy at 1e200)."""
+    from radarloc import _accel
+    from radarloc.multipath import height_finder
+    from radarloc.spectral import relax
+
+    monkeypatch.setattr(_accel, "enabled", accel)
+    k = np.arange(64)
+    x = np.exp(2j * np.pi * 0.2 * k) + 0.3 * np.exp(2j * np.pi * 0.31 * k)
+    ref = relax(x, 2)
+    for c in (1e-300, 1e-150, 1e150, 1e300):
+        r = relax(c * x, 2)
+        np.testing.assert_allclose(r.frequencies, ref.frequencies, atol=1e-12)
+        np.testing.assert_allclose(r.amplitudes / c, ref.amplitudes, rtol=1e-9)
+    w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
+             sample_rate=4e6)  # fmt: skip
+    scene = Scene([Sensor((0, 0, 0.56))], Scatterers.point((0, 4.0, 0.9)), ground=GroundPlane())
+    s = fmcw_beat(scene, w, frames=4, snr_db=25.0, rng=0).samples[:, 0]
+    base = height_finder(s, w, sensor_height=0.56)
+    for c in (1e-300, 1e200):
+        h = height_finder(c * s, w, sensor_height=0.56)
+        np.testing.assert_allclose(h.height, base.height, atol=1e-9)
+        np.testing.assert_allclose(h.height_std, base.height_std, rtol=1e-6)

@@ -561,6 +561,10 @@ def detect_targets(
     """
     w = waveform
     xs = np.asarray(x)
+    if xs.dtype.kind in "fc" and xs.size and np.isfinite(xs).all():  # else range_profile says
+        peak = float(np.abs(xs).max())
+        if 0 < peak < np.inf:  # powers of huge or tiny samples overflow: peak magnitude 1
+            xs = xs / peak
     m = 4 * xs.shape[-1]
     spec = np.abs(range_profile(xs, window="hann", n_fft=m)) ** 2
     ranges = w.range_from_beat(np.arange(m) * w.sample_rate / m)
@@ -654,6 +658,11 @@ def fit_multipath(
         raise ValidationError("x must be finite")
     n = xs.shape[0]
     real = not w.complex_beat
+    # fitted at a peak magnitude of 1 (ranges and heights are scale-invariant; powers of
+    # samples near the float range's ends would overflow), amplitudes scaled back
+    peak = float(np.abs(xs).max(initial=0.0))
+    unit = peak if 0 < peak < np.inf else 1.0
+    xs = xs / unit
     x_fit = xs.astype(np.float64 if real else np.complex128)
     if real:
         # grid search on the analytic signal (each real echo Re(A e) -> about the tone A e);
@@ -732,7 +741,7 @@ def fit_multipath(
         height=frozen(h),
         height_std=frozen(h_std),
         ground_distance=frozen(ground_distance(r1, h, hs)),
-        amplitudes=frozen(amps.reshape(t_n, 3)),
+        amplitudes=frozen(amps.reshape(t_n, 3) * unit),
         status=frozen(status.astype(np.int64)),
         method="exact",
     )

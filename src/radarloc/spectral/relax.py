@@ -425,6 +425,12 @@ def relax(
     batch = xs.shape[:-1]
     flat = xs.reshape(-1, n)
     b = flat.shape[0]
+    # each frame scaled to a peak magnitude of 1: the estimates are scale-invariant, while
+    # powers of samples near the ends of the float range over- or underflow (a 1e-300 or a
+    # 1e300 tone was not found)
+    peak = np.abs(flat).max(axis=-1, initial=0.0)
+    scale = np.where((peak > 0) & np.isfinite(peak), peak, 1.0)
+    flat = flat / scale[:, None]
     cap = n // 4 if real else n // 2
     as_int("max_iter", max_iter)
     as_int("n_candidates", n_candidates)
@@ -477,7 +483,9 @@ def relax(
         )
     model = _component(np.where(have, freqs, 0.0), np.where(have, amps, 0.0), n, real)
     res = flat - model
-    cost = np.einsum("bn,bn->b", res.conj(), res).real
+    with np.errstate(over="ignore"):  # a residual energy beyond float64 is inf
+        cost = np.einsum("bn,bn->b", res.conj(), res).real * scale**2
+    amps = amps * scale[:, None]
     return pack(
         "relax",
         batch,
