@@ -112,3 +112,20 @@ def test_estimates_are_scale_invariant_to_the_ends_of_the_float_range(monkeypatc
         h = height_finder(c * s, w, sensor_height=0.56)
         np.testing.assert_allclose(h.height, base.height, atol=1e-9)
         np.testing.assert_allclose(h.height_std, base.height_std, rtol=1e-6)
+
+
+def test_order_selection_and_every_estimator_at_the_ends_of_the_float_range():
+    """MDL found no tone at all in a 1e300-scale frame (energies overflowed): scale-free now."""
+    g = np.random.default_rng(0)
+    k = np.arange(64)
+    x = np.exp(2j * np.pi * 0.2 * k) + 0.3 * np.exp(2j * np.pi * 0.31 * k)
+    x = x + 0.01 * (g.standard_normal(64) + 1j * g.standard_normal(64))
+    for method in sorted(ESTIMATORS):
+        ref = estimate(x, method, "mdl")
+        assert ref.order == 2, method
+        for c in (1e-300, 1e300):
+            r = estimate(c * x, method, "mdl")
+            assert r.order == 2, (method, c)
+            np.testing.assert_allclose(
+                np.sort(r.frequencies), np.sort(ref.frequencies), atol=1e-9, err_msg=method
+            )

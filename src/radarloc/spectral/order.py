@@ -50,6 +50,11 @@ def order_criterion(
     batch = xs.shape[:-1]
     flat = xs.reshape(-1, n)
     b = flat.shape[0]
+    # fitted at a peak magnitude of 1 (energies of samples near 1e300 overflow, near 1e-300
+    # underflow); the scale's constant is added back to the log-likelihood below
+    peak = np.abs(flat).max(axis=-1, initial=0.0)
+    scale = np.where((peak > 0) & np.isfinite(peak), peak, 1.0)
+    flat = flat / scale[:, None]
     y = hankel(flat.astype(np.complex128), n - lp)
     # the top per * kmax right singular vectors (truncated SVD for long signals): the
     # subspaces of every order k are nested in them
@@ -65,7 +70,7 @@ def order_criterion(
         _, cost[:, k] = fit_amplitudes(flat, np.where(v, z, 0.0), v)
     sigma2 = np.maximum(cost / n, np.finfo(float).tiny * np.maximum(energy, 1.0)[:, None] + 1e-300)
     # -2 log-likelihood: 2 N ln sigma^2 (complex) or N ln sigma^2 (real), up to a constant
-    nll = (n if real else 2 * n) * np.log(sigma2)
+    nll = (n if real else 2 * n) * (np.log(sigma2) + 2.0 * np.log(scale)[:, None])
     k = np.arange(kmax + 1)
     if criterion == "mdl":
         pen = 5.0 * k * np.log(n)  # 2 x (1/2 ln N per amplitude/phase, 3/2 ln N per frequency)
