@@ -1,4 +1,4 @@
-"""Compiled one-pass kernels for the three-sensor closed forms (private; issue 7).
+"""Compiled one-pass kernels for the closed forms of paper 000 (private; issue 7).
 
 Each kernel runs its numpy path's arithmetic in the same order, element by element, and
 writes planar outputs (each coordinate of each candidate slot contiguous, see
@@ -72,6 +72,30 @@ def _store(pts, valid, i, slot, x, y, ok):  # pragma: no cover - numba
     valid[slot, i] = good
 
 
+def _two_circles(r1, r2, x1, x2, check_sign, pts, valid):  # pragma: no cover - numba
+    """Run two_circles (000 eq 4) in one pass.
+
+    Interleaved ``(x, y)`` stores were not vectorised and ran at a third of the planar
+    layout's speed.
+    """
+    d = x2 - x1
+    den = 2.0 * d
+    mid = 0.5 * (x1 + x2)
+    ad = abs(d)
+    bad = 0
+    for i in range(r1.shape[0]):
+        a = r1[i]
+        b = r2[i]
+        bad += np.int64(not ((a >= 0.0) & (b >= 0.0) & (a < np.inf) & (b < np.inf)))
+        x = ((a - b) * (a + b)) / den + mid
+        dx = x - x1
+        q = (a - dx) * (a + dx)
+        s = max(max(a, b), ad)
+        y = np.sqrt(q if q > 0.0 else 0.0)
+        _store(pts, valid, i, 0, x, y, q >= -(1e-12 * s * s))
+    return bad
+
+
 def _circle_hyperbola(r0, dr, x0, x1, x2, check_sign, pts, valid):  # pragma: no cover
     bad = 0
     side = _sign(x2 - x1)
@@ -137,6 +161,7 @@ if _compiled_sign is not None:  # helpers first: the kernels resolve them when c
     _focal = _accel.njit(_focal, cache=True)
     _store = _accel.njit(_store, cache=True)
     _KERNELS = {
+        "two_circles": (_accel.njit(_two_circles, cache=True), 1),
         "circle_hyperbola": (_accel.njit(_circle_hyperbola, cache=True), 2),
         "circle_ellipse": (_accel.njit(_circle_ellipse, cache=True), 2),
         "two_hyperbolas": (_accel.njit(_two_hyperbolas, cache=True), 1),
@@ -184,7 +209,8 @@ def run(
     The kernel needs 1-D float64 inputs of equal length and scalar sensors; ``out`` (any
     layout; planar streams fastest) is written either way.
     """
-    kernel, k = _KERNELS.get(method, (None, 1 if method == "two_hyperbolas" else 2))
+    slots = 1 if method in ("two_circles", "two_hyperbolas") else 2
+    kernel, k = _KERNELS.get(method, (None, slots))
     av, bv = np.asarray(a), np.asarray(b)
     one_d = av.ndim == 1 and av.shape == bv.shape
     if out is not None:

@@ -4,72 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _accel
 from .._validation import broadcast_shape, quiet_fp
-from ..errors import ValidationError
 from ..results import TrilaterationResult
+from . import _fast
 from ._baseline import lengths, make_result, parse_sensors, sqrt_or_nan
-from ._fast import planar_points
 
 __all__ = ["two_circles"]
-
-
-def _kernel(r1, r2, x1, x2, px, py, valid):  # pragma: no cover - compiled by numba
-    """Run the numpy path's arithmetic, in its order, in one pass over 1-D ranges.
-
-    ``px``, ``py`` and ``valid`` (n,) are written; returns the number of invalid inputs
-    (negative or not finite), after which the caller takes the numpy path, which raises the
-    error naming them. Branch-free with separate (planar) x and y outputs, so that LLVM
-    vectorises it (division and square root are correctly rounded in SIMD lanes too: the
-    same bits as numpy) and it streams at memory speed; interleaved ``(x, y)`` stores were
-    not vectorised and ran at a third of that.
-    """
-    d = x2 - x1
-    den = 2.0 * d
-    mid = 0.5 * (x1 + x2)
-    ad = abs(d)
-    inf = np.inf
-    bad = 0
-    for i in range(r1.shape[0]):
-        a = r1[i]
-        b = r2[i]
-        bad += np.int64(not ((a >= 0.0) & (b >= 0.0) & (a < inf) & (b < inf)))
-        x = ((a - b) * (a + b)) / den + mid
-        dx = x - x1
-        q = (a - dx) * (a + dx)
-        s = max(max(a, b), ad)
-        y = np.sqrt(q if q > 0.0 else 0.0)
-        ok = (q >= -(1e-12 * s * s)) & (abs(x) < inf) & (y < inf)
-        px[i] = x if ok else np.nan
-        py[i] = y if ok else np.nan
-        valid[i] = ok
-    return bad
-
-
-_compiled = _accel.njit(_kernel)
-
-
-def _check_out(out: object, n: int) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        pts, valid = out  # type: ignore[misc]
-    except (TypeError, ValueError):
-        raise ValidationError("out must be a (points, valid) pair of arrays") from None
-    for name, a, shape, dtype in (
-        ("points", pts, (n, 1, 2), np.float64),
-        ("valid", valid, (n, 1), np.bool_),
-    ):
-        if not (
-            isinstance(a, np.ndarray)
-            and a.shape == shape
-            and a.dtype == dtype
-            and a.flags.writeable
-        ):
-            got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
-            raise ValidationError(
-                f"out {name} must be a writeable {np.dtype(dtype)} array of shape {shape}, "
-                f"got {got}"
-            )
-    return pts, valid
 
 
 @quiet_fp
@@ -127,38 +67,9 @@ def two_circles(
     [3.0, 4.0]
     """
     x1, x2 = parse_sensors(sensors, 2, "two_circles", [(0, 1)])
-    a, b = np.asarray(r1), np.asarray(r2)
-    fast = (
-        _compiled is not None
-        and _accel.available()
-        and a.ndim == 1
-        and a.shape == b.shape
-        and a.dtype == np.float64
-        and b.dtype == np.float64
-        and x1.ndim == 0
-        and x2.ndim == 0
+    return _fast.run(
+        "two_circles", r1, r2, (x1, x2), lambda: _numpy_path(r1, r2, x1, x2), out=out
     )
-    if out is not None:
-        if a.ndim != 1 or a.shape != b.shape:
-            raise ValidationError("out= needs 1-D r1 and r2 of equal length")
-        pts, valid = _check_out(out, a.shape[0])
-    elif fast:
-        pts, valid = planar_points(a.shape[0]), np.empty((a.shape[0], 1), bool)
-    if fast and _compiled(a, b, float(x1), float(x2), pts[:, 0, 0], pts[:, 0, 1], valid[:, 0]) == 0:
-        return _result(pts, valid, out)
-    res = _numpy_path(r1, r2, x1, x2)
-    if out is None:
-        return res
-    pts[...] = res.points
-    valid[...] = res.valid
-    return _result(pts, valid, out)
-
-
-def _result(pts: np.ndarray, valid: np.ndarray, out: object) -> TrilaterationResult:
-    if out is None:  # fresh arrays: freeze them as make_result does
-        pts.setflags(write=False)
-        valid.setflags(write=False)
-    return TrilaterationResult(points=pts, valid=valid, method="two_circles")
 
 
 def _numpy_path(r1, r2, x1, x2) -> TrilaterationResult:
