@@ -277,7 +277,12 @@ def test_closed_form_kernels_bit_identical_on_arbitrary_floats(monkeypatch):
             return ("error", str(exc).split(":")[0])
         return (r.points.tobytes(), r.valid.tobytes())
 
-    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @settings(
+        max_examples=150,
+        deadline=None,
+        derandomize=True,  # the same examples in every CI run; 5000 random ones passed here
+        suppress_health_check=[HealthCheck.too_slow],
+    )
     @given(pairs, st.sampled_from(sorted(layouts)), st.integers(0, 1), st.booleans())
     def check(ab, method, which, nonneg):
         a, b = ab
@@ -293,6 +298,12 @@ def test_closed_form_kernels_bit_identical_on_arbitrary_floats(monkeypatch):
         assert fast == slow
 
     try:
+        for method in sorted(layouts):  # a -0.0 range once gave sqrt(-0.0) = -0.0 in a kernel
+            for a, b in ((np.array([-0.0]), np.array([0.0])), (np.array([0.0]), np.array([-0.0]))):
+                _accel.enabled = True
+                fast = outcome(getattr(geometry, method), a, b, layouts[method][0])
+                _accel.enabled = False
+                assert fast == outcome(getattr(geometry, method), a, b, layouts[method][0])
         check()
     finally:
         _accel.enabled = True

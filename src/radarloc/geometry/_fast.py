@@ -31,6 +31,15 @@ def planar_points(n: int, k: int = 1) -> np.ndarray:
     return np.empty((int(k), 2, int(n))).transpose(2, 0, 1)
 
 
+def _max0(v):  # pragma: no cover - numba
+    """Return ``np.maximum(v, 0.0)`` exactly.
+
+    NaN stays NaN and -0.0 becomes +0.0 (Python's ``max`` keeps -0.0, whose square root is
+    -0.0: a bit apart from numpy, found by the property test).
+    """
+    return v if (v > 0.0 or v != v) else 0.0
+
+
 def _focal(r0, a, x0, x1, x2):  # pragma: no cover - numba
     """circle_focal_roots for one element: (x_hi, y_hi, ok_hi, u_hi, ..._lo, scale)."""
     m = 0.5 * (x1 + x2)
@@ -42,7 +51,7 @@ def _focal(r0, a, x0, x1, x2):  # pragma: no cover - numba
     disc = beta * beta - gamma
     scale = max(max(abs(r0), c), abs(a))
     real = disc >= -1e-12 * scale * scale
-    sq = np.sqrt(max(disc, 0.0))
+    sq = np.sqrt(_max0(disc))
     big = beta + (sq if beta >= 0 else -sq)
     small = gamma / big if big != 0 else 0.0
     u_hi = big if big >= small else small
@@ -51,12 +60,12 @@ def _focal(r0, a, x0, x1, x2):  # pragma: no cover - numba
     dx = abs(x_hi - x0)
     y2 = (r0 - dx) * (r0 + dx)
     ok_hi = real & (y2 >= -1e-12 * scale * scale)
-    y_hi = np.sqrt(max(y2, 0.0)) if ok_hi else np.nan
+    y_hi = np.sqrt(_max0(y2)) if ok_hi else np.nan
     x_lo = m + u_lo
     dx = abs(x_lo - x0)
     y2 = (r0 - dx) * (r0 + dx)
     ok_lo = real & (y2 >= -1e-12 * scale * scale)
-    y_lo = np.sqrt(max(y2, 0.0)) if ok_lo else np.nan
+    y_lo = np.sqrt(_max0(y2)) if ok_lo else np.nan
     return x_hi, y_hi, ok_hi, u_hi, x_lo, y_lo, ok_lo, u_lo, scale
 
 
@@ -150,7 +159,7 @@ def _two_hyperbolas(d1s, d2s, x0, x1, x2, check_sign, pts, valid):  # pragma: no
         ok = regular & (r0 >= -tol) & (r0 + d1 >= -tol) & (r0 + d2 >= -tol)
         y2 = (r0 - abs(xi)) * (r0 + abs(xi))
         ok = ok & (y2 >= -1e-12 * max(r0 * r0, scale * scale))
-        y = np.sqrt(max(y2, 0.0)) if ok else np.nan
+        y = np.sqrt(_max0(y2)) if ok else np.nan
         _store(pts, valid, i, 0, x0 + xi, y, ok)
     return bad
 
@@ -158,6 +167,7 @@ def _two_hyperbolas(d1s, d2s, x0, x1, x2, check_sign, pts, valid):  # pragma: no
 _compiled_sign = _accel.njit(_sign, cache=True)
 if _compiled_sign is not None:  # helpers first: the kernels resolve them when compiled
     _sign = _compiled_sign
+    _max0 = _accel.njit(_max0, cache=True)
     _focal = _accel.njit(_focal, cache=True)
     _store = _accel.njit(_store, cache=True)
     _KERNELS = {
