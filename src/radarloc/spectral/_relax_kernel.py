@@ -27,6 +27,8 @@ from .._accel import solve_small as _solve
 
 __all__ = ["relax_frames"]
 
+#: Frequency tolerance of every refinement, cycles/sample (both paths): far below any
+#: Cramer-Rao bound reachable in float64.
 _F_TOL = 1e-13
 _TWO_PI = 2.0 * np.pi
 

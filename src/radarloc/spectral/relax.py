@@ -18,12 +18,11 @@ from .._validation import as_int
 from ..errors import ConvergenceWarning, ValidationError
 from ..results import SpectralResult
 from ._common import as_samples, check_fs, check_order, pack, resolve_orders
-from ._relax_kernel import relax_frames
+from ._relax_kernel import _F_TOL, relax_frames
 from .peaks import cfar, cfar_factor
 
 __all__ = ["relax"]
 
-_F_TOL = 1e-13  # cycles/sample: far below any Cramer-Rao bound reachable in float64
 
 
 def _phasors(f: np.ndarray, n: int, sign: float = 1.0) -> np.ndarray:
