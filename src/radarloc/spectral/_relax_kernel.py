@@ -118,7 +118,7 @@ def _dtft3(y, f):  # pragma: no cover - numba
     """DTFT of ``y`` at ``f`` and its first two f-derivatives (the numpy path's _dtft).
 
     ``sum_k y_k z^k``, ``sum_k k y_k z^k``, ``sum_k k^2 y_k z^k`` with ``z = exp(-2j pi f)``,
-    in two interleaved chains of ``z^2`` (see :func:`_signal`); the tail sample last.
+    in two interleaved chains of ``z^2`` (see :func:`_signal`).
     """
     n = y.shape[0]
     c = np.cos(_TWO_PI * f)
@@ -129,8 +129,7 @@ def _dtft3(y, f):  # pragma: no cover - numba
     vr, vi = c, s  # z^(k+1)
     a0r = a0i = a1r = a1i = a2r = a2i = 0.0
     b0r = b0i = b1r = b1i = b2r = b2i = 0.0
-    k = 0
-    while k + 2 <= n:
+    for k in range(0, n, 2):
         yr, yi = y[k].real, y[k].imag
         tr, ti = yr * ur - yi * ui, yr * ui + yi * ur
         kk = float(k)
@@ -140,28 +139,18 @@ def _dtft3(y, f):  # pragma: no cover - numba
         a1i += kk * ti
         a2r += kk * kk * tr
         a2i += kk * kk * ti
-        yr, yi = y[k + 1].real, y[k + 1].imag
-        tr, ti = yr * vr - yi * vi, yr * vi + yi * vr
-        kk += 1.0
-        b0r += tr
-        b0i += ti
-        b1r += kk * tr
-        b1i += kk * ti
-        b2r += kk * kk * tr
-        b2i += kk * kk * ti
+        if k + 1 < n:  # the odd chain; an odd length ends on the even one
+            yr, yi = y[k + 1].real, y[k + 1].imag
+            tr, ti = yr * vr - yi * vi, yr * vi + yi * vr
+            kk += 1.0
+            b0r += tr
+            b0i += ti
+            b1r += kk * tr
+            b1i += kk * ti
+            b2r += kk * kk * tr
+            b2i += kk * kk * ti
         ur, ui = ur * c2 - ui * s2, ur * s2 + ui * c2
         vr, vi = vr * c2 - vi * s2, vr * s2 + vi * c2
-        k += 2
-    if k < n:
-        yr, yi = y[k].real, y[k].imag
-        tr, ti = yr * ur - yi * ui, yr * ui + yi * ur
-        kk = float(k)
-        a0r += tr
-        a0i += ti
-        a1r += kk * tr
-        a1i += kk * ti
-        a2r += kk * kk * tr
-        a2i += kk * kk * ti
     s0 = complex(a0r + b0r, a0i + b0i)
     s1 = complex(a1r + b1r, a1i + b1i)
     s2_ = complex(a2r + b2r, a2i + b2i)
