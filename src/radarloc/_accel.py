@@ -33,16 +33,21 @@ def available() -> bool:
     return enabled and _numba is not None
 
 
-def njit(fn, *, cache: bool = False):
+def njit(fn, *, cache: bool = False, reassoc: bool = False):
     """Compile ``fn`` with numba on first use (no parallelism, IEEE arithmetic), or None.
 
     ``cache=True`` keeps the machine code in ``__pycache__`` beside the source (numba's
     cache, invalidated when the file changes): for kernels whose compilation takes seconds.
+    ``reassoc=True`` lets the compiler reorder sums (LLVM's ``reassoc`` flag, nothing else
+    of fast-math: no finite-math or reciprocal assumptions), so that reductions such as
+    ``s += x[t] * y[t]`` vectorise (3x on RELAX's Gram sums). The result differs from the
+    sequential sum by rounding only (lane-wise partial sums, if anything more accurate);
+    kernels that must match their numpy path bit for bit keep strict order.
     """
     if _numba is None:
         return None
     # error_model="numpy": IEEE division (inf/NaN), no Python zero-division check in the loop
-    opts = dict(nogil=True, fastmath=False, error_model="numpy")
+    opts = dict(nogil=True, fastmath={"reassoc"} if reassoc else False, error_model="numpy")
     if cache:
         try:
             return _numba.njit(cache=True, **opts)(fn)

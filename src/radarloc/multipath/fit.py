@@ -195,7 +195,7 @@ def _vp_complex_rows(
                 jac[s, n + k, jj] = -acc.imag
 
 
-_vp_kernel = _accel.njit(_vp_complex_rows, cache=True)
+_vp_kernel = _accel.njit(_vp_complex_rows, cache=True, reassoc=True)  # sums vectorise
 
 
 def _vp_lm_complex(
@@ -279,7 +279,7 @@ def _vp_lm_complex(
                 break
 
 
-_lm_kernel = _accel.njit(_vp_lm_complex, cache=True)
+_lm_kernel = _accel.njit(_vp_lm_complex, cache=True, reassoc=True)
 
 
 def _vp_lm(
@@ -499,14 +499,16 @@ def _inverse_grams(n: int, m: int, bmax: int) -> np.ndarray:
 
 def _grid_init(
     y: np.ndarray, w: FMCW, guess: float, spread: float, n_start: int = 4
-) -> list[tuple[float, float]]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Best ``(AB, ACB - AB)`` of one target on a fine grid, by FFT and closed-form Grams.
 
     With free complex amplitudes the projected cost of three tones at normalised frequencies
     ``nu, nu + b/2, nu + b`` is ``|y|^2 - p^H G^-1 p``: ``p`` are DTFT values of ``y`` (one
     16x zero-padded FFT) and the Gram ``G`` depends only on ``b`` (Dirichlet kernel). The
     grid spans +- 1.5 resolution cells around ``guess`` in ``AB`` and ``[0, spread]`` in
-    ``ACB - AB`` with steps of 1/16 and 1/8 cell.
+    ``ACB - AB`` with steps of 1/16 and 1/8 cell. The ``n_start`` best grid optima are
+    refined (one batch); returns their ``(AB, ACB - AB)`` (S, 2), projected costs ``|y -
+    V a|^2`` (S,) and least-squares amplitudes (S, 3).
     """
     n = y.shape[-1]
     m = 16 * n
@@ -536,10 +538,10 @@ def _grid_init(
     starts = np.stack([k1[ii] * per_m, b[jj] * per_m], axis=-1).astype(float)
     # a start for the joint fit (which polishes to 1e-8 of a cell): all candidates at once
     lo, hi = np.zeros(2), np.array([np.inf, np.nextafter(1.5 * spread, 0)])
-    theta = _vp_lm(
+    theta, cost, amps = _vp_lm(
         w, y, starts.reshape(-1, 2), 1, lo, hi, False, max_iter=10, xtol=1e-5, ftol=1e-9
-    )[0]
-    return [(float(r1), float(dr)) for r1, dr in theta]
+    )[:3]
+    return theta, cost, amps
 
 
 def detect_targets(
@@ -699,15 +701,13 @@ def fit_multipath(
             y = xs
             if others:
                 y = _project(_columns(w, r1[others], dr[others], n), xs)[1]
-            scored = []
-            for c1, c2 in _grid_init(y, w, r1[t], spread):
-                th = np.array([c1, c2])
-                amp, res = _project(_columns(w, th[:1], th[1:], n), y)
-                scored.append((float(np.vdot(res, res).real), not _plausible(amp, a_ref), th))
-            # plausible starts first (two-ray amplitude pattern), then by cost
-            best = min(scored, key=lambda c: (c[1], c[0]))
-            best = (best[0], best[2])
-            r1[t], dr[t] = best[1]
+            # the refined starts' own projected costs and amplitudes: plausible starts first
+            # (two-ray amplitude pattern), then by cost
+            starts, cost, amps = _grid_init(y, w, r1[t], spread)
+            scored = [
+                (not _plausible(amps[i], a_ref), float(cost[i]), i) for i in range(cost.size)
+            ]
+            r1[t], dr[t] = starts[min(scored)[2]]
 
     start = np.r_[r1, dr]
     theta, amps, resid, jac = _fit(w, x_fit, start, t_n, spread, real)

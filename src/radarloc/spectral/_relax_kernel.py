@@ -33,12 +33,16 @@ _F_TOL = 1e-13
 _TWO_PI = 2.0 * np.pi
 
 
-def _dirichlet_sub(spec, f, a, wt, wtn, n, scale):  # pragma: no cover - numba
+def _dirichlet_sub(spec, f, a, tab, n, scale):  # pragma: no cover - numba
     """Subtract ``scale * a * D(f - m / M)`` from every bin ``m`` of ``spec``.
 
-    ``wt[m] = W^m`` and ``wtn[m] = W^(m N mod M)``.
+    Planar layout (numba vectorises the loop only without interleaved complex loads and
+    stores: 2x): ``spec`` (2, M) holds the real and imaginary parts, ``tab`` (4, M) those
+    of ``W^m`` and of ``W^(m N mod M)`` (:func:`_tables`).
     """
-    m_len = spec.shape[0]
+    sr, si = spec[0], spec[1]
+    wr, wi, wnr, wni = tab[0], tab[1], tab[2], tab[3]
+    m_len = sr.shape[0]
     fr = f - np.floor(f)
     zr, zi = np.cos(_TWO_PI * fr), np.sin(_TWO_PI * fr)
     ph = _TWO_PI * ((fr * n) - np.floor(fr * n))
@@ -46,31 +50,28 @@ def _dirichlet_sub(spec, f, a, wt, wtn, n, scale):  # pragma: no cover - numba
     ca = scale * a
     car, cai = ca.real, ca.imag
     for m in range(m_len):  # branch-free, so that it vectorises; near-peak bins redone below
-        w = wt[m]
-        dr = 1.0 - (zr * w.real - zi * w.imag)
-        di = -(zr * w.imag + zi * w.real)
-        w = wtn[m]
-        nr = 1.0 - (nr0 * w.real - ni0 * w.imag)
-        ni = -(nr0 * w.imag + ni0 * w.real)
+        dr = 1.0 - (zr * wr[m] - zi * wi[m])
+        di = -(zr * wi[m] + zi * wr[m])
+        nr = 1.0 - (nr0 * wnr[m] - ni0 * wni[m])
+        ni = -(nr0 * wni[m] + ni0 * wnr[m])
         mag = dr * dr + di * di
         inv = 1.0 / mag if mag > 1e-4 else 1.0
         qr = (nr * dr + ni * di) * inv
         qi = (ni * dr - nr * di) * inv
-        spec[m] -= complex(car * qr - cai * qi, car * qi + cai * qr)
+        sr[m] -= car * qr - cai * qi
+        si[m] -= car * qi + cai * qr
     # bins within 1.6e-3 cycles of f (|1 - z W^m|^2 <= 1e-4): the sine form
     centre = int(np.floor(fr * m_len + 0.5))
     reach = int(np.ceil(2e-3 * m_len)) + 1
     for q in range(centre - reach, centre + reach + 1):
         m = q % m_len
-        w = wt[m]
-        dr = 1.0 - (zr * w.real - zi * w.imag)
-        di = -(zr * w.imag + zi * w.real)
+        dr = 1.0 - (zr * wr[m] - zi * wi[m])
+        di = -(zr * wi[m] + zi * wr[m])
         mag = dr * dr + di * di
         if mag > 1e-4 or (reach * 2 + 1 > m_len and q != m):
             continue
-        w = wtn[m]
-        nr = 1.0 - (nr0 * w.real - ni0 * w.imag)
-        ni = -(nr0 * w.imag + ni0 * w.real)
+        nr = 1.0 - (nr0 * wnr[m] - ni0 * wni[m])
+        ni = -(nr0 * wni[m] + ni0 * wnr[m])
         wrong = complex(nr * dr + ni * di, ni * dr - nr * di)  # what the loop subtracted
         nu = fr - m / m_len
         nu -= np.floor(nu + 0.5)
@@ -79,7 +80,9 @@ def _dirichlet_sub(spec, f, a, wt, wtn, n, scale):  # pragma: no cover - numba
         else:
             ph = np.pi * nu * (n - 1)
             d = complex(np.cos(ph), np.sin(ph)) * (np.sin(np.pi * nu * n) / np.sin(np.pi * nu))
-        spec[m] += ca * wrong - ca * d
+        fix = ca * wrong - ca * d
+        sr[m] += fix.real
+        si[m] += fix.imag
 
 
 def _signal(f, a, n, out):  # pragma: no cover - numba
@@ -193,19 +196,20 @@ def _refine(y, f, lo, hi):  # pragma: no cover - numba
 
 
 def _search(spec, y, n_fft, n_cand, topv, topi):  # pragma: no cover - numba
-    """Best single tone of ``y`` (spectrum ``spec``): the numpy path's _tone."""
-    m_len = spec.shape[0]
+    """Best single tone of ``y`` (planar spectrum ``spec``, (2, M)): the numpy path's _tone."""
+    sr, si = spec[0], spec[1]
+    m_len = sr.shape[0]
     c = min(n_cand, m_len)
     for q in range(c):
         topv[q] = -np.inf
         topi[q] = -1
     pmax = -1.0
     imax = 0
-    prev = spec[m_len - 1].real ** 2 + spec[m_len - 1].imag ** 2
-    cur = spec[0].real ** 2 + spec[0].imag ** 2
+    prev = sr[m_len - 1] ** 2 + si[m_len - 1] ** 2
+    cur = sr[0] ** 2 + si[0] ** 2
     for m in range(m_len):
         nxt_i = m + 1 if m + 1 < m_len else 0
-        nxt = spec[nxt_i].real ** 2 + spec[nxt_i].imag ** 2
+        nxt = sr[nxt_i] ** 2 + si[nxt_i] ** 2
         if cur > pmax:
             pmax = cur
             imax = m
@@ -227,11 +231,10 @@ def _search(spec, y, n_fft, n_cand, topv, topi):  # pragma: no cover - numba
         if topi[q] < 0:
             continue
         i = topi[q]
-        pm = spec[(i - 1) % m_len]
-        pp = spec[(i + 1) % m_len]
-        ym = np.log(max(pm.real**2 + pm.imag**2, tiny))
+        im, ip = (i - 1) % m_len, (i + 1) % m_len
+        ym = np.log(max(sr[im] ** 2 + si[im] ** 2, tiny))
         y0 = np.log(max(topv[q], tiny))
-        yp = np.log(max(pp.real**2 + pp.imag**2, tiny))
+        yp = np.log(max(sr[ip] ** 2 + si[ip] ** 2, tiny))
         den = ym - 2.0 * y0 + yp
         delta = 0.5 * (ym - yp) / den if den < 0 else 0.0
         delta = min(max(delta, -0.5), 0.5)
@@ -242,11 +245,10 @@ def _search(spec, y, n_fft, n_cand, topv, topi):  # pragma: no cover - numba
             best_i = i
     if best_i < 0:  # no local maximum (a flat spectrum): the largest bin
         i = imax
-        pm = spec[(i - 1) % m_len]
-        pp = spec[(i + 1) % m_len]
-        ym = np.log(max(pm.real**2 + pm.imag**2, tiny))
+        im, ip = (i - 1) % m_len, (i + 1) % m_len
+        ym = np.log(max(sr[im] ** 2 + si[im] ** 2, tiny))
         y0 = np.log(max(pmax, tiny))
-        yp = np.log(max(pp.real**2 + pp.imag**2, tiny))
+        yp = np.log(max(sr[ip] ** 2 + si[ip] ** 2, tiny))
         den = ym - 2.0 * y0 + yp
         delta = 0.5 * (ym - yp) / den if den < 0 else 0.0
         best_f = (i + min(max(delta, -0.5), 0.5)) / n_fft
@@ -373,13 +375,13 @@ def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
 
 
 def _frames(
-    y, yf, yn, wm, wmn, wn, wnn, orders, kmax, use_cfar, alpha, guard, train, n_cand, max_iter, tol,
+    y, yf, yn, tab_m, tab_n, orders, kmax, use_cfar, alpha, guard, train, n_cand, max_iter, tol,
     floor, freqs, amps, have, n_iter, converged,
 ):  # pragma: no cover - numba
     b_len, n = y.shape
-    m_len = yf.shape[1]
-    spec = np.empty(m_len, np.complex128)
-    cells_c = np.empty(n, np.complex128)
+    m_len = yf.shape[2]
+    spec = np.empty((2, m_len))
+    cells_c = np.empty((2, n))
     cells = np.empty(n)
     prefix = np.empty(n + 2 * (guard + train) + 1)
     # per-component signals, grown as components are added (a CFAR run's kmax is N / 2:
@@ -405,19 +407,17 @@ def _frames(
             if k >= orders[b]:
                 break
             if use_cfar:  # the stopping rule first: no padded spectrum for a last look
-                for m in range(n):
-                    cells_c[m] = yn[b, m]
+                cells_c[:] = yn[b]
                 for j in range(k):
-                    _dirichlet_sub(cells_c, f[j], a[j], wn, wnn, n, 1.0)
+                    _dirichlet_sub(cells_c, f[j], a[j], tab_n, n, 1.0)
                 for m in range(n):
-                    cells[m] = cells_c[m].real ** 2 + cells_c[m].imag ** 2
+                    cells[m] = cells_c[0, m] ** 2 + cells_c[1, m] ** 2
                 if not _cfar_hit(cells, alpha, guard, train, prefix):
                     break
             # the residual's padded spectrum: Y minus the k components found so far
-            for m in range(m_len):
-                spec[m] = yf[b, m]
+            spec[:] = yf[b]
             for j in range(k):
-                _dirichlet_sub(spec, f[j], a[j], wm, wmn, n, 1.0)
+                _dirichlet_sub(spec, f[j], a[j], tab_m, n, 1.0)
             _residual_cost(yb, f, a, k, sig, yi)
             fk, ak = _search(spec, yi, m_len, n_cand, topv, topi)
             f[k] = fk
@@ -441,15 +441,15 @@ def _frames(
                         s += comp[i, t]
                     total[t] = s
                 if cycle == 0:  # spec holds Y minus components 0..k-1 (not k)
-                    _dirichlet_sub(spec, f[k], a[k], wm, wmn, n, 1.0)
+                    _dirichlet_sub(spec, f[k], a[k], tab_m, n, 1.0)
                 for i in range(k + 1):
                     for t in range(n):
                         yi[t] = yb[t] - (total[t] - comp[i, t])
                     if cycle == 0:  # global search (001 eq 12): own component back in
-                        _dirichlet_sub(spec, f[i], a[i], wm, wmn, n, -1.0)
+                        _dirichlet_sub(spec, f[i], a[i], tab_m, n, -1.0)
                         fi, ai = _search(spec, yi, m_len, n_cand, topv, topi)
                         if i < k:  # spec is rebuilt before the next global phase
-                            _dirichlet_sub(spec, fi, ai, wm, wmn, n, 1.0)
+                            _dirichlet_sub(spec, fi, ai, tab_m, n, 1.0)
                     else:
                         fi, ai = _refine(yi, f[i], f[i] - 1.0 / m_len, f[i] + 1.0 / m_len)
                     f[i] = fi
@@ -479,26 +479,36 @@ def _frames(
                 converged[b] = False
 
 
-_kernel = _accel.njit(_frames, cache=True)  # ~10 s to compile: cached
+# sums in any order (reassoc): the Gram, DTFT and residual reductions vectorise
+_kernel = _accel.njit(_frames, cache=True, reassoc=True)  # ~10 s to compile: cached
 if _kernel is not None:  # the helpers compile with it (numba resolves them as globals)
-    _dirichlet_sub = _accel.njit(_dirichlet_sub, cache=True)
-    _signal = _accel.njit(_signal, cache=True)
-    _dtft3 = _accel.njit(_dtft3, cache=True)
-    _dtft0 = _accel.njit(_dtft0, cache=True)
-    _refine = _accel.njit(_refine, cache=True)
-    _search = _accel.njit(_search, cache=True)
-    _residual_cost = _accel.njit(_residual_cost, cache=True)
-    _polish = _accel.njit(_polish, cache=True)
-    _cfar_hit = _accel.njit(_cfar_hit, cache=True)
+    _dirichlet_sub = _accel.njit(_dirichlet_sub, cache=True, reassoc=True)
+    _signal = _accel.njit(_signal, cache=True, reassoc=True)
+    _dtft3 = _accel.njit(_dtft3, cache=True, reassoc=True)
+    _dtft0 = _accel.njit(_dtft0, cache=True, reassoc=True)
+    _refine = _accel.njit(_refine, cache=True, reassoc=True)
+    _search = _accel.njit(_search, cache=True, reassoc=True)
+    _residual_cost = _accel.njit(_residual_cost, cache=True, reassoc=True)
+    _polish = _accel.njit(_polish, cache=True, reassoc=True)
+    _cfar_hit = _accel.njit(_cfar_hit, cache=True, reassoc=True)
+
+
+def _planar(z: np.ndarray) -> np.ndarray:
+    """Complex (..., M) as float (..., 2, M): real parts, then imaginary parts."""
+    return np.ascontiguousarray(np.stack([z.real, z.imag], axis=-2))
 
 
 @functools.lru_cache(maxsize=16)
-def _tables(m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """``W^k`` and ``W^(k n mod m)`` for ``W = exp(-2j pi / m)``, ``k < m`` (read-only)."""
+def _tables(m: int, n: int) -> np.ndarray:
+    """``W^k`` and ``W^(k n mod m)`` for ``W = exp(-2j pi / m)``, ``k < m``, planar (4, m).
+
+    Rows: real and imaginary parts of the first, then of the second (read-only).
+    """
     k = np.arange(m)
-    out = np.exp(-2j * np.pi * k / m), np.exp(-2j * np.pi * ((k * n) % m) / m)
-    for t in out:
-        t.setflags(write=False)
+    out = np.concatenate(
+        [_planar(np.exp(-2j * np.pi * k / m)), _planar(np.exp(-2j * np.pi * ((k * n) % m) / m))]
+    )
+    out.setflags(write=False)
     return out
 
 
@@ -524,15 +534,14 @@ def relax_frames(
 
     b, n = flat.shape
     flat = np.ascontiguousarray(flat, np.complex128)
-    yf = scipy.fft.fft(flat, n=n_fft, axis=-1)
-    wm, wmn = _tables(n_fft, n)
+    yf = _planar(scipy.fft.fft(flat, n=n_fft, axis=-1))
+    tab_m = _tables(n_fft, n)
     if cfar is not None:
-        yn = scipy.fft.fft(flat, axis=-1)
-        wn, wnn = _tables(n, n)
+        yn = _planar(scipy.fft.fft(flat, axis=-1))
+        tab_n = _tables(n, n)
         alpha, guard, train = cfar
     else:
-        yn, wn = np.zeros((b, 1), np.complex128), np.ones(1, np.complex128)
-        wnn = wn
+        yn, tab_n = np.zeros((b, 2, 1)), np.zeros((4, 1))
         alpha, guard, train = 0.0, 0, 1
     freqs = np.zeros((b, kmax))
     amps = np.zeros((b, kmax), np.complex128)
@@ -540,7 +549,7 @@ def relax_frames(
     n_iter = np.zeros(b, np.int64)
     converged = np.ones(b, bool)
     _kernel(
-        flat, yf, yn, wm, wmn, wn, wnn, orders.astype(np.int64), int(kmax), cfar is not None,
+        flat, yf, yn, tab_m, tab_n, orders.astype(np.int64), int(kmax), cfar is not None,
         float(alpha), int(guard), int(train), int(n_candidates), int(max_iter), float(tol),
         np.asarray(floor, float), freqs, amps, have, n_iter, converged,
     )  # fmt: skip
