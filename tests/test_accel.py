@@ -139,9 +139,12 @@ def test_multipath_grid_kernel_equals_numpy_and_heights_agree(monkeypatch):
     off = np.stack([np.arange(0, 324, 2) * 0, np.arange(0, 324, 2) // 2, np.arange(0, 324, 2)], -1)
     ginv = mfit._inverse_grams(x.size, 16 * x.size, 322)
     ext = np.concatenate([yf, yf[:323]])
-    gain = np.empty((k1.size, off.shape[0]))
+    gain = np.empty((off.shape[0], k1.size))  # transposed
     best = np.empty((2, 6), np.int64)
-    found = mfit._grid_kernel(ext, k1, off, ginv, gain, 6, best[0], best[1])
+    win = ext[k1[0] : k1[-1] + 323]
+    win = np.ascontiguousarray(np.stack([win.real, win.imag]))
+    found = mfit._grid_kernel(win, off, ginv, gain, 6, best[0], best[1])
+    gain = gain.T
     g_np, p_np = mfit._grid_numpy(ext, k1, off, ginv)
     # same arithmetic per point, but numpy's and numba's complex products may round
     # differently; near-merged columns (b = 2 bins) have Gram inverses ~1e4 times their

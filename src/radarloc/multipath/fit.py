@@ -426,46 +426,67 @@ def _grid_numpy(
     return gain, peak
 
 
-def _grid_compiled(ext, k1, off, ginv, gain, n_start, best_i, best_j):  # pragma: no cover
+def _grid_compiled(win, off, ginv, gain, n_start, best_i, best_j):  # pragma: no cover
     """The numpy path's gains, then its ``n_start`` best 8-neighbour local maxima.
 
-    Returns how many were found; ``best_i``, ``best_j`` hold them, best first. A point is
-    tested for being a local maximum only when it would enter the list.
+    ``win`` (2, A + bmax + 1) is the planar spectrum window from the first grid point
+    (``p_i`` of point ``(a, b)`` is bin ``a + off[b, i]`` of it); ``gain`` is filled
+    transposed, (B, A): for each ``b`` the loop over ``a`` reads contiguous bins and
+    vectorises. Returns how many maxima were found; ``best_i``, ``best_j`` hold them, best
+    first (ties in the numpy path's row-major order). A point is tested for being a local
+    maximum only when it would enter the list.
     """
-    na, nb = gain.shape
-    for a in range(na):
-        base = k1[a]
-        for b in range(nb):
-            p0 = ext[base + off[b, 0]]
-            p1 = ext[base + off[b, 1]]
-            p2 = ext[base + off[b, 2]]
-            g = ginv[b, 0, 0].real * (p0.real**2 + p0.imag**2)
-            g += 2.0 * (p0.conjugate() * (ginv[b, 0, 1] * p1)).real
-            g += 2.0 * (p0.conjugate() * (ginv[b, 0, 2] * p2)).real
-            g += ginv[b, 1, 1].real * (p1.real**2 + p1.imag**2)
-            g += 2.0 * (p1.conjugate() * (ginv[b, 1, 2] * p2)).real
-            g += ginv[b, 2, 2].real * (p2.real**2 + p2.imag**2)
-            gain[a, b] = g
+    nb, na = gain.shape
+    wr, wi = win[0], win[1]
+    for b in range(nb):
+        o0, o1, o2 = off[b, 0], off[b, 1], off[b, 2]
+        g00, g11, g22 = ginv[b, 0, 0].real, ginv[b, 1, 1].real, ginv[b, 2, 2].real
+        g01r, g01i = ginv[b, 0, 1].real, ginv[b, 0, 1].imag
+        g02r, g02i = ginv[b, 0, 2].real, ginv[b, 0, 2].imag
+        g12r, g12i = ginv[b, 1, 2].real, ginv[b, 1, 2].imag
+        row = gain[b]
+        for a in range(na):  # real arithmetic: Re(conj(p) (g q)) = p.re x.re + p.im x.im
+            p0r, p0i = wr[a + o0], wi[a + o0]
+            p1r, p1i = wr[a + o1], wi[a + o1]
+            p2r, p2i = wr[a + o2], wi[a + o2]
+            g = g00 * (p0r * p0r + p0i * p0i)
+            g += 2.0 * (p0r * (g01r * p1r - g01i * p1i) + p0i * (g01r * p1i + g01i * p1r))
+            g += 2.0 * (p0r * (g02r * p2r - g02i * p2i) + p0i * (g02r * p2i + g02i * p2r))
+            g += g11 * (p1r * p1r + p1i * p1i)
+            g += 2.0 * (p1r * (g12r * p2r - g12i * p2i) + p1i * (g12r * p2i + g12i * p2r))
+            g += g22 * (p2r * p2r + p2i * p2i)
+            row[a] = g
     found = 0
     vals = np.full(n_start, -np.inf)
-    for a in range(na):
-        for b in range(nb):
-            g = gain[a, b]
-            if found == n_start and not g > vals[n_start - 1]:
-                continue
-            ok = True
-            for da in range(-1, 2):
-                i = a + da
-                if i < 0 or i >= na:
+    for b in range(nb):  # memory order; ties ranked in (a, b) order as the numpy path's
+        for a in range(na):
+            g = gain[b, a]
+            if found == n_start:
+                last = n_start - 1
+                if not g >= vals[last]:
                     continue
-                for db in range(-1, 2):
-                    j = b + db
-                    if (da != 0 or db != 0) and 0 <= j < nb and not g >= gain[i, j]:
+                later = best_i[last] < a or (best_i[last] == a and best_j[last] < b)
+                if g == vals[last] and later:
+                    continue
+            ok = True
+            for db in range(-1, 2):
+                j = b + db
+                if j < 0 or j >= nb:
+                    continue
+                for da in range(-1, 2):
+                    i = a + da
+                    if (da != 0 or db != 0) and 0 <= i < na and not g >= gain[j, i]:
                         ok = False
             if not ok:
                 continue
             q = min(found, n_start - 1)  # insertion position from the end
-            while q > 0 and vals[q - 1] < g:
+            while q > 0 and (
+                vals[q - 1] < g
+                or (
+                    vals[q - 1] == g
+                    and (best_i[q - 1] > a or (best_i[q - 1] == a and best_j[q - 1] > b))
+                )
+            ):
                 if q < n_start:
                     vals[q] = vals[q - 1]
                     best_i[q] = best_i[q - 1]
@@ -522,15 +543,18 @@ def _grid_init(
     b = np.arange(0, bmax + 1, 2)
     off = np.stack([np.zeros_like(b), b // 2, b], axis=-1)  # (B, 3)
     ginv = _inverse_grams(n, m, bmax)
-    # p_i = yf[k1 + off_i] (the spectrum extended circularly: no modulo per grid point)
-    ext = np.concatenate([yf, yf[: bmax + 1]])
     if _grid_kernel is not None and _accel.available():
         best = np.empty((2, n_start), np.int64)
+        # bins k1[0] .. k1[-1] + bmax in order (k1 is consecutive modulo m)
+        win = yf[(k1[0] + np.arange(k1.size + bmax + 1)) % m]
+        win = np.ascontiguousarray(np.stack([win.real, win.imag]))
         found = _grid_kernel(
-            ext, k1, off, ginv, np.empty((k1.size, b.size)), n_start, best[0], best[1]
+            win, off, ginv, np.empty((b.size, k1.size)), n_start, best[0], best[1]
         )
         ii, jj = best[0, :found], best[1, :found]
     else:
+        # p_i = yf[k1 + off_i] (the spectrum extended circularly: no modulo per grid point)
+        ext = np.concatenate([yf, yf[: bmax + 1]])
         gain, peak = _grid_numpy(ext, k1, off, ginv)
         ii, jj = np.nonzero(peak)
         order = np.argsort(-gain[ii, jj], kind="stable")[:n_start]
