@@ -155,6 +155,12 @@ def test_multipath_grid_kernel_equals_numpy_and_heights_agree(monkeypatch):
     assert found == min(6, ii.size) and found >= 2
     np.testing.assert_array_equal(best[0, :found], ii[order])
     np.testing.assert_array_equal(best[1, :found], jj[order])
+    # ties (a flat spectrum: every point a maximum) ranked in row-major (a, b) order as
+    # numpy's stable sort ranks them, although the kernel scans b-major
+    flat = np.zeros_like(win)
+    found = mfit._grid_kernel(flat, off, ginv, np.empty_like(gain.T), 6, best[0], best[1])
+    assert found == 6
+    np.testing.assert_array_equal(best, [[0] * 6, np.arange(6)])
     res = {}
     for on in (True, False):
         monkeypatch.setattr(_accel, "enabled", on)
