@@ -169,6 +169,41 @@ def test_multipath_grid_kernel_equals_numpy_and_heights_agree(monkeypatch):
     np.testing.assert_allclose(res[True].height_std, res[False].height_std, rtol=1e-6)
 
 
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_tall_svd_equals_lapack_svd():
+    """QR + Jacobi SVD (the multipath kernels') against numpy's SVD, incl. rank-deficient."""
+    g = np.random.default_rng(4)
+    for trial in range(200):
+        m = int(g.integers(3, 300))
+        k = int(g.integers(1, min(m, 8) + 1))
+        a = g.standard_normal((m, k)) + 1j * g.standard_normal((m, k))
+        kind = trial % 5
+        if kind == 1 and k > 1:
+            a[:, 1] = a[:, 0]  # exactly rank-deficient (merged echoes: dr = 0)
+        elif kind == 2:
+            a[:, -1] = 0.0
+        elif kind == 3:
+            a = a * np.logspace(0, -8, k)  # graded columns
+        elif kind == 4 and k > 2:
+            a[:, 2] = a[:, 0] + 1e-9 * a[:, 1]  # nearly dependent
+        u, s, vh = _accel.tall_svd(a)
+        u2, s2, _ = np.linalg.svd(a, full_matrices=False)
+        assert np.all(np.diff(s) <= 0)
+        # singular values to rounding of the largest (Jacobi is accurate for tiny ones too)
+        np.testing.assert_allclose(s, s2, rtol=1e-12, atol=1e-14 * s2[0])
+        np.testing.assert_allclose(u @ (s[:, None] * vh), a, atol=1e-14 * s2[0])
+        keep, keep2 = s > 1e-10 * s[0], s2 > 1e-10 * s2[0]
+        np.testing.assert_array_equal(keep, keep2)
+        uk = u[:, keep]
+        np.testing.assert_allclose(uk.conj().T @ uk, np.eye(keep.sum()), atol=1e-13)
+        # the kept subspace (what the projections use) is numpy's
+        u2k = u2[:, keep2]
+        np.testing.assert_allclose(uk @ uk.conj().T, u2k @ u2k.conj().T, atol=1e-12)
+        np.testing.assert_allclose(vh @ vh.conj().T, np.eye(k), atol=1e-13)
+    u, s, vh = _accel.tall_svd(np.zeros((5, 3), complex))
+    assert (s == 0).all() and (u == 0).all()
+
+
 def _three_sensor_cases(method):
     """Inputs of each closed form from random targets, plus its edge cases."""
     g = np.random.default_rng(1)

@@ -10,7 +10,7 @@ import os
 
 import numpy as np
 
-__all__ = ["available", "njit", "solve_small"]
+__all__ = ["available", "njit", "solve_small", "tall_svd"]
 
 
 def _load():
@@ -95,3 +95,101 @@ def _solve_small(a, b):  # pragma: no cover - numba
 
 #: Compiled :func:`_solve_small` for the kernels (None without numba).
 solve_small = njit(_solve_small, cache=True)
+
+
+def _jacobi_svd(r):  # pragma: no cover - numba
+    """SVD ``r = u diag(s) vh`` of a small square complex matrix by one-sided Jacobi.
+
+    Hestenes' method: plane rotations of column pairs until all are orthogonal to 1e-15;
+    the singular values are then the column norms, accurate to relative precision (also
+    the tiny ones a rank decision compares). Descending ``s``; the left vectors of zero
+    singular values are zero.
+    """
+    k = r.shape[0]
+    w = np.empty((k, k), np.complex128)  # w[c] is column c of the rotated matrix
+    v = np.zeros((k, k), np.complex128)  # v[c] is column c of V
+    for c in range(k):
+        v[c, c] = 1.0
+        for i in range(k):
+            w[c, i] = r[i, c]
+    for _ in range(60):
+        rotated = False
+        for p in range(k - 1):
+            for c in range(p + 1, k):
+                al = 0.0
+                be = 0.0
+                ga = 0j
+                for i in range(k):
+                    al += w[p, i].real ** 2 + w[p, i].imag ** 2
+                    be += w[c, i].real ** 2 + w[c, i].imag ** 2
+                    ga += w[p, i].conjugate() * w[c, i]
+                g = abs(ga)
+                if not g > 1e-15 * np.sqrt(al * be):
+                    continue
+                rotated = True
+                # column c times ph correlates with column p by the real g; then the real
+                # rotation with t = tan(theta) the smaller root of t^2 + 2 zeta t - 1 = 0
+                ph = ga.conjugate() / g
+                zeta = (be - al) / (2.0 * g)
+                t = 1.0 / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+                if zeta < 0.0:
+                    t = -t
+                cs = 1.0 / np.sqrt(1.0 + t * t)
+                sn = cs * t
+                for i in range(k):
+                    x = w[p, i]
+                    y = w[c, i] * ph
+                    w[p, i] = cs * x - sn * y
+                    w[c, i] = sn * x + cs * y
+                    x = v[p, i]
+                    y = v[c, i] * ph
+                    v[p, i] = cs * x - sn * y
+                    v[c, i] = sn * x + cs * y
+        if not rotated:
+            break
+    norms = np.empty(k)
+    for c in range(k):
+        acc = 0.0
+        for i in range(k):
+            acc += w[c, i].real ** 2 + w[c, i].imag ** 2
+        norms[c] = np.sqrt(acc)
+    order = np.argsort(-norms)
+    s = np.empty(k)
+    u = np.zeros((k, k), np.complex128)
+    vh = np.empty((k, k), np.complex128)
+    for jj in range(k):
+        c = order[jj]
+        s[jj] = norms[c]
+        for i in range(k):
+            vh[jj, i] = v[c, i].conjugate()
+            if norms[c] > 0.0:
+                u[i, jj] = w[c, i] / norms[c]
+    return u, s, vh
+
+
+def _tall_svd(a):  # pragma: no cover - numba
+    """Thin SVD of a tall complex matrix (m, k), m >= k: ``(u (m, k), s (k,), vh (k, k))``.
+
+    LAPACK's Householder QR, then :func:`_jacobi_svd` of the small triangle: the singular
+    values and the subspaces of LAPACK's SVD to rounding, at half its cost for the few
+    columns of the multipath kernels (zgesdd bidiagonalises; 22 us against 11 us for
+    256 x 3 here).
+    """
+    q, r = np.linalg.qr(a)
+    ur, s, vh = _jacobi_svd(r)
+    m, k = q.shape
+    u = np.zeros((m, k), np.complex128)
+    for i in range(m):
+        for jj in range(k):
+            acc = 0j
+            for c in range(k):
+                acc += q[i, c] * ur[c, jj]
+            u[i, jj] = acc
+    return u, s, vh
+
+
+#: Compiled :func:`_tall_svd` for the kernels (None without numba).
+tall_svd = None
+if _numba is not None:
+    _jacobi_svd = njit(_jacobi_svd, cache=True)
+    tall_svd = njit(_tall_svd, cache=True)
