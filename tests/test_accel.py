@@ -1,5 +1,7 @@
 """Compiled kernels (numba) and their pure-numpy paths give the same results (issue 7)."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -351,3 +353,48 @@ def test_closed_form_kernels_bit_identical_on_arbitrary_floats(monkeypatch):
         check()
     finally:
         _accel.enabled = True
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+@pytest.mark.parametrize("dim", [2, 3])
+def test_multilaterate_kernel_equals_numpy_path(monkeypatch, dim):
+    """The same iteration: same steps while far from the optimum, the same optimum.
+
+    Three iterations from a poor start compare the trajectories (equal to rounding); the
+    converged runs compare the optima. At an optimum a step of 1e-9 m changes the cost by
+    rounding only, so where the two stop there (which iteration) is not compared.
+    """
+    from radarloc.geometry import MeasurementModel, multilaterate
+
+    g = np.random.default_rng(dim)
+    s = g.uniform(-1, 1, (4, dim))
+    s[:, 1] = 0.0
+    model = (
+        MeasurementModel.monostatic(s[:2])
+        + MeasurementModel.bistatic(s[2:3], s[3:4])
+        + MeasurementModel.difference(s[1:2], s[3:4])
+    )
+    pts = np.c_[g.uniform(-3, 3, 300), g.uniform(1, 8, 300), g.uniform(-1, 1, (300, dim - 2))]
+    z = model.predict(pts) + g.normal(0, 0.01, (300, model.size))
+    start = pts + g.normal(0, 0.3, pts.shape)
+    start[:5] = s[0]  # at an anchor: zero unit vectors
+    sigma = g.uniform(0.005, 0.02, model.size)
+    for max_iter in (3, 50):
+        res = {}
+        for on in (True, False):
+            monkeypatch.setattr(_accel, "enabled", on)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res[on] = multilaterate(z, model, sigma=sigma, initial=start, max_iter=max_iter)
+        fast, slow = res[True], res[False]
+        np.testing.assert_array_equal(fast.converged, slow.converged)
+        if max_iter == 3:
+            assert not fast.converged.all()
+            np.testing.assert_array_equal(fast.n_iter, slow.n_iter)
+            np.testing.assert_allclose(fast.position, slow.position, rtol=0, atol=1e-9)
+        else:
+            assert fast.converged.mean() > 0.9
+            ok = fast.converged
+            np.testing.assert_allclose(fast.position[ok], slow.position[ok], rtol=0, atol=1e-6)
+            np.testing.assert_allclose(fast.cost[ok], slow.cost[ok], rtol=1e-9)
+            np.testing.assert_allclose(fast.covariance[ok], slow.covariance[ok], rtol=1e-5)

@@ -9,6 +9,7 @@ import numpy as np
 from .._validation import as_float, frozen
 from ..errors import ConvergenceWarning, ValidationError
 from ..results import MultilaterationResult
+from ._multilaterate_kernel import lm_positions
 from .intersect import intersect
 from .measurement import MeasurementModel
 
@@ -246,12 +247,27 @@ def multilaterate(
         e = whiten(z - model.predict(pos))
         return np.sum(e * e, axis=-1), e
 
-    cost, e = cost_of(p)
-    lam = np.full(batch, 1e-3)
-    converged = np.zeros(batch, dtype=bool)
-    n_iter = np.zeros(batch, dtype=int)
     eye = np.eye(D)
-    for _ in range(max_iter):
+    fast = None
+    if white is None and p.size:  # independent errors: the compiled path, if available
+        fast = lm_positions(
+            z.reshape(-1, M),
+            np.broadcast_to(sd, batch + (M,)).reshape(-1, M),
+            p.reshape(-1, D),
+            model.anchors,
+            model.weights,
+            max_iter=int(max_iter),
+            xtol=float(xtol),
+        )
+    if fast is not None:
+        p, cost, converged, n_iter = (v.reshape(batch + v.shape[1:]) for v in fast)
+        n_iter = n_iter.astype(int)
+    else:
+        cost, e = cost_of(p)
+        lam = np.full(batch, 1e-3)
+        converged = np.zeros(batch, dtype=bool)
+        n_iter = np.zeros(batch, dtype=int)
+    for _ in range(0 if fast is not None else max_iter):
         active = ~converged
         if not active.any():
             break

@@ -1,0 +1,171 @@
+"""Compiled Levenberg-Marquardt of :func:`radarloc.geometry.multilaterate` (independent errors).
+
+The numpy path iterates the whole batch with a dozen array calls an iteration; a frame's
+association refines a handful of hypotheses, where those calls' overhead is all the time
+(0.6 ms for four positions). Here each position runs the same iteration on its own (the
+numpy path's positions are independent too: their own damping, their own convergence):
+the same predictions, Jacobian, damping and acceptance rules, a Gaussian elimination for
+the D x D system where numpy calls LAPACK (equal to rounding), the pseudo-inverse where
+that system is singular.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _accel
+from .._accel import solve_small as _solve
+
+__all__ = ["lm_positions"]
+
+
+def _predict(p, anchors, weights, out):  # pragma: no cover - numba
+    """``out[m] = sum_j c_mj |p - A_mj|`` (MeasurementModel.predict for one point)."""
+    m_n, _, d_n = anchors.shape
+    for m in range(m_n):
+        acc = 0.0
+        for j in range(2):
+            s = 0.0
+            for d in range(d_n):
+                t = p[d] - anchors[m, j, d]
+                s += t * t
+            acc += weights[m, j] * np.sqrt(s)
+        out[m] = acc
+
+
+def _jacobian(p, anchors, weights, sd, jac):  # pragma: no cover - numba
+    """Whitened Jacobian rows ``sum_j c_mj u_mj / sd_m`` (u: unit vector from the anchor)."""
+    m_n, _, d_n = anchors.shape
+    for m in range(m_n):
+        for d in range(d_n):
+            jac[m, d] = 0.0
+        for j in range(2):
+            s = 0.0
+            for d in range(d_n):
+                t = p[d] - anchors[m, j, d]
+                s += t * t
+            n = np.sqrt(s)
+            if n > 0:
+                for d in range(d_n):
+                    jac[m, d] += weights[m, j] * ((p[d] - anchors[m, j, d]) / n)
+        for d in range(d_n):
+            jac[m, d] = jac[m, d] / sd[m]
+
+
+def _cost(z, sd, pred, e):  # pragma: no cover - numba
+    c = 0.0
+    for m in range(z.shape[0]):
+        e[m] = (z[m] - pred[m]) / sd[m]
+        c += e[m] * e[m]
+    return c
+
+
+def _positions(
+    z, sd, p, anchors, weights, max_iter, xtol, cost_out, conv, n_iter
+):  # pragma: no cover - numba
+    """Refine each row of ``p`` (B, D) in place; costs, convergence and iterations out."""
+    b_n, m_n = z.shape
+    d_n = p.shape[1]
+    pred = np.empty(m_n)
+    e = np.empty(m_n)
+    e_new = np.empty(m_n)
+    jac = np.empty((m_n, d_n))
+    jtj = np.empty((d_n, d_n))
+    lhs = np.empty((d_n, d_n))
+    g = np.empty(d_n)
+    trial = np.empty(d_n)
+    for b in range(b_n):
+        pb, zb, sb = p[b], z[b], sd[b]
+        _predict(pb, anchors, weights, pred)
+        cost = _cost(zb, sb, pred, e)
+        lam = 1e-3
+        done = False
+        for _ in range(max_iter):
+            _jacobian(pb, anchors, weights, sb, jac)
+            for i in range(d_n):
+                acc = 0.0
+                for m in range(m_n):
+                    acc += jac[m, i] * e[m]
+                g[i] = acc
+                for j in range(d_n):
+                    acc = 0.0
+                    for m in range(m_n):
+                        acc += jac[m, i] * jac[m, j]
+                    jtj[i, j] = acc
+            tr = 0.0
+            for i in range(d_n):
+                tr += jtj[i, i]
+            for i in range(d_n):
+                for j in range(d_n):
+                    lhs[i, j] = jtj[i, j]
+                lhs[i, i] += lam * (jtj[i, i] + 1e-12 * tr)
+            step, ok = _solve(lhs, g)
+            if not ok:
+                if np.isfinite(lhs).all():  # singular: least norm, as the numpy path's pinv
+                    step = np.linalg.pinv(lhs) @ g
+                else:  # the numpy path zeroes a non-finite step
+                    step[:] = 0.0
+            for i in range(d_n):
+                if not np.isfinite(step[i]):
+                    step[i] = 0.0
+                trial[i] = pb[i] + step[i]
+            _predict(trial, anchors, weights, pred)
+            new_cost = _cost(zb, sb, pred, e_new)
+            sn = 0.0
+            pn = 0.0
+            for i in range(d_n):
+                sn += step[i] * step[i]
+                pn += pb[i] * pb[i]
+            small = np.sqrt(sn) <= xtol * (1.0 + np.sqrt(pn))
+            if new_cost <= cost:
+                for i in range(d_n):
+                    pb[i] = trial[i]
+                for m in range(m_n):
+                    e[m] = e_new[m]
+                cost = new_cost
+                lam = max(lam / 10.0, 1e-12)
+            else:
+                lam = min(lam * 10.0, 1e12)
+            n_iter[b] += 1
+            if small or cost <= 1e-30:
+                done = True
+                break
+        cost_out[b] = cost
+        conv[b] = done
+
+
+_kernel = _accel.njit(_positions, cache=True)
+if _kernel is not None:  # the helpers compile with it
+    _predict = _accel.njit(_predict, cache=True)
+    _jacobian = _accel.njit(_jacobian, cache=True)
+    _cost = _accel.njit(_cost, cache=True)
+
+
+def lm_positions(
+    z: np.ndarray,
+    sd: np.ndarray,
+    p: np.ndarray,
+    anchors: np.ndarray,
+    weights: np.ndarray,
+    *,
+    max_iter: int,
+    xtol: float,
+) -> tuple[np.ndarray, ...] | None:
+    """Refine positions ``p`` (B, D) from lengths ``z`` (B, M) with sigmas ``sd`` (B, M).
+
+    Returns ``(position, cost, converged, n_iter)`` as the numpy path computes them, or
+    None where numba is unavailable.
+    """
+    if _kernel is None or not _accel.available():
+        return None
+    p = np.array(p, dtype=float, order="C")
+    b = p.shape[0]
+    cost = np.empty(b)
+    conv = np.zeros(b, bool)
+    n_iter = np.zeros(b, np.int64)
+    _kernel(
+        np.ascontiguousarray(z, float), np.ascontiguousarray(sd, float), p,
+        np.ascontiguousarray(anchors, float), np.ascontiguousarray(weights, float),
+        int(max_iter), float(xtol), cost, conv, n_iter,
+    )  # fmt: skip
+    return p, cost, conv, n_iter
