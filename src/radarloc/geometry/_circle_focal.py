@@ -22,7 +22,7 @@ def circle_focal_roots(r0, a, x0, x1, x2):
     m = 0.5 * (x1 + x2)
     c = 0.5 * np.abs(x2 - x1)
     e = x0 - m
-    k = (a / c) ** 2
+    k = (a * (1.0 / c)) ** 2  # a reciprocal (loop-invariant): one division fewer an element
     beta = k * e
     gamma = k * (e * e - r0 * r0 - c * c + a * a)
     disc = beta * beta - gamma

@@ -45,7 +45,7 @@ def _focal(r0, a, x0, x1, x2):  # pragma: no cover - numba
     m = 0.5 * (x1 + x2)
     c = 0.5 * abs(x2 - x1)
     e = x0 - m
-    k = (a / c) ** 2
+    k = (a * (1.0 / c)) ** 2  # a reciprocal (loop-invariant): one division fewer an element
     beta = k * e
     gamma = k * (e * e - r0 * r0 - c * c + a * a)
     disc = beta * beta - gamma
