@@ -33,6 +33,18 @@ _F_TOL = 1e-13
 _TWO_PI = 2.0 * np.pi
 
 
+def _quadratic_step(n):  # pragma: no cover - numba (and plain Python)
+    """Newton step below which a refinement stops: ``sqrt(1e-17 / N)`` cycles/sample.
+
+    Near a periodogram peak Newton converges quadratically: the next error is about the
+    step squared times the ratio of the periodogram's third to twice its second
+    derivative, ~N (the peak is 1/N wide). Below this step it is under 1e-17, a tenth of
+    the frequencies' rounding, and the step is not repeated: one transform fewer per
+    refinement (of two to four), in both paths.
+    """
+    return np.sqrt(1e-17 / n)
+
+
 def _dirichlet_sub(spec, f, a, tab, n, scale):  # pragma: no cover - numba
     """Subtract ``scale * a * D(f - m / M)`` from every bin ``m`` of ``spec``.
 
@@ -167,13 +179,17 @@ def _dtft0(y, f):  # pragma: no cover - numba
 def _refine(y, f, lo, hi):  # pragma: no cover - numba
     """Bracketed Newton on the periodogram's derivative (the numpy path's _refine).
 
-    The amplitude at the final ``f`` is ``x0 + x1 (f - f_last)`` from the last evaluation
-    (the step is below 1e-13 cycles/sample: the second-order term is ~1e-20 relative),
-    which spares the numpy path's extra transform.
+    Stops on the numpy path's rules (a step below 1e-13, or a Newton step below
+    :func:`_quadratic_step`). The amplitude at the final ``f`` is the Taylor polynomial
+    ``x0 + x1 d + x2 d^2 / 2`` of the last evaluation (``N d <= 1.3e-7``: the third-order
+    term is ~1e-20 relative), which spares the numpy path's extra transform.
     """
     x0 = 0j
     x1 = 0j
+    x2 = 0j
     f_last = f
+    n = y.shape[0]
+    quad = _quadratic_step(n)
     for _ in range(60):
         x0, x1, x2 = _dtft3(y, f)
         f_last = f
@@ -188,11 +204,12 @@ def _refine(y, f, lo, hi):  # pragma: no cover - numba
         new = newton if ok else 0.5 * (lo + hi)
         moving = abs(new - f) if ok else hi - lo
         f = new
-        if moving < _F_TOL:
+        if moving < _F_TOL or (ok and moving < quad):
             break
-    if abs(f - f_last) * y.shape[0] > 1e-9:  # stopped on the iteration cap: evaluate anew
-        return f, _dtft0(y, f) / y.shape[0]
-    return f, (x0 + x1 * (f - f_last)) / y.shape[0]
+    d = f - f_last
+    if abs(d) * n > 1e-6:  # stopped on the iteration cap: evaluate anew
+        return f, _dtft0(y, f) / n
+    return f, (x0 + d * (x1 + 0.5 * d * x2)) / n
 
 
 def _search(spec, y, n_fft, n_cand, topv, topi):  # pragma: no cover - numba
@@ -486,6 +503,7 @@ if _kernel is not None:  # the helpers compile with it (numba resolves them as g
     _signal = _accel.njit(_signal, cache=True, reassoc=True)
     _dtft3 = _accel.njit(_dtft3, cache=True, reassoc=True)
     _dtft0 = _accel.njit(_dtft0, cache=True, reassoc=True)
+    _quadratic_step = _accel.njit(_quadratic_step, cache=True)
     _refine = _accel.njit(_refine, cache=True, reassoc=True)
     _search = _accel.njit(_search, cache=True, reassoc=True)
     _residual_cost = _accel.njit(_residual_cost, cache=True, reassoc=True)

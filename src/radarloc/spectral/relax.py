@@ -18,7 +18,7 @@ from .._validation import as_int
 from ..errors import ConvergenceWarning, ValidationError
 from ..results import SpectralResult
 from ._common import as_samples, check_fs, check_order, pack, resolve_orders
-from ._relax_kernel import _F_TOL, relax_frames
+from ._relax_kernel import _F_TOL, _quadratic_step, relax_frames
 from .peaks import cfar, cfar_factor
 
 __all__ = ["relax"]
@@ -58,9 +58,12 @@ def _refine(
 
     Newton on ``P'(f) = 0`` kept inside a bracket that shrinks by the sign of ``P'``
     (bisection whenever Newton would leave it). Rows stop individually once their step is
-    below 1e-13 cycles/sample. Returns the frequencies and ``|Y(f)|^2``.
+    below 1e-13 cycles/sample, or a Newton step below ``sqrt(1e-17 / N)`` (quadratic
+    convergence: the next one would be below 1e-17, see ``_relax_kernel._quadratic_step``).
+    Returns the frequencies and ``|Y(f)|^2``.
     """
     f, lo, hi = f.copy(), lo.copy(), hi.copy()
+    quad = _quadratic_step(y.shape[-1])
     live = np.arange(f.shape[0])
     for _ in range(max_iter):
         fl = f[live]
@@ -75,7 +78,9 @@ def _refine(
         new = np.where(ok, newton, 0.5 * (lo[live] + hi[live]))
         f[live] = new
         # converged: a Newton step below tolerance, or a bracket narrower than it
-        moving = np.where(ok, np.abs(new - fl), hi[live] - lo[live]).max(axis=-1) >= _F_TOL
+        step = np.abs(new - fl)
+        moving = np.where(ok, (step >= _F_TOL) & (step >= quad), hi[live] - lo[live] >= _F_TOL)
+        moving = moving.any(axis=-1)
         live = live[moving]
         if live.size == 0:
             break
