@@ -39,12 +39,6 @@ def _tones(w: FMCW, ranges: np.ndarray, n: int) -> np.ndarray:
     return np.exp(2j * np.pi * (phase[..., None, :] + w.slope * tau[..., None, :] * t[:, None]))
 
 
-def _columns(w: FMCW, r1: np.ndarray, dr: np.ndarray, n: int) -> np.ndarray:
-    """Three echo tones per target: (..., n, 3T) for (..., T) parameters."""
-    ranges = np.stack([r1, r1 + 0.5 * dr, r1 + dr], axis=-1)  # (..., T, 3)
-    return _tones(w, ranges.reshape(*ranges.shape[:-2], -1), n)
-
-
 def _model_parts(
     w: FMCW, theta: np.ndarray, t_n: int, n: int, real: bool
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -70,10 +64,10 @@ def _vp_eval(
 ) -> tuple[np.ndarray, ...]:
     """Variable projection at batched ``theta`` (S, 2T): cost, amplitudes, residual, J.
 
-    Amplitudes are the least-squares ones (pseudo-inverse, rcond 1e-10, as
-    :func:`_project`); ``J`` (S, m, 2T) is Kaufman's Jacobian ``-P_perp (dV/dtheta) a`` of
-    the real-stacked residual (``[Re r, Im r]`` for complex data), the Gauss-Newton matrix
-    of separable least squares and the Fisher information's form for the covariance.
+    Amplitudes are the least-squares ones (pseudo-inverse, rcond 1e-10); ``J`` (S, m, 2T)
+    is Kaufman's Jacobian ``-P_perp (dV/dtheta) a`` of the real-stacked residual (``[Re r,
+    Im r]`` for complex data), the Gauss-Newton matrix of separable least squares and the
+    Fisher information's form for the covariance.
     """
     n = x.shape[-1]
     if not real and jac and _vp_kernel is not None and _accel.available():
@@ -400,12 +394,6 @@ def _plausible(a: np.ndarray, a_ref: float) -> bool:
     return bool(a[1] ** 2 >= 0.1 * 4 * a[0] * a[2])
 
 
-def _project(v: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares amplitudes and residuals for columns ``v`` (..., n, k)."""
-    a = np.einsum("...kn,...n->...k", np.linalg.pinv(v, rcond=1e-10), x)
-    return a, x - np.einsum("...nk,...k->...n", v, a)
-
-
 def _grid_numpy(
     ext: np.ndarray, k1: np.ndarray, off: np.ndarray, ginv: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -725,7 +713,9 @@ def fit_multipath(
             others = [k for k in range(t_n) if k != t]
             y = xs
             if others:
-                y = _project(_columns(w, r1[others], dr[others], n), xs)[1]
+                # the residual of the others' projection (the VP evaluation: compiled)
+                theta = np.r_[r1[others], dr[others]][None, :]
+                y = _vp_eval(w, xs, theta, len(others), False, True)[2][0]
             # the refined starts' own projected costs and amplitudes: plausible starts first
             # (two-ray amplitude pattern), then by cost
             starts, cost, amps = _grid_init(y, w, r1[t], spread)
