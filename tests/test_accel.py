@@ -112,6 +112,7 @@ def test_relax_kernel_equals_numpy_path(monkeypatch, f, a, order, kw):
     )
     np.testing.assert_array_equal(fast.n_iter, slow.n_iter)
     np.testing.assert_array_equal(fast.converged, slow.converged)
+    np.testing.assert_allclose(fast.cost, slow.cost, rtol=1e-9)  # the kernel's own residual
     assert wf == ws
 
 

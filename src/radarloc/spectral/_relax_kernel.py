@@ -393,10 +393,10 @@ def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
 
 def _frames(
     y, yf, yn, tab_m, tab_n, orders, kmax, use_cfar, alpha, guard, train, n_cand, max_iter, tol,
-    floor, freqs, amps, have, n_iter, converged,
+    floor, freqs, amps, have, n_iter, converged, cost_out,
 ):  # pragma: no cover - numba
     b_len, n = y.shape
-    m_len = yf.shape[2]
+    m_len = yf.shape[1]
     spec = np.empty((2, m_len))
     cells_c = np.empty((2, n))
     cells = np.empty(n)
@@ -424,7 +424,9 @@ def _frames(
             if k >= orders[b]:
                 break
             if use_cfar:  # the stopping rule first: no padded spectrum for a last look
-                cells_c[:] = yn[b]
+                for m in range(n):  # planar copies: the loops below vectorise
+                    cells_c[0, m] = yn[b, m].real
+                    cells_c[1, m] = yn[b, m].imag
                 for j in range(k):
                     _dirichlet_sub(cells_c, f[j], a[j], tab_n, n, 1.0)
                 for m in range(n):
@@ -432,7 +434,9 @@ def _frames(
                 if not _cfar_hit(cells, alpha, guard, train, prefix):
                     break
             # the residual's padded spectrum: Y minus the k components found so far
-            spec[:] = yf[b]
+            for m in range(m_len):
+                spec[0, m] = yf[b, m].real
+                spec[1, m] = yf[b, m].imag
             for j in range(k):
                 _dirichlet_sub(spec, f[j], a[j], tab_m, n, 1.0)
             _residual_cost(yb, f, a, k, sig, yi)
@@ -494,6 +498,10 @@ def _frames(
                 cost = new
             if not done_all:
                 converged[b] = False
+        kk = 0
+        for k in range(kmax):
+            kk += have[b, k]
+        cost_out[b] = _residual_cost(yb, f, a, kk, sig, r)  # the final model's residual
 
 
 # sums in any order (reassoc): the Gram, DTFT and residual reductions vectorise
@@ -544,7 +552,8 @@ def relax_frames(
 ) -> tuple[np.ndarray, ...] | None:
     """Run the compiled RELAX on complex frames (B, N); None where numba is unavailable.
 
-    Returns ``(freqs, amps, have, n_iter, converged)`` as the numpy path builds them.
+    Returns ``(freqs, amps, have, n_iter, converged, cost)`` as the numpy path builds them
+    (``cost``: the residual energy of the final model).
     """
     if _kernel is None or not _accel.available():
         return None
@@ -552,23 +561,24 @@ def relax_frames(
 
     b, n = flat.shape
     flat = np.ascontiguousarray(flat, np.complex128)
-    yf = _planar(scipy.fft.fft(flat, n=n_fft, axis=-1))
+    yf = scipy.fft.fft(flat, n=n_fft, axis=-1)
     tab_m = _tables(n_fft, n)
     if cfar is not None:
-        yn = _planar(scipy.fft.fft(flat, axis=-1))
+        yn = scipy.fft.fft(flat, axis=-1)
         tab_n = _tables(n, n)
         alpha, guard, train = cfar
     else:
-        yn, tab_n = np.zeros((b, 2, 1)), np.zeros((4, 1))
+        yn, tab_n = np.zeros((b, 1), np.complex128), np.zeros((4, 1))
         alpha, guard, train = 0.0, 0, 1
     freqs = np.zeros((b, kmax))
     amps = np.zeros((b, kmax), np.complex128)
     have = np.zeros((b, kmax), bool)
     n_iter = np.zeros(b, np.int64)
     converged = np.ones(b, bool)
+    cost = np.empty(b)
     _kernel(
         flat, yf, yn, tab_m, tab_n, orders.astype(np.int64), int(kmax), cfar is not None,
         float(alpha), int(guard), int(train), int(n_candidates), int(max_iter), float(tol),
-        np.asarray(floor, float), freqs, amps, have, n_iter, converged,
+        np.asarray(floor, float), freqs, amps, have, n_iter, converged, cost,
     )  # fmt: skip
-    return freqs, amps, have, n_iter, converged
+    return freqs, amps, have, n_iter, converged, cost

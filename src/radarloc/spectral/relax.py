@@ -472,7 +472,8 @@ def relax(
         fast = _numpy_frames(
             flat, orders, kmax, m, n_candidates, max_iter, tol, floor, use_cfar, pfa, real
         )
-    freqs, amps, have, n_iter, converged = fast
+        fast = (*fast, None)
+    freqs, amps, have, n_iter, converged, cost = fast
     if use_cfar:  # slots beyond the largest order found stay empty: drop them
         used = max(int(have.sum(axis=-1).max(initial=0)), 1)
         freqs, amps, have = freqs[:, :used], amps[:, :used], have[:, :used]
@@ -485,10 +486,12 @@ def relax(
             ConvergenceWarning,
             stacklevel=2,
         )
-    model = _component(np.where(have, freqs, 0.0), np.where(have, amps, 0.0), n, real)
-    res = flat - model
+    if cost is None:  # the numpy path: the final model's residual (the kernel returns it)
+        model = _component(np.where(have, freqs, 0.0), np.where(have, amps, 0.0), n, real)
+        res = flat - model
+        cost = np.einsum("bn,bn->b", res.conj(), res).real
     with np.errstate(over="ignore"):  # a residual energy beyond float64 is inf
-        cost = np.einsum("bn,bn->b", res.conj(), res).real * scale**2
+        cost = cost * scale**2
     amps = amps * scale[:, None]
     return pack(
         "relax",
