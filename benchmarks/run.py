@@ -209,9 +209,16 @@ def case_pipeline(repeat, rows):
     def frame():
         return stack.run(scene.sweep_data), radar.run(scene.fmcw_data)
 
+    from radarloc.spectral import sweep_delays
+
     objs = frame()
     t = median_time(frame, repeat)
     t_stack = median_time(lambda: stack.run(scene.sweep_data), repeat)
+    sd, cfg = scene.sweep_data, stack.config
+    t_relax = median_time(
+        lambda: sweep_delays(sd.s[0], sd.sweep, method=cfg.estimator, order=cfg.order), repeat
+    )
+    t_radar = median_time(lambda: radar.run(scene.fmcw_data), repeat)
     rows.append(
         measure_row(
             "pipeline: built-in scene, one frame",
@@ -219,8 +226,9 @@ def case_pipeline(repeat, rows):
             value=float(sum(len(o) for o in objs)),
             unit="s/frame",
             acc="objects",
-            note=f"{1 / t:.1f} frames/s; stack (3 x 1601-point sweeps, RELAX + CFAR, association) "
-            f"{t_stack * 1e3:.0f} ms, 77 GHz radar {1e3 * (t - t_stack):.0f} ms; "
+            note=f"{1 / t:.1f} frames/s; stack (3 x 1601-point sweeps) {t_stack * 1e3:.1f} ms "
+            f"(RELAX + CFAR {t_relax * 1e3:.1f} ms, association and the rest "
+            f"{(t_stack - t_relax) * 1e3:.1f} ms), 77 GHz radar {1e3 * t_radar:.1f} ms alone; "
             f"a 20 Hz cycle is {100 * t * 20:.0f} % busy",
         )
     )
