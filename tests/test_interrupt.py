@@ -49,12 +49,15 @@ def test_killed_runs_leave_old_or_new_files(tmp_path):
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     old_dir, new_dir = tmp_path / "old", tmp_path / "new"
     cmd = [*_radarloc(), "run", "--out"]
-    t0 = time.perf_counter()
     subprocess.run([*cmd, str(old_dir), "--seed", "0", "-q"], check=True, env=env,
                    capture_output=True)
-    t_run = time.perf_counter() - t0
+    # timed on the second run, the command the signals interrupt below: the first one in a
+    # fresh checkout may also compile and cache numba kernels (seconds), and the signals
+    # would then all arrive after the (faster) interrupted runs had finished
+    t0 = time.perf_counter()
     subprocess.run([*cmd, str(new_dir), "--seed", "1", "-q"], check=True, env=env,
                    capture_output=True)
+    t_run = time.perf_counter() - t0
     old = {p.name: p.read_bytes() for p in old_dir.iterdir()}
     new = {p.name: p.read_bytes() for p in new_dir.iterdir()}
     assert old["results.json"] != new["results.json"]
