@@ -260,6 +260,26 @@ def test_no_warnings_on_zero_signal():
             assert r.frequencies.shape == (1,)
 
 
+@pytest.mark.parametrize("accel", [True, False])
+@pytest.mark.parametrize("real", [False, True])
+def test_zero_frames_report_no_components(monkeypatch, accel, real):
+    """An all-zero frame (a dead channel) has no components in any estimator; RELAX used
+    to report K zero-amplitude tones at an arbitrary frequency, the live frames are kept."""
+    from radarloc import _accel
+
+    monkeypatch.setattr(_accel, "enabled", accel)
+    live = tones([0.1, 0.3], [1.0, 0.5], 64, noise_var=1e-4, rng=3)
+    x = np.stack([np.zeros(64, complex), live])
+    if real:
+        x = x.real
+    for method in ESTIMATORS:
+        r = estimate(x, method, order=2)
+        assert not r.valid[0].any() and np.isnan(r.frequencies[0]).all(), method
+        assert r.valid[1].sum() >= 1, method
+    r = relax(x, 2)
+    np.testing.assert_allclose(np.sort(r.frequencies[1]), [0.1, 0.3], atol=1e-3)
+
+
 def test_matrix_pencil_truncated_svd_matches_full():
     # long records use scipy's truncated SVD; the poles equal the full-SVD ones
     from radarloc.spectral._common import hankel

@@ -153,7 +153,11 @@ def pack(
     """Sort components strongest first, NaN the invalid slots and freeze the result.
 
     ``freqs`` and ``damping`` are per sample (cycles/sample, nepers/sample), shape (B, K).
+    A component of exactly zero amplitude is not reported: it explains nothing and its
+    frequency is arbitrary (an all-zero frame, a dead channel, gave RELAX's fixed-order
+    search K such tones and the periodogram of real samples one at DC).
     """
+    valid = valid & (amps != 0)
     b, k = freqs.shape
     if real:
         freqs = np.abs((freqs + 0.5) % 1.0 - 0.5)
