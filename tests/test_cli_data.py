@@ -54,6 +54,27 @@ def test_run_formats_and_self_describing_data(recorded, tmp_path, capsys):
     assert "Objects:" in cap.out and "wrote" in cap.err
 
 
+def test_run_says_which_frame_of_several_it_processed(recorded, tmp_path, capsys):
+    """Recorded data of several frames: the object list is of the first, and the run says
+    so (also with -q) and records it in the results' meta: no frame is dropped silently."""
+    from radarloc.io import load_npz
+
+    one = load_npz(recorded["npz"])
+    two = FMCWData(np.concatenate([one.samples, one.samples[:, ::-1]]), one.waveform,
+                   one.pairs, one.positions)
+    path = save_npz(tmp_path / "two.npz", two)
+    assert main(["run", str(CAPTURE), "--data", str(path), "--out", str(tmp_path / "o"), "-q",
+                 "--format", "json"]) == 0
+    cap = capsys.readouterr()
+    doc = json.loads(cap.out)
+    assert "holds 2 frames; the object list is of the first" in cap.err
+    assert doc["meta"]["frame"] == 0 and doc["meta"]["frames_in_data"] == 2
+    assert main(["run", str(CAPTURE), "--data", str(recorded["npz"]), "--out",
+                 str(tmp_path / "p"), "-q", "--format", "json"]) == 0
+    cap = capsys.readouterr()
+    assert "frames" not in cap.err and json.loads(cap.out)["meta"]["frames_in_data"] == 1
+
+
 def test_run_rejects_bad_data_with_exit_2(recorded, tmp_path, capsys):
     trunc = tmp_path / "trunc.bin"
     trunc.write_bytes(recorded["bin"].read_bytes()[:1000])

@@ -259,14 +259,29 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         sc = load_scenario(args.scenario)
     if args.data is not None:
+        from .data import SweepData
+
         data = _load_data(args, sc)
         objs = Pipeline(sc.pipeline if sc is not None else None).run(data)
+        frames = int((data.s if isinstance(data, SweepData) else data.samples).shape[0])
+        if frames > 1:  # said even with --quiet: the user's other frames were not used
+            print(
+                f"radarloc run: {args.data} holds {frames} frames; the object list is of the "
+                "first (processing every frame is not implemented yet)",
+                file=sys.stderr,
+                flush=True,
+            )
         header = f"radarloc run: {args.data} ({data.positions.shape[0]} sensors)"
         labels, truth = (), np.zeros((0, 3))
         if sc is not None and len(sc.scene.scatterers):
             labels, truth = sc.scene.scatterers.labels, sc.scene.scatterers.positions
         sections.append(("Objects:", objs, labels, truth))
-        meta = {"data": str(args.data), "scene": None if sc is None else str(args.scenario)}
+        meta = {
+            "data": str(args.data),
+            "scene": None if sc is None else str(args.scenario),
+            "frame": 0,
+            "frames_in_data": frames,
+        }
     elif sc is not None:
         _status(args, f"simulating {args.scenario} ...")
         objs = Pipeline(sc.pipeline).run(simulate_scenario(sc))
