@@ -181,8 +181,10 @@ def _refine(y, f, lo, hi):  # pragma: no cover - numba
 
     Stops on the numpy path's rules (a step below 1e-13, or a Newton step below
     :func:`_quadratic_step`). The amplitude at the final ``f`` is the Taylor polynomial
-    ``x0 + x1 d + x2 d^2 / 2`` of the last evaluation (``N d <= 1.3e-7``: the third-order
-    term is ~1e-20 relative), which spares the numpy path's extra transform.
+    ``x0 + x1 d + x2 d^2 / 2`` of the last evaluation, which spares the numpy path's extra
+    transform: ``N d <= sqrt(1e-17 N)`` (1.3e-7 at N = 1601), so the third-order term
+    ``(2 pi N d)^3 / 6`` is ~1e-19 relative; past ``N d = 1e-6`` (the iteration cap, or
+    N > 1e5) the DTFT is evaluated anew.
     """
     x0 = 0j
     x1 = 0j
