@@ -140,7 +140,7 @@ def _vp_complex_rows(
                     v = v * z
                 e[k, c] = v
                 de[k, c] = 2j * np.pi * ((2.0 / light) * (carrier - slope * tau + slope * tk)) * v
-        u, sv, vh = _tall_svd(e)  # LAPACK QR + Jacobi: numpy's SVD to rounding, 2x faster
+        u, sv, vh = _tall_svd(e)  # LAPACK QR + Jacobi: numpy's SVD to rounding, 1.35-1.7x faster
         rank = 0
         for j in range(nc):
             if sv[j] > 1e-10 * sv[0]:
@@ -190,7 +190,7 @@ def _vp_complex_rows(
                 jac[s, n + k, jj] = -acc.imag
 
 
-_vp_kernel = _accel.njit(_vp_complex_rows, cache=True, reassoc=True)  # sums vectorise
+_vp_kernel = _accel.njit(_vp_complex_rows, cache=True)
 
 
 def _vp_lm_complex(
@@ -274,7 +274,7 @@ def _vp_lm_complex(
                 break
 
 
-_lm_kernel = _accel.njit(_vp_lm_complex, cache=True, reassoc=True)
+_lm_kernel = _accel.njit(_vp_lm_complex, cache=True)
 
 
 def _vp_lm(

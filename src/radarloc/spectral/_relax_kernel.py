@@ -506,7 +506,7 @@ def _frames(
         cost_out[b] = _residual_cost(yb, f, a, kk, sig, r)  # the final model's residual
 
 
-# sums in any order (reassoc): the Gram, DTFT and residual reductions vectorise
+# sums in any order (reassoc): reductions such as the polish's Gram sums vectorise (3x)
 _kernel = _accel.njit(_frames, cache=True, reassoc=True)  # ~10 s to compile: cached
 if _kernel is not None:  # the helpers compile with it (numba resolves them as globals)
     _dirichlet_sub = _accel.njit(_dirichlet_sub, cache=True, reassoc=True)
