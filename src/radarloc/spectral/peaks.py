@@ -5,6 +5,7 @@ All functions work on the last axis and broadcast over leading (frame) axes.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Literal
 
@@ -27,9 +28,24 @@ __all__ = [
 ]
 
 
+@functools.lru_cache(maxsize=64)
+def _cached_window(name: object, n: int) -> np.ndarray:
+    """``scipy.signal.get_window`` once per (window, length), read-only.
+
+    Per frame it was ~90 us of SciPy's argument handling, against ~10 us for the FFT it
+    weights.
+    """
+    w = scipy.signal.get_window(name, n, fftbins=True)
+    w.setflags(write=False)
+    return w
+
+
 def _window(name: object, n: int) -> np.ndarray:
     try:
-        return scipy.signal.get_window(name, n, fftbins=True)
+        try:
+            return _cached_window(name, n)
+        except TypeError:  # an unhashable window spec (e.g. a list): not cached
+            return scipy.signal.get_window(name, n, fftbins=True)
     except (ValueError, TypeError) as exc:
         raise ValidationError(
             f"window={name!r} is not a window scipy.signal.get_window knows "
