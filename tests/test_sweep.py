@@ -179,6 +179,21 @@ def test_list_mode_netcdf_csv_and_store_guard(tmp_path):
         SweepStore(tmp_path / "st", other)
 
 
+def test_reopening_a_store_removes_a_killed_runs_temporary_files(tmp_path):
+    """SIGKILL during a task file's write leaves its temporary file: reopening cleans it."""
+    spec = SweepSpec("trilateration", grid={"spacing_m": [0.1]}, trials=5, seed=2)
+    store = SweepStore(tmp_path / "st", spec)
+    store.save("p000000-c00000", np.arange(3.0))
+    stale = store.tasks / ".p000000-c00001.npy.0123456789abcdef0123456789abcdef.tmp"
+    stale.write_bytes(b"half a task")
+    other = store.tasks / ".keep"
+    other.write_bytes(b"")
+    again = SweepStore(tmp_path / "st", spec)
+    assert not stale.exists() and other.exists()
+    assert again.keys() == ["p000000-c00000"]
+    np.testing.assert_array_equal(again.load("p000000-c00000"), np.arange(3.0))
+
+
 def test_killed_sweep_resumes_without_recomputing(tmp_path):
     toml = tmp_path / "kill.toml"
     toml.write_text(

@@ -99,7 +99,9 @@ class SweepStore:
     """A folder of finished tasks: ``spec.json`` and one ``.npy`` per task, written atomically.
 
     Re-running a sweep with the same folder computes only the tasks not in it; a folder of
-    another spec is refused (its fingerprint differs).
+    another spec is refused (its fingerprint differs). A folder serves one run at a time:
+    opening it removes the temporary files a killed run left mid-write (SIGKILL gives no
+    chance to clean up; the task is then simply computed again).
     """
 
     def __init__(self, path: str | os.PathLike, spec) -> None:
@@ -123,6 +125,8 @@ class SweepStore:
                 json.dumps({"fingerprint": spec.fingerprint, "spec": spec.to_dict()}, indent=1),
             )
         self.tasks.mkdir(parents=True, exist_ok=True)
+        for stale in self.tasks.glob(".*.npy.*.tmp"):  # atomic_write_bytes' temporaries
+            stale.unlink(missing_ok=True)
 
     def _file(self, key: str) -> Path:
         return self.tasks / f"{key}.npy"
