@@ -10,7 +10,7 @@ import os
 
 import numpy as np
 
-__all__ = ["available", "njit", "solve_small", "tall_svd"]
+__all__ = ["available", "njit", "qr_svd", "solve_small", "tall_svd"]
 
 
 def _load():
@@ -167,29 +167,92 @@ def _jacobi_svd(r):  # pragma: no cover - numba
     return u, s, vh
 
 
+def _gram_schmidt(at, qt, r):  # pragma: no cover - numba
+    """Thin QR of the columns ``at[c]`` (k, m): ``at[c] = sum_i r[i, c] qt[i]``, in place.
+
+    Classical Gram-Schmidt with reorthogonalisation ("twice is enough"; a further pass
+    while a pass still removes more than half of what was left, Kahan-Parlett), so the
+    rows of ``qt`` are orthonormal to rounding also for nearly dependent columns. A column
+    in the span of the earlier ones leaves a residual of rounding size: its row of ``qt``
+    is that residual normalised (still orthogonal) and ``r[c, c]`` is at the rounding
+    level, which the SVD of ``r`` then reports as a tiny singular value; an exactly zero
+    residual gives a zero row and ``r[c, c] = 0``. About half the cost of LAPACK's
+    Householder QR for the few columns of the multipath kernels.
+    """
+    k, m = at.shape
+    for c in range(k):
+        for t in range(m):
+            qt[c, t] = at[c, t]
+        for i in range(k):
+            r[i, c] = 0j
+        before = 0.0
+        for t in range(m):
+            before += qt[c, t].real ** 2 + qt[c, t].imag ** 2
+        after = before
+        for _pass in range(4):
+            if c == 0:
+                break
+            for i in range(c):
+                acc = 0j
+                for t in range(m):
+                    acc += qt[i, t].conjugate() * qt[c, t]
+                r[i, c] += acc
+                for t in range(m):
+                    qt[c, t] -= acc * qt[i, t]
+            after = 0.0
+            for t in range(m):
+                after += qt[c, t].real ** 2 + qt[c, t].imag ** 2
+            if _pass >= 1 and not after < 0.25 * before:
+                break
+            before = after
+        nrm = np.sqrt(after)
+        r[c, c] = nrm
+        inv = 1.0 / nrm if nrm > 0.0 else 0.0
+        for t in range(m):
+            qt[c, t] *= inv
+
+
+def _qr_svd(at, qt, r):  # pragma: no cover - numba
+    """SVD of the tall matrix with columns ``at[c]`` kept factored: ``(ur, s, vh)``.
+
+    ``A = Q R`` (:func:`_gram_schmidt`, ``Q`` in ``qt`` as rows), ``R = ur diag(s) vh``
+    (:func:`_jacobi_svd`): ``A``'s left singular vectors are ``Q ur``, never formed by the
+    kernels (a projection onto the kept ones is ``Q ur_k ur_k^H Q^H``).
+    """
+    _gram_schmidt(at, qt, r)
+    return _jacobi_svd(r)
+
+
 def _tall_svd(a):  # pragma: no cover - numba
     """Thin SVD of a tall complex matrix (m, k), m >= k: ``(u (m, k), s (k,), vh (k, k))``.
 
-    LAPACK's Householder QR, then :func:`_jacobi_svd` of the small triangle: the singular
-    values and the subspaces of LAPACK's SVD to rounding, at half its cost for the few
-    columns of the multipath kernels (zgesdd bidiagonalises; 22 us against 11 us for
-    256 x 3 here).
+    :func:`_qr_svd` with ``u = Q ur`` formed: the singular values and the subspaces of
+    LAPACK's SVD to rounding (tested), at a fraction of zgesdd's cost for a few columns.
     """
-    q, r = np.linalg.qr(a)
-    ur, s, vh = _jacobi_svd(r)
-    m, k = q.shape
+    m, k = a.shape
+    at = np.empty((k, m), np.complex128)
+    for i in range(m):
+        for c in range(k):
+            at[c, i] = a[i, c]
+    qt = np.empty((k, m), np.complex128)
+    r = np.empty((k, k), np.complex128)
+    ur, s, vh = _qr_svd(at, qt, r)
     u = np.zeros((m, k), np.complex128)
     for i in range(m):
         for jj in range(k):
             acc = 0j
             for c in range(k):
-                acc += q[i, c] * ur[c, jj]
+                acc += qt[c, i] * ur[c, jj]
             u[i, jj] = acc
     return u, s, vh
 
 
-#: Compiled :func:`_tall_svd` for the kernels (None without numba).
+#: Compiled :func:`_tall_svd` and :func:`_qr_svd` for the kernels (None without numba).
 tall_svd = None
+qr_svd = None
 if _numba is not None:
     _jacobi_svd = njit(_jacobi_svd, cache=True)
+    _gram_schmidt = njit(_gram_schmidt, cache=True, reassoc=True)
+    _qr_svd = njit(_qr_svd, cache=True)
+    qr_svd = _qr_svd
     tall_svd = njit(_tall_svd, cache=True)

@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import _accel
 from .._accel import solve_small as _solve
-from .._accel import tall_svd as _tall_svd
+from .._accel import qr_svd as _qr_svd
 from .._validation import as_float, frozen
 from ..constants import C
 from ..errors import ValidationError
@@ -114,78 +114,110 @@ def _vp_eval(
 def _vp_complex_rows(
     x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac
 ):  # pragma: no cover - numba
-    """:func:`_vp_eval` for complex samples, row by row, in one compiled pass."""
+    """:func:`_vp_eval` for complex samples, row by row, in one compiled pass.
+
+    The columns' SVD stays factored, ``V = Q R``, ``R = U_r S V_h`` (:func:`radarloc.
+    _accel.qr_svd`): the projection onto the kept left singular vectors is ``Q U_k U_k^H
+    Q^H``, applied through the few columns of ``Q``; the numpy path's SVD to rounding.
+    """
     n = x.shape[0]
     nc = 3 * t_n
-    e = np.empty((n, nc), np.complex128)
-    de = np.empty((n, nc), np.complex128)
-    dm = np.empty((n, 2 * t_n), np.complex128)
-    uhx = np.empty(nc, np.complex128)
-    uhd = np.empty(2 * t_n, np.complex128)
+    et = np.empty((nc, n), np.complex128)  # columns as rows: the loops below run along n
+    qt = np.empty((nc, n), np.complex128)
+    r = np.empty((nc, nc), np.complex128)
+    dm = np.empty((2 * t_n, n), np.complex128)
+    cq = np.empty(nc, np.complex128)
+    g = np.empty(nc, np.complex128)
+    wv = np.empty(nc, np.complex128)
+    rate = np.empty(nc)
     for s in range(theta.shape[0]):
         for c in range(nc):
             t = c // 3
             rho = theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]
             tau = 2.0 * rho / light
             phase = carrier * tau - 0.5 * slope * tau**2
+            rate[c] = slope * tau
             # the tone by repeated products of its per-sample phasor, re-seeded from the exact
             # exponential every 32 samples (rounding stays below 1e-14)
             z = np.exp(2j * np.pi * (slope * tau / fs))
             v = 0j
             for k in range(n):
-                tk = k / fs
                 if k % 32 == 0:
-                    v = np.exp(2j * np.pi * (phase + slope * tau * tk))
+                    v = np.exp(2j * np.pi * (phase + slope * tau * (k / fs)))
                 else:
                     v = v * z
-                e[k, c] = v
-                de[k, c] = 2j * np.pi * ((2.0 / light) * (carrier - slope * tau + slope * tk)) * v
-        u, sv, vh = _tall_svd(e)  # LAPACK QR + Jacobi: numpy's SVD to rounding, 1.35-1.7x faster
+                et[c, k] = v
+        ur, sv, vh = _qr_svd(et, qt, r)
         rank = 0
         for j in range(nc):
             if sv[j] > 1e-10 * sv[0]:
                 rank += 1
-        for j in range(nc):
+        # least-squares amplitudes V_h^H S^-1 U_k^H Q^H x; the model Q U_k U_k^H Q^H x
+        for i in range(nc):
             acc = 0j
-            if j < rank:
-                for k in range(n):
-                    acc += u[k, j].conjugate() * x[k]
-            uhx[j] = acc
+            for k in range(n):
+                acc += qt[i, k].conjugate() * x[k]
+            cq[i] = acc
+        for j in range(rank):
+            acc = 0j
+            for i in range(nc):
+                acc += ur[i, j].conjugate() * cq[i]
+            g[j] = acc
         for c in range(nc):
             acc = 0j
             for j in range(rank):
-                acc += vh[j, c].conjugate() * (uhx[j] / sv[j])
+                acc += vh[j, c].conjugate() * (g[j] / sv[j])
             amps[s, c] = acc
+        for i in range(nc):
+            acc = 0j
+            for j in range(rank):
+                acc += ur[i, j] * g[j]
+            wv[i] = acc
         total = 0.0
         for k in range(n):
             acc = x[k]
-            for j in range(rank):
-                acc -= u[k, j] * uhx[j]
+            for i in range(nc):
+                acc -= wv[i] * qt[i, k]
             resid[s, k] = acc
             stack[s, k] = acc.real
             stack[s, n + k] = acc.imag
             total += acc.real * acc.real + acc.imag * acc.imag
         cost[s] = total
-        for k in range(n):
-            for t in range(t_n):
+        # d model / d theta: each column's range derivative 2j pi (2 / c)(f0 - S tau + S t) e
+        for t in range(t_n):
+            for k in range(n):
+                tk = k / fs
                 d1 = 0j
                 d2 = 0j
                 for i in range(3):
-                    q = de[k, 3 * t + i] * amps[s, 3 * t + i]
+                    c = 3 * t + i
+                    q = (2j * np.pi * ((2.0 / light) * (carrier - rate[c] + slope * tk))) * (
+                        et[c, k] * amps[s, c]
+                    )
                     d1 += q
                     d2 += (0.5 * i) * q
-                dm[k, t] = d1
-                dm[k, t_n + t] = d2
+                dm[t, k] = d1
+                dm[t_n + t, k] = d2
         for jj in range(2 * t_n):
-            for j in range(rank):
+            for i in range(nc):
                 acc = 0j
                 for k in range(n):
-                    acc += u[k, j].conjugate() * dm[k, jj]
-                uhd[j] = acc
-            for k in range(n):
-                acc = dm[k, jj]
+                    acc += qt[i, k].conjugate() * dm[jj, k]
+                cq[i] = acc
+            for j in range(rank):
+                acc = 0j
+                for i in range(nc):
+                    acc += ur[i, j].conjugate() * cq[i]
+                g[j] = acc
+            for i in range(nc):
+                acc = 0j
                 for j in range(rank):
-                    acc -= u[k, j] * uhd[j]
+                    acc += ur[i, j] * g[j]
+                wv[i] = acc
+            for k in range(n):
+                acc = dm[jj, k]
+                for i in range(nc):
+                    acc -= wv[i] * qt[i, k]
                 jac[s, k, jj] = -acc.real
                 jac[s, n + k, jj] = -acc.imag
 
