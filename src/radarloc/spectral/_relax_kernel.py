@@ -394,8 +394,27 @@ def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
 
 
 def _frames(
-    y, yf, yn, tab_m, tab_n, orders, kmax, use_cfar, alpha, guard, train, n_cand, max_iter, tol,
-    floor, freqs, amps, have, n_iter, converged, cost_out,
+    y,
+    yf,
+    yn,
+    tab_m,
+    tab_n,
+    orders,
+    kmax,
+    use_cfar,
+    alpha,
+    guard,
+    train,
+    n_cand,
+    max_iter,
+    tol,
+    floor,
+    freqs,
+    amps,
+    have,
+    n_iter,
+    converged,
+    cost_out,
 ):  # pragma: no cover - numba
     b_len, n = y.shape
     m_len = yf.shape[1]
