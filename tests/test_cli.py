@@ -71,9 +71,8 @@ def test_reproduce_commands(capsys):
         main(["reproduce", "no-such-figure"])
 
 
-@pytest.mark.parametrize(
-    "name", ["shishanov-fig2", "shishanov-fig6", "shishanov-fig11", "rabe-fig3"]
-)
+@pytest.mark.parametrize("name", ["shishanov-fig2", "shishanov-fig6", "shishanov-fig11",
+                                  "rabe-fig3"])
 def test_theory_reproductions_write_csv_and_png(name, tmp_path, capsys):
     assert main(["reproduce", name, "--out", str(tmp_path)]) == 0
     csv = (tmp_path / f"{name}.csv").read_text().splitlines()

@@ -20,9 +20,8 @@ def recorded(tmp_path_factory):
     sc = load_scenario(CAPTURE)
     data = simulate_scenario(sc)
     x = data.samples / np.abs(data.samples).max() * 3000
-    counts = FMCWData(
-        np.rint(x.real) + 1j * np.rint(x.imag), data.waveform, data.pairs, data.positions
-    )
+    counts = FMCWData(np.rint(x.real) + 1j * np.rint(x.imag), data.waveform, data.pairs,
+                      data.positions)
     return {
         "bin": write_dca1000(d / "cap.bin", counts, n_tx=1),
         "npz": save_npz(d / "cap.npz", data),
@@ -32,17 +31,8 @@ def recorded(tmp_path_factory):
 
 @pytest.mark.parametrize("kind", ["bin", "npz", "h5"])
 def test_run_on_recorded_data_finds_the_beam(recorded, kind, tmp_path, capsys):
-    argv = [
-        "run",
-        str(CAPTURE),
-        "--data",
-        str(recorded[kind]),
-        "--out",
-        str(tmp_path),
-        "-q",
-        "--format",
-        "json",
-    ]
+    argv = ["run", str(CAPTURE), "--data", str(recorded[kind]), "--out", str(tmp_path), "-q",
+            "--format", "json"]
     assert main(argv) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["schema"] == 1 and doc["meta"]["data"] == str(recorded[kind])
@@ -55,12 +45,8 @@ def test_run_on_recorded_data_finds_the_beam(recorded, kind, tmp_path, capsys):
 
 
 def test_run_formats_and_self_describing_data(recorded, tmp_path, capsys):
-    assert (
-        main(
-            ["run", "--data", str(recorded["h5"]), "--out", str(tmp_path), "--format", "csv", "-q"]
-        )
-        == 0
-    )
+    assert main(["run", "--data", str(recorded["h5"]), "--out", str(tmp_path), "--format",
+                 "csv", "-q"]) == 0
     rows = capsys.readouterr().out.splitlines()
     assert rows[0].startswith("x_m,y_m,z_m") and len(rows) == 2
     assert main(["run", "--data", str(recorded["npz"]), "--out", str(tmp_path)]) == 0
@@ -74,46 +60,17 @@ def test_run_says_which_frame_of_several_it_processed(recorded, tmp_path, capsys
     from radarloc.io import load_npz
 
     one = load_npz(recorded["npz"])
-    two = FMCWData(
-        np.concatenate([one.samples, one.samples[:, ::-1]]), one.waveform, one.pairs, one.positions
-    )
+    two = FMCWData(np.concatenate([one.samples, one.samples[:, ::-1]]), one.waveform,
+                   one.pairs, one.positions)
     path = save_npz(tmp_path / "two.npz", two)
-    assert (
-        main(
-            [
-                "run",
-                str(CAPTURE),
-                "--data",
-                str(path),
-                "--out",
-                str(tmp_path / "o"),
-                "-q",
-                "--format",
-                "json",
-            ]
-        )
-        == 0
-    )
+    assert main(["run", str(CAPTURE), "--data", str(path), "--out", str(tmp_path / "o"), "-q",
+                 "--format", "json"]) == 0
     cap = capsys.readouterr()
     doc = json.loads(cap.out)
     assert "holds 2 frames; the object list is of the first" in cap.err
     assert doc["meta"]["frame"] == 0 and doc["meta"]["frames_in_data"] == 2
-    assert (
-        main(
-            [
-                "run",
-                str(CAPTURE),
-                "--data",
-                str(recorded["npz"]),
-                "--out",
-                str(tmp_path / "p"),
-                "-q",
-                "--format",
-                "json",
-            ]
-        )
-        == 0
-    )
+    assert main(["run", str(CAPTURE), "--data", str(recorded["npz"]), "--out",
+                 str(tmp_path / "p"), "-q", "--format", "json"]) == 0
     cap = capsys.readouterr()
     assert "frames" not in cap.err and json.loads(cap.out)["meta"]["frames_in_data"] == 1
 
@@ -136,18 +93,5 @@ def test_run_rejects_bad_data_with_exit_2(recorded, tmp_path, capsys):
     more.write_bytes(recorded["bin"].read_bytes() + b"\x00\x01" * 10)
     assert main(["run", str(CAPTURE), "--data", str(more), "--out", str(tmp_path)]) == 2
     capsys.readouterr()
-    assert (
-        main(
-            [
-                "run",
-                str(CAPTURE),
-                "--data",
-                str(more),
-                "--drop-partial",
-                "--out",
-                str(tmp_path),
-                "-q",
-            ]
-        )
-        == 0
-    )
+    assert main(["run", str(CAPTURE), "--data", str(more), "--drop-partial", "--out",
+                 str(tmp_path), "-q"]) == 0

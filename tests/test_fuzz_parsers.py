@@ -15,32 +15,14 @@ from radarloc.io import load_npz, load_scenario, parse_scenario, read_touchstone
 EXAMPLE = (Path(__file__).resolve().parents[1] / "examples" / "parking.toml").read_bytes()
 
 toml_values = st.recursive(
-    st.none().map(lambda _: 0)
-    | st.booleans()
-    | st.integers(-(10**6), 10**6)
-    | st.floats(allow_nan=True, allow_infinity=True)
-    | st.text(max_size=8),
-    lambda inner: (
-        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner, max_size=4)
-    ),
+    st.none().map(lambda _: 0) | st.booleans() | st.integers(-10**6, 10**6)
+    | st.floats(allow_nan=True, allow_infinity=True) | st.text(max_size=8),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner,
+                                                                 max_size=4),
     max_leaves=12,
 )
-keys = st.sampled_from(
-    [
-        "schema",
-        "waveform",
-        "sensor",
-        "target",
-        "ground",
-        "simulation",
-        "pipeline",
-        "scene",
-        "kind",
-        "position_m",
-        "rcs_m2",
-        "points",
-    ]
-)
+keys = st.sampled_from(["schema", "waveform", "sensor", "target", "ground", "simulation",
+                        "pipeline", "scene", "kind", "position_m", "rcs_m2", "points"])
 
 
 def _ok_or_radarloc_error(fn):

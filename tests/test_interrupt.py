@@ -49,16 +49,14 @@ def test_killed_runs_leave_old_or_new_files(tmp_path):
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     old_dir, new_dir = tmp_path / "old", tmp_path / "new"
     cmd = [*_radarloc(), "run", "--out"]
-    subprocess.run(
-        [*cmd, str(old_dir), "--seed", "0", "-q"], check=True, env=env, capture_output=True
-    )
+    subprocess.run([*cmd, str(old_dir), "--seed", "0", "-q"], check=True, env=env,
+                   capture_output=True)
     # timed on the second run, the command the signals interrupt below: the first one in a
     # fresh checkout may also compile and cache numba kernels (seconds), and the signals
     # would then all arrive after the (faster) interrupted runs had finished
     t0 = time.perf_counter()
-    subprocess.run(
-        [*cmd, str(new_dir), "--seed", "1", "-q"], check=True, env=env, capture_output=True
-    )
+    subprocess.run([*cmd, str(new_dir), "--seed", "1", "-q"], check=True, env=env,
+                   capture_output=True)
     t_run = time.perf_counter() - t0
     old = {p.name: p.read_bytes() for p in old_dir.iterdir()}
     new = {p.name: p.read_bytes() for p in new_dir.iterdir()}
@@ -70,12 +68,8 @@ def test_killed_runs_leave_old_or_new_files(tmp_path):
         d.mkdir()
         for k, v in old.items():
             (d / k).write_bytes(v)
-        proc = subprocess.Popen(
-            [*cmd, str(d), "--seed", "1", "-q"],
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-        )
+        proc = subprocess.Popen([*cmd, str(d), "--seed", "1", "-q"], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         time.sleep(frac * t_run)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=120)

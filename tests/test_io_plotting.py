@@ -23,13 +23,8 @@ from radarloc.waveform import FMCW, SteppedFrequency  # noqa: E402
 def two_port(tmp_path):
     ants = [Sensor((-0.5, 0, 0)), Sensor((0.5, 0, 0))]
     pts = Scatterers(np.array([[-2.0, 4.0, 0], [3.0, 6.0, 0]]), [1, 1], ("a", "b"))
-    data = sweep_sparameters(
-        Scene(ants, pts),
-        SteppedFrequency(1e9, 3e9, 401),
-        snr_db=40,
-        pairs=[(0, 0), (1, 0), (0, 1), (1, 1)],
-        rng=0,
-    )
+    data = sweep_sparameters(Scene(ants, pts), SteppedFrequency(1e9, 3e9, 401), snr_db=40,
+                             pairs=[(0, 0), (1, 0), (0, 1), (1, 1)], rng=0)
     return data, write_touchstone(tmp_path / "two.s2p", data)
 
 
@@ -40,9 +35,8 @@ def test_touchstone_round_trip_and_tof(two_port, capsys):
     np.testing.assert_array_equal(back.pairs, data.pairs)
     for p in range(4):
         r = sweep_delays(back.s[0, p], back.sweep, method="prony", order=2)
-        np.testing.assert_allclose(
-            np.sort(r.delays * C), np.sort(data.truth.lengths[p, :, 0]), atol=2e-3
-        )
+        np.testing.assert_allclose(np.sort(r.delays * C), np.sort(data.truth.lengths[p, :, 0]),
+                                   atol=2e-3)
     assert main(["tof", str(path), "--order", "2"]) == 0
     out = capsys.readouterr().out
     assert "S21" in out and "S11" in out
@@ -61,17 +55,16 @@ def test_touchstone_errors(tmp_path):
 def test_plots_return_their_artists(two_port):
     data, _ = two_port
     model = two_antenna_model(np.array([[-0.5, 0.0], [0.5, 0.0]]))
-    det = [np.sort(sweep_delays(data.s[0, p], data.sweep, order=2).delays * C) for p in (0, 3, 1)]
+    det = [np.sort(sweep_delays(data.s[0, p], data.sweep, order=2).delays * C)
+           for p in (0, 3, 1)]
     res = associate(det, model, sigma=0.01)
     fig, ax = plt.subplots()
     drawn = plot_association(res, [[-0.5, 0], [0.5, 0]], truth=[[-2, 4], [3, 6]], ax=ax)
     assert drawn["real"] is not None and drawn["truth"] is not None
-    w = FMCW(
-        carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256, sample_rate=4e6
-    )
-    x = fmcw_beat(
-        Scene([Sensor((0, 0, 0.5))], Scatterers.point((0, 4.0, 0.5))), w, snr_db=20, rng=1
-    ).samples[0, 0, 0]
+    w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
+             sample_rate=4e6)
+    x = fmcw_beat(Scene([Sensor((0, 0, 0.5))], Scatterers.point((0, 4.0, 0.5))), w,
+                  snr_db=20, rng=1).samples[0, 0, 0]
     lines = plot_range_profile(x, w, estimate=beat_ranges(x, w), ax=ax)
     assert len(lines["estimates"]) == 1
     plt.close(fig)
@@ -91,18 +84,10 @@ def test_npz_round_trip_both_kinds(two_port, tmp_path):
     back = load_npz(save_npz(tmp_path / "sweep.npz", data))
     np.testing.assert_array_equal(back.s, data.s)
     assert back.sweep == data.sweep
-    w = FMCW(
-        carrier=77e9,
-        bandwidth=3e9,
-        chirp_duration=64e-6,
-        samples_per_chirp=64,
-        sample_rate=1e6,
-        chirps_per_frame=2,
-        complex_beat=False,
-    )
-    f = fmcw_beat(
-        Scene([Sensor((0, 0, 0.5))], Scatterers.point((0, 4.0, 0.5))), w, frames=3, snr_db=20, rng=1
-    )
+    w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=64,
+             sample_rate=1e6, chirps_per_frame=2, complex_beat=False)
+    f = fmcw_beat(Scene([Sensor((0, 0, 0.5))], Scatterers.point((0, 4.0, 0.5))), w, frames=3,
+                  snr_db=20, rng=1)
     back = load_npz(save_npz(tmp_path / "beat.npz", f))
     np.testing.assert_array_equal(back.samples, f.samples)
     assert back.waveform == w
@@ -139,9 +124,8 @@ def test_geometry_covariance_and_height_finder_plots(tmp_path):
         ax=axes[0],
     )
     assert len(cs) == 3 and all(len(c.allsegs[0]) >= 1 for c in cs)  # each curve drawn
-    lines = plot_covariance(
-        [[0, 5.0], [1, 4.0], [np.nan, 1]], [np.diag([0.01, 0.04])] * 3, n_sigma=2, ax=axes[0]
-    )
+    lines = plot_covariance([[0, 5.0], [1, 4.0], [np.nan, 1]],
+                            [np.diag([0.01, 0.04])] * 3, n_sigma=2, ax=axes[0])
     assert len(lines) == 2  # the NaN point is skipped
     x, y = lines[0].get_data()
     np.testing.assert_allclose([x.max() - x.min(), y.max() - y.min()], [0.4, 0.8], rtol=1e-3)
@@ -151,19 +135,10 @@ def test_geometry_covariance_and_height_finder_plots(tmp_path):
     res = associate([model.predict(truth)[:, m] for m in range(3)], model, sigma=0.002)
     drawn = plot_association(res, s, truth=truth, covariance=True, ax=axes[1])
     assert len(drawn["covariance"]) == int((res.label == "real").sum()) == 2
-    w = FMCW(
-        carrier=77e9,
-        bandwidth=3e9,
-        chirp_duration=64e-6,
-        samples_per_chirp=256,
-        sample_rate=4e6,
-        chirps_per_frame=1,
-    )
-    scene = Scene(
-        [Sensor((0, 0, 0.56))],
-        Scatterers.point((0, 6.0, 2.4), rcs=10.0),
-        ground=GroundPlane(coefficient=-0.5),
-    )
+    w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
+             sample_rate=4e6, chirps_per_frame=1)
+    scene = Scene([Sensor((0, 0, 0.56))], Scatterers.point((0, 6.0, 2.4), rcs=10.0),
+                  ground=GroundPlane(coefficient=-0.5))
     data = fmcw_beat(scene, w, frames=1, snr_db=30.0, rng=0)
     hr = height_finder(data.samples[0, 0], w, sensor_height=0.56)
     out = plot_height_finder(data.samples[0, 0], w, hr, ax=axes[2])

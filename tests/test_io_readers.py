@@ -93,12 +93,7 @@ def test_round_trip_every_layout(tmp_path, device, complex_beat):
     back = read_dca1000(p, waveform=w, tx_positions=tx, rx_positions=rx, device=device)
     np.testing.assert_array_equal(back.samples, x)
     part = read_dca1000(
-        p,
-        waveform=w,
-        tx_positions=tx,
-        rx_positions=rx,
-        device=device,
-        first_frame=1,
+        p, waveform=w, tx_positions=tx, rx_positions=rx, device=device, first_frame=1,
         max_frames=2,
     )
     np.testing.assert_array_equal(part.samples, x[1:3])
@@ -127,9 +122,8 @@ def test_bad_captures_name_the_problem(tmp_path):
     with pytest.raises(ValidationError, match="must be even"):
         read_dca1000(p, waveform=_wave(n=3), tx_positions=TX1, rx_positions=RX2)
     with pytest.raises(ValidationError, match="4 receive lanes"):
-        read_dca1000(
-            p, waveform=_wave(), tx_positions=TX1, rx_positions=[[0, 0, 0]] * 5, device="xwr14xx"
-        )
+        read_dca1000(p, waveform=_wave(), tx_positions=TX1, rx_positions=[[0, 0, 0]] * 5,
+                     device="xwr14xx")
 
 
 def test_12_bit_sign_extension(tmp_path):

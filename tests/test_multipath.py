@@ -33,9 +33,8 @@ HS = 0.56
 
 
 def radar(**kw):
-    opts = dict(
-        carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256, sample_rate=4e6
-    )
+    opts = dict(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
+                sample_rate=4e6)
     opts.update(kw)
     return FMCW(**opts)
 
@@ -44,19 +43,15 @@ def scene_at(d, h, *, hs=HS, rho=-0.4, extra=None):
     pts = Scatterers.point((0.0, d, h), rcs=10.0)
     if extra is not None:
         pts = pts + extra
-    return Scene(
-        [Sensor((0, 0, hs), pattern=AntennaPattern("gaussian", np.deg2rad(60)))],
-        pts,
-        ground=GroundPlane(coefficient=rho),
-    )
+    return Scene([Sensor((0, 0, hs), pattern=AntennaPattern("gaussian", np.deg2rad(60)))],
+                 pts, ground=GroundPlane(coefficient=rho))
 
 
 def test_echo_ranges_match_the_simulators_paths():
     for d, h in ((2.0, 1.44), (5.0, 0.29), (3.0, 0.1)):
         e = echo_paths(scene_at(d, h))
-        np.testing.assert_allclose(
-            echo_ranges(d, h, HS), e.lengths[0, 0, [0, 1, 3]] / 2, rtol=1e-14
-        )
+        np.testing.assert_allclose(echo_ranges(d, h, HS), e.lengths[0, 0, [0, 1, 3]] / 2,
+                                   rtol=1e-14)
 
 
 @pytest.mark.parametrize("h", [0.0, 0.1, 0.56, 0.9, 1.44, 3.0])
@@ -88,11 +83,8 @@ def test_paper_eq6_is_the_far_field_limit_and_underestimates_near():
 @pytest.mark.parametrize("complex_beat", [True, False])
 @pytest.mark.parametrize(("d", "h"), [(2.0, 1.44), (5.0, 0.29), (3.0, 0.2), (4.0, 0.9)])
 def test_exact_finder_noise_free_round_trip_within_1_mm(d, h, complex_beat):
-    w = radar(
-        complex_beat=complex_beat,
-        sample_rate=4e6 if complex_beat else 8e6,
-        samples_per_chirp=256 if complex_beat else 512,
-    )
+    w = radar(complex_beat=complex_beat, sample_rate=4e6 if complex_beat else 8e6,
+              samples_per_chirp=256 if complex_beat else 512)
     data = fmcw_beat(scene_at(d, h), w)
     r = height_finder(data.samples[:, 0], w, sensor_height=HS)
     assert len(r) == 1 and r.reason()[0] == "ok"
@@ -102,17 +94,18 @@ def test_exact_finder_noise_free_round_trip_within_1_mm(d, h, complex_beat):
 
 def test_paper_finder_shows_the_approximation_and_never_crashes():
     w = radar()
-    near = paper_height_finder(fmcw_beat(scene_at(1.8, 1.44), w).samples[:, 0], w, sensor_height=HS)
-    far = paper_height_finder(fmcw_beat(scene_at(5.0, 0.6), w).samples[:, 0], w, sensor_height=HS)
+    near = paper_height_finder(fmcw_beat(scene_at(1.8, 1.44), w).samples[:, 0], w,
+                               sensor_height=HS)
+    far = paper_height_finder(fmcw_beat(scene_at(5.0, 0.6), w).samples[:, 0], w,
+                              sensor_height=HS)
     err_near = abs(near.height[np.nanargmin(abs(near.direct - 2.0))] - 1.44)
     err_far = abs(far.height[np.nanargmin(abs(far.direct - 5.0))] - 0.6)
     assert err_near > 0.1 > 0.03 > err_far
     # no ground: no indirect echo -> status says so, height NaN, no exception
     w = radar()
     lone = Scene([Sensor((0, 0, HS))], Scatterers.point((0, 3.0, 0.9)))
-    res = paper_height_finder(
-        fmcw_beat(lone, w, snr_db=20, rng=1).samples[:, 0], w, sensor_height=HS
-    )
+    res = paper_height_finder(fmcw_beat(lone, w, snr_db=20, rng=1).samples[:, 0], w,
+                              sensor_height=HS)
     assert len(res) >= 1
     k = int(np.nanargmin(abs(res.direct - 3.0)))
     assert res.status[k] == HeightStatus.NO_INDIRECT and np.isnan(res.height[k])
@@ -126,11 +119,8 @@ def test_several_targets_below_and_above_the_sensor_unknown_ground():
     w = radar()
     second = Scatterers.point((0.5, 7.0, 0.25), rcs=10.0)  # below the sensor
     for ground in (GroundPlane(coefficient=-0.9), GroundPlane(permittivity=4 - 0.3j)):
-        scene = Scene(
-            [Sensor((0, 0, HS))],
-            Scatterers.point((0.0, 3.0, 1.2), rcs=10.0) + second,
-            ground=ground,
-        )
+        scene = Scene([Sensor((0, 0, HS))],
+                      Scatterers.point((0.0, 3.0, 1.2), rcs=10.0) + second, ground=ground)
         # the 7 m target is 14 dB below the 3 m one: 256 frames give it ~30 dB per sample
         data = fmcw_beat(scene, w, frames=256, snr_db=20.0, rng=3)
         r = height_finder(data.samples[:, 0], w, sensor_height=HS)
@@ -159,12 +149,8 @@ def test_reported_height_std_matches_monte_carlo():
     gen = np.random.default_rng(8)
     for _ in range(120):
         data = fmcw_beat(scene, w, frames=1, snr_db=5.0, rng=gen)
-        r = fit_multipath(
-            data.samples[0, 0, 0],
-            w,
-            sensor_height=HS,
-            direct_guess=[echo_ranges(*np.sqrt([4.0**2 - 0.04**2]), 0.6, HS)[0]],
-        )
+        r = fit_multipath(data.samples[0, 0, 0], w, sensor_height=HS,
+                          direct_guess=[echo_ranges(*np.sqrt([4.0**2 - 0.04**2]), 0.6, HS)[0]])
         errs.append(r.height[0] - 0.6)
         stds.append(r.height_std[0])
     ratio = np.std(errs) / np.sqrt(np.mean(np.square(stds)))
@@ -172,12 +158,8 @@ def test_reported_height_std_matches_monte_carlo():
 
 
 def test_traversability_labels_and_probabilities():
-    t = traversability(
-        [0.05, 0.14, 1.0, 2.5, np.nan],
-        [0.01, 0.02, 0.1, 0.05, 0.1],
-        ground_clearance=0.15,
-        vehicle_height=2.0,
-    )
+    t = traversability([0.05, 0.14, 1.0, 2.5, np.nan], [0.01, 0.02, 0.1, 0.05, 0.1],
+                       ground_clearance=0.15, vehicle_height=2.0)
     assert t.label.tolist() == ["drive_over", "obstacle", "obstacle", "drive_under", "unknown"]
     total = t.p_over + t.p_under + t.p_obstacle
     np.testing.assert_allclose(total[:4], 1.0)

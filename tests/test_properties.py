@@ -15,11 +15,9 @@ from radarloc.spectral import ESTIMATORS, estimate, estimate_order
 finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False, width=64)
 signals = st.one_of(
     hnp.arrays(np.float64, st.integers(1, 40), elements=finite),
-    hnp.arrays(
-        np.complex128,
-        st.integers(1, 40),
-        elements=st.complex_numbers(max_magnitude=1e3, allow_nan=False, allow_infinity=False),
-    ),
+    hnp.arrays(np.complex128, st.integers(1, 40),
+               elements=st.complex_numbers(max_magnitude=1e3, allow_nan=False,
+                                           allow_infinity=False)),
 )
 
 
@@ -55,10 +53,8 @@ lengths = st.lists(st.floats(0.0, 40.0, allow_nan=False), min_size=0, max_size=6
 def test_association_never_crashes(d1, d2, dt):
     ants = np.array([[-0.5, 0.0], [0.5, 0.0]])
     model = two_antenna_model(ants)
-    for fn in (
-        lambda: associate([d1, d2, dt], model, sigma=0.01),
-        lambda: triangle_search([d1, d2, dt], ants),
-    ):
+    for fn in (lambda: associate([d1, d2, dt], model, sigma=0.01),
+               lambda: triangle_search([d1, d2, dt], ants)):
         try:
             res = fn()
         except RadarlocError:

@@ -14,9 +14,8 @@ def test_readme_blocks_run_in_order():
     # the multipath tour's claims
     found = namespace["found"]
     assert abs(found.height - [0.15, 2.4]).max() < 0.02
-    labels = namespace["traversability"](
-        found.height, found.height_std, ground_clearance=0.18, vehicle_height=2.1
-    ).label
+    labels = namespace["traversability"](found.height, found.height_std,
+                                         ground_clearance=0.18, vehicle_height=2.1).label
     assert labels.tolist() == ["drive_over", "drive_under"]
 
 

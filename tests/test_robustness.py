@@ -47,10 +47,8 @@ def test_trilateration_uncertainty_grows_near_the_baseline_and_with_tiny_baselin
     far = method_covariance("two_circles", [0.0, 1.0], sensors=(-0.1, 0.1), sigma_range=sig)
     assert near[1, 1] > 1e3 * far[1, 1]
     # Tiny baselines: the cross-range uncertainty scales as 1/d.
-    c = [
-        method_covariance("two_circles", [0.0, 5.0], sensors=(-d, d), sigma_range=sig)
-        for d in (1e-2, 1e-4)
-    ]
+    c = [method_covariance("two_circles", [0.0, 5.0], sensors=(-d, d), sigma_range=sig)
+         for d in (1e-2, 1e-4)]
     assert 50 < np.sqrt(c[1][0, 0] / c[0][0, 0]) < 200
     # And the closed form still reproduces a noise-free target at a 0.1 mm baseline.
     p = np.array([0.02, 5.0])
@@ -72,19 +70,10 @@ def test_multilaterate_on_a_degenerate_layout_reports_it():
 
 
 def test_height_uncertainty_tracks_the_snr():
-    w = FMCW(
-        carrier=77e9,
-        bandwidth=3e9,
-        chirp_duration=64e-6,
-        samples_per_chirp=256,
-        sample_rate=4e6,
-        chirps_per_frame=1,
-    )
-    scene = Scene(
-        [Sensor((0, 0, 0.56))],
-        Scatterers.point((0, 6.0, 1.2), rcs=10.0),
-        ground=GroundPlane(coefficient=-0.5),
-    )
+    w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
+             sample_rate=4e6, chirps_per_frame=1)
+    scene = Scene([Sensor((0, 0, 0.56))], Scatterers.point((0, 6.0, 1.2), rcs=10.0),
+                  ground=GroundPlane(coefficient=-0.5))
     stds, errs = {}, {}
     for snr in (40.0, 5.0):
         data = fmcw_beat(scene, w, frames=1, snr_db=snr, rng=3)

@@ -26,9 +26,8 @@ from radarloc.waveform import FMCW, SteppedFrequency
 
 
 def laribi(**kw):
-    opts = dict(
-        carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256, sample_rate=4e6
-    )
+    opts = dict(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
+                sample_rate=4e6)
     opts.update(kw)
     return FMCW(**opts)
 
@@ -44,11 +43,8 @@ def test_direct_paths_match_the_foundation_measurement_model():
     e = echo_paths(scene)
     pos = scene.positions
     for p, (i, j) in enumerate(e.pairs):
-        model = (
-            MeasurementModel.monostatic(pos[[i]])
-            if i == j
-            else MeasurementModel.bistatic(pos[[i]], pos[[j]])
-        )
+        model = (MeasurementModel.monostatic(pos[[i]]) if i == j
+                 else MeasurementModel.bistatic(pos[[i]], pos[[j]]))
         want = model.predict(scene.scatterers.positions)[:, 0]
         np.testing.assert_allclose(e.lengths[p, :, 0], want, rtol=1e-14)
     assert np.isnan(e.lengths[..., 1:]).all() and (e.amplitudes[..., 1:] == 0).all()
@@ -72,11 +68,9 @@ def test_ground_paths_exact_identity_and_fermat():
     pos, b = scene.positions, scene.scatterers.positions
     for p, (i, j) in enumerate(e.pairs):
         for k in range(2):
-
             def via(c, a=pos[i], bb=b[k]):
                 g = np.array([c[0], c[1], 0.1])
                 return np.linalg.norm(a - g) + np.linalg.norm(g - bb)
-
             best = scipy.optimize.minimize(via, (b[k, :2] + pos[i, :2]) / 2, tol=1e-12).fun
             direct_back = np.linalg.norm(b[k] - pos[j])
             np.testing.assert_allclose(e.lengths[p, k, 1], best + direct_back, rtol=1e-9)
@@ -84,12 +78,8 @@ def test_ground_paths_exact_identity_and_fermat():
 
 def test_multipath_amplitudes_and_fresnel():
     rho = -0.8 + 0.1j
-    scene = Scene(
-        [Sensor((0, 0, 0.5))],
-        Scatterers.point((0, 5, 1.0), 2.0),
-        ground=GroundPlane(coefficient=rho),
-        spreading="none",
-    )
+    scene = Scene([Sensor((0, 0, 0.5))], Scatterers.point((0, 5, 1.0), 2.0),
+                  ground=GroundPlane(coefficient=rho), spreading="none")
     a = echo_paths(scene).amplitudes[0, 0]
     np.testing.assert_allclose(a, 2.0 * np.array([1, rho, rho, rho**2]), rtol=1e-14)
     # with radar spreading, amplitude x product of the two leg lengths is the same
@@ -131,9 +121,8 @@ def test_antenna_pattern_half_power_at_half_beamwidth(kind):
 
 def test_antenna_gain_weights_each_leg():
     pat = AntennaPattern("gaussian", np.deg2rad(20), boresight=(0, 1, 0))
-    scene = Scene(
-        [Sensor((0, 0, 0.5), pattern=pat)], Scatterers.point((1.0, 5.0, 0.5)), spreading="none"
-    )
+    scene = Scene([Sensor((0, 0, 0.5), pattern=pat)], Scatterers.point((1.0, 5.0, 0.5)),
+                  spreading="none")
     a = echo_paths(scene).amplitudes[0, 0, 0]
     g = pat.gain(np.array([1.0, 5.0, 0.0]))
     np.testing.assert_allclose(a, g**2, rtol=1e-12)
@@ -142,16 +131,10 @@ def test_antenna_gain_weights_each_leg():
 @pytest.mark.parametrize("complex_beat", [True, False])
 def test_fmcw_noise_free_echoes_at_the_geometric_ranges(complex_beat):
     # Issue 3 bar: echoes lie where the geometry says, ground multipath and bistatic included
-    w = laribi(
-        complex_beat=complex_beat,
-        sample_rate=8e6 if not complex_beat else 4e6,
-        samples_per_chirp=256 if complex_beat else 512,
-    )
-    scene = Scene(
-        [Sensor((0, 0, 0.56)), Sensor((0.3, 0, 0.45))],
-        Scatterers.point((0.8, 4.0, 0.9)),
-        ground=GroundPlane(),
-    )
+    w = laribi(complex_beat=complex_beat, sample_rate=8e6 if not complex_beat else 4e6,
+               samples_per_chirp=256 if complex_beat else 512)
+    scene = Scene([Sensor((0, 0, 0.56)), Sensor((0.3, 0, 0.45))],
+                  Scatterers.point((0.8, 4.0, 0.9)), ground=GroundPlane())
     data = fmcw_beat(scene, w)
     truth = data.truth
     for p, (i, j) in enumerate(data.pairs):
@@ -193,9 +176,8 @@ def test_sweep_sparameters_two_antennas_002():
     for rx, tx in ((0, 0), (1, 1), (1, 0), (0, 1)):
         p = int(np.nonzero((data.pairs[:, 0] == tx) & (data.pairs[:, 1] == rx))[0][0])
         r = sweep_delays(data.sparam(rx, tx)[0], sweep, method="prony", order=2)
-        np.testing.assert_allclose(
-            np.sort(r.delays), np.sort(data.truth.delays[p, :, 0]), rtol=1e-9
-        )
+        np.testing.assert_allclose(np.sort(r.delays), np.sort(data.truth.delays[p, :, 0]),
+                                   rtol=1e-9)
         np.testing.assert_allclose(
             np.abs(r.amplitudes[np.argsort(r.delays)]),
             np.abs(data.truth.amplitudes[p, np.argsort(data.truth.delays[p, :, 0]), 0]),
@@ -271,10 +253,8 @@ def test_scene_validation():
         Sensor((0, 0))
     with pytest.raises(ValidationError, match="coincides"):
         echo_paths(Scene(s, Scatterers.point((0, 0, 0.5))))
-    rx_only = Scene(
-        [Sensor((0, 0, 0.5), role="rx"), Sensor((1, 0, 0.5), role="tx")],
-        Scatterers.point((0, 3, 1)),
-    )
+    rx_only = Scene([Sensor((0, 0, 0.5), role="rx"), Sensor((1, 0, 0.5), role="tx")],
+                    Scatterers.point((0, 3, 1)))
     np.testing.assert_array_equal(rx_only.default_pairs(), [[1, 0]])
     with pytest.raises(ValidationError, match="need a transmitter"):
         echo_paths(rx_only, pairs=[[0, 1]])
@@ -305,11 +285,9 @@ def test_beat_ranges_checks_the_waveform():
 def test_matrix_pencil_on_simulated_bridge_and_pedestrian_over_ground():
     # a realistic mixed scene integrates without error and the strongest echo is the beam's
     w = laribi(chirps_per_frame=8)
-    scene = Scene(
-        [Sensor((0, 0, 0.5), pattern=AntennaPattern("gaussian", np.deg2rad(20)))],
-        pedestrian((0.0, 6.0)) + beam(9.0, 1.5, half_width=0.0, amplitude=3.0),
-        ground=GroundPlane(permittivity=5 - 0.5j),
-    )
+    scene = Scene([Sensor((0, 0, 0.5), pattern=AntennaPattern("gaussian", np.deg2rad(20)))],
+                  pedestrian((0.0, 6.0)) + beam(9.0, 1.5, half_width=0.0, amplitude=3.0),
+                  ground=GroundPlane(permittivity=5 - 0.5j))
     data = fmcw_beat(scene, w, snr_db=25.0, rng=0)
     r = matrix_pencil(data.integrated()[0, 0], "mdl", fs=w.sample_rate)
     assert r.order >= 3

@@ -118,9 +118,8 @@ def test_crb_formula_against_fisher_information():
         np.testing.assert_allclose(one, crb_frequency(n, snr), rtol=1e-9)
     # well separated tones decouple: each bound is its single-tone bound
     two = crb_tones([0.1, 0.4], [1.0, 2.0], 128, 0.01)
-    np.testing.assert_allclose(
-        two, [crb_frequency(128, 100.0), crb_frequency(128, 400.0)], rtol=2e-2
-    )
+    np.testing.assert_allclose(two, [crb_frequency(128, 100.0), crb_frequency(128, 400.0)],
+                               rtol=2e-2)
 
 
 @pytest.mark.parametrize(
@@ -143,9 +142,8 @@ def test_single_tone_rmse_near_crb(method, bound):
 
 def test_batch_equals_loop():
     g = np.random.default_rng(3)
-    x = tones(
-        g.uniform(0, 1, (2, 3, 2)), g.standard_normal((2, 3, 2)) + 1j, 40, noise_var=0.01, rng=4
-    )
+    x = tones(g.uniform(0, 1, (2, 3, 2)), g.standard_normal((2, 3, 2)) + 1j, 40,
+              noise_var=0.01, rng=4)
     for method in N_ALL:
         batch = estimate(x, method, 2)
         assert batch.frequencies.shape == (2, 3, 2)

@@ -61,20 +61,9 @@ def test_real_dask_scheduler_and_two_workers_identical(reference, tmp_path):
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     procs = [
         subprocess.Popen(
-            [
-                str(dask),
-                "scheduler",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                "0",
-                "--no-dashboard",
-                "--scheduler-file",
-                str(sched_file),
-            ],
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
+            [str(dask), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+             "--scheduler-file", str(sched_file)],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )
     ]
     try:
@@ -87,21 +76,9 @@ def test_real_dask_scheduler_and_two_workers_identical(reference, tmp_path):
         for _ in range(2):
             procs.append(
                 subprocess.Popen(
-                    [
-                        str(dask),
-                        "worker",
-                        address,
-                        "--nthreads",
-                        "1",
-                        "--nworkers",
-                        "1",
-                        "--no-dashboard",
-                        "--host",
-                        "127.0.0.1",
-                    ],
-                    env=env,
-                    stdout=subprocess.DEVNULL,
-                    stderr=subprocess.DEVNULL,
+                    [str(dask), "worker", address, "--nthreads", "1", "--nworkers", "1",
+                     "--no-dashboard", "--host", "127.0.0.1"],
+                    env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                 )
             )
         from distributed import Client
@@ -144,13 +121,8 @@ def test_fig6_sweep_matches_the_analytic_propagation():
 
 
 def test_failing_tasks_are_reported_and_the_rest_completes(tmp_path, capsys):
-    spec = SweepSpec(
-        "association",
-        grid={"method": ["global2", "bogus"]},
-        trials=2,
-        seed=1,
-        fixed={"scatterers": 3},
-    )
+    spec = SweepSpec("association", grid={"method": ["global2", "bogus"]}, trials=2, seed=1,
+                     fixed={"scatterers": 3})
     ds = run_sweep(spec, scheduler="inprocess", retries=1)
     fails = json.loads(ds.attrs["failures"])
     assert len(fails) == 1 and fails[0]["params"]["method"] == "bogus"
@@ -159,10 +131,8 @@ def test_failing_tasks_are_reported_and_the_rest_completes(tmp_path, capsys):
     assert float(good.trials) == 2 and float(bad.trials) == 0
     assert np.isnan(float(bad.f1)) and np.isfinite(float(good.f1))
     toml = tmp_path / "s.toml"
-    toml.write_text(
-        'schema = 1\nstudy = "association"\ntrials = 2\n[fixed]\nscatterers = 3\n'
-        '[grid]\nmethod = ["global2", "bogus"]\n'
-    )
+    toml.write_text('schema = 1\nstudy = "association"\ntrials = 2\n[fixed]\nscatterers = 3\n'
+                    '[grid]\nmethod = ["global2", "bogus"]\n')
     assert main(["sweep", str(toml), "--out", str(tmp_path / "o"), "-q", "--retries", "0"]) == 1
     assert "failed: point 1" in capsys.readouterr().err
 
@@ -173,8 +143,10 @@ def test_bad_specs_are_rejected_with_exit_2(tmp_path, capsys):
         'schema = 1\nstudy = "trilateration"\ntrials = 2\n[grid]\nspacing = [1]\n': "no parameter",
         'schema = 1\nstudy = "trilateration"\ntrials = 0\n[grid]\nspacing_m = [1]\n': "trials",
         'schema = 1\nstudy = "trilateration"\ntrials = 2\n[grid]\nspacing_m = []\n': "no values",
-        'schema = 1\nstudy = "trilateration"\ntrials = 2\ncolour = 1\n[grid]\nspacing_m = [1]\n': "unknown key",
-        'schema = 1\nstudy = "trilateration"\ntrials = 2\n[grid]\nspacing_m = {start = 0}\n': "missing key",
+        'schema = 1\nstudy = "trilateration"\ntrials = 2\ncolour = 1\n[grid]\nspacing_m = [1]\n':
+            "unknown key",
+        'schema = 1\nstudy = "trilateration"\ntrials = 2\n[grid]\nspacing_m = {start = 0}\n':
+            "missing key",
         'schema = 2\nstudy = "trilateration"\ntrials = 2\n[grid]\nspacing_m = [1]\n': "schema",
         "schema = 1\nstudy = [": "TOML syntax error",
     }
@@ -186,22 +158,13 @@ def test_bad_specs_are_rejected_with_exit_2(tmp_path, capsys):
     with pytest.raises(ValidationError, match="both swept and fixed"):
         SweepSpec("trilateration", grid={"spacing_m": [1]}, fixed={"spacing_m": 2}, trials=1)
     with pytest.raises(ValidationError, match="equal-length"):
-        SweepSpec(
-            "trilateration",
-            grid={"spacing_m": [1, 2], "bandwidth_hz": [1e9]},
-            trials=1,
-            mode="list",
-        )
+        SweepSpec("trilateration", grid={"spacing_m": [1, 2], "bandwidth_hz": [1e9]}, trials=1,
+                  mode="list")
 
 
 def test_list_mode_netcdf_csv_and_store_guard(tmp_path):
-    spec = SweepSpec(
-        "trilateration",
-        grid={"spacing_m": [0.1, 0.2], "bandwidth_hz": [4e9, 8e9]},
-        trials=500,
-        seed=2,
-        mode="list",
-    )
+    spec = SweepSpec("trilateration", grid={"spacing_m": [0.1, 0.2], "bandwidth_hz": [4e9, 8e9]},
+                     trials=500, seed=2, mode="list")
     ds = run_sweep(spec, scheduler="inprocess")
     assert ds.rmse.dims == ("point",) and list(ds.bandwidth_hz.values) == [4e9, 8e9]
     back = xr.open_dataset(save_sweep(ds, tmp_path / "r.nc"), engine="h5netcdf")
@@ -239,18 +202,8 @@ def test_killed_sweep_resumes_without_recomputing(tmp_path):
     )
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     out = tmp_path / "out"
-    cmd = [
-        sys.executable,
-        "-m",
-        "radarloc",
-        "sweep",
-        str(toml),
-        "--out",
-        str(out),
-        "-q",
-        "--scheduler",
-        "inprocess",
-    ]
+    cmd = [sys.executable, "-m", "radarloc", "sweep", str(toml), "--out", str(out), "-q",
+           "--scheduler", "inprocess"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     tasks = out / "tasks"
     deadline = time.time() + 120

@@ -67,7 +67,9 @@ def two_circles(
     [3.0, 4.0]
     """
     x1, x2 = parse_sensors(sensors, 2, "two_circles", [(0, 1)])
-    return _fast.run("two_circles", r1, r2, (x1, x2), lambda: _numpy_path(r1, r2, x1, x2), out=out)
+    return _fast.run(
+        "two_circles", r1, r2, (x1, x2), lambda: _numpy_path(r1, r2, x1, x2), out=out
+    )
 
 
 def _numpy_path(r1, r2, x1, x2) -> TrilaterationResult:

@@ -226,23 +226,8 @@ _vp_kernel = _accel.njit(_vp_complex_rows, cache=True)
 
 
 def _vp_lm_complex(
-    x,
-    theta0,
-    t_n,
-    lo,
-    hi,
-    max_iter,
-    tol,
-    ftol,
-    carrier,
-    slope,
-    fs,
-    light,
-    theta,
-    cost,
-    amps,
-    resid,
-    jac,
+    x, theta0, t_n, lo, hi, max_iter, tol, ftol, carrier, slope, fs, light,
+    theta, cost, amps, resid, jac,
 ):  # pragma: no cover - numba
     """:func:`_vp_lm` for complex samples, one start after another, compiled.
 
@@ -584,7 +569,9 @@ def _grid_init(
         # bins k1[0] .. k1[-1] + bmax in order (k1 is consecutive modulo m)
         win = yf[(k1[0] + np.arange(k1.size + bmax + 1)) % m]
         win = np.ascontiguousarray(np.stack([win.real, win.imag]))
-        found = _grid_kernel(win, off, ginv, np.empty((b.size, k1.size)), n_start, best[0], best[1])
+        found = _grid_kernel(
+            win, off, ginv, np.empty((b.size, k1.size)), n_start, best[0], best[1]
+        )
         ii, jj = best[0, :found], best[1, :found]
     else:
         # p_i = yf[k1 + off_i] (the spectrum extended circularly: no modulo per grid point)
@@ -764,7 +751,9 @@ def fit_multipath(
             # the refined starts' own projected costs and amplitudes: plausible starts first
             # (two-ray amplitude pattern), then by cost
             starts, cost, amps = _grid_init(y, w, r1[t], spread)
-            scored = [(not _plausible(amps[i], a_ref), float(cost[i]), i) for i in range(cost.size)]
+            scored = [
+                (not _plausible(amps[i], a_ref), float(cost[i]), i) for i in range(cost.size)
+            ]
             r1[t], dr[t] = starts[min(scored)[2]]
 
     start = np.r_[r1, dr]

@@ -214,34 +214,36 @@ def _refine(y, f, lo, hi):  # pragma: no cover - numba
     return f, (x0 + d * (x1 + 0.5 * d * x2)) / n
 
 
-def _search(spec, y, n_fft, n_cand, topv, topi):  # pragma: no cover - numba
-    """Best single tone of ``y`` (planar spectrum ``spec``, (2, M)): the numpy path's _tone."""
+def _search(spec, y, n_fft, n_cand, topv, topi, pw):  # pragma: no cover - numba
+    """Best single tone of ``y`` (planar spectrum ``spec``, (2, M)): the numpy path's _tone.
+
+    The periodogram first, in a loop that vectorises (into ``pw``, (M,)); then one pass for
+    the ``n_cand`` highest local maxima that looks at a bin's neighbours only when it beats
+    the current last of them (rare once the list is full: a predictable branch).
+    """
     sr, si = spec[0], spec[1]
     m_len = sr.shape[0]
     c = min(n_cand, m_len)
     for q in range(c):
         topv[q] = -np.inf
         topi[q] = -1
-    pmax = -1.0
-    imax = 0
-    prev = sr[m_len - 1] ** 2 + si[m_len - 1] ** 2
-    cur = sr[0] ** 2 + si[0] ** 2
     for m in range(m_len):
-        nxt_i = m + 1 if m + 1 < m_len else 0
-        nxt = sr[nxt_i] ** 2 + si[nxt_i] ** 2
-        if cur > pmax:
-            pmax = cur
-            imax = m
-        if cur > prev and cur >= nxt and cur > topv[c - 1]:
-            q = c - 1
-            while q > 0 and topv[q - 1] < cur:
-                topv[q] = topv[q - 1]
-                topi[q] = topi[q - 1]
-                q -= 1
-            topv[q] = cur
-            topi[q] = m
-        prev = cur
-        cur = nxt
+        pw[m] = sr[m] * sr[m] + si[m] * si[m]
+    thr = -np.inf
+    for m in range(m_len):
+        cur = pw[m]
+        if cur > thr:
+            prev = pw[m - 1] if m > 0 else pw[m_len - 1]
+            nxt = pw[m + 1] if m + 1 < m_len else pw[0]
+            if cur > prev and cur >= nxt:
+                q = c - 1
+                while q > 0 and topv[q - 1] < cur:
+                    topv[q] = topv[q - 1]
+                    topi[q] = topi[q - 1]
+                    q -= 1
+                topv[q] = cur
+                topi[q] = m
+                thr = topv[c - 1]
     tiny = np.finfo(np.float64).tiny
     best_pw = -np.inf
     best_f = 0.0
@@ -257,12 +259,18 @@ def _search(spec, y, n_fft, n_cand, topv, topi):  # pragma: no cover - numba
         den = ym - 2.0 * y0 + yp
         delta = 0.5 * (ym - yp) / den if den < 0 else 0.0
         delta = min(max(delta, -0.5), 0.5)
-        pw = y0 - 0.25 * (ym - yp) * delta
-        if pw > best_pw:
-            best_pw = pw
+        est = y0 - 0.25 * (ym - yp) * delta
+        if est > best_pw:
+            best_pw = est
             best_f = (i + delta) / n_fft
             best_i = i
-    if best_i < 0:  # no local maximum (a flat spectrum): the largest bin
+    if best_i < 0:  # no local maximum (a flat spectrum): the largest bin (the first)
+        pmax = -1.0
+        imax = 0
+        for m in range(m_len):
+            if pw[m] > pmax:
+                pmax = pw[m]
+                imax = m
         i = imax
         im, ip = (i - 1) % m_len, (i + 1) % m_len
         ym = np.log(max(sr[im] ** 2 + si[im] ** 2, tiny))
@@ -394,31 +402,13 @@ def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
 
 
 def _frames(
-    y,
-    yf,
-    yn,
-    tab_m,
-    tab_n,
-    orders,
-    kmax,
-    use_cfar,
-    alpha,
-    guard,
-    train,
-    n_cand,
-    max_iter,
-    tol,
-    floor,
-    freqs,
-    amps,
-    have,
-    n_iter,
-    converged,
-    cost_out,
+    y, yf, yn, tab_m, tab_n, orders, kmax, use_cfar, alpha, guard, train, n_cand, max_iter, tol,
+    floor, freqs, amps, have, n_iter, converged, cost_out,
 ):  # pragma: no cover - numba
     b_len, n = y.shape
     m_len = yf.shape[1]
     spec = np.empty((2, m_len))
+    pw = np.empty(m_len)
     cells_c = np.empty((2, n))
     cells = np.empty(n)
     prefix = np.empty(n + 2 * (guard + train) + 1)
@@ -461,7 +451,7 @@ def _frames(
             for j in range(k):
                 _dirichlet_sub(spec, f[j], a[j], tab_m, n, 1.0)
             _residual_cost(yb, f, a, k, sig, yi)
-            fk, ak = _search(spec, yi, m_len, n_cand, topv, topi)
+            fk, ak = _search(spec, yi, m_len, n_cand, topv, topi, pw)
             f[k] = fk
             a[k] = ak
             have[b, k] = True
@@ -489,7 +479,7 @@ def _frames(
                         yi[t] = yb[t] - (total[t] - comp[i, t])
                     if cycle == 0:  # global search (001 eq 12): own component back in
                         _dirichlet_sub(spec, f[i], a[i], tab_m, n, -1.0)
-                        fi, ai = _search(spec, yi, m_len, n_cand, topv, topi)
+                        fi, ai = _search(spec, yi, m_len, n_cand, topv, topi, pw)
                         if i < k:  # spec is rebuilt before the next global phase
                             _dirichlet_sub(spec, fi, ai, tab_m, n, 1.0)
                     else:

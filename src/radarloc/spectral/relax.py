@@ -24,6 +24,7 @@ from .peaks import cfar, cfar_factor
 __all__ = ["relax"]
 
 
+
 def _phasors(f: np.ndarray, n: int, sign: float = 1.0) -> np.ndarray:
     """``exp(sign 2j pi f k)`` for ``k = 0 .. n-1``, shape (*f.shape, n), by repeated products.
 
