@@ -213,6 +213,7 @@ class Pipeline:
         if config is not None and options:
             raise ValidationError("give a PipelineConfig or keyword options, not both")
         self.config = config if config is not None else PipelineConfig(**options)
+        self._layout: tuple | None = None  # (key, axis, model, plane) of the last frame's sensors
 
     def run(self, data: SweepData | FMCWData) -> ObjectList:
         """Process one frame (the first frame of ``data``)."""
@@ -222,14 +223,26 @@ class Pipeline:
             return self._run_fmcw(data)
         raise ValidationError(f"data must be SweepData or FMCWData, got {type(data).__name__}")
 
+    def _geometry(self, positions: np.ndarray, pairs: np.ndarray) -> tuple:
+        """``(axis, model, plane)`` of a sensor layout; kept for the next frame of the same.
+
+        The measurement model is frozen (read-only arrays), so a frame with the same sensor
+        positions and channel pairs (every frame of a recording) reuses it: building it costs
+        ~0.1 ms of validation, a tenth of the association.
+        """
+        key = (positions.shape, positions.tobytes(), pairs.shape, pairs.tobytes())
+        if self._layout is None or self._layout[0] != key:
+            axis = _plane_axis(positions)
+            model = _channel_model(positions, pairs, axis)
+            self._layout = (key, axis, model, frozen(positions[:, [axis, 1]]))
+        return self._layout[1:]
+
     def _run_sweep(self, data: SweepData) -> ObjectList:
         cfg = self.config
         # all channels in one call: the estimators batch over leading axes
         r = sweep_delays(data.s[0], data.sweep, method=cfg.estimator, order=cfg.order)
         det = [np.sort(r.delays[p][r.valid[p]] * C) for p in range(data.pairs.shape[0])]
-        axis = _plane_axis(data.positions)
-        model = _channel_model(data.positions, data.pairs, axis)
-        plane = data.positions[:, [axis, 1]]
+        axis, model, plane = self._geometry(data.positions, data.pairs)
         res = ASSOCIATION_METHODS[cfg.association](det, model, plane, cfg)
         k = len(res)
         pos = np.full((k, 3), np.nan)

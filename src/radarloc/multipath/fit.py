@@ -447,6 +447,28 @@ def _grid_numpy(
     return gain, peak
 
 
+def _grid_row(p0r, p0i, p1r, p1i, p2r, p2i, ginv, row):  # pragma: no cover - numba
+    """``row[a] = p^H G^-1 p`` with ``p_i = (p_ir + j p_ii)[a]`` (one ``b`` of the grid).
+
+    Real arithmetic, ``Re(conj(p) (g q)) = p.re x.re + p.im x.im``; its own function on
+    contiguous slices, so that the loop vectorises without aliasing doubts (2.4x against
+    indexing one window at three offsets).
+    """
+    g00, g11, g22 = ginv[0, 0].real, ginv[1, 1].real, ginv[2, 2].real
+    g01r, g01i = ginv[0, 1].real, ginv[0, 1].imag
+    g02r, g02i = ginv[0, 2].real, ginv[0, 2].imag
+    g12r, g12i = ginv[1, 2].real, ginv[1, 2].imag
+    for a in range(row.shape[0]):
+        a0r, a0i, a1r, a1i, a2r, a2i = p0r[a], p0i[a], p1r[a], p1i[a], p2r[a], p2i[a]
+        g = g00 * (a0r * a0r + a0i * a0i)
+        g += 2.0 * (a0r * (g01r * a1r - g01i * a1i) + a0i * (g01r * a1i + g01i * a1r))
+        g += 2.0 * (a0r * (g02r * a2r - g02i * a2i) + a0i * (g02r * a2i + g02i * a2r))
+        g += g11 * (a1r * a1r + a1i * a1i)
+        g += 2.0 * (a1r * (g12r * a2r - g12i * a2i) + a1i * (g12r * a2i + g12i * a2r))
+        g += g22 * (a2r * a2r + a2i * a2i)
+        row[a] = g
+
+
 def _grid_compiled(win, off, ginv, gain, n_start, best_i, best_j):  # pragma: no cover
     """The numpy path's gains, then its ``n_start`` best 8-neighbour local maxima.
 
@@ -461,22 +483,10 @@ def _grid_compiled(win, off, ginv, gain, n_start, best_i, best_j):  # pragma: no
     wr, wi = win[0], win[1]
     for b in range(nb):
         o0, o1, o2 = off[b, 0], off[b, 1], off[b, 2]
-        g00, g11, g22 = ginv[b, 0, 0].real, ginv[b, 1, 1].real, ginv[b, 2, 2].real
-        g01r, g01i = ginv[b, 0, 1].real, ginv[b, 0, 1].imag
-        g02r, g02i = ginv[b, 0, 2].real, ginv[b, 0, 2].imag
-        g12r, g12i = ginv[b, 1, 2].real, ginv[b, 1, 2].imag
-        row = gain[b]
-        for a in range(na):  # real arithmetic: Re(conj(p) (g q)) = p.re x.re + p.im x.im
-            p0r, p0i = wr[a + o0], wi[a + o0]
-            p1r, p1i = wr[a + o1], wi[a + o1]
-            p2r, p2i = wr[a + o2], wi[a + o2]
-            g = g00 * (p0r * p0r + p0i * p0i)
-            g += 2.0 * (p0r * (g01r * p1r - g01i * p1i) + p0i * (g01r * p1i + g01i * p1r))
-            g += 2.0 * (p0r * (g02r * p2r - g02i * p2i) + p0i * (g02r * p2i + g02i * p2r))
-            g += g11 * (p1r * p1r + p1i * p1i)
-            g += 2.0 * (p1r * (g12r * p2r - g12i * p2i) + p1i * (g12r * p2i + g12i * p2r))
-            g += g22 * (p2r * p2r + p2i * p2i)
-            row[a] = g
+        _grid_row(
+            wr[o0 : o0 + na], wi[o0 : o0 + na], wr[o1 : o1 + na], wi[o1 : o1 + na],
+            wr[o2 : o2 + na], wi[o2 : o2 + na], ginv[b], gain[b],
+        )  # fmt: skip
     found = 0
     vals = np.full(n_start, -np.inf)
     for b in range(nb):  # memory order; ties ranked in (a, b) order as the numpy path's
@@ -521,6 +531,8 @@ def _grid_compiled(win, off, ginv, gain, n_start, best_i, best_j):  # pragma: no
 
 
 _grid_kernel = _accel.njit(_grid_compiled, cache=True)
+if _grid_kernel is not None:  # compiled with it (numba resolves the helper as a global)
+    _grid_row = _accel.njit(_grid_row, cache=True)
 
 
 @functools.lru_cache(maxsize=32)
