@@ -299,7 +299,10 @@ def _residual_cost(y, f, a, kk, sig, r):  # pragma: no cover - numba
 
 
 def _polish(y, f, a, kk, sig, r, r2, e):  # pragma: no cover - numba
-    """Joint Levenberg-Marquardt on all (f, a) of one frame (the numpy path's _polish)."""
+    """Joint Levenberg-Marquardt on all (f, a) of one frame (the numpy path's _polish).
+
+    Returns the residual energy of the final ``(f, a)`` (``r`` holds that residual).
+    """
     n = y.shape[0]
     p = 3 * kk
     lam = 1e-3
@@ -379,6 +382,7 @@ def _polish(y, f, a, kk, sig, r, r2, e):  # pragma: no cover - numba
             lam *= 10.0
         if big < _F_TOL or (ok and gain <= 1e-14 * cost) or lam > 1e8:
             break
+    return cost
 
 
 def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
@@ -463,15 +467,18 @@ def _frames(
                 e = np.empty((cap, n), np.complex128)
             cost = _residual_cost(yb, f, a, k + 1, sig, r)
             done_all = False
+            polished = True  # comp and total are rebuilt on the first cycle
             for cycle in range(max_iter):
                 for i in range(k + 1):
                     old[i] = f[i]
-                    _signal(f[i], a[i], n, comp[i])
-                for t in range(n):
-                    s = 0j
+                if polished:  # else comp[i] and total still hold the last cycle's updates
                     for i in range(k + 1):
-                        s += comp[i, t]
-                    total[t] = s
+                        _signal(f[i], a[i], n, comp[i])
+                    for t in range(n):
+                        s = 0j
+                        for i in range(k + 1):
+                            s += comp[i, t]
+                        total[t] = s
                 if cycle == 0:  # spec holds Y minus components 0..k-1 (not k)
                     _dirichlet_sub(spec, f[k], a[k], tab_m, n, 1.0)
                 for i in range(k + 1):
@@ -497,9 +504,14 @@ def _frames(
                 for i in range(k):
                     gaps[i] = fs[i + 1] - fs[i]
                 gaps[k] = fs[0] + 1.0 - fs[k]
-                if gaps[: k + 1].min() < 2.0 / n:
-                    _polish(yb, f, a, k + 1, sig, r, r2, e)
-                new = _residual_cost(yb, f, a, k + 1, sig, r)
+                polished = gaps[: k + 1].min() < 2.0 / n
+                if polished:  # the polish's own final residual energy
+                    new = _polish(yb, f, a, k + 1, sig, r, r2, e)
+                else:  # the residual of the cycle's running model sum
+                    new = 0.0
+                    for t in range(n):
+                        d = yb[t] - total[t]
+                        new += d.real * d.real + d.imag * d.imag
                 moved = 0.0
                 for i in range(k + 1):
                     moved = max(moved, abs(f[i] - old[i]))
