@@ -7,6 +7,7 @@ argument, shows what was received and says what was expected.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -83,6 +84,22 @@ def as_float(
     arr = arr.astype(np.float64, copy=False)
     if ndim is not None and arr.ndim != ndim:
         raise ValidationError(f"{name} must have {ndim} dimension(s), got shape {arr.shape}")
+    # fast paths, the same decisions as the general one below (most calls check a few
+    # finite numbers, and a frame of the pipeline makes ~60 of them)
+    if arr.size == 1:
+        v = arr.item()
+        if math.isfinite(v):
+            if positive and not v > 0:
+                raise ValidationError(f"{name} must be > 0, got {_describe(value)}")
+            if nonnegative and not v >= 0:
+                raise ValidationError(f"{name} must be >= 0, got {_describe(value)}")
+            return arr
+    elif np.isfinite(arr).all():
+        if positive and (arr <= 0).any():
+            raise ValidationError(f"{name} must be > 0, got {_describe(value)}")
+        if nonnegative and (arr < 0).any():
+            raise ValidationError(f"{name} must be >= 0, got {_describe(value)}")
+        return arr
     nan = np.isnan(arr)
     if np.isinf(arr).any():
         raise ValidationError(f"{name} must be finite, got {_describe(value)}")
