@@ -10,7 +10,7 @@ import os
 
 import numpy as np
 
-__all__ = ["available", "njit", "qr_svd", "solve_small", "tall_svd"]
+__all__ = ["available", "gram_schmidt", "jacobi_svd", "njit", "solve_small", "tall_svd"]
 
 
 def _load():
@@ -167,41 +167,50 @@ def _jacobi_svd(r):  # pragma: no cover - numba
     return u, s, vh
 
 
-def _gram_schmidt(at, qt, r):  # pragma: no cover - numba
-    """Thin QR of the columns ``at[c]`` (k, m): ``at[c] = sum_i r[i, c] qt[i]``, in place.
+def _gram_schmidt(ar, ai, qr, qi, r):  # pragma: no cover - numba
+    """Thin QR of complex columns held planar: ``a[c] = sum_i r[i, c] q[i]``, in place.
 
-    Classical Gram-Schmidt with reorthogonalisation ("twice is enough"; a further pass
-    while a pass still removes more than half of what was left, Kahan-Parlett), so the
-    rows of ``qt`` are orthonormal to rounding also for nearly dependent columns. A column
-    in the span of the earlier ones leaves a residual of rounding size: its row of ``qt``
-    is that residual normalised (still orthogonal) and ``r[c, c]`` is at the rounding
-    level, which the SVD of ``r`` then reports as a tiny singular value; an exactly zero
-    residual gives a zero row and ``r[c, c] = 0``. About half the cost of LAPACK's
-    Householder QR for the few columns of the multipath kernels.
+    Column ``c`` is ``ar[c] + 1j ai[c]`` ((k, m) each, the columns as rows so that the
+    loops over ``m`` vectorise); ``qr``, ``qi`` receive ``Q`` the same way, ``r`` (k, k,
+    complex) the triangle. Classical Gram-Schmidt with reorthogonalisation ("twice is
+    enough"; a further pass while a pass still removes more than three quarters of what
+    was left, after Kahan and Parlett), so the rows of ``Q`` are orthonormal to rounding
+    also for nearly dependent columns. A column in the span of the earlier ones leaves a
+    residual of rounding size: its row of ``Q`` is that residual normalised (still
+    orthogonal) and ``r[c, c]`` is at the rounding level, which the SVD of ``r`` then
+    reports as a tiny singular value; an exactly zero residual gives a zero row and
+    ``r[c, c] = 0``. A fraction of LAPACK's Householder QR's cost for the few columns of
+    the multipath kernels.
     """
-    k, m = at.shape
+    k, m = ar.shape
     for c in range(k):
         for t in range(m):
-            qt[c, t] = at[c, t]
+            qr[c, t] = ar[c, t]
+            qi[c, t] = ai[c, t]
         for i in range(k):
             r[i, c] = 0j
         before = 0.0
         for t in range(m):
-            before += qt[c, t].real ** 2 + qt[c, t].imag ** 2
+            before += qr[c, t] * qr[c, t] + qi[c, t] * qi[c, t]
         after = before
         for _pass in range(4):
             if c == 0:
                 break
             for i in range(c):
-                acc = 0j
+                pr = 0.0  # q_i^H q_c
+                pim = 0.0
                 for t in range(m):
-                    acc += qt[i, t].conjugate() * qt[c, t]
-                r[i, c] += acc
+                    pr += qr[i, t] * qr[c, t] + qi[i, t] * qi[c, t]
+                    pim += qr[i, t] * qi[c, t] - qi[i, t] * qr[c, t]
+                r[i, c] += complex(pr, pim)
                 for t in range(m):
-                    qt[c, t] -= acc * qt[i, t]
+                    b_r = qr[i, t]
+                    b_i = qi[i, t]
+                    qr[c, t] -= pr * b_r - pim * b_i
+                    qi[c, t] -= pr * b_i + pim * b_r
             after = 0.0
             for t in range(m):
-                after += qt[c, t].real ** 2 + qt[c, t].imag ** 2
+                after += qr[c, t] * qr[c, t] + qi[c, t] * qi[c, t]
             if _pass >= 1 and not after < 0.25 * before:
                 break
             before = after
@@ -209,50 +218,48 @@ def _gram_schmidt(at, qt, r):  # pragma: no cover - numba
         r[c, c] = nrm
         inv = 1.0 / nrm if nrm > 0.0 else 0.0
         for t in range(m):
-            qt[c, t] *= inv
-
-
-def _qr_svd(at, qt, r):  # pragma: no cover - numba
-    """SVD of the tall matrix with columns ``at[c]`` kept factored: ``(ur, s, vh)``.
-
-    ``A = Q R`` (:func:`_gram_schmidt`, ``Q`` in ``qt`` as rows), ``R = ur diag(s) vh``
-    (:func:`_jacobi_svd`): ``A``'s left singular vectors are ``Q ur``, never formed by the
-    kernels (a projection onto the kept ones is ``Q ur_k ur_k^H Q^H``).
-    """
-    _gram_schmidt(at, qt, r)
-    return _jacobi_svd(r)
+            qr[c, t] *= inv
+            qi[c, t] *= inv
 
 
 def _tall_svd(a):  # pragma: no cover - numba
     """Thin SVD of a tall complex matrix (m, k), m >= k: ``(u (m, k), s (k,), vh (k, k))``.
 
-    :func:`_qr_svd` with ``u = Q ur`` formed: the singular values and the subspaces of
-    LAPACK's SVD to rounding (tested), at a fraction of zgesdd's cost for a few columns.
+    :func:`_gram_schmidt`, then :func:`_jacobi_svd` of the triangle, ``u = Q u_r``: the
+    singular values and the subspaces of LAPACK's SVD to rounding (tested), at a fraction
+    of zgesdd's cost for a few columns. The multipath kernels use the two parts without
+    forming ``u``.
     """
     m, k = a.shape
-    at = np.empty((k, m), np.complex128)
+    ar = np.empty((k, m))
+    ai = np.empty((k, m))
     for i in range(m):
         for c in range(k):
-            at[c, i] = a[i, c]
-    qt = np.empty((k, m), np.complex128)
+            ar[c, i] = a[i, c].real
+            ai[c, i] = a[i, c].imag
+    qr = np.empty((k, m))
+    qi = np.empty((k, m))
     r = np.empty((k, k), np.complex128)
-    ur, s, vh = _qr_svd(at, qt, r)
+    _gram_schmidt(ar, ai, qr, qi, r)
+    ur, s, vh = _jacobi_svd(r)
     u = np.zeros((m, k), np.complex128)
     for i in range(m):
         for jj in range(k):
             acc = 0j
             for c in range(k):
-                acc += qt[c, i] * ur[c, jj]
+                acc += complex(qr[c, i], qi[c, i]) * ur[c, jj]
             u[i, jj] = acc
     return u, s, vh
 
 
-#: Compiled :func:`_tall_svd` and :func:`_qr_svd` for the kernels (None without numba).
+#: Compiled kernels for the multipath fit (None without numba): :func:`_tall_svd`, and its
+#: parts :func:`_gram_schmidt` and :func:`_jacobi_svd`.
 tall_svd = None
-qr_svd = None
+gram_schmidt = None
+jacobi_svd = None
 if _numba is not None:
     _jacobi_svd = njit(_jacobi_svd, cache=True)
+    # sums in any order: the dot products over samples vectorise
     _gram_schmidt = njit(_gram_schmidt, cache=True, reassoc=True)
-    _qr_svd = njit(_qr_svd, cache=True)
-    qr_svd = _qr_svd
     tall_svd = njit(_tall_svd, cache=True)
+    gram_schmidt, jacobi_svd = _gram_schmidt, _jacobi_svd

@@ -13,7 +13,8 @@ import functools
 import numpy as np
 
 from .. import _accel
-from .._accel import qr_svd as _qr_svd
+from .._accel import gram_schmidt as _gram_schmidt
+from .._accel import jacobi_svd as _jacobi_svd
 from .._accel import solve_small as _solve
 from .._validation import as_float, frozen
 from ..constants import C
@@ -116,27 +117,36 @@ def _vp_complex_rows(
 ):  # pragma: no cover - numba
     """:func:`_vp_eval` for complex samples, row by row, in one compiled pass.
 
-    The columns' SVD stays factored, ``V = Q R``, ``R = U_r S V_h`` (:func:`radarloc.
-    _accel.qr_svd`): the projection onto the kept left singular vectors is ``Q U_k U_k^H
-    Q^H``, applied through the few columns of ``Q``; the numpy path's SVD to rounding.
+    Real and imaginary parts in separate rows (planar: the loops over samples vectorise).
+    The columns' QR by reorthogonalised Gram-Schmidt and the SVD of ``R = U_r S V_h``
+    (:func:`radarloc._accel.tall_svd`'s parts) stay factored: the projection onto the kept
+    left singular vectors is ``Q U_k U_k^H Q^H``, applied through the few columns of ``Q``;
+    the numpy path's SVD to rounding.
     """
     n = x.shape[0]
     nc = 3 * t_n
-    et = np.empty((nc, n), np.complex128)  # columns as rows: the loops below run along n
-    qt = np.empty((nc, n), np.complex128)
+    xr = np.empty(n)
+    xi = np.empty(n)
+    for k in range(n):
+        xr[k] = x[k].real
+        xi[k] = x[k].imag
+    er = np.empty((nc, n))  # the columns, as rows
+    ei = np.empty((nc, n))
+    qr = np.empty((nc, n))
+    qi = np.empty((nc, n))
     r = np.empty((nc, nc), np.complex128)
-    dm = np.empty((2 * t_n, n), np.complex128)
+    dr = np.empty((2 * t_n, n))  # d model / d theta, then its projection's complement
+    di = np.empty((2 * t_n, n))
+    wk = np.empty(n)  # per-sample range-derivative factor of one column
     cq = np.empty(nc, np.complex128)
     g = np.empty(nc, np.complex128)
     wv = np.empty(nc, np.complex128)
-    rate = np.empty(nc)
     for s in range(theta.shape[0]):
         for c in range(nc):
             t = c // 3
             rho = theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]
             tau = 2.0 * rho / light
             phase = carrier * tau - 0.5 * slope * tau**2
-            rate[c] = slope * tau
             # the tone by repeated products of its per-sample phasor, re-seeded from the exact
             # exponential every 32 samples (rounding stays below 1e-14)
             z = np.exp(2j * np.pi * (slope * tau / fs))
@@ -146,18 +156,22 @@ def _vp_complex_rows(
                     v = np.exp(2j * np.pi * (phase + slope * tau * (k / fs)))
                 else:
                     v = v * z
-                et[c, k] = v
-        ur, sv, vh = _qr_svd(et, qt, r)
+                er[c, k] = v.real
+                ei[c, k] = v.imag
+        _gram_schmidt(er, ei, qr, qi, r)
+        ur, sv, vh = _jacobi_svd(r)
         rank = 0
         for j in range(nc):
             if sv[j] > 1e-10 * sv[0]:
                 rank += 1
         # least-squares amplitudes V_h^H S^-1 U_k^H Q^H x; the model Q U_k U_k^H Q^H x
         for i in range(nc):
-            acc = 0j
+            pr = 0.0
+            pim = 0.0
             for k in range(n):
-                acc += qt[i, k].conjugate() * x[k]
-            cq[i] = acc
+                pr += qr[i, k] * xr[k] + qi[i, k] * xi[k]
+                pim += qr[i, k] * xi[k] - qi[i, k] * xr[k]
+            cq[i] = complex(pr, pim)
         for j in range(rank):
             acc = 0j
             for i in range(nc):
@@ -173,37 +187,51 @@ def _vp_complex_rows(
             for j in range(rank):
                 acc += ur[i, j] * g[j]
             wv[i] = acc
+        for k in range(n):  # the residual, planar into ``stack``
+            stack[s, k] = xr[k]
+            stack[s, n + k] = xi[k]
+        for i in range(nc):
+            w_r, w_i = wv[i].real, wv[i].imag
+            for k in range(n):
+                stack[s, k] -= w_r * qr[i, k] - w_i * qi[i, k]
+                stack[s, n + k] -= w_r * qi[i, k] + w_i * qr[i, k]
         total = 0.0
         for k in range(n):
-            acc = x[k]
-            for i in range(nc):
-                acc -= wv[i] * qt[i, k]
-            resid[s, k] = acc
-            stack[s, k] = acc.real
-            stack[s, n + k] = acc.imag
-            total += acc.real * acc.real + acc.imag * acc.imag
+            a_r = stack[s, k]
+            a_i = stack[s, n + k]
+            resid[s, k] = complex(a_r, a_i)
+            total += a_r * a_r + a_i * a_i
         cost[s] = total
-        # d model / d theta: each column's range derivative 2j pi (2 / c)(f0 - S tau + S t) e
-        for t in range(t_n):
+        # d model / d theta: column c's range derivative is j w_c(t) e_c A_c, with
+        # w_c(t) = 2 pi (2 / c)(f0 - S tau_c + S t); AB moves all three, dr column i by i / 2
+        for jj in range(2 * t_n):
             for k in range(n):
-                tk = k / fs
-                d1 = 0j
-                d2 = 0j
-                for i in range(3):
-                    c = 3 * t + i
-                    q = (2j * np.pi * ((2.0 / light) * (carrier - rate[c] + slope * tk))) * (
-                        et[c, k] * amps[s, c]
-                    )
-                    d1 += q
-                    d2 += (0.5 * i) * q
-                dm[t, k] = d1
-                dm[t_n + t, k] = d2
+                dr[jj, k] = 0.0
+                di[jj, k] = 0.0
+        for c in range(nc):
+            t = c // 3
+            tau = 2.0 * (theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]) / light
+            for k in range(n):
+                wk[k] = 2.0 * np.pi * ((2.0 / light) * (carrier - slope * tau + slope * (k / fs)))
+            a_r, a_i = amps[s, c].real, amps[s, c].imag
+            half = 0.5 * (c % 3)
+            for k in range(n):
+                pr = er[c, k] * a_r - ei[c, k] * a_i
+                pim = er[c, k] * a_i + ei[c, k] * a_r
+                qre = -wk[k] * pim  # j w (pr + j pim)
+                qim = wk[k] * pr
+                dr[t, k] += qre
+                di[t, k] += qim
+                dr[t_n + t, k] += half * qre
+                di[t_n + t, k] += half * qim
         for jj in range(2 * t_n):
             for i in range(nc):
-                acc = 0j
+                pr = 0.0
+                pim = 0.0
                 for k in range(n):
-                    acc += qt[i, k].conjugate() * dm[jj, k]
-                cq[i] = acc
+                    pr += qr[i, k] * dr[jj, k] + qi[i, k] * di[jj, k]
+                    pim += qr[i, k] * di[jj, k] - qi[i, k] * dr[jj, k]
+                cq[i] = complex(pr, pim)
             for j in range(rank):
                 acc = 0j
                 for i in range(nc):
@@ -214,15 +242,17 @@ def _vp_complex_rows(
                 for j in range(rank):
                     acc += ur[i, j] * g[j]
                 wv[i] = acc
+            for i in range(nc):
+                w_r, w_i = wv[i].real, wv[i].imag
+                for k in range(n):
+                    dr[jj, k] -= w_r * qr[i, k] - w_i * qi[i, k]
+                    di[jj, k] -= w_r * qi[i, k] + w_i * qr[i, k]
             for k in range(n):
-                acc = dm[jj, k]
-                for i in range(nc):
-                    acc -= wv[i] * qt[i, k]
-                jac[s, k, jj] = -acc.real
-                jac[s, n + k, jj] = -acc.imag
+                jac[s, k, jj] = -dr[jj, k]
+                jac[s, n + k, jj] = -di[jj, k]
 
 
-_vp_kernel = _accel.njit(_vp_complex_rows, cache=True)
+_vp_kernel = _accel.njit(_vp_complex_rows, cache=True, reassoc=True)
 
 
 def _vp_lm_complex(
