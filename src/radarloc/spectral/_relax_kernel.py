@@ -129,46 +129,75 @@ def _signal(f, a, n, out):  # pragma: no cover - numba
         out[k + q] = complex(rest[2 * q], rest[2 * q + 1])
 
 
+#: Lanes of :func:`_dtft3`: independent partial sums and phasor chains the compiler
+#: vectorises (16 and 32 were equally fast here, 8 did not vectorise).
+_LANES = 16
+
+
 def _dtft3(y, f):  # pragma: no cover - numba
     """DTFT of ``y`` at ``f`` and its first two f-derivatives (the numpy path's _dtft).
 
     ``sum_k y_k z^k``, ``sum_k k y_k z^k``, ``sum_k k^2 y_k z^k`` with ``z = exp(-2j pi f)``,
-    in two interleaved chains of ``z^2`` (see :func:`_signal`).
+    in :data:`_LANES` lanes: lane ``j`` takes samples ``k = j mod L`` with its own phasor
+    ``z^k``, advanced by ``z^L`` (``n / L`` products: rounding grows like ``n / L`` ulps)
+    and its own partial sums, added at the end. 3x the two-chain recurrence's speed (the
+    lanes vectorise), the same accuracy (~1e-14 relative at N = 1601, against the exact
+    exponentials).
     """
     n = y.shape[0]
     c = np.cos(_TWO_PI * f)
     s = -np.sin(_TWO_PI * f)
-    c2 = c * c - s * s
-    s2 = 2.0 * c * s
-    ur, ui = 1.0, 0.0  # z^k, k even
-    vr, vi = c, s  # z^(k+1)
-    a0r = a0i = a1r = a1i = a2r = a2i = 0.0
-    b0r = b0i = b1r = b1i = b2r = b2i = 0.0
-    for k in range(0, n, 2):
-        yr, yi = y[k].real, y[k].imag
-        tr, ti = yr * ur - yi * ui, yr * ui + yi * ur
-        kk = float(k)
-        a0r += tr
-        a0i += ti
-        a1r += kk * tr
-        a1i += kk * ti
-        a2r += kk * kk * tr
-        a2i += kk * kk * ti
-        if k + 1 < n:  # the odd chain; an odd length ends on the even one
-            yr, yi = y[k + 1].real, y[k + 1].imag
-            tr, ti = yr * vr - yi * vi, yr * vi + yi * vr
-            kk += 1.0
-            b0r += tr
-            b0i += ti
-            b1r += kk * tr
-            b1i += kk * ti
-            b2r += kk * kk * tr
-            b2i += kk * kk * ti
-        ur, ui = ur * c2 - ui * s2, ur * s2 + ui * c2
-        vr, vi = vr * c2 - vi * s2, vr * s2 + vi * c2
-    s0 = complex(a0r + b0r, a0i + b0i)
-    s1 = complex(a1r + b1r, a1i + b1i)
-    s2_ = complex(a2r + b2r, a2i + b2i)
+    zr = np.empty(_LANES)
+    zi = np.empty(_LANES)
+    kk = np.empty(_LANES)
+    acc = np.zeros((6, _LANES))
+    zr[0] = 1.0
+    zi[0] = 0.0
+    kk[0] = 0.0
+    for j in range(1, _LANES):
+        zr[j] = zr[j - 1] * c - zi[j - 1] * s
+        zi[j] = zr[j - 1] * s + zi[j - 1] * c
+        kk[j] = float(j)
+    # z^L
+    lr = zr[_LANES - 1] * c - zi[_LANES - 1] * s
+    li = zr[_LANES - 1] * s + zi[_LANES - 1] * c
+    blocks = n // _LANES
+    for blk in range(blocks):
+        base = blk * _LANES
+        for j in range(_LANES):
+            yr, yim = y[base + j].real, y[base + j].imag
+            tr = yr * zr[j] - yim * zi[j]
+            ti = yr * zi[j] + yim * zr[j]
+            k1 = kk[j]
+            acc[0, j] += tr
+            acc[1, j] += ti
+            acc[2, j] += k1 * tr
+            acc[3, j] += k1 * ti
+            acc[4, j] += k1 * k1 * tr
+            acc[5, j] += k1 * k1 * ti
+            nr = zr[j] * lr - zi[j] * li
+            zi[j] = zr[j] * li + zi[j] * lr
+            zr[j] = nr
+            kk[j] = k1 + _LANES
+    tot = np.zeros(6)
+    base = blocks * _LANES
+    for j in range(n - base):  # the last samples: lane j's next phasor is z^(base + j)
+        yr, yim = y[base + j].real, y[base + j].imag
+        tr = yr * zr[j] - yim * zi[j]
+        ti = yr * zi[j] + yim * zr[j]
+        k1 = kk[j]
+        tot[0] += tr
+        tot[1] += ti
+        tot[2] += k1 * tr
+        tot[3] += k1 * ti
+        tot[4] += k1 * k1 * tr
+        tot[5] += k1 * k1 * ti
+    for q in range(6):
+        for j in range(_LANES):
+            tot[q] += acc[q, j]
+    s0 = complex(tot[0], tot[1])
+    s1 = complex(tot[2], tot[3])
+    s2_ = complex(tot[4], tot[5])
     return s0, -_TWO_PI * 1j * s1, -(_TWO_PI**2) * s2_
 
 
