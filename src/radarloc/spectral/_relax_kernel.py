@@ -97,41 +97,41 @@ def _dirichlet_sub(spec, f, a, tab, n, scale):  # pragma: no cover - numba
         si[m] += fix.imag
 
 
-def _signal(f, a, n, out):  # pragma: no cover - numba
-    """``out[k] = a exp(2j pi f k)`` by repeated products in four interleaved chains.
+#: Lanes of :func:`_signal` and :func:`_dtft3`: independent phasor chains and partial
+#: sums the compiler vectorises (16 and 32 were equally fast here, 8 did not vectorise).
+_LANES = 16
 
-    ``a z^k`` with ``z^k`` from ``z^(k mod 4)`` times powers of ``z^4``: independent
-    products that pipeline (one chain is latency-bound); rounding grows like ``k / 4`` ulps,
-    below the numpy path's cumulative product.
+
+def _signal(f, a, n, out):  # pragma: no cover - numba
+    """``out[k] = a exp(2j pi f k)`` by repeated products in :data:`_LANES` lanes.
+
+    Lane ``j`` holds ``a z^k`` for ``k = j mod L`` and advances by ``z^L``: independent
+    products that vectorise (1.7x four interleaved chains); rounding grows like ``k / L``
+    ulps, below the numpy path's cumulative product.
     """
     c = np.cos(_TWO_PI * f)
     s = np.sin(_TWO_PI * f)
-    # z^0..z^3 and z^4 in real arithmetic
-    p0r, p0i = a.real, a.imag
-    p1r, p1i = p0r * c - p0i * s, p0r * s + p0i * c
-    p2r, p2i = p1r * c - p1i * s, p1r * s + p1i * c
-    p3r, p3i = p2r * c - p2i * s, p2r * s + p2i * c
-    c2, s2 = c * c - s * s, 2.0 * c * s
-    c4, s4 = c2 * c2 - s2 * s2, 2.0 * c2 * s2
-    k = 0
-    while k + 4 <= n:
-        out[k] = complex(p0r, p0i)
-        out[k + 1] = complex(p1r, p1i)
-        out[k + 2] = complex(p2r, p2i)
-        out[k + 3] = complex(p3r, p3i)
-        p0r, p0i = p0r * c4 - p0i * s4, p0r * s4 + p0i * c4
-        p1r, p1i = p1r * c4 - p1i * s4, p1r * s4 + p1i * c4
-        p2r, p2i = p2r * c4 - p2i * s4, p2r * s4 + p2i * c4
-        p3r, p3i = p3r * c4 - p3i * s4, p3r * s4 + p3i * c4
-        k += 4
-    rest = (p0r, p0i, p1r, p1i, p2r, p2i)
-    for q in range(n - k):
-        out[k + q] = complex(rest[2 * q], rest[2 * q + 1])
-
-
-#: Lanes of :func:`_dtft3`: independent partial sums and phasor chains the compiler
-#: vectorises (16 and 32 were equally fast here, 8 did not vectorise).
-_LANES = 16
+    zr = np.empty(_LANES)
+    zi = np.empty(_LANES)
+    zr[0] = a.real
+    zi[0] = a.imag
+    for j in range(1, _LANES):
+        zr[j] = zr[j - 1] * c - zi[j - 1] * s
+        zi[j] = zr[j - 1] * s + zi[j - 1] * c
+    ur, ui = 1.0, 0.0  # z^L
+    for _ in range(_LANES):
+        ur, ui = ur * c - ui * s, ur * s + ui * c
+    blocks = n // _LANES
+    for blk in range(blocks):
+        base = blk * _LANES
+        for j in range(_LANES):
+            out[base + j] = complex(zr[j], zi[j])
+            nr = zr[j] * ur - zi[j] * ui
+            zi[j] = zr[j] * ui + zi[j] * ur
+            zr[j] = nr
+    base = blocks * _LANES
+    for j in range(n - base):
+        out[base + j] = complex(zr[j], zi[j])
 
 
 def _dtft3(y, f):  # pragma: no cover - numba
