@@ -205,6 +205,56 @@ def _dtft0(y, f):  # pragma: no cover - numba
     return _dtft3(y, f)[0]
 
 
+def _power_sums(d, n):  # pragma: no cover - numba
+    """``sum_t t^p exp(2j pi d t)`` over ``t < n`` for ``p = 0, 1, 2``, in lanes.
+
+    :func:`_dtft3`'s lanes with no data to load: the phasors are generated, not read (the
+    polish's Gram sums of two unit tones depend on their frequency difference only).
+    """
+    c = np.cos(_TWO_PI * d)
+    s = np.sin(_TWO_PI * d)
+    zr = np.empty(_LANES)
+    zi = np.empty(_LANES)
+    kk = np.empty(_LANES)
+    acc = np.zeros((6, _LANES))
+    zr[0] = 1.0
+    zi[0] = 0.0
+    kk[0] = 0.0
+    for j in range(1, _LANES):
+        zr[j] = zr[j - 1] * c - zi[j - 1] * s
+        zi[j] = zr[j - 1] * s + zi[j - 1] * c
+        kk[j] = float(j)
+    lr = zr[_LANES - 1] * c - zi[_LANES - 1] * s
+    li = zr[_LANES - 1] * s + zi[_LANES - 1] * c
+    blocks = n // _LANES
+    for _ in range(blocks):
+        for j in range(_LANES):
+            k1 = kk[j]
+            acc[0, j] += zr[j]
+            acc[1, j] += zi[j]
+            acc[2, j] += k1 * zr[j]
+            acc[3, j] += k1 * zi[j]
+            acc[4, j] += k1 * k1 * zr[j]
+            acc[5, j] += k1 * k1 * zi[j]
+            nr = zr[j] * lr - zi[j] * li
+            zi[j] = zr[j] * li + zi[j] * lr
+            zr[j] = nr
+            kk[j] = k1 + _LANES
+    tot = np.zeros(6)
+    for j in range(n - blocks * _LANES):
+        k1 = kk[j]
+        tot[0] += zr[j]
+        tot[1] += zi[j]
+        tot[2] += k1 * zr[j]
+        tot[3] += k1 * zi[j]
+        tot[4] += k1 * k1 * zr[j]
+        tot[5] += k1 * k1 * zi[j]
+    for q in range(6):
+        for j in range(_LANES):
+            tot[q] += acc[q, j]
+    return complex(tot[0], tot[1]), complex(tot[2], tot[3]), complex(tot[4], tot[5])
+
+
 def _refine(y, f, lo, hi):  # pragma: no cover - numba
     """Bracketed Newton on the periodogram's derivative (the numpy path's _refine).
 
@@ -350,18 +400,18 @@ def _polish(y, f, a, kk, sig, r, r2, e):  # pragma: no cover - numba
             _signal(f[k], 1.0 + 0j, n, e[k])
         # J^T J and J^T r from the sums G_p[k, j2] = sum_t t^p conj(e_k) e_l and
         # h_p[k] = sum_t t^p conj(e_k) r (columns 2j pi t a_k e_k, e_k, 1j e_k)
+        # conj(e_k) e_l = exp(2j pi (f_l - f_k) t): G_p from the frequency difference alone
+        # (the diagonal in closed form: sum_t t^p, exact in float64)
+        nf = float(n)
         for k in range(kk):
-            for j2 in range(k, kk):
-                s0 = 0j
-                s1 = 0j
-                s2 = 0j
-                for t in range(n):
-                    q = e[k, t].conjugate() * e[j2, t]
-                    s0 += q
-                    s1 += t * q
-                    s2 += (t * t) * q
+            g0[k, k] = nf
+            g1[k, k] = nf * (nf - 1.0) / 2.0
+            g2[k, k] = (nf - 1.0) * nf * (2.0 * nf - 1.0) / 6.0
+            for j2 in range(k + 1, kk):
+                s0, s1, s2 = _power_sums(f[j2] - f[k], n)
                 g0[k, j2], g1[k, j2], g2[k, j2] = s0, s1, s2
                 g0[j2, k], g1[j2, k], g2[j2, k] = s0.conjugate(), s1.conjugate(), s2.conjugate()
+        for k in range(kk):
             s0 = 0j
             s1 = 0j
             for t in range(n):
@@ -563,6 +613,7 @@ if _kernel is not None:  # the helpers compile with it (numba resolves them as g
     _signal = _accel.njit(_signal, cache=True, reassoc=True)
     _dtft3 = _accel.njit(_dtft3, cache=True, reassoc=True)
     _dtft0 = _accel.njit(_dtft0, cache=True, reassoc=True)
+    _power_sums = _accel.njit(_power_sums, cache=True, reassoc=True)
     _quadratic_step = _accel.njit(_quadratic_step, cache=True)
     _refine = _accel.njit(_refine, cache=True, reassoc=True)
     _search = _accel.njit(_search, cache=True, reassoc=True)
