@@ -28,6 +28,9 @@ __all__ = [
 ]
 
 
+_TINY = np.finfo(float).tiny
+
+
 @functools.lru_cache(maxsize=64)
 def _cached_window(name: object, n: int) -> np.ndarray:
     """``scipy.signal.get_window`` once per (window, length), read-only.
@@ -197,20 +200,22 @@ def parabolic_interpolation(
         raise ValidationError(f"values needs at least 3 samples on its last axis, got {m}")
     if (idx < 0).any() or (idx >= m).any():
         raise ValidationError(f"index must lie in [0, {m}), got {idx!r}")
-    y = np.broadcast_to(y, (*idx.shape[:-1], m)) if idx.ndim > 1 else y
-    if log:
-        with np.errstate(divide="ignore"):
-            y = np.log(np.maximum(y, np.finfo(float).tiny))
     im, ip = idx - 1, idx + 1
     edge = np.zeros(idx.shape, bool)
     if circular:
         im, ip = im % m, ip % m
     else:
         edge = (idx == 0) | (idx == m - 1)
-        im, ip = np.clip(im, 0, m - 1), np.clip(ip, 0, m - 1)
-    y0 = np.take_along_axis(y, idx, axis=-1)
-    ym = np.take_along_axis(y, im, axis=-1)
-    yp = np.take_along_axis(y, ip, axis=-1)
+        im, ip = np.maximum(im, 0), np.minimum(ip, m - 1)
+    if y.ndim == 1:  # one spectrum: plain indexing (any shape of index)
+        y0, ym, yp = y[idx], y[im], y[ip]
+    else:
+        y = np.broadcast_to(y, (*idx.shape[:-1], m)) if idx.ndim > 1 else y
+        y0 = np.take_along_axis(y, idx, axis=-1)
+        ym = np.take_along_axis(y, im, axis=-1)
+        yp = np.take_along_axis(y, ip, axis=-1)
+    if log:  # of the three samples only (the same values as the log of the spectrum)
+        y0, ym, yp = (np.log(np.maximum(v, _TINY)) for v in (y0, ym, yp))
     den = ym - 2.0 * y0 + yp
     ok = (den < 0) & ~edge
     with np.errstate(divide="ignore", invalid="ignore"):
