@@ -8,7 +8,7 @@ import numpy as np
 
 from .._validation import as_float, quiet_fp
 from ..errors import ValidationError
-from ..geometry import Circle, MeasurementModel, intersect
+from ..geometry import MeasurementModel, intersect
 
 
 def as_detections(values: Sequence[object], model: MeasurementModel) -> list[np.ndarray]:
@@ -34,16 +34,28 @@ def as_detections(values: Sequence[object], model: MeasurementModel) -> list[np.
     return out
 
 
+def _circle_row(model: MeasurementModel, row: int) -> tuple[np.ndarray, float] | None:
+    """``(centre, divisor)`` of a circle row (the radius is ``length / divisor``), or None.
+
+    The rows `MeasurementModel.conic` makes a `Circle` of, without building one.
+    """
+    (a1, a2), (c1, c2) = model.anchors[row], model.weights[row]
+    if c2 == 0.0 or np.array_equal(a1, a2):
+        return a1, float(c1 + c2)
+    return None
+
+
 @quiet_fp
-def _circles(a: Circle, b: Circle) -> tuple[np.ndarray, np.ndarray]:
+def _circles(
+    ca: np.ndarray, ra: np.ndarray, cb: np.ndarray, rb: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Both intersections of two batches of circles, (..., 2, 2), and their validity.
 
+    Centres ``ca``, ``cb`` (..., 2) and radii ``ra``, ``rb`` (...), finite and >= 0.
     ``x = ((r_a - r_b)(r_a + r_b) + d^2) / 2d`` along the line of centres and ``h = sqrt((r_a
     - x)(r_a + x))`` across it (the factored forms keep the precision of near-equal radii);
     tangency within 1e-12 of the scale counts as one double point, as `intersect` does.
     """
-    ra, rb = np.asarray(a.radius, float), np.asarray(b.radius, float)
-    ca, cb = np.asarray(a.center, float), np.asarray(b.center, float)
     delta = cb - ca
     d = np.linalg.norm(delta, axis=-1)
     d_safe = np.where(d > 0, d, 1.0)
@@ -77,10 +89,16 @@ def pair_points(
     if da.size == 0 or db.size == 0:
         return np.zeros((0, 2)), np.zeros(0, int), np.zeros(0, int)
     ga, gb = np.meshgrid(da, db, indexing="ij")
-    ca, cb = model.conic(row_a, ga), model.conic(row_b, gb)
-    if isinstance(ca, Circle) and isinstance(cb, Circle):
-        pts, ok = _circles(ca, cb)  # closed form: ~10x the general quartic
+    circ_a, circ_b = _circle_row(model, row_a), _circle_row(model, row_b)
+    if circ_a is not None and circ_b is not None:
+        # closed form: ~10x the general quartic (detections are finite and >= 0)
+        (cen_a, div_a), (cen_b, div_b) = circ_a, circ_b
+        shape = (*ga.shape, 2)
+        pts, ok = _circles(
+            np.broadcast_to(cen_a, shape), ga / div_a, np.broadcast_to(cen_b, shape), gb / div_b
+        )
     else:
+        ca, cb = model.conic(row_a, ga), model.conic(row_b, gb)
         res = intersect(ca, cb)
         pts, ok = res.points, res.valid  # (Na, Nb, 4, 2), (Na, Nb, 4)
     if front:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import warnings
+import weakref
 from collections.abc import Sequence
 
 import numpy as np
@@ -44,13 +45,49 @@ def _collapse(d: np.ndarray, tol: float) -> np.ndarray:
     d = np.sort(d)
     if d.size < 2:
         return d
-    start = np.r_[True, np.diff(d) > tol]
+    gap = np.diff(d) > tol
+    if gap.all():  # nothing to merge (the usual case): each group is one detection
+        return d
+    start = np.r_[True, gap]
     groups = np.cumsum(start) - 1
     return np.bincount(groups, weights=d) / np.bincount(groups)
 
 
+def _unique_rows(used: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(used, axis=0, return_inverse=True)`` for small integer rows >= -1.
+
+    Each row is packed into one integer key in the same (lexicographic) order, so the 1-D
+    unique does the work (np.unique's row mode sorts a structured view: ~10x slower on the
+    few dozen rows of a frame).
+    """
+    m = used.shape[1]
+    base = int(used.max(initial=-1)) + 2
+    if used.size == 0 or base ** max(m, 1) >= 2**62:
+        u, inv = np.unique(used, axis=0, return_inverse=True)
+        return u, inv.reshape(-1)
+    key = np.zeros(used.shape[0], np.int64)
+    for r in range(m):
+        key = key * base + (used[:, r] + 1)
+    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    return used[first], inv.reshape(-1)
+
+
+#: _seed_rows' answers per model (frozen) and pattern of empty channels: a pipeline asks
+#: the same question every frame
+_SEEDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def _seed_rows(model: MeasurementModel, det: list[np.ndarray]) -> tuple[int, int]:
     """Two rows whose curves cross well: prefer range rows of distinct, far-apart sensors."""
+    present = tuple(d.size > 0 for d in det)
+    known = _SEEDS.setdefault(model, {})
+    if present not in known:
+        known[present] = _best_seed_rows(model, det)
+    return known[present]
+
+
+def _best_seed_rows(model: MeasurementModel, det: list[np.ndarray]) -> tuple[int, int]:
+    """:func:`_seed_rows` computed."""
     best, pair = -1.0, None
     m = model.size
     for a in range(m):
@@ -181,8 +218,7 @@ def associate(
     # one hypothesis per distinct detection set, started from the seed intersection that
     # fits its detections best (the points are already there: no second intersection)
     err = np.where(used >= 0, (pred - lengths) ** 2, 0.0).sum(axis=1)
-    used, inv = np.unique(used, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    used, inv = _unique_rows(used)
     order = np.lexsort((err, inv))
     first = order[np.r_[True, inv[order][1:] != inv[order][:-1]]]
     start, lengths = pts[first], lengths[first]
