@@ -377,10 +377,53 @@ def _residual_cost(y, f, a, kk, sig, r):  # pragma: no cover - numba
     return c
 
 
-def _polish(y, f, a, kk, sig, r, r2, e):  # pragma: no cover - numba
+def _normal_equations(f, a, kk, n, e, r, jtj, jtr, g0, g1, g2, h0, h1):  # pragma: no cover
+    """The polish's ``J^T J`` and ``J^T r`` at ``(f, a)`` (unit tones ``e``, residual ``r``)."""
+    # J^T J and J^T r from the sums G_p[k, j2] = sum_t t^p conj(e_k) e_l and
+    # h_p[k] = sum_t t^p conj(e_k) r (columns 2j pi t a_k e_k, e_k, 1j e_k)
+    # conj(e_k) e_l = exp(2j pi (f_l - f_k) t): G_p from the frequency difference alone
+    # (the diagonal in closed form: sum_t t^p, exact in float64)
+    nf = float(n)
+    for k in range(kk):
+        g0[k, k] = nf
+        g1[k, k] = nf * (nf - 1.0) / 2.0
+        g2[k, k] = (nf - 1.0) * nf * (2.0 * nf - 1.0) / 6.0
+        for j2 in range(k + 1, kk):
+            s0, s1, s2 = _power_sums(f[j2] - f[k], n)
+            g0[k, j2], g1[k, j2], g2[k, j2] = s0, s1, s2
+            g0[j2, k], g1[j2, k], g2[j2, k] = s0.conjugate(), s1.conjugate(), s2.conjugate()
+    for k in range(kk):
+        s0 = 0j
+        s1 = 0j
+        for t in range(n):
+            q = e[k, t].conjugate() * r[t]
+            s0 += q
+            s1 += t * q
+        h0[k], h1[k] = s0, s1
+    for k in range(kk):
+        ak = a[k].conjugate()
+        jtr[k] = (-_TWO_PI * 1j * ak * h1[k]).real
+        jtr[kk + k] = h0[k].real
+        jtr[2 * kk + k] = (-1j * h0[k]).real
+        for j2 in range(kk):
+            al = a[j2]
+            jtj[k, j2] = (4.0 * np.pi**2 * ak * al * g2[k, j2]).real
+            jtj[k, kk + j2] = (-_TWO_PI * 1j * ak * g1[k, j2]).real
+            jtj[k, 2 * kk + j2] = (_TWO_PI * ak * g1[k, j2]).real
+            jtj[kk + k, kk + j2] = g0[k, j2].real
+            jtj[kk + k, 2 * kk + j2] = (1j * g0[k, j2]).real
+            jtj[2 * kk + k, 2 * kk + j2] = g0[k, j2].real
+            jtj[2 * kk + k, kk + j2] = (-1j * g0[k, j2]).real
+            jtj[kk + k, j2] = (2j * np.pi * al * g1[j2, k].conjugate()).real
+            jtj[2 * kk + k, j2] = (-1j * 2j * np.pi * al * g1[j2, k].conjugate()).real
+
+
+def _polish(y, f, a, kk, sig, r, r2, e, e2):  # pragma: no cover - numba
     """Joint Levenberg-Marquardt on all (f, a) of one frame (the numpy path's _polish).
 
-    Returns the residual energy of the final ``(f, a)`` (``r`` holds that residual).
+    Returns the residual energy of the final ``(f, a)`` (``r`` holds that residual). The
+    unit tones of a trial (``e2``) become the next iteration's ``e`` when it is accepted;
+    after a rejected trial only the damping changes, so the normal equations are kept.
     """
     n = y.shape[0]
     p = 3 * kk
@@ -395,46 +438,12 @@ def _polish(y, f, a, kk, sig, r, r2, e):  # pragma: no cover - numba
     g2 = np.empty((kk, kk), np.complex128)
     h0 = np.empty(kk, np.complex128)
     h1 = np.empty(kk, np.complex128)
+    for k in range(kk):
+        _signal(f[k], 1.0 + 0j, n, e[k])
+    fresh = True  # f, a moved: the normal equations are rebuilt
     for _ in range(30):
-        for k in range(kk):
-            _signal(f[k], 1.0 + 0j, n, e[k])
-        # J^T J and J^T r from the sums G_p[k, j2] = sum_t t^p conj(e_k) e_l and
-        # h_p[k] = sum_t t^p conj(e_k) r (columns 2j pi t a_k e_k, e_k, 1j e_k)
-        # conj(e_k) e_l = exp(2j pi (f_l - f_k) t): G_p from the frequency difference alone
-        # (the diagonal in closed form: sum_t t^p, exact in float64)
-        nf = float(n)
-        for k in range(kk):
-            g0[k, k] = nf
-            g1[k, k] = nf * (nf - 1.0) / 2.0
-            g2[k, k] = (nf - 1.0) * nf * (2.0 * nf - 1.0) / 6.0
-            for j2 in range(k + 1, kk):
-                s0, s1, s2 = _power_sums(f[j2] - f[k], n)
-                g0[k, j2], g1[k, j2], g2[k, j2] = s0, s1, s2
-                g0[j2, k], g1[j2, k], g2[j2, k] = s0.conjugate(), s1.conjugate(), s2.conjugate()
-        for k in range(kk):
-            s0 = 0j
-            s1 = 0j
-            for t in range(n):
-                q = e[k, t].conjugate() * r[t]
-                s0 += q
-                s1 += t * q
-            h0[k], h1[k] = s0, s1
-        for k in range(kk):
-            ak = a[k].conjugate()
-            jtr[k] = (-_TWO_PI * 1j * ak * h1[k]).real
-            jtr[kk + k] = h0[k].real
-            jtr[2 * kk + k] = (-1j * h0[k]).real
-            for j2 in range(kk):
-                al = a[j2]
-                jtj[k, j2] = (4.0 * np.pi**2 * ak * al * g2[k, j2]).real
-                jtj[k, kk + j2] = (-_TWO_PI * 1j * ak * g1[k, j2]).real
-                jtj[k, 2 * kk + j2] = (_TWO_PI * ak * g1[k, j2]).real
-                jtj[kk + k, kk + j2] = g0[k, j2].real
-                jtj[kk + k, 2 * kk + j2] = (1j * g0[k, j2]).real
-                jtj[2 * kk + k, 2 * kk + j2] = g0[k, j2].real
-                jtj[2 * kk + k, kk + j2] = (-1j * g0[k, j2]).real
-                jtj[kk + k, j2] = (2j * np.pi * al * g1[j2, k].conjugate()).real
-                jtj[2 * kk + k, j2] = (-1j * 2j * np.pi * al * g1[j2, k].conjugate()).real
+        if fresh:
+            _normal_equations(f, a, kk, n, e, r, jtj, jtr, g0, g1, g2, h0, h1)
         lhs = jtj.copy()
         for i in range(p):
             lhs[i, i] += lam * max(jtj[i, i], 1e-300)
@@ -446,15 +455,25 @@ def _polish(y, f, a, kk, sig, r, r2, e):  # pragma: no cover - numba
             fn[k] = f[k] + step[k]
             an[k] = a[k] + step[kk + k] + 1j * step[2 * kk + k]
             big = max(big, abs(step[k]))
-        c_new = _residual_cost(y, fn, an, kk, sig, r2)
+        for k in range(kk):
+            _signal(fn[k], 1.0 + 0j, n, e2[k])
+        c_new = 0.0
+        for t in range(n):
+            v = y[t]
+            for k in range(kk):
+                v -= an[k] * e2[k, t]
+            r2[t] = v
+            c_new += v.real * v.real + v.imag * v.imag
         ok = c_new < cost
         gain = cost - c_new
+        fresh = ok
         if ok:
             for k in range(kk):
                 f[k] = fn[k]
                 a[k] = an[k]
             for t in range(n):
                 r[t] = r2[t]
+            e, e2 = e2, e
             cost = c_new
             lam /= 10.0
         else:
@@ -505,6 +524,7 @@ def _frames(
     r = np.empty(n, np.complex128)
     r2 = np.empty(n, np.complex128)
     e = np.empty((cap, n), np.complex128)
+    e2 = np.empty((cap, n), np.complex128)
     old = np.empty(kmax)
     topv = np.empty(max(n_cand, 1))
     topi = np.empty(max(n_cand, 1), np.int64)
@@ -544,6 +564,7 @@ def _frames(
                 cap = min(kmax, 2 * comp.shape[0])
                 comp = np.empty((cap, n), np.complex128)
                 e = np.empty((cap, n), np.complex128)
+                e2 = np.empty((cap, n), np.complex128)
             cost = _residual_cost(yb, f, a, k + 1, sig, r)
             done_all = False
             polished = True  # comp and total are rebuilt on the first cycle
@@ -585,7 +606,7 @@ def _frames(
                 gaps[k] = fs[0] + 1.0 - fs[k]
                 polished = gaps[: k + 1].min() < 2.0 / n
                 if polished:  # the polish's own final residual energy
-                    new = _polish(yb, f, a, k + 1, sig, r, r2, e)
+                    new = _polish(yb, f, a, k + 1, sig, r, r2, e, e2)
                 else:  # the residual of the cycle's running model sum
                     new = 0.0
                     for t in range(n):
@@ -618,6 +639,7 @@ if _kernel is not None:  # the helpers compile with it (numba resolves them as g
     _refine = _accel.njit(_refine, cache=True, reassoc=True)
     _search = _accel.njit(_search, cache=True, reassoc=True)
     _residual_cost = _accel.njit(_residual_cost, cache=True, reassoc=True)
+    _normal_equations = _accel.njit(_normal_equations, cache=True, reassoc=True)
     _polish = _accel.njit(_polish, cache=True, reassoc=True)
     _cfar_hit = _accel.njit(_cfar_hit, cache=True, reassoc=True)
 
