@@ -166,8 +166,10 @@ def pack(
     key = np.where(valid, -np.abs(amps), np.inf)
     order = np.argsort(key, axis=-1, kind="stable")
 
-    def take(a: np.ndarray) -> np.ndarray:
-        return np.take_along_axis(a, order, axis=-1)
+    rows = np.arange(b)[:, None]
+
+    def take(a: np.ndarray) -> np.ndarray:  # take_along_axis, without its ~10 us overhead
+        return a[rows, order]
 
     freqs, amps, damping, valid = take(freqs), take(amps), take(damping), take(valid)
     nan = np.where(valid, 1.0, np.nan)
