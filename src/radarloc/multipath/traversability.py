@@ -95,11 +95,14 @@ def traversability(
     if not 0.5 < q < 1:
         raise ValidationError(f"confidence={confidence!r} must lie in (0.5, 1)")
     known = np.isfinite(h) & np.isfinite(s)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z_over = np.where(s > 0, (gc - h) / np.where(s > 0, s, 1.0), np.sign(gc - h) * np.inf)
-        z_under = np.where(s > 0, (h - vh) / np.where(s > 0, s, 1.0), np.sign(h - vh) * np.inf)
-    p_over = np.where(known, _phi(np.nan_to_num(z_over, nan=-np.inf)), np.nan)
-    p_under = np.where(known, _phi(np.nan_to_num(z_under, nan=-np.inf)), np.nan)
+    pos = s > 0
+    s_safe = np.where(pos, s, 1.0)
+    with np.errstate(invalid="ignore"):  # inf * 0 where h sits on a limit with zero sigma
+        z_over = np.where(pos, (gc - h) / s_safe, np.sign(gc - h) * np.inf)
+        z_under = np.where(pos, (h - vh) / s_safe, np.sign(h - vh) * np.inf)
+    # NaN z (unknown height, or exactly on a limit with zero sigma) -> -inf, as nan_to_num
+    p_over = np.where(known, _phi(np.where(np.isnan(z_over), -np.inf, z_over)), np.nan)
+    p_under = np.where(known, _phi(np.where(np.isnan(z_under), -np.inf, z_under)), np.nan)
     p_obs = np.where(known, np.clip(1.0 - p_over - p_under, 0.0, 1.0), np.nan)
     label = np.full(h.shape, "obstacle", dtype="<U11")
     label[known & (p_over >= q)] = "drive_over"
