@@ -399,3 +399,34 @@ def test_multilaterate_kernel_equals_numpy_path(monkeypatch, dim):
             np.testing.assert_allclose(fast.position[ok], slow.position[ok], rtol=0, atol=1e-6)
             np.testing.assert_allclose(fast.cost[ok], slow.cost[ok], rtol=1e-9)
             np.testing.assert_allclose(fast.covariance[ok], slow.covariance[ok], rtol=1e-5)
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_relax_lane_sums_and_tones_against_exact_exponentials():
+    """The RELAX kernel's lane DTFT, tones and Gram power sums, against numpy's exponentials.
+
+    Lengths around the lane count (remainders 0..15) and long frames; rounding grows like
+    N / 16 products, so 1e-12 relative (of the largest term) is far above it and far below
+    any Cramer-Rao bound.
+    """
+    from radarloc.spectral import _relax_kernel as rk
+
+    g = np.random.default_rng(7)
+    for n in [1, 2, 15, 16, 17, 31, 33, 256, 1601, 4099]:
+        t = np.arange(n)
+        y = g.standard_normal(n) + 1j * g.standard_normal(n)
+        for f in [0.0, 1e-9, 0.123456, -0.31, 0.5]:
+            z = np.exp(-2j * np.pi * f * t)
+            got = rk._dtft3(y, f)
+            for p in range(3):
+                want = (-2j * np.pi) ** p * np.sum(t**p * y * z)
+                bound = 1e-12 * (2 * np.pi) ** p * max(np.sum(np.abs(y) * t**p), 1.0)
+                assert abs(got[p] - want) <= bound
+            out = np.empty(n, complex)
+            a = 0.7 - 0.2j
+            rk._signal(f, a, n, out)
+            np.testing.assert_allclose(out, a * np.exp(2j * np.pi * f * t), rtol=0, atol=1e-12)
+            s = rk._power_sums(f, n)
+            e = np.exp(2j * np.pi * f * t)
+            for p in range(3):
+                assert abs(s[p] - np.sum(t**p * e)) <= 1e-12 * max(np.sum(t**p), 1)

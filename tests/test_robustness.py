@@ -129,3 +129,61 @@ def test_order_selection_and_every_estimator_at_the_ends_of_the_float_range():
             np.testing.assert_allclose(
                 np.sort(r.frequencies), np.sort(ref.frequencies), atol=1e-9, err_msg=method
             )
+
+
+def _as_float_general(name, value, *, nonnegative=False, positive=False, allow_nan=False):
+    """The general path of as_float (its checks before the fast paths), as the oracle."""
+    from radarloc._validation import _describe
+    from radarloc.errors import ValidationError
+
+    arr = np.asarray(value).astype(np.float64, copy=False)
+    nan = np.isnan(arr)
+    if np.isinf(arr).any():
+        raise ValidationError(f"{name} must be finite, got {_describe(value)}")
+    if nan.any() and not allow_nan:
+        raise ValidationError(f"{name} must not contain NaN, got {_describe(value)}")
+    ok = arr[~nan]
+    if positive and (ok <= 0).any():
+        raise ValidationError(f"{name} must be > 0, got {_describe(value)}")
+    if nonnegative and (ok < 0).any():
+        raise ValidationError(f"{name} must be >= 0, got {_describe(value)}")
+    return arr
+
+
+def test_as_float_fast_paths_decide_as_the_general_checks():
+    """One number and all-finite arrays take shortcuts: same arrays, same errors and messages."""
+    from radarloc._validation import as_float
+
+    specials = [0.0, -0.0, 1.0, -1.0, 5e-324, -5e-324, 1e308, np.nan, np.inf, -np.inf]
+    g = np.random.default_rng(3)
+    values = [*specials, True, 3, np.int8(-2), np.array(2.5), np.array([0.0]), [[-0.0]]]
+    for _ in range(300):
+        size = int(g.integers(1, 5))
+        values.append(g.choice(specials, size=size))
+    for v in values:
+        for flags in ({}, {"positive": True}, {"nonnegative": True}, {"allow_nan": True},
+                      {"allow_nan": True, "positive": True}):  # fmt: skip
+            try:
+                want = _as_float_general("x", v, **flags)
+            except RadarlocError as exc:
+                with pytest.raises(type(exc)) as got:
+                    as_float("x", v, **flags)
+                assert str(got.value) == str(exc)
+                continue
+            out = as_float("x", v, **flags)
+            assert out.dtype == np.float64 and out.shape == want.shape
+            np.testing.assert_array_equal(out, want)
+
+
+def test_association_row_dedup_equals_numpy_unique():
+    """The packed-key unique of detection rows is np.unique(axis=0) (order and inverse)."""
+    from radarloc.association.global_ import _unique_rows
+
+    g = np.random.default_rng(5)
+    for _ in range(500):
+        h, m, hi = int(g.integers(1, 40)), int(g.integers(1, 6)), int(g.integers(0, 9))
+        used = g.integers(-1, hi + 1, (h, m))
+        rows, inv = _unique_rows(used)
+        want, want_inv = np.unique(used, axis=0, return_inverse=True)
+        np.testing.assert_array_equal(rows, want)
+        np.testing.assert_array_equal(inv, want_inv.reshape(-1))
