@@ -377,6 +377,19 @@ def _residual_cost(y, f, a, kk, sig, r):  # pragma: no cover - numba
     return c
 
 
+def _unit_residual(y, amp, e, kk, r):  # pragma: no cover - numba
+    """``r = y - sum_k amp_k e_k`` over unit tones ``e`` (first ``kk``); returns ``|r|^2``."""
+    n = y.shape[0]
+    c = 0.0
+    for t in range(n):
+        v = y[t]
+        for k in range(kk):
+            v -= amp[k] * e[k, t]
+        r[t] = v
+        c += v.real * v.real + v.imag * v.imag
+    return c
+
+
 def _normal_equations(f, a, kk, n, e, r, jtj, jtr, g0, g1, g2, h0, h1):  # pragma: no cover
     """The polish's ``J^T J`` and ``J^T r`` at ``(f, a)`` (unit tones ``e``, residual ``r``)."""
     # J^T J and J^T r from the sums G_p[k, j2] = sum_t t^p conj(e_k) e_l and
@@ -418,7 +431,7 @@ def _normal_equations(f, a, kk, n, e, r, jtj, jtr, g0, g1, g2, h0, h1):  # pragm
             jtj[2 * kk + k, j2] = (-1j * 2j * np.pi * al * g1[j2, k].conjugate()).real
 
 
-def _polish(y, f, a, kk, sig, r, r2, e, e2):  # pragma: no cover - numba
+def _polish(y, f, a, kk, r, r2, e, e2):  # pragma: no cover - numba
     """Joint Levenberg-Marquardt on all (f, a) of one frame (the numpy path's _polish).
 
     Returns the residual energy of the final ``(f, a)`` (``r`` holds that residual). The
@@ -428,7 +441,6 @@ def _polish(y, f, a, kk, sig, r, r2, e, e2):  # pragma: no cover - numba
     n = y.shape[0]
     p = 3 * kk
     lam = 1e-3
-    cost = _residual_cost(y, f, a, kk, sig, r)
     jtj = np.empty((p, p))
     jtr = np.empty(p)
     fn = np.empty(kk)
@@ -440,6 +452,7 @@ def _polish(y, f, a, kk, sig, r, r2, e, e2):  # pragma: no cover - numba
     h1 = np.empty(kk, np.complex128)
     for k in range(kk):
         _signal(f[k], 1.0 + 0j, n, e[k])
+    cost = _unit_residual(y, a, e, kk, r)
     fresh = True  # f, a moved: the normal equations are rebuilt
     for _ in range(30):
         if fresh:
@@ -457,13 +470,7 @@ def _polish(y, f, a, kk, sig, r, r2, e, e2):  # pragma: no cover - numba
             big = max(big, abs(step[k]))
         for k in range(kk):
             _signal(fn[k], 1.0 + 0j, n, e2[k])
-        c_new = 0.0
-        for t in range(n):
-            v = y[t]
-            for k in range(kk):
-                v -= an[k] * e2[k, t]
-            r2[t] = v
-            c_new += v.real * v.real + v.imag * v.imag
+        c_new = _unit_residual(y, an, e2, kk, r2)
         ok = c_new < cost
         gain = cost - c_new
         fresh = ok
@@ -606,7 +613,7 @@ def _frames(
                 gaps[k] = fs[0] + 1.0 - fs[k]
                 polished = gaps[: k + 1].min() < 2.0 / n
                 if polished:  # the polish's own final residual energy
-                    new = _polish(yb, f, a, k + 1, sig, r, r2, e, e2)
+                    new = _polish(yb, f, a, k + 1, r, r2, e, e2)
                 else:  # the residual of the cycle's running model sum
                     new = 0.0
                     for t in range(n):
@@ -639,6 +646,7 @@ if _kernel is not None:  # the helpers compile with it (numba resolves them as g
     _refine = _accel.njit(_refine, cache=True, reassoc=True)
     _search = _accel.njit(_search, cache=True, reassoc=True)
     _residual_cost = _accel.njit(_residual_cost, cache=True, reassoc=True)
+    _unit_residual = _accel.njit(_unit_residual, cache=True, reassoc=True)
     _normal_equations = _accel.njit(_normal_equations, cache=True, reassoc=True)
     _polish = _accel.njit(_polish, cache=True, reassoc=True)
     _cfar_hit = _accel.njit(_cfar_hit, cache=True, reassoc=True)
