@@ -406,7 +406,7 @@ def case_sweep(trials, rows):
         fixed={"method": "global3"},
         trials=trials,
         seed=3,
-        chunk_trials=max(1, trials // 4),
+        chunk_trials=max(1, trials // 16),  # 64 tasks: the last ones leave a worker idle briefly
     )
     out = {}
     t = time.perf_counter()
@@ -421,7 +421,7 @@ def case_sweep(trials, rows):
     )
     rows.append(
         dict(
-            case=f"sweep 16 tasks, 2 workers vs 1 ({'identical' if same else 'DIFFERENT'})",
+            case=f"sweep 64 tasks, 2 workers vs 1 ({'identical' if same else 'DIFFERENT'})",
             ours_s=out[12],
             ref_s=out[11],
             unit="s",
