@@ -131,28 +131,12 @@ def test_order_selection_and_every_estimator_at_the_ends_of_the_float_range():
             )
 
 
-def _as_float_general(name, value, *, nonnegative=False, positive=False, allow_nan=False):
-    """The general path of as_float (its checks before the fast paths), as the oracle."""
-    from radarloc._validation import _describe
-    from radarloc.errors import ValidationError
-
-    arr = np.asarray(value).astype(np.float64, copy=False)
-    nan = np.isnan(arr)
-    if np.isinf(arr).any():
-        raise ValidationError(f"{name} must be finite, got {_describe(value)}")
-    if nan.any() and not allow_nan:
-        raise ValidationError(f"{name} must not contain NaN, got {_describe(value)}")
-    ok = arr[~nan]
-    if positive and (ok <= 0).any():
-        raise ValidationError(f"{name} must be > 0, got {_describe(value)}")
-    if nonnegative and (ok < 0).any():
-        raise ValidationError(f"{name} must be >= 0, got {_describe(value)}")
-    return arr
-
-
 def test_as_float_fast_paths_decide_as_the_general_checks():
-    """One number and all-finite arrays take shortcuts: same arrays, same errors and messages."""
-    from radarloc._validation import as_float
+    """One number and all-finite arrays take shortcuts: same arrays, same errors and messages.
+
+    The oracle is the general check every other input goes through.
+    """
+    from radarloc._validation import _check_values, as_float
 
     specials = [0.0, -0.0, 1.0, -1.0, 5e-324, -5e-324, 1e308, np.nan, np.inf, -np.inf]
     g = np.random.default_rng(3)
@@ -163,8 +147,10 @@ def test_as_float_fast_paths_decide_as_the_general_checks():
     for v in values:
         for flags in ({}, {"positive": True}, {"nonnegative": True}, {"allow_nan": True},
                       {"allow_nan": True, "positive": True}):  # fmt: skip
+            arr = np.asarray(v).astype(np.float64)
+            general = {k: flags.get(k, False) for k in ("nonnegative", "positive", "allow_nan")}
             try:
-                want = _as_float_general("x", v, **flags)
+                want = _check_values("x", v, arr, **general)
             except RadarlocError as exc:
                 with pytest.raises(type(exc)) as got:
                     as_float("x", v, **flags)

@@ -100,6 +100,13 @@ def as_float(
         if nonnegative and (arr < 0).any():
             raise ValidationError(f"{name} must be >= 0, got {_describe(value)}")
         return arr
+    return _check_values(name, value, arr, nonnegative, positive, allow_nan)
+
+
+def _check_values(
+    name: str, value: object, arr: np.ndarray, nonnegative: bool, positive: bool, allow_nan: bool
+) -> np.ndarray:
+    """:func:`as_float`'s checks of a float64 array in general (NaN and infinities too)."""
     nan = np.isnan(arr)
     if np.isinf(arr).any():
         raise ValidationError(f"{name} must be finite, got {_describe(value)}")

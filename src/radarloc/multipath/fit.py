@@ -112,6 +112,37 @@ def _vp_eval(
     return cost, amps, resid, stack, j_stack
 
 
+def _project_out(qr, qi, ur, rank, vr, vi, cq, g, wv):  # pragma: no cover - numba
+    """``v -= Q U_k U_k^H Q^H v`` in place (planar ``v``); ``g`` keeps ``U_k^H Q^H v``.
+
+    ``Q`` in ``qr``, ``qi`` (rows), ``U_k`` the first ``rank`` columns of ``ur``;
+    ``cq``, ``wv`` are scratch of the column count.
+    """
+    nc, n = qr.shape
+    for i in range(nc):
+        pr = 0.0
+        pim = 0.0
+        for k in range(n):
+            pr += qr[i, k] * vr[k] + qi[i, k] * vi[k]
+            pim += qr[i, k] * vi[k] - qi[i, k] * vr[k]
+        cq[i] = complex(pr, pim)
+    for j in range(rank):
+        acc = 0j
+        for i in range(nc):
+            acc += ur[i, j].conjugate() * cq[i]
+        g[j] = acc
+    for i in range(nc):
+        acc = 0j
+        for j in range(rank):
+            acc += ur[i, j] * g[j]
+        wv[i] = acc
+    for i in range(nc):
+        w_r, w_i = wv[i].real, wv[i].imag
+        for k in range(n):
+            vr[k] -= w_r * qr[i, k] - w_i * qi[i, k]
+            vi[k] -= w_r * qi[i, k] + w_i * qr[i, k]
+
+
 def _vp_complex_rows(
     x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac
 ):  # pragma: no cover - numba
@@ -164,37 +195,16 @@ def _vp_complex_rows(
         for j in range(nc):
             if sv[j] > 1e-10 * sv[0]:
                 rank += 1
-        # least-squares amplitudes V_h^H S^-1 U_k^H Q^H x; the model Q U_k U_k^H Q^H x
-        for i in range(nc):
-            pr = 0.0
-            pim = 0.0
-            for k in range(n):
-                pr += qr[i, k] * xr[k] + qi[i, k] * xi[k]
-                pim += qr[i, k] * xi[k] - qi[i, k] * xr[k]
-            cq[i] = complex(pr, pim)
-        for j in range(rank):
-            acc = 0j
-            for i in range(nc):
-                acc += ur[i, j].conjugate() * cq[i]
-            g[j] = acc
-        for c in range(nc):
+        # the residual x - Q U_k U_k^H Q^H x, planar into ``stack``; g = U_k^H Q^H x
+        for k in range(n):
+            stack[s, k] = xr[k]
+            stack[s, n + k] = xi[k]
+        _project_out(qr, qi, ur, rank, stack[s, :n], stack[s, n:], cq, g, wv)
+        for c in range(nc):  # least-squares amplitudes V_h^H S^-1 g
             acc = 0j
             for j in range(rank):
                 acc += vh[j, c].conjugate() * (g[j] / sv[j])
             amps[s, c] = acc
-        for i in range(nc):
-            acc = 0j
-            for j in range(rank):
-                acc += ur[i, j] * g[j]
-            wv[i] = acc
-        for k in range(n):  # the residual, planar into ``stack``
-            stack[s, k] = xr[k]
-            stack[s, n + k] = xi[k]
-        for i in range(nc):
-            w_r, w_i = wv[i].real, wv[i].imag
-            for k in range(n):
-                stack[s, k] -= w_r * qr[i, k] - w_i * qi[i, k]
-                stack[s, n + k] -= w_r * qi[i, k] + w_i * qr[i, k]
         total = 0.0
         for k in range(n):
             a_r = stack[s, k]
@@ -225,34 +235,15 @@ def _vp_complex_rows(
                 dr[t_n + t, k] += half * qre
                 di[t_n + t, k] += half * qim
         for jj in range(2 * t_n):
-            for i in range(nc):
-                pr = 0.0
-                pim = 0.0
-                for k in range(n):
-                    pr += qr[i, k] * dr[jj, k] + qi[i, k] * di[jj, k]
-                    pim += qr[i, k] * di[jj, k] - qi[i, k] * dr[jj, k]
-                cq[i] = complex(pr, pim)
-            for j in range(rank):
-                acc = 0j
-                for i in range(nc):
-                    acc += ur[i, j].conjugate() * cq[i]
-                g[j] = acc
-            for i in range(nc):
-                acc = 0j
-                for j in range(rank):
-                    acc += ur[i, j] * g[j]
-                wv[i] = acc
-            for i in range(nc):
-                w_r, w_i = wv[i].real, wv[i].imag
-                for k in range(n):
-                    dr[jj, k] -= w_r * qr[i, k] - w_i * qi[i, k]
-                    di[jj, k] -= w_r * qi[i, k] + w_i * qr[i, k]
+            _project_out(qr, qi, ur, rank, dr[jj], di[jj], cq, g, wv)
             for k in range(n):
                 jac[s, k, jj] = -dr[jj, k]
                 jac[s, n + k, jj] = -di[jj, k]
 
 
 _vp_kernel = _accel.njit(_vp_complex_rows, cache=True, reassoc=True)
+if _vp_kernel is not None:  # compiled with it (numba resolves the helper as a global)
+    _project_out = _accel.njit(_project_out, cache=True, reassoc=True)
 
 
 def _vp_lm_complex(

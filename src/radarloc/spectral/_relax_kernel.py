@@ -134,6 +134,27 @@ def _signal(f, a, n, out):  # pragma: no cover - numba
         out[base + j] = complex(zr[j], zi[j])
 
 
+def _lane_phasors(c, s):  # pragma: no cover - numba
+    """Lane ``j``'s first phasor ``z^j`` (``z = c + 1j s``), its index, and ``z^L``.
+
+    Returns ``(zr, zi, kk, lr, li)``: real and imaginary parts of ``z^j`` and ``j`` as a
+    float for ``j < L`` (:data:`_LANES`), and the parts of ``z^L`` that advance every lane.
+    """
+    zr = np.empty(_LANES)
+    zi = np.empty(_LANES)
+    kk = np.empty(_LANES)
+    zr[0] = 1.0
+    zi[0] = 0.0
+    kk[0] = 0.0
+    for j in range(1, _LANES):
+        zr[j] = zr[j - 1] * c - zi[j - 1] * s
+        zi[j] = zr[j - 1] * s + zi[j - 1] * c
+        kk[j] = float(j)
+    lr = zr[_LANES - 1] * c - zi[_LANES - 1] * s
+    li = zr[_LANES - 1] * s + zi[_LANES - 1] * c
+    return zr, zi, kk, lr, li
+
+
 def _dtft3(y, f):  # pragma: no cover - numba
     """DTFT of ``y`` at ``f`` and its first two f-derivatives (the numpy path's _dtft).
 
@@ -145,22 +166,8 @@ def _dtft3(y, f):  # pragma: no cover - numba
     exponentials).
     """
     n = y.shape[0]
-    c = np.cos(_TWO_PI * f)
-    s = -np.sin(_TWO_PI * f)
-    zr = np.empty(_LANES)
-    zi = np.empty(_LANES)
-    kk = np.empty(_LANES)
+    zr, zi, kk, lr, li = _lane_phasors(np.cos(_TWO_PI * f), -np.sin(_TWO_PI * f))
     acc = np.zeros((6, _LANES))
-    zr[0] = 1.0
-    zi[0] = 0.0
-    kk[0] = 0.0
-    for j in range(1, _LANES):
-        zr[j] = zr[j - 1] * c - zi[j - 1] * s
-        zi[j] = zr[j - 1] * s + zi[j - 1] * c
-        kk[j] = float(j)
-    # z^L
-    lr = zr[_LANES - 1] * c - zi[_LANES - 1] * s
-    li = zr[_LANES - 1] * s + zi[_LANES - 1] * c
     blocks = n // _LANES
     for blk in range(blocks):
         base = blk * _LANES
@@ -211,21 +218,8 @@ def _power_sums(d, n):  # pragma: no cover - numba
     :func:`_dtft3`'s lanes with no data to load: the phasors are generated, not read (the
     polish's Gram sums of two unit tones depend on their frequency difference only).
     """
-    c = np.cos(_TWO_PI * d)
-    s = np.sin(_TWO_PI * d)
-    zr = np.empty(_LANES)
-    zi = np.empty(_LANES)
-    kk = np.empty(_LANES)
+    zr, zi, kk, lr, li = _lane_phasors(np.cos(_TWO_PI * d), np.sin(_TWO_PI * d))
     acc = np.zeros((6, _LANES))
-    zr[0] = 1.0
-    zi[0] = 0.0
-    kk[0] = 0.0
-    for j in range(1, _LANES):
-        zr[j] = zr[j - 1] * c - zi[j - 1] * s
-        zi[j] = zr[j - 1] * s + zi[j - 1] * c
-        kk[j] = float(j)
-    lr = zr[_LANES - 1] * c - zi[_LANES - 1] * s
-    li = zr[_LANES - 1] * s + zi[_LANES - 1] * c
     blocks = n // _LANES
     for _ in range(blocks):
         for j in range(_LANES):
@@ -639,6 +633,7 @@ _kernel = _accel.njit(_frames, cache=True, reassoc=True)  # ~10 s to compile: ca
 if _kernel is not None:  # the helpers compile with it (numba resolves them as globals)
     _dirichlet_sub = _accel.njit(_dirichlet_sub, cache=True, reassoc=True)
     _signal = _accel.njit(_signal, cache=True, reassoc=True)
+    _lane_phasors = _accel.njit(_lane_phasors, cache=True)
     _dtft3 = _accel.njit(_dtft3, cache=True, reassoc=True)
     _dtft0 = _accel.njit(_dtft0, cache=True, reassoc=True)
     _power_sums = _accel.njit(_power_sums, cache=True, reassoc=True)
