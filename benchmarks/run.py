@@ -408,6 +408,7 @@ def case_sweep(trials, rows):
         seed=3,
         chunk_trials=max(1, trials // 16),  # 64 tasks: the last ones leave a worker idle briefly
     )
+    tasks = 4 * -(-trials // spec.chunk_trials)
     out = {}
     t = time.perf_counter()
     run_sweep(spec, scheduler="inprocess")
@@ -421,7 +422,7 @@ def case_sweep(trials, rows):
     )
     rows.append(
         dict(
-            case=f"sweep 64 tasks, 2 workers vs 1 ({'identical' if same else 'DIFFERENT'})",
+            case=f"sweep {tasks} tasks, 2 workers vs 1 ({'identical' if same else 'DIFFERENT'})",
             ours_s=out[12],
             ref_s=out[11],
             unit="s",
