@@ -459,7 +459,7 @@ def main(argv=None) -> int:
     case_two_circles(10**5 if q else 10**7, 5, rows)
     case_three_sensor(10**5 if q else 10**7, 5, rows)
     case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)
-    case_pipeline(3 if q else 9, rows)
+    case_pipeline(5 if q else 101, rows)  # ~2.5 s: medians of 9 moved by 2x with the machine
     case_memory(rows, frames=100 if q else 1000)
     case_sweep(4 if q else 800, rows)  # ~19 s of work: a cluster start is ~2.4 s a run
     head = (
