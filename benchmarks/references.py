@@ -83,10 +83,66 @@ def two_circles_reference(r1: np.ndarray, r2: np.ndarray, d: float):
     return x, y
 
 
-def memory_floor(a: np.ndarray, b: np.ndarray, out1: np.ndarray, out2: np.ndarray) -> None:
-    """Copy the same bytes the closed form reads and writes: the streaming floor."""
-    np.copyto(out1, a)
-    np.copyto(out2, b)
+def memcpy_floor(src: np.ndarray, dst: np.ndarray) -> None:
+    """Copy one buffer as large as the bytes a closed form reads and writes (``memcpy``).
+
+    glibc switches to streaming (non-temporal) stores for copies above a threshold (3/4
+    of the last-level cache per thread; ~110 MB on the 300 MB L3 of the benchmark machine,
+    where larger copies ran 1.6x faster): they skip the read-for-ownership a plain store to
+    memory pays, so this is the stricter floor, one no compiled loop with plain stores reaches.
+    """
+    np.copyto(dst, src)
+
+
+def _copy_loop1(a, b, pts, valid):  # pragma: no cover - numba
+    for i in range(a.shape[0]):  # one slot (a loop over slots inside kept it scalar)
+        p = a[i]
+        q = b[i]
+        pts[0, 0, i] = p
+        pts[0, 1, i] = q
+        valid[0, i] = p > q
+    return 0
+
+
+def _copy_loop2(a, b, pts, valid):  # pragma: no cover - numba
+    for i in range(a.shape[0]):
+        p = a[i]
+        q = b[i]
+        pts[0, 0, i] = p
+        pts[0, 1, i] = q
+        pts[1, 0, i] = q
+        pts[1, 1, i] = p
+        valid[0, i] = p > q
+        valid[1, i] = p < q
+    return 0
+
+
+def _copy_rows(a, b, pts, valid):
+    for s in range(pts.shape[0]):
+        np.copyto(pts[s, 0], a)
+        np.copyto(pts[s, 1], b)
+        np.greater(a, b, out=valid[s])
+    return 0
+
+
+def copy_loop_setup():
+    """The memory-copy loop of a closed form: ``fn(a, b, pts, valid)``, and its kind.
+
+    It reads the two input arrays once and writes every element of the same planar output
+    arrays once (``pts`` (K, 2, N) float64, ``valid`` (K, N) bool), with no arithmetic: the
+    issue's "memory-copy loop of the same bytes", same arrays and streams as the kernel.
+    Compiled where numba is installed (plain stores, vectorised), else one numpy copy a row.
+    """
+    from radarloc import _accel
+
+    if not _accel.available():
+        return _copy_rows, "numpy row copies"
+    loops = {1: _accel.njit(_copy_loop1), 2: _accel.njit(_copy_loop2)}
+
+    def fn(a, b, pts, valid):
+        return loops[pts.shape[0]](a, b, pts, valid)
+
+    return fn, "compiled loop"
 
 
 def relax_reference_batched(

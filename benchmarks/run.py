@@ -290,41 +290,79 @@ def case_memory(rows, frames=1000):
     )
 
 
+def interleaved_medians(fns, repeat: int) -> list[float]:
+    """Median time of each function, run in turn ``repeat`` times (one phase of the machine
+    for all: this sandbox changes speed by 1.6x for minutes at a time)."""
+    ts = [[] for _ in fns]
+    for fn in fns:  # first touch of fresh buffers (page faults) outside the timing
+        fn()
+    for _ in range(repeat):
+        for t, fn in zip(ts, fns, strict=True):
+            t0 = time.perf_counter()
+            fn()
+            t.append(time.perf_counter() - t0)
+    return [float(np.median(t)) for t in ts]
+
+
+def closed_form_row(case, n, fns, a, b, k, repeat, **extra):
+    """Rows for one closed form's timed calls against both floors, all timed interleaved.
+
+    ``fns``: (label, fn) pairs of ours. Floors: the memory-copy loop over the same arrays
+    (``references.copy_loop_setup``; the target's floor) and a ``memcpy`` of one buffer of the
+    same bytes (streaming stores where glibc uses them: the stricter one).
+    """
+    loop, loop_kind = references.copy_loop_setup()
+    pts, valid = np.empty((k, 2, n)), np.empty((k, n), bool)
+    loop(a[:8], b[:8], pts[:, :, :8], valid[:, :8])  # compile
+    src = np.ones(n * (16 + 17 * k) // 2, np.uint8)  # read 16 B, write 17 B a slot
+    dst = np.empty_like(src)
+    times = interleaved_medians(
+        [lambda: loop(a, b, pts, valid), lambda: references.memcpy_floor(src, dst)]
+        + [fn for _, fn in fns],
+        repeat,
+    )
+    t_loop, t_memcpy = times[:2]
+    rows = []
+    for (label, _), t_ours in zip(fns, times[2:], strict=True):
+        rows.append(
+            dict(
+                case=f"{case}{label}",
+                ours_s=t_ours,
+                ours_acc=n / t_ours / 1e6,
+                acc="M pairs/s",
+                floor_s=t_loop,
+                floor_ratio=t_loop / t_ours,
+                floor_kind=loop_kind,
+                memcpy_s=t_memcpy,
+                memcpy_ratio=t_memcpy / t_ours,
+                **extra,
+            )
+        )
+    return rows
+
+
 def case_two_circles(npairs, repeat, rows):
     from radarloc import _accel
 
     g = np.random.default_rng(3)
     r1 = g.uniform(5, 6, npairs)
     r2 = r1 + g.uniform(-0.1, 0.1, npairs)
-    o1, o2 = np.empty_like(r1), np.empty_like(r2)
     out = (planar_points(npairs), np.empty((npairs, 1), bool))
     two_circles(r1[:10], r2[:10], sensors=(0.0, 0.2))  # compile the kernel first
     t_ref = median_time(lambda: references.two_circles_reference(r1, r2, 0.2), repeat)
-    t_mem = median_time(lambda: references.memory_floor(r1, r2, o1, o2), repeat)
     kind = "numba" if _accel.available() else "numpy"
-    for label, fn in (
-        ("", lambda: two_circles(r1, r2, sensors=(0.0, 0.2))),
-        (" out=", lambda: two_circles(r1, r2, sensors=(0.0, 0.2), out=out)),
-    ):
-        t_ours = median_time(fn, repeat)
-        rows.append(
-            dict(
-                case=f"two_circles {npairs:.0e} pairs{label} ({kind})",
-                ours_s=t_ours,
-                ref_s=t_ref,
-                unit="s",
-                ours_acc=npairs / t_ours / 1e6,
-                ref_acc=npairs / t_ref / 1e6,
-                acc="M pairs/s",
-                reference="plain numpy eq 4",
-                floor_s=t_mem,
-                floor_ratio=t_mem / t_ours,
-            )
-        )
+    fns = [
+        (f" ({kind})", lambda: two_circles(r1, r2, sensors=(0.0, 0.2))),
+        (f" out= ({kind})", lambda: two_circles(r1, r2, sensors=(0.0, 0.2), out=out)),
+    ]
+    for row in closed_form_row(f"two_circles {npairs:.0e} pairs", npairs, fns, r1, r2, 1, repeat,
+                               ref_s=t_ref, unit="s", reference="plain numpy eq 4"):
+        row["ref_acc"] = npairs / t_ref / 1e6
+        rows.append(row)
 
 
 def case_three_sensor(npairs, repeat, rows):
-    """The three-sensor closed forms against a copy of the same bytes they move."""
+    """The three-sensor closed forms against copies of the same bytes they move."""
     from radarloc import _accel, geometry
 
     g = np.random.default_rng(4)
@@ -341,26 +379,11 @@ def case_three_sensor(npairs, repeat, rows):
         fn = getattr(geometry, name)
         fn(a[:10], b[:10], sensors=s)  # compile
         out = (planar_points(npairs, k), np.empty((k, npairs), bool).T)
-        # bytes moved: two float64 inputs read; k (x, y) pairs and k flags written
-        src = np.ones(npairs * (16 + 17 * k) // 2, np.uint8)
-        dst = np.empty_like(src)
-        t_mem = median_time(lambda dst=dst, src=src: np.copyto(dst, src), repeat)
-        t_ours = median_time(
-            lambda fn=fn, a=a, b=b, out=out: fn(a, b, sensors=s, out=out), repeat
-        )
-        rows.append(
-            dict(
-                case=f"{name} {npairs:.0e} out= ({kind})",
-                ours_s=t_ours,
-                ref_s=float("nan"),
-                unit="s",
-                ours_acc=npairs / t_ours / 1e6,
-                ref_acc=float("nan"),
-                acc="M pairs/s",
-                reference="memory copy of the same bytes",
-                floor_s=t_mem,
-                floor_ratio=t_mem / t_ours,
-            )
+        fns = [(f" out= ({kind})", lambda fn=fn, a=a, b=b, out=out: fn(a, b, sensors=s, out=out))]
+        rows.extend(
+            closed_form_row(f"{name} {npairs:.0e}", npairs, fns, a, b, k, repeat,
+                            ref_s=float("nan"), ref_acc=float("nan"), unit="s",
+                            reference="memory-copy loop of the same arrays")
         )
 
 
@@ -456,8 +479,8 @@ def main(argv=None) -> int:
         "relax K=4 close pair", np.array([0.1, 0.1 + 0.8 / 256, 0.3, 0.35]), 5 if q else 40, rows
     )
     case_mp(2 if q else 10, 3, rows)
-    case_two_circles(10**5 if q else 10**7, 5, rows)
-    case_three_sensor(10**5 if q else 10**7, 5, rows)
+    case_two_circles(10**5 if q else 10**7, 9, rows)
+    case_three_sensor(10**5 if q else 10**7, 9, rows)
     case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)
     case_pipeline(5 if q else 101, rows)  # ~2.5 s: medians of 9 moved by 2x with the machine
     case_memory(rows, frames=100 if q else 1000)
@@ -478,8 +501,9 @@ def main(argv=None) -> int:
     extra = [r for r in rows if "floor_ratio" in r]
     for r in extra:
         print(
-            f"  {r['case']}: memory-copy floor {r['floor_s']:.3e} s -> ours at "
-            f"{r['floor_ratio']:.2f} of the floor"
+            f"  {r['case']}: memory-copy loop ({r['floor_kind']}) {r['floor_s']:.3e} s -> ours "
+            f"at {r['floor_ratio']:.2f} of it; memcpy of the same bytes {r['memcpy_s']:.3e} s "
+            f"-> {r['memcpy_ratio']:.2f}"
         )
     for r in rows:
         if "note" in r:

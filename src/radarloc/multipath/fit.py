@@ -572,6 +572,12 @@ def _inverse_grams(n: int, m: int, bmax: int) -> np.ndarray:
     return out
 
 
+# LM steps refining each grid start before one is chosen (the joint fit then polishes it):
+# 6 chose the same start as 10 in all of 3500 random frames (benchmarks/start_steps_study.py,
+# 1-2 targets, 5-30 dB, down to 5 cm apart), 5 in all but one (then worse); ~0.4 ms a frame
+_START_STEPS = 6
+
+
 def _grid_init(
     y: np.ndarray, w: FMCW, guess: float, spread: float, n_start: int = 4
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -617,7 +623,8 @@ def _grid_init(
     # a start for the joint fit (which polishes to 1e-8 of a cell): all candidates at once
     lo, hi = np.zeros(2), np.array([np.inf, np.nextafter(1.5 * spread, 0)])
     theta, cost, amps = _vp_lm(
-        w, y, starts.reshape(-1, 2), 1, lo, hi, False, max_iter=10, xtol=1e-5, ftol=1e-9
+        w, y, starts.reshape(-1, 2), 1, lo, hi, False, max_iter=_START_STEPS, xtol=1e-5,
+        ftol=1e-9,
     )[:3]
     return theta, cost, amps
 
