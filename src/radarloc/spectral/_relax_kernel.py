@@ -428,9 +428,11 @@ def _normal_equations(f, a, kk, n, e, r, jtj, jtr, g0, g1, g2, h0, h1):  # pragm
 def _polish(y, f, a, kk, r, r2, e, e2):  # pragma: no cover - numba
     """Joint Levenberg-Marquardt on all (f, a) of one frame (the numpy path's _polish).
 
-    Returns the residual energy of the final ``(f, a)`` (``r`` holds that residual). The
-    unit tones of a trial (``e2``) become the next iteration's ``e`` when it is accepted;
-    after a rejected trial only the damping changes, so the normal equations are kept.
+    Returns the residual energy of the final ``(f, a)`` (``r`` holds that residual) and
+    whether it settled (a step below 1e-13 cycles/sample or a trial that changes the cost
+    by rounding only, 1e-14 relative; not the damping or iteration cap). The unit tones of
+    a trial (``e2``) become the next iteration's ``e`` when it is accepted; after a
+    rejected trial only the damping changes, so the normal equations are kept.
     """
     n = y.shape[0]
     p = 3 * kk
@@ -448,6 +450,7 @@ def _polish(y, f, a, kk, r, r2, e, e2):  # pragma: no cover - numba
         _signal(f[k], 1.0 + 0j, n, e[k])
     cost = _unit_residual(y, a, e, kk, r)
     fresh = True  # f, a moved: the normal equations are rebuilt
+    settled = False
     for _ in range(30):
         if fresh:
             _normal_equations(f, a, kk, n, e, r, jtj, jtr, g0, g1, g2, h0, h1)
@@ -479,9 +482,15 @@ def _polish(y, f, a, kk, r, r2, e, e2):  # pragma: no cover - numba
             lam /= 10.0
         else:
             lam *= 10.0
-        if big < _F_TOL or (ok and gain <= 1e-14 * cost) or lam > 1e8:
+        # settled: a negligible step, or one that changes the cost by rounding only (either
+        # sign: at the minimum a trial is rejected by rounding; waiting for the damping cap
+        # took up to 11 more trials)
+        if big < _F_TOL or abs(gain) <= 1e-14 * cost:
+            settled = True
             break
-    return cost
+        if lam > 1e8:
+            break
+    return cost, settled
 
 
 def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
@@ -606,8 +615,9 @@ def _frames(
                     gaps[i] = fs[i + 1] - fs[i]
                 gaps[k] = fs[0] + 1.0 - fs[k]
                 polished = gaps[: k + 1].min() < 2.0 / n
+                settled = False
                 if polished:  # the polish's own final residual energy
-                    new = _polish(yb, f, a, k + 1, r, r2, e, e2)
+                    new, settled = _polish(yb, f, a, k + 1, r, r2, e, e2)
                 else:  # the residual of the cycle's running model sum
                     new = 0.0
                     for t in range(n):
@@ -616,7 +626,9 @@ def _frames(
                 moved = 0.0
                 for i in range(k + 1):
                     moved = max(moved, abs(f[i] - old[i]))
-                if (cost - new <= tol * cost) or (new <= floor[b]) or (moved < _F_TOL):
+                # a settled polish is a stationary point of eq 9 in all (f, a) jointly:
+                # a further cycle of one-component updates leaves it where it is
+                if (cost - new <= tol * cost) or (new <= floor[b]) or (moved < _F_TOL) or settled:
                     done_all = True
                     break
                 cost = new

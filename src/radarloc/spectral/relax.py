@@ -201,15 +201,17 @@ def _finish_tone(
 
 def _polish(
     y: np.ndarray, f: np.ndarray, a: np.ndarray, real: bool, iters: int = 30
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Joint Levenberg-Marquardt on all (f, a) of each row: the cost eq 9, all at once.
 
     RELAX's cyclic updates are coordinate descent on eq 9; for components closer than the
     resolution they crawl (hundreds of cycles). A joint Gauss-Newton step from the cyclic
     estimate goes to the same least-squares minimum quadratically. Steps only ever lower
     the cost, so the result is never worse than the cyclic one. Rows stop on their own when
-    the frequency step is below 1e-13 cycles/sample or the cost stops falling (1e-14
-    relative).
+    the frequency step is below 1e-13 cycles/sample or a trial changes the cost by rounding
+    only (1e-14 relative, either sign): those rows are returned as settled (a stationary
+    point of eq 9 in all parameters jointly), the others (damping past 1e8, or ``iters``
+    used up) are not.
     """
     f, a = f.copy(), a.copy()
     b, k = f.shape
@@ -218,6 +220,7 @@ def _polish(
     r = y - _component(f, a, y.shape[-1], real)
     cost = np.einsum("bn,bn->b", r.conj(), r).real
     live = np.arange(b)
+    settled = np.zeros(b, bool)
     eye = np.eye(3 * k)
     for _ in range(iters):
         fl, al, rl = f[live], a[live], r[live]
@@ -248,12 +251,15 @@ def _polish(
         cost[live] = np.where(ok, c_new, cost[live])
         lam[live] = np.where(ok, lam[live] / 10, lam[live] * 10)
         small = np.abs(step[:, :k]).max(axis=-1) < _F_TOL
-        flat_cost = ok & (gain <= 1e-14 * cost[live])
+        # either sign: at the minimum a trial is rejected by rounding (waiting for the
+        # damping cap took up to 11 more trials)
+        flat_cost = np.abs(gain) <= 1e-14 * cost[live]
+        settled[live] = small | flat_cost
         stop = small | flat_cost | (lam[live] > 1e8)
         live = live[~stop]
         if live.size == 0:
             break
-    return f, a
+    return f, a, settled
 
 
 def _signals(f: np.ndarray, a: np.ndarray, n: int, real: bool) -> np.ndarray:
@@ -322,9 +328,11 @@ def _numpy_frames(flat, orders, kmax, m, n_candidates, max_iter, tol, floor, use
             # (coordinate descent crawls there); separated ones converge in a cycle or two
             fk = np.sort(np.mod(freqs[live, : k + 1], 1.0), axis=-1)
             gaps = np.diff(np.concatenate([fk, fk[:, :1] + 1.0], axis=-1), axis=-1)
-            close = live[gaps.min(axis=-1) < 2.0 / n]
+            is_close = gaps.min(axis=-1) < 2.0 / n
+            close = live[is_close]
+            settled = np.zeros(live.size, bool)
             if close.size:
-                freqs[close, : k + 1], amps[close, : k + 1] = _polish(
+                freqs[close, : k + 1], amps[close, : k + 1], settled[is_close] = _polish(
                     flat[close], freqs[close, : k + 1], amps[close, : k + 1], real
                 )
             r = flat[live] - _component(freqs[live, : k + 1], amps[live, : k + 1], n, real)
@@ -333,6 +341,7 @@ def _numpy_frames(flat, orders, kmax, m, n_candidates, max_iter, tol, floor, use
                 (cost - new <= tol * cost)
                 | (new <= floor[live])
                 | (np.abs(freqs[live, : k + 1] - old).max(axis=-1) < _F_TOL)
+                | settled  # a joint stationary point: one-component updates keep it
             )
             cost = new[~done]
             live = live[~done]
