@@ -235,3 +235,41 @@ def test_exhaustive_selection_reaches_the_milp_optimum(monkeypatch):
         monkeypatch.setattr(g, "_EXHAUSTIVE", 12)
         a, b = value(fast, used, score, sizes, share), value(slow, used, score, sizes, share)
         assert a == pytest.approx(b, abs=1e-9), trial
+
+
+def test_circle_candidates_equal_the_general_conic_intersection(monkeypatch):
+    """The circle-circle closed form of the candidates against the general intersection.
+
+    Oracle: the same detections through `intersect` on the model's conics (the branch taken
+    for bistatic rows). Random layouts and lengths, one internally tangent pair a layout:
+    there the quartic's double root is good to ~sqrt(eps) x the scale (8 m) and rounding
+    may leave the closed form two points 1e-8 apart, so tangent points are compared by
+    distance to the nearest.
+    """
+    from radarloc.association import _candidates as cand
+
+    g = np.random.default_rng(11)
+    for trial in range(20):
+        s = g.uniform(-1, 1, (2, 2))
+        model = MeasurementModel.monostatic(s)
+        da = np.sort(g.uniform(0.5, 8, 5))
+        d = float(np.hypot(*(s[1] - s[0])))
+        db = np.concatenate([g.uniform(0.5, 8, 4), [da[0] + 2 * d]])  # tangent to da[0]
+        for front in (True, False):
+            fast = cand.pair_points(model, 0, 1, da, db, front=front)
+            monkeypatch.setattr(cand, "_circle_row", lambda model, row: None)
+            slow = cand.pair_points(model, 0, 1, da, db, front=front)
+            monkeypatch.undo()
+            tf, ts = fast[2] == db.size - 1, slow[2] == db.size - 1
+            (pf, af, bf), (ps, as_, bs) = (
+                [v[~t] for v in r] for r, t in ((fast, tf), (slow, ts))
+            )
+            fo = np.lexsort((pf[:, 1], pf[:, 0], bf, af))
+            so = np.lexsort((ps[:, 1], ps[:, 0], bs, as_))
+            assert pf.shape == ps.shape, trial
+            np.testing.assert_array_equal(af[fo], as_[so])
+            np.testing.assert_array_equal(bf[fo], bs[so])
+            np.testing.assert_allclose(pf[fo], ps[so], atol=1e-9, rtol=0)
+            assert tf.any() == ts.any(), trial
+            for q in fast[0][tf]:
+                assert np.min(np.hypot(*(slow[0][ts] - q).T)) < 1e-6, trial

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -49,27 +50,35 @@ def _circle_row(model: MeasurementModel, row: int) -> tuple[np.ndarray, float] |
 def _circles(
     ca: np.ndarray, ra: np.ndarray, cb: np.ndarray, rb: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Both intersections of two batches of circles, (..., 2, 2), and their validity.
+    """Both intersections of circles about two fixed centres, (..., 2, 2), and validity.
 
-    Centres ``ca``, ``cb`` (..., 2) and radii ``ra``, ``rb`` (...), finite and >= 0.
-    ``x = ((r_a - r_b)(r_a + r_b) + d^2) / 2d`` along the line of centres and ``h = sqrt((r_a
-    - x)(r_a + x))`` across it (the factored forms keep the precision of near-equal radii);
-    tangency within 1e-12 of the scale counts as one double point, as `intersect` does.
+    Centres ``ca``, ``cb`` (2,) and radii ``ra``, ``rb`` (broadcast together), finite and
+    >= 0. ``x = ((r_a - r_b)(r_a + r_b) + d^2) / 2d`` along the line of centres and ``h =
+    sqrt((r_a - x)(r_a + x))`` across it (the factored forms keep the precision of
+    near-equal radii); tangency within 1e-12 of the scale counts as one double point, as
+    `intersect` does. Invalid points are NaN.
     """
-    delta = cb - ca
-    d = np.linalg.norm(delta, axis=-1)
-    d_safe = np.where(d > 0, d, 1.0)
-    u = delta / d_safe[..., None]
-    x = ((ra - rb) * (ra + rb) + d * d) / (2 * d_safe)
+    dx, dy = float(cb[0] - ca[0]), float(cb[1] - ca[1])
+    d = math.sqrt(dx * dx + dy * dy)
+    x = ((ra - rb) * (ra + rb) + d * d) / (2 * d if d > 0 else 1.0)
+    shape = x.shape
+    pts = np.full((*shape, 2, 2), np.nan)
+    ok = np.zeros((*shape, 2), bool)
+    if d == 0:  # concentric: no intersection points
+        return pts, ok
+    ux, uy = dx / d, dy / d
     h2 = (ra - x) * (ra + x)
     scale = np.maximum(np.maximum(ra, rb), d)
-    ok = (d > 0) & np.isfinite(h2) & (h2 >= -1e-12 * scale * scale)
+    good = np.isfinite(h2) & (h2 >= -1e-12 * scale * scale)
     h = np.sqrt(np.maximum(h2, 0.0))
-    base = ca + x[..., None] * u
-    perp = np.stack([-u[..., 1], u[..., 0]], axis=-1)
-    pts = np.stack([base + h[..., None] * perp, base - h[..., None] * perp], axis=-2)
-    ok = np.stack([ok, ok & (h > 0)], axis=-1)  # a tangent pair gives one point
-    return np.where(ok[..., None], pts, np.nan), ok
+    bx, by = ca[0] + x * ux, ca[1] + x * uy  # the foot on the line of centres
+    ok[..., 0] = good
+    ok[..., 1] = good & (h > 0)  # a tangent pair gives one point
+    for k, sign in ((0, 1.0), (1, -1.0)):  # base +- h perp, perp = (-uy, ux)
+        sel = ok[..., k]
+        pts[..., k, 0] = np.where(sel, bx + sign * (h * -uy), np.nan)
+        pts[..., k, 1] = np.where(sel, by + sign * (h * ux), np.nan)
+    return pts, ok
 
 
 def pair_points(
@@ -88,20 +97,17 @@ def pair_points(
     """
     if da.size == 0 or db.size == 0:
         return np.zeros((0, 2)), np.zeros(0, int), np.zeros(0, int)
-    ga, gb = np.meshgrid(da, db, indexing="ij")
     circ_a, circ_b = _circle_row(model, row_a), _circle_row(model, row_b)
     if circ_a is not None and circ_b is not None:
         # closed form: ~10x the general quartic (detections are finite and >= 0)
         (cen_a, div_a), (cen_b, div_b) = circ_a, circ_b
-        shape = (*ga.shape, 2)
-        pts, ok = _circles(
-            np.broadcast_to(cen_a, shape), ga / div_a, np.broadcast_to(cen_b, shape), gb / div_b
-        )
+        pts, ok = _circles(cen_a, (da / div_a)[:, None], cen_b, (db / div_b)[None, :])
     else:
+        ga, gb = np.meshgrid(da, db, indexing="ij")
         ca, cb = model.conic(row_a, ga), model.conic(row_b, gb)
         res = intersect(ca, cb)
         pts, ok = res.points, res.valid  # (Na, Nb, 4, 2), (Na, Nb, 4)
-    if front:
-        ok = ok & (np.nan_to_num(pts[..., 1], nan=-1.0) >= -1e-9)
+    if front:  # invalid points are NaN: not in front
+        ok = ok & (pts[..., 1] >= -1e-9)
     ia, ib, k = np.nonzero(ok)
     return pts[ia, ib, k], ia, ib

@@ -423,7 +423,8 @@ def _fit(
     ``max_iter=0`` evaluates the start.
     """
     lo = np.zeros(2 * t_n)
-    hi = np.r_[np.full(t_n, np.inf), np.full(t_n, np.nextafter(1.5 * spread, 0))]
+    hi = np.full(2 * t_n, np.inf)
+    hi[t_n:] = np.nextafter(1.5 * spread, 0)
     theta, _, amps, resid, jac = _vp_lm(
         w, x, theta0[None, :], t_n, lo, hi, real, max_iter=max_iter, xtol=1e-8, ftol=1e-12
     )
@@ -441,10 +442,11 @@ def _plausible(a: np.ndarray, a_ref: float) -> bool:
     factor 10 in power is allowed for antenna patterns and noise): that pattern is a fit
     shifted by one echo.
     """
-    a = np.abs(a)
-    if a.max(initial=0.0) > 30 * a_ref:
+    a0, a1, a2 = (abs(complex(v)) for v in a)  # three numbers: no numpy calls (hot path)
+    lim = 30 * a_ref
+    if a0 > lim or a1 > lim or a2 > lim:  # a NaN fails the test below
         return False
-    return bool(a[1] ** 2 >= 0.1 * 4 * a[0] * a[2])
+    return bool(a1**2 >= 0.1 * 4 * a0 * a2)
 
 
 def _grid_numpy(
@@ -557,6 +559,19 @@ if _grid_kernel is not None:  # compiled with it (numba resolves the helper as a
 
 
 @functools.lru_cache(maxsize=32)
+def _grid_offsets(bmax: int) -> tuple[np.ndarray, np.ndarray]:
+    """Grid spreads ``b`` (B,) and the three tones' offsets ``(0, b/2, b)`` (B, 3).
+
+    ``b`` are the even padded bins up to ``bmax`` (both read-only).
+    """
+    b = np.arange(0, bmax + 1, 2)
+    off = np.stack([np.zeros_like(b), b // 2, b], axis=-1)
+    b.setflags(write=False)
+    off.setflags(write=False)
+    return b, off
+
+
+@functools.lru_cache(maxsize=32)
 def _inverse_grams(n: int, m: int, bmax: int) -> np.ndarray:
     """Inverse Grams (B, 3, 3) of three tones at padded-bin offsets ``(0, b/2, b)``.
 
@@ -600,14 +615,14 @@ def _grid_init(
     # the guess is the group's strongest peak: direct, mixed or (rarely) double echo, so
     # AB lies from a whole spread below it to 1.5 cells (16 bins a cell) above
     k1 = np.arange(k0 - bmax - 24, k0 + 25) % m
-    b = np.arange(0, bmax + 1, 2)
-    off = np.stack([np.zeros_like(b), b // 2, b], axis=-1)  # (B, 3)
+    b, off = _grid_offsets(bmax)  # (B,), (B, 3)
     ginv = _inverse_grams(n, m, bmax)
     if _grid_kernel is not None and _accel.available():
         best = np.empty((2, n_start), np.int64)
         # bins k1[0] .. k1[-1] + bmax in order (k1 is consecutive modulo m)
-        win = yf[(k1[0] + np.arange(k1.size + bmax + 1)) % m]
-        win = np.ascontiguousarray(np.stack([win.real, win.imag]))
+        sel = yf[(k1[0] + np.arange(k1.size + bmax + 1)) % m]
+        win = np.empty((2, sel.size))
+        win[0], win[1] = sel.real, sel.imag
         found = _grid_kernel(
             win, off, ginv, np.empty((b.size, k1.size)), n_start, best[0], best[1]
         )
@@ -619,7 +634,8 @@ def _grid_init(
         ii, jj = np.nonzero(peak)
         order = np.argsort(-gain[ii, jj], kind="stable")[:n_start]
         ii, jj = ii[order], jj[order]
-    starts = np.stack([k1[ii] * per_m, b[jj] * per_m], axis=-1).astype(float)
+    starts = np.empty((ii.size, 2))
+    starts[:, 0], starts[:, 1] = k1[ii] * per_m, b[jj] * per_m
     # a start for the joint fit (which polishes to 1e-8 of a cell): all candidates at once
     lo, hi = np.zeros(2), np.array([np.inf, np.nextafter(1.5 * spread, 0)])
     theta, cost, amps = _vp_lm(
@@ -786,7 +802,7 @@ def fit_multipath(
             y = xs
             if others:
                 # the residual of the others' projection (the VP evaluation: compiled)
-                theta = np.r_[r1[others], dr[others]][None, :]
+                theta = np.concatenate((r1[others], dr[others]))[None, :]
                 y = _vp_eval(w, xs, theta, len(others), False, True)[2][0]
             # the refined starts' own projected costs and amplitudes: plausible starts first
             # (two-ray amplitude pattern), then by cost
@@ -796,7 +812,7 @@ def fit_multipath(
             ]
             r1[t], dr[t] = starts[min(scored)[2]]
 
-    start = np.r_[r1, dr]
+    start = np.concatenate((r1, dr))
     theta, amps, resid, jac = _fit(w, x_fit, start, t_n, spread, real)
     if not all(_plausible(amps[3 * t : 3 * t + 3], a_ref) for t in range(t_n)):
         # the joint fit slid into near-cancelling echoes: keep the grid start
@@ -817,8 +833,7 @@ def fit_multipath(
     for t in range(t_n):
         # (AB, ACB) = (r1, r1 + dr): d h / d(r1, dr) = (g_AB + g_ACB, g_ACB)
         g = np.array([grad[t, 0] + grad[t, 1], grad[t, 1]])
-        idx = [t, t_n + t]
-        c = cov[np.ix_(idx, idx)]
+        c = cov[t :: t_n, t :: t_n]  # rows and columns t and t_n + t (theta has 2 t_n)
         h_std[t] = float(np.sqrt(max(g @ c @ g, 0.0))) if np.isfinite(c).all() else np.nan
         if np.isfinite(c[1, 1]) and dr[t] < 0.1 * np.sqrt(max(c[1, 1], 0.0)):
             status[t] = int(HeightStatus.MERGED)
