@@ -398,6 +398,13 @@ def test_multilaterate_kernel_equals_numpy_path(monkeypatch, dim):
             ok = fast.converged
             np.testing.assert_allclose(fast.position[ok], slow.position[ok], rtol=0, atol=1e-6)
             np.testing.assert_allclose(fast.cost[ok], slow.cost[ok], rtol=1e-9)
+            # the tail the kernel computes too: residuals and covariance at the optimum
+            # (positions agree to 1e-6 m: residuals to as much, covariances to ~1e-6 of them)
+            np.testing.assert_allclose(fast.residuals[ok], slow.residuals[ok], rtol=0, atol=2e-6)
+            np.testing.assert_allclose(fast.covariance[ok], slow.covariance[ok], rtol=1e-5)
+            assert np.isnan(fast.covariance).any(axis=(1, 2)).tolist() == (
+                np.isnan(slow.covariance).any(axis=(1, 2)).tolist()
+            )
             np.testing.assert_allclose(fast.covariance[ok], slow.covariance[ok], rtol=1e-5)
 
 

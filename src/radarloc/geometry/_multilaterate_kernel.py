@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _accel
+from .._accel import jacobi_svd as _jacobi_svd
 from .._accel import solve_small as _solve
 
 __all__ = ["lm_positions"]
@@ -61,9 +62,14 @@ def _cost(z, sd, pred, e):  # pragma: no cover - numba
 
 
 def _positions(
-    z, sd, p, anchors, weights, max_iter, xtol, cost_out, conv, n_iter
+    z, sd, p, anchors, weights, max_iter, xtol, cost_out, conv, n_iter, resid, cov
 ):  # pragma: no cover - numba
-    """Refine each row of ``p`` (B, D) in place; costs, convergence and iterations out."""
+    """Refine each row of ``p`` (B, D) in place; costs, convergence and iterations out.
+
+    Then the numpy path's tail at the final position: the residuals ``z - h(p)`` (B, M)
+    and the covariance ``(J^T W J)^-1`` (B, D, D), NaN where ``J^T W J`` is singular (its
+    smallest singular value below 1e-12 of the largest).
+    """
     b_n, m_n = z.shape
     d_n = p.shape[1]
     pred = np.empty(m_n)
@@ -132,6 +138,31 @@ def _positions(
                 break
         cost_out[b] = cost
         conv[b] = done
+        _predict(pb, anchors, weights, pred)
+        for m in range(m_n):
+            resid[b, m] = zb[m] - pred[m]
+        _jacobian(pb, anchors, weights, sb, jac)
+        for i in range(d_n):
+            for j in range(d_n):
+                acc = 0.0
+                for m in range(m_n):
+                    acc += jac[m, i] * jac[m, j]
+                jtj[i, j] = acc
+        if not np.isfinite(jtj).all():
+            cov[b] = np.nan
+            continue
+        # the rank by a one-sided Jacobi SVD and the inverse by elimination, column by
+        # column (D <= 3: LAPACK's calls cost several times the whole fit here)
+        sv = _jacobi_svd(jtj.astype(np.complex128))[1]
+        if not sv[d_n - 1] > 1e-12 * sv[0]:
+            cov[b] = np.nan
+            continue
+        for i in range(d_n):
+            for j in range(d_n):
+                g[j] = 1.0 if i == j else 0.0
+            col, ok = _solve(jtj, g)
+            for j in range(d_n):
+                cov[b, j, i] = col[j] if ok else np.nan
 
 
 _kernel = _accel.njit(_positions, cache=True)
@@ -153,8 +184,8 @@ def lm_positions(
 ) -> tuple[np.ndarray, ...] | None:
     """Refine positions ``p`` (B, D) from lengths ``z`` (B, M) with sigmas ``sd`` (B, M).
 
-    Returns ``(position, cost, converged, n_iter)`` as the numpy path computes them, or
-    None where numba is unavailable.
+    Returns ``(position, cost, converged, n_iter, residuals, covariance)`` as the numpy
+    path computes them (to rounding), or None where numba is unavailable.
     """
     if _kernel is None or not _accel.available():
         return None
@@ -163,9 +194,12 @@ def lm_positions(
     cost = np.empty(b)
     conv = np.zeros(b, bool)
     n_iter = np.zeros(b, np.int64)
+    resid = np.empty(z.shape)
+    d = p.shape[1]
+    cov = np.empty((b, d, d))
     _kernel(
         np.ascontiguousarray(z, float), np.ascontiguousarray(sd, float), p,
         np.ascontiguousarray(anchors, float), np.ascontiguousarray(weights, float),
-        int(max_iter), float(xtol), cost, conv, n_iter,
+        int(max_iter), float(xtol), cost, conv, n_iter, resid, cov,
     )  # fmt: skip
-    return p, cost, conv, n_iter
+    return p, cost, conv, n_iter, resid, cov

@@ -260,7 +260,9 @@ def multilaterate(
             xtol=float(xtol),
         )
     if fast is not None:
-        p, cost, converged, n_iter = (v.reshape(batch + v.shape[1:]) for v in fast)
+        p, cost, converged, n_iter, residuals, cov_p = (
+            v.reshape(batch + v.shape[1:]) for v in fast
+        )
         n_iter = n_iter.astype(int)
     else:
         cost, e = cost_of(p)
@@ -299,13 +301,14 @@ def multilaterate(
             ConvergenceWarning,
             stacklevel=2,
         )
-    J = whiten(model.jacobian(p))
-    JtJ = np.einsum("...mi,...mj->...ij", J, J)
-    sv = np.linalg.svd(JtJ, compute_uv=False)
-    rank_ok = sv[..., -1] > 1e-12 * sv[..., 0]
-    safe = np.where(rank_ok[..., None, None], JtJ, eye)
-    cov_p = np.where(rank_ok[..., None, None], np.linalg.inv(safe), np.nan)
-    residuals = z - model.predict(p)
+    if fast is None:  # the kernel computed the tail too
+        J = whiten(model.jacobian(p))
+        JtJ = np.einsum("...mi,...mj->...ij", J, J)
+        sv = np.linalg.svd(JtJ, compute_uv=False)
+        rank_ok = sv[..., -1] > 1e-12 * sv[..., 0]
+        safe = np.where(rank_ok[..., None, None], JtJ, eye)
+        cov_p = np.where(rank_ok[..., None, None], np.linalg.inv(safe), np.nan)
+        residuals = z - model.predict(p)
     return MultilaterationResult(
         position=frozen(p),
         covariance=frozen(cov_p),
