@@ -89,6 +89,34 @@ def test_find_peaks_orders_and_pads():
         find_peaks(p, 0)
 
 
+def test_find_peaks_against_brute_force():
+    """Oracle: a loop over the samples with explicit neighbours, peaks ranked by value then
+    index. Integer-valued random spectra (many ties), circular or not, thresholds, k past
+    the number of peaks and past the length; one row and the same row in a batch."""
+    g = np.random.default_rng(5)
+    for _ in range(200):
+        m = int(g.integers(3, 40))
+        p = g.integers(0, 4, m).astype(float)
+        k = int(g.integers(1, m + 5))
+        for circ in (True, False):
+            thr = None if g.random() < 0.5 else float(g.integers(0, 3))
+            peaks = []
+            for i in range(m):
+                left = p[i - 1] if (i > 0 or circ) else -np.inf
+                right = p[(i + 1) % m] if (i < m - 1 or circ) else -np.inf
+                if p[i] > left and p[i] >= right and (thr is None or p[i] > thr):
+                    peaks.append(i)
+            peaks.sort(key=lambda i: (-p[i], i))
+            want = np.zeros(k, int)
+            want[: min(len(peaks), k)] = peaks[:k]
+            for got_idx, got_found in (
+                find_peaks(p, k, circular=circ, threshold=thr),
+                [v[0] for v in find_peaks(p[None], k, circular=circ, threshold=thr)],
+            ):
+                np.testing.assert_array_equal(got_idx, want)
+                np.testing.assert_array_equal(got_found, np.arange(k) < len(peaks))
+
+
 def test_cfar_factors():
     # CA: alpha = N (pfa^(-1/N) - 1); OS: the product formula holds at the returned alpha
     assert np.isclose(cfar_factor(1e-6, 16), 16 * (1e-6 ** (-1 / 16) - 1))

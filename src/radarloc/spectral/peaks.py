@@ -127,18 +127,29 @@ def find_peaks(
     if p.ndim == 0 or p.shape[-1] < 3:
         raise ValidationError(f"power needs at least 3 values on its last axis, got {p.shape}")
     as_int("k", k)
-    left = np.roll(p, 1, axis=-1)
-    right = np.roll(p, -1, axis=-1)
-    if not circular:
-        left[..., 0] = -np.inf
-        right[..., -1] = -np.inf
-    is_peak = (p > left) & (p >= right)
+    # neighbours by slicing (np.roll's general machinery cost 4x): is_peak = (p > left) &
+    # (p >= right), the end points against the other end (circular) or only one side
+    is_peak = np.empty(p.shape, bool)
+    is_peak[..., 1:-1] = (p[..., 1:-1] > p[..., :-2]) & (p[..., 1:-1] >= p[..., 2:])
+    if circular:
+        is_peak[..., 0] = (p[..., 0] > p[..., -1]) & (p[..., 0] >= p[..., 1])
+        is_peak[..., -1] = (p[..., -1] > p[..., -2]) & (p[..., -1] >= p[..., 0])
+    else:
+        is_peak[..., 0] = p[..., 0] >= p[..., 1]
+        is_peak[..., -1] = p[..., -1] > p[..., -2]
     if threshold is not None:
         is_peak &= p > as_float("threshold", threshold)
-    key = np.where(is_peak, p, -np.inf)
     kk = min(int(k), p.shape[-1])
-    idx = np.argsort(-key, axis=-1, kind="stable")[..., :kk]
-    found = np.take_along_axis(is_peak, idx, axis=-1)
+    if p.ndim == 1:  # one row: sort only its peaks (the same order: value, then index)
+        cand = np.flatnonzero(is_peak)
+        top = cand[np.argsort(-p[cand], kind="stable")[:kk]]
+        idx = np.zeros(kk, np.intp)
+        idx[: top.size] = top
+        found = np.arange(kk) < top.size
+    else:
+        key = np.where(is_peak, p, -np.inf)
+        idx = np.argsort(-key, axis=-1, kind="stable")[..., :kk]
+        found = np.take_along_axis(is_peak, idx, axis=-1)
     if kk < k:
         pad = [(0, 0)] * (p.ndim - 1) + [(0, k - kk)]
         idx, found = np.pad(idx, pad), np.pad(found, pad)
@@ -218,9 +229,9 @@ def parabolic_interpolation(
         y0, ym, yp = (np.log(np.maximum(v, _TINY)) for v in (y0, ym, yp))
     den = ym - 2.0 * y0 + yp
     ok = (den < 0) & ~edge
-    with np.errstate(divide="ignore", invalid="ignore"):
-        delta = np.where(ok, 0.5 * (ym - yp) / np.where(ok, den, -1.0), 0.0)
-    delta = np.clip(delta, -0.5, 0.5)
+    # finite samples and a nonzero divisor: no floating-point warnings to silence
+    delta = np.where(ok, 0.5 * (ym - yp) / np.where(ok, den, -1.0), 0.0)
+    delta = np.minimum(np.maximum(delta, -0.5), 0.5)  # np.clip's dispatch cost 3x
     peak = y0 - 0.25 * (ym - yp) * delta
     if log:
         peak = np.exp(peak)
