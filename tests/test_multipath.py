@@ -166,6 +166,27 @@ def test_traversability_labels_and_probabilities():
     assert 0.5 < t.p_over[1] < 0.95  # 0.14 +- 0.02 under 0.15: likely, not safe enough
     exact = traversability(0.1, 0.0, ground_clearance=0.15, vehicle_height=2.0)
     assert exact.label == "drive_over" and exact.p_over == 1.0
+    # oracle: each object on its own, the normal CDF from math.erf; zero sigma (exact
+    # heights, also exactly on a limit), NaN heights and sigmas
+    import math
+
+    g = np.random.default_rng(2)
+    h = np.r_[g.uniform(-0.2, 3.0, 40), 0.15, 2.0, 0.15, 2.0, np.nan, 1.0]
+    sd = np.r_[g.choice([0.0, 0.01, 0.2], 40), 0.0, 0.0, 0.05, 0.05, 0.1, np.nan]
+    t = traversability(h, sd, ground_clearance=0.15, vehicle_height=2.0)
+    for i in range(h.size):
+        if not (np.isfinite(h[i]) and np.isfinite(sd[i])):
+            assert t.label[i] == "unknown" and np.isnan(t.p_over[i]) and np.isnan(t.p_obstacle[i])
+            continue
+        if sd[i] > 0:
+            phi = lambda z: 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))  # noqa: E731
+            po, pu = phi((0.15 - h[i]) / sd[i]), phi((h[i] - 2.0) / sd[i])
+        else:
+            po, pu = float(h[i] < 0.15), float(h[i] > 2.0)
+        assert abs(t.p_over[i] - po) < 1e-12 and abs(t.p_under[i] - pu) < 1e-12, i
+        assert abs(t.p_obstacle[i] - min(max(1 - po - pu, 0.0), 1.0)) < 1e-12
+        want = "drive_under" if pu >= 0.95 else ("drive_over" if po >= 0.95 else "obstacle")
+        assert t.label[i] == want, i
     with pytest.raises(ValidationError, match="vehicle_height"):
         traversability(0.1, 0.01, ground_clearance=2.0, vehicle_height=1.0)
     with pytest.raises(ValidationError, match="confidence"):

@@ -23,7 +23,7 @@ from ..results import HeightResult, HeightStatus
 from ..spectral import adaptive_threshold, find_peaks, parabolic_interpolation, range_profile
 from ..waveform import FMCW
 from .finder import integrate_frames
-from .geometry import exact_height, ground_distance, height_gradient
+from .geometry import _exact_height, _ground_distance, _height_gradient
 
 __all__ = ["fit_multipath", "height_finder", "detect_targets"]
 
@@ -442,7 +442,7 @@ def _plausible(a: np.ndarray, a_ref: float) -> bool:
     factor 10 in power is allowed for antenna patterns and noise): that pattern is a fit
     shifted by one echo.
     """
-    a0, a1, a2 = (abs(complex(v)) for v in a)  # three numbers: no numpy calls (hot path)
+    a0, a1, a2 = map(abs, np.asarray(a).tolist())  # three numbers: no numpy arithmetic
     lim = 30 * a_ref
     if a0 > lim or a1 > lim or a2 > lim:  # a NaN fails the test below
         return False
@@ -826,8 +826,8 @@ def fit_multipath(
     except np.linalg.LinAlgError:
         cov = np.full((theta.size, theta.size), np.nan)
     acb = r1 + dr
-    h = exact_height(r1, acb, hs)
-    grad = height_gradient(r1, acb, hs)  # (T, 2) wrt (AB, ACB)
+    h = _exact_height(r1, acb, hs)
+    grad = _height_gradient(r1, acb, hs)  # (T, 2) wrt (AB, ACB)
     h_std = np.empty(t_n)
     status = np.full(t_n, int(HeightStatus.OK))
     for t in range(t_n):
@@ -842,7 +842,7 @@ def fit_multipath(
         indirect=frozen(acb),
         height=frozen(h),
         height_std=frozen(h_std),
-        ground_distance=frozen(ground_distance(r1, h, hs)),
+        ground_distance=frozen(_ground_distance(r1, h, hs)),
         amplitudes=frozen(amps.reshape(t_n, 3) * unit),
         status=frozen(status.astype(np.int64)),
         method="exact",

@@ -106,6 +106,11 @@ def exact_height(direct: object, indirect: object, sensor_height: object) -> np.
     ab = as_float("direct", direct, allow_nan=True)
     acb = as_float("indirect", indirect, allow_nan=True)
     hs = as_float("sensor_height", sensor_height, positive=True)
+    return _exact_height(ab, acb, hs)
+
+
+def _exact_height(ab, acb, hs):
+    """:func:`exact_height` of validated arrays (the fit's hot path)."""
     return (acb - ab) * (acb + ab) / (4.0 * hs)
 
 
@@ -126,9 +131,13 @@ def ground_distance(direct: object, target_height: object, sensor_height: object
     ab = as_float("direct", direct, allow_nan=True)
     ht = as_float("target_height", target_height, allow_nan=True)
     hs = as_float("sensor_height", sensor_height, positive=True)
+    return _ground_distance(ab, ht, hs)
+
+
+def _ground_distance(ab, ht, hs):
+    """:func:`ground_distance` of validated arrays."""
     d2 = ab**2 - (ht - hs) ** 2
-    with np.errstate(invalid="ignore"):
-        return np.where(d2 >= 0, np.sqrt(np.maximum(d2, 0.0)), np.nan)
+    return np.where(d2 >= 0, np.sqrt(np.maximum(d2, 0.0)), np.nan)  # NaN d2: NaN, quietly
 
 
 def height_gradient(direct: object, indirect: object, sensor_height: object) -> np.ndarray:
@@ -136,6 +145,11 @@ def height_gradient(direct: object, indirect: object, sensor_height: object) -> 
     ab = as_float("direct", direct, allow_nan=True)
     acb = as_float("indirect", indirect, allow_nan=True)
     hs = as_float("sensor_height", sensor_height, positive=True)
+    return _height_gradient(ab, acb, hs)
+
+
+def _height_gradient(ab, acb, hs):
+    """:func:`height_gradient` of validated arrays."""
     return np.stack(np.broadcast_arrays(-ab / (2 * hs), acb / (2 * hs)), axis=-1)
 
 

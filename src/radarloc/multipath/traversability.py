@@ -97,13 +97,13 @@ def traversability(
     known = np.isfinite(h) & np.isfinite(s)
     pos = s > 0
     s_safe = np.where(pos, s, 1.0)
-    with np.errstate(invalid="ignore"):  # inf * 0 where h sits on a limit with zero sigma
-        z_over = np.where(pos, (gc - h) / s_safe, np.sign(gc - h) * np.inf)
-        z_under = np.where(pos, (h - vh) / s_safe, np.sign(h - vh) * np.inf)
-    # NaN z (unknown height, or exactly on a limit with zero sigma) -> -inf, as nan_to_num
-    p_over = np.where(known, _phi(np.where(np.isnan(z_over), -np.inf, z_over)), np.nan)
-    p_under = np.where(known, _phi(np.where(np.isnan(z_under), -np.inf, z_under)), np.nan)
-    p_obs = np.where(known, np.clip(1.0 - p_over - p_under, 0.0, 1.0), np.nan)
+    # zero sigma: the height is exact, so over / under are certain or impossible (a height
+    # exactly on a limit passes neither); unknown heights come out NaN
+    p_over = np.where(pos, _phi((gc - h) / s_safe), h < gc)
+    p_under = np.where(pos, _phi((h - vh) / s_safe), h > vh)
+    p_over = np.where(known, p_over, np.nan)
+    p_under = np.where(known, p_under, np.nan)
+    p_obs = np.minimum(np.maximum(1.0 - p_over - p_under, 0.0), 1.0)  # NaN stays NaN
     label = np.full(h.shape, "obstacle", dtype="<U11")
     label[known & (p_over >= q)] = "drive_over"
     label[known & (p_under >= q)] = "drive_under"
