@@ -383,7 +383,9 @@ def relax(
     tol : float
         Practical convergence (Li 1998): stop when the relative fall of the cost (eq 9) in
         one cycle is below ``tol``, when the largest frequency change is below 1e-13
-        cycles/sample, or when the cost vanishes (noise-free data).
+        cycles/sample, when the cost vanishes (noise-free data), or when the cycle's joint
+        polish (components closer than two cells) has settled: a stationary point of the
+        cost in all frequencies and amplitudes, which further one-component updates keep.
     n_candidates : int
         Highest grid peaks refined in each search; the best is kept.
     max_order : int, optional
