@@ -9,7 +9,8 @@ against the truth and against the first cap's. Usage::
     python benchmarks/start_steps_study.py FRAMES CAPS [SEED] [--min-sep M] [--snr LO,HI]
 
 e.g. ``2000 10,6,5,4 7`` (session 7: 0 of 2000 frames changed at 6, 1 at 5 and at 4, both
-worse) and ``1500 10,6 11 --min-sep 0.05 --snr 5,25`` (0 of 1500 changed).
+worse), ``1500 10,6 11 --min-sep 0.05 --snr 5,25`` (0 of 1500 changed), and the runs named
+in docs/multipath.md with ``--max-targets 3`` and ``--real``.
 """
 
 from __future__ import annotations
@@ -26,16 +27,18 @@ from radarloc.simulation import GroundPlane, Scatterers, Scene, Sensor, fmcw_bea
 from radarloc.waveform import FMCW
 
 
-def frames(count: int, seed: int, min_sep: float, snr: tuple[float, float]):
+def frames(
+    count: int, seed: int, min_sep: float, snr: tuple[float, float], most: int, real: bool
+):
     w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
-             sample_rate=4e6, chirps_per_frame=16)  # fmt: skip
+             sample_rate=4e6, chirps_per_frame=16, complex_beat=not real)  # fmt: skip
     g = np.random.default_rng(seed)
     out = []
     for _ in range(count):
-        t = int(g.integers(1, 3))
+        t = int(g.integers(1, most + 1))
         ys = np.sort(g.uniform(2, 8, t))
-        if t == 2 and ys[1] - ys[0] < min_sep:
-            ys[1] = ys[0] + min_sep
+        for k in range(1, t):
+            ys[k] = max(ys[k], ys[k - 1] + min_sep)
         hh = g.uniform(0.1, 2.5, t)
         sc = Scatterers.point((0.0, ys[0], hh[0]), rcs=float(10 ** g.uniform(-1, 1)))
         for k in range(1, t):
@@ -53,11 +56,13 @@ def main(argv=None) -> int:
     p.add_argument("seed", type=int, nargs="?", default=0)
     p.add_argument("--min-sep", type=float, default=0.3, help="closest two targets, m")
     p.add_argument("--snr", default="10,30", help="SNR range in dB")
+    p.add_argument("--max-targets", type=int, default=2, help="targets a frame: 1 to this")
+    p.add_argument("--real", action="store_true", help="real beat samples (the numpy LM)")
     a = p.parse_args(argv)
     threadpool_limits(1)
     caps = [int(c) for c in a.caps.split(",")]
     lo, hi = (float(v) for v in a.snr.split(","))
-    w, data = frames(a.frames, a.seed, a.min_sep, (lo, hi))
+    w, data = frames(a.frames, a.seed, a.min_sep, (lo, hi), a.max_targets, a.real)
     saved = _fit._START_STEPS
     heights = {}
     try:
