@@ -212,13 +212,25 @@ def case_pipeline(repeat, rows):
     from radarloc.spectral import sweep_delays
 
     objs = frame()
-    t = median_time(frame, repeat)
-    t_stack = median_time(lambda: stack.run(scene.sweep_data), repeat)
     sd, cfg = scene.sweep_data, stack.config
-    t_relax = median_time(
-        lambda: sweep_delays(sd.s[0], sd.sweep, method=cfg.estimator, order=cfg.order), repeat
-    )
-    t_radar = median_time(lambda: radar.run(scene.fmcw_data), repeat)
+
+    def relax_stage():
+        return sweep_delays(sd.s[0], sd.sweep, method=cfg.estimator, order=cfg.order)
+
+    # each part timed in turn in every round (the machine's speed drifts: parts timed in
+    # separate loops gave a negative 'rest'); the rest is the median of per-round differences
+    parts = {"frame": frame, "stack": lambda: stack.run(sd), "relax": relax_stage,
+             "radar": lambda: radar.run(scene.fmcw_data)}  # fmt: skip
+    times = {k: [] for k in parts}
+    for _ in range(repeat):
+        for k, fn in parts.items():
+            t0 = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t0)
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    t, t_min = med["frame"], float(np.min(times["frame"]))
+    t_stack, t_relax, t_radar = med["stack"], med["relax"], med["radar"]
+    t_rest = float(np.median(np.subtract(times["stack"], times["relax"])))
     rows.append(
         measure_row(
             "pipeline: built-in scene, one frame",
@@ -226,9 +238,10 @@ def case_pipeline(repeat, rows):
             value=float(sum(len(o) for o in objs)),
             unit="s/frame",
             acc="objects",
-            note=f"{1 / t:.1f} frames/s; stack (3 x 1601-point sweeps) {t_stack * 1e3:.1f} ms "
+            note=f"{1 / t:.1f} frames/s (fastest frame {t_min * 1e3:.2f} ms: the machine's noise "
+            f"shows in the gap); stack (3 x 1601-point sweeps) {t_stack * 1e3:.1f} ms "
             f"(RELAX + CFAR {t_relax * 1e3:.1f} ms, association and the rest "
-            f"{(t_stack - t_relax) * 1e3:.1f} ms), 77 GHz radar {1e3 * t_radar:.1f} ms alone; "
+            f"{t_rest * 1e3:.1f} ms), 77 GHz radar {1e3 * t_radar:.1f} ms alone; "
             f"a 20 Hz cycle is {100 * t * 20:.0f} % busy",
         )
     )
