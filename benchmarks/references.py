@@ -6,6 +6,8 @@ the package and not used by it.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.optimize
 
@@ -125,6 +127,7 @@ def _copy_rows(a, b, pts, valid):
     return 0
 
 
+@functools.lru_cache(maxsize=1)
 def copy_loop_setup():
     """The memory-copy loop of a closed form: ``fn(a, b, pts, valid)``, and its kind.
 

@@ -219,18 +219,12 @@ def case_pipeline(repeat, rows):
 
     # each part timed in turn in every round (the machine's speed drifts: parts timed in
     # separate loops gave a negative 'rest'); the rest is the median of per-round differences
-    parts = {"frame": frame, "stack": lambda: stack.run(sd), "relax": relax_stage,
-             "radar": lambda: radar.run(scene.fmcw_data)}  # fmt: skip
-    times = {k: [] for k in parts}
-    for _ in range(repeat):
-        for k, fn in parts.items():
-            t0 = time.perf_counter()
-            fn()
-            times[k].append(time.perf_counter() - t0)
-    med = {k: float(np.median(v)) for k, v in times.items()}
-    t, t_min = med["frame"], float(np.min(times["frame"]))
-    t_stack, t_relax, t_radar = med["stack"], med["relax"], med["radar"]
-    t_rest = float(np.median(np.subtract(times["stack"], times["relax"])))
+    t_frame, t_st, t_rl, t_rd = interleaved_times(
+        [frame, lambda: stack.run(sd), relax_stage, lambda: radar.run(scene.fmcw_data)], repeat
+    )
+    t, t_min = float(np.median(t_frame)), float(np.min(t_frame))
+    t_stack, t_relax, t_radar = (float(np.median(v)) for v in (t_st, t_rl, t_rd))
+    t_rest = float(np.median(np.subtract(t_st, t_rl)))
     rows.append(
         measure_row(
             "pipeline: built-in scene, one frame",
@@ -303,18 +297,24 @@ def case_memory(rows, frames=1000):
     )
 
 
-def interleaved_medians(fns, repeat: int) -> list[float]:
-    """Median time of each function, run in turn ``repeat`` times (one phase of the machine
-    for all: this sandbox changes speed by 1.6x for minutes at a time)."""
+def interleaved_times(fns, repeat: int) -> list[list[float]]:
+    """Times of each function, run in turn ``repeat`` times (one phase of the machine for
+    all: this sandbox changes speed by 1.6x for minutes at a time); each is called once
+    first, outside the timing (compilation, first touch of fresh buffers)."""
     ts = [[] for _ in fns]
-    for fn in fns:  # first touch of fresh buffers (page faults) outside the timing
+    for fn in fns:
         fn()
     for _ in range(repeat):
         for t, fn in zip(ts, fns, strict=True):
             t0 = time.perf_counter()
             fn()
             t.append(time.perf_counter() - t0)
-    return [float(np.median(t)) for t in ts]
+    return ts
+
+
+def interleaved_medians(fns, repeat: int) -> list[float]:
+    """Median time of each function of :func:`interleaved_times`."""
+    return [float(np.median(t)) for t in interleaved_times(fns, repeat)]
 
 
 def closed_form_row(case, n, fns, a, b, k, repeat, **extra):
