@@ -437,3 +437,30 @@ def test_relax_lane_sums_and_tones_against_exact_exponentials():
             e = np.exp(2j * np.pi * f * t)
             for p in range(3):
                 assert abs(s[p] - np.sum(t**p * e)) <= 1e-12 * max(np.sum(t**p), 1)
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_relax_gram_power_sums_closed_form_and_lanes_meet_at_one_cell():
+    """The polish's Gram sums: closed forms from one resolution cell apart, lanes below.
+
+    Differences around the switch (``N |d| = 1``), far apart, aliased (``d`` beyond 1/2 or
+    negative), against float128 sums: the closed forms within 1e-13 of ``N^(p+1) / (p+1)``
+    (their cancellation is 2e-14 at one cell, 1e-16 far from it), the lanes within the
+    1e-12 of the test above (1.3e-13 at N = 4099), and the branches agree at the switch.
+    """
+    from radarloc.spectral import _relax_kernel as rk
+
+    for n in [2, 3, 17, 256, 1601, 4099]:
+        t = np.arange(n, dtype=np.longdouble)
+        cells = [0.3, 0.999, 1.0, 1.001, 1.7, 3.0, 40.0, n / 2.0 - 0.5]
+        for d in [c / n for c in cells] + [-1.5 / n, 0.123456, -0.31, 0.5, 1.2, -2.7]:
+            s = rk._power_sums(d, n)
+            e = np.exp(2j * np.pi * np.longdouble(d) * t)
+            closed = abs(d - np.floor(d + 0.5)) * n >= 1.0
+            for p in range(3):
+                scale = max(float(np.sum(t**p)), 1.0) * (1e-13 if closed else 1e-12)
+                assert abs(s[p] - complex(np.sum(t**p * e))) <= scale, (n, d, p)
+        d = 1.0 / n
+        lanes, closed = rk._power_sums_lanes(d, n), rk._power_sums(d, n)
+        for p in range(3):
+            assert abs(lanes[p] - closed[p]) <= 1e-12 * max(float(np.sum(t**p)), 1.0)

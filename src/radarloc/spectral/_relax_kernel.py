@@ -9,7 +9,9 @@ and a residual's spectrum is ``Y`` minus its components' Dirichlet kernels,
 
 with ``z = exp(2j pi f)`` and ``W = exp(-2j pi / M)`` tabulated: a complex multiply and a
 division a bin instead of an FFT of the residual (near the kernel's peak, where that ratio
-loses digits, ``exp(j pi nu (N - 1)) sin(pi nu N) / sin(pi nu)`` is used). The rest is the
+loses digits, ``exp(j pi nu (N - 1)) sin(pi nu N) / sin(pi nu)`` is used); a component
+taken out of the spectrum keeps its kernel, so that putting it back for its own global
+search is an addition (a third of the cost). The rest is the
 numpy path's algorithm step for step (candidate peaks, log-parabolic start, bracketed Newton
 on the periodogram's derivative, the cyclic schedule, the joint Levenberg-Marquardt polish
 for close components, the stopping rules), so both give the same estimates to rounding
@@ -45,13 +47,16 @@ def _quadratic_step(n):  # pragma: no cover - numba (and plain Python)
     return np.sqrt(1e-17 / n)
 
 
-def _dirichlet_sub(spec, f, a, tab, n, scale):  # pragma: no cover - numba
+def _dirichlet_sub(spec, f, a, tab, n, scale, kern, store):  # pragma: no cover - numba
     """Subtract ``scale * a * D(f - m / M)`` from every bin ``m`` of ``spec``.
 
     Planar layout (numba vectorises the loop only without interleaved complex loads and
     stores: 2x): ``spec`` (2, M) holds the real and imaginary parts, ``tab`` (4, M) those
-    of ``W^m`` and of ``W^(m N mod M)`` (:func:`_tables`).
+    of ``W^m`` and of ``W^(m N mod M)`` (:func:`_tables`). With ``store`` the kernel
+    ``D`` itself goes to ``kern`` (2, M), so that :func:`_dirichlet_add` can put the
+    component back at a third of the cost (no division, no tables).
     """
+    kr, ki = kern[0], kern[1]
     sr, si = spec[0], spec[1]
     wr, wi, wnr, wni = tab[0], tab[1], tab[2], tab[3]
     m_len = sr.shape[0]
@@ -72,6 +77,9 @@ def _dirichlet_sub(spec, f, a, tab, n, scale):  # pragma: no cover - numba
         qi = (ni * dr - nr * di) * inv
         sr[m] -= car * qr - cai * qi
         si[m] -= car * qi + cai * qr
+        if store:  # loop-invariant: the compiler makes two loops
+            kr[m] = qr
+            ki[m] = qi
     # bins within 1.6e-3 cycles of f (|1 - z W^m|^2 <= 1e-4): the sine form
     centre = int(np.floor(fr * m_len + 0.5))
     reach = int(np.ceil(2e-3 * m_len)) + 1
@@ -95,6 +103,27 @@ def _dirichlet_sub(spec, f, a, tab, n, scale):  # pragma: no cover - numba
         fix = ca * wrong - ca * d
         sr[m] += fix.real
         si[m] += fix.imag
+        if store:
+            kr[m] = d.real
+            ki[m] = d.imag
+
+
+def _dirichlet_add(spec, kern, a, pw):  # pragma: no cover - numba
+    """Put a component back: ``spec += a * kern`` (a kernel kept by :func:`_dirichlet_sub`).
+
+    The sum is the same product the subtraction took away (to rounding). Also fills
+    ``pw`` with the periodogram ``|spec|^2`` for :func:`_search` (one pass, not two).
+    """
+    kr, ki = kern[0], kern[1]
+    sr, si = spec[0], spec[1]
+    car, cai = a.real, a.imag
+    for m in range(sr.shape[0]):
+        qr, qi = kr[m], ki[m]
+        vr = sr[m] + (car * qr - cai * qi)
+        vi = si[m] + (car * qi + cai * qr)
+        sr[m] = vr
+        si[m] = vi
+        pw[m] = vr * vr + vi * vi
 
 
 #: Lanes of :func:`_signal` and :func:`_dtft3`: independent phasor chains and partial
@@ -213,11 +242,36 @@ def _dtft0(y, f):  # pragma: no cover - numba
 
 
 def _power_sums(d, n):  # pragma: no cover - numba
-    """``sum_t t^p exp(2j pi d t)`` over ``t < n`` for ``p = 0, 1, 2``, in lanes.
+    """``sum_t t^p exp(2j pi d t)`` over ``t < n`` for ``p = 0, 1, 2``.
 
-    :func:`_dtft3`'s lanes with no data to load: the phasors are generated, not read (the
-    polish's Gram sums of two unit tones depend on their frequency difference only).
+    The polish's Gram sums of two unit tones depend on their frequency difference ``d``
+    only. For ``|d|`` of a resolution cell or more (``n |d mod 1| >= 1``: every pair but a
+    close one) the geometric series' closed forms, with ``q = 1 - z``, ``z = exp(2j pi d)``:
+
+        S0 = (1 - z^n) / q,    S1 = u / q^2,    S2 = z (u' q + 2 u) / q^3,
+        u = z - n z^n + (n - 1) z^(n + 1),    u' = 1 - n^2 z^(n - 1) + (n^2 - 1) z^n
+
+    (``S1 = z dS0/dz``, ``S2 = z dS1/dz``); their cancellation grows like ``1 / (n |q|)``,
+    2e-14 of ``n^(p + 1) / (p + 1)`` at one cell (against float128 sums), so closer pairs
+    take the lane sums of :func:`_power_sums_lanes`. A few operations against ``n``.
     """
+    w = d - np.floor(d + 0.5)  # d mod 1, in [-1/2, 1/2)
+    if abs(w) * n < 1.0:
+        return _power_sums_lanes(d, n)
+    th = _TWO_PI * w
+    sh = np.sin(0.5 * th)
+    z = complex(np.cos(th), np.sin(th))
+    q = complex(2.0 * sh * sh, -np.sin(th))  # 1 - z without cancellation
+    ph = _TWO_PI * (w * n - np.floor(w * n))
+    zn = complex(np.cos(ph), np.sin(ph))
+    nf = float(n)
+    u = z - nf * zn + (nf - 1.0) * zn * z
+    du = 1.0 - nf * nf * zn * z.conjugate() + (nf - 1.0) * (nf + 1.0) * zn
+    return (1.0 - zn) / q, u / (q * q), z * (du * q + 2.0 * u) / (q * q * q)
+
+
+def _power_sums_lanes(d, n):  # pragma: no cover - numba
+    """:func:`_power_sums` in lanes: :func:`_dtft3`'s with generated phasors (no data)."""
     zr, zi, kk, lr, li = _lane_phasors(np.cos(_TWO_PI * d), np.sin(_TWO_PI * d))
     acc = np.zeros((6, _LANES))
     blocks = n // _LANES
@@ -287,12 +341,13 @@ def _refine(y, f, lo, hi):  # pragma: no cover - numba
     return f, (x0 + d * (x1 + 0.5 * d * x2)) / n
 
 
-def _search(spec, y, n_fft, n_cand, topv, topi, pw):  # pragma: no cover - numba
+def _search(spec, y, n_fft, n_cand, topv, topi, pw, have_pw):  # pragma: no cover - numba
     """Best single tone of ``y`` (planar spectrum ``spec``, (2, M)): the numpy path's _tone.
 
-    The periodogram first, in a loop that vectorises (into ``pw``, (M,)); then one pass for
-    the ``n_cand`` highest local maxima that looks at a bin's neighbours only when it beats
-    the current last of them (rare once the list is full: a predictable branch).
+    The periodogram first, in a loop that vectorises (into ``pw``, (M,); ``have_pw``: it is
+    there already, from :func:`_dirichlet_add`); then one pass for the ``n_cand`` highest
+    local maxima that looks at a bin's neighbours only when it beats the current last of
+    them (rare once the list is full: a predictable branch).
     """
     sr, si = spec[0], spec[1]
     m_len = sr.shape[0]
@@ -300,8 +355,9 @@ def _search(spec, y, n_fft, n_cand, topv, topi, pw):  # pragma: no cover - numba
     for q in range(c):
         topv[q] = -np.inf
         topi[q] = -1
-    for m in range(m_len):
-        pw[m] = sr[m] * sr[m] + si[m] * si[m]
+    if not have_pw:
+        for m in range(m_len):
+            pw[m] = sr[m] * sr[m] + si[m] * si[m]
     thr = -np.inf
     for m in range(m_len):
         cur = pw[m]
@@ -535,6 +591,7 @@ def _frames(
     r2 = np.empty(n, np.complex128)
     e = np.empty((cap, n), np.complex128)
     e2 = np.empty((cap, n), np.complex128)
+    kern = np.empty((cap, 2, m_len))  # each component's Dirichlet kernel, as subtracted
     old = np.empty(kmax)
     topv = np.empty(max(n_cand, 1))
     topi = np.empty(max(n_cand, 1), np.int64)
@@ -552,29 +609,30 @@ def _frames(
                     cells_c[0, m] = yn[b, m].real
                     cells_c[1, m] = yn[b, m].imag
                 for j in range(k):
-                    _dirichlet_sub(cells_c, f[j], a[j], tab_n, n, 1.0)
+                    _dirichlet_sub(cells_c, f[j], a[j], tab_n, n, 1.0, cells_c, False)
                 for m in range(n):
                     cells[m] = cells_c[0, m] ** 2 + cells_c[1, m] ** 2
                 if not _cfar_hit(cells, alpha, guard, train, prefix):
                     break
+            if k + 1 > comp.shape[0]:  # before the kernels below are kept
+                cap = min(kmax, 2 * comp.shape[0])
+                comp = np.empty((cap, n), np.complex128)
+                e = np.empty((cap, n), np.complex128)
+                e2 = np.empty((cap, n), np.complex128)
+                kern = np.empty((cap, 2, m_len))
             # the residual's padded spectrum: Y minus the k components found so far
             for m in range(m_len):
                 spec[0, m] = yf[b, m].real
                 spec[1, m] = yf[b, m].imag
             for j in range(k):
-                _dirichlet_sub(spec, f[j], a[j], tab_m, n, 1.0)
+                _dirichlet_sub(spec, f[j], a[j], tab_m, n, 1.0, kern[j], True)
             _residual_cost(yb, f, a, k, sig, yi)
-            fk, ak = _search(spec, yi, m_len, n_cand, topv, topi, pw)
+            fk, ak = _search(spec, yi, m_len, n_cand, topv, topi, pw, False)
             f[k] = fk
             a[k] = ak
             have[b, k] = True
             if k == 0:
                 continue
-            if k + 1 > comp.shape[0]:
-                cap = min(kmax, 2 * comp.shape[0])
-                comp = np.empty((cap, n), np.complex128)
-                e = np.empty((cap, n), np.complex128)
-                e2 = np.empty((cap, n), np.complex128)
             cost = _residual_cost(yb, f, a, k + 1, sig, r)
             done_all = False
             polished = True  # comp and total are rebuilt on the first cycle
@@ -590,15 +648,16 @@ def _frames(
                             s += comp[i, t]
                         total[t] = s
                 if cycle == 0:  # spec holds Y minus components 0..k-1 (not k)
-                    _dirichlet_sub(spec, f[k], a[k], tab_m, n, 1.0)
+                    _dirichlet_sub(spec, f[k], a[k], tab_m, n, 1.0, kern[k], True)
                 for i in range(k + 1):
                     for t in range(n):
                         yi[t] = yb[t] - (total[t] - comp[i, t])
                     if cycle == 0:  # global search (001 eq 12): own component back in
-                        _dirichlet_sub(spec, f[i], a[i], tab_m, n, -1.0)
-                        fi, ai = _search(spec, yi, m_len, n_cand, topv, topi, pw)
+                        # (f[i], a[i]) are still the ones its kernel was kept for
+                        _dirichlet_add(spec, kern[i], a[i], pw)
+                        fi, ai = _search(spec, yi, m_len, n_cand, topv, topi, pw, True)
                         if i < k:  # spec is rebuilt before the next global phase
-                            _dirichlet_sub(spec, fi, ai, tab_m, n, 1.0)
+                            _dirichlet_sub(spec, fi, ai, tab_m, n, 1.0, spec, False)
                     else:
                         fi, ai = _refine(yi, f[i], f[i] - 1.0 / m_len, f[i] + 1.0 / m_len)
                     f[i] = fi
@@ -644,11 +703,13 @@ def _frames(
 _kernel = _accel.njit(_frames, cache=True, reassoc=True)  # ~10 s to compile: cached
 if _kernel is not None:  # the helpers compile with it (numba resolves them as globals)
     _dirichlet_sub = _accel.njit(_dirichlet_sub, cache=True, reassoc=True)
+    _dirichlet_add = _accel.njit(_dirichlet_add, cache=True, reassoc=True)
     _signal = _accel.njit(_signal, cache=True, reassoc=True)
     _lane_phasors = _accel.njit(_lane_phasors, cache=True)
     _dtft3 = _accel.njit(_dtft3, cache=True, reassoc=True)
     _dtft0 = _accel.njit(_dtft0, cache=True, reassoc=True)
-    _power_sums = _accel.njit(_power_sums, cache=True, reassoc=True)
+    _power_sums_lanes = _accel.njit(_power_sums_lanes, cache=True, reassoc=True)
+    _power_sums = _accel.njit(_power_sums, cache=True)  # strict order: cancellation
     _quadratic_step = _accel.njit(_quadratic_step, cache=True)
     _refine = _accel.njit(_refine, cache=True, reassoc=True)
     _search = _accel.njit(_search, cache=True, reassoc=True)
