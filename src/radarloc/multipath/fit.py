@@ -143,8 +143,28 @@ def _project_out(qr, qi, ur, rank, vr, vi, cq, g, wv):  # pragma: no cover - num
             vi[k] -= w_r * qi[i, k] + w_i * qr[i, k]
 
 
-def _vp_complex_rows(
-    x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac
+#: Samples between exact exponentials in the compiled tones: the phasors in between are
+#: products ``v0 z^j`` with ``z^j`` by repeated products (rounding below 32 ulps, 1e-14).
+_SEED = 32
+
+
+def _vp_workspace(n, t_n):  # pragma: no cover - numba
+    """Scratch arrays of :func:`_vp_rows` for ``n`` samples and ``t_n`` targets."""
+    nc = 3 * t_n
+    return (
+        np.empty(n), np.empty(n), np.empty(n),  # x (planar), sample times
+        np.empty((nc, n)), np.empty((nc, n)),  # the columns, as rows
+        np.empty((nc, n)), np.empty((nc, n)),  # their Q
+        np.empty((nc, nc), np.complex128),  # R
+        np.empty((2 * t_n, n)), np.empty((2 * t_n, n)),  # d model / d theta
+        np.empty(n),  # per-sample range-derivative factor of one column
+        np.empty(nc, np.complex128), np.empty(nc, np.complex128), np.empty(nc, np.complex128),
+        np.empty(_SEED), np.empty(_SEED),  # z^j of one column
+    )  # fmt: skip
+
+
+def _vp_rows(
+    x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac, ws
 ):  # pragma: no cover - numba
     """:func:`_vp_eval` for complex samples, row by row, in one compiled pass.
 
@@ -152,43 +172,36 @@ def _vp_complex_rows(
     The columns' QR by reorthogonalised Gram-Schmidt and the SVD of ``R = U_r S V_h``
     (:func:`radarloc._accel.tall_svd`'s parts) stay factored: the projection onto the kept
     left singular vectors is ``Q U_k U_k^H Q^H``, applied through the few columns of ``Q``;
-    the numpy path's SVD to rounding.
+    the numpy path's SVD to rounding. ``ws`` is :func:`_vp_workspace` (an LM loop keeps one
+    for all its evaluations).
     """
+    xr, xi, ts, er, ei, qr, qi, r, dr, di, wk, cq, g, wv, zpr, zpi = ws
     n = x.shape[0]
     nc = 3 * t_n
-    xr = np.empty(n)
-    xi = np.empty(n)
     for k in range(n):
         xr[k] = x[k].real
         xi[k] = x[k].imag
-    er = np.empty((nc, n))  # the columns, as rows
-    ei = np.empty((nc, n))
-    qr = np.empty((nc, n))
-    qi = np.empty((nc, n))
-    r = np.empty((nc, nc), np.complex128)
-    dr = np.empty((2 * t_n, n))  # d model / d theta, then its projection's complement
-    di = np.empty((2 * t_n, n))
-    wk = np.empty(n)  # per-sample range-derivative factor of one column
-    cq = np.empty(nc, np.complex128)
-    g = np.empty(nc, np.complex128)
-    wv = np.empty(nc, np.complex128)
+        ts[k] = k / fs
     for s in range(theta.shape[0]):
         for c in range(nc):
             t = c // 3
             rho = theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]
             tau = 2.0 * rho / light
             phase = carrier * tau - 0.5 * slope * tau**2
-            # the tone by repeated products of its per-sample phasor, re-seeded from the exact
-            # exponential every 32 samples (rounding stays below 1e-14)
+            # the tone: an exact exponential every _SEED samples times the per-sample
+            # phasor's powers (independent products: the loop vectorises)
             z = np.exp(2j * np.pi * (slope * tau / fs))
-            v = 0j
-            for k in range(n):
-                if k % 32 == 0:
-                    v = np.exp(2j * np.pi * (phase + slope * tau * (k / fs)))
-                else:
-                    v = v * z
-                er[c, k] = v.real
-                ei[c, k] = v.imag
+            p = 1.0 + 0j
+            for j in range(_SEED):
+                zpr[j] = p.real
+                zpi[j] = p.imag
+                p = p * z
+            for base in range(0, n, _SEED):
+                v0 = np.exp(2j * np.pi * (phase + slope * tau * ts[base]))
+                vr, vi = v0.real, v0.imag
+                for j in range(min(_SEED, n - base)):
+                    er[c, base + j] = vr * zpr[j] - vi * zpi[j]
+                    ei[c, base + j] = vr * zpi[j] + vi * zpr[j]
         _gram_schmidt(er, ei, qr, qi, r)
         ur, sv, vh = _jacobi_svd(r)
         rank = 0
@@ -222,7 +235,7 @@ def _vp_complex_rows(
             t = c // 3
             tau = 2.0 * (theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]) / light
             for k in range(n):
-                wk[k] = 2.0 * np.pi * ((2.0 / light) * (carrier - slope * tau + slope * (k / fs)))
+                wk[k] = 2.0 * np.pi * ((2.0 / light) * (carrier - slope * tau + slope * ts[k]))
             a_r, a_i = amps[s, c].real, amps[s, c].imag
             half = 0.5 * (c % 3)
             for k in range(n):
@@ -241,9 +254,19 @@ def _vp_complex_rows(
                 jac[s, n + k, jj] = -di[jj, k]
 
 
+def _vp_complex_rows(
+    x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac
+):  # pragma: no cover - numba
+    """:func:`_vp_rows` with its own workspace (the entry point from Python)."""
+    ws = _vp_workspace(x.shape[0], t_n)
+    _vp_rows(x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac, ws)
+
+
 _vp_kernel = _accel.njit(_vp_complex_rows, cache=True, reassoc=True)
-if _vp_kernel is not None:  # compiled with it (numba resolves the helper as a global)
+if _vp_kernel is not None:  # compiled with it (numba resolves the helpers as globals)
     _project_out = _accel.njit(_project_out, cache=True, reassoc=True)
+    _vp_workspace = _accel.njit(_vp_workspace, cache=True)
+    _vp_rows = _accel.njit(_vp_rows, cache=True, reassoc=True)
 
 
 def _vp_lm_complex(
@@ -267,12 +290,13 @@ def _vp_lm_complex(
     jtj = np.empty((p, p))
     jtr = np.empty(p)
     lhs = np.empty((p, p))
+    ws = _vp_workspace(x.shape[0], t_n)
     for s in range(theta0.shape[0]):
         for i in range(p):
             theta[s, i] = min(max(theta0[s, i], lo[i]), hi[i])
-        _vp_kernel(
+        _vp_rows(
             x, theta[s : s + 1], t_n, carrier, slope, fs, light,
-            cost[s : s + 1], amps[s : s + 1], resid[s : s + 1], stack, jac[s : s + 1],
+            cost[s : s + 1], amps[s : s + 1], resid[s : s + 1], stack, jac[s : s + 1], ws,
         )  # fmt: skip
         lam = 1e-3
         nu = 2.0
@@ -299,8 +323,8 @@ def _vp_lm_complex(
             for i in range(p):
                 t_try[0, i] = min(max(theta[s, i] - step[i], lo[i]), hi[i])
                 moved = max(moved, abs(t_try[0, i] - theta[s, i]))
-            _vp_kernel(
-                x, t_try, t_n, carrier, slope, fs, light, c_try, a_try, r_try, s_try, j_try
+            _vp_rows(
+                x, t_try, t_n, carrier, slope, fs, light, c_try, a_try, r_try, s_try, j_try, ws
             )  # fmt: skip
             ok = c_try[0] < cost[s]
             gain = cost[s] - c_try[0]
