@@ -11,7 +11,7 @@ with ``z = exp(2j pi f)`` and ``W = exp(-2j pi / M)`` tabulated: a complex multi
 division a bin instead of an FFT of the residual (near the kernel's peak, where that ratio
 loses digits, ``exp(j pi nu (N - 1)) sin(pi nu N) / sin(pi nu)`` is used); a component
 taken out of the spectrum keeps its kernel, so that putting it back for its own global
-search is an addition (a third of the cost). The rest is the
+search is an addition (under half the cost). The rest is the
 numpy path's algorithm step for step (candidate peaks, log-parabolic start, bracketed Newton
 on the periodogram's derivative, the cyclic schedule, the joint Levenberg-Marquardt polish
 for close components, the stopping rules), so both give the same estimates to rounding
@@ -54,7 +54,7 @@ def _dirichlet_sub(spec, f, a, tab, n, scale, kern, store):  # pragma: no cover 
     stores: 2x): ``spec`` (2, M) holds the real and imaginary parts, ``tab`` (4, M) those
     of ``W^m`` and of ``W^(m N mod M)`` (:func:`_tables`). With ``store`` the kernel
     ``D`` itself goes to ``kern`` (2, M), so that :func:`_dirichlet_add` can put the
-    component back at a third of the cost (no division, no tables).
+    component back at under half the cost (no division, no tables).
     """
     kr, ki = kern[0], kern[1]
     sr, si = spec[0], spec[1]
@@ -108,22 +108,18 @@ def _dirichlet_sub(spec, f, a, tab, n, scale, kern, store):  # pragma: no cover 
             ki[m] = d.imag
 
 
-def _dirichlet_add(spec, kern, a, pw):  # pragma: no cover - numba
+def _dirichlet_add(spec, kern, a):  # pragma: no cover - numba
     """Put a component back: ``spec += a * kern`` (a kernel kept by :func:`_dirichlet_sub`).
 
-    The sum is the same product the subtraction took away (to rounding). Also fills
-    ``pw`` with the periodogram ``|spec|^2`` for :func:`_search` (one pass, not two).
+    The sum is the same product the subtraction took away (to rounding). (Writing the
+    periodogram in the same loop stops it vectorising: 1.4x the two loops.)
     """
     kr, ki = kern[0], kern[1]
     sr, si = spec[0], spec[1]
     car, cai = a.real, a.imag
     for m in range(sr.shape[0]):
-        qr, qi = kr[m], ki[m]
-        vr = sr[m] + (car * qr - cai * qi)
-        vi = si[m] + (car * qi + cai * qr)
-        sr[m] = vr
-        si[m] = vi
-        pw[m] = vr * vr + vi * vi
+        sr[m] += car * kr[m] - cai * ki[m]
+        si[m] += car * ki[m] + cai * kr[m]
 
 
 #: Lanes of :func:`_signal` and :func:`_dtft3`: independent phasor chains and partial
@@ -341,13 +337,12 @@ def _refine(y, f, lo, hi):  # pragma: no cover - numba
     return f, (x0 + d * (x1 + 0.5 * d * x2)) / n
 
 
-def _search(spec, y, n_fft, n_cand, topv, topi, pw, have_pw):  # pragma: no cover - numba
+def _search(spec, y, n_fft, n_cand, topv, topi, pw):  # pragma: no cover - numba
     """Best single tone of ``y`` (planar spectrum ``spec``, (2, M)): the numpy path's _tone.
 
-    The periodogram first, in a loop that vectorises (into ``pw``, (M,); ``have_pw``: it is
-    there already, from :func:`_dirichlet_add`); then one pass for the ``n_cand`` highest
-    local maxima that looks at a bin's neighbours only when it beats the current last of
-    them (rare once the list is full: a predictable branch).
+    The periodogram first, in a loop that vectorises (into ``pw``, (M,)); then one pass for
+    the ``n_cand`` highest local maxima that looks at a bin's neighbours only when it beats
+    the current last of them (rare once the list is full: a predictable branch).
     """
     sr, si = spec[0], spec[1]
     m_len = sr.shape[0]
@@ -355,9 +350,8 @@ def _search(spec, y, n_fft, n_cand, topv, topi, pw, have_pw):  # pragma: no cove
     for q in range(c):
         topv[q] = -np.inf
         topi[q] = -1
-    if not have_pw:
-        for m in range(m_len):
-            pw[m] = sr[m] * sr[m] + si[m] * si[m]
+    for m in range(m_len):
+        pw[m] = sr[m] * sr[m] + si[m] * si[m]
     thr = -np.inf
     for m in range(m_len):
         cur = pw[m]
@@ -627,7 +621,7 @@ def _frames(
             for j in range(k):
                 _dirichlet_sub(spec, f[j], a[j], tab_m, n, 1.0, kern[j], True)
             _residual_cost(yb, f, a, k, sig, yi)
-            fk, ak = _search(spec, yi, m_len, n_cand, topv, topi, pw, False)
+            fk, ak = _search(spec, yi, m_len, n_cand, topv, topi, pw)
             f[k] = fk
             a[k] = ak
             have[b, k] = True
@@ -654,8 +648,8 @@ def _frames(
                         yi[t] = yb[t] - (total[t] - comp[i, t])
                     if cycle == 0:  # global search (001 eq 12): own component back in
                         # (f[i], a[i]) are still the ones its kernel was kept for
-                        _dirichlet_add(spec, kern[i], a[i], pw)
-                        fi, ai = _search(spec, yi, m_len, n_cand, topv, topi, pw, True)
+                        _dirichlet_add(spec, kern[i], a[i])
+                        fi, ai = _search(spec, yi, m_len, n_cand, topv, topi, pw)
                         if i < k:  # spec is rebuilt before the next global phase
                             _dirichlet_sub(spec, fi, ai, tab_m, n, 1.0, spec, False)
                     else:
