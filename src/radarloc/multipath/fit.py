@@ -160,7 +160,34 @@ def _vp_workspace(n, t_n):  # pragma: no cover - numba
         np.empty(n),  # per-sample range-derivative factor of one column
         np.empty(nc, np.complex128), np.empty(nc, np.complex128), np.empty(nc, np.complex128),
         np.empty(_SEED), np.empty(_SEED),  # z^j of one column
+        np.eye(nc).astype(np.complex128), np.empty((nc, nc), np.complex128),  # I, R^-1
     )  # fmt: skip
+
+
+def _certified_inverse(r, rinv):  # pragma: no cover - numba
+    """``R^-1`` of an upper triangle into ``rinv`` if ``||R||_F ||R^-1||_F < 1e9``, else False.
+
+    That product bounds the 2-norm condition number from above, so a True certifies that
+    every singular value of ``R`` is above ``1e-9`` of the largest: the rank decision of
+    the SVD (1e-10 relative) keeps them all, and the projection and least-squares solution
+    are ``Q Q^H`` and ``R^-1 Q^H x`` (to rounding what the SVD's give), without the SVD.
+    """
+    k = r.shape[0]
+    nr = 0.0
+    for i in range(k):
+        if not abs(r[i, i]) > 0.0:
+            return False
+        for j in range(i, k):
+            nr += r[i, j].real ** 2 + r[i, j].imag ** 2
+    ni = 0.0
+    for j in range(k):  # column j of R^-1 by back substitution
+        for i in range(k - 1, -1, -1):
+            acc = (1.0 + 0j) if i == j else 0j
+            for c in range(i + 1, k):
+                acc -= r[i, c] * rinv[c, j]
+            rinv[i, j] = acc / r[i, i] if i <= j else 0j
+            ni += rinv[i, j].real ** 2 + rinv[i, j].imag ** 2
+    return nr * ni < 1e18
 
 
 def _vp_rows(
@@ -175,7 +202,7 @@ def _vp_rows(
     the numpy path's SVD to rounding. ``ws`` is :func:`_vp_workspace` (an LM loop keeps one
     for all its evaluations).
     """
-    xr, xi, ts, er, ei, qr, qi, r, dr, di, wk, cq, g, wv, zpr, zpi = ws
+    xr, xi, ts, er, ei, qr, qi, r, dr, di, wk, cq, g, wv, zpr, zpi, eye, rinv = ws
     n = x.shape[0]
     nc = 3 * t_n
     for k in range(n):
@@ -203,20 +230,29 @@ def _vp_rows(
                     er[c, base + j] = vr * zpr[j] - vi * zpi[j]
                     ei[c, base + j] = vr * zpi[j] + vi * zpr[j]
         _gram_schmidt(er, ei, qr, qi, r)
-        ur, sv, vh = _jacobi_svd(r)
-        rank = 0
-        for j in range(nc):
-            if sv[j] > 1e-10 * sv[0]:
-                rank += 1
+        full = _certified_inverse(r, rinv)  # the usual case: no SVD needed
+        if full:
+            ur = eye
+            rank = nc
+        else:
+            ur, sv, vh = _jacobi_svd(r)
+            rank = 0
+            for j in range(nc):
+                if sv[j] > 1e-10 * sv[0]:
+                    rank += 1
         # the residual x - Q U_k U_k^H Q^H x, planar into ``stack``; g = U_k^H Q^H x
         for k in range(n):
             stack[s, k] = xr[k]
             stack[s, n + k] = xi[k]
         _project_out(qr, qi, ur, rank, stack[s, :n], stack[s, n:], cq, g, wv)
-        for c in range(nc):  # least-squares amplitudes V_h^H S^-1 g
+        for c in range(nc):  # least-squares amplitudes R^-1 g, or V_h^H S^-1 g
             acc = 0j
-            for j in range(rank):
-                acc += vh[j, c].conjugate() * (g[j] / sv[j])
+            if full:
+                for j in range(c, nc):
+                    acc += rinv[c, j] * g[j]
+            else:
+                for j in range(rank):
+                    acc += vh[j, c].conjugate() * (g[j] / sv[j])
             amps[s, c] = acc
         total = 0.0
         for k in range(n):
@@ -266,6 +302,7 @@ _vp_kernel = _accel.njit(_vp_complex_rows, cache=True, reassoc=True)
 if _vp_kernel is not None:  # compiled with it (numba resolves the helpers as globals)
     _project_out = _accel.njit(_project_out, cache=True, reassoc=True)
     _vp_workspace = _accel.njit(_vp_workspace, cache=True)
+    _certified_inverse = _accel.njit(_certified_inverse, cache=True)
     _vp_rows = _accel.njit(_vp_rows, cache=True, reassoc=True)
 
 
