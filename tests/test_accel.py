@@ -464,3 +464,34 @@ def test_relax_gram_power_sums_closed_form_and_lanes_meet_at_one_cell():
         lanes, closed = rk._power_sums_lanes(d, n), rk._power_sums(d, n)
         for p in range(3):
             assert abs(lanes[p] - closed[p]) <= 1e-12 * max(float(np.sum(t**p)), 1.0)
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_vp_certified_inverse_only_where_the_svd_keeps_every_column():
+    """The VP kernel skips its SVD only when ``||R||_F ||R^-1||_F < 1e9``.
+
+    That bounds the condition number, so every case it certifies is one where the SVD's
+    1e-10 rank cut keeps all columns (checked against numpy's singular values); the
+    inverse is then exact to rounding times the condition number. Nearly dependent or
+    zero columns are left to the SVD.
+    """
+    from radarloc.multipath import fit as mfit
+
+    g = np.random.default_rng(3)
+    for k in (3, 6):
+        for cond in (1.0, 1e3, 1e7, 1e8, 1e9, 1e11, 1e14):
+            a = g.standard_normal((k, k)) + 1j * g.standard_normal((k, k))
+            u, _, vh = np.linalg.svd(a)
+            a = (u * np.logspace(0, -np.log10(cond), k)) @ vh
+            r = np.linalg.qr(a)[1]
+            rinv = np.empty((k, k), complex)
+            ok = mfit._certified_inverse(r, rinv)
+            s = np.linalg.svd(r, compute_uv=False)
+            if ok:
+                assert s[-1] > 1e-10 * s[0]
+                np.testing.assert_allclose(rinv @ r, np.eye(k), atol=1e-15 * cond * k)
+            if cond <= 1e8 or cond >= 1e11:  # the Frobenius bound is within k of the 2-norm's
+                assert ok == (cond <= 1e8)
+    r = np.triu(np.ones((3, 3), complex))
+    r[1, 1] = 0.0
+    assert not mfit._certified_inverse(r, np.empty((3, 3), complex))
