@@ -627,7 +627,13 @@ def _frames(
             have[b, k] = True
             if k == 0:
                 continue
-            cost = _residual_cost(yb, f, a, k + 1, sig, r)
+            # the residual of all k + 1: the one just searched minus the new tone (the
+            # subtractions _residual_cost would repeat, in its order)
+            _signal(fk, ak, n, sig)
+            cost = 0.0
+            for t in range(n):
+                d = yi[t] - sig[t]
+                cost += d.real * d.real + d.imag * d.imag
             done_all = False
             polished = True  # comp and total are rebuilt on the first cycle
             for cycle in range(max_iter):
