@@ -132,7 +132,7 @@ def test_order_selection_and_every_estimator_at_the_ends_of_the_float_range():
 
 
 def test_as_float_fast_paths_decide_as_the_general_checks():
-    """One number and all-finite arrays take shortcuts: same arrays, same errors and messages.
+    """One number, a few and all-finite arrays take shortcuts: same arrays, errors, messages.
 
     The oracle is the general check every other input goes through.
     """
@@ -141,9 +141,15 @@ def test_as_float_fast_paths_decide_as_the_general_checks():
     specials = [0.0, -0.0, 1.0, -1.0, 5e-324, -5e-324, 1e308, np.nan, np.inf, -np.inf]
     g = np.random.default_rng(3)
     values = [*specials, True, 3, np.int8(-2), np.array(2.5), np.array([0.0]), [[-0.0]]]
+    finite = specials[:7]
     for _ in range(300):
         size = int(g.integers(1, 5))
         values.append(g.choice(specials, size=size))
+    for size in (2, 5, 31, 32, 33, 40):  # the few-numbers path (<= 32) and beyond it
+        for _ in range(20):
+            values.append(g.choice(finite, size=size))
+            values.append(g.choice(finite, size=size).reshape(-1, 1))
+            values.append(g.choice(specials, size=size))
     for v in values:
         for flags in ({}, {"positive": True}, {"nonnegative": True}, {"allow_nan": True},
                       {"allow_nan": True, "positive": True}):  # fmt: skip

@@ -94,6 +94,15 @@ def as_float(
             if nonnegative and not v >= 0:
                 raise ValidationError(f"{name} must be >= 0, got {_describe(value)}")
             return arr
+    elif arr.size <= 32:  # a few numbers: Python's floats beat two ufuncs and reductions
+        vals = arr.ravel().tolist()
+        if all(map(math.isfinite, vals)):
+            low = min(vals) if vals else 1.0
+            if positive and not low > 0:
+                raise ValidationError(f"{name} must be > 0, got {_describe(value)}")
+            if nonnegative and not low >= 0:
+                raise ValidationError(f"{name} must be >= 0, got {_describe(value)}")
+            return arr
     elif np.isfinite(arr).all():
         if positive and (arr <= 0).any():
             raise ValidationError(f"{name} must be > 0, got {_describe(value)}")
@@ -159,8 +168,11 @@ def check_positive(name: str, value: float) -> float:
 
 def broadcast(**arrays: np.ndarray) -> tuple[np.ndarray, ...]:
     """Broadcast named arrays against each other, naming them if the shapes clash."""
+    values = tuple(arrays.values())
+    if all(isinstance(v, np.ndarray) for v in values) and len({v.shape for v in values}) <= 1:
+        return values  # what np.broadcast_arrays returns for equal shapes, without its cost
     try:
-        return tuple(np.broadcast_arrays(*arrays.values()))
+        return tuple(np.broadcast_arrays(*values))
     except ValueError as exc:
         shapes = ", ".join(f"{k} {np.shape(v)}" for k, v in arrays.items())
         raise ValidationError(f"batch shapes do not broadcast: {shapes}") from exc

@@ -220,7 +220,8 @@ def associate(
     err = np.where(used >= 0, (pred - lengths) ** 2, 0.0).sum(axis=1)
     used, inv = _unique_rows(used)
     order = np.lexsort((err, inv))
-    first = order[np.r_[True, inv[order][1:] != inv[order][:-1]]]
+    srt = inv[order]
+    first = order[np.concatenate(([True], srt[1:] != srt[:-1]))]
     start, lengths = pts[first], lengths[first]
     sigmas = np.broadcast_to(sig, used.shape).copy()
     pred0 = model.predict(start)
@@ -240,12 +241,12 @@ def associate(
     score = np.where(used >= 0, g**2 - z**2, 0.0).sum(axis=1)
     chosen = _select(used, score, [d.size for d in det], share_cost)
     label = np.where(chosen, "real", "ghost").astype("<U9")
-    # ambiguous: a rival hypothesis shares a detection and scores nearly as well
-    for t in np.nonzero(chosen)[0]:
-        share = ((used == used[t]) & (used >= 0)).any(axis=1)
-        share[t] = False
-        if (share & ~chosen & (score >= score[t] - 1.0)).any():
-            label[t] = "ambiguous"
+    # ambiguous: a rival hypothesis shares a detection and scores nearly as well (all the
+    # chosen ones at once: (C, H) rivals; the chosen themselves are not rivals)
+    picked = np.nonzero(chosen)[0]
+    share = ((used[None, :, :] == used[picked, None, :]) & (used >= 0)[None]).any(axis=2)
+    rival = share & ~chosen[None, :] & (score[None, :] >= score[picked, None] - 1.0)
+    label[picked[rival.any(axis=1)]] = "ambiguous"
     return make_result(pos, cov, label, score, used, "global")
 
 

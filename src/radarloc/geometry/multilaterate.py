@@ -208,7 +208,8 @@ def multilaterate(
     else:
         sd = np.ones(M) if sigma is None else as_float("sigma", sigma, positive=True)
         try:
-            sd = np.broadcast_to(sd, np.broadcast_shapes(sd.shape, (M,)))
+            if sd.shape[-1:] != (M,):  # (already of that shape: the usual case, no call)
+                sd = np.broadcast_to(sd, np.broadcast_shapes(sd.shape, (M,)))
         except ValueError:
             raise ValidationError(
                 f"sigma of shape {sd.shape} does not fit {M} measurements"
@@ -234,13 +235,20 @@ def multilaterate(
         batch = np.broadcast_shapes(batch, white.shape[:-2])
     elif sd.ndim > 1:
         batch = np.broadcast_shapes(batch, sd.shape[:-1])
-    z = np.broadcast_to(z, batch + (M,))
+    if z.shape != batch + (M,):
+        z = np.broadcast_to(z, batch + (M,))
     if initial is None:
         p = _initial_guess(z, model, fwd)
     else:
-        p = np.broadcast_to(as_float("initial", initial), batch + (D,)).copy()
-        if p.shape[-1] != D:
+        p = as_float("initial", initial)
+        if p.shape[-1:] != (D,):
             raise ValidationError(f"initial must have {D} coordinates, got {p.shape}")
+        try:
+            p = p.copy() if p.shape == batch + (D,) else np.broadcast_to(p, batch + (D,)).copy()
+        except ValueError:
+            raise ValidationError(
+                f"initial of shape {p.shape} does not fit the lengths' batch shape {batch}"
+            ) from None
     p = np.array(p, dtype=float)
 
     def cost_of(pos):
@@ -252,7 +260,7 @@ def multilaterate(
     if white is None and p.size:  # independent errors: the compiled path, if available
         fast = lm_positions(
             z.reshape(-1, M),
-            np.broadcast_to(sd, batch + (M,)).reshape(-1, M),
+            (sd if sd.shape == batch + (M,) else np.broadcast_to(sd, batch + (M,))).reshape(-1, M),
             p.reshape(-1, D),
             model.anchors,
             model.weights,
