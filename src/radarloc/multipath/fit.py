@@ -732,9 +732,9 @@ def detect_targets(
             xs = xs / peak
     m = 4 * xs.shape[-1]
     spec = np.abs(range_profile(xs, window="hann", n_fft=m)) ** 2
-    ranges = w.range_from_beat(np.arange(m) * w.sample_rate / m)
+    ranges = w.range_axis(m)  # (non-negative beats only for a real one)
     if not w.complex_beat:
-        spec, ranges = spec[: m // 2 + 1], ranges[: m // 2 + 1]
+        spec = spec[: m // 2 + 1]
     spec = np.where(ranges >= min_range, spec, 0.0)
     # noise from the unpadded bins (padding correlates neighbours, the median does not care)
     cells = spec[::4][spec[::4] > 0]
@@ -890,15 +890,17 @@ def fit_multipath(
     acb = r1 + dr
     h = _exact_height(r1, acb, hs)
     grad = _height_gradient(r1, acb, hs)  # (T, 2) wrt (AB, ACB)
-    h_std = np.empty(t_n)
-    status = np.full(t_n, int(HeightStatus.OK))
-    for t in range(t_n):
-        # (AB, ACB) = (r1, r1 + dr): d h / d(r1, dr) = (g_AB + g_ACB, g_ACB)
-        g = np.array([grad[t, 0] + grad[t, 1], grad[t, 1]])
-        c = cov[t :: t_n, t :: t_n]  # rows and columns t and t_n + t (theta has 2 t_n)
-        h_std[t] = float(np.sqrt(max(g @ c @ g, 0.0))) if np.isfinite(c).all() else np.nan
-        if np.isfinite(c[1, 1]) and dr[t] < 0.1 * np.sqrt(max(c[1, 1], 0.0)):
-            status[t] = int(HeightStatus.MERGED)
+    # (AB, ACB) = (r1, r1 + dr): d h / d(r1, dr) = (g_AB + g_ACB, g_ACB); target t's block
+    # of cov is rows and columns t and t_n + t (theta has 2 t_n), all targets at once
+    g = np.stack([grad[:, 0] + grad[:, 1], grad[:, 1]], axis=-1)  # (T, 2)
+    ix = np.arange(t_n)[:, None] + t_n * np.arange(2)  # (T, 2)
+    c = cov[ix[:, :, None], ix[:, None, :]]  # (T, 2, 2)
+    c11 = c[:, 1, 1]
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite blocks: NaN, not merged
+        var = np.einsum("ti,tij,tj->t", g, c, g)
+        h_std = np.where(np.isfinite(c).all(axis=(1, 2)), np.sqrt(np.maximum(var, 0.0)), np.nan)
+        merged = np.isfinite(c11) & (dr < 0.1 * np.sqrt(np.maximum(c11, 0.0)))
+    status = np.where(merged, int(HeightStatus.MERGED), int(HeightStatus.OK))
     return HeightResult(
         direct=frozen(r1),
         indirect=frozen(acb),
