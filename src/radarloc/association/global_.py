@@ -45,7 +45,7 @@ def _collapse(d: np.ndarray, tol: float) -> np.ndarray:
     d = np.sort(d)
     if d.size < 2:
         return d
-    gap = np.diff(d) > tol
+    gap = d[1:] - d[:-1] > tol  # np.diff's arithmetic without its Python layer
     if gap.all():  # nothing to merge (the usual case): each group is one detection
         return d
     start = np.r_[True, gap]

@@ -118,8 +118,9 @@ class MeasurementModel:
     def predict(self, points: object) -> np.ndarray:
         """Noise-free measurements at ``points`` (..., D) -> (..., M), metres."""
         p = np.asarray(points, dtype=float)[..., None, None, :]
-        dist = np.linalg.norm(p - self.anchors, axis=-1)
-        return np.sum(self.weights * dist, axis=-1)
+        d = p - self.anchors
+        # what np.linalg.norm(d, axis=-1) computes for real d, without its Python layer
+        return (self.weights * np.sqrt((d * d).sum(axis=-1))).sum(axis=-1)
 
     def jacobian(self, points: object) -> np.ndarray:
         """Derivative of :meth:`predict` w.r.t. the point, (..., D) -> (..., M, D).
