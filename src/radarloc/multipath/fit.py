@@ -180,12 +180,14 @@ def _certified_inverse(r, rinv):  # pragma: no cover - numba
         for j in range(i, k):
             nr += r[i, j].real ** 2 + r[i, j].imag ** 2
     ni = 0.0
-    for j in range(k):  # column j of R^-1 by back substitution
-        for i in range(k - 1, -1, -1):
+    for j in range(k):  # column j of R^-1 by back substitution (upper: rows up to j)
+        for i in range(k - 1, j, -1):
+            rinv[i, j] = 0j
+        for i in range(j, -1, -1):
             acc = (1.0 + 0j) if i == j else 0j
-            for c in range(i + 1, k):
+            for c in range(i + 1, j + 1):
                 acc -= r[i, c] * rinv[c, j]
-            rinv[i, j] = acc / r[i, i] if i <= j else 0j
+            rinv[i, j] = acc / r[i, i]
             ni += rinv[i, j].real ** 2 + rinv[i, j].imag ** 2
     return nr * ni < 1e18
 

@@ -47,8 +47,8 @@ def _quadratic_step(n):  # pragma: no cover - numba (and plain Python)
     return np.sqrt(1e-17 / n)
 
 
-def _dirichlet_sub(spec, f, a, tab, n, scale, kern, store):  # pragma: no cover - numba
-    """Subtract ``scale * a * D(f - m / M)`` from every bin ``m`` of ``spec``.
+def _dirichlet_sub(spec, f, a, tab, n, kern, store):  # pragma: no cover - numba
+    """Subtract ``a * D(f - m / M)`` from every bin ``m`` of ``spec``.
 
     Planar layout (numba vectorises the loop only without interleaved complex loads and
     stores: 2x): ``spec`` (2, M) holds the real and imaginary parts, ``tab`` (4, M) those
@@ -64,8 +64,7 @@ def _dirichlet_sub(spec, f, a, tab, n, scale, kern, store):  # pragma: no cover 
     zr, zi = np.cos(_TWO_PI * fr), np.sin(_TWO_PI * fr)
     ph = _TWO_PI * ((fr * n) - np.floor(fr * n))
     nr0, ni0 = np.cos(ph), np.sin(ph)
-    ca = scale * a
-    car, cai = ca.real, ca.imag
+    car, cai = a.real, a.imag
     for m in range(m_len):  # branch-free, so that it vectorises; near-peak bins redone below
         dr = 1.0 - (zr * wr[m] - zi * wi[m])
         di = -(zr * wi[m] + zi * wr[m])
@@ -77,7 +76,7 @@ def _dirichlet_sub(spec, f, a, tab, n, scale, kern, store):  # pragma: no cover 
         qi = (ni * dr - nr * di) * inv
         sr[m] -= car * qr - cai * qi
         si[m] -= car * qi + cai * qr
-        if store:  # loop-invariant: the compiler makes two loops
+        if store:  # (a loop-invariant branch)
             kr[m] = qr
             ki[m] = qi
     # bins within 1.6e-3 cycles of f (|1 - z W^m|^2 <= 1e-4): the sine form
@@ -100,7 +99,7 @@ def _dirichlet_sub(spec, f, a, tab, n, scale, kern, store):  # pragma: no cover 
         else:
             ph = np.pi * nu * (n - 1)
             d = complex(np.cos(ph), np.sin(ph)) * (np.sin(np.pi * nu * n) / np.sin(np.pi * nu))
-        fix = ca * wrong - ca * d
+        fix = a * wrong - a * d
         sr[m] += fix.real
         si[m] += fix.imag
         if store:
@@ -603,7 +602,7 @@ def _frames(
                     cells_c[0, m] = yn[b, m].real
                     cells_c[1, m] = yn[b, m].imag
                 for j in range(k):
-                    _dirichlet_sub(cells_c, f[j], a[j], tab_n, n, 1.0, cells_c, False)
+                    _dirichlet_sub(cells_c, f[j], a[j], tab_n, n, cells_c, False)
                 for m in range(n):
                     cells[m] = cells_c[0, m] ** 2 + cells_c[1, m] ** 2
                 if not _cfar_hit(cells, alpha, guard, train, prefix):
@@ -619,7 +618,7 @@ def _frames(
                 spec[0, m] = yf[b, m].real
                 spec[1, m] = yf[b, m].imag
             for j in range(k):
-                _dirichlet_sub(spec, f[j], a[j], tab_m, n, 1.0, kern[j], True)
+                _dirichlet_sub(spec, f[j], a[j], tab_m, n, kern[j], True)
             _residual_cost(yb, f, a, k, sig, yi)
             fk, ak = _search(spec, yi, m_len, n_cand, topv, topi, pw)
             f[k] = fk
@@ -648,7 +647,7 @@ def _frames(
                             s += comp[i, t]
                         total[t] = s
                 if cycle == 0:  # spec holds Y minus components 0..k-1 (not k)
-                    _dirichlet_sub(spec, f[k], a[k], tab_m, n, 1.0, kern[k], True)
+                    _dirichlet_sub(spec, f[k], a[k], tab_m, n, kern[k], True)
                 for i in range(k + 1):
                     for t in range(n):
                         yi[t] = yb[t] - (total[t] - comp[i, t])
@@ -657,7 +656,7 @@ def _frames(
                         _dirichlet_add(spec, kern[i], a[i])
                         fi, ai = _search(spec, yi, m_len, n_cand, topv, topi, pw)
                         if i < k:  # spec is rebuilt before the next global phase
-                            _dirichlet_sub(spec, fi, ai, tab_m, n, 1.0, spec, False)
+                            _dirichlet_sub(spec, fi, ai, tab_m, n, spec, False)
                     else:
                         fi, ai = _refine(yi, f[i], f[i] - 1.0 / m_len, f[i] + 1.0 / m_len)
                     f[i] = fi
