@@ -235,8 +235,10 @@ def multilaterate(
         batch = np.broadcast_shapes(batch, white.shape[:-2])
     elif sd.ndim > 1:
         batch = np.broadcast_shapes(batch, sd.shape[:-1])
-    if z.shape != batch + (M,):
-        z = np.broadcast_to(z, batch + (M,))
+    def fit(a, shape):  # broadcast only where needed (the usual case passes through)
+        return a if a.shape == shape else np.broadcast_to(a, shape)
+
+    z = fit(z, batch + (M,))
     if initial is None:
         p = _initial_guess(z, model, fwd)
     else:
@@ -244,12 +246,12 @@ def multilaterate(
         if p.shape[-1:] != (D,):
             raise ValidationError(f"initial must have {D} coordinates, got {p.shape}")
         try:
-            p = p.copy() if p.shape == batch + (D,) else np.broadcast_to(p, batch + (D,)).copy()
+            p = fit(p, batch + (D,))
         except ValueError:
             raise ValidationError(
                 f"initial of shape {p.shape} does not fit the lengths' batch shape {batch}"
             ) from None
-    p = np.array(p, dtype=float)
+    p = np.array(p, dtype=float)  # a copy: the iteration writes it
 
     def cost_of(pos):
         e = whiten(z - model.predict(pos))
@@ -260,7 +262,7 @@ def multilaterate(
     if white is None and p.size:  # independent errors: the compiled path, if available
         fast = lm_positions(
             z.reshape(-1, M),
-            (sd if sd.shape == batch + (M,) else np.broadcast_to(sd, batch + (M,))).reshape(-1, M),
+            fit(sd, batch + (M,)).reshape(-1, M),
             p.reshape(-1, D),
             model.anchors,
             model.weights,

@@ -150,7 +150,7 @@ def height_gradient(direct: object, indirect: object, sensor_height: object) -> 
 
 def _height_gradient(ab, acb, hs):
     """:func:`height_gradient` of validated arrays."""
-    return np.stack(np.broadcast_arrays(-ab / (2 * hs), acb / (2 * hs)), axis=-1)
+    return np.stack(broadcast(d_direct=-ab / (2 * hs), d_indirect=acb / (2 * hs)), axis=-1)
 
 
 def calibrate_sensor_height(direct: object, indirect: object, target_height: object) -> np.ndarray:
