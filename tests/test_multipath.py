@@ -6,6 +6,7 @@ import pytest
 from radarloc import ValidationError
 from radarloc.multipath import (
     calibrate_sensor_height,
+    detect_targets,
     echo_ranges,
     exact_height,
     fit_multipath,
@@ -16,6 +17,7 @@ from radarloc.multipath import (
     paper_height_finder,
     traversability,
 )
+from radarloc.multipath.finder import integrate_frames
 from radarloc.reproduce import laribi_table1
 from radarloc.results import HeightStatus
 from radarloc.simulation import (
@@ -26,6 +28,12 @@ from radarloc.simulation import (
     Sensor,
     echo_paths,
     fmcw_beat,
+)
+from radarloc.spectral import (
+    adaptive_threshold,
+    find_peaks,
+    parabolic_interpolation,
+    range_profile,
 )
 from radarloc.waveform import FMCW
 
@@ -205,6 +213,73 @@ def test_finders_reject_bad_input():
         paper_height_finder(np.ones((2, 256), complex), w, sensor_height=0.5, echo="late")
     with pytest.raises(ValidationError, match="FMCW"):
         height_finder(np.ones((2, 256), complex), "77 GHz", sensor_height=0.5)
+
+
+def _detect_from_blocks(x, w, *, min_range=0.4, pfa=1e-4, max_spread=1.0, dyn=30.0):
+    """detect_targets written with the public building blocks (its definition)."""
+    xs = np.asarray(x) / np.abs(x).max()
+    m = 4 * xs.shape[-1]
+    spec = np.abs(range_profile(xs, window="hann", n_fft=m)) ** 2
+    ranges = w.range_axis(m)
+    if not w.complex_beat:
+        spec = spec[: m // 2 + 1]
+    spec = np.where(ranges >= min_range, spec, 0.0)
+    cells = spec[::4][spec[::4] > 0]
+    thr = max(float(adaptive_threshold(cells, pfa=pfa)[0]), spec.max() * 10 ** (-dyn / 10))
+    idx, found = find_peaks(spec, min(64, spec.size // 3), circular=False, threshold=thr)
+    idx = np.sort(idx[found])
+    if idx.size == 0:
+        return np.zeros(0)
+    pos, _ = parabolic_interpolation(spec, idx[None, :], log=True, circular=False)
+    r = np.interp(pos[0], np.arange(ranges.size), ranges)
+    groups = [[0]]
+    for i in range(1, r.size):
+        if r[i] - r[groups[-1][0]] <= max_spread:
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    return np.array([r[g[int(np.argmax(spec[idx[g]]))]] for g in groups])
+
+
+@pytest.mark.parametrize("complex_beat", [True, False])
+def test_detect_targets_is_its_building_blocks_and_height_finder_their_chain(complex_beat):
+    # oracle: the fused detector against the public profile / threshold / peak / parabola
+    # functions it stands for, over random scenes of 1-4 targets (some within a spread of
+    # each other); and height_finder against detect_targets + fit_multipath
+    w = radar(complex_beat=complex_beat)
+    rng = np.random.default_rng(11)
+    for _ in range(12):
+        pts = None
+        for _ in range(int(rng.integers(1, 5))):
+            p = Scatterers.point((0.0, float(rng.uniform(1.0, 9.0)), float(rng.uniform(0.1, 2.5))))
+            pts = p if pts is None else pts + p
+        data = fmcw_beat(Scene([Sensor((0, 0, HS))], pts, ground=GroundPlane()), w, frames=2,
+                         snr_db=float(rng.uniform(5, 30)), rng=int(rng.integers(1 << 30)))
+        x = integrate_frames(data.samples[:, 0])
+        got = detect_targets(x, w)
+        np.testing.assert_allclose(got, _detect_from_blocks(x, w), rtol=1e-12)
+        chained = fit_multipath(x, w, sensor_height=HS, direct_guess=got)
+        found = height_finder(data.samples[:, 0], w, sensor_height=HS)
+        for name in ("direct", "indirect", "height", "height_std", "amplitudes", "status"):
+            np.testing.assert_allclose(getattr(found, name), getattr(chained, name),
+                                       rtol=1e-9, err_msg=name)
+
+
+def test_detect_targets_rejects_bad_input():
+    w = radar()
+    x = np.ones(256, complex)
+    with pytest.raises(ValidationError, match="1-D"):
+        detect_targets(np.ones((2, 256), complex), w)
+    with pytest.raises(ValidationError, match="finite"):
+        detect_targets(np.full(256, np.nan), w)
+    with pytest.raises(ValidationError, match="pfa"):
+        detect_targets(x, w, pfa=2.0)
+    with pytest.raises(ValidationError, match="min_range"):
+        detect_targets(x, w, min_range="near")
+    with pytest.raises(ValidationError, match="FMCW"):
+        detect_targets(x, "77 GHz")
+    with pytest.raises(ValidationError, match="pfa"):
+        height_finder(np.ones((2, 256), complex), w, sensor_height=0.5, pfa=0.0)
 
 
 def test_table1_reproduction_bars():

@@ -39,6 +39,14 @@ def test_config_rejects_unknown_stages():
         PipelineConfig(association="hungarian")
     with pytest.raises(ValidationError, match="SweepData or FMCWData"):
         Pipeline().run(np.zeros(4))
+    # the traversability limits and the sensor height are checked when configured, not at
+    # the first frame
+    with pytest.raises(ValidationError, match="vehicle_height"):
+        PipelineConfig(ground_clearance=2.5, vehicle_height=2.0)
+    with pytest.raises(ValidationError, match="ground_clearance"):
+        PipelineConfig(ground_clearance=-0.1)
+    with pytest.raises(ValidationError, match="sensor_height"):
+        PipelineConfig(sensor_height=0.0)
 
 
 def test_radarloc_run_writes_results(tmp_path, capsys):

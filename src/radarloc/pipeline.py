@@ -17,13 +17,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import frozen
+from ._validation import check_positive, frozen
 from .association import associate, triangle_search
 from .constants import C
 from .data import FMCWData, SweepData
 from .errors import ValidationError
 from .geometry import MeasurementModel
-from .multipath import height_finder, paper_height_finder, traversability
+from .multipath import height_finder, paper_height_finder
+from .multipath.traversability import CONFIDENCE, _traversability, check_limits
 from .spectral import ESTIMATORS, sweep_delays
 
 __all__ = ["PipelineConfig", "ObjectList", "Pipeline", "run_pipeline", "ASSOCIATION_METHODS"]
@@ -98,6 +99,9 @@ class PipelineConfig:
             raise ValidationError(f"sigma={self.sigma!r} must be > 0 m")
         if not (np.isfinite(self.colocated) and self.colocated >= 0):
             raise ValidationError(f"colocated={self.colocated!r} must be >= 0 m")
+        check_limits(self.ground_clearance, self.vehicle_height)
+        if self.sensor_height is not None:
+            check_positive("sensor_height", self.sensor_height)
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,6 +218,7 @@ class Pipeline:
             raise ValidationError("give a PipelineConfig or keyword options, not both")
         self.config = config if config is not None else PipelineConfig(**options)
         self._layout: tuple | None = None  # (key, axis, model, plane) of the last frame's sensors
+        self._fmcw_layout: tuple | None = None  # (key, channels) of the last FMCW frame's
 
     def run(self, data: SweepData | FMCWData) -> ObjectList:
         """Process one frame (the first frame of ``data``)."""
@@ -252,12 +257,7 @@ class Pipeline:
         cov[:, ix[:, None], ix[None, :]] = res.covariance
         trav = np.full(k, "unknown", "<U11")
         if axis == 2 and k:  # a vertical stack (000) measures height: label it too
-            trav = traversability(
-                pos[:, 2],
-                np.sqrt(np.abs(cov[:, 2, 2])),
-                ground_clearance=cfg.ground_clearance,
-                vehicle_height=cfg.vehicle_height,
-            ).label
+            trav = self._labels(pos[:, 2], np.sqrt(np.abs(cov[:, 2, 2]))).label
         return ObjectList(
             positions=frozen(pos),
             covariance=frozen(cov),
@@ -268,40 +268,54 @@ class Pipeline:
             details={"detections": det, "association": res},
         )
 
+    def _labels(self, height: np.ndarray, height_std: np.ndarray):
+        """:func:`~radarloc.multipath.traversability` with the config's limits (checked)."""
+        cfg = self.config
+        return _traversability(
+            height, height_std, float(cfg.ground_clearance), float(cfg.vehicle_height), CONFIDENCE
+        )
+
+    def _radars(self, positions: np.ndarray, pairs: np.ndarray) -> list[tuple]:
+        """``(channel, tx, rx, sensor, sensor_height)`` of the channels that give heights.
+
+        One (quasi-)monostatic channel per radar (see ``colocated``); kept for the next
+        frame of the same layout, as :meth:`_geometry` keeps its model.
+        """
+        cfg = self.config
+        key = (positions.shape, positions.tobytes(), pairs.shape, pairs.tobytes())
+        if self._fmcw_layout is None or self._fmcw_layout[0] != key:
+            chosen, radars = [], []
+            for p, (tx, rx) in enumerate(pairs):
+                a, b = positions[tx], positions[rx]
+                if np.linalg.norm(a - b) > cfg.colocated:
+                    continue  # multipath heights need a (quasi-)monostatic channel
+                sensor = (a + b) / 2
+                if any(np.linalg.norm(sensor - q) <= cfg.colocated for q in radars):
+                    continue  # another channel of a radar already used
+                radars.append(sensor)
+                hs = cfg.sensor_height if cfg.sensor_height is not None else sensor[2]
+                chosen.append((p, int(tx), int(rx), sensor, float(hs)))
+            self._fmcw_layout = (key, chosen)
+        return self._fmcw_layout[1]
+
     def _run_fmcw(self, data: FMCWData) -> ObjectList:
         cfg = self.config
-        rows, results, radars = [], {}, []
-        for p, (tx, rx) in enumerate(data.pairs):
-            a, b = data.positions[tx], data.positions[rx]
-            if np.linalg.norm(a - b) > cfg.colocated:
-                continue  # multipath heights need a (quasi-)monostatic channel
-            sensor = (a + b) / 2
-            if any(np.linalg.norm(sensor - q) <= cfg.colocated for q in radars):
-                continue  # another channel of a radar already used
-            radars.append(sensor)
-            hs = cfg.sensor_height if cfg.sensor_height is not None else sensor[2]
-            finder = height_finder if cfg.height == "exact" else paper_height_finder
-            res = finder(data.samples[0, p], data.waveform, sensor_height=float(hs))
-            results[(int(tx), int(rx))] = res
-            for t in range(len(res)):
-                y = sensor[1] + res.ground_distance[t]
-                rows.append((sensor[0], y, res.height[t], res.height_std[t]))
-        k = len(rows)
-        pos = np.array([r[:3] for r in rows], float).reshape(k, 3)
-        hstd = np.array([r[3] for r in rows], float)
+        finder = height_finder if cfg.height == "exact" else paper_height_finder
+        results, ys, hs, stds = {}, [], [], []
+        for p, tx, rx, sensor, h_s in self._radars(data.positions, data.pairs):
+            res = finder(data.samples[0, p], data.waveform, sensor_height=h_s)
+            results[(tx, rx)] = res
+            ys.append(sensor[1] + res.ground_distance)
+            hs.append(res.height)
+            stds.append(res.height_std)
+        k = sum(len(r) for r in results.values())
+        pos = np.full((k, 3), np.nan)  # a single radar does not measure cross-range
+        hstd = np.concatenate(stds) if stds else np.zeros(0)
+        if k:
+            pos[:, 1], pos[:, 2] = np.concatenate(ys), np.concatenate(hs)
         cov = np.full((k, 3, 3), np.nan)
         cov[:, 2, 2] = hstd**2
-        pos[:, 0] = np.nan  # a single radar does not measure cross-range
-        trav = (
-            traversability(
-                pos[:, 2],
-                hstd,
-                ground_clearance=cfg.ground_clearance,
-                vehicle_height=cfg.vehicle_height,
-            )
-            if k
-            else None
-        )
+        trav = self._labels(pos[:, 2], hstd) if k else None
         return ObjectList(
             positions=frozen(pos),
             covariance=frozen(cov),

@@ -9,8 +9,10 @@ variable projection, and the height follows exactly from ``ACB^2 - AB^2 = 4 h_s 
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
+import scipy.fft
 
 from .. import _accel
 from .._accel import gram_schmidt as _gram_schmidt
@@ -20,12 +22,15 @@ from .._validation import as_float, frozen
 from ..constants import C
 from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
-from ..spectral import adaptive_threshold, find_peaks, parabolic_interpolation, range_profile
+from ..spectral._common import as_samples
+from ..spectral.peaks import _cached_window
 from ..waveform import FMCW
 from .finder import integrate_frames
 from .geometry import _exact_height, _ground_distance, _height_gradient
 
 __all__ = ["fit_multipath", "height_finder", "detect_targets"]
+
+_TINY = np.finfo(float).tiny
 
 
 def _tones(w: FMCW, ranges: np.ndarray, n: int) -> np.ndarray:
@@ -672,8 +677,8 @@ def _grid_init(
     """
     n = y.shape[-1]
     m = 16 * n
-    yf = np.fft.fft(y, m)  # p_i = e_i^H y for e_i = exp(2j pi nu_i n), nu_i = k_i / m
-    per_m = float(w.range_from_beat(w.sample_rate / m))  # metres per padded bin
+    yf = scipy.fft.fft(y, m)  # p_i = e_i^H y for e_i = exp(2j pi nu_i n), nu_i = k_i / m
+    per_m = (w.sample_rate / m) * C / (2.0 * w.slope)  # metres per padded bin (range_from_beat)
     k0 = int(round(guess / per_m))
     bmax = max(2, 2 * int(np.ceil(spread / per_m / 2)))
     # the guess is the group's strongest peak: direct, mixed or (rarely) double echo, so
@@ -709,6 +714,14 @@ def _grid_init(
     return theta, cost, amps
 
 
+@functools.lru_cache(maxsize=32)
+def _range_axis(w: FMCW, m: int) -> np.ndarray:
+    """``w.range_axis(m)``, once per waveform and length (read-only)."""
+    r = w.range_axis(m)
+    r.setflags(write=False)
+    return r
+
+
 def detect_targets(
     x: object,
     waveform: FMCW,
@@ -725,41 +738,102 @@ def detect_targets(
     grouped when closer than ``max_spread`` metres (the spread ``ACB - AB`` of one target's
     echoes); each group's strongest peak is returned (the direct echo or one of the ground
     echoes; :func:`fit_multipath` searches the direct range below it).
+
+    Parameters
+    ----------
+    x : array_like, shape (N,)
+        One integrated chirp of beat samples.
+    waveform : FMCW
+    min_range, pfa, max_spread, dynamic_range_db
+        Peaks nearer than ``min_range`` (metres) are ignored; ``pfa`` is the false-alarm
+        probability per cell of the threshold.
     """
-    w = waveform
-    xs = np.asarray(x)
-    if xs.dtype.kind in "fc" and xs.size and np.isfinite(xs).all():  # else range_profile says
-        peak = float(np.abs(xs).max())
-        if 0 < peak < np.inf:  # powers of huge or tiny samples overflow: peak magnitude 1
-            xs = xs / peak
+    if not isinstance(waveform, FMCW):
+        raise ValidationError(f"waveform must be an FMCW, got {type(waveform).__name__}")
+    xs = as_samples(x, min_samples=1)
+    if xs.ndim != 1:
+        raise ValidationError(f"x must be one chirp of samples (1-D), got shape {xs.shape}")
+    q = float(as_float("pfa", pfa))
+    if not 0 < q < 1:
+        raise ValidationError(f"pfa={pfa!r} must lie in (0, 1)")
+    return _detect(
+        xs,
+        waveform,
+        float(as_float("min_range", min_range)),
+        q,
+        float(as_float("max_spread", max_spread, nonnegative=True)),
+        float(as_float("dynamic_range_db", dynamic_range_db, positive=True)),
+    )[0]
+
+
+def _hann_power(xs: np.ndarray, m: int) -> np.ndarray:
+    """``|range_profile(xs, window='hann', n_fft=m)|^2`` of validated samples (a new array)."""
+    win = _cached_window("hann", xs.shape[-1])
+    prof = np.fft.fft(xs * win, m) / win.sum()
+    return prof.real**2 + prof.imag**2
+
+
+def _detect(
+    xs: np.ndarray, w: FMCW, min_range: float, pfa: float, max_spread: float, dyn: float
+) -> tuple[np.ndarray, float]:
+    """:func:`detect_targets` of validated samples (1-D, finite); also ``a_ref``.
+
+    ``a_ref`` is the strongest magnitude of the Hann profile of ``xs`` scaled to a peak
+    sample magnitude of 1 (what :func:`fit_multipath` compares amplitudes with).
+    """
+    peak = float(np.abs(xs).max(initial=0.0))
+    if 0 < peak < np.inf:  # powers of huge or tiny samples overflow: peak magnitude 1
+        xs = xs / peak
     m = 4 * xs.shape[-1]
-    spec = np.abs(range_profile(xs, window="hann", n_fft=m)) ** 2
-    ranges = w.range_axis(m)  # (non-negative beats only for a real one)
+    spec = _hann_power(xs, m)
+    a_ref = math.sqrt(float(spec.max()))
+    ranges = _range_axis(w, m)  # (non-negative beats only for a real one)
     if not w.complex_beat:
         spec = spec[: m // 2 + 1]
-    spec = np.where(ranges >= min_range, spec, 0.0)
+    spec[ranges < min_range] = 0.0
     # noise from the unpadded bins (padding correlates neighbours, the median does not care)
     cells = spec[::4][spec[::4] > 0]
     if cells.size == 0:
-        return np.zeros(0)
-    dyn = float(as_float("dynamic_range_db", dynamic_range_db, positive=True))
-    thr = max(float(adaptive_threshold(cells, pfa=pfa)[0]), spec.max() * 10 ** (-dyn / 10))
-    idx, found = find_peaks(spec, min(64, spec.size // 3), circular=False, threshold=thr)
-    idx = np.sort(idx[found])
+        return np.zeros(0), a_ref
+    # adaptive_threshold (median noise) and the dynamic range below the strongest peak
+    thr = max(
+        float(-np.log(pfa) * (np.median(cells) / np.log(2.0))),
+        float(spec.max()) * 10 ** (-dyn / 10),
+    )
+    # local maxima above the threshold (find_peaks, not circular), the 64 highest
+    inner = spec[1:-1]
+    is_peak = np.empty(spec.shape, bool)
+    is_peak[1:-1] = (inner > spec[:-2]) & (inner >= spec[2:])
+    is_peak[0] = spec[0] >= spec[1]
+    is_peak[-1] = spec[-1] > spec[-2]
+    idx = np.flatnonzero(is_peak & (spec > thr))
+    k = min(64, spec.size // 3)
+    if idx.size > k:
+        idx = np.sort(idx[np.argsort(-spec[idx], kind="stable")[:k]])
     if idx.size == 0:
-        return np.zeros(0)
-    pos, _ = parabolic_interpolation(spec, idx[None, :], log=True, circular=False)
-    r = np.interp(pos[0], np.arange(ranges.size), ranges)
-    pk = spec[idx]
-    groups, powers = [[r[0]]], [[pk[0]]]
-    for v, q in zip(r[1:], pk[1:], strict=True):
-        if v - groups[-1][0] <= max_spread:
-            groups[-1].append(v)
-            powers[-1].append(q)
+        return np.zeros(0), a_ref
+    # parabolic_interpolation(spec, idx, log=True, circular=False)
+    last = spec.size - 1
+    y0 = np.log(np.maximum(spec[idx], _TINY))
+    ym = np.log(np.maximum(spec[np.maximum(idx - 1, 0)], _TINY))
+    yp = np.log(np.maximum(spec[np.minimum(idx + 1, last)], _TINY))
+    den = ym - 2.0 * y0 + yp
+    ok = (den < 0) & (idx != 0) & (idx != last)
+    delta = np.where(ok, 0.5 * (ym - yp) / np.where(ok, den, -1.0), 0.0)
+    pos = idx + np.minimum(np.maximum(delta, -0.5), 0.5)
+    r = np.interp(pos, np.arange(ranges.size), ranges)
+    pk = spec[idx].tolist()
+    rs = r.tolist()
+    out, lead, best, best_p = [], rs[0], rs[0], pk[0]
+    for v, q in zip(rs[1:], pk[1:], strict=True):
+        if v - lead <= max_spread:  # same group: keep its strongest peak (the first of ties)
+            if q > best_p:
+                best, best_p = v, q
         else:
-            groups.append([v])
-            powers.append([q])
-    return np.array([g[int(np.argmax(p))] for g, p in zip(groups, powers, strict=True)])
+            out.append(best)
+            lead, best, best_p = v, v, q
+    out.append(best)
+    return np.array(out), a_ref
 
 
 def fit_multipath(
@@ -823,6 +897,17 @@ def fit_multipath(
         )
     if not np.isfinite(xs).all():
         raise ValidationError("x must be finite")
+    return _fit_targets(xs, w, hs, guess, spread, None)
+
+
+def _fit_targets(
+    xs: np.ndarray, w: FMCW, hs: float, guess: np.ndarray, spread: float, a_ref: float | None
+) -> HeightResult:
+    """:func:`fit_multipath` of validated arguments.
+
+    ``a_ref`` is :func:`_detect`'s (the same profile of the same scaled samples, for a
+    complex beat), or None: computed here.
+    """
     n = xs.shape[0]
     real = not w.complex_beat
     # fitted at a peak magnitude of 1 (ranges and heights are scale-invariant; powers of
@@ -854,12 +939,12 @@ def fit_multipath(
         )
     r1 = guess.copy()
     dr = np.zeros(t_n)
-    a_ref = float(np.abs(range_profile(xs, window="hann", n_fft=4 * n)).max())
+    if a_ref is None:
+        a_ref = math.sqrt(float(_hann_power(xs, 4 * n).max()))
     # a second pass re-initialises each target against the others' first estimates; targets
     # whose echo groups lie more than 4 resolution cells apart barely interact (the joint
     # fit below removes what remains), so one pass does
-    gaps = np.diff(np.sort(guess))
-    apart = bool(t_n == 1 or gaps.min() > spread + 4 * w.range_resolution)
+    apart = t_n == 1 or bool(np.diff(np.sort(guess)).min() > spread + 4 * w.range_resolution)
     for _sweep in range(1 if apart else 2):
         for t in range(t_n):
             others = [k for k in range(t_n) if k != t]
@@ -893,14 +978,16 @@ def fit_multipath(
     h = _exact_height(r1, acb, hs)
     grad = _height_gradient(r1, acb, hs)  # (T, 2) wrt (AB, ACB)
     # (AB, ACB) = (r1, r1 + dr): d h / d(r1, dr) = (g_AB + g_ACB, g_ACB); target t's block
-    # of cov is rows and columns t and t_n + t (theta has 2 t_n), all targets at once
-    g = np.stack([grad[:, 0] + grad[:, 1], grad[:, 1]], axis=-1)  # (T, 2)
-    ix = np.arange(t_n)[:, None] + t_n * np.arange(2)  # (T, 2)
-    c = cov[ix[:, :, None], ix[:, None, :]]  # (T, 2, 2)
-    c11 = c[:, 1, 1]
+    # of cov is rows and columns t and t_n + t (theta has 2 t_n): diagonals of cov, all
+    # targets at once
+    g0, g1 = grad[:, 0] + grad[:, 1], grad[:, 1]
+    diag = np.diagonal(cov)
+    c00, c11 = diag[:t_n], diag[t_n:]
+    c01, c10 = np.diagonal(cov, t_n), np.diagonal(cov, -t_n)
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite blocks: NaN, not merged
-        var = np.einsum("ti,tij,tj->t", g, c, g)
-        h_std = np.where(np.isfinite(c).all(axis=(1, 2)), np.sqrt(np.maximum(var, 0.0)), np.nan)
+        var = g0 * (c00 * g0 + c01 * g1) + g1 * (c10 * g0 + c11 * g1)
+        finite = np.isfinite(c00) & np.isfinite(c01) & np.isfinite(c10) & np.isfinite(c11)
+        h_std = np.where(finite, np.sqrt(np.maximum(var, 0.0)), np.nan)
         merged = np.isfinite(c11) & (dr < 0.1 * np.sqrt(np.maximum(c11, 0.0)))
     status = np.where(merged, int(HeightStatus.MERGED), int(HeightStatus.OK))
     return HeightResult(
@@ -964,11 +1051,14 @@ def height_finder(
         raise ValidationError(
             f"samples have {x.shape[-1]} per chirp; the waveform has {w.samples_per_chirp}"
         )
-    guess = detect_targets(x, w, min_range=min_range, pfa=pfa, max_spread=max_spread)
-    return fit_multipath(
-        x,
-        w,
-        sensor_height=sensor_height,
-        direct_guess=guess,
-        max_spread=max_spread,
-    )
+    if not np.isfinite(x).all():  # finite samples whose average overflows
+        raise ValidationError("the frame average of samples must be finite")
+    hs = float(as_float("sensor_height", sensor_height, positive=True))
+    spread = float(as_float("max_spread", max_spread, positive=True))
+    q = float(as_float("pfa", pfa))
+    if not 0 < q < 1:
+        raise ValidationError(f"pfa={pfa!r} must lie in (0, 1)")
+    # detect_targets, then fit_multipath: their checks made here once, the profile's peak
+    # passed on (a complex beat's fit compares amplitudes with the same profile)
+    guess, a_ref = _detect(x, w, float(as_float("min_range", min_range)), q, spread, 30.0)
+    return _fit_targets(x, w, hs, guess, spread, a_ref if w.complex_beat else None)

@@ -39,13 +39,28 @@ def _phi(z: np.ndarray) -> np.ndarray:
     return 0.5 * scipy.special.erfc(-z / np.sqrt(2.0))
 
 
+def check_limits(ground_clearance: object, vehicle_height: object) -> tuple[float, float]:
+    """Validated ``(ground_clearance, vehicle_height)``, metres: ``0 <= clearance < height``."""
+    gc = float(as_float("ground_clearance", ground_clearance, nonnegative=True))
+    vh = float(as_float("vehicle_height", vehicle_height, positive=True))
+    if not vh > gc:
+        raise ValidationError(
+            f"vehicle_height={vehicle_height!r} must exceed ground_clearance={ground_clearance!r}"
+        )
+    return gc, vh
+
+
+#: :func:`traversability`'s default ``confidence``.
+CONFIDENCE = 0.95
+
+
 def traversability(
     height: object,
     height_std: object,
     *,
     ground_clearance: float,
     vehicle_height: float,
-    confidence: float = 0.95,
+    confidence: float = CONFIDENCE,
 ) -> Traversability:
     """Label objects as drive-over, drive-under or obstacle, as safely as the errors allow.
 
@@ -85,15 +100,15 @@ def traversability(
     h = as_float("height", height, allow_nan=True)
     s = as_float("height_std", height_std, nonnegative=True, allow_nan=True)
     h, s = broadcast(height=h, height_std=s)
-    gc = float(as_float("ground_clearance", ground_clearance, nonnegative=True))
-    vh = float(as_float("vehicle_height", vehicle_height, positive=True))
-    if not vh > gc:
-        raise ValidationError(
-            f"vehicle_height={vehicle_height!r} must exceed ground_clearance={ground_clearance!r}"
-        )
+    gc, vh = check_limits(ground_clearance, vehicle_height)
     q = float(as_float("confidence", confidence))
     if not 0.5 < q < 1:
         raise ValidationError(f"confidence={confidence!r} must lie in (0.5, 1)")
+    return _traversability(h, s, gc, vh, q)
+
+
+def _traversability(h: np.ndarray, s: np.ndarray, gc: float, vh: float, q: float) -> Traversability:
+    """:func:`traversability` of validated arguments: float arrays of one shape, numbers."""
     known = np.isfinite(h) & np.isfinite(s)
     pos = s > 0
     s_safe = np.where(pos, s, 1.0)
