@@ -1,5 +1,7 @@
 """Range profiles, peak picking, 000 eq 24 interpolation and CFAR false-alarm rates."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -170,3 +172,15 @@ def test_cfar_bad_input():
         cfar(-np.ones(64))
     with pytest.raises(ValidationError, match="method"):
         cfar(np.ones(64), method="go")
+
+
+@pytest.mark.parametrize("shape", [(1,), (2,), (7,), (250,), (3, 5), (2, 3, 8), (4, 0)])
+def test_median_last_is_numpys_median(shape):
+    from radarloc.spectral.peaks import median_last
+
+    p = np.random.default_rng(len(shape) * 100 + shape[-1]).exponential(size=shape)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # np.median of no cells: NaN
+        want = np.median(p, axis=-1, keepdims=True)
+        got = median_last(p)
+    np.testing.assert_array_equal(got, want)

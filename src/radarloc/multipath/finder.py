@@ -43,7 +43,8 @@ def integrate_frames(samples: object) -> np.ndarray:
     scale and gains the same ``10 log10(frames)`` dB.
     """
     x = as_samples(samples, name="samples")
-    return x.reshape(-1, x.shape[-1]).mean(axis=0)
+    flat = x.reshape(-1, x.shape[-1])
+    return flat.sum(axis=0) / flat.shape[0]  # np.mean's arithmetic without its Python layer
 
 
 def range_spectrum(

@@ -23,7 +23,7 @@ from ..constants import C
 from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
 from ..spectral._common import as_samples
-from ..spectral.peaks import _cached_window
+from ..spectral.peaks import _cached_window, median_last
 from ..waveform import FMCW
 from .finder import integrate_frames
 from .geometry import _exact_height, _ground_distance, _height_gradient
@@ -797,7 +797,7 @@ def _detect(
         return np.zeros(0), a_ref
     # adaptive_threshold (median noise) and the dynamic range below the strongest peak
     thr = max(
-        float(-np.log(pfa) * (np.median(cells) / np.log(2.0))),
+        float(-np.log(pfa) * (median_last(cells)[0] / np.log(2.0))),
         float(spec.max()) * 10 ** (-dyn / 10),
     )
     # local maxima above the threshold (find_peaks, not circular), the 64 highest
@@ -944,7 +944,9 @@ def _fit_targets(
     # a second pass re-initialises each target against the others' first estimates; targets
     # whose echo groups lie more than 4 resolution cells apart barely interact (the joint
     # fit below removes what remains), so one pass does
-    apart = t_n == 1 or bool(np.diff(np.sort(guess)).min() > spread + 4 * w.range_resolution)
+    srt = sorted(guess.tolist())
+    gap = min((b - a for a, b in zip(srt[:-1], srt[1:], strict=True)), default=np.inf)
+    apart = t_n == 1 or gap > spread + 4 * w.range_resolution
     for _sweep in range(1 if apart else 2):
         for t in range(t_n):
             others = [k for k in range(t_n) if k != t]

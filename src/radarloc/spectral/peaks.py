@@ -372,6 +372,22 @@ def cfar(
     return CFARResult(detections=p > thr, threshold=thr, noise=noise, factor=alpha)
 
 
+def median_last(p: np.ndarray) -> np.ndarray:
+    """``np.median(p, axis=-1, keepdims=True)`` of finite values (..., M).
+
+    One partition, without np.median's general machinery (5x on the few hundred cells of a
+    chirp's profile); the same values (the mean of the two middle ones for even ``M``).
+    """
+    m = p.shape[-1]
+    h = m // 2
+    if m == 0:  # NaN, as np.median says (with its warning)
+        return np.median(p, axis=-1, keepdims=True)
+    if m % 2:
+        return np.partition(p, h, axis=-1)[..., h : h + 1]
+    part = np.partition(p, (h - 1, h), axis=-1)
+    return (part[..., h - 1 : h] + part[..., h : h + 1]) / 2.0
+
+
 def adaptive_threshold(power: object, *, pfa: float = 1e-6) -> np.ndarray:
     """A whole-profile threshold from the median noise level (our reading of 001 Sect 3.2).
 
@@ -399,5 +415,6 @@ def adaptive_threshold(power: object, *, pfa: float = 1e-6) -> np.ndarray:
     q = float(as_float("pfa", pfa))
     if not 0 < q < 1:
         raise ValidationError(f"pfa={pfa!r} must lie in (0, 1)")
-    sigma2 = np.median(p, axis=-1, keepdims=True) / np.log(2.0)
+    med = median_last(p)
+    sigma2 = med / np.log(2.0)
     return -np.log(q) * sigma2
