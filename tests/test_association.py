@@ -273,3 +273,77 @@ def test_circle_candidates_equal_the_general_conic_intersection(monkeypatch):
             assert tf.any() == ts.any(), trial
             for q in fast[0][tf]:
                 assert np.min(np.hypot(*(slow[0][ts] - q).T)) < 1e-6, trial
+
+
+def _random_association_problem(g, trial):
+    """Monostatic seeds (+ bistatic rows), 1-14 targets, misses, clutter and duplicates."""
+    m = int(g.integers(2, 6))
+    xs = np.sort(g.uniform(-1, 1, m))
+    model = MeasurementModel.monostatic(np.c_[xs[:2], np.zeros(2)])
+    if m > 2:
+        extra = (
+            MeasurementModel.monostatic(np.c_[xs[2:], np.zeros(m - 2)])
+            if trial % 3 == 0
+            else MeasurementModel.bistatic(np.c_[xs[: m - 2], np.zeros(m - 2)],
+                                           np.c_[xs[2:], np.zeros(m - 2)])
+        )
+        model = model + extra
+    k = int(g.integers(1, 15))
+    z = model.predict(np.c_[g.uniform(-5, 5, k), g.uniform(-1, 10, k)])
+    det = []
+    for r in range(model.size):
+        d = z[:, r] + g.normal(0, 0.003, k)
+        d = np.r_[d[g.uniform(size=k) > 0.15], g.uniform(0, 20, int(g.integers(0, 3)))]
+        if trial % 7 == 0 and d.size:
+            d = np.r_[d, d[:1], d[0] + 1e-9]  # duplicates, merged by associate
+        det.append(np.abs(d))
+    return model, det
+
+
+def test_compiled_hypotheses_equal_the_numpy_path_bit_for_bit():
+    """The compiled hypothesis builder against its numpy path, all four outputs exact."""
+    from radarloc import _accel
+    from radarloc.association import _candidates as cand
+    from radarloc.association import global_ as glob
+    from radarloc.association._hypotheses_kernel import hypotheses
+
+    if not _accel.available():
+        pytest.skip("numba unavailable: only the numpy path exists")
+    g = np.random.default_rng(5)
+    compared = 0
+    for trial in range(300):
+        model, det = _random_association_problem(g, trial)
+        sig = 0.005 * g.uniform(0.5, 2, model.size)
+        gate = float(g.choice([2.0, 4.0, 6.0]))
+        det = [glob._collapse(d, 0.5 * sig[r]) for r, d in enumerate(det)]
+        if sum(d.size > 0 for d in det) < 2:
+            continue
+        a, b = glob._best_seed_rows(model, det)
+        need = int(g.integers(2, model.size + 1))
+        front = bool(trial % 2)
+        gate_w = np.array([gate * sig[r] * 2.0 for r in range(model.size)])
+        circles = cand._circle_row(model, a), cand._circle_row(model, b)
+        if circles[0] is None or circles[1] is None:  # a bistatic seed: numpy's intersect
+            continue
+        fast = hypotheses(det, circles, a, b, model.anchors, model.weights, gate_w, sig, need,
+                          front)
+        slow = glob._hypotheses_numpy(model, a, b, det, sig, gate, need, front)
+        for x, y in zip(fast, slow, strict=True):
+            assert x.dtype == y.dtype and x.shape == y.shape, trial
+            np.testing.assert_array_equal(x, y, err_msg=str(trial))
+        compared += fast[0].shape[0] > 0
+    assert compared > 150  # of 300 random problems (174 with this seed)
+
+
+def test_associate_is_the_same_without_the_compiled_hypotheses(monkeypatch):
+    from radarloc.association import global_ as glob
+
+    g = np.random.default_rng(8)
+    for trial in range(40):
+        model, det = _random_association_problem(g, trial)
+        fast = associate(det, model, sigma=0.005, front=bool(trial % 2))
+        monkeypatch.setattr(glob, "hypotheses", lambda *args: None)
+        slow = associate(det, model, sigma=0.005, front=bool(trial % 2))
+        monkeypatch.undo()
+        for name in ("positions", "covariance", "label", "score", "used"):
+            np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), name)

@@ -22,7 +22,8 @@ import scipy.stats
 from .._validation import as_float
 from ..errors import ConvergenceWarning, ValidationError
 from ..geometry import MeasurementModel, multilaterate
-from ._candidates import as_detections, pair_points
+from ._candidates import _circle_row, as_detections, pair_points
+from ._hypotheses_kernel import hypotheses
 from .result import AssociationResult, make_result
 
 __all__ = ["associate"]
@@ -108,6 +109,75 @@ def _best_seed_rows(model: MeasurementModel, det: list[np.ndarray]) -> tuple[int
     return pair
 
 
+def _hypotheses_numpy(
+    model: MeasurementModel,
+    a: int,
+    b: int,
+    det: list[np.ndarray],
+    sig: np.ndarray,
+    g: float,
+    need: int,
+    front: bool,
+) -> tuple[np.ndarray, ...]:
+    """``(used, start, lengths, sigmas)``: one hypothesis per distinct detection set.
+
+    Candidates from the seed rows' curves (``pair_points``), every other channel gated
+    around the predicted path length (sorted search; the detections are sorted and
+    distinct), kept with ``need`` channels; of the candidates sharing a detection set the
+    one whose predictions fit it best starts the refinement. ``lengths`` and ``sigmas`` are
+    the refinement's inputs (unused channels: the start's own prediction at sigma 1e9).
+    The numpy path of ``_hypotheses_kernel.hypotheses``.
+    """
+    m = model.size
+    none = (np.zeros((0, m), np.int64), np.zeros((0, 2)), np.zeros((0, m)), np.zeros((0, m)))
+    pts, ia, ib = pair_points(model, a, b, det[a], det[b], front=front)
+    if pts.shape[0] == 0:
+        return none
+    # gate every other channel around the predicted path length (sorted search)
+    used = np.full((pts.shape[0], m), -1, np.int64)
+    used[:, a], used[:, b] = ia, ib
+    pred = model.predict(pts)  # (P, M)
+    for r in range(m):
+        if r in (a, b) or det[r].size == 0:
+            continue
+        order = np.argsort(det[r])
+        srt = det[r][order]
+        k = (
+            np.clip(np.searchsorted(srt, pred[:, r]), 1, srt.size - 1)
+            if srt.size > 1
+            else (np.zeros(pts.shape[0], int))
+        )
+        if srt.size > 1:
+            left, right = srt[k - 1], srt[k]
+            pick = np.where(np.abs(left - pred[:, r]) <= np.abs(right - pred[:, r]), k - 1, k)
+        else:
+            pick = k
+        close = np.abs(srt[pick] - pred[:, r]) <= g * sig[r] * 2.0
+        used[close, r] = order[pick[close]]
+    support = (used >= 0).sum(axis=1)
+    keep = support >= need
+    pts, used, pred = pts[keep], used[keep], pred[keep]
+    if pts.shape[0] == 0:
+        return none
+    lengths = np.zeros(used.shape)
+    for r in range(m):
+        has = used[:, r] >= 0
+        lengths[has, r] = det[r][used[has, r]]
+    # one hypothesis per distinct detection set, started from the seed intersection that
+    # fits its detections best (the points are already there: no second intersection)
+    err = np.where(used >= 0, (pred - lengths) ** 2, 0.0).sum(axis=1)
+    used, inv = _unique_rows(used)
+    order = np.lexsort((err, inv))
+    srt = inv[order]
+    first = order[np.concatenate(([True], srt[1:] != srt[:-1]))]
+    start, lengths = pts[first], lengths[first]
+    sigmas = np.broadcast_to(sig, used.shape).copy()
+    pred0 = model.predict(start)
+    lengths = np.where(used >= 0, lengths, pred0)
+    sigmas = np.where(used >= 0, sigmas, 1e9)
+    return used, start, lengths, sigmas
+
+
 def associate(
     detections: Sequence[object],
     model: MeasurementModel,
@@ -182,51 +252,16 @@ def associate(
     if total == 0 or sum(d.size > 0 for d in det) < 2:
         return _empty(m)
     a, b = _seed_rows(model, det) if seed_rows is None else seed_rows
-    pts, ia, ib = pair_points(model, a, b, det[a], det[b], front=front)
-    if pts.shape[0] == 0:
+    circles = _circle_row(model, a), _circle_row(model, b)
+    hyp = None
+    if circles[0] is not None and circles[1] is not None:  # the compiled path, if available
+        gate_w = np.array([g * sig[r] * 2.0 for r in range(m)])
+        hyp = hypotheses(det, circles, a, b, model.anchors, model.weights, gate_w, sig, need, front)
+    if hyp is None:
+        hyp = _hypotheses_numpy(model, a, b, det, sig, g, need, front)
+    used, start, lengths, sigmas = hyp
+    if used.shape[0] == 0:
         return _empty(m)
-    # gate every other channel around the predicted path length (sorted search)
-    used = np.full((pts.shape[0], m), -1, np.int64)
-    used[:, a], used[:, b] = ia, ib
-    pred = model.predict(pts)  # (P, M)
-    for r in range(m):
-        if r in (a, b) or det[r].size == 0:
-            continue
-        order = np.argsort(det[r])
-        srt = det[r][order]
-        k = (
-            np.clip(np.searchsorted(srt, pred[:, r]), 1, srt.size - 1)
-            if srt.size > 1
-            else (np.zeros(pts.shape[0], int))
-        )
-        if srt.size > 1:
-            left, right = srt[k - 1], srt[k]
-            pick = np.where(np.abs(left - pred[:, r]) <= np.abs(right - pred[:, r]), k - 1, k)
-        else:
-            pick = k
-        close = np.abs(srt[pick] - pred[:, r]) <= g * sig[r] * 2.0
-        used[close, r] = order[pick[close]]
-    support = (used >= 0).sum(axis=1)
-    keep = support >= need
-    pts, used, pred = pts[keep], used[keep], pred[keep]
-    if pts.shape[0] == 0:
-        return _empty(m)
-    lengths = np.zeros(used.shape)
-    for r in range(m):
-        has = used[:, r] >= 0
-        lengths[has, r] = det[r][used[has, r]]
-    # one hypothesis per distinct detection set, started from the seed intersection that
-    # fits its detections best (the points are already there: no second intersection)
-    err = np.where(used >= 0, (pred - lengths) ** 2, 0.0).sum(axis=1)
-    used, inv = _unique_rows(used)
-    order = np.lexsort((err, inv))
-    srt = inv[order]
-    first = order[np.concatenate(([True], srt[1:] != srt[:-1]))]
-    start, lengths = pts[first], lengths[first]
-    sigmas = np.broadcast_to(sig, used.shape).copy()
-    pred0 = model.predict(start)
-    lengths = np.where(used >= 0, lengths, pred0)
-    sigmas = np.where(used >= 0, sigmas, 1e9)
     with warnings.catch_warnings():  # a hypothesis that does not converge is just dropped
         warnings.simplefilter("ignore", ConvergenceWarning)
         fix = multilaterate(lengths, model, sigma=sigmas, initial=start)
