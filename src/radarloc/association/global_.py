@@ -10,6 +10,7 @@ best set of hypotheses that uses each detection at most once.
 from __future__ import annotations
 
 import functools
+import itertools
 import warnings
 import weakref
 from collections.abc import Sequence
@@ -240,7 +241,13 @@ def associate(
     """
     det = as_detections(detections, model)
     m = model.size
-    sig = np.broadcast_to(as_float("sigma", sigma, positive=True), (m,)).astype(float)
+    sig = as_float("sigma", sigma, positive=True)
+    if sig.ndim == 0:
+        sig = np.full(m, float(sig))
+    elif sig.shape in ((m,), (1,)):
+        sig = np.broadcast_to(sig, (m,)).astype(float)
+    else:
+        raise ValidationError(f"sigma must be one number or {m} (one per channel), got {sig.shape}")
     g = float(as_float("gate", gate, positive=True))
     need = (m if m <= 3 else m - 1) if min_support is None else int(min_support)
     if not 2 <= need <= m:
@@ -296,6 +303,14 @@ def _chi2_gate(g: float, dof: int) -> float:
 _EXHAUSTIVE = 12
 
 
+@functools.lru_cache(maxsize=_EXHAUSTIVE + 1)
+def _subsets(p: int) -> np.ndarray:
+    """All 0/1 subsets of ``p`` items in binary counting order, (2^p, p) (read-only)."""
+    out = ((np.arange(2**p)[:, None] >> np.arange(p)) & 1).astype(float)
+    out.setflags(write=False)
+    return out
+
+
 def _select_exhaustive(
     rows: np.ndarray, cols: np.ndarray, score: np.ndarray, n_det: int, share_cost: float
 ) -> np.ndarray:
@@ -312,7 +327,7 @@ def _select_exhaustive(
     keep = where[cols] >= 0
     inc = np.zeros((n_det, p))
     inc[rows[keep], where[cols[keep]]] = 1.0
-    subsets = ((np.arange(2**p)[:, None] >> np.arange(p)) & 1).astype(float)
+    subsets = _subsets(p)
     use = subsets @ inc.T  # (2^p, n_det): how often each detection is used
     can_share = np.isfinite(share_cost)
     value = subsets @ score[idx]
@@ -338,15 +353,12 @@ def _select(used: np.ndarray, score: np.ndarray, sizes: list[int], share_cost: f
     if h == 0:
         return np.zeros(0, bool)
     pos = score > 0
-    offsets = np.cumsum([0, *sizes])
+    offsets = np.array(list(itertools.accumulate(sizes, initial=0)))
     n_det = int(offsets[-1])
-    rows, cols = [], []
-    for r in range(used.shape[1]):
-        has = np.nonzero(used[:, r] >= 0)[0]
-        rows.append(offsets[r] + used[has, r])
-        cols.append(has)
-    rows_a = np.concatenate(rows)
-    cols_a = np.concatenate(cols)
+    # every (channel, hypothesis) that uses a detection, channel by channel: the detection's
+    # index among all channels' (rows) and the hypothesis (cols)
+    r_idx, cols_a = np.nonzero(used.T >= 0)
+    rows_a = offsets[r_idx] + used[cols_a, r_idx]
     can_share = np.isfinite(share_cost)
     # no detection wanted by two positive hypotheses: nothing binds, all of them is optimal
     # (sharing only costs), the program's answer without solving it

@@ -190,7 +190,11 @@ def multilaterate(
     M, D = model.size, model.dim
     if z.ndim == 0 or z.shape[-1] != M:
         raise ValidationError(f"lengths must have {M} values on the last axis, got {z.shape}")
-    neg = (model.weights.min(axis=1) >= 0) & np.any(z < 0, axis=tuple(range(z.ndim - 1)))
+    neg = (
+        (model.weights.min(axis=1) >= 0) & np.any(z < 0, axis=tuple(range(z.ndim - 1)))
+        if (z < 0).any()  # (the usual case: no negative length, one reduction)
+        else np.zeros(M, bool)
+    )
     if neg.any():
         raise ValidationError(
             f"lengths of path-sum measurements {np.nonzero(neg)[0].tolist()} must be >= 0 m "
@@ -233,7 +237,7 @@ def multilaterate(
     batch = z.shape[:-1]
     if white is not None:
         batch = np.broadcast_shapes(batch, white.shape[:-2])
-    elif sd.ndim > 1:
+    elif sd.ndim > 1 and sd.shape[:-1] != batch:
         batch = np.broadcast_shapes(batch, sd.shape[:-1])
     def fit(a, shape):  # broadcast only where needed (the usual case passes through)
         return a if a.shape == shape else np.broadcast_to(a, shape)
@@ -257,7 +261,6 @@ def multilaterate(
         e = whiten(z - model.predict(pos))
         return np.sum(e * e, axis=-1), e
 
-    eye = np.eye(D)
     fast = None
     if white is None and p.size:  # independent errors: the compiled path, if available
         fast = lm_positions(
@@ -275,6 +278,7 @@ def multilaterate(
         )
         n_iter = n_iter.astype(int)
     else:
+        eye = np.eye(D)
         cost, e = cost_of(p)
         lam = np.full(batch, 1e-3)
         converged = np.zeros(batch, dtype=bool)

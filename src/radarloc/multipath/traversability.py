@@ -113,14 +113,16 @@ def _traversability(h: np.ndarray, s: np.ndarray, gc: float, vh: float, q: float
     pos = s > 0
     s_safe = np.where(pos, s, 1.0)
     # zero sigma: the height is exact, so over / under are certain or impossible (a height
-    # exactly on a limit passes neither); unknown heights come out NaN
-    p_over = np.where(pos, _phi((gc - h) / s_safe), h < gc)
-    p_under = np.where(pos, _phi((h - vh) / s_safe), h > vh)
-    p_over = np.where(known, p_over, np.nan)
-    p_under = np.where(known, p_under, np.nan)
+    # exactly on a limit passes neither); unknown heights come out NaN. Both tails in one
+    # evaluation of Phi (the arrays of a frame are a few objects: calls are the cost)
+    z = np.empty((2, *h.shape))
+    z[0], z[1] = gc - h, h - vh
+    tails = _phi(z / s_safe)
+    p_over = np.where(known, np.where(pos, tails[0], h < gc), np.nan)
+    p_under = np.where(known, np.where(pos, tails[1], h > vh), np.nan)
     p_obs = np.minimum(np.maximum(1.0 - p_over - p_under, 0.0), 1.0)  # NaN stays NaN
     label = np.full(h.shape, "obstacle", dtype="<U11")
-    label[known & (p_over >= q)] = "drive_over"
-    label[known & (p_under >= q)] = "drive_under"
+    label[p_over >= q] = "drive_over"  # (NaN, unknown, compares False)
+    label[p_under >= q] = "drive_under"
     label[~known] = "unknown"
     return Traversability(frozen(label), frozen(p_over), frozen(p_under), frozen(p_obs))
