@@ -499,7 +499,7 @@ def _fit(
     return theta[0], amps[0], resid[0], jac[0]
 
 
-def _plausible(a: np.ndarray, a_ref: float) -> bool:
+def _plausible(a: object, a_ref: float) -> bool:
     """Two-ray sanity of one target's (direct, mixed, double) amplitudes.
 
     No echo may exceed ``30 a_ref`` (``a_ref`` the strongest peak of the windowed profile):
@@ -510,7 +510,7 @@ def _plausible(a: np.ndarray, a_ref: float) -> bool:
     factor 10 in power is allowed for antenna patterns and noise): that pattern is a fit
     shifted by one echo.
     """
-    a0, a1, a2 = map(abs, np.asarray(a).tolist())  # three numbers: no numpy arithmetic
+    a0, a1, a2 = map(abs, a.tolist() if isinstance(a, np.ndarray) else a)  # no numpy arithmetic
     lim = 30 * a_ref
     if a0 > lim or a1 > lim or a2 > lim:  # a NaN fails the test below
         return False
@@ -688,8 +688,11 @@ def _grid_init(
     ginv = _inverse_grams(n, m, bmax)
     if _grid_kernel is not None and _accel.available():
         best = np.empty((2, n_start), np.int64)
-        # bins k1[0] .. k1[-1] + bmax in order (k1 is consecutive modulo m)
-        sel = yf[(k1[0] + np.arange(k1.size + bmax + 1)) % m]
+        # bins k1[0] .. k1[-1] + bmax in order (k1 is consecutive modulo m): a slice unless
+        # the window wraps around
+        width = k1.size + bmax + 1
+        lo_k = int(k1[0])
+        sel = yf[lo_k : lo_k + width] if lo_k + width <= m else yf[(lo_k + np.arange(width)) % m]
         win = np.empty((2, sel.size))
         win[0], win[1] = sel.real, sel.imag
         found = _grid_kernel(
@@ -958,14 +961,14 @@ def _fit_targets(
             # the refined starts' own projected costs and amplitudes: plausible starts first
             # (two-ray amplitude pattern), then by cost
             starts, cost, amps = _grid_init(y, w, r1[t], spread)
-            scored = [
-                (not _plausible(amps[i], a_ref), float(cost[i]), i) for i in range(cost.size)
-            ]
+            alist, clist = amps.tolist(), cost.tolist()  # a few numbers: Python's
+            scored = [(not _plausible(alist[i], a_ref), clist[i], i) for i in range(len(clist))]
             r1[t], dr[t] = starts[min(scored)[2]]
 
     start = np.concatenate((r1, dr))
     theta, amps, resid, jac = _fit(w, x_fit, start, t_n, spread, real)
-    if not all(_plausible(amps[3 * t : 3 * t + 3], a_ref) for t in range(t_n)):
+    alist = amps.tolist()
+    if not all(_plausible(alist[3 * t : 3 * t + 3], a_ref) for t in range(t_n)):
         # the joint fit slid into near-cancelling echoes: keep the grid start
         theta, amps, resid, jac = _fit(w, x_fit, start, t_n, spread, real, max_iter=0)
     r1, dr = theta[:t_n], theta[t_n : 2 * t_n]
