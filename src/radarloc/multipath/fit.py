@@ -313,6 +313,43 @@ if _vp_kernel is not None:  # compiled with it (numba resolves the helpers as gl
     _vp_rows = _accel.njit(_vp_rows, cache=True, reassoc=True)
 
 
+def _gauss_newton_sums(jac, r, jtj, jtr):  # pragma: no cover - numba
+    """``jtj = J^T J`` and ``jtr = J^T r`` of ``J`` (M, P), each sum in row order.
+
+    All the sums advance together, one pass over the rows: every sum keeps its own order
+    (the same values as P (P + 3) / 2 separate loops, bit for bit), but the additions of
+    different sums no longer wait for each other (a strict-order sum is one dependent
+    chain: 2.5-4x the time). One target (P = 2, the grid starts' refinement) in registers.
+    """
+    m_n, p = jac.shape
+    if p == 2:
+        a00 = a01 = a11 = r0 = r1 = 0.0
+        for m in range(m_n):
+            j0, j1, rm = jac[m, 0], jac[m, 1], r[m]
+            r0 += j0 * rm
+            r1 += j1 * rm
+            a00 += j0 * j0
+            a01 += j0 * j1
+            a11 += j1 * j1
+        jtr[0], jtr[1] = r0, r1
+        jtj[0, 0], jtj[0, 1], jtj[1, 0], jtj[1, 1] = a00, a01, a01, a11
+        return
+    for i in range(p):
+        jtr[i] = 0.0
+        for j in range(p):
+            jtj[i, j] = 0.0
+    for m in range(m_n):
+        rm = r[m]
+        for i in range(p):
+            ji = jac[m, i]
+            jtr[i] += ji * rm
+            for j in range(i, p):
+                jtj[i, j] += ji * jac[m, j]
+    for i in range(p):
+        for j in range(i + 1, p):
+            jtj[j, i] = jtj[i, j]
+
+
 def _vp_lm_complex(
     x, theta0, t_n, lo, hi, max_iter, tol, ftol, carrier, slope, fs, light,
     theta, cost, amps, resid, jac,
@@ -345,17 +382,7 @@ def _vp_lm_complex(
         lam = 1e-3
         nu = 2.0
         for _ in range(max_iter):
-            for i in range(p):
-                acc = 0.0
-                for m in range(n2):
-                    acc += jac[s, m, i] * stack[0, m]
-                jtr[i] = acc
-                for j in range(i, p):
-                    acc = 0.0
-                    for m in range(n2):
-                        acc += jac[s, m, i] * jac[s, m, j]
-                    jtj[i, j] = acc
-                    jtj[j, i] = acc
+            _gauss_newton_sums(jac[s], stack[0], jtj, jtr)
             for i in range(p):
                 for j in range(p):
                     lhs[i, j] = jtj[i, j]
@@ -396,6 +423,8 @@ def _vp_lm_complex(
 
 
 _lm_kernel = _accel.njit(_vp_lm_complex, cache=True)
+if _lm_kernel is not None:  # compiled with it (strict order: the sums are the numpy path's)
+    _gauss_newton_sums = _accel.njit(_gauss_newton_sums, cache=True)
 
 
 def _vp_lm(
