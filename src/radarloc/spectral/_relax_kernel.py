@@ -336,12 +336,14 @@ def _refine(y, f, lo, hi):  # pragma: no cover - numba
     return f, (x0 + d * (x1 + 0.5 * d * x2)) / n
 
 
-def _search(spec, y, n_fft, n_cand, topv, topi, pw):  # pragma: no cover - numba
+def _search(spec, y, n_fft, n_cand, topv, topi, pw, peak):  # pragma: no cover - numba
     """Best single tone of ``y`` (planar spectrum ``spec``, (2, M)): the numpy path's _tone.
 
-    The periodogram first, in a loop that vectorises (into ``pw``, (M,)); then one pass for
-    the ``n_cand`` highest local maxima that looks at a bin's neighbours only when it beats
-    the current last of them (rare once the list is full: a predictable branch).
+    The periodogram first (into ``pw``, (M,)), then each bin's value if it is a local
+    maximum (circular), else -inf (into ``peak``): two branch-free loops that vectorise.
+    Then one pass keeps the ``n_cand`` highest, comparing each bin with the current last of
+    them only (rare once the list is full: a predictable branch). 1.5x the single pass that
+    tested a bin's neighbours when it beat the list (that test's branch kept it scalar).
     """
     sr, si = spec[0], spec[1]
     m_len = sr.shape[0]
@@ -351,21 +353,26 @@ def _search(spec, y, n_fft, n_cand, topv, topi, pw):  # pragma: no cover - numba
         topi[q] = -1
     for m in range(m_len):
         pw[m] = sr[m] * sr[m] + si[m] * si[m]
+    for m in range(1, m_len - 1):
+        cur = pw[m]
+        peak[m] = cur if (cur > pw[m - 1]) & (cur >= pw[m + 1]) else -np.inf
+    for m in (0, m_len - 1):  # the ends, against the other end
+        cur = pw[m]
+        prev = pw[m - 1] if m > 0 else pw[m_len - 1]
+        nxt = pw[m + 1] if m + 1 < m_len else pw[0]
+        peak[m] = cur if cur > prev and cur >= nxt else -np.inf
     thr = -np.inf
     for m in range(m_len):
-        cur = pw[m]
-        if cur > thr:
-            prev = pw[m - 1] if m > 0 else pw[m_len - 1]
-            nxt = pw[m + 1] if m + 1 < m_len else pw[0]
-            if cur > prev and cur >= nxt:
-                q = c - 1
-                while q > 0 and topv[q - 1] < cur:
-                    topv[q] = topv[q - 1]
-                    topi[q] = topi[q - 1]
-                    q -= 1
-                topv[q] = cur
-                topi[q] = m
-                thr = topv[c - 1]
+        cur = peak[m]
+        if cur > thr:  # (-inf, not a local maximum, never is)
+            q = c - 1
+            while q > 0 and topv[q - 1] < cur:
+                topv[q] = topv[q - 1]
+                topi[q] = topi[q - 1]
+                q -= 1
+            topv[q] = cur
+            topi[q] = m
+            thr = topv[c - 1]
     tiny = np.finfo(np.float64).tiny
     best_pw = -np.inf
     best_f = 0.0
@@ -570,6 +577,7 @@ def _frames(
     m_len = yf.shape[1]
     spec = np.empty((2, m_len))
     pw = np.empty(m_len)
+    peak = np.empty(m_len)
     cells_c = np.empty((2, n))
     cells = np.empty(n)
     prefix = np.empty(n + 2 * (guard + train) + 1)
@@ -620,7 +628,7 @@ def _frames(
             for j in range(k):
                 _dirichlet_sub(spec, f[j], a[j], tab_m, n, kern[j], True)
             _residual_cost(yb, f, a, k, sig, yi)
-            fk, ak = _search(spec, yi, m_len, n_cand, topv, topi, pw)
+            fk, ak = _search(spec, yi, m_len, n_cand, topv, topi, pw, peak)
             f[k] = fk
             a[k] = ak
             have[b, k] = True
@@ -654,7 +662,7 @@ def _frames(
                     if cycle == 0:  # global search (001 eq 12): own component back in
                         # (f[i], a[i]) are still the ones its kernel was kept for
                         _dirichlet_add(spec, kern[i], a[i])
-                        fi, ai = _search(spec, yi, m_len, n_cand, topv, topi, pw)
+                        fi, ai = _search(spec, yi, m_len, n_cand, topv, topi, pw, peak)
                         if i < k:  # spec is rebuilt before the next global phase
                             _dirichlet_sub(spec, fi, ai, tab_m, n, spec, False)
                     else:
