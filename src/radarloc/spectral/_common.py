@@ -6,6 +6,7 @@ subspace methods and the packing of per-frame components into a :class:`Spectral
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -22,6 +23,28 @@ __all__ = [
     "pack",
     "select_real",
 ]
+
+
+@functools.lru_cache(maxsize=64)
+def smooth_length(n: int) -> int:
+    """The smallest ``2^a 3^b 5^c >= n``: the zero-padded FFT length of a coarse search.
+
+    ``scipy.fft.next_fast_len`` also returns lengths with factors 7 and 11, whose butterflies
+    are slower: for a 1601-point sweep padded 4x it gives 6468 = 2^2 3 7^2 11, whose FFT took
+    1.9x the time of 6480 = 2^4 3^4 5 here (3 rows, interleaved timing), for 0.2 % more bins.
+    """
+    best = 1 << max(int(n) - 1, 0).bit_length()  # the next power of two
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            p = p35
+            while p < n:
+                p *= 2
+            best = min(best, p)
+            p35 *= 3
+        p5 *= 5
+    return best
 
 
 def as_samples(x: object, *, min_samples: int = 2, name: str = "x") -> np.ndarray:

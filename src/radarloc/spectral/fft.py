@@ -16,6 +16,7 @@ from ._common import (
     pack,
     real_amplitudes,
     resolve_orders,
+    smooth_length,
 )
 from .peaks import _n_fft, _window, find_peaks, parabolic_interpolation
 
@@ -42,7 +43,7 @@ def fft_peaks(
     window : str or tuple
         Window for :func:`scipy.signal.get_window`; default Hann (as 001).
     n_fft : int, optional
-        FFT length; default the next fast length >= ``4 N``.
+        FFT length; default the smallest ``2^a 3^b 5^c >= 4 N``.
     interpolation : {'log', 'parabolic', 'none'}
         3-point parabolic interpolation (000 eq 24) on the log-magnitude (default, least
         biased) or on the magnitude, or none (grid frequency).
@@ -80,7 +81,7 @@ def fft_peaks(
             f"interpolation={interpolation!r} must be 'log', 'parabolic' or 'none'"
         )
     orders, kmax = resolve_orders(flat, order, cap=n // 2 if real else n, method="fft")
-    m = scipy.fft.next_fast_len(4 * n) if n_fft is None else _n_fft(n_fft, n)
+    m = smooth_length(4 * n) if n_fft is None else _n_fft(n_fft, n)
     w = _window(window, n)
     spec = np.abs(scipy.fft.fft(flat * w, n=m, axis=-1)) / w.sum()
     if real:

@@ -17,7 +17,7 @@ import scipy.fft
 from .._validation import as_int
 from ..errors import ConvergenceWarning, ValidationError
 from ..results import SpectralResult
-from ._common import as_samples, check_fs, check_order, pack, resolve_orders
+from ._common import as_samples, check_fs, check_order, pack, resolve_orders, smooth_length
 from ._relax_kernel import _F_TOL, _quadratic_step, relax_frames
 from .peaks import cfar, cfar_factor
 
@@ -376,8 +376,8 @@ def relax(
         add components while the residual's periodogram has a CA-CFAR detection at ``pfa``
         (up to ``max_order``).
     n_fft : int, optional
-        Length of the zero-padded FFT for the coarse search; default the next fast length
-        >= ``4 N``.
+        Length of the zero-padded FFT for the coarse search; default the smallest
+        ``2^a 3^b 5^c >= 4 N`` (:func:`~radarloc.spectral._common.smooth_length`).
     max_iter : int
         Cyclic iterations allowed per added component.
     tol : float
@@ -451,7 +451,7 @@ def relax(
     as_int("n_candidates", n_candidates)
     if not (isinstance(tol, (int, float)) and 0 <= tol < 1):
         raise ValidationError(f"tol={tol!r} must be a number in [0, 1)")
-    m = scipy.fft.next_fast_len(4 * n) if n_fft is None else as_int("n_fft", n_fft, n)
+    m = smooth_length(4 * n) if n_fft is None else as_int("n_fft", n_fft, n)
     use_cfar = order == "cfar"
     if use_cfar:
         kmax = (
