@@ -381,8 +381,10 @@ def _vp_lm_complex(
         )  # fmt: skip
         lam = 1e-3
         nu = 2.0
+        fresh = True  # theta moved: the sums are rebuilt (a rejected trial changes lam only)
         for _ in range(max_iter):
-            _gauss_newton_sums(jac[s], stack[0], jtj, jtr)
+            if fresh:
+                _gauss_newton_sums(jac[s], stack[0], jtj, jtr)
             for i in range(p):
                 for j in range(p):
                     lhs[i, j] = jtj[i, j]
@@ -406,6 +408,7 @@ def _vp_lm_complex(
                 for j in range(p):
                     pred -= st * jtj[i, j] * (t_try[0, j] - theta[s, j])
             rho = gain / pred if pred > 0 else 0.0
+            fresh = ok
             if ok:
                 theta[s] = t_try[0]
                 cost[s] = c_try[0]
