@@ -23,14 +23,12 @@ from ..constants import C
 from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
 from ..spectral._common import as_samples
-from ..spectral.peaks import _cached_window, median_last
+from ..spectral.peaks import _cached_window, _parabola, _peak_mask, _profile, median_last
 from ..waveform import FMCW
 from .finder import integrate_frames
 from .geometry import _exact_height, _ground_distance, _height_gradient
 
 __all__ = ["fit_multipath", "height_finder", "detect_targets"]
-
-_TINY = np.finfo(float).tiny
 
 
 def _tones(w: FMCW, ranges: np.ndarray, n: int) -> np.ndarray:
@@ -803,8 +801,7 @@ def detect_targets(
 
 def _hann_power(xs: np.ndarray, m: int) -> np.ndarray:
     """``|range_profile(xs, window='hann', n_fft=m)|^2`` of validated samples (a new array)."""
-    win = _cached_window("hann", xs.shape[-1])
-    prof = np.fft.fft(xs * win, m) / win.sum()
+    prof = _profile(xs, _cached_window("hann", xs.shape[-1]), m)
     return prof.real**2 + prof.imag**2
 
 
@@ -836,12 +833,7 @@ def _detect(
         float(spec.max()) * 10 ** (-dyn / 10),
     )
     # local maxima above the threshold (find_peaks, not circular), the 64 highest
-    inner = spec[1:-1]
-    is_peak = np.empty(spec.shape, bool)
-    is_peak[1:-1] = (inner > spec[:-2]) & (inner >= spec[2:])
-    is_peak[0] = spec[0] >= spec[1]
-    is_peak[-1] = spec[-1] > spec[-2]
-    idx = np.flatnonzero(is_peak & (spec > thr))
+    idx = np.flatnonzero(_peak_mask(spec, False) & (spec > thr))
     k = min(64, spec.size // 3)
     if idx.size > k:
         idx = np.sort(idx[np.argsort(-spec[idx], kind="stable")[:k]])
@@ -849,13 +841,14 @@ def _detect(
         return np.zeros(0), a_ref
     # parabolic_interpolation(spec, idx, log=True, circular=False)
     last = spec.size - 1
-    y0 = np.log(np.maximum(spec[idx], _TINY))
-    ym = np.log(np.maximum(spec[np.maximum(idx - 1, 0)], _TINY))
-    yp = np.log(np.maximum(spec[np.minimum(idx + 1, last)], _TINY))
-    den = ym - 2.0 * y0 + yp
-    ok = (den < 0) & (idx != 0) & (idx != last)
-    delta = np.where(ok, 0.5 * (ym - yp) / np.where(ok, den, -1.0), 0.0)
-    pos = idx + np.minimum(np.maximum(delta, -0.5), 0.5)
+    delta, _ = _parabola(
+        spec[idx],
+        spec[np.maximum(idx - 1, 0)],
+        spec[np.minimum(idx + 1, last)],
+        (idx == 0) | (idx == last),
+        True,
+    )
+    pos = idx + delta
     r = np.interp(pos, np.arange(ranges.size), ranges)
     pk = spec[idx].tolist()
     rs = r.tolist()

@@ -90,9 +90,28 @@ def range_profile(x: object, *, window: object = "hann", n_fft: int | None = Non
     """
     xs = as_samples(x, min_samples=1)
     n = xs.shape[-1]
-    w = _window(window, n)
-    m = _n_fft(n_fft, n)
+    return _profile(xs, _window(window, n), _n_fft(n_fft, n))
+
+
+def _profile(xs: np.ndarray, w: np.ndarray, m: int) -> np.ndarray:
+    """:func:`range_profile` of validated samples, window and FFT length."""
     return np.fft.fft(xs * w, n=m, axis=-1) / w.sum()
+
+
+def _peak_mask(p: np.ndarray, circular: bool) -> np.ndarray:
+    """Local maxima of each row of ``p`` (..., M >= 3): ``p > left`` and ``p >= right``.
+
+    The end points against the other end (circular) or only against their one neighbour.
+    """
+    is_peak = np.empty(p.shape, bool)
+    is_peak[..., 1:-1] = (p[..., 1:-1] > p[..., :-2]) & (p[..., 1:-1] >= p[..., 2:])
+    if circular:
+        is_peak[..., 0] = (p[..., 0] > p[..., -1]) & (p[..., 0] >= p[..., 1])
+        is_peak[..., -1] = (p[..., -1] > p[..., -2]) & (p[..., -1] >= p[..., 0])
+    else:
+        is_peak[..., 0] = p[..., 0] >= p[..., 1]
+        is_peak[..., -1] = p[..., -1] > p[..., -2]
+    return is_peak
 
 
 def find_peaks(
@@ -129,14 +148,7 @@ def find_peaks(
     as_int("k", k)
     # neighbours by slicing (np.roll's general machinery cost 4x): is_peak = (p > left) &
     # (p >= right), the end points against the other end (circular) or only one side
-    is_peak = np.empty(p.shape, bool)
-    is_peak[..., 1:-1] = (p[..., 1:-1] > p[..., :-2]) & (p[..., 1:-1] >= p[..., 2:])
-    if circular:
-        is_peak[..., 0] = (p[..., 0] > p[..., -1]) & (p[..., 0] >= p[..., 1])
-        is_peak[..., -1] = (p[..., -1] > p[..., -2]) & (p[..., -1] >= p[..., 0])
-    else:
-        is_peak[..., 0] = p[..., 0] >= p[..., 1]
-        is_peak[..., -1] = p[..., -1] > p[..., -2]
+    is_peak = _peak_mask(p, circular)
     if threshold is not None:
         is_peak &= p > as_float("threshold", threshold)
     kk = min(int(k), p.shape[-1])
@@ -225,6 +237,18 @@ def parabolic_interpolation(
         y0 = np.take_along_axis(y, idx, axis=-1)
         ym = np.take_along_axis(y, im, axis=-1)
         yp = np.take_along_axis(y, ip, axis=-1)
+    delta, peak = _parabola(y0, ym, yp, edge, log)
+    return idx + delta, peak
+
+
+def _parabola(
+    y0: np.ndarray, ym: np.ndarray, yp: np.ndarray, edge: np.ndarray, log: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex offset and value of the parabola through ``(-1, ym), (0, y0), (1, yp)``.
+
+    :func:`parabolic_interpolation`'s arithmetic on the gathered samples; ``edge`` marks
+    peaks that are not moved.
+    """
     if log:  # of the three samples only (the same values as the log of the spectrum)
         y0, ym, yp = (np.log(np.maximum(v, _TINY)) for v in (y0, ym, yp))
     den = ym - 2.0 * y0 + yp
@@ -235,7 +259,7 @@ def parabolic_interpolation(
     peak = y0 - 0.25 * (ym - yp) * delta
     if log:
         peak = np.exp(peak)
-    return idx + delta, peak
+    return delta, peak
 
 
 @dataclass(frozen=True, eq=False)
