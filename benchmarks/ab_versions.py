@@ -9,7 +9,7 @@ blocks of frames, so both see the machine's speed of the moment. Usage::
     python benchmarks/ab_versions.py [COMMIT] [--rounds R] [--block B]
 
 e.g. ``42afc3b`` (session 8 against session 7's last code: median ratio 0.87-0.95 over nine
-runs of 20 rounds) or ``e7dae22`` (session 9 against session 8's: 0.84-0.90 over four
+runs of 20 rounds) or ``e7dae22`` (session 9 against session 8's: 0.84-0.90 over five
 runs). The reference's numba kernels compile on the first run (~1 min; cached in the
 extracted copy, which is removed afterwards).
 """
