@@ -327,12 +327,18 @@ def test_compiled_hypotheses_equal_the_numpy_path_bit_for_bit():
             continue
         fast = hypotheses(det, circles, a, b, model.anchors, model.weights, gate_w, sig, need,
                           front)
-        slow = glob._hypotheses_numpy(model, a, b, det, sig, gate, need, front)
+        slow = glob._hypotheses_numpy(model, a, b, det, sig, gate_w, need, front)
         for x, y in zip(fast, slow, strict=True):
             assert x.dtype == y.dtype and x.shape == y.shape, trial
             np.testing.assert_array_equal(x, y, err_msg=str(trial))
         compared += fast[0].shape[0] > 0
     assert compared > 150  # of 300 random problems (174 with this seed)
+
+
+def test_associate_rejects_a_sigma_of_the_wrong_size():
+    model, det = _random_association_problem(np.random.default_rng(1), 1)
+    with pytest.raises(ValidationError, match="sigma"):
+        associate(det, model, sigma=np.full(model.size + 1, 0.005))
 
 
 def test_associate_is_the_same_without_the_compiled_hypotheses(monkeypatch):

@@ -116,7 +116,7 @@ def _hypotheses_numpy(
     b: int,
     det: list[np.ndarray],
     sig: np.ndarray,
-    g: float,
+    gate_w: np.ndarray,
     need: int,
     front: bool,
 ) -> tuple[np.ndarray, ...]:
@@ -126,8 +126,9 @@ def _hypotheses_numpy(
     around the predicted path length (sorted search; the detections are sorted and
     distinct), kept with ``need`` channels; of the candidates sharing a detection set the
     one whose predictions fit it best starts the refinement. ``lengths`` and ``sigmas`` are
-    the refinement's inputs (unused channels: the start's own prediction at sigma 1e9).
-    The numpy path of ``_hypotheses_kernel.hypotheses``.
+    the refinement's inputs (unused channels: the start's own prediction at sigma 1e9);
+    ``gate_w`` the gates' half-widths per channel, metres. The numpy path of
+    ``_hypotheses_kernel.hypotheses``.
     """
     m = model.size
     none = (np.zeros((0, m), np.int64), np.zeros((0, 2)), np.zeros((0, m)), np.zeros((0, m)))
@@ -153,7 +154,7 @@ def _hypotheses_numpy(
             pick = np.where(np.abs(left - pred[:, r]) <= np.abs(right - pred[:, r]), k - 1, k)
         else:
             pick = k
-        close = np.abs(srt[pick] - pred[:, r]) <= g * sig[r] * 2.0
+        close = np.abs(srt[pick] - pred[:, r]) <= gate_w[r]
         used[close, r] = order[pick[close]]
     support = (used >= 0).sum(axis=1)
     keep = support >= need
@@ -260,12 +261,12 @@ def associate(
         return _empty(m)
     a, b = _seed_rows(model, det) if seed_rows is None else seed_rows
     circles = _circle_row(model, a), _circle_row(model, b)
+    gate_w = np.array([g * sig[r] * 2.0 for r in range(m)])  # gates' half-widths, metres
     hyp = None
     if circles[0] is not None and circles[1] is not None:  # the compiled path, if available
-        gate_w = np.array([g * sig[r] * 2.0 for r in range(m)])
         hyp = hypotheses(det, circles, a, b, model.anchors, model.weights, gate_w, sig, need, front)
     if hyp is None:
-        hyp = _hypotheses_numpy(model, a, b, det, sig, g, need, front)
+        hyp = _hypotheses_numpy(model, a, b, det, sig, gate_w, need, front)
     used, start, lengths, sigmas = hyp
     if used.shape[0] == 0:
         return _empty(m)
