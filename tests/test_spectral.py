@@ -322,3 +322,22 @@ def test_prony_root_search_equals_companion_eigenvalues():
     np.testing.assert_allclose(
         np.sort_complex(P.signal_roots(u, 2)), np.sort_complex(P.companion_roots(u, 2))
     )
+
+
+def test_smooth_length_is_the_next_5_smooth_integer():
+    from radarloc.spectral._common import smooth_length
+
+    def brute(n):
+        m = max(n, 1)
+        while True:
+            q = m
+            for f in (2, 3, 5):
+                while q % f == 0:
+                    q //= f
+            if q == 1:
+                return m
+            m += 1
+
+    for n in [*range(1, 2100), 6404, 123457]:
+        assert smooth_length(n) == brute(n), n
+    assert smooth_length(4 * 1601) == 6480  # not scipy's 6468 = 2^2 3 7^2 11
