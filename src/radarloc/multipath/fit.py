@@ -195,6 +195,119 @@ def _certified_inverse(r, rinv):  # pragma: no cover - numba
     return nr * ni < 1e18
 
 
+def _vp_samples(x, fs, ws):  # pragma: no cover - numba
+    """Put the samples (planar) and the sample times into the workspace ``ws``."""
+    xr, xi, ts = ws[0], ws[1], ws[2]
+    for k in range(x.shape[0]):
+        xr[k] = x[k].real
+        xi[k] = x[k].imag
+        ts[k] = k / fs
+
+
+def _vp_point(
+    theta, s, t_n, carrier, slope, fs, light, cost, amps, resid, stack, ws
+):  # pragma: no cover - numba
+    """Row ``s`` of :func:`_vp_rows` without the Jacobian: returns ``(ur, rank)`` for it.
+
+    The samples are the workspace's (:func:`_vp_samples`); the columns and their
+    factorisation stay in the workspace for :func:`_vp_jacobian` at the same point.
+    """
+    xr, xi, ts, er, ei, qr, qi, r, dr, di, wk, cq, g, wv, zpr, zpi, eye, rinv = ws
+    n = xr.shape[0]
+    nc = 3 * t_n
+    for c in range(nc):
+        t = c // 3
+        rho = theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]
+        tau = 2.0 * rho / light
+        phase = carrier * tau - 0.5 * slope * tau**2
+        # the tone: an exact exponential every _SEED samples times the per-sample
+        # phasor's powers (independent products: the loop vectorises)
+        z = np.exp(2j * np.pi * (slope * tau / fs))
+        p = 1.0 + 0j
+        for j in range(_SEED):
+            zpr[j] = p.real
+            zpi[j] = p.imag
+            p = p * z
+        for base in range(0, n, _SEED):
+            v0 = np.exp(2j * np.pi * (phase + slope * tau * ts[base]))
+            vr, vi = v0.real, v0.imag
+            for j in range(min(_SEED, n - base)):
+                er[c, base + j] = vr * zpr[j] - vi * zpi[j]
+                ei[c, base + j] = vr * zpi[j] + vi * zpr[j]
+    _gram_schmidt(er, ei, qr, qi, r)
+    full = _certified_inverse(r, rinv)  # the usual case: no SVD needed
+    if full:
+        ur = eye
+        rank = nc
+    else:
+        ur, sv, vh = _jacobi_svd(r)
+        rank = 0
+        for j in range(nc):
+            if sv[j] > 1e-10 * sv[0]:
+                rank += 1
+    # the residual x - Q U_k U_k^H Q^H x, planar into ``stack``; g = U_k^H Q^H x
+    for k in range(n):
+        stack[s, k] = xr[k]
+        stack[s, n + k] = xi[k]
+    _project_out(qr, qi, ur, rank, stack[s, :n], stack[s, n:], cq, g, wv)
+    for c in range(nc):  # least-squares amplitudes R^-1 g, or V_h^H S^-1 g
+        acc = 0j
+        if full:
+            for j in range(c, nc):
+                acc += rinv[c, j] * g[j]
+        else:
+            for j in range(rank):
+                acc += vh[j, c].conjugate() * (g[j] / sv[j])
+        amps[s, c] = acc
+    total = 0.0
+    for k in range(n):
+        a_r = stack[s, k]
+        a_i = stack[s, n + k]
+        resid[s, k] = complex(a_r, a_i)
+        total += a_r * a_r + a_i * a_i
+    cost[s] = total
+    return ur, rank
+
+
+def _vp_jacobian(
+    theta, s, t_n, carrier, slope, light, amps, jac, ws, ur, rank
+):  # pragma: no cover - numba
+    """Kaufman's Jacobian of row ``s`` into ``jac[s]``, at the point :func:`_vp_point` left.
+
+    d model / d theta: column c's range derivative is j w_c(t) e_c A_c, with
+    w_c(t) = 2 pi (2 / c)(f0 - S tau_c + S t); AB moves all three, dr column i by i / 2;
+    then projected out of the columns' span.
+    """
+    xr, xi, ts, er, ei, qr, qi, r, dr, di, wk, cq, g, wv, zpr, zpi, eye, rinv = ws
+    n = xr.shape[0]
+    nc = 3 * t_n
+    for jj in range(2 * t_n):
+        for k in range(n):
+            dr[jj, k] = 0.0
+            di[jj, k] = 0.0
+    for c in range(nc):
+        t = c // 3
+        tau = 2.0 * (theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]) / light
+        for k in range(n):
+            wk[k] = 2.0 * np.pi * ((2.0 / light) * (carrier - slope * tau + slope * ts[k]))
+        a_r, a_i = amps[s, c].real, amps[s, c].imag
+        half = 0.5 * (c % 3)
+        for k in range(n):
+            pr = er[c, k] * a_r - ei[c, k] * a_i
+            pim = er[c, k] * a_i + ei[c, k] * a_r
+            qre = -wk[k] * pim  # j w (pr + j pim)
+            qim = wk[k] * pr
+            dr[t, k] += qre
+            di[t, k] += qim
+            dr[t_n + t, k] += half * qre
+            di[t_n + t, k] += half * qim
+    for jj in range(2 * t_n):
+        _project_out(qr, qi, ur, rank, dr[jj], di[jj], cq, g, wv)
+        for k in range(n):
+            jac[s, k, jj] = -dr[jj, k]
+            jac[s, n + k, jj] = -di[jj, k]
+
+
 def _vp_rows(
     x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac, ws
 ):  # pragma: no cover - numba
@@ -207,92 +320,10 @@ def _vp_rows(
     the numpy path's SVD to rounding. ``ws`` is :func:`_vp_workspace` (an LM loop keeps one
     for all its evaluations).
     """
-    xr, xi, ts, er, ei, qr, qi, r, dr, di, wk, cq, g, wv, zpr, zpi, eye, rinv = ws
-    n = x.shape[0]
-    nc = 3 * t_n
-    for k in range(n):
-        xr[k] = x[k].real
-        xi[k] = x[k].imag
-        ts[k] = k / fs
+    _vp_samples(x, fs, ws)
     for s in range(theta.shape[0]):
-        for c in range(nc):
-            t = c // 3
-            rho = theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]
-            tau = 2.0 * rho / light
-            phase = carrier * tau - 0.5 * slope * tau**2
-            # the tone: an exact exponential every _SEED samples times the per-sample
-            # phasor's powers (independent products: the loop vectorises)
-            z = np.exp(2j * np.pi * (slope * tau / fs))
-            p = 1.0 + 0j
-            for j in range(_SEED):
-                zpr[j] = p.real
-                zpi[j] = p.imag
-                p = p * z
-            for base in range(0, n, _SEED):
-                v0 = np.exp(2j * np.pi * (phase + slope * tau * ts[base]))
-                vr, vi = v0.real, v0.imag
-                for j in range(min(_SEED, n - base)):
-                    er[c, base + j] = vr * zpr[j] - vi * zpi[j]
-                    ei[c, base + j] = vr * zpi[j] + vi * zpr[j]
-        _gram_schmidt(er, ei, qr, qi, r)
-        full = _certified_inverse(r, rinv)  # the usual case: no SVD needed
-        if full:
-            ur = eye
-            rank = nc
-        else:
-            ur, sv, vh = _jacobi_svd(r)
-            rank = 0
-            for j in range(nc):
-                if sv[j] > 1e-10 * sv[0]:
-                    rank += 1
-        # the residual x - Q U_k U_k^H Q^H x, planar into ``stack``; g = U_k^H Q^H x
-        for k in range(n):
-            stack[s, k] = xr[k]
-            stack[s, n + k] = xi[k]
-        _project_out(qr, qi, ur, rank, stack[s, :n], stack[s, n:], cq, g, wv)
-        for c in range(nc):  # least-squares amplitudes R^-1 g, or V_h^H S^-1 g
-            acc = 0j
-            if full:
-                for j in range(c, nc):
-                    acc += rinv[c, j] * g[j]
-            else:
-                for j in range(rank):
-                    acc += vh[j, c].conjugate() * (g[j] / sv[j])
-            amps[s, c] = acc
-        total = 0.0
-        for k in range(n):
-            a_r = stack[s, k]
-            a_i = stack[s, n + k]
-            resid[s, k] = complex(a_r, a_i)
-            total += a_r * a_r + a_i * a_i
-        cost[s] = total
-        # d model / d theta: column c's range derivative is j w_c(t) e_c A_c, with
-        # w_c(t) = 2 pi (2 / c)(f0 - S tau_c + S t); AB moves all three, dr column i by i / 2
-        for jj in range(2 * t_n):
-            for k in range(n):
-                dr[jj, k] = 0.0
-                di[jj, k] = 0.0
-        for c in range(nc):
-            t = c // 3
-            tau = 2.0 * (theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]) / light
-            for k in range(n):
-                wk[k] = 2.0 * np.pi * ((2.0 / light) * (carrier - slope * tau + slope * ts[k]))
-            a_r, a_i = amps[s, c].real, amps[s, c].imag
-            half = 0.5 * (c % 3)
-            for k in range(n):
-                pr = er[c, k] * a_r - ei[c, k] * a_i
-                pim = er[c, k] * a_i + ei[c, k] * a_r
-                qre = -wk[k] * pim  # j w (pr + j pim)
-                qim = wk[k] * pr
-                dr[t, k] += qre
-                di[t, k] += qim
-                dr[t_n + t, k] += half * qre
-                di[t_n + t, k] += half * qim
-        for jj in range(2 * t_n):
-            _project_out(qr, qi, ur, rank, dr[jj], di[jj], cq, g, wv)
-            for k in range(n):
-                jac[s, k, jj] = -dr[jj, k]
-                jac[s, n + k, jj] = -di[jj, k]
+        ur, rank = _vp_point(theta, s, t_n, carrier, slope, fs, light, cost, amps, resid, stack, ws)
+        _vp_jacobian(theta, s, t_n, carrier, slope, light, amps, jac, ws, ur, rank)
 
 
 def _vp_complex_rows(
@@ -308,6 +339,9 @@ if _vp_kernel is not None:  # compiled with it (numba resolves the helpers as gl
     _project_out = _accel.njit(_project_out, cache=True, reassoc=True)
     _vp_workspace = _accel.njit(_vp_workspace, cache=True)
     _certified_inverse = _accel.njit(_certified_inverse, cache=True)
+    _vp_samples = _accel.njit(_vp_samples, cache=True)
+    _vp_point = _accel.njit(_vp_point, cache=True, reassoc=True)
+    _vp_jacobian = _accel.njit(_vp_jacobian, cache=True, reassoc=True)
     _vp_rows = _accel.njit(_vp_rows, cache=True, reassoc=True)
 
 
@@ -349,13 +383,15 @@ def _gauss_newton_sums(jac, r, jtj, jtr):  # pragma: no cover - numba
 
 
 def _vp_lm_complex(
-    x, theta0, t_n, lo, hi, max_iter, tol, ftol, carrier, slope, fs, light,
+    x, theta0, t_n, lo, hi, max_iter, tol, ftol, carrier, slope, fs, light, need_jac,
     theta, cost, amps, resid, jac,
 ):  # pragma: no cover - numba
     """:func:`_vp_lm` for complex samples, one start after another, compiled.
 
     The same Levenberg-Marquardt (Nielsen damping, clipped steps, the same stopping rules)
-    on each row; the rows are independent in the numpy path too.
+    on each row; the rows are independent in the numpy path too. A trial's Jacobian is
+    formed only once the trial is accepted and another step follows (or ``need_jac``:
+    the caller keeps the final one); a rejected trial needs its cost only.
     """
     p = theta0.shape[1]
     n2 = jac.shape[1]
@@ -364,19 +400,22 @@ def _vp_lm_complex(
     a_try = np.empty((1, amps.shape[1]), np.complex128)
     r_try = np.empty((1, resid.shape[1]), np.complex128)
     s_try = np.empty((1, n2))
-    j_try = np.empty((1, n2, p))
     stack = np.empty((1, n2))
     jtj = np.empty((p, p))
     jtr = np.empty(p)
     lhs = np.empty((p, p))
     ws = _vp_workspace(x.shape[0], t_n)
+    _vp_samples(x, fs, ws)
     for s in range(theta0.shape[0]):
         for i in range(p):
             theta[s, i] = min(max(theta0[s, i], lo[i]), hi[i])
-        _vp_rows(
-            x, theta[s : s + 1], t_n, carrier, slope, fs, light,
-            cost[s : s + 1], amps[s : s + 1], resid[s : s + 1], stack, jac[s : s + 1], ws,
+        th, am, jc = theta[s : s + 1], amps[s : s + 1], jac[s : s + 1]
+        ur, rank = _vp_point(
+            th, 0, t_n, carrier, slope, fs, light, cost[s : s + 1], am, resid[s : s + 1],
+            stack, ws,
         )  # fmt: skip
+        if max_iter > 0 or need_jac:
+            _vp_jacobian(th, 0, t_n, carrier, slope, light, am, jc, ws, ur, rank)
         lam = 1e-3
         nu = 2.0
         fresh = True  # theta moved: the sums are rebuilt (a rejected trial changes lam only)
@@ -394,8 +433,8 @@ def _vp_lm_complex(
             for i in range(p):
                 t_try[0, i] = min(max(theta[s, i] - step[i], lo[i]), hi[i])
                 moved = max(moved, abs(t_try[0, i] - theta[s, i]))
-            _vp_rows(
-                x, t_try, t_n, carrier, slope, fs, light, c_try, a_try, r_try, s_try, j_try, ws
+            ur, rank = _vp_point(
+                t_try, 0, t_n, carrier, slope, fs, light, c_try, a_try, r_try, s_try, ws
             )  # fmt: skip
             ok = c_try[0] < cost[s]
             gain = cost[s] - c_try[0]
@@ -413,13 +452,15 @@ def _vp_lm_complex(
                 amps[s] = a_try[0]
                 resid[s] = r_try[0]
                 stack[0] = s_try[0]
-                jac[s] = j_try[0]
                 lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
                 nu = 2.0
             else:
                 lam *= nu
                 nu *= 2.0
-            if moved < tol or abs(gain) <= ftol * cost[s] or lam > 1e10:
+            stop = moved < tol or abs(gain) <= ftol * cost[s] or lam > 1e10
+            if ok and (need_jac or not stop):  # the workspace holds the trial's columns
+                _vp_jacobian(th, 0, t_n, carrier, slope, light, am, jc, ws, ur, rank)
+            if stop:
                 break
 
 
@@ -440,6 +481,7 @@ def _vp_lm(
     max_iter: int,
     xtol: float,
     ftol: float = 1e-15,
+    need_jac: bool = True,
 ) -> tuple[np.ndarray, ...]:
     """Levenberg-Marquardt on the projected cost from each start in ``theta0`` (S, 2T).
 
@@ -447,7 +489,8 @@ def _vp_lm(
     rule. A row stops when its step is below ``xtol`` times the range resolution, when a
     step changes the cost by less than ``ftol`` of it, or when the damping has grown past
     1e10. Returns
-    ``theta, cost, amps, resid, J`` per row.
+    ``theta, cost, amps, resid, J`` per row (``J`` None unless ``need_jac``: the compiled
+    path then forms no Jacobian it would not step with).
     """
     if not real and _lm_kernel is not None and _accel.available():
         rows, p = theta0.shape
@@ -461,9 +504,9 @@ def _vp_lm(
             np.ascontiguousarray(x, np.complex128), np.ascontiguousarray(theta0, float), t_n,
             np.asarray(lo, float), np.asarray(hi, float), int(max_iter),
             float(xtol * w.range_resolution), float(ftol), float(w.carrier), float(w.slope),
-            float(w.sample_rate), float(C), theta, cost, amps, resid, jac,
+            float(w.sample_rate), float(C), bool(need_jac), theta, cost, amps, resid, jac,
         )  # fmt: skip
-        return theta, cost, amps, resid, jac
+        return theta, cost, amps, resid, (jac if need_jac else None)
     theta = np.clip(theta0, lo, hi).astype(float)
     cost, amps, resid, stack, jac = _vp_eval(w, x, theta, t_n, real, True)
     lam = np.full(theta.shape[0], 1e-3)
@@ -504,7 +547,7 @@ def _vp_lm(
         flat = np.abs(gain) <= ftol * cost[live]
         stop = (moved < tol) | flat | (lam[live] > 1e10)
         live = live[~stop]
-    return theta, cost, amps, resid, jac
+    return theta, cost, amps, resid, (jac if need_jac else None)
 
 
 def _fit(
@@ -742,7 +785,7 @@ def _grid_init(
     lo, hi = np.zeros(2), np.array([np.inf, np.nextafter(1.5 * spread, 0)])
     theta, cost, amps = _vp_lm(
         w, y, starts.reshape(-1, 2), 1, lo, hi, False, max_iter=_START_STEPS, xtol=1e-5,
-        ftol=1e-9,
+        ftol=1e-9, need_jac=False,
     )[:3]
     return theta, cost, amps
 

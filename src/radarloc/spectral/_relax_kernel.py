@@ -429,14 +429,20 @@ def _residual_cost(y, f, a, kk, sig, r):  # pragma: no cover - numba
 
 def _unit_residual(y, amp, e, kk, r):  # pragma: no cover - numba
     """``r = y - sum_k amp_k e_k`` over unit tones ``e`` (first ``kk``); returns ``|r|^2``."""
+    # one pass over the samples per tone (the loops vectorise; the tones' order per sample
+    # is kept, so the residual is the same as subtracting them sample by sample)
     n = y.shape[0]
+    for t in range(n):
+        r[t] = y[t]
+    for k in range(kk):
+        ar, ai = amp[k].real, amp[k].imag
+        ek = e[k]
+        for t in range(n):
+            er, ei = ek[t].real, ek[t].imag
+            r[t] = complex(r[t].real - (ar * er - ai * ei), r[t].imag - (ar * ei + ai * er))
     c = 0.0
     for t in range(n):
-        v = y[t]
-        for k in range(kk):
-            v -= amp[k] * e[k, t]
-        r[t] = v
-        c += v.real * v.real + v.imag * v.imag
+        c += r[t].real * r[t].real + r[t].imag * r[t].imag
     return c
 
 
@@ -557,8 +563,15 @@ def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
     m_len = cells.shape[0]
     half = guard + train
     prefix[0] = 0.0
-    for i in range(m_len + 2 * half):
-        prefix[i + 1] = prefix[i] + cells[(i - half) % m_len]
+    acc = 0.0
+    for i in range(m_len + 2 * half):  # (three runs: no modulo in the loop)
+        j = i - half
+        if j < 0:
+            j += m_len
+        elif j >= m_len:
+            j -= m_len
+        acc += cells[j]
+        prefix[i + 1] = acc
     scale = alpha / (2 * train)
     for m in range(m_len):
         # extended index of cell m is m + half; left window [m, m + train), right window
