@@ -74,19 +74,19 @@ def _vp_eval(
     Fisher information's form for the covariance.
     """
     n = x.shape[-1]
-    if not real and jac and _vp_kernel is not None and _accel.available():
+    if not real and _vp_kernel is not None and _accel.available():
         rows = theta.shape[0]
         cost = np.empty(rows)
         amps = np.empty((rows, 3 * t_n), np.complex128)
         resid = np.empty((rows, n), np.complex128)
         stack = np.empty((rows, 2 * n))
-        j_stack = np.empty((rows, 2 * n, 2 * t_n))
+        j_stack = np.empty((rows, 2 * n, 2 * t_n) if jac else (1, 1, 1))
         _vp_kernel(
             np.ascontiguousarray(x, np.complex128), np.ascontiguousarray(theta, float), t_n,
             float(w.carrier), float(w.slope), float(w.sample_rate), float(C),
-            cost, amps, resid, stack, j_stack,
+            cost, amps, resid, stack, j_stack, bool(jac),
         )  # fmt: skip
-        return cost, amps, resid, stack, j_stack
+        return cost, amps, resid, stack, (j_stack if jac else None)
     e, de, alpha = _model_parts(w, theta, t_n, n, real)
     v = np.concatenate([e.real, -e.imag], axis=-1) if real else e
     u, sv, vh = np.linalg.svd(v, full_matrices=False)
@@ -146,8 +146,9 @@ def _project_out(qr, qi, ur, rank, vr, vi, cq, g, wv):  # pragma: no cover - num
             vi[k] -= w_r * qi[i, k] + w_i * qr[i, k]
 
 
-#: Samples between exact exponentials in the compiled tones: the phasors in between are
-#: products ``v0 z^j`` with ``z^j`` by repeated products (rounding below 32 ulps, 1e-14).
+#: Block length of the compiled tones: the phasors of a block are products ``v0 z^j``
+#: with ``z^j`` by repeated products (rounding below 32 ulps, 1e-14), ``v0`` advanced by
+#: ``z^_SEED`` (an exact exponential) from block to block.
 _SEED = 32
 
 
@@ -220,20 +221,23 @@ def _vp_point(
         rho = theta[s, t] + (0.5 * (c % 3)) * theta[s, t_n + t]
         tau = 2.0 * rho / light
         phase = carrier * tau - 0.5 * slope * tau**2
-        # the tone: an exact exponential every _SEED samples times the per-sample
-        # phasor's powers (independent products: the loop vectorises)
+        # the tone: each block of _SEED samples is its first phasor times the per-sample
+        # phasor's powers (independent products: the loop vectorises); block to block the
+        # first phasor advances by an exact exponential (rounding grows by an ulp a block)
         z = np.exp(2j * np.pi * (slope * tau / fs))
         p = 1.0 + 0j
         for j in range(_SEED):
             zpr[j] = p.real
             zpi[j] = p.imag
             p = p * z
+        v0 = np.exp(2j * np.pi * phase)
+        step = np.exp(2j * np.pi * (slope * tau * (_SEED / fs)))
         for base in range(0, n, _SEED):
-            v0 = np.exp(2j * np.pi * (phase + slope * tau * ts[base]))
             vr, vi = v0.real, v0.imag
             for j in range(min(_SEED, n - base)):
                 er[c, base + j] = vr * zpr[j] - vi * zpi[j]
                 ei[c, base + j] = vr * zpi[j] + vi * zpr[j]
+            v0 = v0 * step
     _gram_schmidt(er, ei, qr, qi, r)
     full = _certified_inverse(r, rinv)  # the usual case: no SVD needed
     if full:
@@ -327,11 +331,19 @@ def _vp_rows(
 
 
 def _vp_complex_rows(
-    x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac
+    x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac, need_jac
 ):  # pragma: no cover - numba
-    """:func:`_vp_rows` with its own workspace (the entry point from Python)."""
+    """:func:`_vp_rows` with its own workspace (the entry point from Python).
+
+    Without ``need_jac`` no Jacobian is formed (``jac`` is not touched).
+    """
     ws = _vp_workspace(x.shape[0], t_n)
-    _vp_rows(x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac, ws)
+    if need_jac:
+        _vp_rows(x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac, ws)
+        return
+    _vp_samples(x, fs, ws)
+    for s in range(theta.shape[0]):
+        _vp_point(theta, s, t_n, carrier, slope, fs, light, cost, amps, resid, stack, ws)
 
 
 _vp_kernel = _accel.njit(_vp_complex_rows, cache=True, reassoc=True)
@@ -1025,7 +1037,7 @@ def _fit_targets(
             if others:
                 # the residual of the others' projection (the VP evaluation: compiled)
                 theta = np.concatenate((r1[others], dr[others]))[None, :]
-                y = _vp_eval(w, xs, theta, len(others), False, True)[2][0]
+                y = _vp_eval(w, xs, theta, len(others), False, False)[2][0]
             # the refined starts' own projected costs and amplitudes: plausible starts first
             # (two-ray amplitude pattern), then by cost
             starts, cost, amps = _grid_init(y, w, r1[t], spread)
