@@ -495,3 +495,58 @@ def test_vp_certified_inverse_only_where_the_svd_keeps_every_column():
     r = np.triu(np.ones((3, 3), complex))
     r[1, 1] = 0.0
     assert not mfit._certified_inverse(r, np.empty((3, 3), complex))
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_vp_kernels_equal_numpy_path_and_skip_only_unused_jacobians(monkeypatch):
+    """The compiled variable projection against the numpy path, and its Jacobian economy.
+
+    Tones in the kernel are block phasors advanced by one exponential a block (numpy: an
+    exponential a sample), so values agree to rounding, not bit for bit. Without a
+    Jacobian the kernel returns the same cost, amplitudes and residual bit for bit, and an
+    LM that keeps no final Jacobian takes the same steps (the Jacobians it skips are those
+    of rejected trials and of the last accepted one).
+    """
+    from radarloc.multipath import fit as mfit
+    from radarloc.scenario import builtin_scene
+
+    data = builtin_scene(rng=5).fmcw_data
+    w = data.waveform
+    x = data.samples[0, 0].mean(axis=0)
+    x = x / np.abs(x).max()
+    g = np.random.default_rng(11)
+    for t_n in (1, 2):
+        theta = np.concatenate(
+            [g.uniform(2.0, 8.0, (40, t_n)), g.uniform(0.0, 0.6, (40, t_n))], axis=1
+        )
+        theta[:5, t_n:] = 0.0  # merged echoes: the SVD path
+        fast = mfit._vp_eval(w, x, theta, t_n, False, True)
+        fast_nj = mfit._vp_eval(w, x, theta, t_n, False, False)
+        assert fast_nj[4] is None
+        for a, b in zip(fast[:4], fast_nj[:4], strict=True):
+            np.testing.assert_array_equal(a, b)
+        monkeypatch.setattr(_accel, "enabled", False)
+        slow = mfit._vp_eval(w, x, theta, t_n, False, True)
+        monkeypatch.setattr(_accel, "enabled", True)
+        scale = float(np.vdot(x, x).real)
+        np.testing.assert_allclose(fast[0], slow[0], rtol=1e-9, atol=1e-12 * scale)
+        np.testing.assert_allclose(fast[2], slow[2], atol=1e-9)
+        ok = theta[:, t_n:].min(axis=1) > 0.05  # well-separated columns: amplitudes unique
+        np.testing.assert_allclose(fast[1][ok], slow[1][ok], rtol=1e-7, atol=1e-9)
+        jscale = np.abs(slow[4][ok]).max()
+        np.testing.assert_allclose(fast[4][ok], slow[4][ok], atol=1e-8 * jscale)
+    lo, hi = np.zeros(2), np.array([np.inf, 1.0])
+    starts = np.array([[3.0, 0.2], [5.1, 0.35], [6.0, 0.05], [4.4, 0.5]])
+    kw = dict(max_iter=6, xtol=1e-5, ftol=1e-9)
+    keep = mfit._vp_lm(w, x, starts, 1, lo, hi, False, need_jac=True, **kw)
+    lean = mfit._vp_lm(w, x, starts, 1, lo, hi, False, need_jac=False, **kw)
+    assert lean[4] is None and keep[4].shape == (4, 2 * x.size, 2)
+    for a, b in zip(keep[:4], lean[:4], strict=True):
+        np.testing.assert_array_equal(a, b)
+    # the kept final Jacobian is the one at the final point
+    at_end = mfit._vp_eval(w, x, keep[0], 1, False, True)[4]
+    np.testing.assert_array_equal(keep[4], at_end)
+    monkeypatch.setattr(_accel, "enabled", False)
+    slow = mfit._vp_lm(w, x, starts, 1, lo, hi, False, need_jac=False, **kw)
+    assert slow[4] is None
+    np.testing.assert_allclose(slow[0], keep[0], atol=1e-6 * w.range_resolution)
