@@ -550,3 +550,27 @@ def test_vp_kernels_equal_numpy_path_and_skip_only_unused_jacobians(monkeypatch)
     slow = mfit._vp_lm(w, x, starts, 1, lo, hi, False, need_jac=False, **kw)
     assert slow[4] is None
     np.testing.assert_allclose(slow[0], keep[0], atol=1e-6 * w.range_resolution)
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_fit_covariance_kernel_equals_lapack_inverse(monkeypatch):
+    """``s2 (J^T J)^-1`` compiled (elimination per unit column) against numpy's ``inv``."""
+    from radarloc.multipath import fit as mfit
+
+    g = np.random.default_rng(8)
+    for p in (2, 4, 6):
+        jac = g.standard_normal((512, p)) * np.logspace(0, -3, p)
+        fast = mfit._covariance(jac, 0.7)
+        monkeypatch.setattr(_accel, "enabled", False)
+        slow = mfit._covariance(jac, 0.7)
+        monkeypatch.setattr(_accel, "enabled", True)
+        np.testing.assert_allclose(fast, slow, rtol=1e-10)
+        for bad in (0.0, np.nan):  # a dead column (singular), a non-finite Jacobian
+            j2 = jac.copy()
+            j2[:, -1] = bad
+            assert np.isnan(mfit._covariance(j2, 0.7)).all()
+            monkeypatch.setattr(_accel, "enabled", False)
+            with np.errstate(invalid="ignore"):
+                ref = mfit._covariance(j2, 0.7)
+            monkeypatch.setattr(_accel, "enabled", True)
+            assert np.isnan(ref).any()

@@ -26,7 +26,7 @@ from ..spectral._common import as_samples
 from ..spectral.peaks import _cached_window, _parabola, _peak_mask, _profile, median_last
 from ..waveform import FMCW
 from .finder import integrate_frames
-from .geometry import _exact_height, _ground_distance, _height_gradient
+from .geometry import _exact_height, _ground_distance
 
 __all__ = ["fit_multipath", "height_finder", "detect_targets"]
 
@@ -997,6 +997,52 @@ def fit_multipath(
     return _fit_targets(xs, w, hs, guess, spread, None)
 
 
+def _inverse_gram(jac, out):  # pragma: no cover - numba
+    """``(J^T J)^-1`` of ``J`` (M, P) into ``out`` (P, P); False if singular or non-finite.
+
+    Gaussian elimination with partial pivoting per unit column (``_accel.solve_small``):
+    LAPACK's ``inv`` called once a frame cost ~30 us here, mostly cold code paths.
+    """
+    m_n, p = jac.shape
+    g = np.zeros((p, p))
+    for m in range(m_n):
+        for i in range(p):
+            ji = jac[m, i]
+            for j in range(i, p):
+                g[i, j] += ji * jac[m, j]
+    for i in range(p):
+        for j in range(i):
+            g[i, j] = g[j, i]
+    e = np.zeros(p)
+    for c in range(p):
+        for i in range(p):
+            e[i] = 0.0
+        e[c] = 1.0
+        x, ok = _solve(g, e)
+        if not ok:
+            return False
+        for i in range(p):
+            out[i, c] = x[i]
+    return True
+
+
+_inverse_gram_kernel = _accel.njit(_inverse_gram, cache=True)
+
+
+def _covariance(jac: np.ndarray, s2: float) -> np.ndarray:
+    """``s2 (J^T J)^-1``, NaN where ``J^T J`` is singular (the Fisher information's inverse)."""
+    p = jac.shape[1]
+    if _inverse_gram_kernel is not None and _accel.available():
+        inv = np.empty((p, p))
+        if _inverse_gram_kernel(np.ascontiguousarray(jac, float), inv):
+            return s2 * inv
+        return np.full((p, p), np.nan)
+    try:
+        return s2 * np.linalg.inv(jac.T @ jac)
+    except np.linalg.LinAlgError:
+        return np.full((p, p), np.nan)
+
+
 def _fit_targets(
     xs: np.ndarray, w: FMCW, hs: float, guess: np.ndarray, spread: float, a_ref: float | None
 ) -> HeightResult:
@@ -1069,17 +1115,14 @@ def _fit_targets(
     n_lin = 6 * t_n  # real linear parameters
     dof = max((n if real else 2 * n) - theta.size - n_lin, 1)
     s2 = float(np.vdot(resid, resid).real) / dof
-    try:
-        cov = s2 * np.linalg.inv(jac.T @ jac)
-    except np.linalg.LinAlgError:
-        cov = np.full((theta.size, theta.size), np.nan)
+    cov = _covariance(jac, s2)
     acb = r1 + dr
     h = _exact_height(r1, acb, hs)
-    grad = _height_gradient(r1, acb, hs)  # (T, 2) wrt (AB, ACB)
-    # (AB, ACB) = (r1, r1 + dr): d h / d(r1, dr) = (g_AB + g_ACB, g_ACB); target t's block
-    # of cov is rows and columns t and t_n + t (theta has 2 t_n): diagonals of cov, all
-    # targets at once
-    g0, g1 = grad[:, 0] + grad[:, 1], grad[:, 1]
+    # height_gradient's (g_AB, g_ACB) = (-AB, ACB) / (2 h_s); (AB, ACB) = (r1, r1 + dr):
+    # d h / d(r1, dr) = (g_AB + g_ACB, g_ACB); target t's block of cov is rows and columns
+    # t and t_n + t (theta has 2 t_n): diagonals of cov, all targets at once
+    g1 = acb / (2 * hs)
+    g0 = -r1 / (2 * hs) + g1
     diag = np.diagonal(cov)
     c00, c11 = diag[:t_n], diag[t_n:]
     c01, c10 = np.diagonal(cov, t_n), np.diagonal(cov, -t_n)
