@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import itertools
-import warnings
 import weakref
 from collections.abc import Sequence
 
@@ -21,8 +20,9 @@ import scipy.sparse
 import scipy.stats
 
 from .._validation import as_float
-from ..errors import ConvergenceWarning, ValidationError
-from ..geometry import MeasurementModel, multilaterate
+from ..errors import ValidationError
+from ..geometry import MeasurementModel
+from ..geometry.multilaterate import _solve as _solve_positions
 from ._candidates import _circle_row, as_detections, pair_points
 from ._hypotheses_kernel import hypotheses
 from .result import AssociationResult, make_result
@@ -270,17 +270,20 @@ def associate(
     used, start, lengths, sigmas = hyp
     if used.shape[0] == 0:
         return _empty(m)
-    with warnings.catch_warnings():  # a hypothesis that does not converge is just dropped
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        fix = multilaterate(lengths, model, sigma=sigmas, initial=start)
-    z = np.where(used >= 0, fix.residuals / sig, 0.0)
+    # multilaterate's solver on the hypotheses' own arrays (finite by construction: no
+    # validation), without its warning: a hypothesis that does not converge is dropped
+    position, _, converged, _, residuals, covariance = _solve_positions(
+        np.asarray(lengths, float), model, np.asarray(sigmas, float), None,
+        np.array(start, dtype=float), 50, 1e-12,
+    )  # fmt: skip
+    z = np.where(used >= 0, residuals / sig, 0.0)
     chi2 = (z**2).sum(axis=1)
     dof = np.maximum((used >= 0).sum(axis=1) - 2, 1)
     thr = np.array([_chi2_gate(float(g), int(d)) for d in range(int(dof.max(initial=1)) + 1)])
-    ok = (chi2 <= thr[dof]) & fix.converged
+    ok = (chi2 <= thr[dof]) & converged
     if front:
-        ok &= fix.position[:, 1] >= -merge
-    used, pos, cov, z = used[ok], fix.position[ok], fix.covariance[ok], z[ok]
+        ok &= position[:, 1] >= -merge
+    used, pos, cov, z = used[ok], position[ok], covariance[ok], z[ok]
     score = np.where(used >= 0, g**2 - z**2, 0.0).sum(axis=1)
     chosen = _select(used, score, [d.size for d in det], share_cost)
     label = np.where(chosen, "real", "ghost").astype("<U9")

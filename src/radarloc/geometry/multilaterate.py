@@ -107,6 +107,90 @@ def _initial_guess(z: np.ndarray, model: MeasurementModel, forward: np.ndarray) 
     return np.where(found[..., None], cand, guess)
 
 
+def _fit(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``a`` broadcast to ``shape`` only where needed (the usual case passes through)."""
+    return a if a.shape == shape else np.broadcast_to(a, shape)
+
+
+def _solve(z, model, sd, white, p, max_iter, xtol):
+    """:func:`multilaterate`'s Levenberg-Marquardt on validated arrays, without warnings.
+
+    ``z`` (..., M) and ``p`` (..., D) (a writable copy: the iteration writes it) of one
+    batch shape; ``sd`` (M,) or (..., M) standard deviations, or ``white`` the whitening
+    matrices of a full covariance (then ``sd`` is unused). Returns ``(position, cost,
+    converged, n_iter, residuals, covariance)``; the association calls it directly (its
+    hypotheses are valid by construction, and a non-converged one is just dropped).
+    """
+    M, D = model.size, model.dim
+    batch = p.shape[:-1]
+
+    def whiten(v):
+        if white is None:
+            return v / (sd[..., :, None] if v.ndim > z.ndim else sd)
+        return np.einsum("...ij,...j->...i", white, v) if v.ndim == z.ndim else white @ v
+
+    def cost_of(pos):
+        e = whiten(z - model.predict(pos))
+        return np.sum(e * e, axis=-1), e
+
+    fast = None
+    if white is None and p.size:  # independent errors: the compiled path, if available
+        fast = lm_positions(
+            z.reshape(-1, M),
+            _fit(sd, batch + (M,)).reshape(-1, M),
+            p.reshape(-1, D),
+            model.anchors,
+            model.weights,
+            max_iter=int(max_iter),
+            xtol=float(xtol),
+        )
+    if fast is not None:
+        p, cost, converged, n_iter, residuals, cov_p = (
+            v.reshape(batch + v.shape[1:]) for v in fast
+        )
+        n_iter = n_iter.astype(int)
+    else:
+        eye = np.eye(D)
+        cost, e = cost_of(p)
+        lam = np.full(batch, 1e-3)
+        converged = np.zeros(batch, dtype=bool)
+        n_iter = np.zeros(batch, dtype=int)
+    for _ in range(0 if fast is not None else max_iter):
+        active = ~converged
+        if not active.any():
+            break
+        J = whiten(model.jacobian(p))  # (..., M, D)
+        JtJ = np.einsum("...mi,...mj->...ij", J, J)
+        g = np.einsum("...mi,...m->...i", J, e)
+        damp = lam[..., None, None] * (
+            JtJ * eye + 1e-12 * np.trace(JtJ, axis1=-2, axis2=-1)[..., None, None] * eye
+        )
+        try:
+            step = np.linalg.solve(JtJ + damp, g[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            step = np.einsum("...ij,...j->...i", np.linalg.pinv(JtJ + damp), g)
+        step = np.where(np.isfinite(step), step, 0.0)
+        trial = p + step
+        new_cost, new_e = cost_of(trial)
+        better = (new_cost <= cost) & active
+        small = np.linalg.norm(step, axis=-1) <= xtol * (1.0 + np.linalg.norm(p, axis=-1))
+        p = np.where(better[..., None], trial, p)
+        e = np.where(better[..., None], new_e, e)
+        cost = np.where(better, new_cost, cost)
+        lam = np.where(better, np.maximum(lam / 10.0, 1e-12), np.minimum(lam * 10.0, 1e12))
+        n_iter = n_iter + active
+        converged |= active & (small | (cost <= 1e-30))
+    if fast is None:  # the kernel computed the tail too
+        J = whiten(model.jacobian(p))
+        JtJ = np.einsum("...mi,...mj->...ij", J, J)
+        sv = np.linalg.svd(JtJ, compute_uv=False)
+        rank_ok = sv[..., -1] > 1e-12 * sv[..., 0]
+        safe = np.where(rank_ok[..., None, None], JtJ, eye)
+        cov_p = np.where(rank_ok[..., None, None], np.linalg.inv(safe), np.nan)
+        residuals = z - model.predict(p)
+    return p, cost, converged, n_iter, residuals, cov_p
+
+
 def multilaterate(
     lengths: object,
     model: MeasurementModel,
@@ -209,6 +293,7 @@ def multilaterate(
         if cov.shape[-2:] != (M, M):
             raise ValidationError(f"covariance must have shape (..., {M}, {M}), got {cov.shape}")
         white = _whitener(cov)
+        sd = None
     else:
         sd = np.ones(M) if sigma is None else as_float("sigma", sigma, positive=True)
         try:
@@ -229,20 +314,12 @@ def multilaterate(
             )
         fwd = fwd / np.linalg.norm(fwd)
 
-    def whiten(v):
-        if white is None:
-            return v / (sd[..., :, None] if v.ndim > z.ndim else sd)
-        return np.einsum("...ij,...j->...i", white, v) if v.ndim == z.ndim else white @ v
-
     batch = z.shape[:-1]
     if white is not None:
         batch = np.broadcast_shapes(batch, white.shape[:-2])
     elif sd.ndim > 1 and sd.shape[:-1] != batch:
         batch = np.broadcast_shapes(batch, sd.shape[:-1])
-    def fit(a, shape):  # broadcast only where needed (the usual case passes through)
-        return a if a.shape == shape else np.broadcast_to(a, shape)
-
-    z = fit(z, batch + (M,))
+    z = _fit(z, batch + (M,))
     if initial is None:
         p = _initial_guess(z, model, fwd)
     else:
@@ -250,64 +327,14 @@ def multilaterate(
         if p.shape[-1:] != (D,):
             raise ValidationError(f"initial must have {D} coordinates, got {p.shape}")
         try:
-            p = fit(p, batch + (D,))
+            p = _fit(p, batch + (D,))
         except ValueError:
             raise ValidationError(
                 f"initial of shape {p.shape} does not fit the lengths' batch shape {batch}"
             ) from None
     p = np.array(p, dtype=float)  # a copy: the iteration writes it
 
-    def cost_of(pos):
-        e = whiten(z - model.predict(pos))
-        return np.sum(e * e, axis=-1), e
-
-    fast = None
-    if white is None and p.size:  # independent errors: the compiled path, if available
-        fast = lm_positions(
-            z.reshape(-1, M),
-            fit(sd, batch + (M,)).reshape(-1, M),
-            p.reshape(-1, D),
-            model.anchors,
-            model.weights,
-            max_iter=int(max_iter),
-            xtol=float(xtol),
-        )
-    if fast is not None:
-        p, cost, converged, n_iter, residuals, cov_p = (
-            v.reshape(batch + v.shape[1:]) for v in fast
-        )
-        n_iter = n_iter.astype(int)
-    else:
-        eye = np.eye(D)
-        cost, e = cost_of(p)
-        lam = np.full(batch, 1e-3)
-        converged = np.zeros(batch, dtype=bool)
-        n_iter = np.zeros(batch, dtype=int)
-    for _ in range(0 if fast is not None else max_iter):
-        active = ~converged
-        if not active.any():
-            break
-        J = whiten(model.jacobian(p))  # (..., M, D)
-        JtJ = np.einsum("...mi,...mj->...ij", J, J)
-        g = np.einsum("...mi,...m->...i", J, e)
-        damp = lam[..., None, None] * (
-            JtJ * eye + 1e-12 * np.trace(JtJ, axis1=-2, axis2=-1)[..., None, None] * eye
-        )
-        try:
-            step = np.linalg.solve(JtJ + damp, g[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            step = np.einsum("...ij,...j->...i", np.linalg.pinv(JtJ + damp), g)
-        step = np.where(np.isfinite(step), step, 0.0)
-        trial = p + step
-        new_cost, new_e = cost_of(trial)
-        better = (new_cost <= cost) & active
-        small = np.linalg.norm(step, axis=-1) <= xtol * (1.0 + np.linalg.norm(p, axis=-1))
-        p = np.where(better[..., None], trial, p)
-        e = np.where(better[..., None], new_e, e)
-        cost = np.where(better, new_cost, cost)
-        lam = np.where(better, np.maximum(lam / 10.0, 1e-12), np.minimum(lam * 10.0, 1e12))
-        n_iter = n_iter + active
-        converged |= active & (small | (cost <= 1e-30))
+    p, cost, converged, n_iter, residuals, cov_p = _solve(z, model, sd, white, p, max_iter, xtol)
     if not converged.all():
         warnings.warn(
             f"multilaterate: {int((~converged).sum())} of {converged.size} position(s) did "
@@ -315,14 +342,6 @@ def multilaterate(
             ConvergenceWarning,
             stacklevel=2,
         )
-    if fast is None:  # the kernel computed the tail too
-        J = whiten(model.jacobian(p))
-        JtJ = np.einsum("...mi,...mj->...ij", J, J)
-        sv = np.linalg.svd(JtJ, compute_uv=False)
-        rank_ok = sv[..., -1] > 1e-12 * sv[..., 0]
-        safe = np.where(rank_ok[..., None, None], JtJ, eye)
-        cov_p = np.where(rank_ok[..., None, None], np.linalg.inv(safe), np.nan)
-        residuals = z - model.predict(p)
     return MultilaterationResult(
         position=frozen(p),
         covariance=frozen(cov_p),
