@@ -497,7 +497,7 @@ def main(argv=None) -> int:
     case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)
     case_pipeline(5 if q else 101, rows)  # ~2.5 s: medians of 9 moved by 2x with the machine
     case_memory(rows, frames=100 if q else 1000)
-    case_sweep(4 if q else 800, rows)  # ~19 s of work: a cluster start is ~2.4 s a run
+    case_sweep(4 if q else 1200, rows)  # ~20 s of work: a cluster start is ~2.4 s a run
     head = (
         f"{'case':<46} {'ours':>11} {'reference':>11} {'ratio':>7}  "
         f"{'ours acc':>9} {'ref acc':>9}  accuracy"
