@@ -431,7 +431,7 @@ def _vp_lm_complex(
         lam = 1e-3
         nu = 2.0
         fresh = True  # theta moved: the sums are rebuilt (a rejected trial changes lam only)
-        for _ in range(max_iter):
+        for it in range(max_iter):
             if fresh:
                 _gauss_newton_sums(jac[s], stack[0], jtj, jtr)
             for i in range(p):
@@ -470,7 +470,8 @@ def _vp_lm_complex(
                 lam *= nu
                 nu *= 2.0
             stop = moved < tol or abs(gain) <= ftol * cost[s] or lam > 1e10
-            if ok and (need_jac or not stop):  # the workspace holds the trial's columns
+            last = stop or it == max_iter - 1
+            if ok and (need_jac or not last):  # the workspace holds the trial's columns
                 _vp_jacobian(th, 0, t_n, carrier, slope, light, am, jc, ws, ur, rank)
             if stop:
                 break

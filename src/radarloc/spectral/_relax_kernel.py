@@ -429,8 +429,8 @@ def _residual_cost(y, f, a, kk, sig, r):  # pragma: no cover - numba
 
 def _unit_residual(y, amp, e, kk, r):  # pragma: no cover - numba
     """``r = y - sum_k amp_k e_k`` over unit tones ``e`` (first ``kk``); returns ``|r|^2``."""
-    # one pass over the samples per tone (the loops vectorise; the tones' order per sample
-    # is kept, so the residual is the same as subtracting them sample by sample)
+    # one pass over the samples per tone (the loops vectorise; each sample's tones are
+    # subtracted in the same order as sample by sample)
     n = y.shape[0]
     for t in range(n):
         r[t] = y[t]
@@ -564,7 +564,7 @@ def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
     half = guard + train
     prefix[0] = 0.0
     acc = 0.0
-    for i in range(m_len + 2 * half):  # (three runs: no modulo in the loop)
+    for i in range(m_len + 2 * half):  # the wrap by a compare (half < m_len), no modulo
         j = i - half
         if j < 0:
             j += m_len
