@@ -22,6 +22,7 @@ import scipy.stats
 from .._validation import as_float
 from ..errors import ValidationError
 from ..geometry import MeasurementModel
+from ..geometry.multilaterate import MAX_ITER, XTOL
 from ..geometry.multilaterate import _solve as _solve_positions
 from ._candidates import _circle_row, as_detections, pair_points
 from ._hypotheses_kernel import hypotheses
@@ -274,7 +275,7 @@ def associate(
     # validation), without its warning: a hypothesis that does not converge is dropped
     position, _, converged, _, residuals, covariance = _solve_positions(
         np.asarray(lengths, float), model, np.asarray(sigmas, float), None,
-        np.array(start, dtype=float), 50, 1e-12,
+        np.array(start, dtype=float), MAX_ITER, XTOL,
     )  # fmt: skip
     z = np.where(used >= 0, residuals / sig, 0.0)
     chi2 = (z**2).sum(axis=1)

@@ -107,6 +107,11 @@ def _initial_guess(z: np.ndarray, model: MeasurementModel, forward: np.ndarray) 
     return np.where(found[..., None], cand, guess)
 
 
+#: Defaults of :func:`multilaterate` (and of the association's direct calls of its solver).
+MAX_ITER = 50
+XTOL = 1e-12
+
+
 def _fit(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     """``a`` broadcast to ``shape`` only where needed (the usual case passes through)."""
     return a if a.shape == shape else np.broadcast_to(a, shape)
@@ -199,8 +204,8 @@ def multilaterate(
     covariance: object = None,
     initial: object = None,
     forward: object = None,
-    max_iter: int = 50,
-    xtol: float = 1e-12,
+    max_iter: int = MAX_ITER,
+    xtol: float = XTOL,
 ) -> MultilaterationResult:
     """Fuse any number of path-length measurements into one position by weighted LS.
 

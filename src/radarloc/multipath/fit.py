@@ -1001,19 +1001,13 @@ def fit_multipath(
 def _inverse_gram(jac, out):  # pragma: no cover - numba
     """``(J^T J)^-1`` of ``J`` (M, P) into ``out`` (P, P); False if singular or non-finite.
 
-    Gaussian elimination with partial pivoting per unit column (``_accel.solve_small``):
+    ``J^T J`` by the LM's :func:`_gauss_newton_sums`, then Gaussian elimination with
+    partial pivoting per unit column (``_accel.solve_small``):
     LAPACK's ``inv`` called once a frame cost ~30 us here, mostly cold code paths.
     """
     m_n, p = jac.shape
-    g = np.zeros((p, p))
-    for m in range(m_n):
-        for i in range(p):
-            ji = jac[m, i]
-            for j in range(i, p):
-                g[i, j] += ji * jac[m, j]
-    for i in range(p):
-        for j in range(i):
-            g[i, j] = g[j, i]
+    g = np.empty((p, p))
+    _gauss_newton_sums(jac, np.zeros(m_n), g, np.empty(p))  # J^T J (the LM's own sums)
     e = np.zeros(p)
     for c in range(p):
         for i in range(p):
