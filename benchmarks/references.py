@@ -140,7 +140,12 @@ def copy_loop_setup():
 
     if not _accel.available():
         return _copy_rows, "numpy row copies"
-    loops = {1: _accel.njit(_copy_loop1), 2: _accel.njit(_copy_loop2)}
+    import numba
+
+    def jit(f):  # the kernels' options (radarloc._accel.kernel), uncached
+        return numba.njit(nogil=True, error_model="numpy")(f)
+
+    loops = {1: jit(_copy_loop1), 2: jit(_copy_loop2)}
 
     def fn(a, b, pts, valid):
         return loops[pts.shape[0]](a, b, pts, valid)

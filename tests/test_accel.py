@@ -1,5 +1,6 @@
 """Compiled kernels (numba) and their pure-numpy paths give the same results (issue 7)."""
 
+import json
 import warnings
 
 import numpy as np
@@ -146,7 +147,7 @@ def test_multipath_grid_kernel_equals_numpy_and_heights_agree(monkeypatch):
     best = np.empty((2, 6), np.int64)
     win = ext[k1[0] : k1[-1] + 323]
     win = np.ascontiguousarray(np.stack([win.real, win.imag]))
-    found = mfit._grid_kernel(win, off, ginv, gain, 6, best[0], best[1])
+    found = mfit._grid_compiled(win, off, ginv, gain, 6, best[0], best[1])
     gain = gain.T
     g_np, p_np = mfit._grid_numpy(ext, k1, off, ginv)
     # same arithmetic per point, but numpy's and numba's complex products may round
@@ -161,7 +162,7 @@ def test_multipath_grid_kernel_equals_numpy_and_heights_agree(monkeypatch):
     # ties (a flat spectrum: every point a maximum) ranked in row-major (a, b) order as
     # numpy's stable sort ranks them, although the kernel scans b-major
     flat = np.zeros_like(win)
-    found = mfit._grid_kernel(flat, off, ginv, np.empty_like(gain.T), 6, best[0], best[1])
+    found = mfit._grid_compiled(flat, off, ginv, np.empty_like(gain.T), 6, best[0], best[1])
     assert found == 6
     np.testing.assert_array_equal(best, [[0] * 6, np.arange(6)])
     res = {}
@@ -278,21 +279,28 @@ def test_three_sensor_out_and_errors_on_both_paths(monkeypatch, accel, method):
 
 
 @pytest.mark.skipif(not _accel.available(), reason="numba not installed")
-def test_kernels_compile_without_a_writable_cache(monkeypatch):
-    """numba raises when no cache location is writable: compile uncached instead."""
-    real = _accel._numba.njit
-
-    def picky(*args, **kw):
-        if kw.get("cache"):
-            raise RuntimeError("cannot cache function: no locator available")
-        return real(*args, **kw)
-
-    monkeypatch.setattr(_accel._numba, "njit", picky)
+def test_kernels_compile_without_a_writable_cache(monkeypatch, tmp_path):
+    """No writable cache folder: the kernel compiles uncached instead of failing."""
+    blocked = tmp_path / "file"
+    blocked.write_text("")
+    monkeypatch.setenv("RADARLOC_CACHE_DIR", str(blocked / "below-a-file"))
+    monkeypatch.setattr(_accel, "_key_cache", ["k"])
+    monkeypatch.setattr(_accel, "_REGISTRY", list(_accel._REGISTRY))
 
     def add(a, b):
         return a + b
 
-    assert _accel.njit(add, cache=True)(2, 3) == 5
+    add.__code__ = add.__code__.replace(co_filename=_accel.__file__)
+    fn = _accel.kernel(add)
+    assert fn(2, 3) == 5 and not list(tmp_path.glob("**/*.nbi"))
+
+
+def test_kernel_refuses_a_function_outside_the_kernel_modules():
+    def add(a, b):
+        return a + b
+
+    with pytest.raises(RuntimeError, match="KERNEL_MODULES"):
+        _accel.kernel(add)
 
 
 @pytest.mark.skipif(not _accel.available(), reason="numba not installed")
@@ -574,3 +582,122 @@ def test_fit_covariance_kernel_equals_lapack_inverse(monkeypatch):
                 ref = mfit._covariance(j2, 0.7)
             monkeypatch.setattr(_accel, "enabled", True)
             assert np.isnan(ref).any()
+
+
+_SORTS = '''
+import numpy as np
+import numba
+
+@numba.njit(cache=True)
+def f(a):  # ndarray.sort: numba's quicksort, in place
+    b = a.copy()
+    b.sort()
+    return b[0]
+
+@numba.njit(cache=True)
+def g(a):  # np.argsort: the same quicksort's other variant, under the same name
+    return np.argsort(a)
+'''
+
+_CALLER = '''
+import os, sys
+sys.path.insert(0, os.environ["MODDIR"])
+from radarloc import _accel
+assert _accel.available()  # activated: its numba set-up applies to every numba function
+import numba
+import numpy as np
+for _ in range(int(os.environ["BUMP"])):  # other compilations first: a counter's state
+    numba.njit(lambda x: x + 1)(1)
+import sorts
+a = np.array([3.0, 1.0, 2.0])
+print(" ".join(str(np.asarray(getattr(sorts, n)(a)).tolist()) for n in sys.argv[1:]))
+'''
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+@pytest.mark.parametrize("bump", [1, 2, 3])
+def test_functions_cached_by_different_processes_keep_their_own_symbols(tmp_path, bump):
+    """numba issue 10486: a function cached by one process and a different one cached by
+    another could get the same symbol (a per-process counter); a third process loading
+    both then ran ``np.argsort`` as the in-place sort and returned float bits as indices
+    (with radarloc's kernels: a segmentation fault). Unpatched numba 0.68 fails this for
+    one of these counter offsets; radarloc's random start of the counter (from the kernels'
+    activation on) passes it."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "sorts.py").write_text(_SORTS)
+    env = {**os.environ, "MODDIR": str(tmp_path), "BUMP": "0", "NUMBA_CACHE_DIR": ""}
+
+    def call(*names, bump=0):
+        out = subprocess.run(
+            [sys.executable, "-c", _CALLER, *names], env={**env, "BUMP": str(bump)},
+            capture_output=True, text=True, timeout=300, cwd=tmp_path,
+        )  # fmt: skip
+        assert out.returncode == 0, out.stderr
+        return out.stdout.split()
+
+    call("f")  # caches f
+    call("g", bump=bump)  # another process caches g
+    assert call("f", "g") == ["1.0", "[1,", "2,", "0]"]  # both loaded by a third
+
+
+@pytest.mark.skipif(not _accel.installed(), reason="numba not installed")
+@pytest.mark.parametrize(
+    "child, state, reason",
+    [
+        ("import os, signal; print('ok closed_forms (1 s)', flush=True); "
+         "os.kill(os.getpid(), signal.SIGSEGV)", "crashed", "died of SIGSEGV after closed_forms"),
+        ("print('FAIL relax: frequencies differ by 1e-3'); raise SystemExit(1)", "mismatch",
+         "relax: frequencies differ"),
+        ("print('ok relax (1 s)'); print('done')", "ok", "every check passed"),
+    ],
+    ids=["crash", "mismatch", "ok"],
+)
+def test_build_verdicts_and_what_auto_mode_does_with_them(monkeypatch, tmp_path, child, state,
+                                                         reason):
+    """The self-test child's fate decides: only a clean pass lets auto mode use kernels;
+    otherwise the numpy paths run, with one warning naming the reason."""
+    monkeypatch.setenv("RADARLOC_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("RADARLOC_NUMBA", "auto")
+    monkeypatch.setattr(_accel, "_SELFTEST", ("-c", child))
+    monkeypatch.setattr(_accel, "_verdict", None)
+    monkeypatch.setattr(_accel, "_warned", False)
+    lines = []
+    st = _accel.build(progress=lines.append)
+    assert st["state"] == state and reason in st["reason"], st
+    stamp = json.loads((_accel.cache_dir() / "selftest.json").read_text())
+    assert lines and stamp["state"] == state
+    if state == "ok":
+        assert _accel.available()
+        return
+    with pytest.warns(_accel.KernelsNotBuiltWarning, match=state):
+        assert not _accel.available()
+    assert not _accel.available()  # once
+
+
+@pytest.mark.skipif(not _accel.installed(), reason="numba not installed")
+def test_auto_mode_without_a_build_runs_the_numpy_paths(monkeypatch, tmp_path):
+    monkeypatch.setenv("RADARLOC_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("RADARLOC_NUMBA", "auto")
+    monkeypatch.setattr(_accel, "_verdict", None)
+    monkeypatch.setattr(_accel, "_warned", False)
+    with pytest.warns(_accel.KernelsNotBuiltWarning, match="not built"):
+        assert not _accel.available()
+    assert _accel.status()["state"] == "not built"
+    monkeypatch.setenv("RADARLOC_NUMBA", "off")
+    assert not _accel.available() and _accel.status()["state"] == "off"
+
+
+def test_the_cache_folder_depends_on_every_kernel_source_and_the_cpu(monkeypatch):
+    if not _accel.installed():
+        pytest.skip("numba not installed")
+    base = _accel.cache_dir()
+    monkeypatch.setattr(_accel, "_key_cache", [])
+    monkeypatch.setenv("NUMBA_CPU_NAME", "generic")
+    other = _accel.cache_dir()
+    assert other != base and other.name.startswith("generic-")
+    monkeypatch.setattr(_accel, "_key_cache", [])
+    monkeypatch.setattr(_accel, "KERNEL_MODULES", _accel.KERNEL_MODULES[:-1])
+    assert _accel.cache_dir() != other

@@ -21,6 +21,7 @@ from .. import _accel
 __all__ = ["hypotheses"]
 
 
+@_accel.kernel
 def _predict_row(px, py, anchors, weights, r):  # pragma: no cover - numba
     """``MeasurementModel.predict`` of row ``r`` at ``(px, py)`` (its order of operations)."""
     acc = 0.0
@@ -32,6 +33,7 @@ def _predict_row(px, py, anchors, weights, r):  # pragma: no cover - numba
     return acc
 
 
+@_accel.kernel
 def _build(
     det, off, a, b, ca0, ca1, div_a, cb0, cb1, div_b, anchors, weights, gate_w, sig, need,
     front, base, used_out, start_out, lengths_out, sigmas_out,
@@ -151,11 +153,6 @@ def _build(
     return n_h
 
 
-_kernel = _accel.njit(_build, cache=True)
-if _kernel is not None:  # the helper compiles with it
-    _predict_row = _accel.njit(_predict_row, cache=True)
-
-
 def hypotheses(
     det: list[np.ndarray],
     circles: tuple,
@@ -174,7 +171,7 @@ def hypotheses(
     ``gate_w`` the gate half-widths per channel (metres), ``sig`` the sigmas. None where
     numba is unavailable or the detection-set keys would overflow (the numpy path then).
     """
-    if _kernel is None or not _accel.available():
+    if not _accel.available():
         return None
     m = len(det)
     sizes = [d.size for d in det]
@@ -190,7 +187,7 @@ def hypotheses(
     lengths = np.empty((p_max, m))
     sigmas = np.empty((p_max, m))
     (cen_a, div_a), (cen_b, div_b) = circles
-    h = _kernel(
+    h = _build(
         np.ascontiguousarray(flat, float), off, int(a), int(b), float(cen_a[0]),
         float(cen_a[1]), float(div_a), float(cen_b[0]), float(cen_b[1]), float(div_b),
         np.ascontiguousarray(anchors, float), np.ascontiguousarray(weights, float),

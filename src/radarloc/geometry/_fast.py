@@ -31,6 +31,7 @@ def planar_points(n: int, k: int = 1) -> np.ndarray:
     return np.empty((int(k), 2, int(n))).transpose(2, 0, 1)
 
 
+@_accel.kernel
 def _max0(v):  # pragma: no cover - numba
     """Return ``np.maximum(v, 0.0)`` exactly.
 
@@ -40,6 +41,7 @@ def _max0(v):  # pragma: no cover - numba
     return v if (v > 0.0 or v != v) else 0.0
 
 
+@_accel.kernel
 def _focal(r0, a, x0, x1, x2):  # pragma: no cover - numba
     """circle_focal_roots for one element: (x_hi, y_hi, ok_hi, u_hi, ..._lo, scale)."""
     m = 0.5 * (x1 + x2)
@@ -69,10 +71,12 @@ def _focal(r0, a, x0, x1, x2):  # pragma: no cover - numba
     return x_hi, y_hi, ok_hi, u_hi, x_lo, y_lo, ok_lo, u_lo, scale
 
 
+@_accel.kernel
 def _sign(v):  # pragma: no cover - numba
     return 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
 
 
+@_accel.kernel
 def _store(pts, valid, i, slot, x, y, ok):  # pragma: no cover - numba
     """make_result's rule: valid where ``ok`` and both coordinates finite, else NaN."""
     good = ok & (abs(x) < np.inf) & (abs(y) < np.inf)
@@ -81,6 +85,7 @@ def _store(pts, valid, i, slot, x, y, ok):  # pragma: no cover - numba
     valid[slot, i] = good
 
 
+@_accel.kernel
 def _two_circles(r1, r2, x1, x2, check_sign, pts, valid):  # pragma: no cover - numba
     """Run two_circles (000 eq 4) in one pass.
 
@@ -105,6 +110,7 @@ def _two_circles(r1, r2, x1, x2, check_sign, pts, valid):  # pragma: no cover - 
     return bad
 
 
+@_accel.kernel
 def _circle_hyperbola(r0, dr, x0, x1, x2, check_sign, pts, valid):  # pragma: no cover
     bad = 0
     side = _sign(x2 - x1)
@@ -126,6 +132,7 @@ def _circle_hyperbola(r0, dr, x0, x1, x2, check_sign, pts, valid):  # pragma: no
     return bad
 
 
+@_accel.kernel
 def _circle_ellipse(r0, rs, x0, x1, x2, check_sign, pts, valid):  # pragma: no cover
     bad = 0
     width = abs(x2 - x1) * (1 - 1e-12)
@@ -141,6 +148,7 @@ def _circle_ellipse(r0, rs, x0, x1, x2, check_sign, pts, valid):  # pragma: no c
     return bad
 
 
+@_accel.kernel
 def _two_hyperbolas(d1s, d2s, x0, x1, x2, check_sign, pts, valid):  # pragma: no cover
     bad = 0
     s1 = x1 - x0
@@ -164,20 +172,12 @@ def _two_hyperbolas(d1s, d2s, x0, x1, x2, check_sign, pts, valid):  # pragma: no
     return bad
 
 
-_compiled_sign = _accel.njit(_sign, cache=True)
-if _compiled_sign is not None:  # helpers first: the kernels resolve them when compiled
-    _sign = _compiled_sign
-    _max0 = _accel.njit(_max0, cache=True)
-    _focal = _accel.njit(_focal, cache=True)
-    _store = _accel.njit(_store, cache=True)
-    _KERNELS = {
-        "two_circles": (_accel.njit(_two_circles, cache=True), 1),
-        "circle_hyperbola": (_accel.njit(_circle_hyperbola, cache=True), 2),
-        "circle_ellipse": (_accel.njit(_circle_ellipse, cache=True), 2),
-        "two_hyperbolas": (_accel.njit(_two_hyperbolas, cache=True), 1),
-    }
-else:  # pragma: no cover - numba not installed
-    _KERNELS = {}
+_KERNELS = {
+    "two_circles": (_two_circles, 1),
+    "circle_hyperbola": (_circle_hyperbola, 2),
+    "circle_ellipse": (_circle_ellipse, 2),
+    "two_hyperbolas": (_two_hyperbolas, 1),
+}
 
 
 def check_out(out: object, n: int, k: int) -> tuple[np.ndarray, np.ndarray]:

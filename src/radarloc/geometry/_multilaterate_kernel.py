@@ -20,6 +20,7 @@ from .._accel import solve_small as _solve
 __all__ = ["lm_positions"]
 
 
+@_accel.kernel
 def _predict(p, anchors, weights, out):  # pragma: no cover - numba
     """``out[m] = sum_j c_mj |p - A_mj|`` (MeasurementModel.predict for one point)."""
     m_n, _, d_n = anchors.shape
@@ -34,6 +35,7 @@ def _predict(p, anchors, weights, out):  # pragma: no cover - numba
         out[m] = acc
 
 
+@_accel.kernel
 def _jacobian(p, anchors, weights, sd, jac):  # pragma: no cover - numba
     """Whitened Jacobian rows ``sum_j c_mj u_mj / sd_m`` (u: unit vector from the anchor)."""
     m_n, _, d_n = anchors.shape
@@ -53,6 +55,7 @@ def _jacobian(p, anchors, weights, sd, jac):  # pragma: no cover - numba
             jac[m, d] = jac[m, d] / sd[m]
 
 
+@_accel.kernel
 def _cost(z, sd, pred, e):  # pragma: no cover - numba
     c = 0.0
     for m in range(z.shape[0]):
@@ -61,6 +64,7 @@ def _cost(z, sd, pred, e):  # pragma: no cover - numba
     return c
 
 
+@_accel.kernel
 def _positions(
     z, sd, p, anchors, weights, max_iter, xtol, cost_out, conv, n_iter, resid, cov
 ):  # pragma: no cover - numba
@@ -165,13 +169,6 @@ def _positions(
                 cov[b, j, i] = col[j] if ok else np.nan
 
 
-_kernel = _accel.njit(_positions, cache=True)
-if _kernel is not None:  # the helpers compile with it
-    _predict = _accel.njit(_predict, cache=True)
-    _jacobian = _accel.njit(_jacobian, cache=True)
-    _cost = _accel.njit(_cost, cache=True)
-
-
 def lm_positions(
     z: np.ndarray,
     sd: np.ndarray,
@@ -187,7 +184,7 @@ def lm_positions(
     Returns ``(position, cost, converged, n_iter, residuals, covariance)`` as the numpy
     path computes them (to rounding), or None where numba is unavailable.
     """
-    if _kernel is None or not _accel.available():
+    if not _accel.available():
         return None
     p = np.array(p, dtype=float, order="C")
     b = p.shape[0]
@@ -197,7 +194,7 @@ def lm_positions(
     resid = np.empty(z.shape)
     d = p.shape[1]
     cov = np.empty((b, d, d))
-    _kernel(
+    _positions(
         np.ascontiguousarray(z, float), np.ascontiguousarray(sd, float), p,
         np.ascontiguousarray(anchors, float), np.ascontiguousarray(weights, float),
         int(max_iter), float(xtol), cost, conv, n_iter, resid, cov,

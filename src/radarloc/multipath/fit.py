@@ -74,14 +74,14 @@ def _vp_eval(
     Fisher information's form for the covariance.
     """
     n = x.shape[-1]
-    if not real and _vp_kernel is not None and _accel.available():
+    if not real and _accel.available():
         rows = theta.shape[0]
         cost = np.empty(rows)
         amps = np.empty((rows, 3 * t_n), np.complex128)
         resid = np.empty((rows, n), np.complex128)
         stack = np.empty((rows, 2 * n))
         j_stack = np.empty((rows, 2 * n, 2 * t_n) if jac else (1, 1, 1))
-        _vp_kernel(
+        _vp_complex_rows(
             np.ascontiguousarray(x, np.complex128), np.ascontiguousarray(theta, float), t_n,
             float(w.carrier), float(w.slope), float(w.sample_rate), float(C),
             cost, amps, resid, stack, j_stack, bool(jac),
@@ -115,6 +115,7 @@ def _vp_eval(
     return cost, amps, resid, stack, j_stack
 
 
+@_accel.kernel(reassoc=True)
 def _project_out(qr, qi, ur, rank, vr, vi, cq, g, wv):  # pragma: no cover - numba
     """``v -= Q U_k U_k^H Q^H v`` in place (planar ``v``); ``g`` keeps ``U_k^H Q^H v``.
 
@@ -152,6 +153,7 @@ def _project_out(qr, qi, ur, rank, vr, vi, cq, g, wv):  # pragma: no cover - num
 _SEED = 32
 
 
+@_accel.kernel
 def _vp_workspace(n, t_n):  # pragma: no cover - numba
     """Scratch arrays of :func:`_vp_rows` for ``n`` samples and ``t_n`` targets."""
     nc = 3 * t_n
@@ -168,6 +170,7 @@ def _vp_workspace(n, t_n):  # pragma: no cover - numba
     )  # fmt: skip
 
 
+@_accel.kernel
 def _certified_inverse(r, rinv):  # pragma: no cover - numba
     """``R^-1`` of an upper triangle into ``rinv`` if ``||R||_F ||R^-1||_F < 1e9``, else False.
 
@@ -196,6 +199,7 @@ def _certified_inverse(r, rinv):  # pragma: no cover - numba
     return nr * ni < 1e18
 
 
+@_accel.kernel
 def _vp_samples(x, fs, ws):  # pragma: no cover - numba
     """Put the samples (planar) and the sample times into the workspace ``ws``."""
     xr, xi, ts = ws[0], ws[1], ws[2]
@@ -205,6 +209,7 @@ def _vp_samples(x, fs, ws):  # pragma: no cover - numba
         ts[k] = k / fs
 
 
+@_accel.kernel(reassoc=True)
 def _vp_point(
     theta, s, t_n, carrier, slope, fs, light, cost, amps, resid, stack, ws
 ):  # pragma: no cover - numba
@@ -273,6 +278,7 @@ def _vp_point(
     return ur, rank
 
 
+@_accel.kernel(reassoc=True)
 def _vp_jacobian(
     theta, s, t_n, carrier, slope, light, amps, jac, ws, ur, rank
 ):  # pragma: no cover - numba
@@ -312,6 +318,7 @@ def _vp_jacobian(
             jac[s, n + k, jj] = -di[jj, k]
 
 
+@_accel.kernel(reassoc=True)
 def _vp_rows(
     x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac, ws
 ):  # pragma: no cover - numba
@@ -330,6 +337,7 @@ def _vp_rows(
         _vp_jacobian(theta, s, t_n, carrier, slope, light, amps, jac, ws, ur, rank)
 
 
+@_accel.kernel(reassoc=True)
 def _vp_complex_rows(
     x, theta, t_n, carrier, slope, fs, light, cost, amps, resid, stack, jac, need_jac
 ):  # pragma: no cover - numba
@@ -346,17 +354,7 @@ def _vp_complex_rows(
         _vp_point(theta, s, t_n, carrier, slope, fs, light, cost, amps, resid, stack, ws)
 
 
-_vp_kernel = _accel.njit(_vp_complex_rows, cache=True, reassoc=True)
-if _vp_kernel is not None:  # compiled with it (numba resolves the helpers as globals)
-    _project_out = _accel.njit(_project_out, cache=True, reassoc=True)
-    _vp_workspace = _accel.njit(_vp_workspace, cache=True)
-    _certified_inverse = _accel.njit(_certified_inverse, cache=True)
-    _vp_samples = _accel.njit(_vp_samples, cache=True)
-    _vp_point = _accel.njit(_vp_point, cache=True, reassoc=True)
-    _vp_jacobian = _accel.njit(_vp_jacobian, cache=True, reassoc=True)
-    _vp_rows = _accel.njit(_vp_rows, cache=True, reassoc=True)
-
-
+@_accel.kernel
 def _gauss_newton_sums(jac, r, jtj, jtr):  # pragma: no cover - numba
     """``jtj = J^T J`` and ``jtr = J^T r`` of ``J`` (M, P), each sum in row order.
 
@@ -394,6 +392,7 @@ def _gauss_newton_sums(jac, r, jtj, jtr):  # pragma: no cover - numba
             jtj[j, i] = jtj[i, j]
 
 
+@_accel.kernel
 def _vp_lm_complex(
     x, theta0, t_n, lo, hi, max_iter, tol, ftol, carrier, slope, fs, light, need_jac,
     theta, cost, amps, resid, jac,
@@ -477,11 +476,6 @@ def _vp_lm_complex(
                 break
 
 
-_lm_kernel = _accel.njit(_vp_lm_complex, cache=True)
-if _lm_kernel is not None:  # compiled with it (strict order: the sums are the numpy path's)
-    _gauss_newton_sums = _accel.njit(_gauss_newton_sums, cache=True)
-
-
 def _vp_lm(
     w: FMCW,
     x: np.ndarray,
@@ -505,7 +499,7 @@ def _vp_lm(
     ``theta, cost, amps, resid, J`` per row (``J`` None unless ``need_jac``: the compiled
     path then forms no Jacobian it would not step with).
     """
-    if not real and _lm_kernel is not None and _accel.available():
+    if not real and _accel.available():
         rows, p = theta0.shape
         n = x.shape[-1]
         theta = np.empty((rows, p))
@@ -513,7 +507,7 @@ def _vp_lm(
         amps = np.empty((rows, 3 * t_n), np.complex128)
         resid = np.empty((rows, n), np.complex128)
         jac = np.empty((rows, 2 * n, p))
-        _lm_kernel(
+        _vp_lm_complex(
             np.ascontiguousarray(x, np.complex128), np.ascontiguousarray(theta0, float), t_n,
             np.asarray(lo, float), np.asarray(hi, float), int(max_iter),
             float(xtol * w.range_resolution), float(ftol), float(w.carrier), float(w.slope),
@@ -624,6 +618,7 @@ def _grid_numpy(
     return gain, peak
 
 
+@_accel.kernel
 def _grid_row(p0r, p0i, p1r, p1i, p2r, p2i, q0, q1, q2, ginv, row):  # pragma: no cover
     """``row[a] = p^H G^-1 p`` with ``p_i = (p_ir + j p_ii)[a]`` (one ``b`` of the grid).
 
@@ -648,6 +643,7 @@ def _grid_row(p0r, p0i, p1r, p1i, p2r, p2i, q0, q1, q2, ginv, row):  # pragma: n
         row[a] = g
 
 
+@_accel.kernel
 def _grid_compiled(win, off, ginv, gain, n_start, best_i, best_j):  # pragma: no cover
     """The numpy path's gains, then its ``n_start`` best 8-neighbour local maxima.
 
@@ -721,11 +717,6 @@ def _grid_compiled(win, off, ginv, gain, n_start, best_i, best_j):  # pragma: no
     return found
 
 
-_grid_kernel = _accel.njit(_grid_compiled, cache=True)
-if _grid_kernel is not None:  # compiled with it (numba resolves the helper as a global)
-    _grid_row = _accel.njit(_grid_row, cache=True)
-
-
 @functools.lru_cache(maxsize=32)
 def _grid_offsets(bmax: int) -> tuple[np.ndarray, np.ndarray]:
     """Grid spreads ``b`` (B,) and the three tones' offsets ``(0, b/2, b)`` (B, 3).
@@ -786,7 +777,7 @@ def _grid_init(
     k1 = np.arange(k0 - bmax - 24, k0 + 25) % m
     b, off = _grid_offsets(bmax)  # (B,), (B, 3)
     ginv = _inverse_grams(n, m, bmax)
-    if _grid_kernel is not None and _accel.available():
+    if _accel.available():
         best = np.empty((2, n_start), np.int64)
         # bins k1[0] .. k1[-1] + bmax in order (k1 is consecutive modulo m): a slice unless
         # the window wraps around
@@ -795,7 +786,7 @@ def _grid_init(
         sel = yf[lo_k : lo_k + width] if lo_k + width <= m else yf[(lo_k + np.arange(width)) % m]
         win = np.empty((2, sel.size))
         win[0], win[1] = sel.real, sel.imag
-        found = _grid_kernel(
+        found = _grid_compiled(
             win, off, ginv, np.empty((b.size, k1.size)), n_start, best[0], best[1]
         )
         ii, jj = best[0, :found], best[1, :found]
@@ -998,6 +989,7 @@ def fit_multipath(
     return _fit_targets(xs, w, hs, guess, spread, None)
 
 
+@_accel.kernel
 def _inverse_gram(jac, out):  # pragma: no cover - numba
     """``(J^T J)^-1`` of ``J`` (M, P) into ``out`` (P, P); False if singular or non-finite.
 
@@ -1021,15 +1013,12 @@ def _inverse_gram(jac, out):  # pragma: no cover - numba
     return True
 
 
-_inverse_gram_kernel = _accel.njit(_inverse_gram, cache=True)
-
-
 def _covariance(jac: np.ndarray, s2: float) -> np.ndarray:
     """``s2 (J^T J)^-1``, NaN where ``J^T J`` is singular (the Fisher information's inverse)."""
     p = jac.shape[1]
-    if _inverse_gram_kernel is not None and _accel.available():
+    if _accel.available():
         inv = np.empty((p, p))
-        if _inverse_gram_kernel(np.ascontiguousarray(jac, float), inv):
+        if _inverse_gram(np.ascontiguousarray(jac, float), inv):
             return s2 * inv
         return np.full((p, p), np.nan)
     try:

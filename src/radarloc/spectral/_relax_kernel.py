@@ -35,6 +35,7 @@ _F_TOL = 1e-13
 _TWO_PI = 2.0 * np.pi
 
 
+@_accel.kernel
 def _quadratic_step(n):  # pragma: no cover - numba (and plain Python)
     """Newton step below which a refinement stops: ``sqrt(1e-17 / N)`` cycles/sample.
 
@@ -47,6 +48,7 @@ def _quadratic_step(n):  # pragma: no cover - numba (and plain Python)
     return np.sqrt(1e-17 / n)
 
 
+@_accel.kernel(reassoc=True)
 def _dirichlet_sub(spec, f, a, tab, n, kern, store):  # pragma: no cover - numba
     """Subtract ``a * D(f - m / M)`` from every bin ``m`` of ``spec``.
 
@@ -107,6 +109,7 @@ def _dirichlet_sub(spec, f, a, tab, n, kern, store):  # pragma: no cover - numba
             ki[m] = d.imag
 
 
+@_accel.kernel(reassoc=True)
 def _dirichlet_add(spec, kern, a):  # pragma: no cover - numba
     """Put a component back: ``spec += a * kern`` (a kernel kept by :func:`_dirichlet_sub`).
 
@@ -126,6 +129,7 @@ def _dirichlet_add(spec, kern, a):  # pragma: no cover - numba
 _LANES = 16
 
 
+@_accel.kernel(reassoc=True)
 def _signal(f, a, n, out):  # pragma: no cover - numba
     """``out[k] = a exp(2j pi f k)`` by repeated products in :data:`_LANES` lanes.
 
@@ -158,6 +162,7 @@ def _signal(f, a, n, out):  # pragma: no cover - numba
         out[base + j] = complex(zr[j], zi[j])
 
 
+@_accel.kernel
 def _lane_phasors(c, s):  # pragma: no cover - numba
     """Lane ``j``'s first phasor ``z^j`` (``z = c + 1j s``), its index, and ``z^L``.
 
@@ -179,6 +184,7 @@ def _lane_phasors(c, s):  # pragma: no cover - numba
     return zr, zi, kk, lr, li
 
 
+@_accel.kernel(reassoc=True)
 def _dtft3(y, f):  # pragma: no cover - numba
     """DTFT of ``y`` at ``f`` and its first two f-derivatives (the numpy path's _dtft).
 
@@ -232,10 +238,12 @@ def _dtft3(y, f):  # pragma: no cover - numba
     return s0, -_TWO_PI * 1j * s1, -(_TWO_PI**2) * s2_
 
 
+@_accel.kernel(reassoc=True)
 def _dtft0(y, f):  # pragma: no cover - numba
     return _dtft3(y, f)[0]
 
 
+@_accel.kernel
 def _power_sums(d, n):  # pragma: no cover - numba
     """``sum_t t^p exp(2j pi d t)`` over ``t < n`` for ``p = 0, 1, 2``.
 
@@ -265,6 +273,7 @@ def _power_sums(d, n):  # pragma: no cover - numba
     return (1.0 - zn) / q, u / (q * q), z * (du * q + 2.0 * u) / (q * q * q)
 
 
+@_accel.kernel(reassoc=True)
 def _power_sums_lanes(d, n):  # pragma: no cover - numba
     """:func:`_power_sums` in lanes: :func:`_dtft3`'s with generated phasors (no data)."""
     zr, zi, kk, lr, li = _lane_phasors(np.cos(_TWO_PI * d), np.sin(_TWO_PI * d))
@@ -298,6 +307,7 @@ def _power_sums_lanes(d, n):  # pragma: no cover - numba
     return complex(tot[0], tot[1]), complex(tot[2], tot[3]), complex(tot[4], tot[5])
 
 
+@_accel.kernel(reassoc=True)
 def _refine(y, f, lo, hi):  # pragma: no cover - numba
     """Bracketed Newton on the periodogram's derivative (the numpy path's _refine).
 
@@ -336,6 +346,7 @@ def _refine(y, f, lo, hi):  # pragma: no cover - numba
     return f, (x0 + d * (x1 + 0.5 * d * x2)) / n
 
 
+@_accel.kernel(reassoc=True)
 def _search(spec, y, n_fft, n_cand, topv, topi, pw, peak):  # pragma: no cover - numba
     """Best single tone of ``y`` (planar spectrum ``spec``, (2, M)): the numpy path's _tone.
 
@@ -412,6 +423,7 @@ def _search(spec, y, n_fft, n_cand, topv, topi, pw, peak):  # pragma: no cover -
     return _refine(y, best_f, (best_i - 1.0) / n_fft, (best_i + 1.0) / n_fft)
 
 
+@_accel.kernel(reassoc=True)
 def _residual_cost(y, f, a, kk, sig, r):  # pragma: no cover - numba
     """``r = y - sum_k a_k w(f_k)`` over the first ``kk`` components; returns ``|r|^2``."""
     n = y.shape[0]
@@ -427,6 +439,7 @@ def _residual_cost(y, f, a, kk, sig, r):  # pragma: no cover - numba
     return c
 
 
+@_accel.kernel(reassoc=True)
 def _unit_residual(y, amp, e, kk, r):  # pragma: no cover - numba
     """``r = y - sum_k amp_k e_k`` over unit tones ``e`` (first ``kk``); returns ``|r|^2``."""
     # one pass over the samples per tone (the loops vectorise; each sample's tones are
@@ -446,6 +459,7 @@ def _unit_residual(y, amp, e, kk, r):  # pragma: no cover - numba
     return c
 
 
+@_accel.kernel(reassoc=True)
 def _normal_equations(f, a, kk, n, e, r, jtj, jtr, g0, g1, g2, h0, h1):  # pragma: no cover
     """The polish's ``J^T J`` and ``J^T r`` at ``(f, a)`` (unit tones ``e``, residual ``r``)."""
     # J^T J and J^T r from the sums G_p[k, j2] = sum_t t^p conj(e_k) e_l and
@@ -487,6 +501,7 @@ def _normal_equations(f, a, kk, n, e, r, jtj, jtr, g0, g1, g2, h0, h1):  # pragm
             jtj[2 * kk + k, j2] = (-1j * 2j * np.pi * al * g1[j2, k].conjugate()).real
 
 
+@_accel.kernel(reassoc=True)
 def _polish(y, f, a, kk, r, r2, e, e2):  # pragma: no cover - numba
     """Joint Levenberg-Marquardt on all (f, a) of one frame (the numpy path's _polish).
 
@@ -555,6 +570,7 @@ def _polish(y, f, a, kk, r, r2, e, e2):  # pragma: no cover - numba
     return cost, settled
 
 
+@_accel.kernel(reassoc=True)
 def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
     """Any cell above ``alpha`` times its circular CA-CFAR training mean (peaks.cfar).
 
@@ -582,6 +598,7 @@ def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
     return False
 
 
+@_accel.kernel(reassoc=True)
 def _frames(
     y, yf, yn, tab_m, tab_n, orders, kmax, use_cfar, alpha, guard, train, n_cand, max_iter, tol,
     floor, freqs, amps, have, n_iter, converged, cost_out,
@@ -719,27 +736,6 @@ def _frames(
         cost_out[b] = _residual_cost(yb, f, a, kk, sig, r)  # the final model's residual
 
 
-# sums in any order (reassoc): reductions such as the polish's Gram sums vectorise (3x)
-_kernel = _accel.njit(_frames, cache=True, reassoc=True)  # ~10 s to compile: cached
-if _kernel is not None:  # the helpers compile with it (numba resolves them as globals)
-    _dirichlet_sub = _accel.njit(_dirichlet_sub, cache=True, reassoc=True)
-    _dirichlet_add = _accel.njit(_dirichlet_add, cache=True, reassoc=True)
-    _signal = _accel.njit(_signal, cache=True, reassoc=True)
-    _lane_phasors = _accel.njit(_lane_phasors, cache=True)
-    _dtft3 = _accel.njit(_dtft3, cache=True, reassoc=True)
-    _dtft0 = _accel.njit(_dtft0, cache=True, reassoc=True)
-    _power_sums_lanes = _accel.njit(_power_sums_lanes, cache=True, reassoc=True)
-    _power_sums = _accel.njit(_power_sums, cache=True)  # strict order: cancellation
-    _quadratic_step = _accel.njit(_quadratic_step, cache=True)
-    _refine = _accel.njit(_refine, cache=True, reassoc=True)
-    _search = _accel.njit(_search, cache=True, reassoc=True)
-    _residual_cost = _accel.njit(_residual_cost, cache=True, reassoc=True)
-    _unit_residual = _accel.njit(_unit_residual, cache=True, reassoc=True)
-    _normal_equations = _accel.njit(_normal_equations, cache=True, reassoc=True)
-    _polish = _accel.njit(_polish, cache=True, reassoc=True)
-    _cfar_hit = _accel.njit(_cfar_hit, cache=True, reassoc=True)
-
-
 def _planar(z: np.ndarray) -> np.ndarray:
     """Complex (..., M) as float (..., 2, M): real parts, then imaginary parts."""
     return np.ascontiguousarray(np.stack([z.real, z.imag], axis=-2))
@@ -776,7 +772,7 @@ def relax_frames(
     Returns ``(freqs, amps, have, n_iter, converged, cost)`` as the numpy path builds them
     (``cost``: the residual energy of the final model).
     """
-    if _kernel is None or not _accel.available():
+    if not _accel.available():
         return None
     import scipy.fft
 
@@ -797,7 +793,7 @@ def relax_frames(
     n_iter = np.zeros(b, np.int64)
     converged = np.ones(b, bool)
     cost = np.empty(b)
-    _kernel(
+    _frames(
         flat, yf, yn, tab_m, tab_n, orders.astype(np.int64), int(kmax), cfar is not None,
         float(alpha), int(guard), int(train), int(n_candidates), int(max_iter), float(tol),
         np.asarray(floor, float), freqs, amps, have, n_iter, converged, cost,

@@ -14,6 +14,7 @@ from typing import Literal
 import numpy as np
 import scipy.fft
 
+from .. import _accel
 from .._validation import as_int
 from ..errors import ConvergenceWarning, ValidationError
 from ..results import SpectralResult
@@ -63,7 +64,7 @@ def _refine(
     Returns the frequencies and ``|Y(f)|^2``.
     """
     f, lo, hi = f.copy(), lo.copy(), hi.copy()
-    quad = _quadratic_step(y.shape[-1])
+    quad = _accel.plain(_quadratic_step)(y.shape[-1])
     live = np.arange(f.shape[0])
     for _ in range(max_iter):
         fl = f[live]
