@@ -65,8 +65,10 @@ def test_reproduce_commands(capsys):
     assert main(["reproduce", "rabe-fig7"]) == 0
     out = capsys.readouterr().out
     assert "radarloc global (2 antennas)" in out and "002 triangles" in out
-    assert main(["reproduce", "laribi-table1", "--estimates", "0"]) == 2
-    assert "estimates=0" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "laribi-table1", "--estimates", "0"])
+    assert exc.value.code == 2
+    assert "--estimates: 0 is out of range" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["reproduce", "no-such-figure"])
 

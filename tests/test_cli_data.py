@@ -49,7 +49,10 @@ def test_run_formats_and_self_describing_data(recorded, tmp_path, capsys):
                  "csv", "-q"]) == 0
     rows = capsys.readouterr().out.splitlines()
     assert rows[0].startswith("x_m,y_m,z_m") and len(rows) == 2
-    assert main(["run", "--data", str(recorded["npz"]), "--out", str(tmp_path)]) == 0
+    # another input into the same folder: refused (the folder holds the h5 run's results)
+    assert main(["run", "--data", str(recorded["npz"]), "--out", str(tmp_path)]) == 2
+    assert "holds the output of another run" in capsys.readouterr().err
+    assert main(["run", "--data", str(recorded["npz"]), "--out", str(tmp_path), "--force"]) == 0
     cap = capsys.readouterr()
     assert "Objects:" in cap.out and "wrote" in cap.err
 
@@ -83,11 +86,13 @@ def test_run_rejects_bad_data_with_exit_2(recorded, tmp_path, capsys):
         (["run", "--data", str(recorded["bin"])], "no header"),
         (["run", "--data", str(tmp_path / "x.wav")], "unknown data format"),
         (["run", "--data", str(tmp_path / "none.npz")], "no such file"),
-        (["run", str(CAPTURE), "--data", str(recorded["bin"]), "--device", "awr0"], "device="),
     ]
     for argv, msg in cases:
         assert main([*argv, "--out", str(tmp_path)]) == 2, argv
         assert msg in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # refused by the parser, before any work
+        main(["run", str(CAPTURE), "--data", str(recorded["bin"]), "--device", "awr0"])
+    assert exc.value.code == 2 and "invalid choice: 'awr0'" in capsys.readouterr().err
     # A whole frame plus a partial one: --drop-partial keeps the frame.
     more = tmp_path / "more.bin"
     more.write_bytes(recorded["bin"].read_bytes() + b"\x00\x01" * 10)

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from radarloc.cli import main
+from radarloc.io.outdir import verify
 
 SCENARIO = Path(__file__).parents[1] / "examples" / "parking.toml"
 
@@ -38,6 +39,12 @@ def test_interrupt_inside_the_write_keeps_the_old_file(tmp_path, monkeypatch, ca
     assert set(now) == set(old)  # no temporary file left behind
     assert now["objects.csv"] == old["objects.csv"] and now["objects.png"] == old["objects.png"]
     json.loads(now["results.json"])  # the one completed file is whole
+
+
+def _untimed(raw: bytes) -> dict:
+    doc = json.loads(raw)
+    doc.pop("finished")
+    return doc
 
 
 def _radarloc():
@@ -76,7 +83,12 @@ def test_killed_runs_leave_old_or_new_files(tmp_path):
         rc, err = proc.returncode, err.decode()
         outcomes.append(rc)
         for name in old:
-            assert (d / name).read_bytes() in (old[name], new[name]), (sig, name)
+            got, pair = (d / name).read_bytes(), (old[name], new[name])
+            if name == "manifest.json":  # written last; its time stamp differs run to run
+                got, pair = _untimed(got), tuple(map(_untimed, pair))
+            assert got in pair, (sig, name)
+        if rc == 0:
+            assert verify(d) == []  # finished: every file is the one its manifest names
         if rc in (0, -sig):  # finished first, or killed by the signal itself (SIGKILL)
             continue
         assert rc == {signal.SIGTERM: 143, signal.SIGINT: 130}[sig], err

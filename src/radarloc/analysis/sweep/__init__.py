@@ -20,7 +20,9 @@ import hashlib
 import itertools
 import json
 import math
+import signal
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -139,6 +141,11 @@ class SweepSpec:
             combos = zip(*self.grid.values(), strict=True)
         return [st.resolve({**self.fixed, **dict(zip(names, c, strict=True))}) for c in combos]
 
+    @property
+    def n_tasks(self) -> int:
+        """Number of tasks (points x chunks), without listing them."""
+        return int(np.prod(self.shape, dtype=object)) * math.ceil(self.trials / self.chunk_trials)
+
     def tasks(self) -> list[Task]:
         """Every task, point-major."""
         n_chunks = math.ceil(self.trials / self.chunk_trials)
@@ -174,9 +181,13 @@ def run_task(study: str, params: dict, n: int, seed: int, point: int, chunk: int
     """
     from threadpoolctl import threadpool_limits
 
+    from ... import _accel
+
     st = STUDIES[study]
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(point, chunk)))
-    with threadpool_limits(limits=1, user_api="blas"):
+    with threadpool_limits(limits=1, user_api="blas"), warnings.catch_warnings():
+        # said once by run_sweep's process, not by every worker
+        warnings.simplefilter("ignore", _accel.KernelsNotBuiltWarning)
         out = st.trial(params, rng, n)
     stats = np.zeros((len(st.samples), 4))
     for i, s in enumerate(st.samples):
@@ -199,14 +210,30 @@ def _client(scheduler: str, workers: int | None, n_tasks: int):
     if scheduler.startswith(("tcp://", "tls://", "inproc://")):
         return Client(scheduler, timeout="20s"), None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(
-        n_workers=max(1, min(n, n_tasks)),
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=40,
-    )
+    # The workers start with SIGINT ignored (a disposition a new process inherits): Ctrl-C
+    # reaches every process of the terminal's group, and this process alone should stop
+    # the sweep, shutting the workers down quietly instead of each printing a traceback.
+    old = signal.getsignal(signal.SIGINT) if _main_thread() else None
+    if old is not None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        cluster = LocalCluster(
+            n_workers=max(1, min(n, n_tasks)),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=50,
+        )
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
     return Client(cluster), cluster
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
 
 
 def run_sweep(
@@ -253,6 +280,9 @@ def run_sweep(
         workers = as_int("workers", workers, 1)
     if not isinstance(scheduler, str):
         raise ValidationError(f"scheduler={scheduler!r} must be a string")
+    from ... import _accel
+
+    _accel.available()  # the kernels' state said here, once (run_task keeps workers quiet)
     points = spec.points()
     tasks = spec.tasks()
     results: dict[str, np.ndarray] = {}

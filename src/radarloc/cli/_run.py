@@ -1,0 +1,226 @@
+"""``radarloc run``: data or a simulation -> labelled objects, printed and written."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+from . import _WRITTEN, _extra_missing, _require, _status, png_bytes
+
+__all__ = ["cmd_run"]
+
+_FILES = ("results.json", "objects.csv", "objects.png")
+
+
+def _table(title: str, objs, truth_labels, truth_pos) -> list[str]:
+    import numpy as np
+
+    from ._text import safe
+
+    def num(v: float, w: int) -> str:
+        return f"{v:{w}.3f}" if np.isfinite(v) else f"{'-':>{w}}"
+
+    lines = [
+        title,
+        f"{'#':>2} {'x m':>7} {'range m':>8} {'height m':>9} {'sigma h mm':>10}  "
+        f"{'label':<9} {'traversable':<11}  nearest truth",
+        "-" * 82,
+    ]
+    for i in range(len(objs)):
+        x, y, z = objs.positions[i]
+        sz = objs.covariance[i, 2, 2]
+        sz = f"{np.sqrt(sz) * 1e3:10.1f}" if np.isfinite(sz) else f"{'-':>10}"
+        near = "-"
+        if len(truth_pos):
+            dx = truth_pos[:, 0] - x if np.isfinite(x) else 0.0
+            dz = truth_pos[:, 2] - z if np.isfinite(z) else 0.0
+            k = int(np.argmin(np.sqrt(dx**2 + (truth_pos[:, 1] - y) ** 2 + dz**2)))
+            near = (
+                f"{safe(truth_labels[k])} ({truth_pos[k, 0]:.2f}, {truth_pos[k, 1]:.2f}, "
+                f"{truth_pos[k, 2]:.2f}) m"
+            )
+        lines.append(
+            f"{i:>2} {num(x, 7)} {num(y, 8)} {num(z, 9)} {sz}  {objs.label[i]:<9} "
+            f"{objs.traversable[i]:<11}  {near}"
+        )
+    return lines + [""]
+
+
+def _load_data(args, scenario):
+    """Recorded data named by --data: .npz / .h5 (self-describing) or a DCA1000 .bin."""
+    from ..errors import ValidationError
+    from ..io import load_npz, read_dca1000
+    from ..waveform import FMCW
+
+    path = Path(args.data)
+    ext = path.suffix.lower()
+    if ext == ".npz":
+        return load_npz(path)
+    if ext in (".h5", ".hdf5"):
+        _require("h5py", "io", "HDF5 files")
+        from ..io import load_hdf5
+
+        return load_hdf5(path)
+    if ext == ".bin":
+        if scenario is None or not isinstance(scenario.waveform, FMCW):
+            raise ValidationError(
+                f"{path}: a DCA1000 capture has no header; give a scenario TOML with its FMCW "
+                "waveform and the antennas as sensors with role 'tx' and 'rx'"
+            )
+        sensors = scenario.scene.sensors
+        tx = [s.position for s in sensors if s.role == "tx"]
+        rx = [s.position for s in sensors if s.role == "rx"]
+        if not tx or not rx:
+            raise ValidationError(
+                f"{path}: the scenario must list the capture's antennas as sensors with role "
+                f"'tx' and 'rx' (got roles {[s.role for s in sensors]})"
+            )
+        return read_dca1000(
+            path,
+            waveform=scenario.waveform,
+            tx_positions=tx,
+            rx_positions=rx,
+            device=args.device,
+            adc_bits=args.adc_bits,
+            partial="drop" if args.drop_partial else "error",
+        )
+    raise ValidationError(f"{path}: unknown data format {ext!r}; expected .npz, .h5 or .bin")
+
+
+def _identity(args: argparse.Namespace) -> dict:
+    """What makes this run, for the output folder's manifest (the inputs, not the options)."""
+    run = {"command": "run"}
+    if args.scenario is not None:
+        run["scenario"] = str(Path(args.scenario).resolve())
+    if args.data is not None:
+        run["data"] = str(Path(args.data).resolve())
+    if args.scenario is None and args.data is None:
+        run["scene"] = "builtin"
+    return run
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Locate the objects of the built-in scene, a scenario or a recording; write the files."""
+    from ..io.outdir import OutputFolder
+
+    sc = None
+    if args.scenario is not None:
+        from ..io import load_scenario
+
+        sc = load_scenario(args.scenario)
+        if args.seed is not None:
+            sc = dataclasses.replace(sc, seed=args.seed)
+    # the folder is checked (writable, not another run's) before any work
+    with OutputFolder(args.out, run=_identity(args), files=_FILES, force=args.force) as out:
+        return _run(args, sc, out)
+
+
+def _run(args: argparse.Namespace, sc, out) -> int:
+    import numpy as np
+
+    from ..io import objects_csv, results_json
+    from ..pipeline import ObjectList, Pipeline
+    from ..scenario import builtin_pipelines, builtin_scene
+
+    sections = []  # (title, objects, truth labels, truth positions)
+    if args.data is not None:
+        from ..data import SweepData
+
+        data = _load_data(args, sc)
+        objs = Pipeline(sc.pipeline if sc is not None else None).run(data)
+        frames = int((data.s if isinstance(data, SweepData) else data.samples).shape[0])
+        if frames > 1:  # said even with --quiet: the user's other frames were not used
+            print(
+                f"radarloc run: {args.data} holds {frames} frames; the object list is of the "
+                "first (processing every frame is not implemented yet)",
+                file=sys.stderr,
+                flush=True,
+            )
+        header = f"radarloc run: {args.data} ({data.positions.shape[0]} sensors)"
+        labels, truth = (), np.zeros((0, 3))
+        if sc is not None and len(sc.scene.scatterers):
+            labels, truth = sc.scene.scatterers.labels, sc.scene.scatterers.positions
+        sections.append(("Objects:", objs, labels, truth))
+        meta = {
+            "data": str(args.data),
+            "scene": None if sc is None else str(args.scenario),
+            "frame": 0,
+            "frames_in_data": frames,
+        }
+    elif sc is not None:
+        from ..io import simulate_scenario
+
+        _status(args, f"simulating {args.scenario} ...")
+        objs = Pipeline(sc.pipeline).run(simulate_scenario(sc))
+        header = (
+            f"radarloc run: {args.scenario} ({len(sc.scene.sensors)} sensors, "
+            f"{len(sc.scene.scatterers)} scatterers)"
+        )
+        sections.append(
+            ("Objects:", objs, sc.scene.scatterers.labels, sc.scene.scatterers.positions)
+        )
+        meta = {"scene": str(args.scenario), "seed": sc.seed}
+    else:
+        seed = 0 if args.seed is None else args.seed
+        _status(args, "simulating the built-in scene ...")
+        scene = builtin_scene(rng=seed)
+        stack_pipe, radar_pipe = builtin_pipelines()
+        stack = stack_pipe.run(scene.sweep_data)
+        radar = radar_pipe.run(scene.fmcw_data)
+        header = (
+            "radarloc run: built-in scene (three 300 GHz transceivers stacked at 0.45/0.63/0.81 "
+            "m, 2-18 GHz; a 77 GHz FMCW radar at 0.56 m)"
+        )
+        t = scene.truth
+        sections.append(
+            (
+                "Vertical stack (Shishanov 2019 trilateration, radarloc association):",
+                stack,
+                t["stack"]["labels"],
+                t["stack"]["positions"],
+            )
+        )
+        sections.append(
+            (
+                "77 GHz radar (Laribi 2017 multipath, exact height):",
+                radar,
+                t["radar"]["labels"],
+                t["radar"]["positions"],
+            )
+        )
+        meta = {"scene": "builtin", "seed": seed}
+    both = ObjectList.concat(*(sec[1] for sec in sections))
+    truth_all = np.vstack([np.reshape(sec[3], (-1, 3)) for sec in sections])
+    j = out.write("results.json", results_json(both, meta=meta))
+    _WRITTEN.append(str(j))
+    c = out.write("objects.csv", objects_csv(both))
+    _WRITTEN.append(str(c))
+    no_plot = _extra_missing("matplotlib", "plot", "objects.png and the other figures")
+    if no_plot:
+        _status(args, f"radarloc: note: {no_plot}; objects.png not written")
+        (out.path / "objects.png").unlink(missing_ok=True)  # not left from an earlier run
+    else:
+        fig = out.write("objects.png", png_bytes(lambda ax: _draw(ax, both, truth_all)))
+        _WRITTEN.append(str(fig))
+    man = out.commit()
+    _WRITTEN.append(str(man))
+    if args.format == "json":
+        sys.stdout.write(results_json(both, meta=meta))
+    elif args.format == "csv":
+        sys.stdout.write(objects_csv(both))
+    else:
+        print(header + "\n")
+        for title, objs, labels, truth in sections:
+            for line in _table(title, objs, labels, np.reshape(truth, (-1, 3))):
+                print(line)
+    _status(args, f"wrote {', '.join(_WRITTEN)}")
+    return 0
+
+
+def _draw(ax, objects, truth) -> None:
+    from ..plotting import plot_objects
+
+    plot_objects(objects, truth=truth, ax=ax)
+    ax.set_title("radarloc run: objects (colour = traversability) and truth (+)")
