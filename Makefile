@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml $(CONSTRAINTS)
 	@echo "==> creating $(VENV) with $(PYTHON)"
 	$(PYTHON) -m venv $(VENV)
 	@echo "==> installing radarloc and its pinned dependencies (a few minutes on a fresh machine)"
-	@{ $(PIP) install --progress-bar off -c $(CONSTRAINTS) -e '.[test]' 2>&1; echo $$? > $(VENV)/.pip-rc; } \
+	@{ PYTHONUNBUFFERED=1 $(PIP) install --progress-bar off -c $(CONSTRAINTS) -e '.[test]' 2>&1; echo $$? > $(VENV)/.pip-rc; } \
 	  | grep --line-buffered -E '^(Collecting|Successfully|ERROR|error)' | sed 's/^/    /'; \
 	  exit $$(cat $(VENV)/.pip-rc)
 	@echo "==> compiling and self-testing the numba kernels (radarloc compile, once: 1-2 minutes)"

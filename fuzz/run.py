@@ -4,12 +4,15 @@ Usage: ``python fuzz/run.py [--examples N] [--seed S] [--target NAME]`` (``make 
 1000 a target, over 10,000 in all). Exit 1 if any input gave an unexpected outcome: an
 exception other than a radarloc error (a numpy RuntimeWarning counts), a failed sanity
 assertion, more than ``--timeout``
-seconds, or a memory blow-up (the address space is capped at ``--memory-gib``).
+seconds, or a memory blow-up (the address space is capped at ``--memory-gib``; radarloc's
+own limit, ``RADARLOC_MAX_MEMORY``, is 256 MiB here, so every large request an input implies
+must be refused before it is allocated).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import signal
 import sys
@@ -93,6 +96,9 @@ def main(argv=None) -> int:
     p.add_argument("--memory-gib", type=float, default=8.0, help="address-space cap")
     args = p.parse_args(argv)
     cap = int(args.memory_gib * 2**30)
+    # radarloc's own budget, far below the address-space cap: a request it implies beyond
+    # it must be refused with a radarloc error before anything is allocated
+    os.environ.setdefault("RADARLOC_MAX_MEMORY", "256MiB")
     resource.setrlimit(resource.RLIMIT_AS, (cap, resource.getrlimit(resource.RLIMIT_AS)[1]))
     chosen = {k: v for k, v in targets.TARGETS.items() if args.target in (None, k)}
     if not chosen:

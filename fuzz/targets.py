@@ -98,6 +98,56 @@ def scenario_files(data):
     load_scenario(_file("s.toml", mutate(data, src.read_bytes())))
 
 
+#: Values that break a file by their type or size rather than their bytes.
+_STRUCTURAL = st.one_of(
+    st.sampled_from([True, False, "x", "", [], {}, [1, 2], {"a": 1}, [[1]], 10**15, 2**53,
+                     -(2**63), 1e308, -1e308, 1e-300, float("nan"), float("inf")]),
+    st.integers(10**6, 10**12),  # sizes that would exhaust memory before any check
+    toml_values,
+)  # fmt: skip
+
+
+def _leaves(doc, path=()):
+    """Every (path, value) of a nested dict / list document, tables and lists included."""
+    yield path, doc
+    if isinstance(doc, dict):
+        for k, v in doc.items():
+            yield from _leaves(v, (*path, k))
+    elif isinstance(doc, list):
+        for i, v in enumerate(doc):
+            yield from _leaves(v, (*path, i))
+
+
+def structural(data, doc):
+    """Swap 1-4 values of a parsed document for values of another type or a huge size."""
+    import copy
+
+    doc = copy.deepcopy(doc)
+    for _ in range(data.draw(st.integers(1, 4), label="swaps")):
+        spots = [p for p, _ in _leaves(doc) if p]
+        path = data.draw(st.sampled_from(spots), label="where")
+        parent = doc
+        for k in path[:-1]:
+            parent = parent[k]
+        parent[path[-1]] = data.draw(_STRUCTURAL, label="value")
+    return doc
+
+
+_PARSED: dict = {}
+
+
+def scenario_structure(data):
+    """Valid example scenarios with values swapped for other types and huge sizes."""
+    import tomllib
+
+    from radarloc.io import parse_scenario
+
+    if not _PARSED:
+        _PARSED.update({p.name: tomllib.loads(p.read_text()) for p in EXAMPLES})
+    name = data.draw(st.sampled_from(sorted(_PARSED)))
+    parse_scenario(structural(data, _PARSED[name]))
+
+
 def sweep_specs(data):
     from radarloc.io.sweep import load_sweep_spec, parse_sweep_spec
 
@@ -178,6 +228,77 @@ def containers(data):
     )
     path = _file("c" + name[1:], raw)
     (load_npz if name.endswith(".npz") else load_hdf5)(path)
+
+
+def _hostile_h5(data, path: Path) -> None:
+    """A radarloc HDF5 file whose samples point elsewhere or declare a huge size."""
+    import h5py
+
+    fields = {
+        "schema": 1, "kind": "fmcw", "waveform_carrier": 77e9, "waveform_bandwidth": 3e9,
+        "waveform_chirp_duration": 64e-6, "waveform_samples_per_chirp": 16,
+        "waveform_sample_rate": 16 / 64e-6, "waveform_chirps_per_frame": 2,
+        "waveform_complex_beat": True,
+    }  # fmt: skip
+    kind = data.draw(st.sampled_from(["external_link", "soft_loop", "external_raw", "virtual",
+                                      "huge", "strings", "attr_array", "group"]))  # fmt: skip
+    with h5py.File(path, "w") as f:
+        for k, v in fields.items():
+            f.attrs[k] = v
+        f["pairs"] = np.array([[0, 0]])
+        f["positions"] = np.array([[0.0, 0.0, 0.5]])
+        shape = (1, 1, 2, 16)
+        if kind == "external_link":
+            f["samples"] = h5py.ExternalLink(str(TMP / "other.h5"), "/samples")
+        elif kind == "soft_loop":
+            f["samples"] = h5py.SoftLink("/samples")
+        elif kind == "external_raw":
+            f.create_dataset("samples", shape=shape, dtype="<c16",
+                             external=[("/etc/hostname", 0, h5py.h5f.UNLIMITED)])  # fmt: skip
+        elif kind == "virtual":
+            lay = h5py.VirtualLayout(shape=shape, dtype="<c16")
+            lay[:] = h5py.VirtualSource("missing.h5", "samples", shape=shape)
+            f.create_virtual_dataset("samples", lay)
+        elif kind == "huge":
+            n = data.draw(st.integers(17, 2**40))
+            f.create_dataset("samples", shape=(1, 1, 2, n), dtype="<c16", chunks=(1, 1, 2, 16))
+        elif kind == "strings":
+            f["samples"] = np.array([b"radar"] * 32).reshape(shape)
+        elif kind == "attr_array":
+            f.attrs["waveform_carrier"] = np.zeros(data.draw(st.integers(2, 8000)))
+            f["samples"] = np.ones(shape, complex)
+        else:
+            f.create_group("samples")
+
+
+def hostile_files(data):
+    """HDF5 files with links and huge declared sizes; npz headers declaring terabytes."""
+    import struct
+    import zipfile
+
+    from radarloc.io import load_hdf5, load_npz
+
+    if data.draw(st.booleans()):
+        path = TMP / "hostile.h5"
+        _hostile_h5(data, path)
+        load_hdf5(path)
+        return
+    if not _CONTAINERS:
+        _CONTAINERS.update(_valid_containers())
+    path = _file("hostile.npz", _CONTAINERS["f.npz"])
+    dims = data.draw(st.lists(st.integers(0, 2**40), min_size=0, max_size=5), label="shape")
+    dtype = data.draw(st.sampled_from(["<c16", "<f8", "|b1", "<U4", "|O"]))
+    header = repr({"descr": dtype, "fortran_order": False, "shape": tuple(dims)}).encode()
+    header += b" " * (63 - (len(header) + 10) % 64) + b"\n"
+    body = b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header + bytes(64)
+    member = data.draw(st.sampled_from(["samples.npy", "pairs.npy", "waveform_carrier.npy"]))
+    with zipfile.ZipFile(path, "w") as z:
+        with zipfile.ZipFile(TMP / "valid-f.npz") as src:
+            for info in src.infolist():
+                if info.filename != member:
+                    z.writestr(info, src.read(info))
+        z.writestr(member, body)
+    load_npz(path)
 
 
 def dca1000(data):
@@ -430,6 +551,8 @@ class redirect:
 TARGETS = {
     "scenario documents": scenario_documents,
     "scenario files (mutated)": scenario_files,
+    "scenario structure": scenario_structure,
+    "hostile hdf5 / npz": hostile_files,
     "sweep specs": sweep_specs,
     "touchstone": touchstone,
     "npz / hdf5": containers,

@@ -694,10 +694,11 @@ def test_the_cache_folder_depends_on_every_kernel_source_and_the_cpu(monkeypatch
     if not _accel.installed():
         pytest.skip("numba not installed")
     base = _accel.cache_dir()
+    cpu = "haswell" if _accel._cpu()[0] != "haswell" else "generic"
     monkeypatch.setattr(_accel, "_key_cache", [])
-    monkeypatch.setenv("NUMBA_CPU_NAME", "generic")
+    monkeypatch.setenv("NUMBA_CPU_NAME", cpu)
     other = _accel.cache_dir()
-    assert other != base and other.name.startswith("generic-")
+    assert other != base and other.name.startswith(f"{cpu}-")
     monkeypatch.setattr(_accel, "_key_cache", [])
     monkeypatch.setattr(_accel, "KERNEL_MODULES", _accel.KERNEL_MODULES[:-1])
     assert _accel.cache_dir() != other

@@ -93,7 +93,7 @@ def test_npz_round_trip_both_kinds(two_port, tmp_path):
     assert back.waveform == w
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip")
-    with pytest.raises(ValidationError, match="not a radarloc .npz"):
+    with pytest.raises(ValidationError, match="not an .npz archive"):
         load_npz(bad)
     with pytest.raises(ValidationError, match="no such file"):
         load_npz(tmp_path / "none.npz")

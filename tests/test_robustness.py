@@ -131,6 +131,14 @@ def test_order_selection_and_every_estimator_at_the_ends_of_the_float_range():
             )
 
 
+def test_as_float_refuses_booleans():
+    from radarloc._validation import as_float
+
+    for v in (True, np.array([True, False]), [False]):
+        with pytest.raises(RadarlocError, match="booleans"):
+            as_float("x", v)
+
+
 def test_as_float_fast_paths_decide_as_the_general_checks():
     """One number, a few and all-finite arrays take shortcuts: same arrays, errors, messages.
 
@@ -140,7 +148,7 @@ def test_as_float_fast_paths_decide_as_the_general_checks():
 
     specials = [0.0, -0.0, 1.0, -1.0, 5e-324, -5e-324, 1e308, np.nan, np.inf, -np.inf]
     g = np.random.default_rng(3)
-    values = [*specials, True, 3, np.int8(-2), np.array(2.5), np.array([0.0]), [[-0.0]]]
+    values = [*specials, 3, np.int8(-2), np.array(2.5), np.array([0.0]), [[-0.0]]]
     finite = specials[:7]
     for _ in range(300):
         size = int(g.integers(1, 5))

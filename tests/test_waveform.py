@@ -52,7 +52,9 @@ def test_stepped_frequency_numbers():
 @pytest.mark.parametrize(
     "make, match",
     [
-        (lambda: FMCW(77e9, 0.0, 64e-6, 256, 4e6), "bandwidth must be > 0"),
+        (lambda: FMCW(77e9, 0.0, 64e-6, 256, 4e6), "bandwidth=0.0 is outside the accepted"),
+        (lambda: FMCW(1e308, 3e9, 64e-6, 256, 4e6), r"carrier=1e\+308 is outside the accepted"),
+        (lambda: FMCW(77e9, 3e9, 64e-6, 2**25, 4e6), "samples_per_chirp=33554432 is outside"),
         (lambda: FMCW(77e9, 3e9, 10e-6, 256, 4e6), "longer than chirp_duration"),
         (lambda: FMCW(77e9, 3e9, 64e-6, 2.5, 4e6), "samples_per_chirp"),
         (lambda: FMCW(77e9, 3e9, 64e-6, 256, 4e6, chirps_per_frame=0), "chirps_per_frame"),

@@ -72,7 +72,11 @@ def as_float(
         arr = np.asarray(value)
     except Exception as exc:  # ragged sequences and the like
         raise ValidationError(f"{name} must be an array of real numbers; got {value!r}") from exc
-    if arr.dtype == object or arr.dtype.kind not in "biuf":
+    if arr.dtype == object or arr.dtype.kind not in "iuf":
+        if arr.dtype.kind == "b":
+            raise ValidationError(
+                f"{name} must be real numbers, got booleans ({_describe(value)})"
+            )
         if arr.dtype.kind == "c":
             raise ValidationError(
                 f"{name} must be real, got complex values {_describe(value)}; "

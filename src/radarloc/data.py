@@ -13,9 +13,35 @@ import numpy as np
 
 from ._validation import as_positions, frozen
 from .errors import ValidationError
+from .limits import RANGES
 from .waveform import FMCW, SteppedFrequency
 
 __all__ = ["FMCWData", "SweepData"]
+
+
+def _samples(name: str, value: object, *, complex_only: bool = False) -> np.ndarray:
+    """Radar samples: a numeric array (not boolean, not text) of finite values, >= 1 frame."""
+    x = np.asarray(value)
+    kinds = "c" if complex_only else "iufc"
+    if x.dtype.kind not in kinds:
+        want = "complex" if complex_only else "numbers (integer, real or complex)"
+        raise ValidationError(f"{name} must be {want}, got dtype {x.dtype}")
+    if x.ndim >= 1 and x.shape[0] == 0:
+        raise ValidationError(f"{name} hold no frame (shape {x.shape})")
+    if x.dtype.kind in "fc" and not np.isfinite(x).all():
+        bad = np.argwhere(~np.isfinite(x))[0].tolist()
+        raise ValidationError(f"{name} must be finite; the first non-finite sample is at {bad}")
+    return x
+
+
+def _positions(value: object) -> np.ndarray:
+    pos = as_positions("positions", value, dims=(3,)).reshape(-1, 3)
+    low, high, _ = RANGES["coordinate"]
+    if pos.size and not (low <= pos.min() and pos.max() <= high):
+        raise ValidationError(
+            f"positions must lie within {low:g} to {high:g} m, got {pos.tolist()[:4]}"
+        )
+    return pos
 
 
 def _pairs(pairs: object, n_sensors: int) -> np.ndarray:
@@ -62,7 +88,7 @@ class FMCWData:
     def __post_init__(self) -> None:
         if not isinstance(self.waveform, FMCW):
             raise ValidationError(f"waveform must be an FMCW, got {self.waveform!r}")
-        x = np.asarray(self.samples)
+        x = _samples("samples", self.samples)
         w = self.waveform
         want = (w.chirps_per_frame, w.samples_per_chirp)
         if x.ndim != 4 or x.shape[2:] != want:
@@ -73,7 +99,7 @@ class FMCWData:
             raise ValidationError(
                 f"samples dtype {x.dtype} does not match complex_beat={w.complex_beat}"
             )
-        pos = as_positions("positions", self.positions, dims=(3,)).reshape(-1, 3)
+        pos = _positions(self.positions)
         pr = _pairs(self.pairs, pos.shape[0])
         if pr.shape[0] != x.shape[1]:
             raise ValidationError(f"{pr.shape[0]} pairs for {x.shape[1]} channels in samples")
@@ -118,13 +144,13 @@ class SweepData:
     def __post_init__(self) -> None:
         if not isinstance(self.sweep, SteppedFrequency):
             raise ValidationError(f"sweep must be a SteppedFrequency, got {self.sweep!r}")
-        x = np.asarray(self.s)
-        if x.ndim != 3 or x.shape[-1] != self.sweep.points or x.dtype.kind != "c":
+        x = _samples("s", self.s, complex_only=True)
+        if x.ndim != 3 or x.shape[-1] != self.sweep.points:
             raise ValidationError(
                 f"s must be complex with shape (frames, P, {self.sweep.points}), "
                 f"got {x.dtype} {x.shape}"
             )
-        pos = as_positions("positions", self.positions, dims=(3,)).reshape(-1, 3)
+        pos = _positions(self.positions)
         pr = _pairs(self.pairs, pos.shape[0])
         if pr.shape[0] != x.shape[1]:
             raise ValidationError(f"{pr.shape[0]} pairs for {x.shape[1]} channels in s")

@@ -23,6 +23,7 @@ from .constants import C
 from .data import FMCWData, SweepData
 from .errors import ValidationError
 from .geometry import MeasurementModel
+from .limits import check_range
 from .multipath import height_finder, paper_height_finder
 from .multipath.traversability import CONFIDENCE, _traversability, check_limits
 from .spectral import ESTIMATORS, sweep_delays
@@ -42,6 +43,26 @@ def _assoc_triangles(det, model, positions, cfg):
 
 #: Association methods by name: ``f(detections, model, sensor_positions, config)``.
 ASSOCIATION_METHODS: dict[str, Callable] = {"global": _assoc_global, "triangles": _assoc_triangles}
+
+
+#: Height methods for FMCW data: the exact model fit, or Laribi 2017 eq 6.
+HEIGHT_METHODS = ("exact", "paper")
+#: Largest fixed model order a pipeline asks of an estimator.
+MAX_ORDER = 1000
+
+
+def _check_order(order: object, estimator: str) -> None:
+    from .spectral.order import CRITERIA
+
+    names = CRITERIA + (("cfar",) if estimator == "relax" else ())
+    if isinstance(order, str):
+        if order not in names:
+            raise ValidationError(f"order={order!r} must be an integer or one of {names}")
+        return
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
+        raise ValidationError(f"order={order!r} must be an integer or one of {names}")
+    if not 1 <= order <= MAX_ORDER:
+        raise ValidationError(f"order={order!r} must lie in 1 to {MAX_ORDER} or be one of {names}")
 
 
 @dataclass(frozen=True)
@@ -85,23 +106,23 @@ class PipelineConfig:
     colocated: float = 0.05
 
     def __post_init__(self) -> None:
-        if self.estimator not in ESTIMATORS:
-            raise ValidationError(
-                f"estimator={self.estimator!r} is not one of {sorted(ESTIMATORS)}"
-            )
-        if self.association not in ASSOCIATION_METHODS:
-            raise ValidationError(
-                f"association={self.association!r} is not one of {sorted(ASSOCIATION_METHODS)}"
-            )
-        if self.height not in ("exact", "paper"):
-            raise ValidationError(f"height={self.height!r} must be 'exact' or 'paper'")
-        if not (np.isfinite(self.sigma) and self.sigma > 0):
-            raise ValidationError(f"sigma={self.sigma!r} must be > 0 m")
-        if not (np.isfinite(self.colocated) and self.colocated >= 0):
-            raise ValidationError(f"colocated={self.colocated!r} must be >= 0 m")
+        for name, table in (
+            ("estimator", ESTIMATORS),
+            ("association", ASSOCIATION_METHODS),
+            ("height", HEIGHT_METHODS),
+        ):
+            v = getattr(self, name)
+            if not isinstance(v, str) or v not in table:
+                raise ValidationError(f"{name}={v!r} is not one of {sorted(table)}")
+        _check_order(self.order, self.estimator)
+        for name in ("sigma", "gate"):
+            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+        c = check_range("colocated", self.colocated, "length")
+        object.__setattr__(self, "colocated", c)
         check_limits(self.ground_clearance, self.vehicle_height)
         if self.sensor_height is not None:
             check_positive("sensor_height", self.sensor_height)
+            check_range("sensor_height", self.sensor_height, "length")
 
 
 @dataclass(frozen=True, eq=False)
@@ -221,10 +242,19 @@ class Pipeline:
         self._fmcw_layout: tuple | None = None  # (key, channels) of the last FMCW frame's
 
     def run(self, data: SweepData | FMCWData) -> ObjectList:
-        """Process one frame (the first frame of ``data``)."""
+        """Process one frame (the first frame of ``data``).
+
+        Raises
+        ------
+        ValidationError
+            Wrong data type, or a channel whose samples in that frame are all the same
+            value (a radar that did not transmit, or a file that holds no measurement).
+        """
         if isinstance(data, SweepData):
+            _check_signal(data.s[0], data.pairs)
             return self._run_sweep(data)
         if isinstance(data, FMCWData):
+            _check_signal(data.samples[0], data.pairs)
             return self._run_fmcw(data)
         raise ValidationError(f"data must be SweepData or FMCWData, got {type(data).__name__}")
 
@@ -324,6 +354,18 @@ class Pipeline:
             traversable=frozen(trav.label if k else np.zeros(0, "<U11")),
             source=frozen(np.full(k, f"height:{cfg.height}", "<U24")),
             details={"heights": results, "traversability": trav},
+        )
+
+
+def _check_signal(frame: np.ndarray, pairs: np.ndarray) -> None:
+    """Refuse channels (first axis of ``frame``) whose every sample has the same value."""
+    flat = frame.reshape(frame.shape[0], -1)
+    flat_ch = (flat == flat[:, :1]).all(axis=1)
+    if flat_ch.any():
+        p = int(np.argmax(flat_ch))
+        raise ValidationError(
+            f"the samples of channel {p} (tx {pairs[p, 0]}, rx {pairs[p, 1]}) are constant "
+            f"({flat[p, 0]!r}): no signal to locate anything in"
         )
 
 

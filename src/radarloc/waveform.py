@@ -10,9 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import as_float, as_int, check_positive
+from ._validation import as_float, as_int
 from .constants import C
 from .errors import ValidationError
+from .limits import check_count, check_range
 
 __all__ = ["FMCW", "SteppedFrequency"]
 
@@ -24,7 +25,8 @@ class FMCW:
     Parameters
     ----------
     carrier : float
-        Start frequency of the chirp, Hz (001: 77 GHz).
+        Start frequency of the chirp, Hz (001: 77 GHz). This and the other quantities must
+        lie in the ranges of :data:`radarloc.limits.RANGES`.
     bandwidth : float
         Swept bandwidth ``B``, Hz (001: 3 GHz).
     chirp_duration : float
@@ -64,9 +66,10 @@ class FMCW:
 
     def __post_init__(self) -> None:
         for name in ("carrier", "bandwidth", "chirp_duration", "sample_rate"):
-            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+            object.__setattr__(self, name, check_range(name, getattr(self, name)))
         as_int("samples_per_chirp", self.samples_per_chirp, 2)
-        as_int("chirps_per_frame", self.chirps_per_frame)
+        check_count("samples_per_chirp", self.samples_per_chirp)
+        check_count("chirps_per_frame", self.chirps_per_frame)
         if not isinstance(self.complex_beat, bool):
             raise ValidationError(f"complex_beat={self.complex_beat!r} must be True or False")
         span = self.samples_per_chirp / self.sample_rate
@@ -151,11 +154,12 @@ class SteppedFrequency:
     points: int
 
     def __post_init__(self) -> None:
-        s = float(as_float("start", self.start, nonnegative=True))
-        e = float(as_float("stop", self.stop, positive=True))
+        s = check_range("start", self.start, "sweep_frequency")
+        e = check_range("stop", self.stop, "sweep_frequency")
         if not e > s:
             raise ValidationError(f"stop={self.stop!r} Hz must exceed start={self.start!r} Hz")
         as_int("points", self.points, 2)
+        check_count("points", self.points)
         object.__setattr__(self, "start", s)
         object.__setattr__(self, "stop", e)
 

@@ -291,6 +291,12 @@ def _parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     run.add_argument("--adc-bits", type=int, default=16, choices=(12, 14, 16), help="ADC bits")
     run.add_argument(
+        "--allow-external-data",
+        action="store_true",
+        help="let an HDF5 file's samples come from other files (external links, external or "
+        "virtual storage); refused by default: radarloc reads only the file it is given",
+    )
+    run.add_argument(
         "--drop-partial",
         action="store_true",
         help="drop a trailing incomplete frame of a DCA1000 capture instead of failing",

@@ -62,7 +62,7 @@ def _load_data(args, scenario):
         _require("h5py", "io", "HDF5 files")
         from ..io import load_hdf5
 
-        return load_hdf5(path)
+        return load_hdf5(path, allow_external=args.allow_external_data)
     if ext == ".bin":
         if scenario is None or not isinstance(scenario.waveform, FMCW):
             raise ValidationError(

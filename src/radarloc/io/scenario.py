@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ValidationError
+from ..limits import COUNTS, check_count, check_range
 from ..pipeline import PipelineConfig
 from ..simulation import (
     AntennaPattern,
@@ -43,6 +44,7 @@ from ..simulation import (
     curb,
     pedestrian,
 )
+from ..simulation.synthesis import check_samples_size
 from ..waveform import FMCW, SteppedFrequency
 
 __all__ = [
@@ -65,8 +67,7 @@ _NUM = (int, float)
 
 
 def _check_keys(where: str, table: dict, required: set, optional: set) -> None:
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{where} must be a table, got {table!r}")
+    _table(where, table)
     unknown = set(table) - required - optional
     if unknown:
         raise ScenarioError(
@@ -78,9 +79,24 @@ def _check_keys(where: str, table: dict, required: set, optional: set) -> None:
         raise ScenarioError(f"{where}: missing key(s) {sorted(missing)}")
 
 
-def _num(where: str, v: object, *, positive: bool = False, integer: bool = False) -> float:
+def _table(where: str, v: object) -> dict:
+    if not isinstance(v, dict):
+        raise ScenarioError(f"{where} must be a table, got {_show(v)}")
+    return v
+
+
+def _show(v: object) -> str:
+    """A value for a message: its repr, cut short (a hostile file can hold megabytes)."""
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _num(
+    where: str, v: object, *, positive: bool = False, integer: bool = False, kind: str | None = None
+) -> float:
+    """A finite number; ``kind`` names its accepted range in :data:`radarloc.limits.RANGES`."""
     if isinstance(v, bool) or not isinstance(v, _NUM):
-        raise ScenarioError(f"{where} = {v!r} must be a finite number")
+        raise ScenarioError(f"{where} = {_show(v)} must be a finite number")
     if isinstance(v, int) and abs(v) > 2**53:  # beyond exact float64 (and np.isfinite)
         raise ScenarioError(f"{where} = {v} is too large (at most 2^53 in magnitude)")
     if not np.isfinite(v):
@@ -89,13 +105,39 @@ def _num(where: str, v: object, *, positive: bool = False, integer: bool = False
         raise ScenarioError(f"{where} = {v!r} must be an integer")
     if positive and v <= 0:
         raise ScenarioError(f"{where} = {v!r} must be > 0")
+    if kind is not None:
+        _wrap(where, check_range, where, v, kind)
     return v
 
 
-def _vec(where: str, v: object, n: int) -> list[float]:
+def _int(where: str, v: object, *, low: int = 1, count: str | None = None) -> int:
+    """An integer ``>= low`` (``count``: also at most :data:`radarloc.limits.COUNTS`)."""
+    n = int(_num(where, v, integer=True))
+    if n < low:
+        raise ScenarioError(f"{where} = {n} must be >= {low}")
+    if count is not None:
+        _wrap(where, check_count, where, n, count)
+    return n
+
+
+def _str(where: str, v: object, choices: tuple[str, ...] | None = None) -> str:
+    if not isinstance(v, str):
+        raise ScenarioError(f"{where} = {_show(v)} must be a string")
+    if choices is not None and v not in choices:
+        raise ScenarioError(f"{where} = {v!r} must be one of {list(choices)}")
+    return v
+
+
+def _bool(where: str, v: object) -> bool:
+    if not isinstance(v, bool):
+        raise ScenarioError(f"{where} = {_show(v)} must be true or false")
+    return v
+
+
+def _vec(where: str, v: object, n: int, kind: str = "coordinate") -> list[float]:
     if not isinstance(v, list) or len(v) != n:
-        raise ScenarioError(f"{where} = {v!r} must be a list of {n} numbers (metres)")
-    return [float(_num(f"{where}[{i}]", x)) for i, x in enumerate(v)]
+        raise ScenarioError(f"{where} = {_show(v)} must be a list of {n} numbers (metres)")
+    return [float(_num(f"{where}[{i}]", x, kind=kind)) for i, x in enumerate(v)]
 
 
 def _wrap(where: str, fn, *args, **kwargs):
@@ -104,7 +146,8 @@ def _wrap(where: str, fn, *args, **kwargs):
     except ScenarioError:
         raise
     except ValidationError as exc:
-        raise ScenarioError(f"{where}: {exc}") from exc
+        msg = str(exc)
+        raise ScenarioError(msg if msg.startswith(where) else f"{where}: {msg}") from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,8 +164,9 @@ class Scenario:
     source: str
 
 
-def _waveform(t: dict) -> FMCW | SteppedFrequency:
-    kind = t.get("kind")
+def _waveform(t: object) -> FMCW | SteppedFrequency:
+    _table("waveform", t)
+    kind = _str("waveform.kind", t.get("kind"), ("fmcw", "stepped"))
     if kind == "fmcw":
         _check_keys(
             "waveform",
@@ -140,28 +184,32 @@ def _waveform(t: dict) -> FMCW | SteppedFrequency:
         return _wrap(
             "waveform",
             FMCW,
-            carrier=_num("waveform.carrier_hz", t["carrier_hz"], positive=True),
-            bandwidth=_num("waveform.bandwidth_hz", t["bandwidth_hz"], positive=True),
-            chirp_duration=_num("waveform.chirp_duration_s", t["chirp_duration_s"], positive=True),
-            samples_per_chirp=_num(
-                "waveform.samples_per_chirp", t["samples_per_chirp"], integer=True
+            carrier=_num("waveform.carrier_hz", t["carrier_hz"], kind="carrier"),
+            bandwidth=_num("waveform.bandwidth_hz", t["bandwidth_hz"], kind="bandwidth"),
+            chirp_duration=_num(
+                "waveform.chirp_duration_s", t["chirp_duration_s"], kind="chirp_duration"
             ),
-            sample_rate=_num("waveform.sample_rate_hz", t["sample_rate_hz"], positive=True),
-            chirps_per_frame=_num(
-                "waveform.chirps_per_frame", t.get("chirps_per_frame", 1), integer=True
+            samples_per_chirp=_int(
+                "waveform.samples_per_chirp", t["samples_per_chirp"], low=2,
+                count="samples_per_chirp",
             ),
-            complex_beat=t.get("complex_beat", True),
-        )
+            sample_rate=_num("waveform.sample_rate_hz", t["sample_rate_hz"], kind="sample_rate"),
+            chirps_per_frame=_int(
+                "waveform.chirps_per_frame", t.get("chirps_per_frame", 1),
+                count="chirps_per_frame",
+            ),
+            complex_beat=_bool("waveform.complex_beat", t.get("complex_beat", True)),
+        )  # fmt: skip
     if kind == "stepped":
         _check_keys("waveform", t, {"kind", "start_hz", "stop_hz", "points"}, set())
         return _wrap(
             "waveform",
             SteppedFrequency,
-            start=_num("waveform.start_hz", t["start_hz"]),
-            stop=_num("waveform.stop_hz", t["stop_hz"], positive=True),
-            points=_num("waveform.points", t["points"], integer=True),
+            start=_num("waveform.start_hz", t["start_hz"], kind="sweep_frequency"),
+            stop=_num("waveform.stop_hz", t["stop_hz"], kind="sweep_frequency"),
+            points=_int("waveform.points", t["points"], low=2, count="points"),
         )
-    raise ScenarioError(f"waveform.kind = {kind!r} must be 'fmcw' or 'stepped'")
+    raise AssertionError(kind)  # pragma: no cover - _str checked the choices
 
 
 def _sensor(i: int, t: dict) -> Sensor:
@@ -169,23 +217,25 @@ def _sensor(i: int, t: dict) -> Sensor:
     _check_keys(w, t, {"position_m"}, {"name", "role", "pattern", "beamwidth_deg", "boresight"})
     pat = AntennaPattern()
     if "pattern" in t:
-        bw = np.deg2rad(_num(f"{w}.beamwidth_deg", t.get("beamwidth_deg", 180.0), positive=True))
+        bw = _num(f"{w}.beamwidth_deg", t.get("beamwidth_deg", 180.0), kind="beamwidth_deg")
         bs = _vec(f"{w}.boresight", t.get("boresight", [0.0, 1.0, 0.0]), 3)
-        pat = _wrap(w, AntennaPattern, t["pattern"], bw, tuple(bs))
+        kind = _str(f"{w}.pattern", t["pattern"], ("isotropic", "gaussian", "sinc"))
+        pat = _wrap(w, AntennaPattern, kind, np.deg2rad(bw), tuple(bs))
     return _wrap(
         w,
         Sensor,
         tuple(_vec(f"{w}.position_m", t["position_m"], 3)),
-        role=t.get("role", "txrx"),
+        role=_str(f"{w}.role", t.get("role", "txrx"), ("txrx", "tx", "rx")),
         pattern=pat,
-        name=str(t.get("name", "")),
+        name=_str(f"{w}.name", t.get("name", "")),
     )
 
 
 def _target(i: int, t: dict) -> Scatterers:
     w = f"target[{i}]"
-    kind = t.get("kind")
-    label = str(t.get("label", f"{kind}{i}"))
+    _table(w, t)
+    kind = _str(f"{w}.kind", t.get("kind"), ("point", "pedestrian", "curb", "beam"))
+    label = _str(f"{w}.label", t.get("label", f"{kind}{i}"))
     if kind == "point":
         _check_keys(w, t, {"kind", "position_m"}, {"rcs_m2", "amplitude", "label"})
         if "rcs_m2" in t and "amplitude" in t:
@@ -194,8 +244,8 @@ def _target(i: int, t: dict) -> Scatterers:
             w,
             Scatterers.point,
             _vec(f"{w}.position_m", t["position_m"], 3),
-            _num(f"{w}.amplitude", t.get("amplitude", 1.0)),
-            rcs=_num(f"{w}.rcs_m2", t["rcs_m2"], positive=True) if "rcs_m2" in t else None,
+            _num(f"{w}.amplitude", t.get("amplitude", 1.0), kind="amplitude"),
+            rcs=_num(f"{w}.rcs_m2", t["rcs_m2"], kind="rcs") if "rcs_m2" in t else None,
             label=label,
         )
     if kind == "pedestrian":
@@ -205,7 +255,11 @@ def _target(i: int, t: dict) -> Scatterers:
             hs = t["heights_m"]
             if not isinstance(hs, list) or not hs:
                 raise ScenarioError(f"{w}.heights_m must be a non-empty list of metres")
-            kw["heights"] = [_num(f"{w}.heights_m[{j}]", h) for j, h in enumerate(hs)]
+            if len(hs) > 1000:
+                raise ScenarioError(f"{w}.heights_m has {len(hs)} heights; at most 1000")
+            kw["heights"] = [
+                _num(f"{w}.heights_m[{j}]", h, kind="length") for j, h in enumerate(hs)
+            ]
         return _wrap(
             w,
             pedestrian,
@@ -220,7 +274,7 @@ def _target(i: int, t: dict) -> Scatterers:
             curb,
             _vec(f"{w}.start_m", t["start_m"], 2),
             _vec(f"{w}.end_m", t["end_m"], 2),
-            height=_num(f"{w}.height_m", t.get("height_m", 0.15)),
+            height=_num(f"{w}.height_m", t.get("height_m", 0.15), kind="length"),
             spacing=_num(f"{w}.spacing_m", t.get("spacing_m", 0.25), positive=True),
             label=label,
         )
@@ -231,13 +285,13 @@ def _target(i: int, t: dict) -> Scatterers:
         return _wrap(
             w,
             beam,
-            _num(f"{w}.distance_m", t["distance_m"]),
-            _num(f"{w}.height_m", t["height_m"], positive=True),
-            half_width=_num(f"{w}.half_width_m", t.get("half_width_m", 4.0)),
+            _num(f"{w}.distance_m", t["distance_m"], kind="coordinate"),
+            _num(f"{w}.height_m", t["height_m"], positive=True, kind="length"),
+            half_width=_num(f"{w}.half_width_m", t.get("half_width_m", 4.0), kind="length"),
             spacing=_num(f"{w}.spacing_m", t.get("spacing_m", 0.25), positive=True),
             label=label,
         )
-    raise ScenarioError(f"{w}.kind = {kind!r} must be 'point', 'pedestrian', 'curb' or 'beam'")
+    raise AssertionError(kind)  # pragma: no cover - _str checked the choices
 
 
 def parse_scenario(doc: dict, *, source: str = "<scenario>") -> Scenario:
@@ -255,12 +309,19 @@ def _parse(doc: dict, source: str) -> Scenario:
         {"schema", "waveform", "sensor", "target"},
         {"ground", "simulation", "pipeline", "scene"},
     )
-    if doc["schema"] != SCENARIO_SCHEMA:
-        raise ScenarioError(f"schema = {doc['schema']!r}; this radarloc reads schema 1")
+    schema = doc["schema"]
+    if isinstance(schema, bool) or schema != SCENARIO_SCHEMA:
+        raise ScenarioError(f"schema = {_show(schema)}; this radarloc reads schema 1")
     wf = _waveform(doc["waveform"])
     for key in ("sensor", "target"):
-        if not isinstance(doc[key], list) or not doc[key]:
-            raise ScenarioError(f"{key}: need at least one [[{key}]] table")
+        v = doc[key]
+        if not isinstance(v, list) or not v or not all(isinstance(t, dict) for t in v):
+            raise ScenarioError(f"{key}: need at least one [[{key}]] table, got {_show(v)}")
+    if len(doc["sensor"]) > COUNTS["sensors"]:
+        raise ScenarioError(
+            f"sensor: {len(doc['sensor'])} [[sensor]] tables, over the limit of "
+            f"{COUNTS['sensors']}"
+        )
     sensors = [_sensor(i, t) for i, t in enumerate(doc["sensor"])]
     targets = [_target(i, t) for i, t in enumerate(doc["target"])]
     pts = targets[0]
@@ -275,21 +336,23 @@ def _parse(doc: dict, source: str) -> Scenario:
             set(),
             {"height_m", "coefficient", "permittivity_real", "permittivity_imag", "polarisation"},
         )
-        kw = {"height": _num("ground.height_m", g.get("height_m", 0.0))}
+        kw = {"height": _num("ground.height_m", g.get("height_m", 0.0), kind="coordinate")}
         if "permittivity_real" in g:
             kw["permittivity"] = complex(
-                _num("ground.permittivity_real", g["permittivity_real"]),
-                _num("ground.permittivity_imag", g.get("permittivity_imag", 0.0)),
-            )
-            kw["polarisation"] = g.get("polarisation", "h")
+                _num("ground.permittivity_real", g["permittivity_real"], kind="permittivity_real"),
+                _num(
+                    "ground.permittivity_imag", g.get("permittivity_imag", 0.0),
+                    kind="permittivity_imag",
+                ),
+            )  # fmt: skip
+            kw["polarisation"] = _str("ground.polarisation", g.get("polarisation", "h"), ("h", "v"))
         elif "coefficient" in g:
-            kw["coefficient"] = _num("ground.coefficient", g["coefficient"])
+            kw["coefficient"] = _num("ground.coefficient", g["coefficient"], kind="reflection")
         ground = _wrap("ground", GroundPlane, **kw)
     scene_opts = doc.get("scene", {})
     _check_keys("scene", scene_opts, set(), {"spreading"})
-    scene = _wrap(
-        "scene", Scene, sensors, pts, ground=ground, spreading=scene_opts.get("spreading", "radar")
-    )
+    spreading = _str("scene.spreading", scene_opts.get("spreading", "radar"), ("radar", "none"))
+    scene = _wrap("scene", Scene, sensors, pts, ground=ground, spreading=spreading)
     for i, s in enumerate(sensors):
         d = np.linalg.norm(pts.positions - np.asarray(s.position), axis=1)
         if (d < 1e-3).any():
@@ -300,23 +363,32 @@ def _parse(doc: dict, source: str) -> Scenario:
             )
     sim = doc.get("simulation", {})
     _check_keys("simulation", sim, set(), {"frames", "snr_db", "seed", "pairs"})
-    frames = int(_num("simulation.frames", sim.get("frames", 1), integer=True))
-    if frames < 1:
-        raise ScenarioError(f"simulation.frames = {frames} must be >= 1")
+    frames = _int("simulation.frames", sim.get("frames", 1), count="frames")
     snr = sim.get("snr_db")
     if snr is not None:
-        snr = float(_num("simulation.snr_db", snr))
-    seed = int(_num("simulation.seed", sim.get("seed", 0), integer=True))
+        snr = float(_num("simulation.snr_db", snr, kind="snr_db"))
+    seed = _int("simulation.seed", sim.get("seed", 0), low=0)
     pairs = None
     if "pairs" in sim:
         p = sim["pairs"]
-        if not isinstance(p, list) or not all(isinstance(q, list) and len(q) == 2 for q in p):
-            raise ScenarioError(f"simulation.pairs = {p!r} must be a list of [tx, rx] pairs")
+        ok = isinstance(p, list) and p and len(p) <= COUNTS["sensors"] ** 2
+        ok = ok and all(isinstance(q, list) and len(q) == 2 for q in p)
+        if not ok or not all(isinstance(i, int) and not isinstance(i, bool) for q in p for i in q):
+            raise ScenarioError(
+                f"simulation.pairs = {_show(p)} must be a list of [tx, rx] sensor indices"
+            )
         pairs = np.array(p, dtype=np.int64)
         if (pairs < 0).any() or (pairs >= len(sensors)).any():
             raise ScenarioError(
-                f"simulation.pairs {p!r} index sensors outside 0..{len(sensors) - 1}"
+                f"simulation.pairs {_show(p)} index sensors outside 0..{len(sensors) - 1}"
             )
+    channels = len(pairs) if pairs is not None else len(scene.default_pairs())
+    if isinstance(wf, SteppedFrequency):
+        per, real = wf.points, False
+    else:
+        per, real = wf.samples_per_chirp * wf.chirps_per_frame, not wf.complex_beat
+    _wrap("simulation", check_samples_size, f"simulation.frames = {frames}", frames, channels, per,
+          real)  # fmt: skip
     pl = doc.get("pipeline", {})
     names = {
         "estimator": "estimator",
@@ -369,6 +441,8 @@ def read_toml(path: str | Path, what: str) -> dict:
         raise ScenarioError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{p}: TOML syntax error: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{p}: TOML nested too deep to be a {what} file") from None
 
 
 def simulate_scenario(scenario: Scenario):

@@ -875,6 +875,8 @@ def _detect(
     sample magnitude of 1 (what :func:`fit_multipath` compares amplitudes with).
     """
     peak = float(np.abs(xs).max(initial=0.0))
+    if xs.size == 0 or (xs == xs[0]).all():  # a constant: nothing but zero range
+        return np.zeros(0), peak
     if 0 < peak < np.inf:  # powers of huge or tiny samples overflow: peak magnitude 1
         xs = xs / peak
     m = 4 * xs.shape[-1]

@@ -9,6 +9,7 @@ import numpy as np
 from .._validation import frozen
 from ..constants import C
 from ..errors import ValidationError
+from ..limits import check_bytes
 from .scene import Scene
 
 __all__ = ["Echoes", "PATH_KINDS", "echo_paths"]
@@ -94,6 +95,11 @@ def echo_paths(scene: Scene, pairs: object = None) -> Echoes:
         raise ValidationError(f"pairs must be integer (P, 2) indices, got {pairs!r}")
     if (pr < 0).any() or (pr >= s).any():
         raise ValidationError(f"pairs {pr.tolist()} index sensors outside 0..{s - 1}")
+    # four paths of every pair and scatterer, a few dozen float64 temporaries each
+    check_bytes(
+        f"echo_paths: {pr.shape[0]} pairs x {len(scene.scatterers)} scatterers",
+        4.0 * pr.shape[0] * len(scene.scatterers) * 256,
+    )
     for i, j in pr:
         if not scene.sensors[i].transmits or not scene.sensors[j].receives:
             raise ValidationError(

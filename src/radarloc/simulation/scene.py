@@ -12,6 +12,7 @@ import numpy as np
 
 from .._validation import as_float, as_positions, frozen
 from ..errors import ValidationError
+from ..limits import COUNTS, RANGES, check_range
 
 __all__ = [
     "AntennaPattern",
@@ -36,7 +37,16 @@ def _vec3(name: str, value: object) -> np.ndarray:
     v = as_float(name, value)
     if v.shape != (3,):
         raise ValidationError(f"{name} must be a 3-vector (x, y, z) in metres, got {value!r}")
+    _in_scene(name, v)
     return v
+
+
+def _in_scene(name: str, v: np.ndarray) -> None:
+    """Coordinates within :data:`radarloc.limits.RANGES` ``'coordinate'`` (10 km)."""
+    low, high, _ = RANGES["coordinate"]
+    if v.size and not (low <= v.min() and v.max() <= high):
+        bad = v.reshape(-1)[np.argmax((v.reshape(-1) < low) | (v.reshape(-1) > high))]
+        check_range(name, float(bad), "coordinate")
 
 
 @dataclass(frozen=True)
@@ -64,7 +74,7 @@ class AntennaPattern:
     boresight: tuple[float, float, float] = (0.0, 1.0, 0.0)
 
     def __post_init__(self) -> None:
-        if self.kind not in ("isotropic", "gaussian", "sinc"):
+        if not isinstance(self.kind, str) or self.kind not in ("isotropic", "gaussian", "sinc"):
             raise ValidationError(f"kind={self.kind!r} must be 'isotropic', 'gaussian' or 'sinc'")
         bw = float(as_float("beamwidth", self.beamwidth, positive=True))
         if bw > 2 * np.pi:
@@ -115,8 +125,10 @@ class Sensor:
         object.__setattr__(
             self, "position", tuple(float(v) for v in _vec3("position", self.position))
         )
-        if self.role not in ("txrx", "tx", "rx"):
+        if not isinstance(self.role, str) or self.role not in ("txrx", "tx", "rx"):
             raise ValidationError(f"role={self.role!r} must be 'txrx', 'tx' or 'rx'")
+        if not isinstance(self.name, str):
+            raise ValidationError(f"name={self.name!r} must be a string")
         if not isinstance(self.pattern, AntennaPattern):
             raise ValidationError(f"pattern must be an AntennaPattern, got {self.pattern!r}")
 
@@ -161,14 +173,23 @@ class Scatterers:
     def __post_init__(self) -> None:
         pos = as_positions("positions", self.positions, dims=(3,))
         pos = pos.reshape(-1, 3)
+        _in_scene("positions", pos)
+        if pos.shape[0] > COUNTS["scatterers"]:
+            raise ValidationError(
+                f"{pos.shape[0]} scatterers is over the limit of {COUNTS['scatterers']}"
+            )
         amp = np.asarray(self.amplitudes, dtype=np.complex128).reshape(-1)
         if amp.shape[0] != pos.shape[0]:
             raise ValidationError(
                 f"{amp.shape[0]} amplitudes for {pos.shape[0]} scatterer positions"
             )
-        if not np.isfinite(amp).all():
-            raise ValidationError("scatterer amplitudes must be finite")
-        labels = tuple(str(s) for s in self.labels)
+        if not (np.abs(amp) <= RANGES["amplitude"][1]).all():  # also NaN
+            raise ValidationError(
+                f"scatterer amplitudes must be finite and at most {RANGES['amplitude'][1]:g}"
+            )
+        if not all(isinstance(s, str) for s in self.labels):
+            raise ValidationError(f"labels must be strings, got {list(self.labels)[:4]!r}")
+        labels = tuple(self.labels)
         if len(labels) != pos.shape[0]:
             raise ValidationError(f"{len(labels)} labels for {pos.shape[0]} scatterers")
         object.__setattr__(self, "positions", frozen(pos))
@@ -199,8 +220,10 @@ class Scatterers:
         """One scatterer; ``rcs`` (m^2) sets ``amplitude = sqrt(rcs)`` (times its phase)."""
         p = _vec3("position", position)
         a = complex(amplitude)
+        if not isinstance(label, str):
+            raise ValidationError(f"label={label!r} must be a string")
         if rcs is not None:
-            r = float(as_float("rcs", rcs, positive=True))
+            r = check_range("rcs", rcs)
             a = np.sqrt(r) * (a / abs(a) if a != 0 else 1.0)
         return cls(p[None, :], np.array([a]), (label,))
 
@@ -210,6 +233,12 @@ def _line(
 ) -> Scatterers:
     length = float(np.linalg.norm(end - start))
     sp = float(as_float("spacing", spacing, positive=True))
+    points = length / sp + 1  # worked out before anything is allocated
+    if not points <= COUNTS["scatterers"]:
+        raise ValidationError(
+            f"a line {length:g} m long at spacing={spacing!r} m has {points:.3g} points, over "
+            f"the limit of {COUNTS['scatterers']}"
+        )
     m = max(int(np.floor(length / sp + 1e-9)) + 1, 1)
     t = np.linspace(0.0, 1.0, m) if m > 1 else np.zeros(1)
     pos = start + t[:, None] * (end - start)
@@ -316,20 +345,22 @@ class GroundPlane:
     polarisation: Literal["h", "v"] = "h"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "height", float(as_float("height", self.height)))
+        object.__setattr__(self, "height", check_range("height", self.height, "coordinate"))
         c = complex(self.coefficient)
         if not np.isfinite(c) or abs(c) > 1 + 1e-12:
             raise ValidationError(f"coefficient={self.coefficient!r} must have |coefficient| <= 1")
         object.__setattr__(self, "coefficient", c)
         if self.permittivity is not None:
             e = complex(self.permittivity)
-            if not np.isfinite(e) or e.real < 1 or e.imag > 0:
+            check_range("permittivity real part", e.real, "permittivity_real")
+            check_range("permittivity imaginary part", e.imag, "permittivity_imag")
+            if e.imag > 0:
                 raise ValidationError(
                     f"permittivity={self.permittivity!r} must have real part >= 1 and "
                     "imaginary part <= 0 (eps' - j eps'')"
                 )
             object.__setattr__(self, "permittivity", e)
-        if self.polarisation not in ("h", "v"):
+        if not isinstance(self.polarisation, str) or self.polarisation not in ("h", "v"):
             raise ValidationError(f"polarisation={self.polarisation!r} must be 'h' or 'v'")
 
     def reflection(self, grazing: object) -> np.ndarray:
@@ -369,12 +400,16 @@ class Scene:
         sensors = tuple(self.sensors)
         if not sensors or not all(isinstance(s, Sensor) for s in sensors):
             raise ValidationError("sensors must be a non-empty sequence of Sensor")
+        if len(sensors) > COUNTS["sensors"]:
+            raise ValidationError(
+                f"{len(sensors)} sensors is over the limit of {COUNTS['sensors']}"
+            )
         object.__setattr__(self, "sensors", sensors)
         if not isinstance(self.scatterers, Scatterers):
             raise ValidationError(f"scatterers must be Scatterers, got {self.scatterers!r}")
         if self.ground is not None and not isinstance(self.ground, GroundPlane):
             raise ValidationError(f"ground must be a GroundPlane or None, got {self.ground!r}")
-        if self.spreading not in ("radar", "none"):
+        if not isinstance(self.spreading, str) or self.spreading not in ("radar", "none"):
             raise ValidationError(f"spreading={self.spreading!r} must be 'radar' or 'none'")
         if self.ground is not None:
             g = self.ground.height

@@ -7,6 +7,7 @@ import numpy as np
 from .._validation import as_float, as_int
 from ..data import FMCWData, SweepData
 from ..errors import ValidationError
+from ..limits import check_bytes, check_count, check_range
 from ..waveform import FMCW, SteppedFrequency
 from .paths import Echoes, echo_paths
 from .scene import Scene
@@ -31,11 +32,21 @@ def noise_variance(
         return float(as_float("noise_std", noise_std, nonnegative=True)) ** 2
     if snr_db is None:
         return 0.0
-    q = float(as_float("snr_db", snr_db))
+    q = check_range("snr_db", snr_db)
     peak = float(np.max(np.abs(echoes.amplitudes), initial=0.0)) ** 2
     if peak == 0:
         raise ValidationError("snr_db needs at least one echo with non-zero amplitude")
     return (0.5 * peak if real else peak) / 10 ** (q / 10)
+
+
+def check_samples_size(what: str, frames: int, channels: int, per_channel: int, real: bool):
+    """Refuse a simulation whose samples (and noise) would exceed the memory limit.
+
+    ``per_channel`` samples a frame and channel; the noise takes about twice the samples'
+    memory while it is drawn. ``what`` names the request in the message.
+    """
+    n = float(frames) * channels * per_channel * (8 if real else 16)
+    check_bytes(f"{what}: {frames} frames x {channels} channels x {per_channel} samples", 3 * n)
 
 
 def _noise(rng: np.random.Generator, shape: tuple[int, ...], var: float, real: bool) -> np.ndarray:
@@ -100,10 +111,12 @@ def fmcw_beat(
     """
     if not isinstance(waveform, FMCW):
         raise ValidationError(f"waveform must be an FMCW, got {type(waveform).__name__}")
-    nf = as_int("frames", frames)
+    nf = check_count("frames", as_int("frames", frames))
     gen = np.random.default_rng(rng)
     echoes = echo_paths(scene, pairs)
     real = not waveform.complex_beat
+    per = waveform.chirps_per_frame * waveform.samples_per_chirp
+    check_samples_size("fmcw_beat", nf, echoes.pairs.shape[0], per, real)
     var = noise_variance(echoes, snr_db=snr_db, noise_std=noise_std, real=real)
     p = echoes.pairs.shape[0]
     tau = np.where(echoes.exists, echoes.delays, 0.0).reshape(p, -1)  # (P, E)
@@ -157,9 +170,10 @@ def sweep_sparameters(
     """
     if not isinstance(sweep, SteppedFrequency):
         raise ValidationError(f"sweep must be a SteppedFrequency, got {type(sweep).__name__}")
-    nf = as_int("frames", frames)
+    nf = check_count("frames", as_int("frames", frames))
     gen = np.random.default_rng(rng)
     echoes = echo_paths(scene, pairs)
+    check_samples_size("sweep_sparameters", nf, echoes.pairs.shape[0], sweep.points, False)
     var = noise_variance(echoes, snr_db=snr_db, noise_std=noise_std, real=False)
     p = echoes.pairs.shape[0]
     tau = np.where(echoes.exists, echoes.delays, 0.0).reshape(p, -1)
