@@ -198,12 +198,12 @@ def test_ctrl_c_stops_a_sweep_quietly_and_says_what_is_stored(tmp_path):
     )  # fmt: skip
     deadline = time.monotonic() + 120
     tasks = tmp_path / "sw" / "tasks"
-    while time.monotonic() < deadline and len(list(tasks.glob("*.npy"))) < 20:
+    while time.monotonic() < deadline and len(list(tasks.glob("*.npz"))) < 20:
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C does: the whole process group
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     lines = err.strip().splitlines()
     assert "Traceback" not in err and len(lines) <= 6, err
-    saved = len(list(tasks.glob("*.npy")))
+    saved = len(list(tasks.glob("*.npz")))
     assert f"{saved} of 1600 tasks in {tasks}" in lines[-1] and saved >= 20

@@ -120,21 +120,145 @@ def test_fig6_sweep_matches_the_analytic_propagation():
     assert float(ds.rmse.sel({"method": "two_circles", "spacing_m": 0.05})) < float(small.rmse)
 
 
+def _boom_study():
+    """A study whose trial fails at x = 1: the failure path, independent of the real ones."""
+    from radarloc.analysis.sweep.studies import Study, register_study
+
+    def trial(p, rng, n):
+        if p["x"] == 1:
+            raise ValidationError("x=1 is where this study fails")
+        return {"v": rng.standard_normal(n)}
+
+    return register_study(Study("boom-test", {"x": 0}, trial, {"mean_v": ("mean", "v")},
+                                doc="test study"))  # fmt: skip
+
+
 def test_failing_tasks_are_reported_and_the_rest_completes(tmp_path, capsys):
-    spec = SweepSpec("association", grid={"method": ["global2", "bogus"]}, trials=2, seed=1,
-                     fixed={"scatterers": 3})
-    ds = run_sweep(spec, scheduler="inprocess", retries=1)
-    fails = json.loads(ds.attrs["failures"])
-    assert len(fails) == 1 and fails[0]["params"]["method"] == "bogus"
-    assert "ValidationError" in fails[0]["error"] and "'bogus'" in fails[0]["error"]
-    good, bad = ds.sel({"method": "global2"}), ds.sel({"method": "bogus"})
-    assert float(good.trials) == 2 and float(bad.trials) == 0
-    assert np.isnan(float(bad.f1)) and np.isfinite(float(good.f1))
-    toml = tmp_path / "s.toml"
-    toml.write_text('schema = 1\nstudy = "association"\ntrials = 2\n[fixed]\nscatterers = 3\n'
-                    '[grid]\nmethod = ["global2", "bogus"]\n')
-    assert main(["sweep", str(toml), "--out", str(tmp_path / "o"), "-q", "--retries", "0"]) == 1
-    assert "failed: point 1" in capsys.readouterr().err
+    _boom_study()
+    try:
+        spec = SweepSpec("boom-test", grid={"x": [0, 1]}, trials=2, seed=1)
+        ds = run_sweep(spec, scheduler="inprocess", retries=1)
+        fails = json.loads(ds.attrs["failures"])
+        assert len(fails) == 1 and fails[0]["params"]["x"] == 1
+        assert "ValidationError" in fails[0]["error"] and "x=1" in fails[0]["error"]
+        good, bad = ds.sel({"x": 0}), ds.sel({"x": 1})
+        assert float(good.trials) == 2 and float(bad.trials) == 0
+        assert np.isnan(float(bad.mean_v)) and np.isfinite(float(good.mean_v))
+        toml = tmp_path / "s.toml"
+        toml.write_text('schema = 1\nstudy = "boom-test"\ntrials = 2\n[grid]\nx = [0, 1]\n')
+        assert main(["sweep", str(toml), "--out", str(tmp_path / "o"), "-q", "--retries",
+                     "0"]) == 1  # fmt: skip
+        assert "failed: point 1" in capsys.readouterr().err
+    finally:
+        STUDIES.pop("boom-test")
+
+
+def test_bad_values_are_refused_before_any_task_runs(tmp_path, capsys):
+    base = 'schema = 1\nstudy = "trilateration"\ntrials = 2\n'
+    cases = {
+        base + '[grid]\nspacing_m = ["far"]\n': "grid.spacing_m[0] = 'far' must be a finite",
+        base + "[grid]\nspacing_m = [true]\n": "grid.spacing_m[0] = True must be a finite",
+        base + '[fixed]\nmethod = "nope"\n[grid]\nspacing_m = [0.1]\n': "fixed.method = 'nope'",
+        base + "[fixed]\ntarget_range_m = {a = 1}\n[grid]\nspacing_m = [0.1]\n":
+            "fixed.target_range_m",
+        base + "[grid]\nspacing_m = { start = 0.1, stop = 1, num = 1000000000 }\n":
+            "over the limit of 1000000 points",
+        'schema = 1\nstudy = "trilateration"\ntrials = 9007199254740992\n[grid]\n'
+        "spacing_m = [0.1]\n": "tasks is over the limit",
+        'schema = 1\nstudy = "trilateration"\ntrials = 1000000000000\nchunk_trials = 1\n'
+        "[grid]\nspacing_m = [0.1]\n": "tasks is over the limit",
+    }  # fmt: skip
+    for i, (text, msg) in enumerate(cases.items()):
+        f = tmp_path / f"v{i}.toml"
+        f.write_text(text)
+        assert main(["sweep", str(f), "--out", str(tmp_path / f"o{i}"), "-q"]) == 2, text
+        err = capsys.readouterr().err
+        assert msg in err, (text, err)
+        assert not (tmp_path / f"o{i}" / "tasks").exists() or not list(
+            (tmp_path / f"o{i}" / "tasks").iterdir()
+        )
+
+
+def _two_key_spec(swap=False):
+    grid = {"method": ["two_circles", "circle_hyperbola"], "spacing_m": [0.1, 0.2, 0.4]}
+    if swap:
+        grid = dict(reversed(list(grid.items())))
+    return SweepSpec("trilateration", grid=grid, trials=400, seed=3, chunk_trials=100)
+
+
+def test_reordered_grid_keys_reuse_tasks_at_the_right_points(tmp_path):
+    """Swapping the grid's keys keeps the fingerprint; every task must land at its own
+    parameters, and the numbers equal a clean run of either order, bit for bit."""
+    a, b = _two_key_spec(), _two_key_spec(swap=True)
+    assert a.fingerprint == b.fingerprint
+    with SweepStore(tmp_path / "st", a) as st:
+        first = run_sweep(a, store=st, scheduler="inprocess")
+    with SweepStore(tmp_path / "st", b) as st:
+        again = run_sweep(b, store=st, scheduler="inprocess")
+    assert again.attrs["tasks_reused"] == 24 and again.attrs["tasks_computed"] == 0
+    clean = run_sweep(b, scheduler="inprocess")
+    _same(clean, again)
+    _same(first.transpose(*again.dims), again)
+
+
+def test_task_files_that_are_not_what_they_claim_are_computed_again(tmp_path):
+    spec = SweepSpec("trilateration", grid={"spacing_m": [0.1, 0.2]}, trials=200, seed=2,
+                     chunk_trials=100)  # fmt: skip
+    ref = run_sweep(spec, scheduler="inprocess")
+    with SweepStore(tmp_path / "st", spec) as st:
+        run_sweep(spec, store=st, scheduler="inprocess")
+        files = sorted(st.tasks.glob("*.npz"))
+    assert len(files) == 4
+    files[0].write_bytes(files[1].read_bytes())  # another task's file under this name
+    other = np.full((len(STUDIES["trilateration"].samples), 4), np.nan)
+    np.savez(files[1], stats=other, meta=np.array("{}"))  # the right shape, all NaN
+    files[2].write_bytes(b"")  # empty
+    files[3].unlink()
+    files[3].mkdir()  # a folder where a task file belongs: refused, named
+    with pytest.raises(ValidationError, match="is a folder where a task file belongs"):
+        SweepStore(tmp_path / "st", spec)
+    files[3].rmdir()
+    with SweepStore(tmp_path / "st", spec) as st:
+        ds = run_sweep(spec, store=st, scheduler="inprocess")
+    assert ds.attrs["tasks_reused"] == 0 and ds.attrs["tasks_computed"] == 4
+    assert len(json.loads(ds.attrs["tasks_discarded"])) == 3
+    _same(ref, ds)
+
+
+def test_two_sweeps_into_one_store_refuse_the_second(tmp_path):
+    spec = SweepSpec("trilateration", grid={"spacing_m": [0.1]}, trials=5, seed=2)
+    with SweepStore(tmp_path / "st", spec):
+        code = (
+            "from radarloc.io.sweep import SweepStore\n"
+            "from radarloc.analysis.sweep import SweepSpec\n"
+            "s = SweepSpec('trilateration', grid={'spacing_m': [0.1]}, trials=5, seed=2)\n"
+            f"SweepStore({str(tmp_path / 'st')!r}, s)\n"
+        )
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             timeout=120)  # fmt: skip
+        assert out.returncode == 1 and "in use by another radarloc sweep (pid" in out.stderr
+    SweepStore(tmp_path / "st", spec).close()  # free again
+
+
+def test_concurrent_sweep_commands_one_runs_one_refuses(tmp_path):
+    toml = tmp_path / "c.toml"
+    toml.write_text('schema = 1\nstudy = "association"\ntrials = 40\nchunk_trials = 1\n'
+                    "[grid]\nscatterers = [4]\n")  # fmt: skip
+    cmd = [sys.executable, "-m", "radarloc", "sweep", str(toml), "--out", str(tmp_path / "o"),
+           "-q", "--scheduler", "inprocess"]  # fmt: skip
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    procs = [subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(3)]  # fmt: skip
+    outs = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
+    for p in procs:
+        p.stdout.close()
+        p.stderr.close()
+    codes = sorted(c for c, _ in outs)
+    assert codes.count(0) >= 1 and set(codes) <= {0, 2}, outs
+    for c, err in outs:
+        if c == 2:
+            assert "in use by another radarloc sweep" in err
+    assert (tmp_path / "o" / "sweep.nc").exists() and not list((tmp_path / "o").glob(".*.tmp"))
 
 
 def test_bad_specs_are_rejected_with_exit_2(tmp_path, capsys):
@@ -173,7 +297,7 @@ def test_list_mode_netcdf_csv_and_store_guard(tmp_path):
     back.close()
     rows = save_sweep(ds, tmp_path / "r.csv").read_text().splitlines()
     assert rows[0].startswith("point,") and len(rows) == 3
-    SweepStore(tmp_path / "st", spec)
+    SweepStore(tmp_path / "st", spec).close()
     other = SweepSpec("trilateration", grid={"spacing_m": [0.3]}, trials=5)
     with pytest.raises(ValidationError, match="another sweep"):
         SweepStore(tmp_path / "st", other)
@@ -182,16 +306,26 @@ def test_list_mode_netcdf_csv_and_store_guard(tmp_path):
 def test_reopening_a_store_removes_a_killed_runs_temporary_files(tmp_path):
     """SIGKILL during a task file's write leaves its temporary file: reopening cleans it."""
     spec = SweepSpec("trilateration", grid={"spacing_m": [0.1]}, trials=5, seed=2)
-    store = SweepStore(tmp_path / "st", spec)
-    store.save("p000000-c00000", np.arange(3.0))
-    stale = store.tasks / ".p000000-c00001.npy.0123456789abcdef0123456789abcdef.tmp"
-    stale.write_bytes(b"half a task")
-    other = store.tasks / ".keep"
-    other.write_bytes(b"")
-    again = SweepStore(tmp_path / "st", spec)
-    assert not stale.exists() and other.exists()
-    assert again.keys() == ["p000000-c00000"]
-    np.testing.assert_array_equal(again.load("p000000-c00000"), np.arange(3.0))
+    task = spec.tasks()[0]
+    stats = run_task_stats(spec, task)
+    with SweepStore(tmp_path / "st", spec) as store:
+        store.save(task, stats)
+        stale = store.tasks / f".{task.key}.npz.0123456789abcdef0123456789abcdef.tmp"
+        stale.write_bytes(b"half a task")
+        other = store.tasks / ".keep"
+        other.write_bytes(b"")
+    with SweepStore(tmp_path / "st", spec) as again:
+        assert not stale.exists() and other.exists()
+        assert again.keys() == [task.key]
+        got, why = again.get(task, stats.shape)
+        np.testing.assert_array_equal(got, stats)
+        assert why == ""
+
+
+def run_task_stats(spec, task):
+    from radarloc.analysis.sweep import run_task
+
+    return run_task(spec.study, spec.points()[task.point], task.n, spec.seed, task.spawn_key)
 
 
 def test_killed_sweep_resumes_without_recomputing(tmp_path):
@@ -207,20 +341,21 @@ def test_killed_sweep_resumes_without_recomputing(tmp_path):
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     tasks = out / "tasks"
     deadline = time.time() + 120
-    while time.time() < deadline and len(list(tasks.glob("*.npy"))) < 12:
+    while time.time() < deadline and len(list(tasks.glob("*.npz"))) < 12:
         time.sleep(0.02)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
-    before = {p.name: p.stat().st_mtime_ns for p in tasks.glob("*.npy")}
+    before = {p.name: p.stat().st_mtime_ns for p in tasks.glob("*.npz")}
     assert 12 <= len(before) < 24, len(before)  # killed halfway
     spec = load_sweep_spec(toml)
-    resumed = run_sweep(spec, store=SweepStore(out, spec), scheduler="inprocess")
+    with SweepStore(out, spec) as store:
+        resumed = run_sweep(spec, store=store, scheduler="inprocess")
     assert resumed.attrs["tasks_reused"] == len(before)
     assert resumed.attrs["tasks_computed"] == 24 - len(before)
     for name, mtime in before.items():  # the finished half was not recomputed
         assert (tasks / name).stat().st_mtime_ns == mtime
     _same(run_sweep(spec, scheduler="inprocess"), resumed)
-    assert len(list(tasks.glob("*.npy"))) == 24 and not list(tasks.glob(".*.tmp"))
+    assert len(list(tasks.glob("*.npz"))) == 24 and not list(tasks.glob(".*.tmp"))
 
 
 def test_studies_are_documented():

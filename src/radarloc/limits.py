@@ -111,15 +111,22 @@ def format_bytes(n: float) -> str:
     return f"{int(n)} B"
 
 
-def check_bytes(what: str, n_bytes: float) -> None:
+def check_bytes(what: str, n_bytes: float, hint: str = "") -> None:
     """Raise if ``what`` would need more than :func:`memory_limit` bytes.
 
     ``what`` names the request and where its size comes from, e.g. ``"simulation.frames =
-    100000000: the samples"``.
+    100000000: the samples"``; ``hint`` says what to do instead (``"call it on chunks of
+    100000 positions"``).
     """
     limit = memory_limit()
     if not n_bytes <= limit:
         raise ValidationError(
             f"{what} would need {format_bytes(n_bytes)}, over the limit of "
-            f"{format_bytes(limit)} (RADARLOC_MAX_MEMORY)"
+            f"{format_bytes(limit)} (RADARLOC_MAX_MEMORY)" + (f"; {hint}" if hint else "")
         )
+
+
+def chunk_hint(what: str, n: int, n_bytes: float) -> str:
+    """``'call it on chunks of at most K <what>'`` for a request of ``n`` items."""
+    k = max(1, int(n * memory_limit() / max(n_bytes, 1.0) / 2))
+    return f"call it on chunks of at most {k} {what}"

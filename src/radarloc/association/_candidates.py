@@ -21,13 +21,24 @@ def as_detections(values: Sequence[object], model: MeasurementModel) -> list[np.
         raise ValidationError(f"model must be a MeasurementModel, got {type(model).__name__}")
     if model.dim != 2:
         raise ValidationError("association works in the plane: the model must be 2-D")
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
+        raise ValidationError(
+            f"detections must be a sequence of one array per measurement row, got {values!r}"
+        )
     if len(values) != model.size:
         raise ValidationError(
             f"{len(values)} detection lists for {model.size} measurement rows; give one per row"
         )
     out = []
     for m, v in enumerate(values):
-        a = as_float(f"detections[{m}]", v, allow_nan=True).reshape(-1)
+        if v is None:
+            raise ValidationError(f"detections[{m}] is None; give an empty array for no detection")
+        a = as_float(f"detections[{m}]", v, allow_nan=True)
+        if a.ndim > 1:
+            raise ValidationError(
+                f"detections[{m}] must be 1-D (one channel's path lengths), got shape {a.shape}"
+            )
+        a = a.reshape(-1)
         a = a[np.isfinite(a)]
         if (a < 0).any():
             raise ValidationError(f"detections[{m}] has negative path lengths {a[a < 0]}")

@@ -19,11 +19,12 @@ import scipy.optimize
 import scipy.sparse
 import scipy.stats
 
-from .._validation import as_float
+from .._validation import as_float, is_int
 from ..errors import ValidationError
 from ..geometry import MeasurementModel
 from ..geometry.multilaterate import MAX_ITER, XTOL
 from ..geometry.multilaterate import _solve as _solve_positions
+from ..limits import check_bytes
 from ._candidates import _circle_row, as_detections, pair_points
 from ._hypotheses_kernel import hypotheses
 from .result import AssociationResult, make_result
@@ -254,13 +255,26 @@ def associate(
     need = (m if m <= 3 else m - 1) if min_support is None else int(min_support)
     if not 2 <= need <= m:
         raise ValidationError(f"min_support={min_support!r} must be between 2 and {m}")
-    merge = float(sig.max()) if merge_distance is None else float(merge_distance)
-    share_cost = g**2 if share_cost is None else float(share_cost)
+    merge = float(sig.max()) if merge_distance is None else float(
+        as_float("merge_distance", merge_distance, nonnegative=True)
+    )
+    share_cost = g**2 if share_cost is None else float(
+        as_float("share_cost", share_cost, nonnegative=True)
+    )
+    if seed_rows is not None:
+        seed_rows = _check_seed_rows(seed_rows, m)
     det = [_collapse(d, 0.5 * sig[r]) for r, d in enumerate(det)]
     total = sum(d.size for d in det)
     if total == 0 or sum(d.size > 0 for d in det) < 2:
         return _empty(m)
     a, b = _seed_rows(model, det) if seed_rows is None else seed_rows
+    # every pair of the seed rows' detections is a candidate (two intersections each), each
+    # gated against every other row: the candidates' working arrays, before they exist
+    n_cand = 2.0 * det[a].size * det[b].size
+    check_bytes(
+        f"associate with {[d.size for d in det]} detections a channel", n_cand * m * 8 * 16,
+        "fewer detections a channel (a range window, a higher threshold)",
+    )  # fmt: skip
     circles = _circle_row(model, a), _circle_row(model, b)
     gate_w = np.array([g * sig[r] * 2.0 for r in range(m)])  # gates' half-widths, metres
     hyp = None
@@ -298,6 +312,18 @@ def associate(
 
 
 @functools.lru_cache(maxsize=256)
+def _check_seed_rows(rows: object, m: int) -> tuple[int, int]:
+    try:
+        a, b = rows  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise ValidationError(f"seed_rows={rows!r} must be two row indices") from None
+    if not (is_int(a) and is_int(b) and 0 <= a < m and 0 <= b < m and a != b):
+        raise ValidationError(
+            f"seed_rows={rows!r} must be two different row indices in 0..{m - 1}"
+        )
+    return int(a), int(b)
+
+
 def _chi2_gate(g: float, dof: int) -> float:
     """Chi-square quantile with the coverage of a ``g``-sigma two-sided normal gate."""
     return float(scipy.stats.chi2.ppf(scipy.stats.norm.cdf(g) * 2 - 1, max(dof, 1)))

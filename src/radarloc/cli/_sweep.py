@@ -15,9 +15,9 @@ __all__ = ["cmd_sweep"]
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run a sweep TOML; on an interruption, say how much of it the store holds."""
     _require("xarray", "sweep", "Sweeps")
-    from ..analysis.sweep import STUDIES, run_sweep
+    from ..analysis.sweep import STUDIES
     from ..errors import ValidationError
-    from ..io.sweep import SweepStore, load_sweep_spec, save_sweep
+    from ..io.sweep import SweepStore, load_sweep_spec
 
     if args.list:
         for name, st in STUDIES.items():
@@ -37,7 +37,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         _status(args, f"radarloc: note: {no_dask}; running the tasks in this process")
         scheduler = "inprocess"
     out = Path(args.out)
-    store = SweepStore(out, spec)
+    with SweepStore(out, spec) as store:
+        return _run(args, spec, scheduler, out, store)
+
+
+def _run(args, spec, scheduler, out, store) -> int:
+    from ..analysis.sweep import run_sweep
+    from ..io.sweep import save_sweep
+
     n_tasks = spec.n_tasks
     have = len(store.keys())
     _status(
@@ -54,9 +61,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             retries=args.retries,
             progress=_progress_bar(args, "sweep"),
         )
-    except (KeyboardInterrupt, SystemExit):
-        if not sys.stderr.isatty() or not getattr(args, "quiet", False):
-            sys.stderr.write("\n")
+    except BaseException as exc:
+        if isinstance(exc, Exception):
+            raise
+        # an interruption (Ctrl-C, SIGTERM): say what the store holds
+        if sys.stderr.isatty() and not getattr(args, "quiet", False):
+            sys.stderr.write("\n")  # after the bar, redrawn in place
         done = len(store.keys())
         _WRITTEN.append(
             f"{done} of {n_tasks} tasks in {store.tasks} (the same command resumes the sweep)"
@@ -74,9 +84,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     with __import__("pandas").option_context("display.width", 160, "display.max_rows", 60):
         print(df.to_string(float_format=lambda v: f"{v:.4g}"))
     fails = json.loads(ds.attrs["failures"])
+    discarded = json.loads(ds.attrs["tasks_discarded"])
+    for why in discarded[:5]:
+        _status(args, f"radarloc: note: {why}")
     print(
-        f"\n{ds.attrs['tasks_computed']} tasks computed, {ds.attrs['tasks_reused']} reused, "
-        f"{len(fails)} failed; wrote {', '.join(_WRITTEN)}"
+        f"\n{ds.attrs['tasks_computed']} tasks computed, {ds.attrs['tasks_reused']} reused"
+        + (f" ({len(discarded)} stored ones set aside)" if discarded else "")
+        + f", {len(fails)} failed; wrote {', '.join(_WRITTEN)}"
     )
     for f in fails:
         print(

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
 
-from .._validation import as_float, frozen
+from .._validation import as_float, as_int, check_positive, frozen
 from ..errors import ConvergenceWarning, ValidationError
+from ..limits import check_bytes, chunk_hint
 from ..results import MultilaterationResult
 from ._multilaterate_kernel import lm_positions
 from .intersect import intersect
@@ -275,6 +277,8 @@ def multilaterate(
     """
     if not isinstance(model, MeasurementModel):
         raise ValidationError(f"model must be a MeasurementModel, got {type(model).__name__}")
+    max_iter = as_int("max_iter", max_iter, 1)
+    xtol = check_positive("xtol", xtol)
     z = as_float("lengths", lengths)
     M, D = model.size, model.dim
     if z.ndim == 0 or z.shape[-1] != M:
@@ -297,6 +301,11 @@ def multilaterate(
         cov = as_float("covariance", covariance)
         if cov.shape[-2:] != (M, M):
             raise ValidationError(f"covariance must have shape (..., {M}, {M}), got {cov.shape}")
+        sym = np.abs(cov - np.swapaxes(cov, -1, -2)).max(initial=0.0)
+        if not sym <= 1e-12 * np.abs(cov).max(initial=0.0):
+            raise ValidationError(
+                f"covariance must be symmetric; it differs from its transpose by up to {sym:.3g}"
+            )
         white = _whitener(cov)
         sd = None
     else:
@@ -320,6 +329,10 @@ def multilaterate(
         fwd = fwd / np.linalg.norm(fwd)
 
     batch = z.shape[:-1]
+    n = math.prod(batch)
+    # the iteration's working arrays: about 8 of (M, D), (M,) and (D, D) a position
+    need = 8.0 * 8 * n * (M * D + M + D * D + (M * M if covariance is not None else 0))
+    check_bytes(f"multilaterate on {n} positions", need, chunk_hint("positions", n, need))
     if white is not None:
         batch = np.broadcast_shapes(batch, white.shape[:-2])
     elif sd.ndim > 1 and sd.shape[:-1] != batch:

@@ -110,8 +110,12 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
     from ..errors import ValidationError
 
     p = Path(path)
+
+    def no_constant(name):  # JSON has no Infinity or NaN; Python's parser accepts them
+        raise ValueError(f"{name} is not JSON (radarloc writes null for a missing number)")
+
     try:
-        doc = json.loads(p.read_bytes().decode("utf-8"))
+        doc = json.loads(p.read_bytes().decode("utf-8"), parse_constant=no_constant)
     except FileNotFoundError:
         raise ValidationError(f"{p}: no such file") from None
     except OSError as exc:
@@ -133,9 +137,12 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise ValidationError(f"{p}: objects[{i}].{k} = {v!r} must be a number or null")
         try:
-            return float(v)
+            f = float(v)
         except OverflowError:
             raise ValidationError(f"{p}: objects[{i}].{k} is too large for a float") from None
+        if not np.isfinite(f):  # 1e400 parses as inf
+            raise ValidationError(f"{p}: objects[{i}].{k} = {v!r} is not a finite number")
+        return f
 
     def text(i, k, v, allowed=None):
         if not isinstance(v, str) or (allowed is not None and v not in allowed):

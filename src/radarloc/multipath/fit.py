@@ -22,7 +22,7 @@ from .._validation import as_float, frozen
 from ..constants import C
 from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
-from ..spectral._common import as_samples
+from ..spectral._common import as_samples, unit_peak
 from ..spectral.peaks import _cached_window, _parabola, _peak_mask, _profile, median_last
 from ..waveform import FMCW
 from .finder import integrate_frames
@@ -850,10 +850,11 @@ def detect_targets(
     q = float(as_float("pfa", pfa))
     if not 0 < q < 1:
         raise ValidationError(f"pfa={pfa!r} must lie in (0, 1)")
+    _check_kind(xs, waveform)
     return _detect(
         xs,
         waveform,
-        float(as_float("min_range", min_range)),
+        float(as_float("min_range", min_range, nonnegative=True)),
         q,
         float(as_float("max_spread", max_spread, nonnegative=True)),
         float(as_float("dynamic_range_db", dynamic_range_db, positive=True)),
@@ -874,11 +875,9 @@ def _detect(
     ``a_ref`` is the strongest magnitude of the Hann profile of ``xs`` scaled to a peak
     sample magnitude of 1 (what :func:`fit_multipath` compares amplitudes with).
     """
-    peak = float(np.abs(xs).max(initial=0.0))
     if xs.size == 0 or (xs == xs[0]).all():  # a constant: nothing but zero range
-        return np.zeros(0), peak
-    if 0 < peak < np.inf:  # powers of huge or tiny samples overflow: peak magnitude 1
-        xs = xs / peak
+        return np.zeros(0), 0.0
+    xs = unit_peak(xs[None, :])[0][0]  # powers of huge or tiny samples overflow: peak 1
     m = 4 * xs.shape[-1]
     spec = _hann_power(xs, m)
     a_ref = math.sqrt(float(spec.max()))
@@ -1041,9 +1040,8 @@ def _fit_targets(
     real = not w.complex_beat
     # fitted at a peak magnitude of 1 (ranges and heights are scale-invariant; powers of
     # samples near the float range's ends would overflow), amplitudes scaled back
-    peak = float(np.abs(xs).max(initial=0.0))
-    unit = peak if 0 < peak < np.inf else 1.0
-    xs = xs / unit
+    xs, scale = unit_peak(xs[None, :])
+    xs, unit = xs[0], float(scale[0])
     x_fit = xs.astype(np.float64 if real else np.complex128)
     if real:
         # grid search on the analytic signal (each real echo Re(A e) -> about the tone A e);
@@ -1179,6 +1177,7 @@ def height_finder(
         raise ValidationError(
             f"samples have {x.shape[-1]} per chirp; the waveform has {w.samples_per_chirp}"
         )
+    _check_kind(x, w)
     if not np.isfinite(x).all():  # finite samples whose average overflows
         raise ValidationError("the frame average of samples must be finite")
     hs = float(as_float("sensor_height", sensor_height, positive=True))
@@ -1188,5 +1187,15 @@ def height_finder(
         raise ValidationError(f"pfa={pfa!r} must lie in (0, 1)")
     # detect_targets, then fit_multipath: their checks made here once, the profile's peak
     # passed on (a complex beat's fit compares amplitudes with the same profile)
-    guess, a_ref = _detect(x, w, float(as_float("min_range", min_range)), q, spread, 30.0)
+    r_min = float(as_float("min_range", min_range, nonnegative=True))
+    guess, a_ref = _detect(x, w, r_min, q, spread, 30.0)
     return _fit_targets(x, w, hs, guess, spread, a_ref if w.complex_beat else None)
+
+
+def _check_kind(x: np.ndarray, w: FMCW) -> None:
+    """Complex samples for a complex (I/Q) beat, real ones for a real beat."""
+    if (x.dtype.kind == "c") != w.complex_beat:
+        kind = "complex" if x.dtype.kind == "c" else "real"
+        raise ValidationError(
+            f"samples are {kind} but the waveform has complex_beat={w.complex_beat}"
+        )

@@ -78,6 +78,25 @@ def as_samples(x: object, *, min_samples: int = 2, name: str = "x") -> np.ndarra
     return arr.astype(np.float64, copy=False)
 
 
+def unit_peak(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frames (B, N) scaled to a peak magnitude of 1, and each frame's scale (B,).
+
+    Estimates are scale-invariant, while powers of samples near the ends of the float range
+    over- or underflow (a 1e-300 or a 1e300 tone is lost). Real and imaginary parts are
+    divided separately: numpy's complex division by a subnormal peak overflows in its
+    intermediate reciprocal (a tone scaled by 1e-310 became NaN).
+    """
+    peak = np.abs(flat).max(axis=-1, initial=0.0)
+    scale = np.where((peak > 0) & np.isfinite(peak), peak, 1.0)
+    s = scale[:, None]
+    if flat.dtype.kind == "c":
+        out = np.empty(flat.shape, np.complex128)
+        out.real = flat.real / s
+        out.imag = flat.imag / s
+        return out, scale
+    return flat / s, scale
+
+
 def check_order(order: object, *, n_samples: int, max_order: int, method: str) -> int:
     """Check a fixed model order ``K`` against what ``n_samples`` can support."""
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)):

@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import ValidationError
 from ..results import SpectralResult
 from ._common import as_samples, check_fs, finish_poles, hankel, resolve_orders
-from .matrix_pencil import principal_right, shift_invariant_poles
+from .matrix_pencil import check_svd_size, principal_right, shift_invariant_poles
 
 __all__ = ["esprit"]
 
@@ -84,10 +84,13 @@ def esprit(
                 f"from {n} samples"
             )
         h = hankel(frames.astype(np.complex128), int(m))  # (B, M, N - M + 1)
+        cols = h.shape[-1] * (2 if forward_backward else 1)
+        check_svd_size("esprit", h.shape[0], cols, h.shape[-2], p, n=n)  # before the copy
         if forward_backward:
             h = np.concatenate([h, np.flip(h, axis=-2).conj()], axis=-1)
         # principal left singular vectors = principal right ones of h^H (truncated SVD for
         # long signals, as matrix pencil)
-        return shift_invariant_poles(principal_right(np.conj(np.swapaxes(h, -1, -2)), p).conj())
+        hh = np.conj(np.swapaxes(h, -1, -2))
+        return shift_invariant_poles(principal_right(hh, p, what="esprit").conj())
 
     return finish_poles("esprit", flat, batch, orders, kmax, poles, fs=fs)

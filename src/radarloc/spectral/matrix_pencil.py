@@ -7,6 +7,7 @@ from typing import Literal
 import numpy as np
 
 from ..errors import ValidationError
+from ..limits import check_bytes
 from ..results import SpectralResult
 from ._common import as_samples, check_fs, finish_poles, hankel, resolve_orders
 
@@ -24,15 +25,35 @@ def _pencil_length(pencil: object, n: int, p: int) -> int:
     return int(lp)
 
 
-def principal_right(y: np.ndarray, p: int) -> np.ndarray:
+def check_svd_size(what: str, b: int, r: int, c: int, p: int, *, n: int | None = None) -> bool:
+    """Refuse factorising ``b`` data matrices of ``r x c`` beyond the memory limit.
+
+    Returns whether :func:`principal_right` takes the full SVD (else the truncated one). A
+    full SVD copies the whole batch and needs about as much again in workspace; the
+    truncated one copies one matrix at a time. ``n``: the samples (default ``r + c - 1``).
+    """
+    full = min(r, c) < 256 or 3 * p >= min(r, c)
+    need = 16.0 * r * c * (3 * b if full else 2)
+    check_bytes(
+        f"{what} on {r + c - 1 if n is None else n} samples (a {r} x {c} data matrix)", need,
+        "use fewer samples (decimate, or a window of the sweep), a smaller prediction order, "
+        "rows or pencil, or method='relax' or 'fft' (O(N log N))",
+    )  # fmt: skip
+    return full
+
+
+def principal_right(y: np.ndarray, p: int, *, what: str = "the estimator") -> np.ndarray:
     """The ``p`` principal right singular vectors of each matrix (B, r, c), as (B, c, p).
 
     Large matrices with few components use a truncated Lanczos SVD
-    (`scipy.sparse.linalg.svds`): shared/NOTES.md measured 22 ms against 0.2-0.35 s for the
-    full SVD at 1601 points. Small ones use LAPACK's full SVD, which is faster there.
+    (`scipy.sparse.linalg.svds`), several times faster than the full SVD at 1601 points.
+    Small ones use LAPACK's full SVD, which is faster there. ``y`` is usually a strided
+    Hankel view: the memory its factorisation needs is checked first (``what`` names the
+    caller in the message).
     """
     b, r, c = y.shape
-    if min(r, c) < 256 or 3 * p >= min(r, c):
+    full = check_svd_size(what, b, r, c, p)
+    if full:
         _, _, vh = np.linalg.svd(y, full_matrices=False)
         return np.swapaxes(vh[:, :p, :], -1, -2)
     import scipy.sparse.linalg
@@ -115,6 +136,6 @@ def matrix_pencil(
     def poles(frames: np.ndarray, p: int) -> np.ndarray:
         lp = _pencil_length(pencil, n, p)
         y = hankel(frames.astype(np.complex128), n - lp)  # (B, N - L, L + 1)
-        return shift_invariant_poles(principal_right(y, p))
+        return shift_invariant_poles(principal_right(y, p, what="matrix_pencil"))
 
     return finish_poles("matrix_pencil", flat, batch, orders, kmax, poles, fs=fs)

@@ -12,7 +12,7 @@ from typing import Literal
 import numpy as np
 
 from ..errors import ValidationError
-from ._common import as_samples, fit_amplitudes, hankel
+from ._common import as_samples, fit_amplitudes, hankel, unit_peak
 from .matrix_pencil import principal_right
 
 __all__ = ["estimate_order", "order_criterion", "CRITERIA"]
@@ -50,15 +50,13 @@ def order_criterion(
     batch = xs.shape[:-1]
     flat = xs.reshape(-1, n)
     b = flat.shape[0]
-    # fitted at a peak magnitude of 1 (energies of samples near 1e300 overflow, near 1e-300
-    # underflow); the scale's constant is added back to the log-likelihood below
-    peak = np.abs(flat).max(axis=-1, initial=0.0)
-    scale = np.where((peak > 0) & np.isfinite(peak), peak, 1.0)
-    flat = flat / scale[:, None]
+    # fitted at a peak magnitude of 1; the scale's constant is added back to the
+    # log-likelihood below
+    flat, scale = unit_peak(flat)
     y = hankel(flat.astype(np.complex128), n - lp)
     # the top per * kmax right singular vectors (truncated SVD for long signals): the
     # subspaces of every order k are nested in them
-    wall = principal_right(y, per * kmax) if kmax else None
+    wall = principal_right(y, per * kmax, what="the model-order estimate") if kmax else None
     energy = np.einsum("bn,bn->b", flat.conj(), flat).real
     cost = np.empty((b, kmax + 1))
     cost[:, 0] = energy

@@ -104,7 +104,8 @@ def prony(
         # The minimum-norm u with u_0 = 1 in the noise subspace is its projection of e_0,
         # u = (e_0 - V_s V_s^H e_0) / (1 - |V_s^H e_0|^2), from the p principal right
         # singular vectors V_s alone (truncated SVD for long signals, as matrix pencil).
-        vs = principal_right(d, p).conj()  # (B, L + 1, p): conj, as D v = s u for rows of D
+        # (B, L + 1, p): conj, as D v = s u for rows of D
+        vs = principal_right(d, p, what="prony").conj()
         g = vs[:, 0, :].conj()  # V_s^H e_0
         c2 = 1.0 - np.einsum("bj,bj->b", g.conj(), g).real
         ok = c2 > 1e-12

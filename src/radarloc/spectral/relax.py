@@ -18,7 +18,15 @@ from .. import _accel
 from .._validation import as_int
 from ..errors import ConvergenceWarning, ValidationError
 from ..results import SpectralResult
-from ._common import as_samples, check_fs, check_order, pack, resolve_orders, smooth_length
+from ._common import (
+    as_samples,
+    check_fs,
+    check_order,
+    pack,
+    resolve_orders,
+    smooth_length,
+    unit_peak,
+)
 from ._relax_kernel import _F_TOL, _quadratic_step, relax_frames
 from .peaks import cfar, cfar_factor
 
@@ -441,12 +449,7 @@ def relax(
     batch = xs.shape[:-1]
     flat = xs.reshape(-1, n)
     b = flat.shape[0]
-    # each frame scaled to a peak magnitude of 1: the estimates are scale-invariant, while
-    # powers of samples near the ends of the float range over- or underflow (a 1e-300 or a
-    # 1e300 tone was not found)
-    peak = np.abs(flat).max(axis=-1, initial=0.0)
-    scale = np.where((peak > 0) & np.isfinite(peak), peak, 1.0)
-    flat = flat / scale[:, None]
+    flat, scale = unit_peak(flat)
     cap = n // 4 if real else n // 2
     as_int("max_iter", max_iter)
     as_int("n_candidates", n_candidates)

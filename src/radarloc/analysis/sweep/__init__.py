@@ -6,12 +6,14 @@ splits it into tasks of ``chunk_trials`` trials, runs them in-process or on Dask
 (``dask.distributed``: an embedded ``LocalCluster`` or an existing scheduler), and returns an
 ``xarray.Dataset`` with one labelled dimension per swept parameter.
 
-Reproducible: task ``(point, chunk)`` draws from ``SeedSequence(seed, spawn_key=(point,
-chunk))`` and the chunks of a point are combined in chunk order, so the result is
-bit-identical for any number of workers and any completion order. Nothing lost: with a
-``store`` every finished task is saved as it completes and a re-run computes only what is
-missing; a task that keeps failing (after ``retries``) is reported with its parameters while
-the rest completes.
+Reproducible: a task is named by what it computes (the study, its point's parameters, the
+seed and its chunk), not by where its point sits in the grid, and draws from a
+``SeedSequence`` spawned from that name; the chunks of a point are combined in chunk order.
+So the result is bit-identical for any number of workers, any completion order and any
+order of the grid's keys or values. Nothing lost: with a ``store`` every finished task is
+saved as it completes and a re-run computes only what is missing (at the right points, even
+after the spec's grid was reordered); a task that keeps failing (after ``retries``) is
+reported with its parameters while the rest completes.
 """
 
 from __future__ import annotations
@@ -37,20 +39,46 @@ __all__ = ["SweepSpec", "Task", "run_sweep", "run_task", "STUDIES", "Study", "re
 #: Default trials per task of each study: large enough to amortise Dask's ~1 ms a task,
 #: small enough that a sweep splits into many tasks to balance.
 _CHUNK = {"trilateration": 20000, "association": 10, "height": 10}
+#: Largest sweep accepted: grid points, and tasks (points x chunks). Checked from the spec,
+#: before any list of them is built.
+MAX_POINTS = 10**6
+MAX_TASKS = 10**6
+
+
+def _canonical(v):
+    """A parameter value as JSON sees it (numpy scalars as Python's)."""
+    return v.item() if isinstance(v, np.generic) else v
+
+
+def task_identity(study: str, params: dict, seed: int, chunk_trials: int) -> str:
+    """Hex name of a grid point's work: study, parameters, seed and chunking (no position)."""
+    doc = {"study": study, "params": {k: _canonical(v) for k, v in params.items()},
+           "seed": seed, "chunk_trials": chunk_trials}  # fmt: skip
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
 @dataclass(frozen=True)
 class Task:
-    """One unit of work: ``n`` trials of grid point ``point`` (flat index), chunk ``chunk``."""
+    """One unit of work: ``n`` trials, chunk ``chunk`` of grid point ``point`` (flat index).
+
+    ``ident`` names the point's work independently of its position (:func:`task_identity`);
+    the store key and the random stream come from it.
+    """
 
     point: int
     chunk: int
     n: int
+    ident: str = ""
 
     @property
     def key(self) -> str:
-        """Store key of the task."""
-        return f"p{self.point:06d}-c{self.chunk:05d}"
+        """Store key of the task: its point's identity and its chunk."""
+        return f"{self.ident[:32]}-c{self.chunk:05d}"
+
+    @property
+    def spawn_key(self) -> tuple[int, int, int]:
+        """The ``SeedSequence`` spawn key: two 64-bit words of the identity, the chunk."""
+        return int(self.ident[:16], 16), int(self.ident[16:32], 16), self.chunk
 
 
 @dataclass(frozen=True)
@@ -96,10 +124,17 @@ class SweepSpec:
             if not vals:
                 raise ValidationError(f"grid.{k} has no values")
             grid[k] = tuple(x.item() if isinstance(x, np.generic) else x for x in vals)
+        if not isinstance(self.fixed, dict):
+            raise ValidationError(f"fixed must be a dict of parameters, got {self.fixed!r}")
         overlap = sorted(set(grid) & set(self.fixed))
         if overlap:
             raise ValidationError(f"{overlap} are both swept and fixed")
         st.resolve({**grid, **self.fixed})  # unknown names
+        for k, vals in grid.items():  # every value's kind, before any task runs
+            for i, v in enumerate(vals):
+                st.check(k, v, f"grid.{k}[{i}]")
+        for k, v in self.fixed.items():
+            st.check(k, v, f"fixed.{k}")
         object.__setattr__(self, "grid", grid)
         object.__setattr__(self, "fixed", dict(self.fixed))
         as_int("trials", self.trials, 1)
@@ -118,6 +153,15 @@ class SweepSpec:
             else as_int("chunk_trials", c, 1)
         )
         object.__setattr__(self, "chunk_trials", min(c, self.trials))
+        points = math.prod(self.shape)
+        if points > MAX_POINTS:
+            raise ValidationError(f"{points} grid points is over the limit of {MAX_POINTS}")
+        if self.n_tasks > MAX_TASKS:
+            raise ValidationError(
+                f"{points} points x {math.ceil(self.trials / self.chunk_trials)} chunks = "
+                f"{self.n_tasks} tasks is over the limit of {MAX_TASKS}: raise chunk_trials "
+                f"(now {self.chunk_trials}) or lower trials (now {self.trials})"
+            )
 
     @property
     def dims(self) -> tuple[str, ...]:
@@ -144,15 +188,17 @@ class SweepSpec:
     @property
     def n_tasks(self) -> int:
         """Number of tasks (points x chunks), without listing them."""
-        return int(np.prod(self.shape, dtype=object)) * math.ceil(self.trials / self.chunk_trials)
+        return math.prod(self.shape) * math.ceil(self.trials / self.chunk_trials)
 
-    def tasks(self) -> list[Task]:
-        """Every task, point-major."""
+    def tasks(self, points: list[dict] | None = None) -> list[Task]:
+        """Every task, point-major (``points``: :meth:`points`, if already built)."""
         n_chunks = math.ceil(self.trials / self.chunk_trials)
         out = []
-        for p in range(int(np.prod(self.shape))):
+        for p, params in enumerate(self.points() if points is None else points):
+            ident = task_identity(self.study, params, self.seed, self.chunk_trials)
             for c in range(n_chunks):
-                out.append(Task(p, c, min(self.chunk_trials, self.trials - c * self.chunk_trials)))
+                n = min(self.chunk_trials, self.trials - c * self.chunk_trials)
+                out.append(Task(p, c, n, ident))
         return out
 
     def to_dict(self) -> dict:
@@ -169,11 +215,21 @@ class SweepSpec:
 
     @property
     def fingerprint(self) -> str:
-        """SHA-256 of the canonical description: equal specs give equal results."""
-        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()
+        """SHA-256 of the canonical description: equal specs give equal results.
+
+        The grid enters as a set of points (each swept parameter's values sorted), so a
+        spec whose grid keys or values were only reordered has the same fingerprint (and
+        the same numbers at every point).
+        """
+        d = self.to_dict()
+        d["grid"] = {k: sorted(map(repr, v)) for k, v in d["grid"].items()}
+        if self.mode == "list":  # zipped: the points are tuples, keep them paired
+            names = sorted(self.grid)
+            d["grid"] = sorted(repr(t) for t in zip(*(self.grid[k] for k in names), strict=True))
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
 
 
-def run_task(study: str, params: dict, n: int, seed: int, point: int, chunk: int) -> np.ndarray:
+def run_task(study: str, params: dict, n: int, seed: int, spawn_key: tuple) -> np.ndarray:
     """Run one task; returns per-sample sufficient statistics, shape (samples, 4).
 
     Columns: trials, finite trials, sum and sum of squares of the finite values (samples in
@@ -184,7 +240,7 @@ def run_task(study: str, params: dict, n: int, seed: int, point: int, chunk: int
     from ... import _accel
 
     st = STUDIES[study]
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(point, chunk)))
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=tuple(spawn_key)))
     with threadpool_limits(limits=1, user_api="blas"), warnings.catch_warnings():
         # said once by run_sweep's process, not by every worker
         warnings.simplefilter("ignore", _accel.KernelsNotBuiltWarning)
@@ -221,7 +277,7 @@ def _client(scheduler: str, workers: int | None, n_tasks: int):
             n_workers=max(1, min(n, n_tasks)),
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # a free port: a busy 8787 is no warning
             silence_logs=50,
         )
     finally:
@@ -284,12 +340,17 @@ def run_sweep(
 
     _accel.available()  # the kernels' state said here, once (run_task keeps workers quiet)
     points = spec.points()
-    tasks = spec.tasks()
+    tasks = spec.tasks(points)
+    n_samples = len(STUDIES[spec.study].samples)
     results: dict[str, np.ndarray] = {}
+    discarded: list[str] = []
     if store is not None:
         for t in tasks:
-            if store.has(t.key):
-                results[t.key] = store.load(t.key)
+            stats, why = store.get(t, (n_samples, 4))
+            if stats is not None:
+                results[t.key] = stats
+            elif why:
+                discarded.append(why)
     reused = len(results)
     todo = [t for t in tasks if t.key not in results]
     failures: list[dict] = []
@@ -299,7 +360,7 @@ def run_sweep(
     def finished(t: Task, stats: np.ndarray) -> None:
         results[t.key] = stats
         if store is not None:
-            store.save(t.key, stats)
+            store.save(t, stats)
         done[0] += 1
         if progress is not None:
             progress(done[0], len(tasks), time.perf_counter() - t0)
@@ -314,7 +375,7 @@ def run_sweep(
             }
         )
 
-    args = lambda t: (spec.study, points[t.point], t.n, spec.seed, t.point, t.chunk)  # noqa: E731
+    args = lambda t: (spec.study, points[t.point], t.n, spec.seed, t.spawn_key)  # noqa: E731
     inprocess = scheduler == "inprocess" or (
         scheduler == "auto" and (len(todo) <= 1 or workers == 1)
     )
@@ -356,9 +417,11 @@ def run_sweep(
             client.close()
             if cluster is not None:
                 cluster.close()
-    return _dataset(
+    ds = _dataset(
         spec, points, tasks, results, failures, computed=len(todo) - len(failures), reused=reused
     )
+    ds.attrs["tasks_discarded"] = json.dumps(discarded)
+    return ds
 
 
 def _jsonable(v):

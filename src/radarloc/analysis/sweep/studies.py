@@ -45,6 +45,7 @@ class Study:
     theory: Callable | None = None
     doc: str = ""
     samples: tuple = field(default=())
+    choices: dict = field(default_factory=dict)
 
     def resolve(self, given: dict) -> dict:
         """Defaults overlaid with ``given``; unknown names are an error that lists the known."""
@@ -55,6 +56,35 @@ class Study:
                 f"its parameters are {sorted(self.params)}"
             )
         return {**self.params, **given}
+
+    def check(self, name: str, value: object, where: str = "") -> None:
+        """Refuse a value of the wrong kind for parameter ``name`` before any trial runs.
+
+        The kind is the default's: a string from ``choices`` (if listed), an integer, a
+        finite real number (never a boolean), or for a default of None a number or None.
+        ``where`` names the value in the message (``grid.spacing_m[3]``).
+        """
+        default = self.params[name]
+        where = where or name
+        if name in self.choices:
+            if not isinstance(value, str) or value not in self.choices[name]:
+                raise ValidationError(
+                    f"{where} = {value!r} must be one of {list(self.choices[name])}"
+                )
+            return
+        if isinstance(default, str):
+            if not isinstance(value, str):
+                raise ValidationError(f"{where} = {value!r} must be a string")
+            return
+        if default is None and value is None:
+            return
+        number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+            value, (bool, np.bool_)
+        )
+        if not number or not np.isfinite(value):
+            raise ValidationError(f"{where} = {value!r} must be a finite number")
+        if isinstance(default, int) and not isinstance(default, bool) and value != int(value):
+            raise ValidationError(f"{where} = {value!r} must be an integer")
 
 
 STUDIES: dict[str, Study] = {}
@@ -134,6 +164,10 @@ register_study(
             "q": None,
         },
         trial=_trilateration_trial,
+        choices={
+            "method": ("two_circles", "circle_hyperbola", "circle_ellipse", "two_hyperbolas"),
+            "bandwidth_model": ("000", "flat"),
+        },
         metrics={
             "bias_x": ("mean", "err_x"),
             "bias_y": ("mean", "err_y"),
@@ -220,6 +254,7 @@ register_study(
             "gate_m": 0.2,
         },
         trial=_association_trial,
+        choices={"method": ("global2", "global3", "triangles", "phantom")},
         metrics={
             "ghosts": ("mean", "ghosts"),
             "f1": ("mean", "f1"),
