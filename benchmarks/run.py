@@ -434,7 +434,7 @@ def case_sweep(trials, rows):
 
     Both runs include starting their cluster; the datasets must be identical.
     """
-    from radarloc.analysis.sweep import SweepSpec, run_sweep
+    from radarloc.sweep import SweepSpec, run_sweep
 
     spec = SweepSpec(
         "association",

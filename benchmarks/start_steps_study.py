@@ -21,7 +21,7 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from radarloc.multipath import fit as _fit
+from radarloc.multipath import grid as _grid
 from radarloc.multipath import height_finder
 from radarloc.simulation import GroundPlane, Scatterers, Scene, Sensor, fmcw_beat
 from radarloc.waveform import FMCW
@@ -63,11 +63,11 @@ def main(argv=None) -> int:
     caps = [int(c) for c in a.caps.split(",")]
     lo, hi = (float(v) for v in a.snr.split(","))
     w, data = frames(a.frames, a.seed, a.min_sep, (lo, hi), a.max_targets, a.real)
-    saved = _fit._START_STEPS
+    saved = _grid._START_STEPS
     heights = {}
     try:
         for cap in caps:
-            _fit._START_STEPS = cap
+            _grid._START_STEPS = cap
             t0 = time.perf_counter()
             heights[cap] = [
                 np.asarray(height_finder(x, w, sensor_height=0.56).height) for x, _ in data
@@ -81,7 +81,7 @@ def main(argv=None) -> int:
                   f"{np.median(err):.4f} m, p90 {np.quantile(err, 0.9):.4f} m, "
                   f"> 0.1 m: {int(np.sum(err > 0.1))}")  # fmt: skip
     finally:
-        _fit._START_STEPS = saved
+        _grid._START_STEPS = saved
     base = heights[caps[0]]
     for cap in caps[1:]:
         changed = better = worse = 0

@@ -132,7 +132,8 @@ def test_relax_kernel_noise_free_pure_noise_and_long_frames(monkeypatch):
 
 @pytest.mark.skipif(not _accel.available(), reason="numba not installed")
 def test_multipath_grid_kernel_equals_numpy_and_heights_agree(monkeypatch):
-    from radarloc.multipath import fit as mfit
+    from radarloc.multipath import _grid_kernel as mgk
+    from radarloc.multipath import grid as mgrid
     from radarloc.multipath import height_finder
     from radarloc.scenario import builtin_scene
 
@@ -141,15 +142,15 @@ def test_multipath_grid_kernel_equals_numpy_and_heights_agree(monkeypatch):
     yf = np.fft.fft(x, 16 * x.size)
     k1 = np.arange(900, 1300)
     off = np.stack([np.arange(0, 324, 2) * 0, np.arange(0, 324, 2) // 2, np.arange(0, 324, 2)], -1)
-    ginv = mfit._inverse_grams(x.size, 16 * x.size, 322)
+    ginv = mgrid.inverse_grams(x.size, 16 * x.size, 322)
     ext = np.concatenate([yf, yf[:323]])
     gain = np.empty((off.shape[0], k1.size))  # transposed
     best = np.empty((2, 6), np.int64)
     win = ext[k1[0] : k1[-1] + 323]
     win = np.ascontiguousarray(np.stack([win.real, win.imag]))
-    found = mfit._grid_compiled(win, off, ginv, gain, 6, best[0], best[1])
+    found = mgk._grid_compiled(win, off, ginv, gain, 6, best[0], best[1])
     gain = gain.T
-    g_np, p_np = mfit._grid_numpy(ext, k1, off, ginv)
+    g_np, p_np = mgrid.grid_numpy(ext, k1, off, ginv)
     # same arithmetic per point, but numpy's and numba's complex products may round
     # differently; near-merged columns (b = 2 bins) have Gram inverses ~1e4 times their
     # entries, where the cancellation leaves ~1e-11 relative
@@ -162,7 +163,7 @@ def test_multipath_grid_kernel_equals_numpy_and_heights_agree(monkeypatch):
     # ties (a flat spectrum: every point a maximum) ranked in row-major (a, b) order as
     # numpy's stable sort ranks them, although the kernel scans b-major
     flat = np.zeros_like(win)
-    found = mfit._grid_compiled(flat, off, ginv, np.empty_like(gain.T), 6, best[0], best[1])
+    found = mgk._grid_compiled(flat, off, ginv, np.empty_like(gain.T), 6, best[0], best[1])
     assert found == 6
     np.testing.assert_array_equal(best, [[0] * 6, np.arange(6)])
     res = {}
@@ -483,7 +484,7 @@ def test_vp_certified_inverse_only_where_the_svd_keeps_every_column():
     inverse is then exact to rounding times the condition number. Nearly dependent or
     zero columns are left to the SVD.
     """
-    from radarloc.multipath import fit as mfit
+    from radarloc.multipath import _vp_kernel as mvpk
 
     g = np.random.default_rng(3)
     for k in (3, 6):
@@ -493,7 +494,7 @@ def test_vp_certified_inverse_only_where_the_svd_keeps_every_column():
             a = (u * np.logspace(0, -np.log10(cond), k)) @ vh
             r = np.linalg.qr(a)[1]
             rinv = np.empty((k, k), complex)
-            ok = mfit._certified_inverse(r, rinv)
+            ok = mvpk._certified_inverse(r, rinv)
             s = np.linalg.svd(r, compute_uv=False)
             if ok:
                 assert s[-1] > 1e-10 * s[0]
@@ -502,7 +503,7 @@ def test_vp_certified_inverse_only_where_the_svd_keeps_every_column():
                 assert ok == (cond <= 1e8)
     r = np.triu(np.ones((3, 3), complex))
     r[1, 1] = 0.0
-    assert not mfit._certified_inverse(r, np.empty((3, 3), complex))
+    assert not mvpk._certified_inverse(r, np.empty((3, 3), complex))
 
 
 @pytest.mark.skipif(not _accel.available(), reason="numba not installed")
@@ -515,7 +516,7 @@ def test_vp_kernels_equal_numpy_path_and_skip_only_unused_jacobians(monkeypatch)
     LM that keeps no final Jacobian takes the same steps (the Jacobians it skips are those
     of rejected trials and of the last accepted one).
     """
-    from radarloc.multipath import fit as mfit
+    from radarloc.multipath import model as mmodel
     from radarloc.scenario import builtin_scene
 
     data = builtin_scene(rng=5).fmcw_data
@@ -528,13 +529,13 @@ def test_vp_kernels_equal_numpy_path_and_skip_only_unused_jacobians(monkeypatch)
             [g.uniform(2.0, 8.0, (40, t_n)), g.uniform(0.0, 0.6, (40, t_n))], axis=1
         )
         theta[:5, t_n:] = 0.0  # merged echoes: the SVD path
-        fast = mfit._vp_eval(w, x, theta, t_n, False, True)
-        fast_nj = mfit._vp_eval(w, x, theta, t_n, False, False)
+        fast = mmodel.vp_eval(w, x, theta, t_n, False, True)
+        fast_nj = mmodel.vp_eval(w, x, theta, t_n, False, False)
         assert fast_nj[4] is None
         for a, b in zip(fast[:4], fast_nj[:4], strict=True):
             np.testing.assert_array_equal(a, b)
         monkeypatch.setattr(_accel, "enabled", False)
-        slow = mfit._vp_eval(w, x, theta, t_n, False, True)
+        slow = mmodel.vp_eval(w, x, theta, t_n, False, True)
         monkeypatch.setattr(_accel, "enabled", True)
         scale = float(np.vdot(x, x).real)
         np.testing.assert_allclose(fast[0], slow[0], rtol=1e-9, atol=1e-12 * scale)
@@ -546,16 +547,16 @@ def test_vp_kernels_equal_numpy_path_and_skip_only_unused_jacobians(monkeypatch)
     lo, hi = np.zeros(2), np.array([np.inf, 1.0])
     starts = np.array([[3.0, 0.2], [5.1, 0.35], [6.0, 0.05], [4.4, 0.5]])
     kw = dict(max_iter=6, xtol=1e-5, ftol=1e-9)
-    keep = mfit._vp_lm(w, x, starts, 1, lo, hi, False, need_jac=True, **kw)
-    lean = mfit._vp_lm(w, x, starts, 1, lo, hi, False, need_jac=False, **kw)
+    keep = mmodel.vp_lm(w, x, starts, 1, lo, hi, False, need_jac=True, **kw)
+    lean = mmodel.vp_lm(w, x, starts, 1, lo, hi, False, need_jac=False, **kw)
     assert lean[4] is None and keep[4].shape == (4, 2 * x.size, 2)
     for a, b in zip(keep[:4], lean[:4], strict=True):
         np.testing.assert_array_equal(a, b)
     # the kept final Jacobian is the one at the final point
-    at_end = mfit._vp_eval(w, x, keep[0], 1, False, True)[4]
+    at_end = mmodel.vp_eval(w, x, keep[0], 1, False, True)[4]
     np.testing.assert_array_equal(keep[4], at_end)
     monkeypatch.setattr(_accel, "enabled", False)
-    slow = mfit._vp_lm(w, x, starts, 1, lo, hi, False, need_jac=False, **kw)
+    slow = mmodel.vp_lm(w, x, starts, 1, lo, hi, False, need_jac=False, **kw)
     assert slow[4] is None
     np.testing.assert_allclose(slow[0], keep[0], atol=1e-6 * w.range_resolution)
 
@@ -563,23 +564,23 @@ def test_vp_kernels_equal_numpy_path_and_skip_only_unused_jacobians(monkeypatch)
 @pytest.mark.skipif(not _accel.available(), reason="numba not installed")
 def test_fit_covariance_kernel_equals_lapack_inverse(monkeypatch):
     """``s2 (J^T J)^-1`` compiled (elimination per unit column) against numpy's ``inv``."""
-    from radarloc.multipath import fit as mfit
+    from radarloc.multipath import model as mmodel
 
     g = np.random.default_rng(8)
     for p in (2, 4, 6):
         jac = g.standard_normal((512, p)) * np.logspace(0, -3, p)
-        fast = mfit._covariance(jac, 0.7)
+        fast = mmodel.covariance(jac, 0.7)
         monkeypatch.setattr(_accel, "enabled", False)
-        slow = mfit._covariance(jac, 0.7)
+        slow = mmodel.covariance(jac, 0.7)
         monkeypatch.setattr(_accel, "enabled", True)
         np.testing.assert_allclose(fast, slow, rtol=1e-10)
         for bad in (0.0, np.nan):  # a dead column (singular), a non-finite Jacobian
             j2 = jac.copy()
             j2[:, -1] = bad
-            assert np.isnan(mfit._covariance(j2, 0.7)).all()
+            assert np.isnan(mmodel.covariance(j2, 0.7)).all()
             monkeypatch.setattr(_accel, "enabled", False)
             with np.errstate(invalid="ignore"):
-                ref = mfit._covariance(j2, 0.7)
+                ref = mmodel.covariance(j2, 0.7)
             monkeypatch.setattr(_accel, "enabled", True)
             assert np.isnan(ref).any()
 
@@ -702,3 +703,37 @@ def test_the_cache_folder_depends_on_every_kernel_source_and_the_cpu(monkeypatch
     monkeypatch.setattr(_accel, "_key_cache", [])
     monkeypatch.setattr(_accel, "KERNEL_MODULES", _accel.KERNEL_MODULES[:-1])
     assert _accel.cache_dir() != other
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_no_kernel_runs_as_python_when_the_kernels_are_on():
+    """Every call reaches the compiled dispatcher: a Python call of a kernel's own code (a
+    name bound before the kernels activated, say in a dict) would be the slow path."""
+    import sys
+
+    from radarloc.geometry import METHODS, MeasurementModel, multilaterate
+    from radarloc.scenario import builtin_pipelines, builtin_scene
+
+    codes = {fn.__code__ for _, _, fn, _ in _accel._REGISTRY}
+    seen = set()
+
+    def prof(frame, event, arg):
+        if event == "call" and frame.f_code in codes:
+            seen.add(frame.f_code.co_name)
+
+    scene = builtin_scene(rng=1)
+    stack, radar = builtin_pipelines()
+    r = np.linspace(4.0, 6.0, 100)
+    model = MeasurementModel.monostatic(np.array([[-0.2, 0.0], [0.0, 0.0], [0.2, 0.0]]))
+    z = model.predict(np.c_[np.zeros(20), np.linspace(3, 6, 20)])
+    sys.setprofile(prof)
+    try:
+        stack.run(scene.sweep_data)
+        radar.run(scene.fmcw_data)
+        for m in METHODS.values():
+            m.solve(r, r + 0.01, sensors=(0.0, -0.2, 0.2) if m.n_sensors == 3 else (0.0, 0.2))
+        multilaterate(z, model, sigma=1e-3)
+        _accel.tall_svd(np.ones((8, 2), complex))
+    finally:
+        sys.setprofile(None)
+    assert not seen, f"kernels run as Python: {sorted(seen)}"

@@ -282,8 +282,7 @@ def test_zero_frames_report_no_components(monkeypatch, accel, real):
 
 def test_matrix_pencil_truncated_svd_matches_full():
     # long records use scipy's truncated SVD; the poles equal the full-SVD ones
-    from radarloc.spectral._common import hankel
-    from radarloc.spectral.matrix_pencil import principal_right, shift_invariant_poles
+    from radarloc.spectral._common import hankel, principal_right, shift_invariant_poles
 
     x = tones([0.1, 0.1 + 1 / 1200, 0.3], [1.0, 0.8j, 0.5], 1200, noise_var=0.01, rng=2)
     y = hankel(x[None].astype(complex), 1200 - 400)

@@ -14,10 +14,10 @@ import pytest
 xr = pytest.importorskip("xarray")
 pytest.importorskip("distributed")
 
-from radarloc.analysis.sweep import STUDIES, SweepSpec, run_sweep  # noqa: E402
 from radarloc.cli import main  # noqa: E402
 from radarloc.errors import ValidationError  # noqa: E402
 from radarloc.io.sweep import SweepStore, load_sweep_spec, save_sweep  # noqa: E402
+from radarloc.sweep import STUDIES, SweepSpec, run_sweep  # noqa: E402
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
 
@@ -122,7 +122,7 @@ def test_fig6_sweep_matches_the_analytic_propagation():
 
 def _boom_study():
     """A study whose trial fails at x = 1: the failure path, independent of the real ones."""
-    from radarloc.analysis.sweep.studies import Study, register_study
+    from radarloc.sweep.studies import Study, register_study
 
     def trial(p, rng, n):
         if p["x"] == 1:
@@ -230,7 +230,7 @@ def test_two_sweeps_into_one_store_refuse_the_second(tmp_path):
     with SweepStore(tmp_path / "st", spec):
         code = (
             "from radarloc.io.sweep import SweepStore\n"
-            "from radarloc.analysis.sweep import SweepSpec\n"
+            "from radarloc.sweep import SweepSpec\n"
             "s = SweepSpec('trilateration', grid={'spacing_m': [0.1]}, trials=5, seed=2)\n"
             f"SweepStore({str(tmp_path / 'st')!r}, s)\n"
         )
@@ -323,7 +323,7 @@ def test_reopening_a_store_removes_a_killed_runs_temporary_files(tmp_path):
 
 
 def run_task_stats(spec, task):
-    from radarloc.analysis.sweep import run_task
+    from radarloc.sweep import run_task
 
     return run_task(spec.study, spec.points()[task.point], task.n, spec.seed, task.spawn_key)
 

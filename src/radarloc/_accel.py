@@ -66,7 +66,8 @@ KERNEL_MODULES = (
     "geometry/_fast.py",
     "geometry/_multilaterate_kernel.py",
     "association/_hypotheses_kernel.py",
-    "multipath/fit.py",
+    "multipath/_vp_kernel.py",
+    "multipath/_grid_kernel.py",
     "spectral/_relax_kernel.py",
 )
 

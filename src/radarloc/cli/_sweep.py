@@ -15,9 +15,9 @@ __all__ = ["cmd_sweep"]
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run a sweep TOML; on an interruption, say how much of it the store holds."""
     _require("xarray", "sweep", "Sweeps")
-    from ..analysis.sweep import STUDIES
     from ..errors import ValidationError
     from ..io.sweep import SweepStore, load_sweep_spec
+    from ..sweep import STUDIES
 
     if args.list:
         for name, st in STUDIES.items():
@@ -42,8 +42,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _run(args, spec, scheduler, out, store) -> int:
-    from ..analysis.sweep import run_sweep
     from ..io.sweep import save_sweep
+    from ..sweep import run_sweep
 
     n_tasks = spec.n_tasks
     have = len(store.keys())

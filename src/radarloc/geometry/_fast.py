@@ -172,11 +172,13 @@ def _two_hyperbolas(d1s, d2s, x0, x1, x2, check_sign, pts, valid):  # pragma: no
     return bad
 
 
+#: Method -> (kernel's name in this module, candidate slots). By name: the module's globals
+#: become the compiled dispatchers when the kernels activate (``_accel.kernel``).
 _KERNELS = {
-    "two_circles": (_two_circles, 1),
-    "circle_hyperbola": (_circle_hyperbola, 2),
-    "circle_ellipse": (_circle_ellipse, 2),
-    "two_hyperbolas": (_two_hyperbolas, 1),
+    "two_circles": ("_two_circles", 1),
+    "circle_hyperbola": ("_circle_hyperbola", 2),
+    "circle_ellipse": ("_circle_ellipse", 2),
+    "two_hyperbolas": ("_two_hyperbolas", 1),
 }
 
 
@@ -220,7 +222,7 @@ def run(
     layout; planar streams fastest) is written either way.
     """
     slots = 1 if method in ("two_circles", "two_hyperbolas") else 2
-    kernel, k = _KERNELS.get(method, (None, slots))
+    name, k = _KERNELS.get(method, (None, slots))
     av, bv = np.asarray(a), np.asarray(b)
     one_d = av.ndim == 1 and av.shape == bv.shape
     if out is not None:
@@ -228,7 +230,7 @@ def run(
             raise ValidationError(f"out= needs 1-D inputs of equal length for {method}")
         pts, valid = check_out(out, av.shape[0], k)
     fast = (
-        kernel is not None
+        name is not None
         and _accel.available()
         and one_d
         and av.dtype == np.float64
@@ -239,7 +241,7 @@ def run(
         if out is None:
             pts, valid = planar_points(av.shape[0], k), np.empty((k, av.shape[0]), bool).T
         xs = [float(s) for s in sensors]
-        if kernel(av, bv, *xs, bool(check_sign), pts.transpose(1, 2, 0), valid.T) == 0:
+        if globals()[name](av, bv, *xs, bool(check_sign), pts.transpose(1, 2, 0), valid.T) == 0:
             if out is None:
                 pts.setflags(write=False)
                 valid.setflags(write=False)

@@ -3,7 +3,7 @@
 Spec (schema 1)::
 
     schema = 1
-    study = "trilateration"        # radarloc.analysis.sweep.STUDIES
+    study = "trilateration"        # radarloc.sweep.STUDIES
     trials = 20000                 # per grid point
     seed = 7
     chunk_trials = 5000            # optional: trials per task
@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.sweep import MAX_POINTS
 from ..errors import ValidationError
+from ..sweep import MAX_POINTS
 from .results import atomic_write, atomic_write_bytes
 from .scenario import ScenarioError, _check_keys, _num, read_toml
 
@@ -65,7 +65,7 @@ def _values(where: str, v: object) -> list:
 
 def parse_sweep_spec(doc: dict, *, source: str = "<sweep>"):
     """Validate a parsed sweep document and return a `SweepSpec`."""
-    from ..analysis.sweep import SweepSpec
+    from ..sweep import SweepSpec
 
     if not isinstance(doc, dict):
         raise ScenarioError(f"{source} must be a table, got {type(doc).__name__}")

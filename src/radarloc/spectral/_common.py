@@ -13,6 +13,7 @@ import numpy as np
 
 from .._validation import check_positive
 from ..errors import ValidationError
+from ..limits import check_bytes
 from ..results import SpectralResult
 
 __all__ = [
@@ -263,28 +264,6 @@ def by_order(
     return z, valid
 
 
-def resolve_orders(
-    flat: np.ndarray, order: object, *, cap: int, method: str
-) -> tuple[np.ndarray, int]:
-    """Per-frame model orders from ``order`` (an int or a criterion name), and their max.
-
-    Orders count real sinusoids for real data and exponentials otherwise.
-    """
-    from .order import CRITERIA, estimate_order
-
-    n = flat.shape[-1]
-    if isinstance(order, str):
-        if order not in CRITERIA:
-            extra = ("cfar",) if method == "relax" else ()
-            raise ValidationError(
-                f"order={order!r} must be a positive integer or one of {CRITERIA + extra}"
-            )
-        orders = np.minimum(estimate_order(flat, criterion=order).reshape(-1), cap)  # type: ignore[arg-type]
-        return orders, max(int(orders.max(initial=0)), 1)
-    k = check_order(order, n_samples=n, max_order=cap, method=method)
-    return np.full(flat.shape[0], k), k
-
-
 def finish_poles(
     method: str,
     flat: np.ndarray,
@@ -324,3 +303,52 @@ def finish_poles(
         damping = np.where(valid, -np.log(np.where(valid, np.abs(z), 1.0)), 0.0)
     freqs = np.where(valid, np.angle(z) / (2 * np.pi), 0.0)
     return pack(method, batch, freqs, amps, damping, valid, cost, fs=fs, real=real)
+
+
+def check_svd_size(what: str, b: int, r: int, c: int, p: int, *, n: int | None = None) -> bool:
+    """Refuse factorising ``b`` data matrices of ``r x c`` beyond the memory limit.
+
+    Returns whether :func:`principal_right` takes the full SVD (else the truncated one). A
+    full SVD copies the whole batch and needs about as much again in workspace; the
+    truncated one copies one matrix at a time. ``n``: the samples (default ``r + c - 1``).
+    """
+    full = min(r, c) < 256 or 3 * p >= min(r, c)
+    need = 16.0 * r * c * (3 * b if full else 2)
+    check_bytes(
+        f"{what} on {r + c - 1 if n is None else n} samples (a {r} x {c} data matrix)", need,
+        "use fewer samples (decimate, or a window of the sweep), a smaller prediction order, "
+        "rows or pencil, or method='relax' or 'fft' (O(N log N))",
+    )  # fmt: skip
+    return full
+
+
+def principal_right(y: np.ndarray, p: int, *, what: str = "the estimator") -> np.ndarray:
+    """The ``p`` principal right singular vectors of each matrix (B, r, c), as (B, c, p).
+
+    Large matrices with few components use a truncated Lanczos SVD
+    (`scipy.sparse.linalg.svds`), several times faster than the full SVD at 1601 points.
+    Small ones use LAPACK's full SVD, which is faster there. ``y`` is usually a strided
+    Hankel view: the memory its factorisation needs is checked first (``what`` names the
+    caller in the message).
+    """
+    b, r, c = y.shape
+    full = check_svd_size(what, b, r, c, p)
+    if full:
+        _, _, vh = np.linalg.svd(y, full_matrices=False)
+        return np.swapaxes(vh[:, :p, :], -1, -2)
+    import scipy.sparse.linalg
+
+    out = np.empty((b, c, p), np.complex128)
+    for i in range(b):
+        # deterministic start vector, so results do not depend on a global random state
+        v0 = np.ones(min(r, c), np.complex128)
+        _, sv, vh = scipy.sparse.linalg.svds(np.ascontiguousarray(y[i]), k=p, v0=v0, tol=1e-12)
+        order = np.argsort(-sv)
+        out[i] = vh[order].T
+    return out
+
+
+def shift_invariant_poles(w: np.ndarray) -> np.ndarray:
+    """Poles from a basis ``w`` (B, L, p) of a Vandermonde column space: eig(pinv(W_) W^)."""
+    phi = np.linalg.pinv(w[:, :-1, :]) @ w[:, 1:, :]
+    return np.linalg.eigvals(phi)

@@ -8,8 +8,16 @@ import numpy as np
 
 from ..errors import ValidationError
 from ..results import SpectralResult
-from ._common import as_samples, check_fs, finish_poles, hankel, resolve_orders
-from .matrix_pencil import check_svd_size, principal_right, shift_invariant_poles
+from ._common import (
+    as_samples,
+    check_fs,
+    check_svd_size,
+    finish_poles,
+    hankel,
+    principal_right,
+    shift_invariant_poles,
+)
+from .order import resolve_orders
 
 __all__ = ["esprit"]
 

@@ -15,9 +15,9 @@ from ._common import (
     fit_amplitudes,
     pack,
     real_amplitudes,
-    resolve_orders,
     smooth_length,
 )
+from .order import resolve_orders
 from .peaks import _n_fft, _window, find_peaks, parabolic_interpolation
 
 __all__ = ["fft_peaks"]

@@ -12,8 +12,7 @@ from typing import Literal
 import numpy as np
 
 from ..errors import ValidationError
-from ._common import as_samples, fit_amplitudes, hankel, unit_peak
-from .matrix_pencil import principal_right
+from ._common import as_samples, check_order, fit_amplitudes, hankel, principal_right, unit_peak
 
 __all__ = ["estimate_order", "order_criterion", "CRITERIA"]
 
@@ -136,3 +135,23 @@ def estimate_order(
     """
     vals = order_criterion(x, criterion=criterion, max_order=max_order)
     return np.argmin(vals, axis=-1).astype(np.int64)
+
+
+def resolve_orders(
+    flat: np.ndarray, order: object, *, cap: int, method: str
+) -> tuple[np.ndarray, int]:
+    """Per-frame model orders from ``order`` (an int or a criterion name), and their max.
+
+    Orders count real sinusoids for real data and exponentials otherwise.
+    """
+    n = flat.shape[-1]
+    if isinstance(order, str):
+        if order not in CRITERIA:
+            extra = ("cfar",) if method == "relax" else ()
+            raise ValidationError(
+                f"order={order!r} must be a positive integer or one of {CRITERIA + extra}"
+            )
+        orders = np.minimum(estimate_order(flat, criterion=order).reshape(-1), cap)  # type: ignore[arg-type]
+        return orders, max(int(orders.max(initial=0)), 1)
+    k = check_order(order, n_samples=n, max_order=cap, method=method)
+    return np.full(flat.shape[0], k), k

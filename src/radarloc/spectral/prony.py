@@ -9,8 +9,8 @@ import numpy as np
 from .._validation import quiet_fp
 from ..errors import ValidationError
 from ..results import SpectralResult
-from ._common import as_samples, check_fs, finish_poles, hankel, resolve_orders
-from .matrix_pencil import principal_right
+from ._common import as_samples, check_fs, finish_poles, hankel, principal_right
+from .order import resolve_orders
 
 #: Default prediction order cap (the polynomial search costs O(L log L + K L) a frame).
 MAX_DEFAULT_ORDER = 4096

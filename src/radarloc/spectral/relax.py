@@ -23,11 +23,11 @@ from ._common import (
     check_fs,
     check_order,
     pack,
-    resolve_orders,
     smooth_length,
     unit_peak,
 )
 from ._relax_kernel import _F_TOL, _quadratic_step, relax_frames
+from .order import resolve_orders
 from .peaks import cfar, cfar_factor
 
 __all__ = ["relax"]

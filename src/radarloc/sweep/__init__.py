@@ -30,8 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..._validation import as_int
-from ...errors import ValidationError
+from .._validation import as_int
+from ..errors import ValidationError
 from .studies import STUDIES, Study, register_study
 
 __all__ = ["SweepSpec", "Task", "run_sweep", "run_task", "STUDIES", "Study", "register_study"]
@@ -237,7 +237,7 @@ def run_task(study: str, params: dict, n: int, seed: int, spawn_key: tuple) -> n
     """
     from threadpoolctl import threadpool_limits
 
-    from ... import _accel
+    from .. import _accel
 
     st = STUDIES[study]
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=tuple(spawn_key)))
@@ -336,7 +336,7 @@ def run_sweep(
         workers = as_int("workers", workers, 1)
     if not isinstance(scheduler, str):
         raise ValidationError(f"scheduler={scheduler!r} must be a string")
-    from ... import _accel
+    from .. import _accel
 
     _accel.available()  # the kernels' state said here, once (run_task keeps workers quiet)
     points = spec.points()
@@ -468,7 +468,7 @@ def _dataset(spec, points, tasks, results, failures, *, computed, reused):
         {k: (spec.dims, np.asarray(v, float).reshape(shape)) for k, v in data.items()},
         coords=coords,
     )
-    from ... import __version__
+    from .. import __version__
 
     ds.attrs.update(
         {

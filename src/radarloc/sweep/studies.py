@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...errors import ValidationError
+from ..errors import ValidationError
 
 __all__ = ["Study", "STUDIES", "register_study"]
 
@@ -102,7 +102,7 @@ def register_study(study: Study) -> Study:
 
 
 def _trilateration_sigma(p: dict) -> float:
-    from .. import detection_snr, range_std, rms_bandwidth
+    from ..analysis import detection_snr, range_std, rms_bandwidth
 
     q = float(detection_snr(p["pd"], p["pfa"])) if p["q"] is None else float(p["q"])
     bw = float(p["bandwidth_hz"])
@@ -117,8 +117,8 @@ def _trilateration_sigma(p: dict) -> float:
 
 
 def _trilateration_setup(p: dict):
-    from ...geometry import get_method
-    from .. import paper_sensors
+    from ..analysis import paper_sensors
+    from ..geometry import get_method
 
     m = get_method(str(p["method"]))
     sensors = np.asarray(paper_sensors(m.name, float(p["spacing_m"])))
@@ -127,7 +127,7 @@ def _trilateration_setup(p: dict):
 
 
 def _trilateration_trial(p: dict, rng: np.random.Generator, n: int) -> dict:
-    from ...geometry import solve_from_ranges
+    from ..geometry import solve_from_ranges
 
     m, sensors, target = _trilateration_setup(p)
     sigma = _trilateration_sigma(p)
@@ -139,7 +139,7 @@ def _trilateration_trial(p: dict, rng: np.random.Generator, n: int) -> dict:
 
 
 def _trilateration_theory(p: dict) -> dict:
-    from .. import method_covariance
+    from ..analysis import method_covariance
 
     m, sensors, target = _trilateration_setup(p)
     cov = method_covariance(
@@ -187,14 +187,14 @@ register_study(
 
 
 def _association_trial(p: dict, rng: np.random.Generator, n: int) -> dict:
-    from ...association import (
+    from ..association import (
         associate,
         detection_score,
         phantom_rejection,
         triangle_search,
         two_antenna_model,
     )
-    from ...geometry import MeasurementModel
+    from ..geometry import MeasurementModel
 
     k = int(p["scatterers"])
     d = float(p["antenna_spacing_m"])
@@ -271,9 +271,9 @@ register_study(
 
 
 def _height_trial(p: dict, rng: np.random.Generator, n: int) -> dict:
-    from ...multipath import height_finder
-    from ...simulation import AntennaPattern, GroundPlane, Scatterers, Scene, Sensor, fmcw_beat
-    from ...waveform import FMCW
+    from ..multipath import height_finder
+    from ..simulation import AntennaPattern, GroundPlane, Scatterers, Scene, Sensor, fmcw_beat
+    from ..waveform import FMCW
 
     hs = float(p["sensor_height_m"])
     w = FMCW(
