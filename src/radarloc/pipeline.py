@@ -25,7 +25,7 @@ from .errors import ValidationError
 from .geometry import MeasurementModel
 from .limits import check_range
 from .multipath import height_finder, paper_height_finder
-from .multipath.traversability import CONFIDENCE, _traversability, check_limits
+from .multipath.traversability import CONFIDENCE, check_limits, label_traversability
 from .spectral import ESTIMATORS, sweep_delays
 
 __all__ = ["PipelineConfig", "ObjectList", "Pipeline", "run_pipeline", "ASSOCIATION_METHODS"]
@@ -301,7 +301,7 @@ class Pipeline:
     def _labels(self, height: np.ndarray, height_std: np.ndarray):
         """:func:`~radarloc.multipath.traversability` with the config's limits (checked)."""
         cfg = self.config
-        return _traversability(
+        return label_traversability(
             height, height_std, float(cfg.ground_clearance), float(cfg.vehicle_height), CONFIDENCE
         )
 

@@ -22,8 +22,7 @@ import scipy.stats
 from .._validation import as_float, is_int
 from ..errors import ValidationError
 from ..geometry import MeasurementModel
-from ..geometry.multilaterate import MAX_ITER, XTOL
-from ..geometry.multilaterate import _solve as _solve_positions
+from ..geometry.multilaterate import MAX_ITER, XTOL, solve_positions
 from ..limits import check_bytes
 from ._candidates import _circle_row, as_detections, pair_points
 from ._hypotheses_kernel import hypotheses
@@ -287,7 +286,7 @@ def associate(
         return _empty(m)
     # multilaterate's solver on the hypotheses' own arrays (finite by construction: no
     # validation), without its warning: a hypothesis that does not converge is dropped
-    position, _, converged, _, residuals, covariance = _solve_positions(
+    position, _, converged, _, residuals, covariance = solve_positions(
         np.asarray(lengths, float), model, np.asarray(sigmas, float), None,
         np.array(start, dtype=float), MAX_ITER, XTOL,
     )  # fmt: skip

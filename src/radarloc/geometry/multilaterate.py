@@ -119,14 +119,16 @@ def _fit(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     return a if a.shape == shape else np.broadcast_to(a, shape)
 
 
-def _solve(z, model, sd, white, p, max_iter, xtol):
+def solve_positions(z, model, sd, white, p, max_iter, xtol):
     """:func:`multilaterate`'s Levenberg-Marquardt on validated arrays, without warnings.
 
-    ``z`` (..., M) and ``p`` (..., D) (a writable copy: the iteration writes it) of one
-    batch shape; ``sd`` (M,) or (..., M) standard deviations, or ``white`` the whitening
-    matrices of a full covariance (then ``sd`` is unused). Returns ``(position, cost,
-    converged, n_iter, residuals, covariance)``; the association calls it directly (its
-    hypotheses are valid by construction, and a non-converged one is just dropped).
+    The internal API for stages above geometry that build their own, already valid arrays
+    (nothing is checked here). ``z`` (..., M) and ``p`` (..., D) (a writable copy: the
+    iteration writes it) of one batch shape; ``sd`` (M,) or (..., M) standard deviations,
+    or ``white`` the whitening matrices of a full covariance (then ``sd`` is unused).
+    Returns ``(position, cost, converged, n_iter, residuals, covariance)``; the
+    association calls it directly (its hypotheses are valid by construction, and a
+    non-converged one is just dropped).
     """
     M, D = model.size, model.dim
     batch = p.shape[:-1]
@@ -352,7 +354,9 @@ def multilaterate(
             ) from None
     p = np.array(p, dtype=float)  # a copy: the iteration writes it
 
-    p, cost, converged, n_iter, residuals, cov_p = _solve(z, model, sd, white, p, max_iter, xtol)
+    p, cost, converged, n_iter, residuals, cov_p = solve_positions(
+        z, model, sd, white, p, max_iter, xtol
+    )
     if not converged.all():
         warnings.warn(
             f"multilaterate: {int((~converged).sum())} of {converged.size} position(s) did "

@@ -41,10 +41,10 @@ from ..simulation import (
     Scene,
     Sensor,
     beam,
+    check_samples_size,
     curb,
     pedestrian,
 )
-from ..simulation.synthesis import check_samples_size
 from ..waveform import FMCW, SteppedFrequency
 
 __all__ = [

@@ -14,10 +14,10 @@ import math
 
 import numpy as np
 
+from .._signal import as_samples, unit_peak
 from .._validation import as_float
 from ..errors import ValidationError
 from ..spectral import adaptive_threshold, find_peaks, parabolic_interpolation, range_profile
-from ..spectral._common import as_samples, unit_peak
 from ..waveform import FMCW
 
 __all__ = ["detect", "detect_targets", "check_kind", "hann_power"]

@@ -11,11 +11,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.signal
 
+from .._signal import as_samples
 from .._validation import as_float, frozen
 from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
 from ..spectral import adaptive_threshold, range_profile, relax
-from ..spectral._common import as_samples
 from ..waveform import FMCW
 from .geometry import ECHO_SCALE, Echo, ground_distance, paper_height
 

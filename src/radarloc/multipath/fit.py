@@ -15,10 +15,10 @@ import math
 
 import numpy as np
 
+from .._signal import unit_peak
 from .._validation import as_float, frozen
 from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
-from ..spectral._common import unit_peak
 from ..waveform import FMCW
 from .detect import check_kind, detect, detect_targets, hann_power
 from .finder import integrate_frames

@@ -104,11 +104,17 @@ def traversability(
     q = float(as_float("confidence", confidence))
     if not 0.5 < q < 1:
         raise ValidationError(f"confidence={confidence!r} must lie in (0.5, 1)")
-    return _traversability(h, s, gc, vh, q)
+    return label_traversability(h, s, gc, vh, q)
 
 
-def _traversability(h: np.ndarray, s: np.ndarray, gc: float, vh: float, q: float) -> Traversability:
-    """:func:`traversability` of validated arguments: float arrays of one shape, numbers."""
+def label_traversability(
+    h: np.ndarray, s: np.ndarray, gc: float, vh: float, q: float
+) -> Traversability:
+    """:func:`traversability` of validated arguments: float arrays of one shape, numbers.
+
+    The internal API for a caller that has checked its limits once (the pipeline, per
+    frame); no argument is validated here.
+    """
     known = np.isfinite(h) & np.isfinite(s)
     pos = s > 0
     s_safe = np.where(pos, s, 1.0)

@@ -20,7 +20,7 @@ from .scene import (
     curb,
     pedestrian,
 )
-from .synthesis import fmcw_beat, noise_variance, sweep_sparameters
+from .synthesis import check_samples_size, fmcw_beat, noise_variance, sweep_sparameters
 
 __all__ = [
     "AntennaPattern",
@@ -38,4 +38,5 @@ __all__ = [
     "fmcw_beat",
     "sweep_sparameters",
     "noise_variance",
+    "check_samples_size",
 ]

@@ -36,6 +36,18 @@ _TWO_PI = 2.0 * np.pi
 
 
 @_accel.kernel
+def cycles_done(cost, new, tol, floor, moved, settled):  # pragma: no cover - numba
+    """RELAX's practical convergence (Li 1998), for both paths (scalars or arrays alike).
+
+    A cycle is the last when the cost (001 eq 9) fell by at most ``tol`` of itself, is at
+    the noise-free floor, no frequency moved by more than :data:`_F_TOL`, or the joint
+    polish settled (a stationary point in all (f, a) jointly: one-component updates keep
+    it).
+    """
+    return (cost - new <= tol * cost) | (new <= floor) | (moved < _F_TOL) | settled
+
+
+@_accel.kernel
 def _quadratic_step(n):  # pragma: no cover - numba (and plain Python)
     """Newton step below which a refinement stops: ``sqrt(1e-17 / N)`` cycles/sample.
 
@@ -603,6 +615,26 @@ def _frames(
     y, yf, yn, tab_m, tab_n, orders, kmax, use_cfar, alpha, guard, train, n_cand, max_iter, tol,
     floor, freqs, amps, have, n_iter, converged, cost_out,
 ):  # pragma: no cover - numba
+    """RELAX (Li and Stoica; 001 eqs 8-13) of every frame, the numpy path's steps in order.
+
+    Inputs: ``y`` (B, N) the frames; ``yf`` (B, M) their zero-padded FFTs and ``yn`` (B, N)
+    their unpadded ones (for the CFAR order); ``tab_m``, ``tab_n`` the phasor tables of
+    :func:`_tables` for those lengths; ``orders`` (B,) components wanted a frame, ``kmax``
+    their maximum; ``use_cfar`` with ``alpha``, ``guard``, ``train``: stop adding components
+    once the residual's periodogram holds no CA-CFAR detection; ``n_cand`` grid peaks
+    refined a global search; ``max_iter`` and ``tol`` the cyclic updates' cap and relative
+    cost tolerance, ``floor`` (B,) the noise-free cost floor (:func:`cycles_done`).
+
+    Outputs, written in place: ``freqs`` (B, kmax) in cycles/sample, ``amps`` (B, kmax),
+    ``have`` (B, kmax) which slots hold a component, ``n_iter`` (B,) cycles run,
+    ``converged`` (B,) False where a frame hit ``max_iter``, ``cost_out`` (B,) the final
+    model's residual energy.
+
+    For each component count ``k``: the residual's spectrum by Dirichlet kernels (no FFT),
+    a global search for the new component, then cycles of re-estimating each component
+    against the others (the first cycle a global search each, later ones a local
+    refinement), with the joint LM polish where components lie closer than two cells.
+    """
     b_len, n = y.shape
     m_len = yf.shape[1]
     spec = np.empty((2, m_len))
@@ -722,9 +754,7 @@ def _frames(
                 moved = 0.0
                 for i in range(k + 1):
                     moved = max(moved, abs(f[i] - old[i]))
-                # a settled polish is a stationary point of eq 9 in all (f, a) jointly:
-                # a further cycle of one-component updates leaves it where it is
-                if (cost - new <= tol * cost) or (new <= floor[b]) or (moved < _F_TOL) or settled:
+                if cycles_done(cost, new, tol, floor[b], moved, settled):
                     done_all = True
                     break
                 cost = new

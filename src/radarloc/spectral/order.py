@@ -11,8 +11,9 @@ from typing import Literal
 
 import numpy as np
 
+from .._signal import unit_peak
 from ..errors import ValidationError
-from ._common import as_samples, check_order, fit_amplitudes, hankel, principal_right, unit_peak
+from ._common import as_samples, check_order, fit_amplitudes, hankel, principal_right
 
 __all__ = ["estimate_order", "order_criterion", "CRITERIA"]
 

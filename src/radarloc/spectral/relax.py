@@ -15,6 +15,7 @@ import numpy as np
 import scipy.fft
 
 from .. import _accel
+from .._signal import unit_peak
 from .._validation import as_int
 from ..errors import ConvergenceWarning, ValidationError
 from ..results import SpectralResult
@@ -24,9 +25,8 @@ from ._common import (
     check_order,
     pack,
     smooth_length,
-    unit_peak,
 )
-from ._relax_kernel import _F_TOL, _quadratic_step, relax_frames
+from ._relax_kernel import _F_TOL, _quadratic_step, cycles_done, relax_frames
 from .order import resolve_orders
 from .peaks import cfar, cfar_factor
 
@@ -346,12 +346,8 @@ def _numpy_frames(flat, orders, kmax, m, n_candidates, max_iter, tol, floor, use
                 )
             r = flat[live] - _component(freqs[live, : k + 1], amps[live, : k + 1], n, real)
             new = np.einsum("bn,bn->b", r.conj(), r).real
-            done = (
-                (cost - new <= tol * cost)
-                | (new <= floor[live])
-                | (np.abs(freqs[live, : k + 1] - old).max(axis=-1) < _F_TOL)
-                | settled  # a joint stationary point: one-component updates keep it
-            )
+            moved = np.abs(freqs[live, : k + 1] - old).max(axis=-1)
+            done = _accel.plain(cycles_done)(cost, new, tol, floor[live], moved, settled)
             cost = new[~done]
             live = live[~done]
             if live.size == 0:
