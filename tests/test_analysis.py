@@ -26,7 +26,7 @@ from radarloc.geometry import METHODS, MeasurementModel, get_method
 
 
 def test_detection_snr_reference_value():
-    # 000 eq 23 with Pd = 0.9, Pfa = 1e-6 gives q_out = 16.13 (000 Sect IV).
+    # Shishanov 2019 eq 23 with Pd = 0.9, Pfa = 1e-6 gives q_out = 16.13 (Shishanov 2019 Sect IV).
     assert round(float(detection_snr(0.9, 1e-6)), 2) == 16.13
 
 
@@ -36,14 +36,14 @@ def test_detection_probability_inverts_eq23():
 
 
 def test_range_resolution_reference_values():
-    # 000 eq 3: 4, 8, 16 GHz -> about 3.75, 1.9 and just under 1 cm (000 Sect II).
+    # Shishanov 2019 eq 3: 4, 8, 16 GHz -> about 3.75, 1.9 and just under 1 cm (its Sect II).
     np.testing.assert_allclose(
         range_resolution([4e9, 8e9, 16e9]) * 100, [3.75, 1.87, 0.94], atol=0.005
     )
 
 
 def test_height_resolution_eq2_and_exact():
-    # 000 eq 2 at 50 m for a 1.2 m head height (000 Fig 2).
+    # Shishanov 2019 eq 2 at 50 m for a 1.2 m head height (Shishanov 2019 Fig 2).
     approx = height_resolution(50.0, 1.2, bandwidth=8e9)
     np.testing.assert_allclose(approx, C / 16e9 * np.sqrt(1 + (50 / 1.2) ** 2))
     # At 50 m no lower point is a range cell closer (r2 - dR < r_G): eq 2's 0.78 m is the
@@ -89,7 +89,7 @@ def test_jacobian_against_finite_differences(method):
 
 
 def test_two_circles_jacobian_is_errata_eq18():
-    """000 eq 18 corrected (errata): sensors at x = 0 and x = d."""
+    """Shishanov 2019 eq 18 corrected (errata): sensors at x = 0 and x = d."""
     d, p = 0.3, np.array([0.1, 2.0])
     R1, R2 = np.hypot(p[0], p[1]), np.hypot(p[0] - d, p[1])
     x, y = p
@@ -122,7 +122,7 @@ def test_monte_carlo_covariance_matches_propagation(method):
     pred = method_covariance(method, p, sensors=sensors, sigma_range=sigma)
     assert np.linalg.norm(emp - pred) / np.linalg.norm(pred) < 0.1
     if method == "two_hyperbolas":
-        # Paper 000 eq 17 treats the two differences as independent; they share R0.
+        # Paper Shishanov 2019 eq 17 treats the two differences as independent; they share R0.
         naive = method_covariance(method, p, sensors=sensors, sigma_range=sigma, correlated=False)
         assert np.linalg.norm(emp - naive) / np.linalg.norm(naive) > 0.1
 
@@ -138,7 +138,7 @@ def test_measurement_covariance_structure():
 
 
 def test_fig6_ordering():
-    """000 Fig 6: 'circle and ellipse' and 'two hyperbolas' are far worse at small
+    """Shishanov 2019 Fig 6: 'circle and ellipse' and 'two hyperbolas' are far worse at small
     baselines than 'two circles' and 'circle and hyperbola'."""
     sr = range_std(detection_snr(0.9, 1e-6), 4e9)
     d = np.array([0.05, 0.1, 0.2])
@@ -181,7 +181,7 @@ def test_ambiguity_area_exact_vs_monte_carlo_and_linear():
         assert abs(ine.mean() * box - exact_e) / exact_e < 0.03
         lin = ambiguity_area(p, antennas=ant, width=w, method="linear", with_ellipse=False)
         assert abs(lin - exact_c) / exact_c < 0.02
-    # The ellipse shrinks the rhombus to the hexagon: 3/4 of its area (002 Fig 2).
+    # The ellipse shrinks the rhombus to the hexagon: 3/4 of its area (Rabe 2009 Fig 2).
     r = ambiguity_area([0, 20 * lam], antennas=ant, width=w, method="linear")
     r0 = ambiguity_area([0, 20 * lam], antennas=ant, width=w, method="linear", with_ellipse=False)
     np.testing.assert_allclose(r / r0, 0.75)

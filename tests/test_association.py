@@ -36,7 +36,7 @@ def noisy(model, pts, sigma, rng, *, drop=()):
 
 
 def test_theory_check_values():
-    assert ghost_upper_bound(8) == 24  # 002: "the theoretical limit of 24"
+    assert ghost_upper_bound(8) == 24  # Rabe 2009: "the theoretical limit of 24"
     assert [ghost_upper_bound(n) for n in (1, 2, 3, 4, 5)] == [0, 0, 2, 4, 8]
     np.testing.assert_allclose(ghost_free_spacing(2e9), C / 2e9)
     assert is_ghost_free(0.1, 2e9) and not is_ghost_free(1.0, 2e9)
@@ -76,7 +76,8 @@ def test_triangle_search_marks_unique_information():
 
 
 def test_phantom_rejection_000_fig4():
-    # 000 Fig 4: two sensors, two targets -> 4 'two circles' points, 2 phantoms; the central
+    # Shishanov 2019 Fig 4: two sensors, two targets -> 4 'two circles' points, 2 phantoms; the
+    # central
     # sensor's 'circle and hyperbola' points confirm only the real ones
     xs = (0.0, -0.2, 0.2)
     pts = np.array([[0.1, 3.0], [-0.15, 3.4]])
@@ -173,7 +174,9 @@ def test_fig7_bar_and_papers_reported():
     res = fig7(rng=0)
     found, ghosts, _, _ = res.scores["radarloc global (2 antennas)"]
     assert found == 8 and ghosts <= 1  # issue 4 bar on the Fig 7 scene
-    assert set(res.scores) >= {"002 triangles (130 % limit)", "000 phantom rejection (3 sensors)"}
+    assert set(res.scores) >= {
+        "Rabe 2009 triangles (130 % limit)", "Shishanov 2019 phantom rejection (3 sensors)"
+    }
 
 
 def test_fig8_small_run_orders_the_methods():
@@ -183,13 +186,13 @@ def test_fig8_small_run_orders_the_methods():
     res = fig8(sizes=[3, 8], trials=4, rng=1)
     ours = res.f1["radarloc global (2 antennas)"]
     assert (ours >= 0.9).all()
-    assert ours.mean() >= res.f1["000 phantom rejection (3 sensors)"].mean()
+    assert ours.mean() >= res.f1["Shishanov 2019 phantom rejection (3 sensors)"].mean()
     np.testing.assert_array_equal(res.bound, [2, 24])
     assert "eq4" in res.format()
 
 
 def test_000_table1_false_heights_removed_by_the_comparison():
-    # 000 Table I: a mannequin's two reflection points seen by three transceivers on a
+    # Shishanov 2019 Table I: a mannequin's two reflection points seen by three transceivers on a
     # vertical baseline; 'circle and hyperbola' alone gives each point twice (the +- of
     # eq 11: a true and a false height); comparing with 'two circles' keeps the true ones.
     xs = (0.0, -0.18, 0.18)  # central, lower, upper sensor heights relative to the central

@@ -64,7 +64,7 @@ def test_bad_argument_exit_code():
 def test_reproduce_commands(capsys):
     assert main(["reproduce", "rabe-fig7"]) == 0
     out = capsys.readouterr().out
-    assert "radarloc global (2 antennas)" in out and "002 triangles" in out
+    assert "radarloc global (2 antennas)" in out and "Rabe 2009 triangles" in out
     with pytest.raises(SystemExit) as exc:
         main(["reproduce", "laribi-table1", "--estimates", "0"])
     assert exc.value.code == 2
@@ -83,7 +83,7 @@ def test_theory_reproductions_write_csv_and_png(name, tmp_path, capsys):
 
 
 def test_000_fig2_conclusion_and_where_eq2_fails():
-    # 000: "to measure the height of a pedestrian at a distance over 50 m, the signal
+    # Shishanov 2019: "to measure the height of a pedestrian at a distance over 50 m, the signal
     # bandwidth should be 8 GHz or higher" (eq 2). The exact geometry says more: at 50 m
     # a 1.2 m-high point lies within one 8 GHz range cell (1.9 cm) of every lower point
     # at that ground range, so only 16 GHz resolves heights there (recorded in the docs).

@@ -1,4 +1,4 @@
-"""The four closed forms of paper 000: round trips, agreement with intersect, bad input."""
+"""The four closed forms of Shishanov 2019: round trips, agreement with intersect, bad input."""
 
 import numpy as np
 import pytest
@@ -48,7 +48,7 @@ def solve_scene(method, n, seed, *, pair=(-0.3, 0.25), three=(0.05, -0.3, 0.4)):
 
 def conditioning_tol(method, pts, sensors):
     """1e-9 m, widened where the method is ill-conditioned: rounding of the lengths
-    (~1e-15 relative) times the Jacobian's norm (000 Sect IV)."""
+    (~1e-15 relative) times the Jacobian's norm (Shishanov 2019 Sect IV)."""
     J = method_jacobian(method, pts, sensors=sensors)
     gain = np.nan_to_num(np.abs(J).max(axis=(-1, -2)), nan=np.inf)
     return np.maximum(1e-9, 1e-15 * gain * np.abs(pts).max(axis=-1) * 10), gain
@@ -113,16 +113,16 @@ def test_batch_equals_loop_and_broadcasting(method):
 
 
 def test_paper_frames_and_mirror_candidates():
-    # 000 eq 4 frame: sensors at 0 and d.
+    # Shishanov 2019 eq 4 frame: sensors at 0 and d.
     np.testing.assert_allclose(two_circles(5.0, 5.0, sensors=(0.0, 6.0)).points, [[3, 4]])
-    # 000 eq 11 frame: central sensor at 0, sides at -d and +d; both signs of eq 11.
+    # Shishanov 2019 eq 11 frame: central sensor at 0, sides at -d and +d; both signs of eq 11.
     p = np.array([0.12, 3.0])
     r = ranges_to(p, (0.0, -0.2, 0.2))
     res = circle_hyperbola(r[0], r[1] - r[2], sensors=(0.0, -0.2, 0.2))
     assert res.valid.tolist() == [True, False]
     np.testing.assert_allclose(res.points[0], p, atol=1e-12)
     both = circle_hyperbola(r[0], r[1] - r[2], sensors=(0.0, -0.2, 0.2), check_sign=False)
-    assert both.valid.all()  # the paper's G2 (000 eq 25) keeps the mirror image
+    assert both.valid.all()  # the paper's G2 (Shishanov 2019 eq 25) keeps the mirror image
     np.testing.assert_allclose(both.points[1], [-p[0], p[1]], atol=1e-12)
     # Circle and ellipse: both mirror images satisfy every measurement.
     ce = circle_ellipse(r[0], r[1] + r[2], sensors=(0.0, -0.2, 0.2))
@@ -130,7 +130,7 @@ def test_paper_frames_and_mirror_candidates():
 
 
 def test_eq11_matches_paper_formula():
-    """000 eq 11 verbatim (central sensor at 0, sides at -d, +d) against our general form."""
+    """Shishanov 2019 eq 11 verbatim (central sensor at 0, sides at -d, +d) against ours."""
     d, p = 0.2, np.array([0.07, 2.5])
     r0, r1, r2 = ranges_to(p, (0.0, -d, d))
     h = (r1 - r2) / 2

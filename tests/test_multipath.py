@@ -1,4 +1,4 @@
-"""Multipath height (001): geometry identities, round trips, both finders, traversability."""
+"""Multipath height (Laribi 2017): geometry, round trips, both finders, traversability."""
 
 import numpy as np
 import pytest
@@ -283,9 +283,9 @@ def test_detect_targets_rejects_bad_input():
 
 
 def test_table1_reproduction_bars():
-    # Issue 5 bars on the full 001 grid (2 estimates a cell here; `radarloc reproduce
+    # Issue 5 bars on the full Laribi 2017 grid (2 estimates a cell here; `radarloc reproduce
     # laribi-table1` runs 10): exact <= 0.05 m everywhere; the paper's eq 6 degrades at
-    # short range and large height, as 001's Table 1 does.
+    # short range and large height, as Laribi 2017's Table 1 does.
     res = laribi_table1(estimates=2, rng=0)
     assert res.snr_db_at_5m == pytest.approx(22.7, abs=0.05)
     assert np.nanmax(res.exact_method) <= 0.05 and res.exact_missing.sum() == 0

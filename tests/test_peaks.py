@@ -1,4 +1,4 @@
-"""Range profiles, peak picking, 000 eq 24 interpolation and CFAR false-alarm rates."""
+"""Range profiles, peak picking, Shishanov 2019 eq 24 interpolation and CFAR false-alarm rates."""
 
 import warnings
 

@@ -1,4 +1,4 @@
-"""Paper reproductions: the new 000 figures/tables and the CLI's `reproduce` machinery."""
+"""Paper reproductions: Shishanov 2019 figures and tables, and the CLI's `reproduce` machinery."""
 
 import numpy as np
 import pytest
@@ -10,7 +10,8 @@ from radarloc.waveform import SteppedFrequency
 
 
 def test_snr_for_q_gives_the_flat_sweep_range_bound():
-    # Oracle: 000's sigma_tau = 1 / (q dw_eff) with the RMS bandwidth of the flat sweep is
+    # Oracle: Shishanov 2019's sigma_tau = 1 / (q dw_eff) with the RMS bandwidth of the flat
+    # sweep is
     # the delay CRB; sweeps simulated at _snr_for_q(q) must give matrix-pencil ranges whose
     # RMSE is that bound within Monte Carlo error (400 frames: +-7 % at 2 sigma) and the
     # estimator's ~1.07 efficiency.
@@ -35,7 +36,7 @@ def test_fig9_simulation_follows_the_crb_not_000s_optimistic_theory():
             c.curves[f"{m} x crb"] / c.curves[f"{m} x 000"], np.sqrt(12), rtol=1e-6
         )
     assert np.all(np.diff(c.curves["2c x crb"]) < 0)
-    assert any("000 (measured" in n for n in c.notes)
+    assert any("Shishanov 2019 (measured" in n for n in c.notes)
 
 
 def test_fig10_error_falls_with_bandwidth():
@@ -53,13 +54,13 @@ def test_mannequin_tables(table, n):
     np.testing.assert_allclose(t.two_circles, t.truth, atol=5e-3)
     np.testing.assert_allclose(t.radarloc, t.truth, atol=5e-3)
     np.testing.assert_allclose(t.circle_hyperbola[:, 0], t.truth, atol=5e-3)
-    # The mirror root is the reflection about the central sensor, as 000's pairs show
-    # (they sum to 2 x 0.405 m); our mirrors match 000's listed ones within 1.1 cm.
+    # The mirror root is the reflection about the central sensor, as Shishanov 2019's pairs show
+    # (they sum to 2 x 0.405 m); our mirrors match Shishanov 2019's listed ones within 1.1 cm.
     np.testing.assert_allclose(t.circle_hyperbola.sum(axis=1), 2 * s.MANNEQUIN_CENTRE, atol=0.01)
     paper = np.array(s.PAPER_CIRCLE_HYPERBOLA[table])[:, 1]
     assert np.max(abs(t.circle_hyperbola[1:, 1] - paper[1:])) < 0.011
     assert t.ghosts_radarloc == 0
-    assert "000 circle and hyperbola" in t.format()
+    assert "Shishanov 2019 circle and hyperbola" in t.format()
     assert t.csv().count("\n") == n + 1
 
 

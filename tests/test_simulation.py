@@ -52,7 +52,7 @@ def test_direct_paths_match_the_foundation_measurement_model():
 
 
 def test_ground_paths_exact_identity_and_fermat():
-    # monostatic: ACB^2 - AB^2 = 4 h_s h_t exactly (errata of 001)
+    # monostatic: ACB^2 - AB^2 = 4 h_s h_t exactly (errata of Laribi 2017)
     hs, ht, d = 0.56, 0.9, 3.7
     scene = Scene([Sensor((0, 0, hs))], Scatterers.point((0, d, ht)), ground=GroundPlane())
     e = echo_paths(scene)
@@ -105,7 +105,7 @@ def test_fresnel_limits():
 
 @pytest.mark.parametrize("kind", ["gaussian", "sinc"])
 def test_antenna_pattern_half_power_at_half_beamwidth(kind):
-    bw = np.deg2rad(10.0)  # 000's antenna
+    bw = np.deg2rad(10.0)  # Shishanov 2019's antenna
     pat = AntennaPattern(kind, bw)
     th = np.array([0.0, bw / 2, np.pi / 2 + 0.01])
     d = np.stack([np.sin(th), np.cos(th), 0 * th], axis=-1)
@@ -169,7 +169,7 @@ def test_fmcw_beat_frequency_is_the_waveforms():
 
 
 def test_sweep_sparameters_two_antennas_002():
-    sweep = SteppedFrequency(start=1e9, stop=3e9, points=201)  # 002: 2 GHz bandwidth
+    sweep = SteppedFrequency(start=1e9, stop=3e9, points=201)  # Rabe 2009: 2 GHz bandwidth
     ants = [Sensor((-0.15, 0, 0.5)), Sensor((0.15, 0, 0.5))]
     pts = Scatterers.point((0.4, 2.0, 0.5)) + Scatterers.point((-0.6, 3.1, 0.5), 0.7)
     data = sweep_sparameters(Scene(ants, pts), sweep)

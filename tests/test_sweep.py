@@ -95,7 +95,7 @@ def test_real_dask_scheduler_and_two_workers_identical(reference, tmp_path):
 
 
 def test_fig6_sweep_matches_the_analytic_propagation():
-    # Oracle: 000's first-order propagation (analysis.method_covariance). For the two
+    # Oracle: Shishanov 2019's first-order propagation (analysis.method_covariance). For the two
     # well-conditioned methods, and for 'two hyperbolas' at spacings where its linearisation
     # holds, the Monte Carlo RMSE must equal it within Monte Carlo error: the RMSE of n
     # Gaussian draws has relative standard error 1/sqrt(2n) (0.5 % at n = 20000); 4 sigma.
@@ -114,7 +114,7 @@ def test_fig6_sweep_matches_the_analytic_propagation():
     th = ds.sel({"method": "two_hyperbolas", "spacing_m": slice(0.35, None)})
     assert np.all(abs(th.rmse / th.crlb - 1) < tol + 0.01)
     # At small spacings the nonlinearity makes 'two hyperbolas' far worse than first order
-    # (the 000 Fig 6 ordering is kept, and Monte Carlo says by how much).
+    # (the Shishanov 2019 Fig 6 ordering is kept, and Monte Carlo says by how much).
     small = ds.sel({"method": "two_hyperbolas", "spacing_m": 0.05})
     assert float(small.rmse / small.crlb) > 10
     assert float(ds.rmse.sel({"method": "two_circles", "spacing_m": 0.05})) < float(small.rmse)
@@ -368,4 +368,4 @@ def test_height_study_smoke():
     spec = SweepSpec("height", grid={"height_m": [1.0, 2.4]}, trials=2, seed=4)
     ds = run_sweep(spec, scheduler="inprocess")
     assert (ds.failed == 0).all()
-    assert (abs(ds.height_bias) < 0.05).all()  # 001's scene at 8 m, 20 dB: ~2-4 mm RMSE
+    assert (abs(ds.height_bias) < 0.05).all()  # Laribi 2017's scene at 8 m, 20 dB: ~2-4 mm RMSE

@@ -9,7 +9,7 @@ from radarloc.waveform import FMCW, SteppedFrequency
 
 
 def laribi():
-    # 001: 77 GHz, 3 GHz bandwidth; ramp and ADC chosen so the whole ramp is sampled.
+    # Laribi 2017: 77 GHz, 3 GHz bandwidth; ramp and ADC chosen so the whole ramp is sampled.
     return FMCW(
         carrier=77e9,
         bandwidth=3e9,
@@ -24,7 +24,7 @@ def test_fmcw_eq7_round_trip_and_resolution():
     w = laribi()
     r = np.array([0.4, 2.0, 5.0])
     np.testing.assert_allclose(w.range_from_beat(w.beat_frequency(r)), r, rtol=1e-14)
-    # 001 eq 7 verbatim: R = T_d c f_b / (2 B)
+    # Laribi 2017 eq 7 verbatim: R = T_d c f_b / (2 B)
     fb = w.beat_frequency(5.0)
     np.testing.assert_allclose(w.chirp_duration * C * fb / (2 * w.bandwidth), 5.0)
     np.testing.assert_allclose(w.range_resolution, C / (2 * 3e9))

@@ -3,7 +3,7 @@
 Main entry points
 -----------------
 Geometry (:mod:`radarloc.geometry`)
-    ``Circle``, ``Ellipse``, ``Hyperbola``, ``intersect``; the closed forms of paper 000
+    ``Circle``, ``Ellipse``, ``Hyperbola``, ``intersect``; the closed forms of Shishanov 2019
     ``two_circles``, ``circle_hyperbola``, ``circle_ellipse``, ``two_hyperbolas``;
     ``MeasurementModel`` and ``multilaterate`` (weighted least squares over any mix of
     monostatic, bistatic and difference measurements, 2-D or 3-D).
@@ -19,6 +19,17 @@ Accuracy (:mod:`radarloc.analysis`)
     ``ambiguity_area``, ``gdop_map``, ``crb_frequency``, ``crb_tones``.
 
 Units are SI throughout the core (metres, seconds, hertz, radians).
+
+References
+----------
+.. [Shishanov2019] A. Shishanov, D. Bystrov, E. Hoare, A. Stove, M. Gashinova,
+   M. Cherniakov, N. Tran, P. Clarke, "Height-finding for automotive THz radars,"
+   IEEE Trans. Intell. Transp. Syst. 20(3), 2019. doi:10.1109/TITS.2018.2845542
+.. [Laribi2017] A. Laribi, M. Hahn, J. Dickmann, C. Waldschmidt, "A novel target-height
+   estimation approach using radar-wave multipath propagation for automotive
+   applications," Adv. Radio Sci. 15, 2017.
+.. [Rabe2009] H. Rabe, E. Denicke, G. Armbrecht, T. Musch, I. Rolfes, "Considerations on
+   radar localization in multi-target environments," Adv. Radio Sci. 7, 2009.
 """
 
 from .errors import (

@@ -40,7 +40,7 @@ def _tones(f, a, n, frames, snr_db, seed):
 
 
 def check_closed_forms() -> None:
-    """The four closed forms (000 eqs 4, 11, 13, 16), fresh and ``out=`` outputs, bit for bit."""
+    """The four closed forms (Shishanov 2019 eqs 4, 11, 13, 16), both outputs, bit for bit."""
     from .geometry import METHODS, planar_points
 
     g = np.random.default_rng(0)

@@ -112,7 +112,7 @@ class FMCWData:
         return self.samples[:, _pair_index(self.pairs, tx, rx)]
 
     def integrated(self) -> np.ndarray:
-        """Chirps averaged coherently (001 sums them), shape (frames, P, samples_per_chirp).
+        """Chirps averaged coherently (Laribi 2017 sums them), shape (frames, P, samples_per_chirp).
 
         Averaging ``M`` identical chirps raises the per-sample SNR by ``M`` (10 log10 M dB).
         """

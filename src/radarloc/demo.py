@@ -11,7 +11,7 @@ from .geometry import METHODS, MeasurementModel, multilaterate, solve_from_range
 
 __all__ = ["DemoRow", "trilateration_demo"]
 
-#: Sensor positions along the (vertical) baseline, metres: 000 Fig 11's 20 cm spacing.
+#: Sensor positions along the (vertical) baseline, metres: Shishanov 2019 Fig 11's 20 cm spacing.
 DEMO_SENSORS = (-0.2, 0.0, 0.2)
 #: Targets as (height above the central sensor x, distance y), metres.
 DEMO_TARGETS = ((0.35, 3.0), (-0.30, 5.0), (0.10, 8.0), (0.90, 12.0))
@@ -32,7 +32,7 @@ class DemoRow:
 def trilateration_demo(*, rng: object = 0, bandwidth: float = 4e9) -> list[DemoRow]:
     """Simulate noisy ranges from three transceivers and locate each target every way.
 
-    The range noise is the 000 Sect IV potential accuracy at the detection threshold
+    The range noise is the Shishanov 2019 Sect IV potential accuracy at the detection threshold
     (``Pd = 0.9``, ``Pfa = 1e-6``, so ``q = 16.13``) with ``bandwidth`` as the effective
     bandwidth: 0.37 mm at 4 GHz.
 

@@ -4,7 +4,7 @@ Stages are chosen by registry name: the spectral estimator (:data:`radarloc.spec
 ESTIMATORS`), the association method (:data:`ASSOCIATION_METHODS`) and the height method
 (``'exact'`` or ``'paper'``, :mod:`radarloc.multipath`).
 
-- Stepped-frequency data of several channels (`SweepData`, as 002): delays per channel ->
+- Stepped-frequency data of several channels (`SweepData`, as Rabe 2009): delays per channel ->
   path lengths -> association in the plane of the sensors -> positions, covariance, labels.
 - FMCW data (`FMCWData`): each monostatic channel's beat samples -> multipath height finder
   -> range, height, uncertainty and traversability per object.
@@ -37,7 +37,7 @@ def _assoc_global(det, model, positions, cfg):
 
 def _assoc_triangles(det, model, positions, cfg):
     if model.size != 3:
-        raise ValidationError("association 'triangles' (002) needs exactly S11, S22 and S21")
+        raise ValidationError("association 'triangles' (Rabe 2009) needs exactly S11, S22 and S21")
     return triangle_search(det, positions[:2, :2])
 
 
@@ -76,13 +76,13 @@ class PipelineConfig:
     order : int or str
         Model order for it (a number, or ``'mdl'`` / ``'aic'``).
     association : str
-        ``'global'`` (radarloc) or ``'triangles'`` (002).
+        ``'global'`` (radarloc) or ``'triangles'`` (Rabe 2009).
     sigma : float
         Path-length standard deviation of a detection, metres (association gate unit).
     gate : float
         Association gate in sigmas.
     height : str
-        ``'exact'`` (model fit) or ``'paper'`` (001 eq 6) for FMCW data.
+        ``'exact'`` (model fit) or ``'paper'`` (Laribi 2017 eq 6) for FMCW data.
     sensor_height : float, optional
         Height of an FMCW sensor above the ground, metres; default its z coordinate.
     ground_clearance, vehicle_height : float
@@ -189,7 +189,7 @@ class ObjectList:
 
 
 def _plane_axis(positions: np.ndarray) -> int:
-    """Return the coordinate the sensors' baseline runs along: 0 (x) or 2 (z, as in 000).
+    """Return the coordinate the sensors' baseline runs along: 0 (x) or 2 (z, as in Shishanov 2019).
 
     The association then works in the plane of that axis and the range axis ``y``.
     """
@@ -263,7 +263,7 @@ class Pipeline:
 
         The measurement model is frozen (read-only arrays), so a frame with the same sensor
         positions and channel pairs (every frame of a recording) reuses it: building it costs
-        ~0.1 ms of validation, a tenth of the association.
+        validation worth a tenth of the association.
         """
         key = (positions.shape, positions.tobytes(), pairs.shape, pairs.tobytes())
         if self._layout is None or self._layout[0] != key:
@@ -286,7 +286,7 @@ class Pipeline:
         ix = np.array([axis, 1])
         cov[:, ix[:, None], ix[None, :]] = res.covariance
         trav = np.full(k, "unknown", "<U11")
-        if axis == 2 and k:  # a vertical stack (000) measures height: label it too
+        if axis == 2 and k:  # a vertical stack (Shishanov 2019) measures height: label it too
             trav = self._labels(pos[:, 2], np.sqrt(np.abs(cov[:, 2, 2]))).label
         return ObjectList(
             positions=frozen(pos),

@@ -69,7 +69,7 @@ class IntersectionResult:
 
 @dataclass(frozen=True, eq=False)
 class TrilaterationResult:
-    """Candidate positions from a closed-form trilateration method (paper 000, Sect III).
+    """Candidate positions from a closed-form trilateration method (Shishanov 2019, Sect III).
 
     Attributes
     ----------
@@ -229,7 +229,7 @@ class HeightResult:
     status : ndarray of int, shape (T,)
         :class:`HeightStatus` per target.
     method : str
-        ``'paper'`` (001 Sect 3.2, eq 6) or ``'exact'`` (model fit, exact geometry).
+        ``'paper'`` (Laribi 2017 Sect 3.2, eq 6) or ``'exact'`` (model fit, exact geometry).
     """
 
     direct: np.ndarray

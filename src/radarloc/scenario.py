@@ -1,9 +1,9 @@
 """The built-in scene of ``radarloc run``: what a parking pilot sees, with known truth.
 
-- Three 300 GHz transceivers stacked vertically on the bumper (000's layout: 0.45, 0.63,
+- Three 300 GHz transceivers stacked vertically on the bumper (Shishanov 2019's layout: 0.45, 0.63,
   0.81 m), a 2-18 GHz stepped-frequency sweep, looking at a pedestrian (three reflection
   points) and a pole.
-- A 77 GHz FMCW radar at 0.56 m (001) over asphalt, looking at a curb edge and a ceiling
+- A 77 GHz FMCW radar at 0.56 m (Laribi 2017) over asphalt, looking at a curb edge and a ceiling
   beam (heights from ground multipath).
 """
 
@@ -40,7 +40,7 @@ def builtin_scene(*, rng: object = 0) -> BuiltinScene:
         np.ones(4),
         ("pedestrian:knee", "pedestrian:chest", "pedestrian:head", "pole"),
     )
-    sweep = SteppedFrequency(start=2e9, stop=18e9, points=1601)  # 000: 16 GHz bandwidth
+    sweep = SteppedFrequency(start=2e9, stop=18e9, points=1601)  # Shishanov 2019: 16 GHz bandwidth
     sweep_data = sweep_sparameters(
         Scene(stack, pts), sweep, snr_db=40.0, pairs=[(0, 0), (1, 1), (2, 2)], rng=gen
     )
@@ -73,7 +73,7 @@ def builtin_pipelines():
     while the residual's periodogram holds a detection at 1e-6 false alarms a cell) and
     1 mm path sigma; the 77 GHz radar through the exact multipath height finder; both label
     traversability for 0.18 m ground clearance and a 2.1 m high vehicle. (Matrix pencil with
-    the MDL order found the same objects to 0.2 mm at 50-100x the time, issue 7.)
+    the MDL order finds the same objects to 0.2 mm, far more slowly.)
     """
     from .pipeline import Pipeline
 

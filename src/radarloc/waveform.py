@@ -1,4 +1,4 @@
-"""Waveform parameters: FMCW chirps (paper 001) and stepped-frequency / VNA sweeps (000, 002).
+"""Waveform parameters: FMCW chirps (Laribi 2017) and stepped-frequency (VNA) sweeps.
 
 Both are frozen, validated descriptions; they convert between the signal domain (beat
 frequency, delay) and range, and say what resolution and unambiguous range they give.
@@ -20,15 +20,15 @@ __all__ = ["FMCW", "SteppedFrequency"]
 
 @dataclass(frozen=True)
 class FMCW:
-    """A linear FMCW chirp sequence and its sampled beat signal (001 Sect 2-3).
+    """A linear FMCW chirp sequence and its sampled beat signal (Laribi 2017 Sect 2-3).
 
     Parameters
     ----------
     carrier : float
-        Start frequency of the chirp, Hz (001: 77 GHz). This and the other quantities must
+        Start frequency of the chirp, Hz (Laribi 2017: 77 GHz). This and the other quantities must
         lie in the ranges of :data:`radarloc.limits.RANGES`.
     bandwidth : float
-        Swept bandwidth ``B``, Hz (001: 3 GHz).
+        Swept bandwidth ``B``, Hz (Laribi 2017: 3 GHz).
     chirp_duration : float
         Ramp duration ``T_d``, s.
     samples_per_chirp : int
@@ -37,7 +37,7 @@ class FMCW:
         ADC sample rate, Hz; the samples must fit in the ramp
         (``samples_per_chirp / sample_rate <= chirp_duration``).
     chirps_per_frame : int
-        Chirps in one frame (001 sums 256).
+        Chirps in one frame (Laribi 2017 sums 256).
     complex_beat : bool
         True for an I/Q (complex) beat signal, False for a real one (half the unambiguous
         beat band).
@@ -96,7 +96,7 @@ class FMCW:
 
     @property
     def range_resolution(self) -> float:
-        """Rayleigh range resolution ``c / (2 B_sampled)``, metres (000 eq 3)."""
+        """Rayleigh range resolution ``c / (2 B_sampled)``, metres (Shishanov 2019 eq 3)."""
         return C / (2.0 * self.sampled_bandwidth)
 
     @property
@@ -110,7 +110,7 @@ class FMCW:
         return 2.0 * as_float("r", r, nonnegative=True) * self.slope / C
 
     def range_from_beat(self, fb: object) -> np.ndarray:
-        """One-way range of a beat frequency, ``R = T_d c f_b / (2 B)`` (001 eq 7), metres.
+        """One-way range of a beat frequency, ``R = T_d c f_b / (2 B)`` (Laribi 2017 eq 7), metres.
 
         For a bistatic pair this is half the total path length.
         """
@@ -136,8 +136,8 @@ class SteppedFrequency:
     Parameters
     ----------
     start, stop : float
-        First and last frequency, Hz, ``0 <= start < stop`` (000: 2-18 GHz offsets around
-        300 GHz; 002: 2 GHz bandwidth).
+        First and last frequency, Hz, ``0 <= start < stop`` (Shishanov 2019: 2-18 GHz offsets around
+        300 GHz; Rabe 2009: 2 GHz bandwidth).
     points : int
         Number of frequency points, >= 2.
 

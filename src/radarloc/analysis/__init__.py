@@ -1,4 +1,13 @@
-"""Accuracy analysis: resolution, detection SNR, Cramer-Rao bounds, error propagation, GDOP."""
+"""Accuracy analysis: resolution, detection SNR, Cramer-Rao bounds, error propagation, GDOP.
+
+References
+----------
+.. [Shishanov2019] A. Shishanov, D. Bystrov, E. Hoare, A. Stove, M. Gashinova,
+   M. Cherniakov, N. Tran, P. Clarke, "Height-finding for automotive THz radars,"
+   IEEE Trans. Intell. Transp. Syst. 20(3), 2019. doi:10.1109/TITS.2018.2845542
+.. [Rabe2009] H. Rabe, E. Denicke, G. Armbrecht, T. Musch, I. Rolfes, "Considerations on
+   radar localization in multi-target environments," Adv. Radio Sci. 7, 2009.
+"""
 
 from .ambiguity import ambiguity_area
 from .crlb import crb_frequency, crb_tones

@@ -1,4 +1,4 @@
-"""Ambiguity area of a two-antenna fix (paper 002 Sect 2.1, Figs 2-3)."""
+"""Ambiguity area of a two-antenna fix (Rabe 2009 Sect 2.1, Figs 2-3)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def ambiguity_area(
     method: Literal["exact", "linear"] = "exact",
     n: int = 96,
 ) -> np.ndarray:
-    """Area of the region where a target may lie given a radial uncertainty (002 Sect 2.1).
+    """Area of the region where a target may lie given a radial uncertainty (Rabe 2009 Sect 2.1).
 
     Each antenna's reflection puts the target in an annulus of total width ``width``
     (``2 Delta r_amb``) around its range; the transmission puts the path sum
@@ -34,9 +34,9 @@ def ambiguity_area(
     antennas : array_like, shape (2, 2)
         The two antenna positions, metres.
     width : float
-        Total width ``2 Delta r_amb`` of each band, metres (002 Fig 3: 0.1 lambda_c).
+        Total width ``2 Delta r_amb`` of each band, metres (Rabe 2009 Fig 3: 0.1 lambda_c).
     with_ellipse : bool
-        Include the transmission ellipse (green hexagon of 002 Fig 2) or use the two
+        Include the transmission ellipse (green hexagon of Rabe 2009 Fig 2) or use the two
         circles only (the rhombus).
     method : {'exact', 'linear'}
         ``'linear'``: the paper's approximation, the bands as straight strips: a
@@ -49,7 +49,7 @@ def ambiguity_area(
     Returns
     -------
     ndarray, shape (...)
-        Area in m^2 (only the front half plane counts, as in 002).
+        Area in m^2 (only the front half plane counts, as in Rabe 2009).
 
     Notes
     -----

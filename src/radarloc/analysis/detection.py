@@ -1,4 +1,4 @@
-"""Detection threshold and ranging accuracy (paper 000 Sect IV)."""
+"""Detection threshold and ranging accuracy (Shishanov 2019 Sect IV)."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ def _probability(name: str, value: object) -> np.ndarray:
 
 
 def detection_snr(pd: object, pfa: object) -> np.ndarray:
-    """Threshold signal-to-noise ratio ``q`` for detection probability ``pd`` (000 eq 23).
+    """Threshold SNR ``q`` for detection probability ``pd`` (Shishanov 2019 eq 23).
 
     For a signal of random amplitude and phase (Swerling-like, Kay 1998),
     :math:`P_D = P_{FA}^{1/(1 + q^2/2)}` (eq 22), so
@@ -52,11 +52,11 @@ def detection_snr(pd: object, pfa: object) -> np.ndarray:
     pd_, pfa_ = broadcast(pd=_probability("pd", pd), pfa=_probability("pfa", pfa))
     if np.any(pd_ <= pfa_):
         raise ValidationError(f"pd must exceed pfa, got pd={pd!r}, pfa={pfa!r}")
-    return np.sqrt(2.0 * (np.log(pfa_) / np.log(pd_) - 1.0))  # 000 eq 23
+    return np.sqrt(2.0 * (np.log(pfa_) / np.log(pd_) - 1.0))  # Shishanov 2019 eq 23
 
 
 def detection_probability(q: object, pfa: object) -> np.ndarray:
-    """Detection probability at signal-to-noise ratio ``q`` (000 eq 22).
+    """Detection probability at signal-to-noise ratio ``q`` (Shishanov 2019 eq 22).
 
     The inverse of :func:`detection_snr`.
 
@@ -69,13 +69,13 @@ def detection_probability(q: object, pfa: object) -> np.ndarray:
     """
     q_ = as_float("q", q, nonnegative=True)
     pfa_ = _probability("pfa", pfa)
-    return pfa_ ** (1.0 / (1.0 + q_ * q_ / 2.0))  # 000 eq 22
+    return pfa_ ** (1.0 / (1.0 + q_ * q_ / 2.0))  # Shishanov 2019 eq 22
 
 
 def rms_bandwidth(bandwidth: object) -> np.ndarray:
     """RMS (Gabor) bandwidth of a flat spectrum of width ``B``: ``B / sqrt(12)``, Hz.
 
-    The time-of-arrival Cramer-Rao bound uses this bandwidth. Paper 000 puts the swept
+    The time-of-arrival Cramer-Rao bound uses this bandwidth. Paper Shishanov 2019 puts the swept
     bandwidth itself in ``Delta f_eff`` (its Fig 6 uses 4 GHz), which is ``sqrt(12)``
     times more optimistic than a flat spectrum allows.
     """
@@ -83,7 +83,7 @@ def rms_bandwidth(bandwidth: object) -> np.ndarray:
 
 
 def toa_std(q: object, effective_bandwidth: object) -> np.ndarray:
-    """Potential time-of-arrival accuracy ``1 / (q Delta omega_eff)`` (000 Sect IV), s.
+    """Potential time-of-arrival accuracy ``1 / (q Delta omega_eff)`` (Shishanov 2019 Sect IV), s.
 
     Parameters
     ----------
@@ -98,7 +98,7 @@ def toa_std(q: object, effective_bandwidth: object) -> np.ndarray:
 
 
 def range_std(q: object, effective_bandwidth: object) -> np.ndarray:
-    """One-way range accuracy ``sigma_R = c sigma_tau / 2`` (000 Sect IV), metres.
+    """One-way range accuracy ``sigma_R = c sigma_tau / 2`` (Shishanov 2019 Sect IV), metres.
 
     A sum or difference of two independent ranges has ``sqrt(2) sigma_R``.
 

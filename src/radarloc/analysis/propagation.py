@@ -1,4 +1,4 @@
-"""First-order error propagation from range errors to position errors (000 Sect IV)."""
+"""First-order error propagation from range errors to position errors (Shishanov 2019 Sect IV)."""
 
 from __future__ import annotations
 
@@ -43,10 +43,10 @@ def propagate(jacobian: object, covariance: object) -> np.ndarray:
 
 
 def paper_sensors(method: str, spacing: float) -> tuple[float, ...]:
-    """Sensor positions of paper 000's frames for a given spacing ``d`` (metres).
+    """Sensor positions of Shishanov 2019's frames for a given spacing ``d`` (metres).
 
     Three positions at ``-d, 0, +d``: the three-sensor methods use ``(0, -d, d)`` (central
-    first); 'two circles' uses the two side positions ``(-d, d)`` as in 000 Sect V.
+    first); 'two circles' uses the two side positions ``(-d, d)`` as in Shishanov 2019 Sect V.
     """
     d = float(spacing)
     if not d > 0:
@@ -77,7 +77,7 @@ def method_jacobian(method: str, points: object, *, sensors: object) -> np.ndarr
     Each method solves ``xi = f(P)`` for two measurement functions (ranges, a range
     difference or sum). By the implicit function theorem the solution's Jacobian is the
     inverse of ``G = df/dP``, whose rows are sums of unit vectors from the sensors to the
-    target. For 'two circles' this reproduces the errata-corrected 000 eq 18
+    target. For 'two circles' this reproduces the errata-corrected Shishanov 2019 eq 18
     (``dx/dR1 = R1/d``, ``dy/dR2 = R2 x / (d y)``, ...), and it is the same expression for
     all four methods, so eqs 19-21 need not be copied (eq 18's spurious square is
     avoided by construction). Singular on the baseline (``y = 0``), where it is NaN.
@@ -98,9 +98,10 @@ def measurement_covariance(method: str, sigma_range: object, *, correlated: bool
     The ranges to the sensors are independent with standard deviation ``sigma_range``
     (scalar, or one per sensor). The method measures ``xi = A R`` (see
     `TrilaterationMethod.range_map`), so ``C_xi = A diag(sigma^2) A^T``. A sum or
-    difference of two ranges has ``sqrt(2) sigma_R`` (000 Sect IV); 'two hyperbolas' shares
+    difference of two ranges has ``sqrt(2) sigma_R`` (Shishanov 2019 Sect IV); 'two hyperbolas'
+    shares
     ``R0`` between its two differences, which correlates them (off-diagonal
-    ``sigma_R^2``). ``correlated=False`` drops that term, as paper 000 does in eq 17.
+    ``sigma_R^2``). ``correlated=False`` drops that term, as Shishanov 2019 does in eq 17.
     """
     m = get_method(method)
     s = as_float("sigma_range", sigma_range, positive=True)
@@ -149,7 +150,7 @@ def multilateration_covariance(
 
 
 def position_rmse(covariance: object) -> np.ndarray:
-    """``sigma_Sigma = sqrt(sigma_x^2 + sigma_y^2)`` from a covariance (..., D, D) (000 Fig 6).
+    """``sigma_Sigma = sqrt(sigma_x^2 + sigma_y^2)`` of covariances (..., D, D) (Shishanov Fig 6).
 
     An undefined (NaN) covariance, from a singular geometry, gives ``inf``.
     """
@@ -167,7 +168,7 @@ def rmse_vs_baseline(
     sigma_range: float,
     correlated: bool = True,
 ) -> np.ndarray:
-    """Position RMSE versus sensor spacing, 000 Fig 6 (theory).
+    """Position RMSE versus sensor spacing, Shishanov 2019 Fig 6 (theory).
 
     Parameters
     ----------
@@ -176,7 +177,7 @@ def rmse_vs_baseline(
     spacings : array_like
         Spacing ``d`` between adjacent sensor positions, metres (frames of `paper_sensors`).
     target_range : float
-        Distance of the target from the baseline, metres (000 Fig 6: 5 m).
+        Distance of the target from the baseline, metres (Shishanov 2019 Fig 6: 5 m).
     cross_range : float
         Target abscissa along the baseline, metres.
     sigma_range : float
@@ -188,7 +189,8 @@ def rmse_vs_baseline(
         ``sqrt(sigma_x^2 + sigma_y^2)`` in metres, one per spacing. 'circle and ellipse'
         with the target on the perpendicular through the central sensor is ``inf``: there
         the circle and the ellipse are tangent (both centred on the central sensor), the
-        extreme case of the shallow intersection angle 000 Sect IV blames for this method's
+        extreme case of the shallow intersection angle Shishanov 2019 Sect IV blames for this
+        method's
         large errors; use a small ``cross_range`` to see finite values.
     """
     d = as_float("spacings", spacings, positive=True)
@@ -214,7 +216,7 @@ def rmse_vs_cross_range(
     sigma_range: float,
     correlated: bool = True,
 ) -> np.ndarray:
-    """Per-coordinate RMSE versus the target's abscissa, 000 Fig 11 (theory).
+    """Per-coordinate RMSE versus the target's abscissa, Shishanov 2019 Fig 11 (theory).
 
     Returns
     -------

@@ -1,4 +1,4 @@
-"""Range and height resolution (paper 000 Sect II)."""
+"""Range and height resolution (Shishanov 2019 Sect II)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ __all__ = ["range_resolution", "height_resolution"]
 
 
 def range_resolution(bandwidth: object) -> np.ndarray:
-    """Rayleigh range resolution ``c / (2 B)`` (000 eq 3; 002 eq 2).
+    """Rayleigh range resolution ``c / (2 B)`` (Shishanov 2019 eq 3; Rabe 2009 eq 2).
 
     Parameters
     ----------
@@ -36,7 +36,7 @@ def range_resolution(bandwidth: object) -> np.ndarray:
 def height_resolution(
     ground_range: object, height: object, *, bandwidth: object, exact: bool = False
 ) -> np.ndarray:
-    """Height resolution of a single sensor (000 eqs 1-2).
+    """Height resolution of a single sensor (Shishanov 2019 eqs 1-2).
 
     Two reflection points at the same ground range and heights ``h1 < h2`` (relative to the
     sensor) are resolved when their slant ranges differ by the range resolution.
@@ -69,7 +69,7 @@ def height_resolution(
     if not isinstance(exact, bool):
         raise ValidationError(f"exact must be True or False, got {exact!r}")
     if not exact:
-        return dr * np.sqrt(1.0 + (rg / h2) ** 2)  # 000 eq 2
+        return dr * np.sqrt(1.0 + (rg / h2) ** 2)  # Shishanov 2019 eq 2
     r2 = np.hypot(rg, h2)
     lower = r2 - dr
     inside = lower >= rg

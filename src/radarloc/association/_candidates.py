@@ -110,7 +110,7 @@ def pair_points(
         return np.zeros((0, 2)), np.zeros(0, int), np.zeros(0, int)
     circ_a, circ_b = _circle_row(model, row_a), _circle_row(model, row_b)
     if circ_a is not None and circ_b is not None:
-        # closed form: ~10x the general quartic (detections are finite and >= 0)
+        # the closed form of two circles, not the general quartic (detections are finite, >= 0)
         (cen_a, div_a), (cen_b, div_b) = circ_a, circ_b
         pts, ok = _circles(cen_a, (da / div_a)[:, None], cen_b, (db / div_b)[None, :])
     else:

@@ -60,7 +60,7 @@ def _unique_rows(used: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``np.unique(used, axis=0, return_inverse=True)`` for small integer rows >= -1.
 
     Each row is packed into one integer key in the same (lexicographic) order, so the 1-D
-    unique does the work (np.unique's row mode sorts a structured view: ~10x slower on the
+    unique does the work (np.unique's row mode sorts a structured view, far slower on the
     few dozen rows of a frame).
     """
     m = used.shape[1]
@@ -329,7 +329,7 @@ def _chi2_gate(g: float, dof: int) -> float:
 
 
 #: Up to this many positive hypotheses the 0/1 program is solved by enumeration (2^12
-#: subsets in one matrix product: ~0.1 ms against ~2 ms for setting up the MILP).
+#: subsets in one matrix product cost a fraction of setting up the MILP).
 _EXHAUSTIVE = 12
 
 

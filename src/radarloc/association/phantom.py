@@ -23,7 +23,7 @@ def phantom_rejection(
     sigma_range: float,
     gate: float = 3.0,
 ) -> AssociationResult:
-    """Keep 'two circles' points near a 'circle and hyperbola' point (000 eqs 25-27).
+    """Keep 'two circles' points near a 'circle and hyperbola' point (Shishanov 2019 eqs 25-27).
 
     Parameters
     ----------
@@ -32,10 +32,11 @@ def phantom_rejection(
     sensors : (x0, x1, x2)
         Positions of the central and the two side sensors along the baseline, metres.
     sigma_range : float
-        Range standard deviation, metres (000 Sect IV).
+        Range standard deviation, metres (Shishanov 2019 Sect IV).
     gate : float
         ``rho_ij`` is ``gate`` times the root of the summed largest eigenvalues of the two
-        points' covariances (000 eq 27: "depends on the range to the target and the accuracy
+        points' covariances (Shishanov 2019 eq 27: "depends on the range to the target and the
+        accuracy
         of measurements").
 
     Returns

@@ -1,4 +1,4 @@
-"""Ghost theory of 002 Sect 2: the ghost-free design rule, the axis-ghost condition, the bound."""
+"""Ghost theory of Rabe 2009 Sect 2: the ghost-free design rule, axis ghosts, an upper bound."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ __all__ = ["ghost_free_spacing", "is_ghost_free", "axis_ghost_condition", "ghost
 
 
 def ghost_free_spacing(bandwidth: object) -> np.ndarray:
-    """Largest antenna spacing with no ghosts at all, ``d_ant <= c0 / B`` (002 eq 3), metres.
+    """Largest antenna spacing with no ghosts at all, ``d_ant <= c0 / B`` (Rabe 2009 eq 3), metres.
 
     Ghosts need scatterers radially closer than ``d_ant / 2``; if the range resolution
     ``c0 / 2B`` (eq 2) is at least that, they fall in one resolution cell and cannot form.
@@ -22,7 +22,7 @@ def ghost_free_spacing(bandwidth: object) -> np.ndarray:
 
 
 def is_ghost_free(antenna_spacing: object, bandwidth: object) -> np.ndarray:
-    """True where ``antenna_spacing <= c0 / bandwidth`` (002 eq 3)."""
+    """True where ``antenna_spacing <= c0 / bandwidth`` (Rabe 2009 eq 3)."""
     d = as_float("antenna_spacing", antenna_spacing, positive=True)
     return d <= ghost_free_spacing(bandwidth)
 
@@ -30,7 +30,7 @@ def is_ghost_free(antenna_spacing: object, bandwidth: object) -> np.ndarray:
 def axis_ghost_condition(
     r11: object, r12: object, r32: object, t2: object, antenna_spacing: object, *, tol: float = 1e-9
 ) -> np.ndarray:
-    """002 eq 1: three scatterers on the y axis whose circles and ellipse meet on the x axis.
+    """Rabe 2009 eq 1: three scatterers on the y axis whose circles and ellipse meet on the x axis.
 
     ``r12 = r11``, ``r32 = r11 + d_ant`` and ``t2 / 2 = r11 + d_ant / 2`` (the middle
     scatterer's transmission ellipse); ranges one-way, ``t2`` the whole bistatic path.
@@ -44,7 +44,7 @@ def axis_ghost_condition(
 
 
 def ghost_upper_bound(n_scatterers: int, order: int | None = None) -> int:
-    """002 eq 4: most ghosts ``N_s`` equally spaced scatterers on the y axis can make.
+    """Rabe 2009 eq 4: most ghosts ``N_s`` equally spaced scatterers on the y axis can make.
 
     ``N_g = 2 sum_{n = 3, 5, ..., 2 O + 1} (N_s + 1 - n)``, with ``2 O + 1 <= N_s``; the
     default order is the largest allowed, ``(N_s - 1) // 2``. ``N_s = 8`` gives 24.

@@ -18,7 +18,7 @@ __all__ = ["triangle_search", "two_antenna_model"]
 
 
 def two_antenna_model(antennas: object) -> MeasurementModel:
-    """The three channels of 002: S11 (ant 1 round trip), S22 (ant 2), S21 (ant 1 -> 2)."""
+    """The three channels of Rabe 2009: S11 (ant 1 round trip), S22 (ant 2), S21 (ant 1 -> 2)."""
     ant = as_positions("antennas", antennas, dims=(2,))
     if ant.shape != (2, 2):
         raise ValidationError(f"antennas must be two 2-D positions, shape (2, 2), got {ant.shape}")
@@ -47,10 +47,10 @@ def triangle_search(
         Path lengths detected in S11 (round trip at antenna 1), S22 (antenna 2) and S21
         (antenna 1 -> target -> antenna 2), metres (what `sweep_delays` times c gives).
     antennas : array_like, shape (2, 2)
-        The two antenna positions (002: 1 m apart on the x axis).
+        The two antenna positions (Rabe 2009: 1 m apart on the x axis).
     limit : {'130%', 'bound', 'none'}
         Plausibility step 4: keep the smallest triangles up to 130 % of the number of
-        scatterers (002's final choice), or up to that number plus the eq 4 ghost bound, or
+        scatterers (Rabe 2009's final choice), or up to that number plus the eq 4 ghost bound, or
         all of them.
 
     Returns
@@ -66,7 +66,7 @@ def triangle_search(
     ellipse ``k`` whose intersections with circle ``i`` (``Q_ik``) and circle ``j``
     (``R_jk``) lie nearest to it, i.e. the smallest triangle ``P_ij Q_ik R_jk``. Step 3:
     its barycentre is the position. Step 4: ``N_s`` is the largest number of detections in
-    one channel (002: "the number of targets detected by the Prony algorithm").
+    one channel (Rabe 2009: "the number of targets detected by the Prony algorithm").
     """
     model = two_antenna_model(antennas)
     d1, d2, dt = as_detections(detections, model)

@@ -463,7 +463,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             else:
                 _accel.enabled = False
             # One BLAS thread: per-frame linear algebra is small, and OpenBLAS's threads
-            # made truncated SVDs 10x slower (shared/NOTES.md). Set for this call only.
+            # only add synchronisation to it (truncated SVDs slow down many times). Set for
+            # this call only.
             from threadpoolctl import threadpool_limits
 
             with threadpool_limits(limits=1, user_api="blas"):

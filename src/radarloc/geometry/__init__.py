@@ -1,8 +1,14 @@
 """Geometry: positions from range measurements.
 
-Conics and their general intersection, the four closed-form methods of paper 000, and
+Conics and their general intersection, the four closed-form methods of Shishanov 2019, and
 weighted least-squares multilateration over any mix of monostatic, bistatic and
 difference measurements.
+
+References
+----------
+.. [Shishanov2019] A. Shishanov, D. Bystrov, E. Hoare, A. Stove, M. Gashinova,
+   M. Cherniakov, N. Tran, P. Clarke, "Height-finding for automotive THz radars,"
+   IEEE Trans. Intell. Transp. Syst. 20(3), 2019. doi:10.1109/TITS.2018.2845542
 """
 
 from ._fast import planar_points

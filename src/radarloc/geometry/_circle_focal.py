@@ -1,6 +1,6 @@
 """Circle around the central sensor against a conic with foci at the side sensors (private).
 
-Paper 000 eqs 11 and 13 are one expression (errata): with the circle ``(x - x0)^2 + y^2 =
+Paper Shishanov 2019 eqs 11 and 13 are one expression (errata): with the circle ``(x - x0)^2 + y^2 =
 r0^2`` and a conic of semi-axis ``a`` and focal half-distance ``c`` centred at ``m``, both
 the hyperbola (``a = dR / 2``) and the ellipse (``a = R_sum / 2``) give, in ``u = x - m``
 with ``e = x0 - m``,

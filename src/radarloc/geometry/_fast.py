@@ -1,4 +1,4 @@
-"""Compiled one-pass kernels for the closed forms of paper 000 (private; issue 7).
+"""Compiled one-pass kernels for the closed forms of Shishanov 2019 (private).
 
 Each kernel runs its numpy path's arithmetic in the same order, element by element, and
 writes planar outputs (each coordinate of each candidate slot contiguous, see
@@ -87,7 +87,7 @@ def _store(pts, valid, i, slot, x, y, ok):  # pragma: no cover - numba
 
 @_accel.kernel
 def _two_circles(r1, r2, x1, x2, check_sign, pts, valid):  # pragma: no cover - numba
-    """Run two_circles (000 eq 4) in one pass.
+    """Run two_circles (Shishanov 2019 eq 4) in one pass.
 
     Interleaved ``(x, y)`` stores were not vectorised and ran at a third of the planar
     layout's speed.

@@ -1,8 +1,8 @@
 """Compiled Levenberg-Marquardt of :func:`radarloc.geometry.multilaterate` (independent errors).
 
 The numpy path iterates the whole batch with a dozen array calls an iteration; a frame's
-association refines a handful of hypotheses, where those calls' overhead is all the time
-(0.6 ms for four positions). Here each position runs the same iteration on its own (the
+association refines a handful of hypotheses, where those calls' overhead is all the
+time. Here each position runs the same iteration on its own (the
 numpy path's positions are independent too: their own damping, their own convergence):
 the same predictions, Jacobian, damping and acceptance rules, a Gaussian elimination for
 the D x D system where numpy calls LAPACK (equal to rounding), the pseudo-inverse where

@@ -1,4 +1,4 @@
-"""'Circle and ellipse': central range plus the side sensors' range sum (000 eqs 9, 12, 13)."""
+"""'Circle and ellipse': central range and the side sensors' range sum (Shishanov 2019 eqs 9-13)."""
 
 from __future__ import annotations
 
@@ -52,7 +52,7 @@ def circle_ellipse(
 
     Notes
     -----
-    000 eq 13 (printed as the 'circle and hyperbola' solution, see the errata) is eq 11
+    Shishanov 2019 eq 13 (printed as the 'circle and hyperbola' solution, see the errata) is eq 11
     with ``a = R_sum / 2``; the shared quadratic is in :mod:`radarloc.geometry._circle_focal`.
 
     Examples

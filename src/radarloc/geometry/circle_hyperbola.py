@@ -1,4 +1,4 @@
-"""'Circle and hyperbola': central range plus a range difference (paper 000 eqs 9-11)."""
+"""'Circle and hyperbola': central range plus a range difference (Shishanov 2019 eqs 9-11)."""
 
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ def circle_hyperbola(
     check_sign : bool, keyword-only
         If True (default), a candidate is valid only on the hyperbola branch the sign of
         ``delta_r`` selects. If False, both roots of eq 11's ``+-`` are valid, as in the
-        paper's point set G2 (000 eq 25), where the mirror images are the phantoms.
+        paper's point set G2 (Shishanov 2019 eq 25), where the mirror images are the phantoms.
     out : (points, valid), optional
         Preallocated outputs for 1-D inputs of length ``n``: float64 ``(n, 2, 2)`` and bool
         ``(n, 2)``; the result views them. :func:`planar_points` ``(n, 2)`` is the layout
@@ -57,7 +57,7 @@ def circle_hyperbola(
     The hyperbola's squared equation holds on both branches; eq 11's ``+-`` is this
     ambiguity. The branch is ``sign(R1 - R2) = sign((x2 - x1)(x - m))`` with ``m`` the
     midpoint of the side sensors, since ``R1^2 - R2^2 = 2 (x2 - x1)(x - m)``. See
-    :mod:`radarloc.geometry._circle_focal` for the quadratic (000 eq 11 is its
+    :mod:`radarloc.geometry._circle_focal` for the quadratic (Shishanov 2019 eq 11 is its
     ``x0 = m`` case).
 
     Examples

@@ -90,7 +90,7 @@ class Conic:
         For ``r1 + s r2 = L`` (``s = +-1``), ``r1^2 = (L - s r2)^2`` gives
         ``2 L s r2 = L^2 + r2^2 - r1^2 =: g(P)``, where ``r2^2 - r1^2 = 2 P.(A1 - A2) +
         |A2|^2 - |A1|^2`` is linear in ``P``; squaring once more,
-        ``4 L^2 |P - A2|^2 - g(P)^2 = 0`` (000 eqs 10, 12 in a general frame).
+        ``4 L^2 |P - A2|^2 - g(P)^2 = 0`` (Shishanov 2019 eqs 10, 12 in a general frame).
         """
         raise NotImplementedError
 

@@ -1,4 +1,4 @@
-"""General intersection of two conics in the plane (paper 000 eqs 5-8, made robust)."""
+"""General intersection of two conics in the plane (Shishanov 2019 eqs 5-8, made robust)."""
 
 from __future__ import annotations
 
@@ -81,8 +81,9 @@ def intersect(a: Conic, b: Conic) -> IntersectionResult:
 
     Notes
     -----
-    Each conic is written as ``A x^2 + B xy + C y^2 + D x + E y + F = 0`` (000 eq 5). Paper
-    000 eliminates ``x^2`` and substitutes (eqs 6-8), which divides by zero whenever
+    Each conic is written as ``A x^2 + B xy + C y^2 + D x + E y + F = 0`` (Shishanov 2019 eq 5).
+    Paper
+    Shishanov 2019 eliminates ``x^2`` and substitutes (eqs 6-8), which divides by zero whenever
     ``C_2 + y C_4`` vanishes. Here both conics are read as quadratics in ``x`` with
     coefficients ``a_i``, ``b_i(y)``, ``c_i(y)``, and their Sylvester resultant
 
@@ -154,7 +155,7 @@ def intersect(a: Conic, b: Conic) -> IntersectionResult:
     p = polysub(a1 * c2, a2 * c1)  # degree 2
     q = polysub(a1 * b2, a2 * b1)  # degree 1
     r = polysub(polymul(b1, c2), polymul(b2, c1))  # degree 3
-    res_poly = polysub(polymul(p, p), polymul(q, r))  # degree 4 (000 eq 8)
+    res_poly = polysub(polymul(p, p), polymul(q, r))  # degree 4 (Shishanov 2019 eq 8)
 
     coincident = (np.abs(pa - pb).max(-1) < 1e-12) | (np.abs(pa + pb).max(-1) < 1e-12)
     identically_zero = np.abs(res_poly).max(-1) < 1e-13

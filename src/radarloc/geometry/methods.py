@@ -1,4 +1,4 @@
-"""Registry of the closed-form trilateration methods of paper 000 (Sect III)."""
+"""Registry of the closed-form trilateration methods of Shishanov 2019 (Sect III)."""
 
 from __future__ import annotations
 

@@ -265,7 +265,7 @@ def multilaterate(
     Minimises :math:`(z - h(P))^T W (z - h(P))` with :math:`W = C^{-1}` by
     Levenberg-Marquardt on the whitened residuals. At the optimum the first-order
     covariance is :math:`(J^T W J)^{-1}`, the Cramer-Rao bound of Gaussian measurement
-    errors, which every closed form of paper 000 can only reach with two measurements.
+    errors, which every closed form of Shishanov 2019 can only reach with two measurements.
 
     Examples
     --------

@@ -1,4 +1,4 @@
-"""'Two circles': two monostatic ranges from two transceivers (paper 000 eq 4)."""
+"""'Two circles': two monostatic ranges from two transceivers (Shishanov 2019 eq 4)."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ def two_circles(
         Preallocated outputs for 1-D ranges of length ``n``: float64 ``(n, 1, 2)`` and bool
         ``(n, 1)``, writeable. The result then views them (they stay writeable, for the
         next call): streaming batches without allocating is what reaches the memory-copy
-        floor (shared/NOTES.md: fresh outputs halve the rate). Points in the planar layout
+        floor (allocating fresh outputs halves the rate). Points in the planar layout
         of :func:`planar_points` (x and y each contiguous, as fresh results are) stream
         fastest with the compiled kernel; any other layout works, slower.
 
@@ -51,7 +51,7 @@ def two_circles(
     Notes
     -----
     Subtracting the circle equations gives the abscissa without squaring the ranges'
-    difference away (000 eq 4 in a general frame; this form is ~40x more accurate than
+    difference away (Shishanov 2019 eq 4 in a general frame; this form is ~40x more accurate than
     ``(r1^2 - r2^2) / 2d``):
 
     .. math:: x = \\frac{x_1 + x_2}{2} + \\frac{(r_1 - r_2)(r_1 + r_2)}{2 (x_2 - x_1)},
@@ -80,7 +80,7 @@ def _numpy_path(r1, r2, x1, x2) -> TrilaterationResult:
     x = r1 - r2
     x *= r1 + r2
     x /= 2.0 * d
-    x += 0.5 * (x1 + x2)  # 000 eq 4
+    x += 0.5 * (x1 + x2)  # Shishanov 2019 eq 4
     dx = x - x1
     q = r1 - dx
     q *= r1 + dx

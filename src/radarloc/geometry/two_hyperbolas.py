@@ -1,4 +1,4 @@
-"""'Two hyperbolas': two range differences against the central sensor (000 eqs 14-16)."""
+"""'Two hyperbolas': two range differences against the central sensor (Shishanov 2019 eqs 14-16)."""
 
 from __future__ import annotations
 

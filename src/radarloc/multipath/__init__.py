@@ -1,11 +1,17 @@
-"""Target height from ground multipath with one FMCW radar (paper 001), exact and faithful.
+"""Target height from ground multipath with one FMCW radar (Laribi 2017), exact and faithful.
 
 - Geometry: :func:`echo_ranges`, :func:`exact_height` (``(ACB^2 - AB^2) / 4 h_s``),
-  :func:`paper_height` (001 eq 6), :func:`ground_distance`, :func:`calibrate_sensor_height`.
-- 001's pipeline, one step per function, chained by :func:`paper_height_finder`.
+  :func:`paper_height` (Laribi 2017 eq 6), :func:`ground_distance`, :func:`calibrate_sensor_height`.
+- Laribi 2017's pipeline, one step per function, chained by :func:`paper_height_finder`.
 - radarloc's finder, :func:`height_finder` = :func:`detect_targets` +
   :func:`fit_multipath` (joint three-echo fit, exact heights with uncertainties).
 - :func:`traversability`: drive over, drive under, or obstacle.
+
+References
+----------
+.. [Laribi2017] A. Laribi, M. Hahn, J. Dickmann, C. Waldschmidt, "A novel target-height
+   estimation approach using radar-wave multipath propagation for automotive
+   applications," Adv. Radio Sci. 15, 2017.
 """
 
 from .finder import (

@@ -18,8 +18,8 @@ def _grid_row(p0r, p0i, p1r, p1i, p2r, p2i, q0, q1, q2, ginv, row):  # pragma: n
     """``row[a] = p^H G^-1 p`` with ``p_i = (p_ir + j p_ii)[a]`` (one ``b`` of the grid).
 
     Real arithmetic, ``Re(conj(p) (g q)) = p.re x.re + p.im x.im``; its own function on
-    contiguous slices, so that the loop vectorises without aliasing doubts (2.4x against
-    indexing one window at three offsets). ``q_i = |p_i|^2`` (the window's powers, formed
+    contiguous slices, so that the loop vectorises without aliasing doubts (indexing one
+    window at three offsets does not). ``q_i = |p_i|^2`` (the window's powers, formed
     once for all ``b``); the off-diagonal weights carry the factor 2 (exact: a power of
     two), so the sum is the numpy path's, term by term.
     """

@@ -279,8 +279,8 @@ def _gauss_newton_sums(jac, r, jtj, jtr):  # pragma: no cover - numba
 
     All the sums advance together, one pass over the rows: every sum keeps its own order
     (the same values as P (P + 3) / 2 separate loops, bit for bit), but the additions of
-    different sums no longer wait for each other (a strict-order sum is one dependent
-    chain: 2.5-4x the time). One target (P = 2, the grid starts' refinement) in registers.
+    different sums do not wait for each other (a strict-order sum is one dependent chain,
+    several times slower). One target (P = 2, the grid starts' refinement) in registers.
     """
     m_n, p = jac.shape
     if p == 2:
@@ -400,8 +400,8 @@ def _inverse_gram(jac, out):  # pragma: no cover - numba
     """``(J^T J)^-1`` of ``J`` (M, P) into ``out`` (P, P); False if singular or non-finite.
 
     ``J^T J`` by the LM's :func:`_gauss_newton_sums`, then Gaussian elimination with
-    partial pivoting per unit column (``_accel.solve_small``):
-    LAPACK's ``inv`` called once a frame cost ~30 us here, mostly cold code paths.
+    partial pivoting per unit column (``_accel.solve_small``): a 4 x 4 system is too
+    small for LAPACK's call overhead, which would cost more than the whole inverse.
     """
     m_n, p = jac.shape
     g = np.empty((p, p))

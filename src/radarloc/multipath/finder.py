@@ -1,4 +1,4 @@
-"""The multipath height finder of 001 (Fig 5, Sect 3.2), one step per function.
+"""The multipath height finder of Laribi 2017 (Fig 5, Sect 3.2), one step per function.
 
 ``paper_height_finder`` chains them: integrate frames, Hann window, FFT power spectrum on
 the range axis, remove ranges below 0.4 m, select each target's sub-band by an adaptive
@@ -39,7 +39,7 @@ def _check_waveform(waveform: object) -> FMCW:
 def integrate_frames(samples: object) -> np.ndarray:
     """Average all leading axes (frames, chirps) of beat samples: shape (..., N) -> (N,).
 
-    001 sums 256 frames "to improve the Signal to Noise Ratio"; the mean differs only by a
+    Laribi 2017 sums 256 frames "to improve the Signal to Noise Ratio"; the mean differs only by a
     scale and gains the same ``10 log10(frames)`` dB.
     """
     x = as_samples(samples, name="samples")
@@ -50,7 +50,7 @@ def integrate_frames(samples: object) -> np.ndarray:
 def range_spectrum(
     x: object, waveform: FMCW, *, window: object = "hann", n_fft: int | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Ranges (m) and the complex windowed spectrum of one integrated chirp (001 Fig 5).
+    """Ranges (m) and the complex windowed spectrum of one integrated chirp (Laribi 2017 Fig 5).
 
     Returns ``(ranges, spectrum)``, both of shape (n_fft,) for a complex beat (bins above
     the unambiguous range wrap to negative beat frequencies and are kept) or
@@ -71,7 +71,7 @@ def range_spectrum(
 
 
 def suppress_near_range(spectrum: object, ranges: object, *, min_range: float = 0.4) -> np.ndarray:
-    """Zero the bins closer than ``min_range`` (001: self-mixing and 1/f noise below 0.4 m)."""
+    """Zero the bins nearer than ``min_range`` (Laribi 2017: self-mixing, 1/f noise below 0.4 m)."""
     s = np.array(spectrum, dtype=np.complex128, copy=True)
     r = as_float("ranges", ranges)
     mr = float(as_float("min_range", min_range, nonnegative=True))
@@ -119,7 +119,7 @@ def subband_signal(spectrum: object, band: tuple[int, int], *, n_full: int) -> n
 def pick_direct_and_indirect(
     ranges: object, amplitudes: object, *, min_amplitude: float = 0.0
 ) -> tuple[float, float]:
-    """Apply 001's rule: the highest peak is direct, the highest later one indirect.
+    """Apply Laribi 2017's rule: the highest peak is direct, the highest later one indirect.
 
     Peaks with ``|amplitude| <= min_amplitude`` are not detections. Returns
     ``(direct, indirect)``; ``indirect`` is NaN if no detected peak lies at a longer range.
@@ -150,7 +150,7 @@ def paper_height_finder(
     margin: int = 8,
     windowed_relax: bool = False,
 ) -> HeightResult:
-    """Target heights by the multipath height finder of 001 (Fig 5, Sect 3.2, eq 6).
+    """Target heights by the multipath height finder of Laribi 2017 (Fig 5, Sect 3.2, eq 6).
 
     Parameters
     ----------
@@ -160,20 +160,20 @@ def paper_height_finder(
     sensor_height : float
         ``h_s`` above the ground, metres.
     echo : {'mixed', 'double'}
-        Which echo the second peak is taken to be. 001 does not say; with a strong ground
+        Which echo the second peak is taken to be. Laribi 2017 does not say; with a strong ground
         reflection the mixed echoes (``2 rho``, at ``(AB + ACB)/2``) dominate the indirect
         return, so the offset is doubled to get ``dr = ACB - AB`` by default.
     order : int
         Most RELAX components per sub-band (the paper does not give it; 3 = the distinct
         echoes). Components are added while each new one is above the detection threshold.
     min_range : float
-        Ranges below this are removed (001: 0.4 m).
+        Ranges below this are removed (Laribi 2017: 0.4 m).
     pfa : float
         False-alarm probability of the adaptive threshold that selects the sub-bands.
     margin : int
         Bins added on each side of a sub-band.
     windowed_relax : bool
-        Band-pass the Hann-windowed spectrum before RELAX, as 001's text reads. A window
+        Band-pass the Hann-windowed spectrum before RELAX, as Laribi 2017's text reads. A window
         turns each echo into a non-sinusoid (three tones ``1/N`` apart) that RELAX's model
         cannot fit, so by default the window only selects the sub-band and the band-pass is
         applied to the spectrum of the unwindowed samples.

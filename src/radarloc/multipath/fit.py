@@ -86,9 +86,8 @@ def fit_multipath(
     the best few grid optima are refined (together, as one batch), and the cheapest whose
     amplitudes pass the two-ray sanity check (``_plausible``) is kept; then all targets are
     refined together with ``ACB >= AB``, each refinement Levenberg-Marquardt on the
-    variable-projection cost with Kaufman's analytic Jacobian (the amplitudes projected out;
-    earlier versions ran SciPy's trust-region solver on finite differences, the same optima
-    at several times the cost). The check rules out fits a free model can
+    variable-projection cost with Kaufman's analytic Jacobian (the amplitudes projected
+    out). The check rules out fits a free model can
     prefer at low SNR (the pattern shifted by one echo, or near-cancelling huge
     amplitudes); a continuous fit
     of the constrained two-ray amplitudes ``(a, 2 a beta, a beta^2)`` was tried and slid into

@@ -1,10 +1,10 @@
-"""Flat-ground two-ray geometry of 001 Sect 2: echo ranges and heights, exact and eq 6.
+"""Flat-ground two-ray geometry of Laribi 2017 Sect 2: echo ranges and heights, exact and eq 6.
 
-Ranges here are on the FMCW range axis (half the round-trip path, 001 eq 7). For a sensor
+Ranges here are on the FMCW range axis (half the round-trip path, Laribi 2017 eq 7). For a sensor
 ``A`` at height ``h_s``, a point target ``B`` at ``h_t`` and ground distance ``d``:
 ``AB = sqrt(d^2 + (h_t - h_s)^2)`` (eq 1), ``ACB = sqrt(d^2 + (h_t + h_s)^2)`` (eq 3), and
 the four echoes sit at ``AB`` (direct), ``(AB + ACB) / 2`` (the two mixed echoes) and
-``ACB`` (double bounce) (errata of 001).
+``ACB`` (double bounce) (errata of Laribi 2017).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ __all__ = [
 #: Which echo a "second peak" is: ``'mixed'`` at ``(AB + ACB) / 2``, ``'double'`` at ``ACB``.
 Echo = Literal["mixed", "double"]
 
-#: Factor from the observed range offset of that echo to ``dr = ACB - AB`` (001 eq 4).
+#: Factor from the observed range offset of that echo to ``dr = ACB - AB`` (Laribi 2017 eq 4).
 ECHO_SCALE: dict[str, float] = {"mixed": 2.0, "double": 1.0}
 
 
@@ -64,8 +64,8 @@ def echo_ranges(
     ht = as_float("target_height", target_height, nonnegative=True)
     hs = as_float("sensor_height", sensor_height, positive=True)
     d, ht, hs = broadcast(ground_distance=d, target_height=ht, sensor_height=hs)
-    ab = np.hypot(d, ht - hs)  # 001 eq 1
-    acb = np.hypot(d, ht + hs)  # 001 eq 3
+    ab = np.hypot(d, ht - hs)  # Laribi 2017 eq 1
+    acb = np.hypot(d, ht + hs)  # Laribi 2017 eq 3
     return np.stack([ab, 0.5 * (ab + acb), acb], axis=-1)
 
 
@@ -78,7 +78,7 @@ def indirect_length(direct: object, peak: object, *, echo: Echo = "double") -> n
 
 
 def exact_height(direct: object, indirect: object, sensor_height: object) -> np.ndarray:
-    """Target height from ``AB`` and ``ACB`` with no approximation (errata of 001).
+    """Target height from ``AB`` and ``ACB`` with no approximation (errata of Laribi 2017).
 
     ``ACB^2 - AB^2 = (h_t + h_s)^2 - (h_t - h_s)^2 = 4 h_s h_t``, so
     ``h_t = (ACB^2 - AB^2) / (4 h_s)``.
@@ -115,10 +115,10 @@ def _exact_height(ab, acb, hs):
 
 
 def paper_height(direct: object, indirect: object, sensor_height: object) -> np.ndarray:
-    """001 eq 6: ``h_t ~ dr R / (2 h_s)`` with ``dr = ACB - AB`` and ``R = AB``.
+    """Laribi 2017 eq 6: ``h_t ~ dr R / (2 h_s)`` with ``dr = ACB - AB`` and ``R = AB``.
 
     A Taylor approximation (eqs 2-5) valid for ``|h_t +- h_s| << d``; it underestimates
-    high targets at short range (001 Table 1). Use :func:`exact_height` instead.
+    high targets at short range (Laribi 2017 Table 1). Use :func:`exact_height` instead.
     """
     ab = as_float("direct", direct, allow_nan=True)
     acb = as_float("indirect", indirect, allow_nan=True)
@@ -127,7 +127,7 @@ def paper_height(direct: object, indirect: object, sensor_height: object) -> np.
 
 
 def ground_distance(direct: object, target_height: object, sensor_height: object) -> np.ndarray:
-    """``d = sqrt(AB^2 - (h_t - h_s)^2)`` (001 eq 1 solved for d), metres; NaN if imaginary."""
+    """``d = sqrt(AB^2 - (h_t - h_s)^2)`` (Laribi 2017 eq 1 solved for d), metres, or NaN."""
     ab = as_float("direct", direct, allow_nan=True)
     ht = as_float("target_height", target_height, allow_nan=True)
     hs = as_float("sensor_height", sensor_height, positive=True)

@@ -73,9 +73,9 @@ def inverse_grams(n: int, m: int, bmax: int) -> np.ndarray:
 
 
 # LM steps refining each grid start before one is chosen (the joint fit then polishes it):
-# 6 chose the same start as 10 in all of 3500 random frames (benchmarks/start_steps_study.py,
+# 6 choose the same start as 10 in all of 3500 random frames (benchmarks/start_steps_study.py,
 # 1-2 targets, 5-30 dB, down to 5 cm apart), 5 in all but one (then worse); with 3 targets or
-# real samples 3 of 600 changed, none farther from the truth; ~0.4 ms a frame
+# real samples 3 of 600 change, none farther from the truth
 _START_STEPS = 6
 
 

@@ -1,4 +1,4 @@
-"""001 Table 1 by simulation: mean height error over the paper's grid of heights and ranges."""
+"""Laribi 2017 Table 1 by simulation: mean height error over the paper's grid of heights, ranges."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from ..waveform import FMCW
 
 __all__ = ["LARIBI_TABLE1", "Table1Result", "laribi_scenario", "laribi_table1"]
 
-#: 001 Table 1 as printed: mean absolute height error (m); rows ranges 5, 4.5, ..., 2 m,
+#: Laribi 2017 Table 1 as printed: mean absolute height error (m); rows ranges 5, 4.5, ..., 2 m,
 #: columns target heights 0.29, 0.6, 0.9, 1.2, 1.44 m (measured, 10 estimates a cell).
 LARIBI_TABLE1 = {
     "heights": (0.29, 0.6, 0.9, 1.2, 1.44),
@@ -31,7 +31,7 @@ LARIBI_TABLE1 = {
     ),
 }
 
-SENSOR_HEIGHT = 0.56  # m, 001 Sect 4
+SENSOR_HEIGHT = 0.56  # m, Laribi 2017 Sect 4
 REFERENCE_RCS = 10.0  # m^2: the 10 dBsm corner reflector
 REFERENCE_RANGE = 5.0  # m
 
@@ -51,7 +51,7 @@ class LaribiScenario:
 def laribi_scenario() -> LaribiScenario:
     """001's radar (77 GHz, 3 GHz, sensor at 0.56 m) and our stated assumptions.
 
-    - Chirp: 3 GHz in 64 us, 256 complex samples at 4 MHz (0.05 m resolution; 001 gives
+    - Chirp: 3 GHz in 64 us, 256 complex samples at 4 MHz (0.05 m resolution; Laribi 2017 gives
       only carrier and bandwidth).
     - SNR: radar equation for the 10 dBsm reflector at 5 m with a typical short-range
       radar: 10 dBm transmit, 12 dBi antennas, noise figure 14 dB, 6 dB losses, 4 MHz noise
@@ -86,20 +86,20 @@ def laribi_scenario() -> LaribiScenario:
 
 @dataclass(frozen=True, eq=False)
 class Table1Result:
-    """Mean absolute height errors on 001's grid.
+    """Mean absolute height errors on Laribi 2017's grid.
 
     Attributes
     ----------
     heights, ranges : ndarray
         Target heights (columns) and slant ranges (rows), metres.
     paper_method, exact_method : ndarray, shape (ranges, heights)
-        Mean absolute error (m) of 001's finder (eq 6) and of radarloc's exact finder.
+        Mean absolute error (m) of Laribi 2017's finder (eq 6) and of radarloc's exact finder.
     paper_missing, exact_missing : ndarray of int, shape (ranges, heights)
         Estimates in a cell with no height (indirect echo not found); excluded from the mean.
     exact_std : ndarray, shape (ranges, heights)
         Mean reported one-sigma height uncertainty of the exact finder, metres.
     measured : ndarray, shape (ranges, heights)
-        001's measured Table 1.
+        Laribi 2017's measured Table 1.
     snr_db_at_5m : float
         Per-sample SNR of the direct echo at 5 m.
     estimates : int
@@ -120,13 +120,14 @@ class Table1Result:
     def format(self) -> str:
         """The three tables side by side, as the CLI prints them."""
         lines = [
-            f"001 Table 1 by simulation: mean |height error| in m, {self.estimates} estimates "
+            f"Laribi 2017 Table 1 by simulation: mean |height error| in m, {self.estimates} "
+            "estimates "
             f"a cell, SNR {self.snr_db_at_5m:.1f} dB per sample at 5 m",
             "",
         ]
         head = "range m | " + " ".join(f"{h:>6.2f}" for h in self.heights)
         for title, tab, miss in (
-            ("001 measured (paper's Table 1)", self.measured, None),
+            ("Laribi 2017 measured (paper's Table 1)", self.measured, None),
             ("001's method on simulated data (eq 6)", self.paper_method, self.paper_missing),
             ("radarloc exact (three-echo fit)", self.exact_method, self.exact_missing),
         ):
@@ -145,7 +146,7 @@ class Table1Result:
         return "\n".join(lines)
 
     def csv(self) -> str:
-        """One row a cell: range, height, 001 measured, 001's method, exact, misses, std (m)."""
+        """One row a cell: range, height, the paper's measured and method, exact, misses, std."""
         rows = [
             "range_m,height_m,measured_m,paper_method_m,exact_m,paper_missing,"
             "exact_missing,exact_std_m"
@@ -160,7 +161,7 @@ class Table1Result:
         return "\n".join(rows) + "\n"
 
     def plot(self, ax=None):
-        """Mean |error| vs height at each range: measured, 001's method, exact (log scale)."""
+        """Mean |error| vs height at each range: measured, the paper's method, exact (log scale)."""
         if ax is None:
             import matplotlib.pyplot as plt
 
@@ -177,7 +178,8 @@ class Table1Result:
         ax.set_xlabel("target height m")
         ax.set_ylabel("mean |height error| m")
         ax.set_title(
-            "001 Table 1: dotted measured, dashed eq 6 (simulated), solid exact", fontsize="small"
+            "Laribi 2017 Table 1: dotted measured, dashed eq 6 (simulated), solid exact",
+            fontsize="small",
         )
         ax.legend(fontsize="small", title="range")
         return arts
@@ -192,12 +194,12 @@ def laribi_table1(
     rng: object = None,
     progress=None,
 ) -> Table1Result:
-    """Simulate 001's measurement campaign and run both height finders on it.
+    """Simulate Laribi 2017's measurement campaign and run both height finders on it.
 
     Parameters
     ----------
     estimates : int
-        Estimates per cell (001: 10), each from 256 frames summed.
+        Estimates per cell (Laribi 2017: 10), each from 256 frames summed.
     heights, ranges : array_like, optional
         Subsets of the grid (default the paper's: 0.29-1.44 m, 5-2 m).
     snr_db : float, optional

@@ -1,4 +1,4 @@
-"""002 Figs 7 and 8 by simulation: the 8-scatterer scene and ghost counts vs scatterers."""
+"""Rabe 2009 Figs 7 and 8 by simulation: the 8-scatterer scene and ghost counts vs scatterers."""
 
 from __future__ import annotations
 
@@ -32,13 +32,13 @@ __all__ = [
     "Fig8Result",
 ]
 
-#: 002's set-up: antennas 1 m apart, 2 GHz (1-3 GHz; 401 points: 30 m unambiguous range).
+#: Rabe 2009's set-up: antennas 1 m apart, 2 GHz (1-3 GHz; 401 points: 30 m unambiguous range).
 ANTENNAS = np.array([[-0.5, 0.0], [0.5, 0.0]])
-#: A third, central sensor for 000's method (three collinear transceivers).
+#: A third, central sensor for Shishanov 2019's method (three collinear transceivers).
 TRIPLE = np.array([[0.0, 0.0], [-0.5, 0.0], [0.5, 0.0]])
 RABE_SWEEP = SteppedFrequency(start=1e9, stop=3e9, points=401)
 
-#: Our stand-in for 002 Fig 7 (its coordinates are in the missing figure): 8 scatterers in
+#: Our stand-in for Rabe 2009 Fig 7 (its coordinates are in the missing figure): 8 scatterers in
 #: the 20 m x 10 m field with the features the text describes: s1-s3 radially within
 #: d_ant / 2 of each other, s5-s7 far apart but at nearly equal ranges, s4 and s8 apart.
 FIG7_SCATTERERS = np.array(
@@ -68,8 +68,8 @@ def sweep_detections(
     """Simulate S-parameters of point scatterers and return path lengths per channel.
 
     ``channels`` are (transmit port, receive port) pairs; ``estimator`` is a spectral
-    registry name (002 used Prony); ``order='known'`` gives it the true number of
-    scatterers (as 002, whose Prony step resolves "the number of targets"). Equal scatterer
+    registry name (Rabe 2009 used Prony); ``order='known'`` gives it the true number of
+    scatterers (as Rabe 2009, whose Prony step resolves "the number of targets"). Equal scatterer
     amplitudes, ``1/(R_t R_r)`` spreading, ``snr_db`` per frequency point for the strongest
     echo. One frame of :func:`~radarloc.reproduce._common.sweep_paths`, NaNs dropped.
     """
@@ -87,7 +87,7 @@ def sweep_detections(
 
 
 def _both_layouts(truth, *, snr_db, rng, estimator):
-    """Detections of 002's two antennas (S11, S22, S21) and of three monostatic sensors."""
+    """Detections of Rabe 2009's two antennas (S11, S22, S21) and of three monostatic sensors."""
     two = sweep_detections(
         truth,
         ANTENNAS,
@@ -122,7 +122,8 @@ class Fig7Result:
     def format(self) -> str:
         """A table: per algorithm, scatterers found, ghosts kept, F1."""
         lines = [
-            "002 Fig 7 by simulation: 8 scatterers, antennas 1 m apart, 2 GHz, SNR 35 dB, Prony",
+            "Rabe 2009 Fig 7 by simulation: 8 scatterers, antennas 1 m apart, 2 GHz, SNR 35 dB, "
+            "Prony",
             "",
             f"{'algorithm':<34} {'found':>5} {'ghosts kept':>11} {'marked real':>11} {'F1':>5}",
         ]
@@ -132,7 +133,7 @@ class Fig7Result:
         lines.append("found: true scatterers among the points an algorithm reports as real;")
         lines.append("ghosts kept: reported points that match no scatterer (0.2 m gate).")
         lines.append(
-            f"002: at most {ghost_upper_bound(len(self.truth))} ghosts for {len(self.truth)} "
+            f"Rabe 2009: at most {ghost_upper_bound(len(self.truth))} ghosts for {len(self.truth)} "
             "scatterers (eq 4), far fewer in its Fig 7; here, kept by each algorithm: above"
         )
         return "\n".join(lines)
@@ -157,7 +158,7 @@ class Fig7Result:
         arts.append(ax.plot(*ANTENNAS.T, "k^", label="antennas")[0])
         ax.set_xlabel("x m")
         ax.set_ylabel("y m")
-        ax.set_title("002 Fig 7 by simulation: reported targets", fontsize="small")
+        ax.set_title("Rabe 2009 Fig 7 by simulation: reported targets", fontsize="small")
         ax.legend(fontsize="x-small")
         return arts
 
@@ -171,19 +172,19 @@ def _score(res, truth: np.ndarray, gate: float) -> tuple[int, int, int, float]:
 def fig7(
     *, snr_db: float = 35.0, rng: object = 0, gate: float = 0.2, estimator: str = "prony"
 ) -> Fig7Result:
-    """Run 002's triangle search, 000's phantom rejection and ours on the Fig 7 scene.
+    """Rabe 2009's triangle search, Shishanov 2019's phantom rejection and ours on the Fig 7 scene.
 
     Every algorithm gets the same detections (``estimator`` on the simulated S-parameters;
-    002 used Prony).
+    Rabe 2009 used Prony).
     """
     gen = np.random.default_rng(rng)
     truth = FIG7_SCATTERERS
     two, three = _both_layouts(truth, snr_db=snr_db, rng=gen, estimator=estimator)
     sigma = 0.01  # m of path length: a generous Prony accuracy at 35 dB, 2 GHz
     results = {
-        "002 triangles (130 % limit)": triangle_search(two, ANTENNAS, limit="130%"),
-        "002 triangles (eq 4 bound)": triangle_search(two, ANTENNAS, limit="bound"),
-        "000 phantom rejection (3 sensors)": phantom_rejection(
+        "Rabe 2009 triangles (130 % limit)": triangle_search(two, ANTENNAS, limit="130%"),
+        "Rabe 2009 triangles (eq 4 bound)": triangle_search(two, ANTENNAS, limit="bound"),
+        "Shishanov 2019 phantom rejection (3 sensors)": phantom_rejection(
             [v / 2 for v in three], sensors=TRIPLE[:, 0], sigma_range=sigma / 2
         ),
         "radarloc global (2 antennas)": associate(two, two_antenna_model(ANTENNAS), sigma=sigma),
@@ -205,11 +206,12 @@ class Fig8Result:
     estimator: str = "esprit"
 
     def format(self) -> str:
-        """Ghost counts and F1 per size, with 002's eq 4 bound."""
+        """Ghost counts and F1 per size, with Rabe 2009's eq 4 bound."""
         names = list(self.ghosts)
         short = {n: n.split("(")[0].strip()[:18] for n in names}
         lines = [
-            f"002 Fig 8 by simulation: mean ghosts kept and F1, {self.trials} random scenes a "
+            f"Rabe 2009 Fig 8 by simulation: mean ghosts kept and F1, {self.trials} random scenes "
+            "a "
             f"size (x in [-10, 10] m, y in [0.5, 10] m), {self.estimator} ranges",
             "",
             "N_s  eq4 | " + " | ".join(f"{short[n]:>18}" for n in names),
@@ -237,18 +239,20 @@ class Fig8Result:
         return "\n".join(rows) + "\n"
 
     def plot(self, ax=None):
-        """Mean ghosts kept vs number of scatterers per algorithm, with 002's eq 4 bound."""
+        """Mean ghosts kept vs number of scatterers per algorithm, with Rabe 2009's eq 4 bound."""
         if ax is None:
             import matplotlib.pyplot as plt
 
             ax = plt.figure().add_subplot()
-        arts = [ax.plot(self.sizes, self.bound, "k--", label="002 eq 4 bound")[0]]
+        arts = [ax.plot(self.sizes, self.bound, "k--", label="Rabe 2009 eq 4 bound")[0]]
         for n in self.ghosts:
             arts.append(ax.plot(self.sizes, self.ghosts[n], "-o", ms=3, label=n)[0])
         ax.set_xlabel("number of scatterers")
         ax.set_ylabel("mean ghosts reported")
         ax.set_yscale("symlog", linthresh=0.1)
-        ax.set_title(f"002 Fig 8 by simulation ({self.trials} scenes a size)", fontsize="small")
+        ax.set_title(
+            f"Rabe 2009 Fig 8 by simulation ({self.trials} scenes a size)", fontsize="small"
+        )
         ax.legend(fontsize="x-small")
         return arts
 
@@ -263,7 +267,7 @@ def fig8(
     estimator: str = "esprit",
     progress=None,
 ) -> Fig8Result:
-    """Random scenes of each size through every algorithm (002 Fig 8 and the issue's bar).
+    """Random scenes of each size through every algorithm (Rabe 2009 Fig 8 and the issue's bar).
 
     All algorithms get the same detections from ``estimator`` (default ESPRIT: with 15
     scatterers Prony's path lengths have a 2 cm 95th percentile and miss 1-2 % of echoes,
@@ -277,8 +281,8 @@ def fig8(
         raise ValidationError(f"trials={trials!r} must be an integer >= 1")
     gen = np.random.default_rng(rng)
     names = [
-        "002 triangles (130 % limit)",
-        "000 phantom rejection (3 sensors)",
+        "Rabe 2009 triangles (130 % limit)",
+        "Shishanov 2019 phantom rejection (3 sensors)",
         "radarloc global (2 antennas)",
         "radarloc global (3 sensors)",
     ]

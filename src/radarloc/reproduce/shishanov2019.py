@@ -1,4 +1,4 @@
-"""000 figures and tables (theory and simulation) and 002 Fig 3: tables, CSV, PNG."""
+"""Shishanov 2019 figures and tables (theory, simulation), Rabe 2009 Fig 3: tables, CSV, PNG."""
 
 from __future__ import annotations
 
@@ -105,10 +105,10 @@ def _sigma_r(bandwidth: float) -> float:
 
 
 def fig2() -> Curves:
-    """000 Fig 2: height resolution vs range for a 1.8 m pedestrian, sensor at 0.6 m.
+    """Shishanov 2019 Fig 2: height resolution vs range for a 1.8 m pedestrian, sensor at 0.6 m.
 
     ``h_2 = 1.2 m`` above the sensor; 4, 8 and 16 GHz; eq 2 and the exact form (NaN where no
-    lower point is resolvable). 000's conclusion: beyond 50 m it takes >= 8 GHz.
+    lower point is resolvable). Shishanov 2019's conclusion: beyond 50 m it takes >= 8 GHz.
     """
     r = np.linspace(1.0, 100.0, 100)
     curves = {}
@@ -123,10 +123,10 @@ def fig2() -> Curves:
         if k.startswith("exact") and np.isfinite(v[i50])
     ]
     notes = (
-        "range resolution c/2B: 000 says 3.75 / 1.9 / <1 cm; ours "
+        "range resolution c/2B: Shishanov 2019 says 3.75 / 1.9 / <1 cm; ours "
         + " / ".join(f"{v:.2f}" for v in res.values())
         + " cm (4 / 8 / 16 GHz)",
-        "000 (eq 2): over 50 m it takes 8 GHz or more; ours, eq 2 at 50 m: "
+        "Shishanov 2019 (eq 2): over 50 m it takes 8 GHz or more; ours, eq 2 at 50 m: "
         + ", ".join(
             f"{b / 1e9:g} GHz {curves[f'eq 2, {b / 1e9:g} GHz'][i50]:.2f} m" for b in (4e9, 8e9)
         )
@@ -134,7 +134,7 @@ def fig2() -> Curves:
         + (", ".join(ok) if ok else "none"),
     )
     return Curves(
-        "000 Fig 2",
+        "Shishanov 2019 Fig 2",
         r,
         curves,
         "ground range m",
@@ -146,9 +146,9 @@ def fig2() -> Curves:
 
 
 def fig6(*, bandwidth: float = 4e9) -> Curves:
-    """000 Fig 6: position RMSE vs sensor spacing, four methods, target at 5 m.
+    """Shishanov 2019 Fig 6: position RMSE vs sensor spacing, four methods, target at 5 m.
 
-    Range error at the detection threshold (Pd 0.9, Pfa 1e-6, 000 eqs 22-23) for
+    Range error at the detection threshold (Pd 0.9, Pfa 1e-6, Shishanov 2019 eqs 22-23) for
     ``bandwidth``; 'circle and ellipse' 1 cm off the perpendicular (it is singular on it).
     """
     d = np.linspace(0.02, 0.5, 49)
@@ -160,14 +160,15 @@ def fig6(*, bandwidth: float = 4e9) -> Curves:
     i = int(np.argmin(abs(d - 0.1)))
     order = sorted(METHODS, key=lambda m: curves[m][i])
     notes = (
-        "q_out (Pd 0.9, Pfa 1e-6, eq 23): 000 says 16.13; ours "
+        "q_out (Pd 0.9, Pfa 1e-6, eq 23): Shishanov 2019 says 16.13; ours "
         f"{float(detection_snr(0.9, 1e-6)):.2f}",
-        "000: 'circle and ellipse' and 'two hyperbolas' much worse than the other two at small "
+        "Shishanov 2019: 'circle and ellipse' and 'two hyperbolas' much worse than the other two "
+        "at small "
         "baselines; ours at d = 0.1 m, best first: "
         + ", ".join(f"{m} {curves[m][i] * 1e3:.3g} mm" for m in order),
     )
     return Curves(
-        "000 Fig 6",
+        "Shishanov 2019 Fig 6",
         d,
         curves,
         "spacing d m",
@@ -178,9 +179,10 @@ def fig6(*, bandwidth: float = 4e9) -> Curves:
 
 
 def fig11(*, bandwidth: float = 4e9, spacing: float = 0.2) -> Curves:
-    """000 Fig 11: per-coordinate RMSE vs cross-range (height).
+    """Shishanov 2019 Fig 11: per-coordinate RMSE vs cross-range (height).
 
-    'two circles' and 'circle and hyperbola', target at 5 m, spacing 0.2 m (000: "baseline
+    'two circles' and 'circle and hyperbola', target at 5 m, spacing 0.2 m (Shishanov 2019:
+    "baseline
     40 cm, distance between the positions 20 cm", 4 GHz), abscissa from -5 to 5 m.
     """
     x = np.linspace(-5.0, 5.0, 41)
@@ -192,12 +194,12 @@ def fig11(*, bandwidth: float = 4e9, spacing: float = 0.2) -> Curves:
         curves[f"{m} sigma_y"] = e[:, 1]
     c = curves["two_circles sigma_x"]
     notes = (
-        "000: errors grow by sqrt(2) (the slant range) from 0 to +-5 m and are smallest "
+        "Shishanov 2019: errors grow by sqrt(2) (the slant range) from 0 to +-5 m and are smallest "
         f"broadside; ours, two circles sigma_x(5 m) / sigma_x(0) = {c[-1] / c[x.size // 2]:.2f}, "
         f"minimum at x = {x[int(np.argmin(c))]:g} m",
     )
     return Curves(
-        "000 Fig 11",
+        "Shishanov 2019 Fig 11",
         x,
         curves,
         "cross-range x m",
@@ -208,7 +210,7 @@ def fig11(*, bandwidth: float = 4e9, spacing: float = 0.2) -> Curves:
 
 
 def rabe_fig3(*, n: int = 41) -> Curves:
-    """002 Fig 3: ambiguity area (in lambda_c^2) vs position.
+    """Rabe 2009 Fig 3: ambiguity area (in lambda_c^2) vs position.
 
     Antennas at +-20 lambda_c, 2 Delta r_amb = 0.1 lambda_c; rows of the map at
     y = 5, 10, 20, 40 lambda_c.
@@ -221,7 +223,7 @@ def rabe_fig3(*, n: int = 41) -> Curves:
         pts = np.stack([x * lam, np.full(n, y * lam)], axis=-1)
         curves[f"y = {y:g} lambda"] = ambiguity_area(pts, antennas=ants, width=0.1 * lam) / lam**2
     return Curves(
-        "002 Fig 3",
+        "Rabe 2009 Fig 3",
         x,
         curves,
         "x lambda_c",
@@ -243,7 +245,8 @@ def _stack_ranges(
 ) -> np.ndarray:
     """Simulated one-way ranges (frames, sensors, K) of monostatic sensors on a baseline.
 
-    000's frame: sensors at ``x = zs`` on the baseline, reflection points ``(x, y)``; each
+    Shishanov 2019's frame: sensors at ``x = zs`` on the baseline, reflection points ``(x, y)``;
+    each
     sensor's ``S_ii`` through matrix pencil, no spreading loss, ranges sorted (NaN: not found).
     """
     zs = np.asarray(zs, float)
@@ -266,10 +269,10 @@ def _stack_ranges(
 
 
 def _snr_for_q(q: float, points: int) -> float:
-    """Per-point SNR (dB) whose coherent integration over ``points`` gives 000's ``q_out``.
+    """Per-point SNR (dB) whose coherent integration over ``points`` gives the paper's ``q_out``.
 
     ``q_out^2 = 2 E / N0 = 2 N rho`` for ``N`` points of per-point SNR ``rho`` (then the
-    delay CRB equals 000's ``sigma_tau = 1 / (q_out dw_eff)`` with ``dw_eff = 2 pi B /
+    delay CRB equals Shishanov 2019's ``sigma_tau = 1 / (q_out dw_eff)`` with ``dw_eff = 2 pi B /
     sqrt(12)``; checked by Monte Carlo in the tests).
     """
     return float(10 * np.log10(q * q / (2 * points)))
@@ -311,10 +314,11 @@ def _rmse_study(
     notes=None,
     progress=None,
 ) -> Curves:
-    """Theory and signal-level Monte Carlo per-coordinate RMSE at each x (000 Figs 9-10).
+    """Theory and signal-level Monte Carlo per-coordinate RMSE at each x (Shishanov 2019 Figs 9-10).
 
     ``setups(x)`` gives ``(spacing, sweep)``; the target is at 5 m on the perpendicular;
-    ranges from matrix pencil on simulated sweeps at 000's ``q_out``. Two theories: 000's
+    ranges from matrix pencil on simulated sweeps at Shishanov 2019's ``q_out``. Two theories:
+    Shishanov 2019's
     ``sigma_R`` (the swept bandwidth as ``Delta f_eff``) and the Cramer-Rao bound of the flat
     sweep (its RMS bandwidth, ``sqrt(12)`` times larger errors), which the simulation can reach.
     """
@@ -352,7 +356,8 @@ def _rmse_study(
         if progress is not None:
             progress(i + 1, xs.size)
     caption += (
-        "; 2c = two circles, ch = circle and hyperbola; 000 = 000's sigma_R (Delta f_eff = B), "
+        "; 2c = two circles, ch = circle and hyperbola; 000 = Shishanov 2019's sigma_R "
+        "(Delta f_eff = B), "
         "crb = flat-sweep bound (B / sqrt 12), sim = matrix pencil on simulated sweeps"
     )
     return Curves(
@@ -361,11 +366,13 @@ def _rmse_study(
 
 
 def fig9(*, bandwidth: float = 4e9, samples: int = 100, rng: object = 0, progress=None) -> Curves:
-    """000 Fig 9: per-coordinate RMSE vs sensor spacing, theory and simulation.
+    """Shishanov 2019 Fig 9: per-coordinate RMSE vs sensor spacing, theory and simulation.
 
-    'two circles' and 'circle and hyperbola', target at 5 m, ``bandwidth`` (000: 4 GHz from
-    2 GHz, 20 MHz steps), 000's ``q_out`` (Pd 0.9, Pfa 1e-6), ``samples`` sweeps a point
-    (000: 100 measurements). The simulation replaces 000's aluminium bars with point
+    'two circles' and 'circle and hyperbola', target at 5 m, ``bandwidth`` (Shishanov 2019: 4 GHz
+    from
+    2 GHz, 20 MHz steps), Shishanov 2019's ``q_out`` (Pd 0.9, Pfa 1e-6), ``samples`` sweeps a point
+    (Shishanov 2019: 100 measurements). The simulation replaces Shishanov 2019's aluminium bars
+    with point
     targets: matrix-pencil ranges from simulated S-parameters.
     """
     from ..waveform import SteppedFrequency
@@ -374,7 +381,7 @@ def fig9(*, bandwidth: float = 4e9, samples: int = 100, rng: object = 0, progres
     s = _sigma_r(bandwidth)
     d = np.array([0.02, 0.03, 0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3])
     return _rmse_study(
-        "000 Fig 9",
+        "Shishanov 2019 Fig 9",
         d,
         lambda di: (di, sweep),
         samples=samples,
@@ -384,20 +391,22 @@ def fig9(*, bandwidth: float = 4e9, samples: int = 100, rng: object = 0, progres
         caption=f"target at 5 m, {bandwidth / 1e9:g} GHz, sigma_R = {s * 1e3:.2f} mm, "
         f"{samples} sweeps a point",
         notes=lambda c: (
-            "000 (measured, 4 GHz): sigma_x 2-3 cm at 5-10 cm baseline, 2-4 x the 3.75 cm "
+            "Shishanov 2019 (measured, 4 GHz): sigma_x 2-3 cm at 5-10 cm baseline, 2-4 x the "
+            "3.75 cm "
             "resolution below 5 cm; ours (simulated, two circles) sigma_x "
             + ", ".join(f"{c['2c x sim'][i] * 100:.1f} cm at d = {d[i]:g} m" for i in (0, 2, 4)),
-            "crb / 000 = sqrt(12) = 3.46: 000's theory puts the swept bandwidth in Delta f_eff; "
+            "crb / 000 = sqrt(12) = 3.46: Shishanov 2019's theory puts the swept bandwidth in "
+            "Delta f_eff; "
             "the simulation follows the flat-sweep bound",
         ),
     )
 
 
 def fig10(*, spacing: float = 0.2, samples: int = 100, rng: object = 0, progress=None) -> Curves:
-    """000 Fig 10: per-coordinate RMSE vs bandwidth, theory and simulation.
+    """Shishanov 2019 Fig 10: per-coordinate RMSE vs bandwidth, theory and simulation.
 
-    Spacing ``spacing`` (000: 20 cm), target at 5 m, sweeps from 2 GHz in 20 MHz steps,
-    000's ``q_out``; as :func:`fig9` otherwise.
+    Spacing ``spacing`` (Shishanov 2019: 20 cm), target at 5 m, sweeps from 2 GHz in 20 MHz steps,
+    Shishanov 2019's ``q_out``; as :func:`fig9` otherwise.
     """
     from ..waveform import SteppedFrequency
 
@@ -409,7 +418,7 @@ def fig10(*, spacing: float = 0.2, samples: int = 100, rng: object = 0, progress
         return spacing, sweep
 
     cur = _rmse_study(
-        "000 Fig 10",
+        "Shishanov 2019 Fig 10",
         b,
         setup,
         samples=samples,
@@ -418,7 +427,8 @@ def fig10(*, spacing: float = 0.2, samples: int = 100, rng: object = 0, progress
         progress=progress,
         caption=f"target at 5 m, spacing {spacing} m, {samples} sweeps a point",
         notes=lambda c: (
-            "000: more than 4 GHz gives acceptable accuracy; ours (simulated, two circles) sigma_x "
+            "Shishanov 2019: more than 4 GHz gives acceptable accuracy; ours (simulated, two "
+            "circles) sigma_x "
             + ", ".join(f"{c['2c x sim'][i] * 100:.2f} cm at {b[i]:g} GHz" for i in (0, 3, 7)),
         ),
     )
@@ -426,11 +436,12 @@ def fig10(*, spacing: float = 0.2, samples: int = 100, rng: object = 0, progress
 
 
 def fig12(*, snr_db: float = 30.0, samples: int = 20, rng: object = 0, progress=None) -> Curves:
-    """000 Fig 12 by simulation: estimated vs true height of a corner reflector at 5 m.
+    """Shishanov 2019 Fig 12 by simulation: estimated vs true height of a corner reflector at 5 m.
 
     Three transceivers on a vertical 0.36 m baseline (-0.18, 0, +0.18 m about the central
     one), a 2-18 GHz sweep (16 GHz, 9.4 mm resolution), ``snr_db`` per frequency point,
-    matrix-pencil ranges; each point is the mean of ``samples`` estimates (000: 20). Heights
+    matrix-pencil ranges; each point is the mean of ``samples`` estimates (Shishanov 2019: 20).
+    Heights
     are relative to the central sensor.
     """
     from ..waveform import SteppedFrequency
@@ -449,7 +460,7 @@ def fig12(*, snr_db: float = 30.0, samples: int = 20, rng: object = 0, progress=
         if progress is not None:
             progress(i + 1, heights.size)
     return Curves(
-        "000 Fig 12",
+        "Shishanov 2019 Fig 12",
         heights,
         {"theory (true height)": heights, "two circles": est2, "circle and hyperbola": est_ch},
         "true height m",
@@ -457,23 +468,24 @@ def fig12(*, snr_db: float = 30.0, samples: int = 20, rng: object = 0, progress=
         f"corner reflector at 5 m, 0.36 m baseline, 16 GHz, {snr_db:g} dB, mean of {samples}",
         log_y=False,
         notes=(
-            "000: good agreement between theory and measurement; ours, largest |mean - truth|: "
+            "Shishanov 2019: good agreement between theory and measurement; ours, largest "
+            "|mean - truth|: "
             f"two circles {np.nanmax(abs(est2 - heights)) * 1e3:.3g} mm, circle and hyperbola "
             f"{np.nanmax(abs(est_ch - heights)) * 1e3:.3g} mm",
         ),
     )
 
 
-#: 000 Tables I-II: heights (m) of the mannequin's reflection points by 'two circles'.
+#: Shishanov 2019 Tables I-II: heights (m) of the mannequin's reflection points by 'two circles'.
 TABLE1_HEIGHTS = (0.386, 0.579)
 TABLE2_HEIGHTS = (0.246, 0.319, 0.465, 0.523, 0.559)
-#: Our assumptions where 000 is silent: the stack's central sensor at 0.405 m (000's
+#: Our assumptions where Shishanov 2019 is silent: the stack's central sensor at 0.405 m (its
 #: 'circle and hyperbola' pairs of Table II mirror about 0.405 m, as eq 11's +- does about
 #: the central sensor), 0.36 m baseline as Fig 12, the mannequin at 6 m with its
-#: reflection points at different depths (000: "no direct correlation between the distance
+#: reflection points at different depths (the paper: "no direct correlation between the distance
 #: to the reflecting point and its height").
 MANNEQUIN_CENTRE = 0.405
-#: 000's 'circle and hyperbola' pairs (m), per reflection point: the root near the 'two
+#: Shishanov 2019's 'circle and hyperbola' pairs (m), per reflection point: the root near the 'two
 #: circles' height first, then its mirror (Table I's first point measured 35.6 / 45.2 cm).
 PAPER_CIRCLE_HYPERBOLA = {
     "I": ((0.356, 0.452), (0.579, 0.231)),
@@ -484,19 +496,19 @@ MANNEQUIN_DEPTHS = {2: (0.0, 0.05), 5: (0.09, 0.05, 0.0, 0.03, 0.12)}
 
 @dataclass(frozen=True, eq=False)
 class MannequinTable:
-    """One of 000's Tables I-II by simulation: reflection-point heights by each method.
+    """One of Shishanov 2019's Tables I-II by simulation: reflection-point heights by each method.
 
     Attributes
     ----------
     table : str
         ``'I'`` or ``'II'``.
     truth : ndarray, shape (K,)
-        Simulated reflection-point heights (000's 'two circles' values), metres.
+        Simulated reflection-point heights (Shishanov 2019's 'two circles' values), metres.
     two_circles : ndarray, shape (K,)
         Height of the 000-phantom-rejection point nearest each truth (NaN: none within 5 cm).
     circle_hyperbola : ndarray, shape (K, 2)
         Both roots of eq 11 for the detections of that point: the true one and its mirror
-        about the central sensor (000's tables list both).
+        about the central sensor (Shishanov 2019's tables list both).
     radarloc : ndarray, shape (K,)
         Height from radarloc's global association (NaN: none within 5 cm).
     ghosts_000, ghosts_radarloc : int
@@ -524,18 +536,19 @@ class MannequinTable:
         k = self.truth.size
         paper = np.array(PAPER_CIRCLE_HYPERBOLA[self.table])
         lines = [
-            f"000 Table {self.table} by simulation (heights in cm): {self.caption}",
+            f"Shishanov 2019 Table {self.table} by simulation (heights in cm): {self.caption}",
             "",
             f"{'reflection point':<28} " + " ".join(f"{i + 1:>7}" for i in range(k)),
-            f"{'simulated (000 measured)':<28} {cells(self.truth)}",
-            f"{'two circles (000 rejection)':<28} {cells(self.two_circles)}",
+            f"{'simulated (Shishanov 2019 measured)':<28} {cells(self.truth)}",
+            f"{'two circles (Shishanov 2019 rejection)':<28} {cells(self.two_circles)}",
             f"{'circle and hyperbola':<28} {cells(self.circle_hyperbola[:, 0])}",
             f"{'  (its mirror root)':<28} {cells(self.circle_hyperbola[:, 1])}",
-            f"{'000 circle and hyperbola':<28} {cells(paper[:, 0])}",
-            f"{'  (000 mirror root)':<28} {cells(paper[:, 1])}",
+            f"{'Shishanov 2019 circle and hyperbola':<28} {cells(paper[:, 0])}",
+            f"{'  (Shishanov 2019 mirror root)':<28} {cells(paper[:, 1])}",
             f"{'radarloc global':<28} {cells(self.radarloc)}",
             "",
-            f"{self.candidates} 'two circles' candidates; ghosts labelled real: 000 rejection "
+            f"{self.candidates} 'two circles' candidates; ghosts labelled real: Shishanov 2019 "
+            "rejection "
             f"{self.ghosts_000}, radarloc {self.ghosts_radarloc}",
         ]
         return "\n".join(lines)
@@ -562,14 +575,14 @@ class MannequinTable:
         t = self.truth
         arts = [
             ax.plot([t.min(), t.max()], [t.min(), t.max()], "k:", label="truth")[0],
-            ax.plot(t, self.two_circles, "o", label="two circles (000)")[0],
+            ax.plot(t, self.two_circles, "o", label="two circles (Shishanov 2019)")[0],
             ax.plot(t, self.circle_hyperbola[:, 0], "s", mfc="none", label="circle & hyperbola")[0],
             ax.plot(t, self.circle_hyperbola[:, 1], "x", label="its mirror root")[0],
             ax.plot(t, self.radarloc, "+", ms=12, label="radarloc global")[0],
         ]
         ax.set_xlabel("true height m")
         ax.set_ylabel("estimated height m")
-        ax.set_title(f"000 Table {self.table}", fontsize="small")
+        ax.set_title(f"Shishanov 2019 Table {self.table}", fontsize="small")
         ax.legend(fontsize="small")
         return arts
 
@@ -582,11 +595,11 @@ def mannequin_table(
     distance: float = 6.0,
     sigma_range: float = 1e-5,
 ) -> MannequinTable:
-    """000 Tables I-II in spirit: a mannequin's reflection points through both methods.
+    """Shishanov 2019 Tables I-II in spirit: a mannequin's reflection points through both methods.
 
     Three transceivers at ``MANNEQUIN_CENTRE`` and +-0.18 m, 2-18 GHz in 10 MHz steps,
     ``snr_db`` per frequency point for each point, matrix-pencil ranges with the MDL order,
-    then 000's phantom rejection ('two circles' confirmed by 'circle and hyperbola') and
+    then Shishanov 2019's phantom rejection ('two circles' confirmed by 'circle and hyperbola') and
     radarloc's global association on the same detections, both told ``sigma_range``
     (default 10 um: about 3 x the 3-4 um RMS range error measured on these sweeps).
     """

@@ -14,7 +14,7 @@ from .scene import Scene
 
 __all__ = ["Echoes", "PATH_KINDS", "echo_paths"]
 
-#: Names of the four two-way paths of a scatterer over a ground plane (001 Sect 2, errata):
+#: Names of the four two-way paths of a scatterer over a ground plane (Laribi 2017 Sect 2, errata):
 #: direct both ways (ABA); via the ground on the way out (ACBA); via the ground on the way
 #: back (ABCA); via the ground both ways (ACBCA).
 PATH_KINDS: tuple[str, ...] = ("direct", "ground_out", "ground_back", "ground_both")
@@ -83,7 +83,7 @@ def echo_paths(scene: Scene, pairs: object = None) -> Echoes:
     ``|TB| + |BR|``, ``|T'B| + |BR|``, ``|TB| + |BR'|`` and ``|T'B| + |BR'|``; a bounce on
     the leg ``X -> B`` has grazing angle ``psi = asin((z_X - g + z_B - g) / |X'B|)``. For a
     monostatic sensor at height ``h_s`` above the ground and a scatterer at ``h_t``,
-    ``|A'B|^2 - |AB|^2 = 4 h_s h_t`` exactly (errata of 001). The antenna gain of each leg
+    ``|A'B|^2 - |AB|^2 = 4 h_s h_t`` exactly (errata of Laribi 2017). The antenna gain of each leg
     is taken along its departure (arrival) direction: towards ``B`` directly, or towards
     the image ``B'`` for a bounced leg.
     """

@@ -26,7 +26,7 @@ __all__ = [
     "MANNEQUIN_HEIGHTS_000",
 ]
 
-#: Heights (m) of the five reflection points of the dressed mannequin of 000 Table II
+#: Heights (m) of the five reflection points of the dressed mannequin of Shishanov 2019 Table II
 #: ('two circles' estimates), relative to the sensor frame of that experiment.
 MANNEQUIN_HEIGHTS_000: tuple[float, ...] = (0.246, 0.319, 0.465, 0.523, 0.559)
 
@@ -60,7 +60,7 @@ class AntennaPattern:
         pattern ``sinc(2 x0 theta / beamwidth)`` with ``sinc(x0)^2 = 1/2``; either way the
         power is half at ``theta = beamwidth / 2``.
     beamwidth : float
-        Full 3-dB beamwidth, radians (000 used 10 degrees: ``np.deg2rad(10)``).
+        Full 3-dB beamwidth, radians (Shishanov 2019 used 10 degrees: ``np.deg2rad(10)``).
     boresight : array_like, shape (3,)
         Pointing direction (normalised here); default forward, ``+y``.
 
@@ -252,7 +252,7 @@ def pedestrian(
     amplitudes: object = None,
     label: str = "pedestrian",
 ) -> Scatterers:
-    """A pedestrian as reflection points stacked above one ground point (000 Sect VI).
+    """A pedestrian as reflection points stacked above one ground point (Shishanov 2019 Sect VI).
 
     Parameters
     ----------
@@ -260,7 +260,8 @@ def pedestrian(
         ``(x, y)`` where the person stands, metres.
     heights : array_like, shape (K,)
         Heights of the reflection points above the ground, metres. The default (knee, hip,
-        abdomen, chest, chin of a 1.75 m adult) is illustrative; 000 measured five points on a
+        abdomen, chest, chin of a 1.75 m adult) is illustrative; Shishanov 2019 measured five
+        points on a
         dressed mannequin (:data:`MANNEQUIN_HEIGHTS_000`, heights in its sensor frame).
     amplitudes : array_like, shape (K,), optional
         Per-point amplitudes; default 0.3 (about -10 dBsm each).
@@ -385,7 +386,7 @@ class Scene:
     sensors : sequence of Sensor
     scatterers : Scatterers
     ground : GroundPlane, optional
-        Adds the three ground-multipath echoes of every scatterer (001 Sect 2).
+        Adds the three ground-multipath echoes of every scatterer (Laribi 2017 Sect 2).
     spreading : {'radar', 'none'}
         ``'radar'``: each echo's amplitude falls as ``1 / (R_tx R_rx)`` (``1/R^2`` monostatic,
         the two-way radar equation in amplitude); ``'none'``: no spreading loss.

@@ -65,7 +65,7 @@ def fmcw_beat(
     pairs: object = None,
     rng: object = None,
 ) -> FMCWData:
-    """Beat samples of every channel of ``scene`` for an FMCW chirp sequence (001 Sect 2-3).
+    """Beat samples of every channel of ``scene`` for an FMCW chirp sequence (Laribi 2017 Sect 2-3).
 
     Parameters
     ----------
@@ -148,7 +148,7 @@ def sweep_sparameters(
     pairs: object = None,
     rng: object = None,
 ) -> SweepData:
-    """Stepped-frequency S-parameters of every channel (002: S11, S22 and S21).
+    """Stepped-frequency S-parameters of every channel (Rabe 2009: S11, S22 and S21).
 
     Parameters
     ----------

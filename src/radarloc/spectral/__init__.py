@@ -6,11 +6,22 @@ Every estimator takes samples with frames on the leading axes and samples on the
 
 =================  ==========================================================
 ``"fft"``          windowed, zero-padded periodogram peaks, 3-point interpolation
-``"relax"``        RELAX cyclic least squares (001 Sect 3.1, Li & Stoica 1996)
+``"relax"``        RELAX cyclic least squares (Laribi 2017 Sect 3.1, Li & Stoica 1996)
 ``"matrix_pencil"`` SVD-truncated matrix pencil (Hua & Sarkar 1990)
 ``"esprit"``       LS-ESPRIT, forward-backward smoothing (Roy & Kailath 1989)
-``"prony"``        modified (TLS, min-norm) Prony (Carriere & Moses 1992, 002)
+``"prony"``        modified (TLS, min-norm) Prony (Carriere & Moses 1992, Rabe 2009)
 =================  ==========================================================
+
+References
+----------
+.. [Shishanov2019] A. Shishanov, D. Bystrov, E. Hoare, A. Stove, M. Gashinova,
+   M. Cherniakov, N. Tran, P. Clarke, "Height-finding for automotive THz radars,"
+   IEEE Trans. Intell. Transp. Syst. 20(3), 2019. doi:10.1109/TITS.2018.2845542
+.. [Laribi2017] A. Laribi, M. Hahn, J. Dickmann, C. Waldschmidt, "A novel target-height
+   estimation approach using radar-wave multipath propagation for automotive
+   applications," Adv. Radio Sci. 15, 2017.
+.. [Rabe2009] H. Rabe, E. Denicke, G. Armbrecht, T. Musch, I. Rolfes, "Considerations on
+   radar localization in multi-target environments," Adv. Radio Sci. 7, 2009.
 """
 
 from __future__ import annotations

@@ -32,8 +32,8 @@ def smooth_length(n: int) -> int:
     """The smallest ``2^a 3^b 5^c >= n``: the zero-padded FFT length of a coarse search.
 
     ``scipy.fft.next_fast_len`` also returns lengths with factors 7 and 11, whose butterflies
-    are slower: for a 1601-point sweep padded 4x it gives 6468 = 2^2 3 7^2 11, whose FFT took
-    1.9x the time of 6480 = 2^4 3^4 5 here (3 rows, interleaved timing), for 0.2 % more bins.
+    are slower: for a 1601-point sweep padded 4x it gives 6468 = 2^2 3 7^2 11, whose FFT is
+    much slower than one of 6480 = 2^4 3^4 5, which has only 0.2 % more bins.
     """
     best = 1 << max(int(n) - 1, 0).bit_length()  # the next power of two
     p5 = 1
@@ -162,7 +162,7 @@ def pack(
 
     rows = np.arange(b)[:, None]
 
-    def take(a: np.ndarray) -> np.ndarray:  # take_along_axis, without its ~10 us overhead
+    def take(a: np.ndarray) -> np.ndarray:  # take_along_axis, without its generic overhead
         return a[rows, order]
 
     freqs, amps, damping, valid = take(freqs), take(amps), take(damping), take(valid)

@@ -39,7 +39,7 @@ _TWO_PI = 2.0 * np.pi
 def cycles_done(cost, new, tol, floor, moved, settled):  # pragma: no cover - numba
     """RELAX's practical convergence (Li 1998), for both paths (scalars or arrays alike).
 
-    A cycle is the last when the cost (001 eq 9) fell by at most ``tol`` of itself, is at
+    A cycle is the last when the cost (Laribi 2017 eq 9) fell by at most ``tol`` of itself, is at
     the noise-free floor, no frequency moved by more than :data:`_F_TOL`, or the joint
     polish settled (a stationary point in all (f, a) jointly: one-component updates keep
     it).
@@ -125,8 +125,8 @@ def _dirichlet_sub(spec, f, a, tab, n, kern, store):  # pragma: no cover - numba
 def _dirichlet_add(spec, kern, a):  # pragma: no cover - numba
     """Put a component back: ``spec += a * kern`` (a kernel kept by :func:`_dirichlet_sub`).
 
-    The sum is the same product the subtraction took away (to rounding). (Writing the
-    periodogram in the same loop stops it vectorising: 1.4x the two loops.)
+    The sum is the same product the subtraction took away (to rounding). (The periodogram
+    is written in another loop: in this one it would stop the loop vectorising.)
     """
     kr, ki = kern[0], kern[1]
     sr, si = spec[0], spec[1]
@@ -137,7 +137,7 @@ def _dirichlet_add(spec, kern, a):  # pragma: no cover - numba
 
 
 #: Lanes of :func:`_signal` and :func:`_dtft3`: independent phasor chains and partial
-#: sums the compiler vectorises (16 and 32 were equally fast here, 8 did not vectorise).
+#: sums the compiler vectorises (fewer lanes leave vector units idle).
 _LANES = 16
 
 
@@ -203,9 +203,8 @@ def _dtft3(y, f):  # pragma: no cover - numba
     ``sum_k y_k z^k``, ``sum_k k y_k z^k``, ``sum_k k^2 y_k z^k`` with ``z = exp(-2j pi f)``,
     in :data:`_LANES` lanes: lane ``j`` takes samples ``k = j mod L`` with its own phasor
     ``z^k``, advanced by ``z^L`` (``n / L`` products: rounding grows like ``n / L`` ulps)
-    and its own partial sums, added at the end. 3x the two-chain recurrence's speed (the
-    lanes vectorise), the same accuracy (~1e-14 relative at N = 1601, against the exact
-    exponentials).
+    and its own partial sums, added at the end: the lanes vectorise, with the accuracy of
+    a single recurrence (~1e-14 relative at N = 1601, against the exact exponentials).
     """
     n = y.shape[0]
     zr, zi, kk, lr, li = _lane_phasors(np.cos(_TWO_PI * f), -np.sin(_TWO_PI * f))
@@ -365,8 +364,9 @@ def _search(spec, y, n_fft, n_cand, topv, topi, pw, peak):  # pragma: no cover -
     The periodogram first (into ``pw``, (M,)), then each bin's value if it is a local
     maximum (circular), else -inf (into ``peak``): two branch-free loops that vectorise.
     Then one pass keeps the ``n_cand`` highest, comparing each bin with the current last of
-    them only (rare once the list is full: a predictable branch). 1.5x the single pass that
-    tested a bin's neighbours when it beat the list (that test's branch kept it scalar).
+    them only (rare once the list is full: a predictable branch). Testing a bin's
+    neighbours only when it beats the list would put a branch in the loop and keep it
+    scalar.
     """
     sr, si = spec[0], spec[1]
     m_len = sr.shape[0]
@@ -615,7 +615,7 @@ def _frames(
     y, yf, yn, tab_m, tab_n, orders, kmax, use_cfar, alpha, guard, train, n_cand, max_iter, tol,
     floor, freqs, amps, have, n_iter, converged, cost_out,
 ):  # pragma: no cover - numba
-    """RELAX (Li and Stoica; 001 eqs 8-13) of every frame, the numpy path's steps in order.
+    """RELAX (Li and Stoica; Laribi 2017 eqs 8-13) of every frame, the numpy path's steps in order.
 
     Inputs: ``y`` (B, N) the frames; ``yf`` (B, M) their zero-padded FFTs and ``yn`` (B, N)
     their unpadded ones (for the CFAR order); ``tab_m``, ``tab_n`` the phasor tables of
@@ -721,7 +721,7 @@ def _frames(
                 for i in range(k + 1):
                     for t in range(n):
                         yi[t] = yb[t] - (total[t] - comp[i, t])
-                    if cycle == 0:  # global search (001 eq 12): own component back in
+                    if cycle == 0:  # global search (Laribi 2017 eq 12): own component back in
                         # (f[i], a[i]) are still the ones its kernel was kept for
                         _dirichlet_add(spec, kern[i], a[i])
                         fi, ai = _search(spec, yi, m_len, n_cand, topv, topi, pw, peak)

@@ -41,11 +41,11 @@ def fft_peaks(
     order : int or {'mdl', 'aic'}
         Number of peaks, or a criterion of :func:`estimate_order`.
     window : str or tuple
-        Window for :func:`scipy.signal.get_window`; default Hann (as 001).
+        Window for :func:`scipy.signal.get_window`; default Hann (as Laribi 2017).
     n_fft : int, optional
         FFT length; default the smallest ``2^a 3^b 5^c >= 4 N``.
     interpolation : {'log', 'parabolic', 'none'}
-        3-point parabolic interpolation (000 eq 24) on the log-magnitude (default, least
+        3-point parabolic interpolation (Shishanov 2019 eq 24) on the log-magnitude (default, least
         biased) or on the magnitude, or none (grid frequency).
     fs : float
         Sample rate: frequencies come back in its unit.

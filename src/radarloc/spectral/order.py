@@ -114,9 +114,9 @@ def estimate_order(
     (``N ln sigma^2`` for real data). The MDL penalty charges ``(1/2) ln N`` per amplitude
     and phase and ``(3/2) ln N`` per frequency, as Djuric derived for sinusoids (their
     frequencies are determined to ``N^{-3/2}``). Eigenvalue-based criteria (Wax & Kailath)
-    on a smoothed covariance were tried first and overestimated the order in 15-30 % of
-    frames at 20 dB with N = 64, because a single snapshot gives too few smoothed snapshots
-    for the noise eigenvalues to be equal.
+    on a smoothed covariance overestimate the order of single-snapshot data (15-30 % of
+    frames at 20 dB with N = 64): too few smoothed snapshots for the noise eigenvalues to be
+    equal.
 
     References
     ----------

@@ -35,8 +35,7 @@ _TINY = np.finfo(float).tiny
 def _cached_window(name: object, n: int) -> np.ndarray:
     """``scipy.signal.get_window`` once per (window, length), read-only.
 
-    Per frame it was ~90 us of SciPy's argument handling, against ~10 us for the FFT it
-    weights.
+    SciPy's argument handling costs several times the FFT the window weights.
     """
     w = scipy.signal.get_window(name, n, fftbins=True)
     w.setflags(write=False)
@@ -68,7 +67,7 @@ def range_profile(x: object, *, window: object = "hann", n_fft: int | None = Non
     x : array_like, shape (..., N)
         Beat samples (real or complex) or frequency samples.
     window : str or tuple
-        Any window of :func:`scipy.signal.get_window` ('boxcar' for none; 001 uses 'hann').
+        Any window of :func:`scipy.signal.get_window` ('boxcar' for none; Laribi 2017 uses 'hann').
     n_fft : int, optional
         FFT length (zero padding); default ``N``.
 
@@ -171,7 +170,7 @@ def find_peaks(
 def parabolic_interpolation(
     values: object, index: object, *, log: bool = False, circular: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Fractional peak position from three samples around a maximum (000 eq 24).
+    """Fractional peak position from three samples around a maximum (Shishanov 2019 eq 24).
 
     Fits ``F(t) = a2 t^2 + a1 t + a0`` through the samples at ``index - 1, index, index + 1``
     and solves ``dF/dt = 0``:
@@ -413,9 +412,9 @@ def median_last(p: np.ndarray) -> np.ndarray:
 
 
 def adaptive_threshold(power: object, *, pfa: float = 1e-6) -> np.ndarray:
-    """A whole-profile threshold from the median noise level (our reading of 001 Sect 3.2).
+    """A whole-profile threshold from the median noise level (our reading of Laribi 2017 Sect 3.2).
 
-    001 selects the target sub-band "by adaptively thresholding the PSD magnitude" without
+    Laribi 2017 selects the target sub-band "by adaptively thresholding the PSD magnitude" without
     saying how. Here the noise power is estimated robustly as ``median(power) / ln 2`` (the
     median of exponential noise power is ``sigma^2 ln 2``; a few targets barely move it) and
     the threshold is ``-sigma^2 ln(pfa)``, the level exceeded by noise alone with

@@ -33,7 +33,7 @@ def prony(
     Parameters
     ----------
     x : array_like, shape (..., N)
-        Samples: FMCW beat samples, or stepped-frequency samples as 002 uses it (the poles
+        Samples: FMCW beat samples, or stepped-frequency samples as Rabe 2009 uses it (the poles
         are then ``exp(-2j pi df tau)``; see :func:`radarloc.spectral.sweep_delays`).
     order : int or {'mdl', 'aic'}
         Number of components ``K``, or a criterion of :func:`estimate_order`.
@@ -126,7 +126,7 @@ def companion_roots(u: np.ndarray, p: int) -> np.ndarray:
 
     The zeros ``w`` of ``sum_i u_i w^(L - i)`` are the eigenvalues of its companion matrix;
     the ``p`` of largest magnitude are the signal zeros and the poles are ``1 / w``
-    (``O(L^3)``: 1.6 s a frame at L = 512).
+    (``O(L^3)``: slow beyond a few hundred, where :func:`signal_roots` takes over).
     """
     lp = u.shape[-1] - 1
     comp = np.zeros((u.shape[0], lp, lp), np.complex128)

@@ -65,7 +65,7 @@ def beat_ranges(
     order: object = 1,
     **options: object,
 ) -> RangeResult:
-    """Ranges of the echoes in FMCW beat samples (001 eq 7).
+    """Ranges of the echoes in FMCW beat samples (Laribi 2017 eq 7).
 
     Parameters
     ----------
@@ -111,7 +111,7 @@ def sweep_delays(
     order: object = 1,
     **options: object,
 ) -> RangeResult:
-    """Delays of the echoes in stepped-frequency S-parameters (002 Sect 3, "Prony TOF").
+    """Delays of the echoes in stepped-frequency S-parameters (Rabe 2009 Sect 3, "Prony TOF").
 
     Parameters
     ----------
@@ -120,7 +120,7 @@ def sweep_delays(
         reflection ``S11``: round-trip delays; a transmission ``S21``: one-way path delays).
     sweep : SteppedFrequency
     method : str
-        Spectral estimator name (default the modified Prony of 002).
+        Spectral estimator name (default the modified Prony of Rabe 2009).
     order : int or str
         Number of echoes or an order criterion.
     **options

@@ -1,7 +1,7 @@
-"""RELAX: cyclic nonlinear least squares for a sum of sinusoids (001 eqs 8-13).
+"""RELAX: cyclic nonlinear least squares for a sum of sinusoids (Laribi 2017 eqs 8-13).
 
 Li & Stoica's relaxation algorithm, batched over frames. Each component's frequency is the
-maximiser of the periodogram of its own residual (001 eq 12), found by a zero-padded FFT
+maximiser of the periodogram of its own residual (Laribi 2017 eq 12), found by a zero-padded FFT
 and then refined off the grid by a safeguarded Newton iteration; its amplitude is the
 normalised DTFT at that frequency (eq 13). Components are added one at a time and the
 cyclic updates run until the cost (eq 9) stops falling.
@@ -137,7 +137,7 @@ def _tone(y: np.ndarray, n_fft: int, n_cand: int, real: bool) -> tuple[np.ndarra
     """Best single sinusoid in each row of ``y``: the highest refined periodogram peak.
 
     Refining the top ``n_cand`` grid peaks and keeping the best avoids the limit cycles a
-    single grid peak can cause (shared/NOTES.md).
+    single grid peak can cause (its highest peak need not be the highest once refined).
     """
     p = np.abs(scipy.fft.fft(y, n=n_fft, axis=-1)) ** 2
     if real:
@@ -152,7 +152,7 @@ def _tone(y: np.ndarray, n_fft: int, n_cand: int, real: bool) -> tuple[np.ndarra
     idx = np.argpartition(-key, c - 1, axis=-1)[:, :c] if c < m else np.argsort(-key)[:, :c]
     found = np.isfinite(np.take_along_axis(key, idx, axis=-1))
     idx = np.where(found, idx, np.argmax(p, axis=-1)[:, None])
-    # parabolic start on the log periodogram (000 eq 24), then off-grid refinement
+    # parabolic start on the log periodogram (Shishanov 2019 eq 24), then off-grid refinement
     tiny = np.finfo(float).tiny  # logs of the three samples only, not the whole spectrum
     ym = np.log(np.maximum(np.take_along_axis(p, (idx - 1) % m, axis=-1), tiny))
     y0 = np.log(np.maximum(np.take_along_axis(p, idx, axis=-1), tiny))
@@ -324,7 +324,7 @@ def _numpy_frames(flat, orders, kmax, m, n_candidates, max_iter, tol, floor, use
             total = comp.sum(axis=1)
             for i in range(k + 1):
                 yi = flat[live] - (total - comp[:, i])
-                if cycle == 0:  # global search (001 eq 12) on the first sweep
+                if cycle == 0:  # global search (Laribi 2017 eq 12) on the first sweep
                     f, a = _tone(yi, m, n_candidates, real)
                 else:
                     f, a = _tone_local(yi, freqs[live, i], m, real)
@@ -369,7 +369,7 @@ def relax(
     pfa: float = 1e-6,
     fs: float = 1.0,
 ) -> SpectralResult:
-    """RELAX estimate of ``K`` sinusoids in white noise, off the FFT grid (001 Sect 3.1).
+    """RELAX estimate of ``K`` sinusoids in white noise, off the FFT grid (Laribi 2017 Sect 3.1).
 
     Parameters
     ----------
@@ -409,7 +409,7 @@ def relax(
 
     Notes
     -----
-    Model and cost (001 eqs 8-9): ``y[n] = sum_k a_k exp(2j pi f_k n) + e[n]``,
+    Model and cost (Laribi 2017 eqs 8-9): ``y[n] = sum_k a_k exp(2j pi f_k n) + e[n]``,
     ``C = || y - sum_k a_k w(f_k) ||^2``. With the other components fixed, the update of
     component ``k`` from ``y_k = y - sum_{i != k} a_i w(f_i)`` (eq 11) is
     ``f_k = argmax_f |w(f)^H y_k|^2`` (eq 12) and ``a_k = w(f_k)^H y_k / N`` (eq 13). The

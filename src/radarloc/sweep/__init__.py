@@ -14,6 +14,14 @@ order of the grid's keys or values. Nothing lost: with a ``store`` every finishe
 saved as it completes and a re-run computes only what is missing (at the right points, even
 after the spec's grid was reordered); a task that keeps failing (after ``retries``) is
 reported with its parameters while the rest completes.
+
+References
+----------
+.. [Shishanov2019] A. Shishanov, D. Bystrov, E. Hoare, A. Stove, M. Gashinova,
+   M. Cherniakov, N. Tran, P. Clarke, "Height-finding for automotive THz radars,"
+   IEEE Trans. Intell. Transp. Syst. 20(3), 2019. doi:10.1109/TITS.2018.2845542
+.. [Rabe2009] H. Rabe, E. Denicke, G. Armbrecht, T. Musch, I. Rolfes, "Considerations on
+   radar localization in multi-target environments," Adv. Radio Sci. 7, 2009.
 """
 
 from __future__ import annotations

@@ -98,7 +98,8 @@ def register_study(study: Study) -> Study:
     return study
 
 
-# --- 000: closed-form trilateration with Gaussian range noise (Figs 6, 9-11) ----------------
+# --- Shishanov 2019: closed-form trilateration with Gaussian range noise (Figs 6, 9-11)
+# ----------------
 
 
 def _trilateration_sigma(p: dict) -> float:
@@ -111,7 +112,8 @@ def _trilateration_sigma(p: dict) -> float:
     if p["bandwidth_model"] == "flat":
         return float(range_std(q, rms_bandwidth(bw)))
     raise ValidationError(
-        f"bandwidth_model={p['bandwidth_model']!r}: expected '000' (000's Delta f_eff = B) or "
+        f"bandwidth_model={p['bandwidth_model']!r}: expected '000' (Shishanov 2019's "
+        "Delta f_eff = B) or "
         "'flat' (RMS bandwidth of a flat sweep, B / sqrt 12)"
     )
 
@@ -177,13 +179,15 @@ register_study(
             "failed": ("failed", "err"),
         },
         theory=_trilateration_theory,
-        doc="000's closed forms with Gaussian range noise at sigma_R (eqs 17-23); the first-"
-        "order propagation (crlb_*) is its theory. Sensors at 000's frame for spacing_m.",
+        doc="Shishanov 2019's closed forms with Gaussian range noise at sigma_R (eqs 17-23); the "
+        "first-"
+        "order propagation (crlb_*) is its theory. Sensors in Shishanov 2019's frame for "
+        "spacing_m.",
     )
 )
 
 
-# --- 002 / radarloc: ghosts and F1 of association on random scenes (Fig 8) -----------------
+# --- Rabe 2009 / radarloc: ghosts and F1 of association on random scenes (Fig 8) -----------------
 
 
 def _association_trial(p: dict, rng: np.random.Generator, n: int) -> dict:
@@ -260,14 +264,16 @@ register_study(
             "f1": ("mean", "f1"),
             "found": ("mean", "found"),
         },
-        doc="Random point scenes (002 Fig 8's field), path lengths with Gaussian noise sigma_m; "
-        "methods: global2 / global3 (radarloc, 2 antennas / 3 sensors), triangles (002), "
-        "phantom (000). Metrics per scene: ghosts reported, F1, scatterers found.",
+        doc="Random point scenes (Rabe 2009 Fig 8's field), path lengths with Gaussian noise "
+        "sigma_m; "
+        "methods: global2 / global3 (radarloc, 2 antennas / 3 sensors), triangles (Rabe 2009), "
+        "phantom (Shishanov 2019). Metrics per scene: ghosts reported, F1, scatterers found.",
     )
 )
 
 
-# --- 001: multipath height of one target from simulated FMCW beats -------------------------
+# --- Laribi 2017: multipath height of one target from simulated FMCW beats
+# -------------------------
 
 
 def _height_trial(p: dict, rng: np.random.Generator, n: int) -> dict:
