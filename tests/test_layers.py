@@ -1,0 +1,60 @@
+"""The package's layers read bottom-up: no module imports one above it (CONTRIBUTING.md)."""
+
+import ast
+import pathlib
+
+ROOT = pathlib.Path(__file__).resolve().parents[1] / "src" / "radarloc"
+
+#: Top-level modules and subpackages by layer; imports may only go to a lower layer.
+LAYERS = [
+    {"errors", "constants", "__init__"},
+    {"limits", "_validation", "_signal", "_accel", "results"},
+    {"waveform"},
+    {"data", "geometry"},
+    {"spectral", "analysis", "simulation"},
+    {"multipath", "association"},
+    {"pipeline"},
+    {"scenario", "demo", "sweep", "reproduce"},
+    {"io", "plotting", "_selftest"},
+    {"cli"},
+    {"__main__"},
+]
+RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
+
+
+def _imports(path: pathlib.Path) -> set[str]:
+    """Top-level radarloc names a module imports (module level and inside functions)."""
+    pkg = list(path.relative_to(ROOT).parent.parts)
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if not isinstance(node, ast.ImportFrom):
+            continue
+        if node.level == 0:
+            if node.module and node.module.startswith("radarloc."):
+                out.add(node.module.split(".")[1])
+            continue
+        base = pkg[: len(pkg) - (node.level - 1)]
+        parts = base + (node.module.split(".") if node.module else [])
+        if parts:
+            out.add(parts[0].removesuffix(".py"))
+        else:  # from . import x (at the top level)
+            out |= {a.name for a in node.names}
+    return out
+
+
+def test_every_module_is_in_a_layer():
+    names = {p.relative_to(ROOT).parts[0].removesuffix(".py") for p in ROOT.glob("*")
+             if p.suffix == ".py" or (p.is_dir() and (p / "__init__.py").exists())}  # fmt: skip
+    assert names <= set(RANK), sorted(names - set(RANK))
+
+
+def test_imports_only_go_down():
+    bad = []
+    for path in ROOT.rglob("*.py"):
+        src = path.relative_to(ROOT).parts[0].removesuffix(".py")
+        for tgt in _imports(path):
+            if tgt == src or tgt not in RANK or tgt == "__version__":
+                continue
+            if RANK[tgt] >= RANK[src] and not (src, tgt) == ("__init__", "errors"):
+                bad.append(f"{path.relative_to(ROOT)} imports {tgt}")
+    assert not bad, bad
