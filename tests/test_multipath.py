@@ -159,8 +159,10 @@ def test_reported_height_std_matches_monte_carlo():
         data = fmcw_beat(scene, w, frames=1, snr_db=5.0, rng=gen)
         r = fit_multipath(data.samples[0, 0, 0], w, sensor_height=HS,
                           direct_guess=[echo_ranges(*np.sqrt([4.0**2 - 0.04**2]), 0.6, HS)[0]])
-        errs.append(r.height[0] - 0.6)
-        stds.append(r.height_std[0])
+        if r.status[0] == HeightStatus.OK:  # (unresolved ones say their sigma is infinite)
+            errs.append(r.height[0] - 0.6)
+            stds.append(r.height_std[0])
+    assert len(errs) >= 110
     ratio = np.std(errs) / np.sqrt(np.mean(np.square(stds)))
     assert 0.8 < ratio < 1.25, ratio
 
@@ -288,8 +290,9 @@ def test_table1_reproduction_bars():
     # short range and large height, as Laribi 2017's Table 1 does.
     res = laribi_table1(estimates=2, rng=0)
     assert res.snr_db_at_5m == pytest.approx(22.7, abs=0.05)
-    assert np.nanmax(res.exact_method) <= 0.05 and res.exact_missing.sum() == 0
-    paper = res.paper_method
+    assert np.nanmax(res.exact_rms) <= 0.05 and res.exact_missing.sum() == 0
+    assert (np.abs(res.exact_method) <= res.exact_rms + 1e-12).all()
+    paper = res.paper_method  # signed h - h_m, as Laribi 2017: eq 6 reads low, so positive
     assert paper[-1, -1] > 0.1  # 2 m, 1.44 m
     assert paper[-1, -1] > paper[0, -1] and paper[-1, -1] > paper[-1, 0]
     assert "radarloc exact" in res.format()

@@ -41,6 +41,7 @@ def as_float(
     nonnegative: bool = False,
     positive: bool = False,
     allow_nan: bool = False,
+    allow_inf: bool = False,
     ndim: int | None = None,
 ) -> np.ndarray:
     """Convert ``value`` to a float64 array and check it.
@@ -54,7 +55,9 @@ def as_float(
     nonnegative, positive : bool
         Require ``value >= 0`` or ``value > 0`` (NaN entries are judged by ``allow_nan``).
     allow_nan : bool
-        Accept NaN entries (infinities are never accepted).
+        Accept NaN entries.
+    allow_inf : bool
+        Accept ``+inf`` entries (an uncertainty without bound); ``-inf`` is never accepted.
     ndim : int, optional
         Required number of dimensions.
 
@@ -74,9 +77,7 @@ def as_float(
         raise ValidationError(f"{name} must be an array of real numbers; got {value!r}") from exc
     if arr.dtype == object or arr.dtype.kind not in "iuf":
         if arr.dtype.kind == "b":
-            raise ValidationError(
-                f"{name} must be real numbers, got booleans ({_describe(value)})"
-            )
+            raise ValidationError(f"{name} must be real numbers, got booleans ({_describe(value)})")
         if arr.dtype.kind == "c":
             raise ValidationError(
                 f"{name} must be real, got complex values {_describe(value)}; "
@@ -113,16 +114,18 @@ def as_float(
         if nonnegative and (arr < 0).any():
             raise ValidationError(f"{name} must be >= 0, got {_describe(value)}")
         return arr
-    return _check_values(name, value, arr, nonnegative, positive, allow_nan)
+    return _check_values(name, value, arr, nonnegative, positive, allow_nan, allow_inf)
 
 
 def _check_values(
-    name: str, value: object, arr: np.ndarray, nonnegative: bool, positive: bool, allow_nan: bool
-) -> np.ndarray:
+    name: str, value: object, arr: np.ndarray, nonnegative: bool, positive: bool,
+    allow_nan: bool, allow_inf: bool = False,
+) -> np.ndarray:  # fmt: skip
     """:func:`as_float`'s checks of a float64 array in general (NaN and infinities too)."""
     nan = np.isnan(arr)
-    if np.isinf(arr).any():
-        raise ValidationError(f"{name} must be finite, got {_describe(value)}")
+    if (np.isneginf(arr) if allow_inf else np.isinf(arr)).any():
+        what = "finite or +inf" if allow_inf else "finite"
+        raise ValidationError(f"{name} must be {what}, got {_describe(value)}")
     if nan.any() and not allow_nan:
         raise ValidationError(f"{name} must not contain NaN, got {_describe(value)}")
     ok = arr[~nan]

@@ -26,6 +26,7 @@ from .geometry import MeasurementModel
 from .limits import check_range
 from .multipath import height_finder, paper_height_finder
 from .multipath.traversability import CONFIDENCE, check_limits, label_traversability
+from .results import HeightStatus
 from .spectral import ESTIMATORS, sweep_delays
 
 __all__ = ["PipelineConfig", "ObjectList", "Pipeline", "run_pipeline", "ASSOCIATION_METHODS"]
@@ -331,27 +332,33 @@ class Pipeline:
     def _run_fmcw(self, data: FMCWData) -> ObjectList:
         cfg = self.config
         finder = height_finder if cfg.height == "exact" else paper_height_finder
-        results, ys, hs, stds = {}, [], [], []
+        results, ys, hs, stds, unres = {}, [], [], [], []
         for p, tx, rx, sensor, h_s in self._radars(data.positions, data.pairs):
             res = finder(data.samples[0, p], data.waveform, sensor_height=h_s)
             results[(tx, rx)] = res
             ys.append(sensor[1] + res.ground_distance)
             hs.append(res.height)
             stds.append(res.height_std)
+            unres.append(res.status == HeightStatus.UNRESOLVED)
         k = sum(len(r) for r in results.values())
         pos = np.full((k, 3), np.nan)  # a single radar does not measure cross-range
         hstd = np.concatenate(stds) if stds else np.zeros(0)
+        unresolved = np.concatenate(unres) if unres else np.zeros(0, bool)
         if k:
             pos[:, 1], pos[:, 2] = np.concatenate(ys), np.concatenate(hs)
         cov = np.full((k, 3, 3), np.nan)
         cov[:, 2, 2] = hstd**2
         trav = self._labels(pos[:, 2], hstd) if k else None
+        labels = trav.label.copy() if k else np.zeros(0, "<U11")
+        # an object the data cannot separate from its neighbours has no height to act on:
+        # whatever its sigma says, a car does not drive under it on that estimate
+        labels[unresolved] = "unknown"
         return ObjectList(
             positions=frozen(pos),
             covariance=frozen(cov),
-            label=frozen(np.full(k, "real", "<U9")),
+            label=frozen(np.where(unresolved, "ambiguous", "real").astype("<U9")),
             score=frozen(np.zeros(k)),
-            traversable=frozen(trav.label if k else np.zeros(0, "<U11")),
+            traversable=frozen(labels),
             source=frozen(np.full(k, f"height:{cfg.height}", "<U24")),
             details={"heights": results, "traversability": trav},
         )

@@ -20,7 +20,7 @@ from ..errors import ValidationError
 from ..spectral import adaptive_threshold, find_peaks, parabolic_interpolation, range_profile
 from ..waveform import FMCW
 
-__all__ = ["detect", "detect_targets", "check_kind", "hann_power"]
+__all__ = ["detect", "detect_targets", "check_kind", "hann_power", "profile", "threshold"]
 
 
 @functools.lru_cache(maxsize=32)
@@ -82,17 +82,13 @@ def hann_power(xs: np.ndarray, m: int) -> np.ndarray:
     return prof.real**2 + prof.imag**2
 
 
-def detect(
-    xs: np.ndarray, w: FMCW, min_range: float, pfa: float, max_spread: float, dyn: float
-) -> tuple[np.ndarray, float]:
-    """:func:`detect_targets` of validated samples (1-D, finite); also ``a_ref``.
+def profile(xs: np.ndarray, w: FMCW, min_range: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """The detector's profile of validated samples already scaled to a unit peak.
 
-    ``a_ref`` is the strongest magnitude of the Hann profile of ``xs`` scaled to a peak
-    sample magnitude of 1 (what :func:`fit_multipath` compares amplitudes with).
+    Returns the Hann power profile (4x zero padded; non-negative beats only for a real
+    beat) with the bins nearer than ``min_range`` zeroed, its ranges, and ``a_ref``, the
+    strongest magnitude of the whole profile (what the fit compares amplitudes with).
     """
-    if xs.size == 0 or (xs == xs[0]).all():  # a constant: nothing but zero range
-        return np.zeros(0), 0.0
-    xs = unit_peak(xs[None, :])[0][0]  # powers of huge or tiny samples overflow: peak 1
     m = 4 * xs.shape[-1]
     spec = hann_power(xs, m)
     a_ref = math.sqrt(float(spec.max()))
@@ -100,32 +96,68 @@ def detect(
     if not w.complex_beat:
         spec = spec[: m // 2 + 1]
     spec[ranges < min_range] = 0.0
+    return spec, ranges, a_ref
+
+
+def threshold(spec: np.ndarray, pfa: float, dyn: float) -> float | None:
+    """Detection level of a profile: median noise at ``pfa``, and ``dyn`` dB below its peak.
+
+    None where the profile has no cell to estimate the noise from.
+    """
     # noise from the unpadded bins (padding correlates neighbours, the median does not care)
     cells = spec[::4][spec[::4] > 0]
     if cells.size == 0:
-        return np.zeros(0), a_ref
-    # the median-noise threshold, and the dynamic range below the strongest peak
-    thr = max(
+        return None
+    return max(
         float(adaptive_threshold(cells, pfa=pfa)[0]), float(spec.max()) * 10 ** (-dyn / 10)
     )
+
+
+def detect(
+    xs: np.ndarray, w: FMCW, min_range: float, pfa: float, max_spread: float, dyn: float,
+    *, with_threshold: bool = False,
+) -> tuple:  # fmt: skip
+    """:func:`detect_targets` of validated samples (1-D, finite); also ``a_ref``.
+
+    ``a_ref`` is the strongest magnitude of the Hann profile of ``xs`` scaled to a peak
+    sample magnitude of 1 (what :func:`fit_multipath` compares amplitudes with). With
+    ``with_threshold``, the detection level (that profile's power) comes third.
+    """
+    if xs.size == 0 or (xs == xs[0]).all():  # a constant: nothing but zero range
+        return (np.zeros(0), 0.0, None, []) if with_threshold else (np.zeros(0), 0.0)
+    xs = unit_peak(xs[None, :])[0][0]  # powers of huge or tiny samples overflow: peak 1
+    spec, ranges, a_ref = profile(xs, w, min_range)
+    thr = threshold(spec, pfa, dyn)
+    groups = peak_groups(spec, ranges, thr, max_spread) if thr is not None else []
+    out = np.array([g[0][0] for g in groups])
+    if with_threshold:
+        return out, a_ref, thr, groups
+    return out, a_ref
+
+
+def peak_groups(
+    spec: np.ndarray, ranges: np.ndarray, thr: float, max_spread: float
+) -> list[list[tuple[float, float]]]:
+    """Peaks above ``thr``, grouped while each lies within ``max_spread`` of its group's first.
+
+    Each group is its ``(range, power)`` peaks, strongest first (ties: the nearer first).
+    """
     idx, found = find_peaks(spec, min(64, spec.size // 3), circular=False, threshold=thr)
     idx = np.sort(idx[found])
     if idx.size == 0:
-        return np.zeros(0), a_ref
+        return []
     pos, _ = parabolic_interpolation(spec, idx, log=True, circular=False)
     r = np.interp(pos, np.arange(ranges.size), ranges)
-    pk = spec[idx].tolist()
-    rs = r.tolist()
-    out, lead, best, best_p = [], rs[0], rs[0], pk[0]
-    for v, q in zip(rs[1:], pk[1:], strict=True):
-        if v - lead <= max_spread:  # same group: keep its strongest peak (the first of ties)
-            if q > best_p:
-                best, best_p = v, q
+    groups: list[list[tuple[float, float]]] = []
+    lead = None
+    for v, q in zip(r.tolist(), spec[idx].tolist(), strict=True):
+        if lead is not None and v - lead <= max_spread:
+            groups[-1].append((v, q))
         else:
-            out.append(best)
-            lead, best, best_p = v, v, q
-    out.append(best)
-    return np.array(out), a_ref
+            groups.append([(v, q)])
+            lead = v
+    # strongest first; the sort is stable, so of equal peaks the nearer comes first
+    return [sorted(g, key=lambda p: -p[1]) for g in groups]
 
 
 def check_kind(x: np.ndarray, w: FMCW) -> None:

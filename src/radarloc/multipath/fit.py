@@ -11,6 +11,7 @@ variable projection (:mod:`radarloc.multipath.model`) from the best starts of a 
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -20,7 +21,15 @@ from .._validation import as_float, frozen
 from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
 from ..waveform import FMCW
-from .detect import check_kind, detect, detect_targets, hann_power
+from .detect import (
+    check_kind,
+    detect,
+    detect_targets,
+    hann_power,
+    peak_groups,
+    profile,
+    threshold,
+)
 from .finder import integrate_frames
 from .geometry import _exact_height, _ground_distance
 from .grid import grid_init
@@ -108,57 +117,77 @@ def fit_multipath(
     if not np.isfinite(xs).all():
         raise ValidationError("x must be finite")
     check_kind(xs, w)
-    return _fit_targets(xs, w, hs, guess, spread, None)
+    return _fit_targets(xs, w, hs, guess, spread, None, r_min=DETECT_MIN_RANGE)
 
 
-def _fit_targets(
-    xs: np.ndarray, w: FMCW, hs: float, guess: np.ndarray, spread: float, a_ref: float | None
-) -> HeightResult:
-    """:func:`fit_multipath` of validated arguments.
+#: The detector's settings :func:`fit_multipath` takes for its own view of the peaks (those
+#: of :func:`detect_targets`' defaults).
+DETECT_MIN_RANGE = 0.4
+DETECT_PFA = 1e-4
+DETECT_DYN_DB = 30.0
+#: A fit whose residual energy exceeds the noise the data show by this factor (more than
+#: the noise estimate's and the residual's own scatter allow, ~10 % each at N = 256) does
+#: not explain the data: it looks for another target, and failing that says "unresolved".
+MISFIT_RATIO = 1.25
 
-    ``a_ref`` is :func:`_detect`'s (the same profile of the same scaled samples, for a
-    complex beat), or None: computed here.
+
+def _noise_variance(xs: np.ndarray, real: bool) -> float:
+    """Noise power per real degree of freedom, from the data alone.
+
+    The median of the Hann-windowed, unpadded periodogram over ``ln 2`` (exponential noise
+    power has median ``sigma^2 ln 2``): the echoes' few bins barely move it, and the window's
+    low sidelobes keep their leakage out of the other bins.
     """
     n = xs.shape[0]
-    real = not w.complex_beat
-    # fitted at a peak magnitude of 1 (ranges and heights are scale-invariant; powers of
-    # samples near the float range's ends would overflow), amplitudes scaled back
-    xs, scale = unit_peak(xs[None, :])
-    xs, unit = xs[0], float(scale[0])
-    x_fit = xs.astype(np.float64 if real else np.complex128)
+    win = np.hanning(n + 1)[:n] if n > 1 else np.ones(1)
+    p = np.abs(np.fft.fft(xs * win)) ** 2 / float((win**2).sum())
     if real:
-        # grid search on the analytic signal (each real echo Re(A e) -> about the tone A e);
-        # the final fit uses the exact real model
-        spec = np.fft.fft(xs.astype(float))
-        spec[n // 2 + 1 :] = 0.0
-        spec[1 : (n + 1) // 2] *= 2.0
-        xs = np.fft.ifft(spec)
-    xs = xs.astype(np.complex128)
+        p = p[1 : (n + 1) // 2]  # one side of a real signal's spectrum
+    var = float(np.median(p)) / math.log(2.0) if p.size else 0.0
+    return var if real else 0.5 * var  # complex: sigma^2 per complex sample, halved
+
+
+class _Fit:
+    """One joint fit of ``t_n`` targets and what the order selection needs of it."""
+
+    def __init__(self, w, x_fit, start, t_n, spread, real, a_ref):
+        theta, amps, resid, jac = fit(w, x_fit, start, t_n, spread, real)
+        alist = amps.tolist()
+        if not all(_plausible(alist[3 * t : 3 * t + 3], a_ref) for t in range(t_n)):
+            # the joint fit slid into near-cancelling echoes: keep the start
+            theta, amps, resid, jac = fit(w, x_fit, start, t_n, spread, real, max_iter=0)
+        self.theta, self.amps, self.resid, self.jac, self.t_n = theta, amps, resid, jac, t_n
+        self.cost = float(np.vdot(resid, resid).real)
+        n_real = x_fit.shape[0] * (1 if real else 2)
+        self.dof = max(n_real - 8 * t_n, 1)  # two ranges and three complex amplitudes each
+        # the order criterion (Rissanen's MDL, as for sinusoids in spectral.order): the
+        # log-likelihood of white Gaussian noise, 3/2 ln N per range, 1/2 ln N per real
+        # amplitude parameter (2 * (2 * 3/2 + 6 * 1/2) = 12 ln N a target)
+        n = x_fit.shape[0]
+        self.mdl = n_real * math.log(max(self.cost, 1e-300) / n_real) + 12.0 * t_n * math.log(n)
+
+    def starts(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.theta[: self.t_n].copy(), self.theta[self.t_n :].copy()
+
+
+def _initial(xs, w, guess, spread, a_ref, r1=None, dr=None, only=None):
+    """Grid starts ``(AB, ACB - AB)`` of each target, each against the others' models.
+
+    ``r1``, ``dr`` hold the others' current values where only the targets ``only`` (all
+    by default) are to be started afresh from their ``guess``.
+    """
     t_n = guess.size
-    if t_n == 0:
-        empty = frozen(np.zeros(0))
-        return HeightResult(
-            empty,
-            empty,
-            empty,
-            empty,
-            empty,
-            frozen(np.zeros((0, 3), complex)),
-            frozen(np.zeros(0, np.int64)),
-            "exact",
-        )
-    r1 = guess.copy()
-    dr = np.zeros(t_n)
-    if a_ref is None:
-        a_ref = math.sqrt(float(hann_power(xs, 4 * n).max()))
+    r1 = guess.copy() if r1 is None else r1
+    dr = np.zeros(t_n) if dr is None else dr
+    todo = range(t_n) if only is None else only
     # a second pass re-initialises each target against the others' first estimates; targets
     # whose echo groups lie more than 4 resolution cells apart barely interact (the joint
-    # fit below removes what remains), so one pass does
-    srt = sorted(guess.tolist())
+    # fit removes what remains), so one pass does
+    srt = sorted(r1.tolist())
     gap = min((b - a for a, b in zip(srt[:-1], srt[1:], strict=True)), default=np.inf)
     apart = t_n == 1 or gap > spread + 4 * w.range_resolution
     for _sweep in range(1 if apart else 2):
-        for t in range(t_n):
+        for t in todo:
             others = [k for k in range(t_n) if k != t]
             y = xs
             if others:
@@ -167,17 +196,320 @@ def _fit_targets(
                 y = vp_eval(w, xs, theta, len(others), False, False)[2][0]
             # the refined starts' own projected costs and amplitudes: plausible starts first
             # (two-ray amplitude pattern), then by cost
-            starts, cost, amps = grid_init(y, w, r1[t], spread)
+            starts, cost, amps = grid_init(y, w, guess[t], spread)
             alist, clist = amps.tolist(), cost.tolist()  # a few numbers: Python's
             scored = [(not _plausible(alist[i], a_ref), clist[i], i) for i in range(len(clist))]
             r1[t], dr[t] = starts[min(scored)[2]]
+    return r1, dr
 
-    start = np.concatenate((r1, dr))
-    theta, amps, resid, jac = fit(w, x_fit, start, t_n, spread, real)
-    alist = amps.tolist()
-    if not all(_plausible(alist[3 * t : 3 * t + 3], a_ref) for t in range(t_n)):
-        # the joint fit slid into near-cancelling echoes: keep the grid start
-        theta, amps, resid, jac = fit(w, x_fit, start, t_n, spread, real, max_iter=0)
+
+def _residual_peak(resid, w, r_min, thr) -> float | None:
+    """Range of the residual's strongest peak above ``thr`` (the detector's profile)."""
+    spec, ranges, _ = profile(resid, w, r_min)
+    k = int(np.argmax(spec))
+    return float(ranges[k]) if spec[k] > thr else None
+
+
+#: Peaks of a group tried as the echoes targets are started from (the strongest).
+SEARCH_PEAKS = 5
+#: Echo-placing starts (:func:`_echo_starts`) refined per number of targets.
+ECHO_STARTS = 24
+#: Peaks more than this far below their group's strongest are not started from (dB).
+PEAK_RANGE_DB = 25.0
+#: Targets a group's search considers at most.
+SEARCH_TARGETS = 3
+#: Rival solutions whose heights agree within this (metres) are the same solution.
+SAME_HEIGHT = 0.01
+#: Rounds of block-coordinate polishing a multi-target fit may take (:meth:`_Problem.start`).
+POLISH_ROUNDS = 3
+#: Hypotheses whose MDL criteria lie within this of the best explain the data about as well
+#: (a likelihood ratio of e^(10/2), ~150): where they disagree, the group is unresolved.
+AMBIGUITY_MDL = 10.0
+
+
+class _Problem:
+    """The data and settings every fit of one call shares."""
+
+    def __init__(self, w, xs, x_fit, spread, real, a_ref, noise, r_min, thr):
+        self.w, self.xs, self.x_fit, self.spread, self.real = w, xs, x_fit, spread, real
+        self.a_ref, self.noise, self.r_min, self.thr = a_ref, noise, r_min, thr
+
+    def fit(self, r1, dr) -> _Fit:
+        return _Fit(self.w, self.x_fit, np.concatenate((r1, dr)), r1.size, self.spread,
+                    self.real, self.a_ref)  # fmt: skip
+
+    def start(self, guess, r1, dr, only) -> _Fit:
+        """Start targets ``only`` from ``guess``, fit, then polish by block coordinates.
+
+        Each polishing round starts every target afresh from the grid against the others'
+        fitted models and refits (the joint LM alone can stay in a valley two targets'
+        interleaved echoes make); rounds repeat while they lower the cost.
+        """
+        r1, dr = _initial(self.xs, self.w, guess, self.spread, self.a_ref, r1.copy(),
+                          dr.copy(), only)  # fmt: skip
+        f = self.fit(r1, dr)
+        if f.t_n < 2:
+            return f
+        for _ in range(POLISH_ROUNDS):
+            if not self.misfit(f):
+                break
+            r1, dr = f.starts()
+            r1, dr = _initial(self.xs, self.w, r1.copy(), self.spread, self.a_ref, r1, dr)
+            g = self.fit(r1, dr)
+            if not g.cost < f.cost * (1 - 1e-9):
+                break
+            f = g
+        return f
+
+    def misfit(self, f: _Fit) -> bool:
+        return f.cost > MISFIT_RATIO * self.noise * f.dof
+
+
+def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list):
+    """Every set of up to :data:`SEARCH_TARGETS` targets started from a group's peaks.
+
+    The other groups' targets stay (refitted jointly), first and in their order. Returns
+    ``(fit, members, rivals)``: the best hypothesis by MDL and the others within
+    :data:`AMBIGUITY_MDL` of it.
+    """
+    r1, dr = best.starts()
+    keep = [t for t in range(best.t_n) if members[t] != gi]
+    # the strongest peaks, not those far below them (sidelobes, noise)
+    top = peaks[0][1]
+    cands = [r for r, q in peaks[:SEARCH_PEAKS] if q >= top * 10 ** (-PEAK_RANGE_DB / 10)]
+    tried = []
+    for k in range(1, min(SEARCH_TARGETS, len(cands)) + 1):
+        m_k = [members[t] for t in keep] + [gi] * k
+        for combo in itertools.combinations(cands, k):
+            g = np.concatenate((r1[keep], combo))
+            f = pb.start(g, g.copy(), np.concatenate((dr[keep], np.zeros(k))),
+                         range(len(keep), len(keep) + k))  # fmt: skip
+            tried.append((f.mdl, f, m_k))
+        for start in _echo_starts(pb, r1[keep], dr[keep], sorted(cands), k) if k <= 2 else ():
+            f = pb.fit(start[: start.size // 2], start[start.size // 2 :])
+            tried.append((f.mdl, f, m_k))
+    tried.sort(key=lambda e: e[0])
+    # backward elimination: the best hypothesis less each of its targets, polished. A
+    # search that missed the optimum of k targets often fits k + 1 instead, one of them
+    # taking up what the misplaced others leave; dropping it lets the rest settle
+    f0, m0 = tried[0][1], tried[0][2]
+    mine = [t for t in range(f0.t_n) if m0[t] == gi]
+    if len(mine) > 1:
+        r1b, drb = f0.starts()
+        for t in mine:
+            rest = [u for u in range(f0.t_n) if u != t]
+            f = pb.start(r1b[rest], r1b[rest], drb[rest], ())
+            tried.append((f.mdl, f, [m0[u] for u in rest]))
+        tried.sort(key=lambda e: e[0])
+    # echo roles: a target's mixed echo (half its spread) taken for its double one, or the
+    # reverse, is a local optimum of its own; the best with each spread halved or doubled
+    f0, m0 = tried[0][1], tried[0][2]
+    r1b, drb = f0.starts()
+    for t in (t for t in range(f0.t_n) if m0[t] == gi):
+        for factor in (0.5, 2.0):
+            dr_t = drb.copy()
+            dr_t[t] = min(dr_t[t] * factor, pb.spread)
+            f = pb.start(r1b, r1b.copy(), dr_t, ())
+            tried.append((f.mdl, f, m0))
+    tried.sort(key=lambda e: e[0])
+    mdl0, f0, m0 = tried[0]
+    rivals = [e for e in tried[1:] if e[0] < mdl0 + AMBIGUITY_MDL]
+    return f0, m0, rivals
+
+
+def _echo_starts(pb: _Problem, r1k, drk, peaks: list, k: int) -> list:
+    """Starts of ``k`` targets that place their echoes on the group's peaks.
+
+    Each target's three echoes lie at ``AB``, ``AB + dr/2`` and ``AB + dr``, so the nearest
+    peak is the nearest target's direct echo and every other ``AB`` and ``dr`` follows from
+    a peak: ``dr`` the distance to a later peak (its double echo) or twice it (its mixed
+    one), or 0. Every such assignment is scored by its projected cost in one batched
+    evaluation (the other groups' targets ``r1k``, ``drk`` in place); the
+    :data:`ECHO_STARTS` cheapest are returned as full starts ``(AB..., dr...)``, to be refined.
+    """
+    p = [float(v) for v in peaks]
+    lim = np.nextafter(1.5 * pb.spread, 0)
+    cell = pb.w.range_resolution
+    # a peak is often several echoes blended: its position is each one's within a cell
+    near = sorted({round(q + d, 9) for q in p for d in (-cell, 0.0, cell)})
+
+    def spreads(ab):
+        out = {0.0, cell, 2 * cell}
+        for q in p:
+            if q > ab:
+                out |= {q - ab, 2 * (q - ab)}
+        return sorted(v for v in out if v <= lim)
+
+    rows = []
+    first = [q for q in near if q <= p[0] + cell]  # the nearest target's direct echo
+    for ab0 in first:
+        for abs_ in itertools.combinations([q for q in near if q > ab0], k - 1):
+            ab = (ab0, *abs_)
+            for drs in itertools.product(*(spreads(a) for a in ab)):
+                rows.append((*r1k, *ab, *drk, *drs))
+        if len(rows) >= 4000:  # a bound on the batch (many peaks)
+            break
+    if not rows:
+        return []
+    theta = np.array(rows, float)
+    t_n = r1k.size + k
+    cost = vp_eval(pb.w, pb.xs, theta, t_n, False, False)[0]
+    order = np.argsort(cost, kind="stable")[:ECHO_STARTS]
+    # the grid's starts are for the analytic signal (a real beat's fit re-projects them)
+    return [theta[i] for i in order]
+
+
+def _disagreement(f: _Fit, members: list, gi: int, rivals: list, hs: float) -> np.ndarray:
+    """Each target's largest height difference from the rivals' (metres; shape (T,)).
+
+    A group's targets and a rival's are matched in order of range; the other groups'
+    targets get 0. Infinite for the whole group where a rival has another number of
+    targets in it: the data cannot even say how many objects are there.
+    """
+    out = np.zeros(f.t_n)
+
+    def heights(g: _Fit, idx: list) -> np.ndarray:
+        r1, dr = g.theta[: g.t_n][idx], g.theta[g.t_n :][idx]
+        return _exact_height(r1, r1 + dr, hs)
+
+    mine = sorted((t for t in range(f.t_n) if members[t] == gi), key=lambda t: f.theta[t])
+    h0 = heights(f, mine)
+    for _, g, m in rivals:
+        theirs = sorted((t for t in range(g.t_n) if m[t] == gi), key=lambda t: g.theta[t])
+        if len(theirs) != len(mine):
+            out[mine] = np.inf
+            return out
+        out[mine] = np.maximum(out[mine], np.abs(h0 - heights(g, theirs)))
+    return out
+
+
+def _fit_targets(
+    xs: np.ndarray, w: FMCW, hs: float, guess: np.ndarray, spread: float, a_ref: float | None,
+    *, r_min: float = 0.0, thr: float | None = None, groups: list | None = None,
+) -> HeightResult:  # fmt: skip
+    """:func:`fit_multipath` of validated arguments, with the number of targets chosen.
+
+    ``a_ref`` is :func:`detect`'s (the same profile of the same scaled samples, for a
+    complex beat), or None: computed here; ``thr`` its detection threshold (power of the
+    scaled samples' Hann profile; None: the detector's level on these samples), ``groups``
+    its peak groups (None: one group a guess), ``r_min`` its minimum range.
+
+    First one target a group, fitted jointly. Where that fit leaves more than the noise
+    explains (:data:`MISFIT_RATIO`), every group is searched: every set of up to three
+    targets started from its strongest peaks or placing their echoes on its peaks, chosen
+    by Rissanen's MDL criterion, then the best less each of its targets (backward
+    elimination). Where rival hypotheses explain the data about as well
+    (:data:`AMBIGUITY_MDL`) but disagree, the group's height sigma is widened by the
+    disagreement; where they disagree on the number of objects the group is
+    ``unresolved`` (sigma infinite), as are targets near what the final fit cannot explain
+    (no height is vouched for).
+    """
+    n = xs.shape[0]
+    real = not w.complex_beat
+    # fitted at a peak magnitude of 1 (ranges and heights are scale-invariant; powers of
+    # samples near the float range's ends would overflow), amplitudes scaled back
+    xs, scale = unit_peak(xs[None, :])
+    xs, unit = xs[0], float(scale[0])
+    x_fit = xs.astype(np.float64 if real else np.complex128)
+    noise = _noise_variance(x_fit, real)
+    if real:
+        # grid search on the analytic signal (each real echo Re(A e) -> about the tone A e);
+        # the final fit uses the exact real model
+        spec = np.fft.fft(xs.astype(float))
+        spec[n // 2 + 1 :] = 0.0
+        spec[1 : (n + 1) // 2] *= 2.0
+        xs = np.fft.ifft(spec)
+    xs = xs.astype(np.complex128)
+    if guess.size == 0:
+        return _result(np.zeros(0), np.zeros(0), np.zeros((0, 3), complex), None, hs, unit,
+                       np.zeros(0, bool), np.zeros(0))  # fmt: skip
+    if a_ref is None:
+        a_ref = math.sqrt(float(hann_power(xs, 4 * n).max()))
+    if thr is None or groups is None:  # fit_multipath: the detector's, on the same samples
+        spec, ranges, _ = profile(x_fit, w, r_min)
+        thr = threshold(spec, DETECT_PFA, DETECT_DYN_DB)
+        found = peak_groups(spec, ranges, thr, spread) if thr is not None else []
+        thr = np.inf if thr is None else thr
+        # each guess with the detected group of its peak (a guess nothing was found at:
+        # a group of itself)
+        groups = []
+        for g in guess.tolist():
+            near = [gr for gr in found if any(abs(r - g) <= 1e-9 for r, _ in gr)]
+            groups.append(near[0] if near else [(g, 1.0)])
+    pb = _Problem(w, xs, x_fit, spread, real, a_ref, noise, r_min, thr)
+    best = pb.fit(*_initial(xs, w, guess, spread, a_ref))
+    members = list(range(guess.size))  # the group each target came from (-1: the residual)
+    widen = np.zeros(best.t_n)  # extra height sigma: the rivals' disagreement, metres
+    if pb.misfit(best):
+        for gi, peaks in enumerate(groups):
+            kept = [t for t in range(best.t_n) if members[t] != gi]
+            best, members, rivals = _search_group(pb, best, members, gi, peaks)
+            # the other groups' targets come first, in their order (see _search_group)
+            widen = np.concatenate((widen[kept], np.zeros(best.t_n - len(kept))))
+            if rivals:
+                # a joint fit couples the group's targets: where the rivals move one, the
+                # others' attribution of the echoes is in doubt too, so all get the largest
+                mine = np.array([m == gi for m in members])
+                widen[mine] = _disagreement(best, members, gi, rivals, hs).max()
+    widen[widen <= SAME_HEIGHT] = 0.0  # (rivals that are the same solution do not count)
+    # rivals with the same objects at other heights widen the sigma; rivals that disagree on
+    # how many objects there are (infinite disagreement) leave them unresolved
+    unresolved = widen == np.inf
+    if pb.misfit(best):  # what the model cannot explain: the targets whose echoes it overlaps
+        at = _residual_peak(best.resid, w, r_min, thr)
+        r1, dr = best.starts()
+        near = np.ones(best.t_n, bool)
+        if at is not None and ((r1 - spread <= at) & (at <= r1 + dr + spread)).any():
+            near = (r1 - spread <= at) & (at <= r1 + dr + spread)
+        unresolved |= near
+        widen = np.where(near, np.inf, widen)  # no height the model vouches for
+    # merged echoes: the Gauss-Newton sigma of a nearly singular fit is too small; the
+    # cost's own profile along the spread says how far the height can move
+    prof = np.array([_profile_sigma(pb, best, t, hs) for t in range(best.t_n)])
+    widen = np.sqrt(widen**2 + prof**2)
+    return _result(best.theta, best.resid, best.amps, best.jac, hs, unit, unresolved, widen,
+                   n=n, real=real)  # fmt: skip
+
+
+#: Targets whose echoes lie within this many cells get the cost-profile sigma too.
+PROFILE_CELLS = 3.0
+
+
+def _profile_sigma(pb: _Problem, f: _Fit, t: int, hs: float) -> float:
+    """Height sigma of target ``t`` from its projected cost along ``ACB - AB`` (metres).
+
+    Where a target's echoes lie within :data:`PROFILE_CELLS` cells, the cost is far from
+    quadratic in the spread and the Gauss-Newton covariance understates the spread's
+    uncertainty. The spreads whose cost lies within one standard deviation of the noise
+    (``s^2``, the fit's own noise per degree of freedom) of the minimum are found on a grid
+    of quarter cells (the others' parameters at their fit), and their half-width, through
+    ``dh/d(ACB - AB) = ACB / 2 h_s``, is the sigma. 0 for resolved echoes.
+    """
+    cell = pb.w.range_resolution
+    r1, dr = f.theta[: f.t_n], f.theta[f.t_n :]
+    if not dr[t] < PROFILE_CELLS * cell or pb.real:
+        return 0.0
+    steps = dr[t] + 0.25 * cell * np.arange(-12, 13)
+    steps = steps[(steps >= 0) & (steps <= 1.5 * pb.spread)]
+    theta = np.tile(f.theta, (steps.size, 1))
+    theta[:, f.t_n + t] = steps
+    cost = vp_eval(pb.w, pb.xs, theta, f.t_n, False, False)[0]
+    s2 = f.cost / f.dof
+    inside = steps[cost <= min(cost.min(), f.cost) + s2]
+    if inside.size == 0:
+        return 0.0
+    half = 0.5 * (inside.max() - inside.min() + 0.25 * cell)
+    return float(half * (r1[t] + dr[t]) / (2 * hs))
+
+
+def _result(theta, resid, amps, jac, hs, unit, unresolved, widen, *, n=0, real=False):
+    """The :class:`HeightResult` of a fit: exact heights, their sigmas, each status."""
+    t_n = unresolved.size
+    if t_n == 0:
+        empty = frozen(np.zeros(0))
+        return HeightResult(empty, empty, empty, empty, empty,
+                            frozen(np.zeros((0, 3), complex)), frozen(np.zeros(0, np.int64)),
+                            "exact")  # fmt: skip
     r1, dr = theta[:t_n], theta[t_n : 2 * t_n]
     n_lin = 6 * t_n  # real linear parameters
     dof = max((n if real else 2 * n) - theta.size - n_lin, 1)
@@ -196,17 +528,19 @@ def _fit_targets(
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite blocks: NaN, not merged
         var = g0 * (c00 * g0 + c01 * g1) + g1 * (c10 * g0 + c11 * g1)
         finite = np.isfinite(c00) & np.isfinite(c01) & np.isfinite(c10) & np.isfinite(c11)
-        h_std = np.where(finite, np.sqrt(np.maximum(var, 0.0)), np.nan)
+        h_std = np.where(finite, np.sqrt(np.maximum(var, 0.0) + widen**2), np.nan)
         merged = np.isfinite(c11) & (dr < 0.1 * np.sqrt(np.maximum(c11, 0.0)))
     status = np.where(merged, int(HeightStatus.MERGED), int(HeightStatus.OK))
+    status = np.where(unresolved, int(HeightStatus.UNRESOLVED), status)
+    order = np.argsort(r1, kind="stable")  # nearest first
     return HeightResult(
-        direct=frozen(r1),
-        indirect=frozen(acb),
-        height=frozen(h),
-        height_std=frozen(h_std),
-        ground_distance=frozen(_ground_distance(r1, h, hs)),
-        amplitudes=frozen(amps.reshape(t_n, 3) * unit),
-        status=frozen(status.astype(np.int64)),
+        direct=frozen(r1[order]),
+        indirect=frozen(acb[order]),
+        height=frozen(h[order]),
+        height_std=frozen(h_std[order]),
+        ground_distance=frozen(_ground_distance(r1, h, hs)[order]),
+        amplitudes=frozen((amps.reshape(t_n, 3) * unit)[order]),
+        status=frozen(status.astype(np.int64)[order]),
         method="exact",
     )
 
@@ -271,5 +605,7 @@ def height_finder(
     # detect_targets, then fit_multipath: their checks made here once, the profile's peak
     # passed on (a complex beat's fit compares amplitudes with the same profile)
     r_min = float(as_float("min_range", min_range, nonnegative=True))
-    guess, a_ref = detect(x, w, r_min, q, spread, 30.0)
-    return _fit_targets(x, w, hs, guess, spread, a_ref if w.complex_beat else None)
+    guess, a_ref, thr, groups = detect(x, w, r_min, q, spread, DETECT_DYN_DB,
+                                       with_threshold=True)  # fmt: skip
+    return _fit_targets(x, w, hs, guess, spread, a_ref if w.complex_beat else None,
+                        r_min=r_min, thr=thr, groups=groups)  # fmt: skip

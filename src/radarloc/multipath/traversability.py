@@ -70,8 +70,8 @@ def traversability(
         Estimated height of each object's reflection, metres (NaN: unknown). For a curb or
         a bump this is its top; for a beam or bridge, its lowest edge.
     height_std : array_like
-        One-sigma uncertainty, metres (0 for a height taken as exact; NaN is treated as
-        unknown).
+        One-sigma uncertainty, metres (0 for a height taken as exact; NaN and ``inf``, a
+        height nothing vouches for, are treated as unknown).
     ground_clearance : float
         Tallest object the vehicle can pass over, metres.
     vehicle_height : float
@@ -98,7 +98,7 @@ def traversability(
     ['drive_over', 'obstacle', 'drive_under', 'obstacle']
     """
     h = as_float("height", height, allow_nan=True)
-    s = as_float("height_std", height_std, nonnegative=True, allow_nan=True)
+    s = as_float("height_std", height_std, nonnegative=True, allow_nan=True, allow_inf=True)
     h, s = broadcast(height=h, height_std=s)
     gc, vh = check_limits(ground_clearance, vehicle_height)
     q = float(as_float("confidence", confidence))

@@ -1,4 +1,9 @@
-"""Laribi 2017 Table 1 by simulation: mean height error over the paper's grid of heights, ranges."""
+"""Laribi 2017 Table 1 by simulation: mean height error over the paper's grid of heights, ranges.
+
+Laribi 2017's Table 1 entry is ``h_g - h_m``, the ground truth less the average of 10
+measured heights, signed ("no absolute value was applied", Sect 4): the same here, with
+the root-mean-square error beside it (what a reader compares with a sigma).
+"""
 
 from __future__ import annotations
 
@@ -15,8 +20,9 @@ from ..waveform import FMCW
 
 __all__ = ["LARIBI_TABLE1", "Table1Result", "laribi_scenario", "laribi_table1"]
 
-#: Laribi 2017 Table 1 as printed: mean absolute height error (m); rows ranges 5, 4.5, ..., 2 m,
-#: columns target heights 0.29, 0.6, 0.9, 1.2, 1.44 m (measured, 10 estimates a cell).
+#: Laribi 2017 Table 1 as printed: mean height error ``h_g - h_m`` (m, signed: truth less the
+#: average measured height); rows ranges 5, 4.5, ..., 2 m, columns target heights 0.29, 0.6,
+#: 0.9, 1.2, 1.44 m (measured, 10 estimates a cell).
 LARIBI_TABLE1 = {
     "heights": (0.29, 0.6, 0.9, 1.2, 1.44),
     "ranges": (5.0, 4.5, 4.0, 3.5, 3.0, 2.5, 2.0),
@@ -86,14 +92,17 @@ def laribi_scenario() -> LaribiScenario:
 
 @dataclass(frozen=True, eq=False)
 class Table1Result:
-    """Mean absolute height errors on Laribi 2017's grid.
+    """Mean height errors on Laribi 2017's grid, as its Table 1 defines them.
 
     Attributes
     ----------
     heights, ranges : ndarray
         Target heights (columns) and slant ranges (rows), metres.
     paper_method, exact_method : ndarray, shape (ranges, heights)
-        Mean absolute error (m) of Laribi 2017's finder (eq 6) and of radarloc's exact finder.
+        Mean error ``h - mean(estimates)`` (m, signed, positive where the estimates lie
+        below the truth) of Laribi 2017's finder (eq 6) and of radarloc's exact finder.
+    paper_rms, exact_rms : ndarray, shape (ranges, heights)
+        Root-mean-square error of the same estimates, metres.
     paper_missing, exact_missing : ndarray of int, shape (ranges, heights)
         Estimates in a cell with no height (indirect echo not found); excluded from the mean.
     exact_std : ndarray, shape (ranges, heights)
@@ -110,6 +119,8 @@ class Table1Result:
     ranges: np.ndarray
     paper_method: np.ndarray
     exact_method: np.ndarray
+    paper_rms: np.ndarray
+    exact_rms: np.ndarray
     paper_missing: np.ndarray
     exact_missing: np.ndarray
     exact_std: np.ndarray
@@ -120,23 +131,25 @@ class Table1Result:
     def format(self) -> str:
         """The three tables side by side, as the CLI prints them."""
         lines = [
-            f"Laribi 2017 Table 1 by simulation: mean |height error| in m, {self.estimates} "
-            "estimates "
-            f"a cell, SNR {self.snr_db_at_5m:.1f} dB per sample at 5 m",
+            "Laribi 2017 Table 1 by simulation: mean height error h_g - h_m in m (signed, "
+            "as the paper: truth",
+            f"less the average estimate), {self.estimates} estimates a cell, SNR "
+            f"{self.snr_db_at_5m:.1f} dB per sample at 5 m",
             "",
         ]
-        head = "range m | " + " ".join(f"{h:>6.2f}" for h in self.heights)
+        head = "range m | " + " ".join(f"{h:>7.2f}" for h in self.heights)
         for title, tab, miss in (
             ("Laribi 2017 measured (paper's Table 1)", self.measured, None),
             ("001's method on simulated data (eq 6)", self.paper_method, self.paper_missing),
             ("radarloc exact (three-echo fit)", self.exact_method, self.exact_missing),
+            ("radarloc exact: root-mean-square error", self.exact_rms, self.exact_missing),
         ):
             lines += [title, head, "-" * len(head)]
             for i, r in enumerate(self.ranges):
                 cells = []
                 for j in range(len(self.heights)):
                     v = tab[i, j]
-                    c = f"{v:6.4f}" if np.isfinite(v) else "   n/a"
+                    c = f"{v:7.4f}" if np.isfinite(v) else "    n/a"
                     if miss is not None and miss[i, j]:
                         c += f"({miss[i, j]})"
                     cells.append(c)
@@ -146,22 +159,26 @@ class Table1Result:
         return "\n".join(lines)
 
     def csv(self) -> str:
-        """One row a cell: range, height, the paper's measured and method, exact, misses, std."""
+        """One row a cell: range, height, measured and simulated mean errors, RMS, misses, std.
+
+        The ``*_m`` error columns are signed ``h_g - h_m`` (the paper's definition).
+        """
         rows = [
-            "range_m,height_m,measured_m,paper_method_m,exact_m,paper_missing,"
-            "exact_missing,exact_std_m"
+            "range_m,height_m,measured_m,paper_method_m,exact_m,paper_rms_m,exact_rms_m,"
+            "paper_missing,exact_missing,exact_std_m"
         ]
         for i, r in enumerate(self.ranges):
             for j, h in enumerate(self.heights):
                 rows.append(
                     f"{r:g},{h:g},{self.measured[i, j]:.6g},{self.paper_method[i, j]:.6g},"
-                    f"{self.exact_method[i, j]:.6g},{self.paper_missing[i, j]},"
+                    f"{self.exact_method[i, j]:.6g},{self.paper_rms[i, j]:.6g},"
+                    f"{self.exact_rms[i, j]:.6g},{self.paper_missing[i, j]},"
                     f"{self.exact_missing[i, j]},{self.exact_std[i, j]:.6g}"
                 )
         return "\n".join(rows) + "\n"
 
     def plot(self, ax=None):
-        """Mean |error| vs height at each range: measured, the paper's method, exact (log scale)."""
+        """|Mean error| vs height at each range: measured, the paper's method, exact (log)."""
         if ax is None:
             import matplotlib.pyplot as plt
 
@@ -169,14 +186,16 @@ class Table1Result:
         arts = []
         for i, r in enumerate(self.ranges):
             c = f"C{i}"
-            arts.append(ax.plot(self.heights, self.measured[i], ":", color=c)[0])
-            arts.append(ax.plot(self.heights, self.paper_method[i], "--", color=c)[0])
+            arts.append(ax.plot(self.heights, np.abs(self.measured[i]), ":", color=c)[0])
+            arts.append(ax.plot(self.heights, np.abs(self.paper_method[i]), "--", color=c)[0])
             arts.append(
-                ax.plot(self.heights, self.exact_method[i], "-o", color=c, label=f"{r:g} m")[0]
+                ax.plot(
+                    self.heights, np.abs(self.exact_method[i]), "-o", color=c, label=f"{r:g} m"
+                )[0]
             )
         ax.set_yscale("log")
         ax.set_xlabel("target height m")
-        ax.set_ylabel("mean |height error| m")
+        ax.set_ylabel("|h_g - h_m| m")
         ax.set_title(
             "Laribi 2017 Table 1: dotted measured, dashed eq 6 (simulated), solid exact",
             fontsize="small",
@@ -226,7 +245,7 @@ def laribi_table1(
     noise_std = ref_amp / 10 ** (snr / 20)
     sensor = Sensor((0.0, 0.0, SENSOR_HEIGHT), pattern=sc.pattern)
     shape = (rs.size, hs.size)
-    out = {k: np.zeros(shape) for k in ("paper", "exact", "std")}
+    out = {k: np.zeros(shape) for k in ("paper", "exact", "std", "paper_rms", "exact_rms")}
     miss = {k: np.zeros(shape, int) for k in ("paper", "exact")}
     for i, r in enumerate(rs):
         for j, h in enumerate(hs):
@@ -245,7 +264,7 @@ def laribi_table1(
                     k = _nearest(res.direct, r)
                     hh = res.height[k] if k is not None else np.nan
                     if np.isfinite(hh):
-                        errs[name].append(abs(hh - h))
+                        errs[name].append(h - hh)  # signed: Laribi 2017's h_g - h_m
                         if name == "exact":
                             errs["std"].append(res.height_std[k])
                     else:
@@ -254,6 +273,9 @@ def laribi_table1(
                 progress(i * len(hs) + j + 1, len(rs) * len(hs))
             for name in ("paper", "exact", "std"):
                 out[name][i, j] = np.mean(errs[name]) if errs[name] else np.nan
+            for name in ("paper", "exact"):
+                e = np.asarray(errs[name])
+                out[f"{name}_rms"][i, j] = np.sqrt(np.mean(e**2)) if e.size else np.nan
     measured = np.full(shape, np.nan)
     for i, r in enumerate(rs):
         for j, h in enumerate(hs):
@@ -266,6 +288,8 @@ def laribi_table1(
         ranges=frozen(rs),
         paper_method=frozen(out["paper"]),
         exact_method=frozen(out["exact"]),
+        paper_rms=frozen(out["paper_rms"]),
+        exact_rms=frozen(out["exact_rms"]),
         paper_missing=frozen(miss["paper"]),
         exact_missing=frozen(miss["exact"]),
         exact_std=frozen(out["std"]),
