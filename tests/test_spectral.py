@@ -323,6 +323,22 @@ def test_prony_root_search_equals_companion_eigenvalues():
     )
 
 
+@pytest.mark.parametrize("sep_bins", [0.1, 0.3, 0.5, 1.0])
+def test_prony_root_search_keeps_clustered_poles(sep_bins):
+    """Two tones closer than the search grid's cell make one dip of |Q|: the search must
+    not trade the cluster's partner for an extraneous root (40 noise-free frames, N = 256,
+    L = 128 > the companion path's limit); both come back as the eigenvalues give them."""
+    rng = np.random.default_rng(int(10 * sep_bins))
+    n = 256
+    t = np.arange(n)
+    f1 = rng.uniform(0.05, 0.45, 40)
+    f = np.stack([f1, f1 + sep_bins / n], axis=-1)
+    ph = rng.uniform(0, 2 * np.pi, (40, 2, 1))
+    x = np.exp(1j * (2 * np.pi * f[..., None] * t + ph)).sum(axis=1)
+    r = prony(x, 2)
+    np.testing.assert_allclose(np.sort(r.frequencies, axis=-1), f, atol=1e-6 / n)
+
+
 def test_smooth_length_is_the_next_5_smooth_integer():
     from radarloc.spectral._common import smooth_length
 

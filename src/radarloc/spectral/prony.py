@@ -170,9 +170,34 @@ def signal_roots(u: np.ndarray, p: int, *, pad: int = 8, iters: int = 30) -> np.
     if p > 1:
         zs = np.sort_complex(z)
         bad |= np.any(np.abs(np.diff(zs, axis=-1)) < 1e-9, axis=-1)  # two starts, one root
+    # Roots closer than a grid cell make one dip: a start is then spent on a shallower dip
+    # (an extraneous root) and the cluster's partner is missed. The p poles are the p roots
+    # of least modulus, so no other root may lie inside the outermost found (the argument
+    # principle on a circle just outside it); where one does, the eigenvalues decide.
+    ok = ~bad
+    if ok.any():
+        rho = np.abs(z[ok]).max(axis=-1) * (1.0 + 2.0 * np.pi / n_fft)
+        bad[ok] = zeros_inside(u[ok], rho, 4 * n_fft) != p
     if bad.any():
         z[bad] = companion_roots(u[bad], p)
     return z
+
+
+def zeros_inside(u: np.ndarray, rho: np.ndarray, m: int) -> np.ndarray:
+    """Number of zeros of ``Q(z) = sum_i u_i z^i`` (rows of ``u``) inside ``|z| < rho``.
+
+    The winding number of ``Q`` along the circle ``|z| = rho`` sampled at ``m`` points
+    (the argument principle); ``m`` must resolve the phase of zeros near the circle. The
+    coefficients of ``Q(rho w)`` are divided by ``max(1, rho^L)`` so that no power of
+    ``rho`` overflows (a scale does not move the zeros).
+    """
+    lp = u.shape[-1] - 1
+    i = np.arange(lp + 1)
+    lr = np.log(rho)[:, None]
+    a = u * np.exp(i * lr - np.maximum(lp * lr, 0.0))
+    v = np.fft.ifft(a, m, axis=-1)  # Q(rho e^{2 pi j k / m}) / m, up to the scale
+    turn = np.angle(np.roll(v, -1, axis=-1) / np.where(v == 0, 1.0, v))
+    return np.rint(turn.sum(axis=-1) / (2.0 * np.pi)).astype(int)
 
 
 def _horner(coef: np.ndarray, z: np.ndarray) -> np.ndarray:
