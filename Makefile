@@ -52,10 +52,13 @@ $(BENCH_STAMP): $(STAMP) requirements/bench.txt
 	$(PIP) install --quiet -c $(CONSTRAINTS) -r requirements/bench.txt
 	touch $(BENCH_STAMP)
 
+# (compile: the kernels' cache may be another folder's, RADARLOC_CACHE_DIR; a no-op once built)
 bench: $(BENCH_STAMP)
+	$(BIN)/radarloc compile
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/run.py $(BENCH_ARGS)
 
 bench-quick: $(BENCH_STAMP)
+	$(BIN)/radarloc compile
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python benchmarks/run.py --quick
 
 fuzz: $(STAMP)

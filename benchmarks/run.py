@@ -12,6 +12,7 @@ import argparse
 import json
 import platform
 import resource
+import subprocess
 import sys
 import time
 import warnings
@@ -23,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import references  # noqa: E402
 
+from radarloc import _accel  # noqa: E402
 from radarloc.analysis import crb_tones  # noqa: E402
 from radarloc.association import associate, detection_score  # noqa: E402
 from radarloc.geometry import MeasurementModel, planar_points, two_circles  # noqa: E402
@@ -251,7 +253,6 @@ HWM = (
 
 def case_memory(rows, frames=1000):
     """Peak resident memory of `radarloc run` and of a RELAX batch, each in a fresh process."""
-    import subprocess
 
     code = (
         HWM + "import numpy as np, tracemalloc\n"
@@ -472,6 +473,58 @@ def case_sweep(trials, rows):
     )
 
 
+def case_cli(repeat, rows):
+    """Latency a user feels: ``radarloc --help`` and a one-shot ``radarloc run``.
+
+    Each a fresh process (imports included), median of ``repeat``; the run with the
+    compiled kernels allowed (``RADARLOC_NUMBA=auto``, what an install with the ``fast``
+    extra does) against the numpy paths (``off``): the ``fast`` extra must never make a
+    one-shot command slower.
+    """
+    import os
+    import tempfile
+
+    exe = [sys.executable, "-m", "radarloc"]
+
+    def once(args, numba):
+        env = dict(os.environ, RADARLOC_NUMBA=numba)
+        with tempfile.TemporaryDirectory() as tmp:
+            argv = [a.replace("{tmp}", tmp) for a in args]
+            t = time.perf_counter()
+            subprocess.run(exe + argv, env=env, check=True, capture_output=True)
+            return time.perf_counter() - t
+
+    t_help = float(np.median([once(["--help"], "auto") for _ in range(repeat)]))
+    rows.append(measure_row("cli: radarloc --help", seconds=t_help, unit="s", acc="-"))
+    run = ["run", "--out", "{tmp}/out", "-q"]
+    # in turn, so that both see the same phases of the machine
+    pairs = [(once(run, "auto"), once(run, "off")) for _ in range(repeat)]
+    t_auto, t_off = (float(np.median(v)) for v in zip(*pairs, strict=True))
+    rows.append(
+        dict(
+            case="cli: one-shot radarloc run, kernels allowed vs numpy",
+            ours_s=t_auto,
+            ref_s=t_off,
+            unit="s",
+            ours_acc=float("nan"),
+            ref_acc=float("nan"),
+            acc="-",
+            reference="the same run with RADARLOC_NUMBA=off",
+        )
+    )
+
+
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``; the platform's word elsewhere)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--quick", action="store_true", help="small sizes, for CI smoke use")
@@ -497,6 +550,7 @@ def main(argv=None) -> int:
     case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)
     case_pipeline(5 if q else 101, rows)  # ~2.5 s: medians of 9 moved by 2x with the machine
     case_memory(rows, frames=100 if q else 1000)
+    case_cli(3 if q else 5, rows)
     case_sweep(4 if q else 1200, rows)  # ~20 s of work: a cluster start is ~2.4 s a run
     head = (
         f"{'case':<46} {'ours':>11} {'reference':>11} {'ratio':>7}  "
@@ -529,9 +583,16 @@ def main(argv=None) -> int:
         )
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"  peak resident memory of this run: {peak:.0f} MiB")
+    kernels = _accel.status()
+    print(
+        f"  machine: {cpu_model()}, numpy {np.__version__}; kernels: {kernels['state']} "
+        f"(numba {kernels['numba']}, CPU {kernels['cpu']})"
+    )
     meta = dict(
         machine=platform.machine(),
         processor=platform.processor(),
+        cpu=cpu_model(),
+        kernels=kernels,
         python=platform.python_version(),
         numpy=np.__version__,
         quick=q,
