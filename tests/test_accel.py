@@ -425,7 +425,7 @@ def test_relax_lane_sums_and_tones_against_exact_exponentials():
     N / 16 products, so 1e-12 relative (of the largest term) is far above it and far below
     any Cramer-Rao bound.
     """
-    from radarloc.spectral import _relax_kernel as rk
+    from radarloc.spectral import _relax_tones as rk
 
     g = np.random.default_rng(7)
     for n in [1, 2, 15, 16, 17, 31, 33, 256, 1601, 4099]:
@@ -457,7 +457,7 @@ def test_relax_gram_power_sums_closed_form_and_lanes_meet_at_one_cell():
     (their cancellation is 2e-14 at one cell, 1e-16 far from it), the lanes within the
     1e-12 of the test above (1.3e-13 at N = 4099), and the branches agree at the switch.
     """
-    from radarloc.spectral import _relax_kernel as rk
+    from radarloc.spectral import _relax_tones as rk
 
     for n in [2, 3, 17, 256, 1601, 4099]:
         t = np.arange(n, dtype=np.longdouble)

@@ -69,6 +69,7 @@ KERNEL_MODULES = (
     "multipath/_vp_kernel.py",
     "multipath/_grid_kernel.py",
     "spectral/_relax_kernel.py",
+    "spectral/_relax_tones.py",
 )
 
 _PACKAGE = Path(__file__).resolve().parent

@@ -26,7 +26,8 @@ from ._common import (
     pack,
     smooth_length,
 )
-from ._relax_kernel import _F_TOL, _quadratic_step, cycles_done, relax_frames
+from ._relax_kernel import cycles_done, relax_frames
+from ._relax_tones import _F_TOL, _quadratic_step
 from .order import resolve_orders
 from .peaks import cfar, cfar_factor
 
@@ -68,7 +69,7 @@ def _refine(
     Newton on ``P'(f) = 0`` kept inside a bracket that shrinks by the sign of ``P'``
     (bisection whenever Newton would leave it). Rows stop individually once their step is
     below 1e-13 cycles/sample, or a Newton step below ``sqrt(1e-17 / N)`` (quadratic
-    convergence: the next one would be below 1e-17, see ``_relax_kernel._quadratic_step``).
+    convergence: the next one would be below 1e-17, see ``_relax_tones._quadratic_step``).
     Returns the frequencies and ``|Y(f)|^2``.
     """
     f, lo, hi = f.copy(), lo.copy(), hi.copy()
