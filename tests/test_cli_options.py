@@ -60,6 +60,10 @@ def test_registries_behind_the_choices_are_the_parsers():
 
     assert set(ESTIMATOR_NAMES) == set(ESTIMATORS)
     assert set(DCA1000_DEVICE_NAMES) == set(DCA1000_DEVICES)
+    from radarloc.array import BOARDS
+    from radarloc.cli import BOARD_NAMES
+
+    assert set(BOARD_NAMES) == set(BOARDS)
 
 
 def test_bad_output_folders_are_refused_before_any_work(tmp_path, capsys):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from radarloc.data import FMCWData, SweepData
-from radarloc.errors import ValidationError
+from radarloc.errors import RadarlocWarning, ValidationError
 from radarloc.io import (
     load_hdf5,
     load_npz,
@@ -128,7 +128,8 @@ def test_bad_captures_name_the_problem(tmp_path):
 
 def test_12_bit_sign_extension(tmp_path):
     p = _bin(tmp_path, [4095, 2047, 2048, 1, 0, 0, 0, 0])
-    d = read_dca1000(p, waveform=_wave(), tx_positions=TX1, rx_positions=RX2, adc_bits=12)
+    with pytest.warns(RadarlocWarning, match="25.0% of the values are at the 12-bit ADC's"):
+        d = read_dca1000(p, waveform=_wave(), tx_positions=TX1, rx_positions=RX2, adc_bits=12)
     np.testing.assert_array_equal(d.samples[0, 0, 0], [-1 - 2048j, 2047 + 1j])
 
 

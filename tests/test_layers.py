@@ -10,7 +10,7 @@ LAYERS = [
     {"errors", "constants", "__init__"},
     {"limits", "_validation", "_signal", "_accel", "results"},
     {"waveform"},
-    {"data", "geometry"},
+    {"data", "geometry", "array"},
     {"spectral", "analysis", "simulation"},
     {"multipath", "association"},
     {"pipeline"},

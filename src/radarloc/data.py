@@ -77,6 +77,9 @@ class FMCWData:
         Sensor positions, metres.
     truth : object, optional
         What produced simulated data (the :class:`radarloc.simulation.Echoes`), else None.
+    lost : ndarray of bool, shape (frames, P, chirps), optional
+        Chirps a recording lost (zero-filled where a capture's packets went missing); the
+        pipeline leaves them out. None when nothing was lost.
     """
 
     samples: np.ndarray
@@ -84,6 +87,7 @@ class FMCWData:
     pairs: np.ndarray
     positions: np.ndarray
     truth: Any = None
+    lost: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.waveform, FMCW):
@@ -103,6 +107,13 @@ class FMCWData:
         pr = _pairs(self.pairs, pos.shape[0])
         if pr.shape[0] != x.shape[1]:
             raise ValidationError(f"{pr.shape[0]} pairs for {x.shape[1]} channels in samples")
+        if self.lost is not None:
+            lost = np.asarray(self.lost)
+            if lost.dtype != bool or lost.shape != x.shape[:3]:
+                raise ValidationError(
+                    f"lost must be boolean with shape {x.shape[:3]}, got {lost.dtype} {lost.shape}"
+                )
+            object.__setattr__(self, "lost", frozen(lost) if lost.any() else None)
         object.__setattr__(self, "samples", frozen(x))
         object.__setattr__(self, "pairs", pr)
         object.__setattr__(self, "positions", frozen(pos))

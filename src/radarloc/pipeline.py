@@ -12,12 +12,12 @@ ESTIMATORS`), the association method (:data:`ASSOCIATION_METHODS`) and the heigh
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import check_positive, frozen
+from ._validation import check_positive, frozen, is_int
 from .association import associate, triangle_search
 from .constants import C
 from .data import FMCWData, SweepData
@@ -242,22 +242,50 @@ class Pipeline:
         self._layout: tuple | None = None  # (key, axis, model, plane) of the last frame's sensors
         self._fmcw_layout: tuple | None = None  # (key, channels) of the last FMCW frame's
 
-    def run(self, data: SweepData | FMCWData) -> ObjectList:
-        """Process one frame (the first frame of ``data``).
+    def run(self, data: SweepData | FMCWData, *, frame: int = 0) -> ObjectList:
+        """Process one frame of ``data`` (the first by default).
 
         Raises
         ------
         ValidationError
-            Wrong data type, or a channel whose samples in that frame are all the same
-            value (a radar that did not transmit, or a file that holds no measurement).
+            Wrong data type, a frame index outside the data, or a channel whose samples in
+            that frame are all the same value (a radar that did not transmit, or a file that
+            holds no measurement).
         """
+        if not isinstance(data, (SweepData, FMCWData)):
+            raise ValidationError(
+                f"data must be SweepData or FMCWData, got {type(data).__name__}"
+            )
+        x = data.s if isinstance(data, SweepData) else data.samples
+        if not (is_int(frame) and 0 <= frame < x.shape[0]):
+            raise ValidationError(f"frame={frame!r}; the data hold frames 0..{x.shape[0] - 1}")
+        _check_signal(x[frame], data.pairs, _lost(data, frame))
         if isinstance(data, SweepData):
-            _check_signal(data.s[0], data.pairs)
-            return self._run_sweep(data)
-        if isinstance(data, FMCWData):
-            _check_signal(data.samples[0], data.pairs)
-            return self._run_fmcw(data)
-        raise ValidationError(f"data must be SweepData or FMCWData, got {type(data).__name__}")
+            return self._run_sweep(data, int(frame))
+        return self._run_fmcw(data, int(frame))
+
+    def run_frames(
+        self, data: SweepData | FMCWData | Iterable[SweepData | FMCWData]
+    ) -> Iterator[tuple[int, ObjectList]]:
+        """Every frame, one after the other: ``(frame index, ObjectList)`` as each is done.
+
+        ``data`` is one data object (each of its frames in turn) or an iterable of them, as
+        :meth:`radarloc.io.DCA1000Capture.frames` yields a recording read lazily; frames are
+        numbered across the iterable. Frames are independent: the result of each is what
+        :meth:`run` gives on it alone.
+        """
+        items = [data] if isinstance(data, (SweepData, FMCWData)) else data
+        k = 0
+        for item in items:
+            if not isinstance(item, (SweepData, FMCWData)):
+                raise ValidationError(
+                    f"run_frames takes SweepData, FMCWData or an iterable of them; got "
+                    f"{type(item).__name__}"
+                )
+            x = item.s if isinstance(item, SweepData) else item.samples
+            for f in range(x.shape[0]):
+                yield k, self.run(item, frame=f)
+                k += 1
 
     def _geometry(self, positions: np.ndarray, pairs: np.ndarray) -> tuple:
         """``(axis, model, plane)`` of a sensor layout; kept for the next frame of the same.
@@ -273,10 +301,10 @@ class Pipeline:
             self._layout = (key, axis, model, frozen(positions[:, [axis, 1]]))
         return self._layout[1:]
 
-    def _run_sweep(self, data: SweepData) -> ObjectList:
+    def _run_sweep(self, data: SweepData, frame: int) -> ObjectList:
         cfg = self.config
         # all channels in one call: the estimators batch over leading axes
-        r = sweep_delays(data.s[0], data.sweep, method=cfg.estimator, order=cfg.order)
+        r = sweep_delays(data.s[frame], data.sweep, method=cfg.estimator, order=cfg.order)
         det = [np.sort(r.delays[p][r.valid[p]] * C) for p in range(data.pairs.shape[0])]
         axis, model, plane = self._geometry(data.positions, data.pairs)
         res = ASSOCIATION_METHODS[cfg.association](det, model, plane, cfg)
@@ -306,20 +334,25 @@ class Pipeline:
             height, height_std, float(cfg.ground_clearance), float(cfg.vehicle_height), CONFIDENCE
         )
 
-    def _radars(self, positions: np.ndarray, pairs: np.ndarray) -> list[tuple]:
+    def _radars(self, positions: np.ndarray, pairs: np.ndarray, lost=None) -> list[tuple]:
         """``(channel, tx, rx, sensor, sensor_height)`` of the channels that give heights.
 
-        One (quasi-)monostatic channel per radar (see ``colocated``); kept for the next
-        frame of the same layout, as :meth:`_geometry` keeps its model.
+        One (quasi-)monostatic channel per radar (see ``colocated``), the first that kept a
+        chirp in this frame (``lost``: (P, chirps)); kept for the next frame of the same
+        layout, as :meth:`_geometry` keeps its model.
         """
         cfg = self.config
         key = (positions.shape, positions.tobytes(), pairs.shape, pairs.tobytes())
+        if lost is not None:
+            key = key + (lost.all(axis=1).tobytes(),)
         if self._fmcw_layout is None or self._fmcw_layout[0] != key:
             chosen, radars = [], []
             for p, (tx, rx) in enumerate(pairs):
                 a, b = positions[tx], positions[rx]
                 if np.linalg.norm(a - b) > cfg.colocated:
                     continue  # multipath heights need a (quasi-)monostatic channel
+                if lost is not None and lost[p].all():
+                    continue  # every chirp of this channel was lost in this frame
                 sensor = (a + b) / 2
                 if any(np.linalg.norm(sensor - q) <= cfg.colocated for q in radars):
                     continue  # another channel of a radar already used
@@ -329,12 +362,16 @@ class Pipeline:
             self._fmcw_layout = (key, chosen)
         return self._fmcw_layout[1]
 
-    def _run_fmcw(self, data: FMCWData) -> ObjectList:
+    def _run_fmcw(self, data: FMCWData, frame: int) -> ObjectList:
         cfg = self.config
         finder = height_finder if cfg.height == "exact" else paper_height_finder
         results, ys, hs, stds, unres = {}, [], [], [], []
-        for p, tx, rx, sensor, h_s in self._radars(data.positions, data.pairs):
-            res = finder(data.samples[0, p], data.waveform, sensor_height=h_s)
+        lost = _lost(data, frame)
+        for p, tx, rx, sensor, h_s in self._radars(data.positions, data.pairs, lost):
+            x = data.samples[frame, p]
+            if lost is not None:  # chirps a recording lost are zeros, not measurements
+                x = x[~lost[p]]
+            res = finder(x, data.waveform, sensor_height=h_s)
             results[(tx, rx)] = res
             ys.append(sensor[1] + res.ground_distance)
             hs.append(res.height)
@@ -364,10 +401,21 @@ class Pipeline:
         )
 
 
-def _check_signal(frame: np.ndarray, pairs: np.ndarray) -> None:
-    """Refuse channels (first axis of ``frame``) whose every sample has the same value."""
+def _lost(data: SweepData | FMCWData, frame: int) -> np.ndarray | None:
+    """The (P, chirps) lost-chirp mask of one frame, or None."""
+    lost = getattr(data, "lost", None)
+    return None if lost is None or not lost[frame].any() else lost[frame]
+
+
+def _check_signal(frame: np.ndarray, pairs: np.ndarray, lost: np.ndarray | None = None) -> None:
+    """Refuse channels (first axis of ``frame``) whose every sample has the same value.
+
+    A channel whose chirps were all lost (``lost``, (P, chirps)) is left out, not refused.
+    """
     flat = frame.reshape(frame.shape[0], -1)
     flat_ch = (flat == flat[:, :1]).all(axis=1)
+    if lost is not None:
+        flat_ch &= ~lost.all(axis=1)
     if flat_ch.any():
         p = int(np.argmax(flat_ch))
         raise ValidationError(

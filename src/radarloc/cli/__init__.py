@@ -27,6 +27,8 @@ __all__ = ["main", "entry"]
 ESTIMATOR_NAMES = ("fft", "relax", "matrix_pencil", "esprit", "prony")
 #: DCA1000 lane layouts (radarloc.io.DCA1000_DEVICES; a test keeps them equal).
 DCA1000_DEVICE_NAMES = ("xwr12xx", "xwr14xx", "xwr16xx", "xwr18xx", "xwr68xx")
+#: Evaluation boards (radarloc.array.BOARDS; a test keeps them equal).
+BOARD_NAMES = ("AWR1843BOOST", "IWR1843BOOST", "IWR6843AOP", "IWR6843ISK")
 
 #: Files written by the current command, for the message after an interruption.
 _WRITTEN: list[str] = []
@@ -283,13 +285,49 @@ def _parser() -> argparse.ArgumentParser:
         "--data",
         default=None,
         help="recorded data instead of a simulation: .npz / .h5 (radarloc layout) or a TI "
-        "DCA1000 .bin capture (needs the scenario for its waveform and tx/rx antennas)",
+        "DCA1000 .bin capture (with --radar-config, or a scenario giving its waveform and "
+        "tx/rx antennas)",
     )
     run.add_argument(
-        "--device", default="xwr18xx", choices=DCA1000_DEVICE_NAMES,
-        help="DCA1000 lane layout of the capture's device",
+        "--radar-config", action="append", default=None, metavar="FILE",
+        help="the radar's TI configuration for a .bin capture: an mmWave SDK profile .cfg or "
+        "an mmWave Studio .mmwave.json (repeat to add the capture's .setup.json). Every frame "
+        "is processed, needing no scenario: objects.jsonl, objects.csv, summary.json",
     )  # fmt: skip
-    run.add_argument("--adc-bits", type=int, default=16, choices=(12, 14, 16), help="ADC bits")
+    run.add_argument(
+        "--board", default=None, type=str.upper, choices=BOARD_NAMES, metavar="NAME",
+        help=f"evaluation board, for its antenna positions: {', '.join(BOARD_NAMES)}",
+    )  # fmt: skip
+    run.add_argument(
+        "--sensor-height", type=opt.bounded_float(0.0, 100.0, unit="m", lo_open=True),
+        default=None, metavar="M",
+        help="mounting height of the radar above the ground, metres (multipath height needs it)",
+    )  # fmt: skip
+    run.add_argument(
+        "--frames", type=opt.frame_range, default=None, metavar="START:STOP",
+        help="frames to process (0-based, STOP excluded; either may be left out)",
+    )  # fmt: skip
+    run.add_argument(
+        "--workers", type=opt.bounded_int(1, 1024), default=None,
+        help="process frames on an embedded Dask LocalCluster of this many workers",
+    )  # fmt: skip
+    run.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS",
+        help="process frames on an existing Dask scheduler, tcp://HOST:PORT",
+    )  # fmt: skip
+    run.add_argument(
+        "--device", default=None, choices=DCA1000_DEVICE_NAMES,
+        help="DCA1000 lane layout of the capture's device (default: from the configuration, "
+        "else xwr18xx)",
+    )  # fmt: skip
+    run.add_argument(
+        "--adc-bits", type=int, default=None, choices=(12, 14, 16),
+        help="ADC bits (default: from the configuration, else 16)",
+    )  # fmt: skip
+    run.add_argument(
+        "--packet-bytes", type=opt.bounded_int(2, 65536), default=1456, metavar="N",
+        help="payload bytes of each UDP packet in a packet capture (DCA1000 default 1456)",
+    )  # fmt: skip
     run.add_argument(
         "--allow-external-data",
         action="store_true",
@@ -433,6 +471,11 @@ def _interruption(exc: BaseException) -> BaseException | None:
 _KERNEL_COMMANDS = ("sweep", "reproduce")
 
 
+def _repays_kernels(args: argparse.Namespace) -> bool:
+    """A sweep, a reproduction, or every frame of a recording (run --radar-config)."""
+    return args.command in _KERNEL_COMMANDS or getattr(args, "radar_config", None) is not None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code.
 
@@ -458,7 +501,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     kernels = _accel.enabled
     try:
         with warnings.catch_warnings():
-            if args.command in _KERNEL_COMMANDS:
+            if _repays_kernels(args):
                 _kernel_note(args)
             else:
                 _accel.enabled = False

@@ -70,3 +70,26 @@ def order(text: str) -> str | int:
     if not 1 <= v <= 1000:
         raise argparse.ArgumentTypeError(f"{v}: expected mdl, aic or 1 to 1000 echoes")
     return v
+
+
+def frame_range(text: str) -> tuple[int, int | None]:
+    """``'START:STOP'`` (either may be empty), or one frame ``'K'`` -> ``(start, stop)``."""
+    parts = text.split(":")
+    try:
+        if len(parts) == 1:
+            k = int(parts[0])
+            a, b = k, k + 1
+        elif len(parts) == 2:
+            a = int(parts[0]) if parts[0].strip() else 0
+            b = int(parts[1]) if parts[1].strip() else None
+        else:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected START:STOP (frame numbers from 0; either may be left out)"
+        ) from None
+    if a < 0 or (b is not None and b <= a) or a > 2**31 or (b is not None and b > 2**31):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected 0 <= START < STOP <= 2^31"
+        )
+    return a, b

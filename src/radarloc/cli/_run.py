@@ -66,8 +66,9 @@ def _load_data(args, scenario):
     if ext == ".bin":
         if scenario is None or not isinstance(scenario.waveform, FMCW):
             raise ValidationError(
-                f"{path}: a DCA1000 capture has no header; give a scenario TOML with its FMCW "
-                "waveform and the antennas as sensors with role 'tx' and 'rx'"
+                f"{path}: a DCA1000 capture has no header; give the radar's configuration "
+                "(--radar-config PROFILE.cfg or .mmwave.json), or a scenario TOML with its "
+                "FMCW waveform and the antennas as sensors with role 'tx' and 'rx'"
             )
         sensors = scenario.scene.sensors
         tx = [s.position for s in sensors if s.role == "tx"]
@@ -82,8 +83,9 @@ def _load_data(args, scenario):
             waveform=scenario.waveform,
             tx_positions=tx,
             rx_positions=rx,
-            device=args.device,
-            adc_bits=args.adc_bits,
+            device=args.device or "xwr18xx",
+            adc_bits=args.adc_bits or 16,
+            packet_bytes=args.packet_bytes,
             partial="drop" if args.drop_partial else "error",
         )
     raise ValidationError(f"{path}: unknown data format {ext!r}; expected .npz, .h5 or .bin")
@@ -104,6 +106,18 @@ def _identity(args: argparse.Namespace) -> dict:
 def cmd_run(args: argparse.Namespace) -> int:
     """Locate the objects of the built-in scene, a scenario or a recording; write the files."""
     from ..io.outdir import OutputFolder
+
+    if args.radar_config is not None:
+        from ._record import cmd_record
+
+        return cmd_record(args)
+    for opt, value in (("--board", args.board), ("--frames", args.frames),
+                       ("--workers", args.workers), ("--scheduler", args.scheduler),
+                       ("--sensor-height", args.sensor_height)):  # fmt: skip
+        if value is not None:
+            from ..errors import ValidationError
+
+            raise ValidationError(f"{opt} is for a capture read with --radar-config")
 
     sc = None
     if args.scenario is not None:

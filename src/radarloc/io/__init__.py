@@ -1,6 +1,6 @@
 """File formats (one module per format). The core never imports this package."""
 
-from .dca1000 import DCA1000_DEVICES, read_dca1000, write_dca1000
+from .dca1000 import DCA1000_DEVICES, DCA1000Capture, open_dca1000, read_dca1000, write_dca1000
 from .hdf5 import load_hdf5, save_hdf5
 from .npz import load_npz, save_npz
 from .results import (
@@ -19,6 +19,7 @@ from .scenario import (
     parse_scenario,
     simulate_scenario,
 )
+from .ti_config import TIConfig, read_ti_config
 from .touchstone import read_touchstone, write_touchstone
 
 __all__ = [
@@ -41,6 +42,10 @@ __all__ = [
     "save_hdf5",
     "load_hdf5",
     "DCA1000_DEVICES",
+    "DCA1000Capture",
+    "open_dca1000",
     "read_dca1000",
     "write_dca1000",
+    "TIConfig",
+    "read_ti_config",
 ]

@@ -1,36 +1,56 @@
-"""Raw ADC captures of the TI mmWave DCA1000 (``adc_data*.bin``), given the chirp set-up.
+"""Raw ADC captures of the TI mmWave DCA1000 (``adc_data*.bin``), read as the radar recorded them.
 
-The DCA1000 streams the radar's LVDS lanes to a binary file of little-endian ``int16``
-values, with no header: the capture's configuration (samples per chirp, chirp loops, the
-enabled transmitters and receivers, real or complex ADC) lives in the mmWave Studio or SDK
-configuration, so the reader is told it. Two lane layouts exist (TI's "mmWave Radar Device
-ADC Raw Data Capture" note and mmWave Studio's reader scripts):
+The DCA1000 streams the radar's LVDS lanes to a file of little-endian ``int16`` values with
+no header of its own: the capture's layout lives in the radar's configuration
+(:func:`radarloc.io.read_ti_config`) or is given by keyword. Two lane layouts exist (TI's
+"mmWave Radar Device ADC Raw Data Capture", SWRA581, and mmWave Studio's reader scripts):
 
 - ``'xwr16xx'`` / ``'xwr18xx'`` / ``'xwr68xx'`` (2 LVDS lanes, non-interleaved): each
   chirp holds every receiver's samples in turn; complex samples come in groups of four
-  values ``I0 I1 Q0 Q1`` (two samples), real ones one value each.
+  values ``I0 I1 Q0 Q1`` (two samples), ``Q0 Q1 I0 I1`` when the configuration swaps I and Q
+  (``adcbufCfg`` SampleSwap = 1, the mmWave SDK's default), real ones one value each.
 - ``'xwr12xx'`` / ``'xwr14xx'`` (4 lanes, interleaved): sample ``n`` of all four lanes
-  together; complex as ``I(rx0..rx3) Q(rx0..rx3)``, real as ``x(rx0..rx3)``. All four lanes
-  are always present; receiver ``r`` is lane ``r``.
+  together; complex as ``I(rx0..rx3) Q(rx0..rx3)`` (Q first when swapped), real as
+  ``x(rx0..rx3)``. All four lanes are always present; receiver ``r`` is lane ``r``.
 
 In both, chirps follow each other in time order: frame, then chirp loop, then transmitter
 (time-division MIMO: one chirp per enabled transmitter in each loop).
+
+A file of DCA1000 UDP packets (mmWave Studio's ``adc_data_Raw_k.bin``, a UDP recorder's
+output: a 10-byte header of sequence number and byte count before each payload) is recognised
+and read by the byte counts, so a lost packet zero-fills and flags the chirps it held
+(:attr:`radarloc.data.FMCWData.lost`) instead of shifting every later sample.
+
+:func:`open_dca1000` opens a capture for reading frame by frame from a memory map (memory
+stays flat however long the capture); :func:`read_dca1000` reads frames into one `FMCWData`.
 """
 
 from __future__ import annotations
 
 import os
+import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
 from .._validation import as_int, as_positions
 from ..data import FMCWData
-from ..errors import ValidationError
+from ..errors import RadarlocWarning, ValidationError
+from ..limits import check_bytes
 from ..waveform import FMCW
+from . import _dca1000_packets as packets_
 from .results import atomic_write_bytes
+from .ti_config import TIConfig, read_ti_config
 
-__all__ = ["DCA1000_DEVICES", "read_dca1000", "write_dca1000", "dca1000_frame_values"]
+__all__ = [
+    "DCA1000_DEVICES",
+    "DCA1000Capture",
+    "open_dca1000",
+    "read_dca1000",
+    "write_dca1000",
+    "dca1000_frame_values",
+]
 
 #: Device family -> lane layout.
 DCA1000_DEVICES = {
@@ -41,6 +61,10 @@ DCA1000_DEVICES = {
     "xwr14xx": "interleaved",
 }
 _LANES = 4  # interleaved devices always stream four lanes
+#: Fraction of values at the ADC's limits above which a capture is called clipped.
+CLIPPED_FRACTION = 1e-3
+#: Energy ratio far half / near half of the range axis above which I/Q order is doubted.
+MIRROR_RATIO = 4.0
 
 
 def _layout(device: str) -> str:
@@ -71,19 +95,20 @@ def dca1000_frame_values(waveform: FMCW, *, n_tx: int, n_rx: int, device: str) -
     return waveform.chirps_per_frame * n_tx * lanes * waveform.samples_per_chirp * iq
 
 
-def _decode(v: np.ndarray, w: FMCW, n_tx: int, n_rx: int, lay: str) -> np.ndarray:
-    """Decode int values (frames * frame_values,) to samples (frames, n_tx * n_rx, loops, N)."""
+def _decode(v: np.ndarray, w: FMCW, n_tx: int, n_rx: int, lay: str, swap: bool) -> np.ndarray:
+    """Decode values (frames * frame_values,) to samples (frames, n_tx * n_rx, loops, N)."""
     n, loops = w.samples_per_chirp, w.chirps_per_frame
+    i, q = (1, 0) if swap else (0, 1)
     if lay == "non-interleaved":
         if w.complex_beat:
-            g = v.reshape(-1, loops, n_tx, n_rx, n // 2, 4)
-            x = (g[..., :2] + 1j * g[..., 2:]).reshape(-1, loops, n_tx, n_rx, n)
+            g = v.reshape(-1, loops, n_tx, n_rx, n // 2, 2, 2)
+            x = (g[..., i, :] + 1j * g[..., q, :]).reshape(-1, loops, n_tx, n_rx, n)
         else:
             x = v.reshape(-1, loops, n_tx, n_rx, n)
     else:
         if w.complex_beat:
             g = v.reshape(-1, loops, n_tx, n, 2, _LANES)
-            x = g[..., 0, :n_rx] + 1j * g[..., 1, :n_rx]  # (f, loops, tx, n, rx)
+            x = g[..., i, :n_rx] + 1j * g[..., q, :n_rx]  # (f, loops, tx, n, rx)
         else:
             x = v.reshape(-1, loops, n_tx, n, _LANES)[..., :n_rx]
         x = np.moveaxis(x, -1, -2)  # (f, loops, tx, rx, n)
@@ -91,114 +116,381 @@ def _decode(v: np.ndarray, w: FMCW, n_tx: int, n_rx: int, lay: str) -> np.ndarra
     return x.reshape(x.shape[0], n_tx * n_rx, loops, n)
 
 
+def _sign_extend(v: np.ndarray, bits: int) -> np.ndarray:
+    if bits == 16:
+        return v.astype(np.float64)
+    u = v.astype(np.int32) & ((1 << bits) - 1)
+    return np.where(u > (1 << (bits - 1)) - 1, u - (1 << bits), u).astype(np.float64)
+
+
+class DCA1000Capture:
+    """A DCA1000 capture opened for reading, frame by frame, from a memory map.
+
+    Made by :func:`open_dca1000`. ``len(capture)`` is the number of whole frames; frames are
+    numbered from the start of the capture (a later piece of a split packet capture starts
+    at the frame its first byte belongs to: :attr:`first_frame`).
+
+    Attributes
+    ----------
+    path : Path
+    config : TIConfig or None
+    waveform : FMCW
+    tx_positions, rx_positions : ndarray, shape (T, 3) and (R, 3)
+        Metres, in the capture's TDM order and receiver order.
+    device : str
+    packets : bool
+        True for a file of UDP packet records.
+    first_frame : int
+    report : tuple of str
+        What the reader found: packets lost, reordered or duplicated, a dropped partial
+        frame, clipping, a doubtful I/Q order.
+    """
+
+    def __init__(self, path, *, waveform, tx, rx, device, adc_bits, iq_swap, packets,
+                 packet_bytes, partial, config) -> None:  # fmt: skip
+        self.path = Path(path)
+        self.config = config
+        self.waveform = waveform
+        self.tx_positions, self.rx_positions = tx, rx
+        self.device = device
+        self.adc_bits = adc_bits
+        self.iq_swap = iq_swap
+        n_tx, n_rx = tx.shape[0], rx.shape[0]
+        self._lay = _check_config(waveform, n_tx, n_rx, device)
+        self._per = dca1000_frame_values(waveform, n_tx=n_tx, n_rx=n_rx, device=device)
+        self._what = (
+            f"{n_tx} tx x {n_rx} rx, {waveform.chirps_per_frame} loops, "
+            f"{waveform.samples_per_chirp} {'complex' if waveform.complex_beat else 'real'} "
+            f"samples, {device}"
+        )
+        p = self.path
+        if not p.is_file():
+            raise ValidationError(f"{p}: no such file")
+        size = p.stat().st_size
+        if size == 0:
+            raise ValidationError(f"{p}: empty file")
+        self._mm = np.memmap(p, dtype=np.uint8, mode="r")
+        report = []
+        if packets == "auto":
+            packets = packets_.looks_like_packets(self._mm, packet_bytes)
+        self.packets = bool(packets)
+        fb = 2 * self._per  # bytes a frame
+        if self.packets:
+            idx = packets_.index_packets(self._mm, p, packet_bytes)
+            self._index = idx
+            begin, end = idx.begin, idx.end
+            if idx.lost or idx.reordered or idx.duplicates:
+                report.append(
+                    f"{p}: {idx.lost} UDP packets lost, {idx.reordered} out of order, "
+                    f"{idx.duplicates} duplicated; the chirps they held are zero-filled and "
+                    "flagged (FMCWData.lost)"
+                )
+        else:
+            self._index = None
+            begin, end = 0, size
+            if size % 2:
+                raise ValidationError(f"{p}: {size} bytes is not a whole number of int16 values")
+        self.first_frame = begin // fb
+        head_partial = begin % fb != 0
+        if head_partial:
+            self.first_frame += 1
+        full, rest = divmod(end - self.first_frame * fb, fb)
+        if rest and partial == "error":
+            raise ValidationError(
+                f"{p}: {(end - begin) // 2} int16 values are {full} whole frames and "
+                f"{rest // 2} values over; a frame of this configuration ({self._what}) is "
+                f"{self._per} values. A truncated capture or a different chirp configuration? "
+                "(partial='drop', radarloc run --drop-partial, keeps the whole frames)"
+            )
+        if rest:
+            report.append(f"{p}: a trailing partial frame ({rest // 2} values) dropped")
+        if head_partial:
+            report.append(f"{p}: the capture piece starts inside a frame; that frame skipped")
+        if full <= 0:
+            raise ValidationError(
+                f"{p}: shorter than one frame ({(end - begin) // 2} of {self._per} values; "
+                f"{self._what})"
+            )
+        self._n = int(full)
+        self.report: tuple[str, ...] = tuple(report)
+        self._checked = False
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __repr__(self) -> str:
+        kind = "packets" if self.packets else "raw"
+        return f"DCA1000Capture({str(self.path)!r}, {self._n} frames, {self._what}, {kind})"
+
+    @property
+    def frame_bytes(self) -> int:
+        """Bytes one frame occupies in the stream."""
+        return 2 * self._per
+
+    def _raw(self, k: int, count: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """Values of frames ``first_frame + k ..`` and a lost-value mask (None if none)."""
+        fb = self.frame_bytes
+        a = (self.first_frame + k) * fb
+        if self._index is None:
+            v = self._mm[a : a + count * fb].view("<i2")
+            return v, None
+        b, holes = self._index.read(self._mm, a, a + count * fb)
+        if not holes:
+            return b.view("<i2"), None
+        mask = np.zeros(count * self._per, bool)
+        for h0, h1 in holes:
+            mask[(h0 - a) // 2 : (h1 - a + 1) // 2] = True
+        return b.view("<i2"), mask
+
+    def read(self, start: int = 0, stop: int | None = None) -> FMCWData:
+        """Frames ``start .. stop - 1`` (0 is :attr:`first_frame`) as one `FMCWData`.
+
+        Raises
+        ------
+        ValidationError
+            A range outside the capture, or one larger than the memory limit.
+        """
+        start = as_int("first_frame", start, 0)
+        if start >= self._n:
+            raise ValidationError(f"first_frame={start}, but {self.path} holds {self._n} frames")
+        stop = self._n if stop is None else min(as_int("stop", stop, start + 1), self._n)
+        count = stop - start
+        per_frame = self._per * (16 if self.waveform.complex_beat else 8) * 2
+        check_bytes(
+            f"{self.path}: {count} frames of {self._what}", count * per_frame,
+            "read fewer frames at a time (first_frame/max_frames, or frames())",
+        )  # fmt: skip
+        v, mask = self._raw(start, count)
+        x = _decode(
+            _sign_extend(v, self.adc_bits), self.waveform, self.tx_positions.shape[0],
+            self.rx_positions.shape[0], self._lay, self.iq_swap,
+        )  # fmt: skip
+        lost = None
+        if mask is not None:
+            m = _decode(mask.astype(np.float64), self.waveform, self.tx_positions.shape[0],
+                        self.rx_positions.shape[0], self._lay, False)  # fmt: skip
+            lost = np.abs(m).max(axis=-1) > 0
+        if not self._checked:
+            self._checked = True
+            self._inspect(v, x, lost)
+        n_tx, n_rx = self.tx_positions.shape[0], self.rx_positions.shape[0]
+        pairs = np.array([(t, n_tx + r) for t in range(n_tx) for r in range(n_rx)], np.int64)
+        pos = np.vstack([self.tx_positions, self.rx_positions])
+        return FMCWData(x, self.waveform, pairs, pos, lost=lost)
+
+    def frames(self, start: int = 0, stop: int | None = None) -> Iterator[FMCWData]:
+        """Frames ``start .. stop - 1``, one `FMCWData` each, read as they are asked for."""
+        stop = self._n if stop is None else min(stop, self._n)
+        for k in range(start, stop):
+            yield self.read(k, k + 1)
+
+    def _inspect(self, v: np.ndarray, x: np.ndarray, lost) -> None:
+        """Warn of what the first frame read says about the capture: clipping, mirrored I/Q."""
+        notes = []
+        top = (1 << (self.adc_bits - 1)) - 1
+        ext = _sign_extend(v, self.adc_bits)
+        clipped = np.count_nonzero((ext >= top) | (ext <= -top - 1)) / max(ext.size, 1)
+        if clipped > CLIPPED_FRACTION:
+            notes.append(
+                f"{self.path}: {clipped:.1%} of the values are at the {self.adc_bits}-bit "
+                "ADC's limits: the receiver saturates (lower the RX gain), or adc_bits is "
+                "wrong for this capture"
+            )
+        if self.waveform.complex_beat and self.waveform.samples_per_chirp >= 16:
+            xs = x[0] if lost is None else np.where(lost[0][..., None], 0, x[0])
+            spec = (np.abs(np.fft.fft(xs - xs.mean(axis=-1, keepdims=True))) ** 2).sum((0, 1))
+            n = spec.size
+            near, far = spec[1 : n // 2].sum(), spec[n // 2 + 1 :].sum()
+            if far > MIRROR_RATIO * max(near, 1e-300):
+                notes.append(
+                    f"{self.path}: {far / max(near, 1e-300):.1f}x more energy in the far half "
+                    "of the range axis than in the near half: a mirrored spectrum, as when I "
+                    f"and Q are read in the wrong order (now {'Q' if self.iq_swap else 'I'} "
+                    "first; adcbufCfg SampleSwap / iq_swap)"
+                )
+        for note in notes:
+            warnings.warn(note, RadarlocWarning, stacklevel=3)
+        self.report = self.report + tuple(notes)
+
+
+def _positions(config, board, tx_positions, rx_positions, n_tx, n_rx, wavelength, origin):
+    from ..array import board as get_board
+
+    if tx_positions is not None or rx_positions is not None:
+        if tx_positions is None or rx_positions is None:
+            raise ValidationError("give both tx_positions and rx_positions, or a board")
+        tx = as_positions("tx_positions", tx_positions, dims=(3,)).reshape(-1, 3)
+        rx = as_positions("rx_positions", rx_positions, dims=(3,)).reshape(-1, 3)
+        if config is not None and (tx.shape[0], rx.shape[0]) != (n_tx, n_rx):
+            raise ValidationError(
+                f"{tx.shape[0]} tx and {rx.shape[0]} rx positions, but the configuration has "
+                f"{n_tx} chirps a loop and {n_rx} receivers"
+            )
+        return tx, rx
+    o = np.asarray(origin, float).reshape(3)
+    if board is None:  # the aperture (millimetres) is below what a range or height resolves
+        return np.tile(o, (n_tx, 1)), np.tile(o, (n_rx, 1))
+    b = get_board(board)
+    if config is not None:
+        return b.positions(wavelength, tx=config.chirp_tx, rx=config.rx, origin=o)
+    return b.positions(wavelength, tx=tuple(range(n_tx)), rx=tuple(range(n_rx)), origin=o)
+
+
+def open_dca1000(
+    path: str | os.PathLike,
+    *,
+    config: TIConfig | str | os.PathLike | None = None,
+    waveform: FMCW | None = None,
+    tx_positions: object = None,
+    rx_positions: object = None,
+    board: str | None = None,
+    origin: object = (0.0, 0.0, 0.0),
+    device: str | None = None,
+    adc_bits: int | None = None,
+    iq_swap: bool | None = None,
+    packets: bool | str = "auto",
+    packet_bytes: int = packets_.DEFAULT_PAYLOAD,
+    partial: str = "error",
+) -> DCA1000Capture:
+    """Open a DCA1000 capture for reading frame by frame (see :func:`read_dca1000`)."""
+    if config is not None and not isinstance(config, TIConfig):
+        config = read_ti_config(config)
+    if config is not None:
+        if waveform is not None:
+            raise ValidationError("give config or waveform, not both")
+        waveform = config.waveform
+        n_tx, n_rx = len(config.chirp_tx), len(config.rx)
+        if config.lvds_header:
+            raise ValidationError(
+                f"{config.sources[0]}: lvdsStreamCfg enables the HSI header in the LVDS "
+                "stream; radarloc reads captures without it (enableHeader 0)"
+            )
+        family = "xwr14xx" if config.interleaved else "xwr18xx"
+        dev = config.device or family
+        if device is not None and DCA1000_DEVICES.get(device) != DCA1000_DEVICES[dev]:
+            raise ValidationError(
+                f"device={device!r} has the {_layout(device)} lane layout, but the "
+                f"configuration's is {DCA1000_DEVICES[dev]}"
+            )
+        device = device or dev
+        for name, given, cfg in (("adc_bits", adc_bits, config.adc_bits),
+                                 ("iq_swap", iq_swap, config.iq_swap)):  # fmt: skip
+            if given is not None and given != cfg:
+                raise ValidationError(f"{name}={given!r} contradicts the configuration's {cfg!r}")
+        adc_bits, iq_swap = config.adc_bits, config.iq_swap
+    else:
+        if waveform is None:
+            raise ValidationError("give config (a TIConfig or its file) or waveform")
+        if tx_positions is None or rx_positions is None:
+            raise ValidationError("without a config, give tx_positions and rx_positions")
+        n_tx = n_rx = 0
+        device = device or "xwr18xx"
+        adc_bits = 16 if adc_bits is None else adc_bits
+        iq_swap = False if iq_swap is None else iq_swap
+    if not isinstance(waveform, FMCW):
+        raise ValidationError(f"waveform must be an FMCW, got {type(waveform).__name__}")
+    _layout(device)
+    if adc_bits not in (12, 14, 16) or isinstance(adc_bits, bool):
+        raise ValidationError(f"adc_bits={adc_bits!r}; expected 12, 14 or 16")
+    if not isinstance(iq_swap, bool):
+        raise ValidationError(f"iq_swap={iq_swap!r} must be True or False")
+    if partial not in ("error", "drop"):
+        raise ValidationError(f"partial={partial!r}; expected 'error' or 'drop'")
+    if packets not in ("auto", True, False):
+        raise ValidationError(f"packets={packets!r}; expected 'auto', True or False")
+    packet_bytes = as_int("packet_bytes", packet_bytes, 2)
+    tx, rx = _positions(config, board, tx_positions, rx_positions, n_tx, n_rx,
+                        waveform.wavelength, origin)  # fmt: skip
+    if tx.shape[0] == 0 or rx.shape[0] == 0:
+        raise ValidationError("tx_positions and rx_positions need at least one antenna each")
+    return DCA1000Capture(
+        path, waveform=waveform, tx=tx, rx=rx, device=device, adc_bits=adc_bits,
+        iq_swap=iq_swap, packets=packets, packet_bytes=packet_bytes, partial=partial,
+        config=config,
+    )  # fmt: skip
+
+
 def read_dca1000(
     path: str | os.PathLike,
     *,
-    waveform: FMCW,
-    tx_positions: object,
-    rx_positions: object,
-    device: str = "xwr18xx",
-    adc_bits: int = 16,
-    partial: str = "error",
     first_frame: int = 0,
     max_frames: int | None = None,
+    **options: object,
 ) -> FMCWData:
     """Read a DCA1000 raw capture into `FMCWData`.
 
     Parameters
     ----------
     path : path-like
-        The ``.bin`` file (one of mmWave Studio's ``adc_data_Raw_k.bin`` pieces, or their
-        concatenation).
-    waveform : FMCW
-        The chirp set-up: ``samples_per_chirp`` ADC samples, ``chirps_per_frame`` chirp
-        loops per frame, ``complex_beat`` True for complex (I/Q) ADC output.
-    tx_positions, rx_positions : array_like, shape (T, 3) and (R, 3)
-        Positions of the enabled transmit and receive antennas, metres, in the order the
-        capture holds them (TDM order; receive lanes 0..R-1).
-    device : str
-        Lane layout, one of :data:`DCA1000_DEVICES`.
-    adc_bits : {16, 14, 12}
-        ADC resolution; 12- and 14-bit values are sign-extended as mmWave Studio does.
+        The ``.bin`` file: a headerless capture (``adc_data.bin``, the DCA1000 CLI's raw
+        files) or a file of UDP packet records (mmWave Studio's ``adc_data_Raw_0.bin``).
+    config : TIConfig or path-like, optional
+        The radar's configuration (:func:`radarloc.io.read_ti_config`, or the ``.cfg`` /
+        ``.mmwave.json`` file): waveform, TDM order, receivers, bits, I/Q order and lane
+        layout all come from it.
+    waveform : FMCW, optional
+        Without a config: ``samples_per_chirp``, ``chirps_per_frame`` chirp loops per frame,
+        ``complex_beat``.
+    tx_positions, rx_positions : array_like, shape (T, 3) and (R, 3), optional
+        Positions of the transmitters (in TDM chirp order) and receivers, metres. Needed
+        without a config; with one they replace the board's.
+    board : str, optional
+        An evaluation board of :data:`radarloc.array.BOARDS`: antenna positions from its
+        table (at the waveform's wavelength) around ``origin``. With neither positions nor a
+        board, every antenna sits at ``origin`` (enough for range and multipath height).
+    origin : array_like, shape (3,)
+        Where the board's TX1 is, metres (e.g. ``(0, 0, mounting height)``).
+    device : str, optional
+        Lane layout, one of :data:`DCA1000_DEVICES` (default from the config, else
+        ``'xwr18xx'``).
+    adc_bits : {16, 14, 12}, optional
+        ADC resolution (default from the config, else 16); 12- and 14-bit values are
+        sign-extended as mmWave Studio does.
+    iq_swap : bool, optional
+        Q before I in each pair (default from the config, else False).
+    packets : {'auto', True, False}
+        Whether the file holds UDP packet records; ``'auto'`` recognises their headers.
+    packet_bytes : int
+        Payload bytes of each packet (the DCA1000's default 1456).
     partial : {'error', 'drop'}
         What to do with a trailing incomplete frame (a capture stopped mid-frame): raise
-        (default) or drop it.
+        (default) or drop it (reported in the capture's ``report``).
     first_frame, max_frames : int
         Read only frames ``first_frame .. first_frame + max_frames - 1`` (memory-mapped).
 
     Returns
     -------
     FMCWData
-        ``samples`` (frames, T * R, loops, N) in ADC counts; channel ``t * R + r`` is
-        transmitter ``t`` and receiver ``r``; ``positions`` stacks the transmitters then the
-        receivers, so ``pairs`` are ``(t, T + r)``.
+        ``samples`` (frames, T * R, loops, N) in ADC counts; channel ``t * R + r`` is the
+        ``t``-th chirp of a loop and receiver ``r``; ``positions`` stacks the transmitters then
+        the receivers, so ``pairs`` are ``(t, T + r)``; ``lost`` flags chirps of lost packets.
 
     Raises
     ------
     ValidationError
         Missing, empty or odd-sized file; a size that is not a whole number of frames of
-        this configuration (with ``partial='error'``); bad configuration values.
+        this configuration (with ``partial='error'``); packet headers that do not fit;
+        bad or contradictory configuration values; a read over the memory limit.
+
+    Warns
+    -----
+    RadarlocWarning
+        A clipped capture, or a spectrum that looks mirrored (I/Q in the wrong order).
     """
-    tx = as_positions("tx_positions", tx_positions, dims=(3,)).reshape(-1, 3)
-    rx = as_positions("rx_positions", rx_positions, dims=(3,)).reshape(-1, 3)
-    n_tx, n_rx = tx.shape[0], rx.shape[0]
-    if n_tx == 0 or n_rx == 0:
-        raise ValidationError("tx_positions and rx_positions need at least one antenna each")
-    lay = _check_config(waveform, n_tx, n_rx, device)
-    if adc_bits not in (12, 14, 16) or isinstance(adc_bits, bool):
-        raise ValidationError(f"adc_bits={adc_bits!r}; expected 12, 14 or 16")
-    if partial not in ("error", "drop"):
-        raise ValidationError(f"partial={partial!r}; expected 'error' or 'drop'")
+    cap = open_dca1000(path, **options)  # type: ignore[arg-type]
     first = as_int("first_frame", first_frame, 0)
-    p = Path(path)
-    if not p.is_file():
-        raise ValidationError(f"{p}: no such file")
-    size = p.stat().st_size
-    per = dca1000_frame_values(waveform, n_tx=n_tx, n_rx=n_rx, device=device)
-    what = (
-        f"{n_tx} tx x {n_rx} rx, {waveform.chirps_per_frame} loops, "
-        f"{waveform.samples_per_chirp} {'complex' if waveform.complex_beat else 'real'} "
-        f"samples, {device}"
-    )
-    if size == 0:
-        raise ValidationError(f"{p}: empty file")
-    if size % 2:
-        raise ValidationError(f"{p}: {size} bytes is not a whole number of int16 values")
-    count = size // 2
-    full, rest = divmod(count, per)
-    if rest and partial == "error":
-        raise ValidationError(
-            f"{p}: {count} int16 values are {full} whole frames and {rest} values over; a "
-            f"frame of this configuration ({what}) is {per} values. A truncated capture or "
-            "a different chirp configuration? (partial='drop', radarloc run --drop-partial, "
-            "keeps the whole frames)"
-        )
-    if full == 0:
-        raise ValidationError(f"{p}: shorter than one frame ({count} of {per} values; {what})")
-    if first >= full:
-        raise ValidationError(f"first_frame={first}, but {p} holds {full} frames")
-    n_frames = full - first
-    if max_frames is not None:
-        n_frames = min(n_frames, as_int("max_frames", max_frames, 1))
-    raw = np.memmap(p, dtype="<i2", mode="r", offset=2 * first * per, shape=(n_frames * per,))
-    v = np.asarray(raw, dtype=np.int32 if adc_bits < 16 else np.int16)
-    if adc_bits < 16:
-        v = v & ((1 << adc_bits) - 1)
-        v = np.where(v > (1 << (adc_bits - 1)) - 1, v - (1 << adc_bits), v)
-    x = _decode(v.astype(np.float64), waveform, n_tx, n_rx, lay)
-    del raw
-    pairs = np.array([(t, n_tx + r) for t in range(n_tx) for r in range(n_rx)], np.int64)
-    return FMCWData(x, waveform, pairs, np.vstack([tx, rx]))
+    stop = None if max_frames is None else first + as_int("max_frames", max_frames, 1)
+    return cap.read(first, stop)
 
 
 def write_dca1000(
     path: str | os.PathLike, data: FMCWData, *, n_tx: int, device: str = "xwr18xx"
 ) -> Path:
-    """Write `FMCWData` as a DCA1000 capture (the inverse of :func:`read_dca1000`).
+    """Write `FMCWData` as a headerless DCA1000 capture (the inverse of :func:`read_dca1000`).
 
     ``data``'s channels must be ordered ``t * R + r`` as :func:`read_dca1000` returns them;
-    samples are rounded to ``int16`` ADC counts (values outside it are an error). Useful
-    for simulated captures and tests; written atomically.
+    samples are rounded to ``int16`` ADC counts (values outside it are an error); I comes
+    before Q. Useful for simulated captures; written atomically.
     """
     if not isinstance(data, FMCWData):
         raise ValidationError(f"data must be FMCWData, got {type(data).__name__}")

@@ -133,6 +133,20 @@ class OutputFolder:
         self.written[name] = {"bytes": len(raw), "sha256": hashlib.sha256(raw).hexdigest()}
         return target
 
+    def adopt(self, name: str) -> Path:
+        """Record a file the command put in place itself (a journal renamed into place).
+
+        The checksum is read back in pieces, so the file may be larger than memory.
+        """
+        target = self.path / name
+        digest, size = hashlib.sha256(), 0
+        with open(target, "rb") as fh:
+            for block in iter(lambda: fh.read(2**20), b""):
+                digest.update(block)
+                size += len(block)
+        self.written[name] = {"bytes": size, "sha256": digest.hexdigest()}
+        return target
+
     def commit(self) -> Path:
         """Write the manifest (last): this run and every file it wrote.
 

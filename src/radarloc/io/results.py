@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -23,10 +24,32 @@ __all__ = [
     "objects_csv",
     "atomic_write",
     "atomic_write_bytes",
+    "atomic_open",
 ]
 
 #: Version of the JSON results schema (bump on incompatible changes).
 RESULTS_SCHEMA_VERSION = 1
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | os.PathLike, mode: str = "wb", **kwargs):
+    """A file to write that replaces ``path`` only when complete (see :func:`atomic_write_bytes`).
+
+    ``mode`` is ``'wb'`` or ``'w'`` (``kwargs`` go to :func:`open`); on any exception the
+    temporary file is removed and ``path`` is left as it was.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.parent / f".{target.name}.{uuid.uuid4().hex}.tmp"
+    try:
+        with open(tmp, mode.replace("w", "x"), **kwargs) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -35,19 +58,9 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     An interrupted write leaves the previous file intact (the rename is atomic on POSIX);
     the file gets the usual permissions (the process umask applies).
     """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.parent / f".{target.name}.{uuid.uuid4().hex}.tmp"
-    try:
-        with open(tmp, "xb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return target
+    with atomic_open(path, "wb") as fh:
+        fh.write(data)
+    return Path(path)
 
 
 def atomic_write(path: str | os.PathLike, text: str) -> Path:

@@ -42,7 +42,10 @@ from .._validation import as_int
 from ..errors import ValidationError
 from .studies import STUDIES, Study, register_study
 
-__all__ = ["SweepSpec", "Task", "run_sweep", "run_task", "STUDIES", "Study", "register_study"]
+__all__ = [
+    "SweepSpec", "Task", "run_sweep", "run_task", "STUDIES", "Study", "register_study",
+    "dask_client",
+]  # fmt: skip
 
 #: Default trials per task of each study: large enough to amortise Dask's ~1 ms a task,
 #: small enough that a sweep splits into many tasks to balance.
@@ -265,8 +268,12 @@ def run_task(study: str, params: dict, n: int, seed: int, spawn_key: tuple) -> n
     return stats
 
 
-def _client(scheduler: str, workers: int | None, n_tasks: int):
-    """A Dask client: an existing scheduler's address, or an embedded LocalCluster."""
+def dask_client(scheduler: str, workers: int | None, n_tasks: int):
+    """A Dask client and its cluster (None for an existing scheduler's address).
+
+    Without an address: an embedded LocalCluster of ``workers`` single-threaded processes
+    (default the machine's cores, at most ``n_tasks``).
+    """
     import os
 
     from distributed import Client, LocalCluster
@@ -406,7 +413,7 @@ def run_sweep(
     elif todo:
         from distributed import as_completed
 
-        client, cluster = _client(scheduler, workers, len(todo))
+        client, cluster = dask_client(scheduler, workers, len(todo))
         try:
             tag = spec.fingerprint[:10]
             futs = {

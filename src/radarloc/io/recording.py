@@ -1,0 +1,257 @@
+"""Every frame of a recording through the pipeline, into a journal that survives interruption.
+
+:func:`process_capture` reads a DCA1000 capture frame by frame (a memory map: memory stays
+flat however long the capture), runs :class:`radarloc.pipeline.Pipeline` on each frame, in
+this process or on Dask workers (an embedded ``LocalCluster`` or a scheduler's address: the
+frames are independent, so the results are the same), and appends one JSON line per frame
+to a journal in frame order. A run that stops (Ctrl-C, a crash, a full disk) leaves the
+journal's complete lines; the same run started again continues after the last of them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from .. import __version__
+from ..errors import ValidationError
+from ..pipeline import Pipeline, PipelineConfig
+from .dca1000 import open_dca1000
+from .results import _objects
+
+__all__ = ["FrameJournal", "process_capture", "frame_record", "CHUNK_FRAMES"]
+
+#: Frames one task processes (one Dask task, or one read of the memory map in-process).
+CHUNK_FRAMES = 8
+
+
+def frame_record(frame: int, time_s: float, objs, lost_chirps: int) -> dict:
+    """One journal line: frame index, time, chirps lost, the objects (as in results.json)."""
+    return {
+        "frame": int(frame),
+        "time_s": round(float(time_s), 9),
+        "lost_chirps": int(lost_chirps),
+        "objects": _objects(objs),
+    }
+
+
+def process_frames(
+    path: str, options: dict, config: PipelineConfig, start: int, stop: int, kernels: bool
+) -> list[dict]:
+    """Frames ``start .. stop - 1`` of a capture -> journal records (runs on a worker).
+
+    ``kernels`` is whether the caller's process uses the compiled kernels: a worker does the
+    same, with one BLAS thread as the command line has, so that its numbers are the
+    caller's to the last bit.
+    """
+    import warnings
+
+    from threadpoolctl import threadpool_limits
+
+    from .. import _accel
+    from ..errors import RadarlocWarning
+
+    was = _accel.enabled
+    _accel.enabled = kernels
+    with warnings.catch_warnings(), threadpool_limits(limits=1, user_api="blas"):
+        # the capture's warnings were said when it was opened
+        warnings.simplefilter("ignore", RadarlocWarning)
+        warnings.simplefilter("ignore", _accel.KernelsNotBuiltWarning)
+        cap = open_dca1000(path, **options)
+        pipe = Pipeline(config)
+        period = cap.config.frame_period if cap.config is not None else 0.0
+        out = []
+        for k in range(start, stop):
+            d = cap.read(k, k + 1)
+            objs = pipe.run(d)
+            lost = 0 if d.lost is None else int(d.lost.sum())
+            out.append(frame_record(k, (cap.first_frame + k) * period, objs, lost))
+    _accel.enabled = was
+    return out
+
+
+class FrameJournal:
+    """``objects.jsonl`` being written: complete lines in frame order, resumable.
+
+    The lines go to ``<name>.partial`` beside a ``<name>.resume.json`` that names the run
+    (its ``identity``); :meth:`finish` renames the partial file to ``name``. Opened again
+    with the same identity, the journal keeps its complete, consecutive lines and the run
+    continues after them; with another identity it starts afresh.
+    """
+
+    def __init__(self, folder: Path, identity: dict, *, name: str = "objects.jsonl",
+                 first: int = 0) -> None:  # fmt: skip
+        self.path = Path(folder) / name
+        self.partial = self.path.with_name(name + ".partial")
+        self.sidecar = self.path.with_name(name + ".resume.json")
+        self.identity = identity
+        self.first = first
+        self.next = first
+        keep = 0
+        try:
+            same = json.loads(self.sidecar.read_text()) == identity
+        except (OSError, ValueError):
+            same = False
+        if same and self.partial.is_file():
+            with open(self.partial, "rb") as fh:
+                for line in fh:
+                    if not line.endswith(b"\n"):
+                        break
+                    try:
+                        rec = json.loads(line)
+                    except ValueError:
+                        break
+                    if not isinstance(rec, dict) or rec.get("frame") != self.next:
+                        break
+                    keep += len(line)
+                    self.next += 1
+        self.resumed = self.next - first
+        if not same:
+            self.sidecar.write_text(json.dumps(identity, indent=1) + "\n")
+        self._fh = open(self.partial, "r+b" if same and self.partial.is_file() else "wb")
+        self._fh.truncate(keep)
+        self._fh.seek(keep)
+        self._synced = time.monotonic()
+
+    def append(self, record: dict) -> None:
+        """Write the next frame's record (frames must come in order)."""
+        if record["frame"] != self.next:
+            raise ValidationError(f"journal: frame {record['frame']} written, {self.next} due")
+        self._fh.write((json.dumps(record, separators=(",", ":")) + "\n").encode())
+        self.next += 1
+        if time.monotonic() - self._synced > 2.0:  # a crash loses at most two seconds
+            self.flush()
+
+    def flush(self) -> None:
+        """Push the lines written to the disk."""
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+        self._synced = time.monotonic()
+
+    def close(self) -> None:
+        """Flush and close the partial file (idempotent)."""
+        if not self._fh.closed:
+            self.flush()
+            self._fh.close()
+
+    def records(self):
+        """The records written so far, one at a time (read back from the file)."""
+        self.flush()
+        with open(self.partial, "rb") as fh:
+            for line in fh:
+                yield json.loads(line)
+
+    def finish(self) -> Path:
+        """Close and rename the journal into place; returns its path."""
+        self.close()
+        os.replace(self.partial, self.path)
+        self.sidecar.unlink(missing_ok=True)
+        return self.path
+
+
+def file_identity(path: str | os.PathLike) -> dict:
+    """A file's resolved path, size, modification time and (for small files) SHA-256."""
+    p = Path(path).resolve()
+    st = p.stat()
+    ident = {"path": str(p), "bytes": st.st_size, "mtime_ns": st.st_mtime_ns}
+    if st.st_size <= 2**20:
+        ident["sha256"] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return ident
+
+
+def process_capture(
+    path: str | os.PathLike,
+    *,
+    journal: FrameJournal,
+    options: dict,
+    config: PipelineConfig | None = None,
+    stop: int | None = None,
+    scheduler: str = "inprocess",
+    workers: int | None = None,
+    progress: Callable[[int, int, float], None] | None = None,
+) -> dict:
+    """Process frames ``journal.next .. stop - 1`` of a capture into ``journal``.
+
+    Parameters
+    ----------
+    path : path-like
+        The capture (:func:`radarloc.io.open_dca1000` with ``options``).
+    journal : FrameJournal
+        Where the records go; frames it already holds are not processed again.
+    options : dict
+        Keyword arguments of :func:`~radarloc.io.open_dca1000` (``config`` as a path or a
+        :class:`~radarloc.io.TIConfig`: both travel to workers).
+    config : PipelineConfig, optional
+    stop : int, optional
+        One past the last frame (default: the capture's end).
+    scheduler : str
+        ``'inprocess'``, ``'local'`` (an embedded Dask ``LocalCluster`` of ``workers``
+        processes) or a Dask scheduler's address ``'tcp://host:port'``.
+    workers : int, optional
+    progress : callable, optional
+        ``progress(done, total, elapsed_s)`` after each chunk of frames.
+
+    Returns
+    -------
+    dict
+        ``frames`` processed now, ``resumed`` (frames the journal held), ``seconds``,
+        ``capture`` (its repr) and ``report`` (what the reader found).
+    """
+    from .. import _accel
+
+    config = PipelineConfig() if config is None else config
+    kernels = _accel.available()
+    cap = open_dca1000(path, **options)
+    stop = len(cap) if stop is None else min(stop, len(cap))
+    start = journal.next
+    cap.read(min(start, len(cap) - 1), min(start, len(cap) - 1) + 1)  # its warnings, said here
+    chunks = [(a, min(a + CHUNK_FRAMES, stop)) for a in range(start, stop, CHUNK_FRAMES)]
+    total = max(stop - start, 0)
+    t0 = time.perf_counter()
+    done = 0
+
+    def emit(records: list) -> None:
+        nonlocal done
+        for r in records:
+            journal.append(r)
+        done += len(records)
+        if progress is not None:
+            progress(done, total, time.perf_counter() - t0)
+
+    if scheduler == "inprocess" or len(chunks) <= 1:
+        for a, b in chunks:
+            emit(process_frames(str(path), options, config, a, b, kernels))
+    else:
+        from distributed import as_completed
+
+        from ..sweep import dask_client
+
+        client, cluster = dask_client(scheduler, workers, len(chunks))
+        try:
+            task = (str(path), options, config)
+            futs = {
+                client.submit(process_frames, *task, a, b, kernels, pure=False): a
+                for a, b in chunks
+            }
+            waiting: dict[int, list] = {}
+            for fut in as_completed(futs):
+                waiting[futs[fut]] = fut.result()
+                while journal.next in waiting:  # in frame order, whatever order they finish
+                    emit(waiting.pop(journal.next))
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    journal.flush()
+    return {
+        "frames": done,
+        "resumed": journal.resumed,
+        "seconds": time.perf_counter() - t0,
+        "capture": repr(cap),
+        "report": list(cap.report),
+        "radarloc": __version__,
+    }

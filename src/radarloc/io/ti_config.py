@@ -1,0 +1,589 @@
+"""TI mmWave radar configurations: SDK CLI profiles (``.cfg``) and mmWave Studio JSON files.
+
+A DCA1000 capture has no header: how its bytes become samples is in the configuration the
+radar ran with. :func:`read_ti_config` reads it from
+
+- an mmWave SDK CLI profile (``.cfg``, the lines sent to the radar's command port:
+  ``channelCfg``, ``adcCfg``, ``adcbufCfg``, ``profileCfg``, ``chirpCfg``, ``frameCfg``,
+  ``lvdsStreamCfg``, ...; `TI mmWave SDK user guide`, "Configuration (.cfg) file format"),
+- an mmWave Studio configuration (``*.mmwave.json``: ``rlChanCfg_t``, ``rlAdcOutCfg_t``,
+  ``rlProfileCfg_t``, ``rlChirpCfg_t``, ``rlFrameCfg_t``, ``rlDevDataFmtCfg_t``,
+  ``rlDevLaneEnable_t``),
+- optionally with the capture's ``*.setup.json`` (the DCA1000's lane mode and the device);
+  files it refers to are not opened: radarloc reads only the files it is given.
+
+into one frozen :class:`TIConfig`. Every field that changes how bytes become samples (real or
+complex ADC, bits, I/Q order, channel interleave, lanes, packet headers) is honoured by
+:func:`radarloc.io.read_dca1000`. Commands that do not touch the capture (CFAR, GUI, tracking)
+are ignored and listed in :attr:`TIConfig.notes`; contradictory or missing values are a
+`ValidationError` naming the file and line.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import ValidationError
+from ..limits import COUNTS
+from ..waveform import FMCW
+
+__all__ = ["TIConfig", "read_ti_config", "device_family"]
+
+#: Largest configuration file read (a profile is a few kB; anything bigger is not one).
+MAX_CONFIG_BYTES = 4 * 2**20
+
+#: ``adcCfg`` numADCBits code -> bits.
+_ADC_BITS = {0: 12, 1: 14, 2: 16}
+
+#: Arguments of the CLI commands that shape the capture (mmWave SDK user guide).
+_CFG_ARGS = {
+    "dfeDataOutputMode": ("modeType",),
+    "channelCfg": ("rxChannelEn", "txChannelEn", "cascading"),
+    "adcCfg": ("numADCBits", "adcOutputFmt"),
+    "adcbufCfg": ("subFrameIdx", "adcOutputFmt", "SampleSwap", "ChanInterleave",
+                  "ChirpThreshold"),
+    "profileCfg": ("profileId", "startFreq", "idleTime", "adcStartTime", "rampEndTime",
+                   "txOutPower", "txPhaseShifter", "freqSlopeConst", "txStartTime",
+                   "numAdcSamples", "digOutSampleRate", "hpfCornerFreq1", "hpfCornerFreq2",
+                   "rxGain"),
+    "chirpCfg": ("startIdx", "endIdx", "profileId", "startFreqVar", "freqSlopeVar",
+                 "idleTimeVar", "adcStartTimeVar", "txEnableMask"),
+    "frameCfg": ("chirpStartIdx", "chirpEndIdx", "numLoops", "numFrames",
+                 "framePeriodicity", "triggerSelect", "frameTriggerDelay"),
+    "lvdsStreamCfg": ("subFrameIdx", "enableHeader", "dataFmt", "enableSW"),
+}  # fmt: skip
+#: Commands that change nothing in the capture and are not worth a note.
+_QUIET = {"sensorStop", "flushCfg", "sensorStart"}
+
+
+@dataclass(frozen=True)
+class TIConfig:
+    """What a TI mmWave radar was configured to record.
+
+    Attributes
+    ----------
+    waveform : FMCW
+        ``carrier`` = start frequency (Hz), ``chirp_duration`` = ramp end time (s),
+        ``bandwidth`` = slope x ramp end time, ``samples_per_chirp`` ADC samples at
+        ``sample_rate``, ``chirps_per_frame`` = chirp loops per frame, ``complex_beat``.
+    rx, tx : tuple of int
+        Enabled receivers and transmitters (0-based: RX1 is 0).
+    chirp_tx : tuple of int
+        Transmitter of each chirp of one loop, in time order (time-division MIMO).
+    frames : int
+        Frames the radar was told to record (0: until stopped).
+    frame_period, idle_time, adc_start_time, ramp_end_time : float
+        Seconds.
+    adc_bits : {12, 14, 16}
+    iq_swap : bool
+        True when Q comes before I in each pair of values (``adcbufCfg`` SampleSwap = 1,
+        ``iqSwapSel`` = 1).
+    interleaved : bool
+        Channel-interleaved capture (``ChanInterleave`` = 0; 4-lane xWR12xx/14xx devices).
+    lanes : int or None
+        LVDS lanes (from ``rlDevLaneEnable_t`` or the setup file), None if not stated.
+    lvds_header : bool
+        The SDK adds a header to each LVDS packet (``lvdsStreamCfg`` enableHeader = 1).
+    device : str or None
+        Device family (``'xwr18xx'``) where a file names it.
+    sources : tuple of str
+        The files read.
+    notes : tuple of str
+        Commands and keys ignored, one line each.
+    """
+
+    waveform: FMCW
+    rx: tuple[int, ...]
+    tx: tuple[int, ...]
+    chirp_tx: tuple[int, ...]
+    frames: int
+    frame_period: float
+    idle_time: float
+    adc_start_time: float
+    ramp_end_time: float
+    adc_bits: int = 16
+    iq_swap: bool = False
+    interleaved: bool = False
+    lanes: int | None = None
+    lvds_header: bool = False
+    device: str | None = None
+    sources: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
+
+    @property
+    def chirp_period(self) -> float:
+        """Time from one chirp's start to the next: idle + ramp end time, s."""
+        return self.idle_time + self.ramp_end_time
+
+    @property
+    def layout(self) -> str:
+        """The DCA1000 lane layout: ``'interleaved'`` or ``'non-interleaved'``."""
+        return "interleaved" if self.interleaved else "non-interleaved"
+
+    def __repr__(self) -> str:
+        w = self.waveform
+        kind = "complex" if w.complex_beat else "real"
+        return (
+            f"TIConfig({w.carrier / 1e9:g} GHz, slope {w.slope / 1e12:g} MHz/us, "
+            f"{w.samples_per_chirp} {kind} samples at {w.sample_rate / 1e6:g} Msps, "
+            f"{w.chirps_per_frame} loops x TX{[t + 1 for t in self.chirp_tx]}, "
+            f"RX{[r + 1 for r in self.rx]}, {self.frames or 'unlimited'} frames every "
+            f"{self.frame_period * 1e3:g} ms, {self.adc_bits}-bit"
+            f"{', Q first' if self.iq_swap else ''}, {self.layout}"
+            f"{', ' + self.device if self.device else ''})"
+        )
+
+
+def device_family(name: object) -> str:
+    """``'awr1843'``, ``'IWR6843AOP'``, ``'xwr18xx'`` -> the family ``'xwr18xx'``."""
+    m = re.fullmatch(r"\s*[aix]wr(\d\d)(\d\d|xx)\w*\s*", str(name), re.IGNORECASE)
+    if m is None:
+        raise ValidationError(f"device={name!r}: not a TI mmWave device name (e.g. 'awr1843')")
+    return f"xwr{m.group(1)}xx"
+
+
+def _bits(mask: int) -> tuple[int, ...]:
+    return tuple(i for i in range(32) if mask >> i & 1)
+
+
+def _read_text(path: Path) -> str:
+    if not path.is_file():
+        raise ValidationError(f"{path}: no such configuration file")
+    size = path.stat().st_size
+    if size > MAX_CONFIG_BYTES:
+        raise ValidationError(
+            f"{path}: {size} bytes is not a radar configuration (at most {MAX_CONFIG_BYTES})"
+        )
+    try:
+        return path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ValidationError(f"{path}: not text ({exc.reason} at byte {exc.start})") from None
+    except OSError as exc:
+        raise ValidationError(f"{path}: cannot read ({exc.strerror})") from None
+
+
+class _Fields:
+    """The capture-relevant values of one file, each with where it was read."""
+
+    def __init__(self) -> None:
+        self.values: dict[str, tuple[object, str]] = {}
+        self.chirps: list[tuple[int, int, int, int, str]] = []  # start, end, profile, mask
+        self.notes: list[str] = []
+
+    def set(self, key: str, value: object, where: str) -> None:
+        if key in self.values and self.values[key][0] != value:
+            old, at = self.values[key]
+            raise ValidationError(f"{where}: {key}={value!r} contradicts {key}={old!r} at {at}")
+        self.values[key] = (value, where)
+
+    def get(self, key: str, what: str, sources: str) -> tuple[object, str]:
+        if key not in self.values:
+            raise ValidationError(f"{sources}: no {what} (needed to read the capture)")
+        return self.values[key]
+
+
+def _number(tok: str, where: str, name: str, *, integer: bool = False) -> float:
+    try:
+        v = float(int(tok, 0)) if tok.lower().startswith("0x") else float(tok)
+    except ValueError:
+        raise ValidationError(f"{where}: {name}={tok!r} is not a number") from None
+    if not math.isfinite(v):
+        raise ValidationError(f"{where}: {name}={tok!r} must be finite")
+    if integer and v != int(v):
+        raise ValidationError(f"{where}: {name}={tok!r} must be an integer")
+    return v
+
+
+def _parse_cfg(text: str, path: Path, f: _Fields) -> None:
+    profiles: dict[int, tuple] = {}
+    for i, raw in enumerate(text.splitlines(), 1):
+        line = raw.split("%", 1)[0].strip()
+        if not line:
+            continue
+        cmd, *args = line.split()
+        where = f"{path}:{i}"
+        if cmd in _QUIET:
+            continue
+        if cmd not in _CFG_ARGS:
+            f.notes.append(f"{where}: {cmd} ignored (does not change the capture)")
+            continue
+        names = _CFG_ARGS[cmd]
+        if cmd == "adcbufCfg" and len(args) == 4:  # SDK 1.x (xWR14xx): no subframe index
+            args = ["-1", *args]
+        if len(args) < len(names):
+            raise ValidationError(
+                f"{where}: {cmd} has {len(args)} values; expected {len(names)} "
+                f"({' '.join(names)})"
+            )
+        vals = zip(names, args[: len(names)], strict=True)
+        v = {n: _number(t, where, f"{cmd} {n}") for n, t in vals}
+        if cmd == "dfeDataOutputMode":
+            if v["modeType"] != 1:
+                raise ValidationError(
+                    f"{where}: dfeDataOutputMode {args[0]}: only frame mode (1) is supported; "
+                    "continuous (2) and advanced-frame (3, sub-frames) captures are not"
+                )
+        elif cmd == "channelCfg":
+            f.set("rx_mask", int(v["rxChannelEn"]), where)
+            f.set("tx_mask", int(v["txChannelEn"]), where)
+            if v["cascading"] != 0:
+                raise ValidationError(f"{where}: channelCfg cascading={args[2]}: not supported")
+        elif cmd == "adcCfg":
+            bits = int(v["numADCBits"])
+            if bits not in _ADC_BITS or v["adcOutputFmt"] not in (0, 1, 2):
+                raise ValidationError(
+                    f"{where}: adcCfg {args[0]} {args[1]}: expected numADCBits 0/1/2 (12/14/16 "
+                    "bits) and adcOutputFmt 0 (real), 1 (complex 1x) or 2 (complex 2x)"
+                )
+            f.set("adc_bits", _ADC_BITS[bits], where)
+            f.set("complex", v["adcOutputFmt"] != 0, where)
+        elif cmd == "adcbufCfg":
+            for n in ("adcOutputFmt", "SampleSwap", "ChanInterleave"):
+                if v[n] not in (0, 1):
+                    raise ValidationError(f"{where}: adcbufCfg {n}={v[n]:g}: expected 0 or 1")
+            f.set("complex", v["adcOutputFmt"] == 0, where)  # 0 complex, 1 real here
+            f.set("iq_swap", v["SampleSwap"] == 1, where)
+            f.set("interleaved", v["ChanInterleave"] == 0, where)
+        elif cmd == "profileCfg":
+            pid = int(v["profileId"])
+            if pid in profiles:
+                raise ValidationError(f"{where}: profile {pid} defined twice")
+            profiles[pid] = (v, where)
+        elif cmd == "chirpCfg":
+            for n in ("startFreqVar", "freqSlopeVar", "idleTimeVar", "adcStartTimeVar"):
+                if v[n] != 0:
+                    raise ValidationError(
+                        f"{where}: chirpCfg {n}={v[n]:g}: per-chirp variations of the profile "
+                        "are not supported (every chirp must have the same waveform)"
+                    )
+            f.chirps.append((int(v["startIdx"]), int(v["endIdx"]), int(v["profileId"]),
+                             int(v["txEnableMask"]), where))  # fmt: skip
+        elif cmd == "frameCfg":
+            f.set("chirp_start", int(v["chirpStartIdx"]), where)
+            f.set("chirp_end", int(v["chirpEndIdx"]), where)
+            f.set("loops", int(v["numLoops"]), where)
+            f.set("frames", int(v["numFrames"]), where)
+            f.set("frame_period", v["framePeriodicity"] * 1e-3, where)
+        elif cmd == "lvdsStreamCfg":
+            f.set("lvds_header", v["enableHeader"] == 1, where)
+            if v["dataFmt"] == 0:
+                f.notes.append(f"{where}: lvdsStreamCfg dataFmt 0: LVDS streaming is off")
+    _profiles(profiles, f)
+
+
+def _profiles(profiles: dict[int, tuple], f: _Fields) -> None:
+    """Set the waveform keys from the one profile the frame's chirps use."""
+    used = {c[2] for c in f.chirps}
+    for pid in used:
+        if pid not in profiles:
+            at = next(c[4] for c in f.chirps if c[2] == pid)
+            raise ValidationError(f"{at}: chirpCfg uses profile {pid}, which is not defined")
+    if len(used) > 1:
+        raise ValidationError(
+            f"{f.chirps[0][4]}: the chirps use profiles {sorted(used)}; one profile per capture "
+            "is supported"
+        )
+    for pid, (v, where) in profiles.items():
+        if used and pid not in used:
+            f.notes.append(f"{where}: profile {pid} not used by any chirp")
+            continue
+        f.set("start_freq", v["startFreq"] * 1e9, where)
+        f.set("idle_time", v["idleTime"] * 1e-6, where)
+        f.set("adc_start", v["adcStartTime"] * 1e-6, where)
+        f.set("ramp_end", v["rampEndTime"] * 1e-6, where)
+        f.set("slope", v["freqSlopeConst"] * 1e12, where)  # MHz/us -> Hz/s
+        f.set("samples", int(v["numAdcSamples"]), where)
+        f.set("sample_rate", v["digOutSampleRate"] * 1e3, where)  # ksps
+
+
+def _hex(value: object, where: str) -> int:
+    if isinstance(value, bool):
+        raise ValidationError(f"{where}={value!r} must be an integer")
+    if isinstance(value, int):
+        return value
+    if isinstance(value, str):
+        try:
+            return int(value, 0)
+        except ValueError:
+            pass
+    raise ValidationError(f"{where}={value!r} must be an integer (or a hex string '0x..')")
+
+
+def _num(d: dict, key: str, where: str) -> float:
+    if not isinstance(d, dict) or key not in d:
+        raise ValidationError(f"{where}: no {key}")
+    v = d[key]
+    if isinstance(v, str):
+        return float(_hex(v, f"{where}.{key}"))
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ValidationError(f"{where}.{key}={v!r} must be a finite number")
+    return float(v)
+
+
+def _node(d: object, key: str, where: str) -> dict:
+    if not isinstance(d, dict) or not isinstance(d.get(key), dict):
+        raise ValidationError(f"{where}: no {key} table")
+    return d[key]
+
+
+def _parse_mmwave_json(doc: object, path: Path, f: _Fields) -> None:
+    devs = doc.get("mmWaveDevices") if isinstance(doc, dict) else None
+    if not isinstance(devs, list) or not devs or not isinstance(devs[0], dict):
+        raise ValidationError(f"{path}: no mmWaveDevices list (not an mmWave Studio .mmwave.json)")
+    if len(devs) > 1:
+        raise ValidationError(f"{path}: {len(devs)} cascaded devices; one device is supported")
+    where = f"{path}: mmWaveDevices[0].rfConfig"
+    rf = _node(devs[0], "rfConfig", f"{path}: mmWaveDevices[0]")
+    ch = _node(rf, "rlChanCfg_t", where)
+    f.set("rx_mask", _hex(ch.get("rxChannelEn"), f"{where}.rlChanCfg_t.rxChannelEn"), where)
+    f.set("tx_mask", _hex(ch.get("txChannelEn"), f"{where}.rlChanCfg_t.txChannelEn"), where)
+    fmt = _node(_node(rf, "rlAdcOutCfg_t", where), "fmt", f"{where}.rlAdcOutCfg_t")
+    bits, out = _num(fmt, "b2AdcBits", where), _num(fmt, "b2AdcOutFmt", where)
+    if bits not in _ADC_BITS or out not in (0, 1, 2):
+        raise ValidationError(f"{where}.rlAdcOutCfg_t.fmt: b2AdcBits={bits:g} b2AdcOutFmt={out:g}")
+    f.set("adc_bits", _ADC_BITS[int(bits)], where)
+    f.set("complex", out != 0, where)
+    profiles = {}
+    for k, p in enumerate(rf.get("rlProfiles") or []):
+        pc = _node(p, "rlProfileCfg_t", f"{where}.rlProfiles[{k}]")
+        w = f"{where}.rlProfiles[{k}].rlProfileCfg_t"
+        v = {
+            "startFreq": _num(pc, "startFreqConst_GHz", w),
+            "idleTime": _num(pc, "idleTimeConst_usec", w),
+            "adcStartTime": _num(pc, "adcStartTimeConst_usec", w),
+            "rampEndTime": _num(pc, "rampEndTime_usec", w),
+            "freqSlopeConst": _num(pc, "freqSlopeConst_MHz_usec", w),
+            "numAdcSamples": _num(pc, "numAdcSamples", w),
+            "digOutSampleRate": _num(pc, "digOutSampleRate", w),
+        }
+        profiles[int(_num(pc, "profileId", w))] = (v, w)
+    for k, c in enumerate(rf.get("rlChirps") or []):
+        w = f"{where}.rlChirps[{k}].rlChirpCfg_t"
+        cc = _node(c, "rlChirpCfg_t", f"{where}.rlChirps[{k}]")
+        for n in ("startFreqVar_MHz", "freqSlopeVar_KHz_usec", "idleTimeVar_usec",
+                  "adcStartTimeVar_usec"):  # fmt: skip
+            if n in cc and _num(cc, n, w) != 0:
+                raise ValidationError(f"{w}.{n}: per-chirp variations are not supported")
+        f.chirps.append((int(_num(cc, "chirpStartIdx", w)), int(_num(cc, "chirpEndIdx", w)),
+                         int(_num(cc, "profileId", w)), _hex(cc.get("txEnable"), f"{w}.txEnable"),
+                         w))  # fmt: skip
+    fr = _node(rf, "rlFrameCfg_t", where)
+    w = f"{where}.rlFrameCfg_t"
+    f.set("chirp_start", int(_num(fr, "chirpStartIdx", w)), w)
+    f.set("chirp_end", int(_num(fr, "chirpEndIdx", w)), w)
+    f.set("loops", int(_num(fr, "numLoops", w)), w)
+    f.set("frames", int(_num(fr, "numFrames", w)), w)
+    f.set("frame_period", _num(fr, "framePeriodicity_msec", w) * 1e-3, w)
+    if "numAdcSamples" in fr:
+        f.set("frame_adc_values", int(_num(fr, "numAdcSamples", w)), w)
+    _profiles(profiles, f)
+    raw = devs[0].get("rawDataCaptureConfig")
+    if isinstance(raw, dict):
+        w = f"{path}: mmWaveDevices[0].rawDataCaptureConfig"
+        if isinstance(raw.get("rlDevDataFmtCfg_t"), dict):
+            d = raw["rlDevDataFmtCfg_t"]
+            if "iqSwapSel" in d:
+                f.set("iq_swap", _num(d, "iqSwapSel", w) == 1, w)
+            if "chInterleave" in d:
+                f.set("interleaved", _num(d, "chInterleave", w) == 0, w)
+        if isinstance(raw.get("rlDevLaneEnable_t"), dict):
+            mask = _hex(raw["rlDevLaneEnable_t"].get("laneEn"), f"{w}.rlDevLaneEnable_t.laneEn")
+            f.set("lanes", len(_bits(mask)), w)
+    if "mmWaveDevice" in doc:
+        f.set("device", device_family(doc["mmWaveDevice"]), f"{path}: mmWaveDevice")
+
+
+def _parse_setup_json(doc: dict, path: Path, f: _Fields) -> None:
+    dca = doc.get("DCA1000Config")
+    if isinstance(dca, dict) and "lvdsMode" in dca:
+        mode = _num(dca, "lvdsMode", f"{path}: DCA1000Config")
+        if mode not in (1, 2):
+            raise ValidationError(f"{path}: DCA1000Config.lvdsMode={mode:g}: expected 1 or 2")
+        f.set("lanes", 4 if mode == 1 else 2, f"{path}: DCA1000Config.lvdsMode")
+    if "mmWaveDevice" in doc:
+        f.set("device", device_family(doc["mmWaveDevice"]), f"{path}: mmWaveDevice")
+    if "configUsed" in doc:
+        f.notes.append(f"{path}: configUsed not opened (give that file too to read it)")
+
+
+def read_ti_config(*paths: str | Path) -> TIConfig:
+    """Read a TI radar configuration: an SDK ``.cfg`` or an ``.mmwave.json`` [+ ``.setup.json``].
+
+    Parameters
+    ----------
+    *paths : path-like
+        One radar configuration (``.cfg`` or ``*.mmwave.json``) and optionally the capture's
+        ``*.setup.json``. Values given in several files must agree.
+
+    Returns
+    -------
+    TIConfig
+
+    Raises
+    ------
+    ValidationError
+        Missing, oversized or non-text file; a command with missing or non-numeric values;
+        contradictory values (``adcCfg`` real but ``adcbufCfg`` complex, a chirp on a
+        transmitter ``channelCfg`` does not enable, samples that do not fit in the ramp);
+        a missing command (naming it); configurations radarloc cannot read (sub-frames,
+        simultaneous transmitters, per-chirp variations).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> cfg = pathlib.Path(tempfile.mkdtemp()) / "profile.cfg"
+    >>> _ = cfg.write_text('''
+    ... channelCfg 15 5 0
+    ... adcCfg 2 1
+    ... adcbufCfg -1 0 1 1 1
+    ... profileCfg 0 77 7 6 60 0 0 60 1 256 5000 0 0 30
+    ... chirpCfg 0 0 0 0 0 0 0 1
+    ... chirpCfg 1 1 0 0 0 0 0 4
+    ... frameCfg 0 1 32 100 40 1 0
+    ... guiMonitor -1 1 1 0 0 0 1
+    ... ''')
+    >>> c = read_ti_config(cfg)
+    >>> c.chirp_tx, c.rx, c.iq_swap, c.waveform.samples_per_chirp
+    ((0, 2), (0, 1, 2, 3), True, 256)
+    >>> round(c.waveform.range_resolution, 4), len(c.notes)
+    (0.0488, 1)
+    """
+    if not paths:
+        raise ValidationError("read_ti_config needs a .cfg or .mmwave.json file")
+    f = _Fields()
+    radar = 0
+    for path in paths:
+        p = Path(path)
+        name = p.name.lower()
+        text = _read_text(p)
+        if name.endswith(".json"):
+            try:
+                doc = json.loads(text)
+            except json.JSONDecodeError as exc:
+                raise ValidationError(f"{p}:{exc.lineno}: not JSON ({exc.msg})") from None
+            except RecursionError:
+                raise ValidationError(f"{p}: JSON nested too deep for a configuration") from None
+            if isinstance(doc, dict) and "mmWaveDevices" in doc:
+                _parse_mmwave_json(doc, p, f)
+                radar += 1
+            elif isinstance(doc, dict) and ("DCA1000Config" in doc or "configUsed" in doc):
+                _parse_setup_json(doc, p, f)
+            else:
+                raise ValidationError(f"{p}: neither an .mmwave.json nor a .setup.json file")
+        else:
+            _parse_cfg(text, p, f)
+            radar += 1
+    if radar != 1:
+        raise ValidationError(
+            f"{', '.join(map(str, paths))}: give exactly one radar configuration (.cfg or "
+            f".mmwave.json), got {radar}"
+        )
+    return _build(f, tuple(str(p) for p in paths))
+
+
+def _build(f: _Fields, sources: tuple[str, ...]) -> TIConfig:
+    src = ", ".join(sources)
+
+    def get(key: str, what: str):
+        return f.get(key, what, src)
+
+    rx_mask, at = get("rx_mask", "channelCfg (enabled receivers)")
+    tx_mask, at_tx = get("tx_mask", "channelCfg (enabled transmitters)")
+    rx, tx = _bits(rx_mask), _bits(tx_mask)
+    if not rx or not tx or max(rx) > 3 or max(tx) > 3:
+        raise ValidationError(
+            f"{at}: rxChannelEn={rx_mask} txChannelEn={tx_mask}: expected masks of RX1-RX4 "
+            "and TX1-TX4 with at least one bit each"
+        )
+    start, _ = get("chirp_start", "frameCfg")
+    end, at_f = get("chirp_end", "frameCfg")
+    if end < start:
+        raise ValidationError(f"{at_f}: chirpEndIdx={end} < chirpStartIdx={start}")
+    chirp_tx = []
+    for k in range(start, end + 1):
+        hits = [c for c in f.chirps if c[0] <= k <= c[1]]
+        if not hits:
+            raise ValidationError(f"{at_f}: chirp {k} of the frame has no chirpCfg")
+        if len(hits) > 1:
+            raise ValidationError(f"{hits[1][4]}: chirp {k} is configured twice")
+        mask, where = hits[0][3], hits[0][4]
+        bits = _bits(mask)
+        if len(bits) != 1:
+            raise ValidationError(
+                f"{where}: txEnableMask={mask}: one transmitter per chirp (TDM) is supported, "
+                "not simultaneous transmission (BPM, beamforming) or none"
+            )
+        if bits[0] not in tx:
+            raise ValidationError(
+                f"{where}: the chirp transmits on TX{bits[0] + 1}, which {at_tx} does not enable"
+            )
+        chirp_tx.append(bits[0])
+    complex_beat, _ = get("complex", "adcCfg / adcbufCfg (real or complex ADC)")
+    n, at_p = get("samples", "profileCfg")
+    fs = get("sample_rate", "profileCfg")[0]
+    adc_start, ramp = get("adc_start", "profileCfg")[0], get("ramp_end", "profileCfg")[0]
+    if adc_start + n / fs > ramp * (1 + 1e-9):
+        raise ValidationError(
+            f"{at_p}: {n} samples at {fs / 1e3:g} ksps from adcStartTime {adc_start * 1e6:g} us "
+            f"end at {(adc_start + n / fs) * 1e6:g} us, after rampEndTime {ramp * 1e6:g} us"
+        )
+    if "frame_adc_values" in f.values:
+        v, w = f.values["frame_adc_values"]
+        if v != n * (2 if complex_beat else 1):
+            raise ValidationError(f"{w}: numAdcSamples={v} but the profile has {n} samples")
+    loops, at_l = get("loops", "frameCfg")
+    if not 1 <= loops <= COUNTS["chirps_per_frame"]:
+        raise ValidationError(
+            f"{at_l}: frameCfg numLoops={loops} is outside 1 to {COUNTS['chirps_per_frame']}"
+        )
+    slope = get("slope", "profileCfg")[0]
+    try:
+        waveform = FMCW(
+            carrier=get("start_freq", "profileCfg")[0],
+            bandwidth=slope * ramp,
+            chirp_duration=ramp,
+            samples_per_chirp=n,
+            sample_rate=fs,
+            chirps_per_frame=loops,
+            complex_beat=bool(complex_beat),
+        )
+    except ValidationError as exc:
+        raise ValidationError(f"{at_p}: {exc}") from None
+    interleaved = bool(f.values.get("interleaved", (False, ""))[0])
+    lanes = f.values.get("lanes", (None, ""))[0]
+    device = f.values.get("device", (None, ""))[0]
+    if device is not None:
+        from .dca1000 import DCA1000_DEVICES
+
+        if device not in DCA1000_DEVICES:
+            raise ValidationError(f"{src}: device {device} is not one the DCA1000 reader knows")
+        if (DCA1000_DEVICES[device] == "interleaved") != interleaved and "interleaved" in f.values:
+            raise ValidationError(
+                f"{f.values['interleaved'][1]}: channel interleave "
+                f"{'on' if interleaved else 'off'} contradicts the {device} lane layout"
+            )
+        interleaved = DCA1000_DEVICES[device] == "interleaved"
+    frames, _ = get("frames", "frameCfg")
+    return TIConfig(
+        waveform=waveform,
+        rx=rx,
+        tx=tx,
+        chirp_tx=tuple(chirp_tx),
+        frames=int(frames),
+        frame_period=float(get("frame_period", "frameCfg")[0]),
+        idle_time=float(get("idle_time", "profileCfg")[0]),
+        adc_start_time=float(adc_start),
+        ramp_end_time=float(ramp),
+        adc_bits=int(get("adc_bits", "adcCfg (ADC bits)")[0]),
+        iq_swap=bool(f.values.get("iq_swap", (False, ""))[0]),
+        interleaved=interleaved,
+        lanes=None if lanes is None else int(lanes),
+        lvds_header=bool(f.values.get("lvds_header", (False, ""))[0]),
+        device=device,
+        sources=sources,
+        notes=tuple(f.notes),
+    )

@@ -1,0 +1,108 @@
+"""``radarloc run --data CAPTURE --radar-config PROFILE``: every frame, resumable, on Dask."""
+
+import json
+
+import numpy as np
+import pytest
+
+from radarloc.cli import main
+from radarloc.io import outdir, read_dca1000, read_ti_config
+from radarloc.io import recording as rec
+from radarloc.pipeline import Pipeline, PipelineConfig
+from test_ti_capture import PROFILE, _encode, _packets, _signal
+
+
+@pytest.fixture(scope="module")
+def capture(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cap")
+    (d / "p.cfg").write_text(PROFILE.format(swap=1, loops=8))
+    x = _signal(20, 2, 4, 8, 64, seed=11)
+    (d / "cap.bin").write_bytes(_packets(_encode(x, "non-interleaved", swap=True), drop=(9,)))
+    return d
+
+
+def _run(capture, out, *extra):
+    return main(["run", "--data", str(capture / "cap.bin"), "--radar-config",
+                 str(capture / "p.cfg"), "--board", "iwr1843boost", "--sensor-height", "0.5",
+                 "--out", str(out), "-q", *extra])  # fmt: skip
+
+
+def test_every_frame_to_jsonl_csv_and_summary(capture, tmp_path, capsys):
+    assert _run(capture, tmp_path / "o") == 0
+    o = tmp_path / "o"
+    lines = (o / "objects.jsonl").read_text().splitlines()
+    recs = [json.loads(line) for line in lines]
+    assert [r["frame"] for r in recs] == list(range(20))
+    assert recs[1]["time_s"] == pytest.approx(0.040)
+    assert sum(r["lost_chirps"] > 0 for r in recs) == 1
+    csv = (o / "objects.csv").read_text()
+    assert csv.startswith("frame,time_s,x_m,y_m,z_m,") and "\r" not in csv
+    assert len(csv.splitlines()) == 1 + sum(len(r["objects"]) for r in recs)
+    summary = json.loads((o / "summary.json").read_text())
+    assert summary["summary"]["frames"] == 20 and summary["frames_resumed"] == 0
+    assert "1 UDP packets lost" in summary["report"][0]
+    assert outdir.verify(o) == []
+    assert "20 frames (20 now, 0 resumed" in capsys.readouterr().out
+    # the same objects as the library, frame by frame
+    cfg = read_ti_config(capture / "p.cfg")
+    d = read_dca1000(capture / "cap.bin", config=cfg, board="IWR1843BOOST", origin=(0, 0, 0.5))
+    pipe = Pipeline(PipelineConfig(sensor_height=0.5))
+    for k, objs in pipe.run_frames(d):
+        got = [np.nan if o["y_m"] is None else o["y_m"] for o in recs[k]["objects"]]
+        np.testing.assert_allclose(got, objs.positions[:, 1], rtol=1e-9)
+
+
+def test_frames_range_and_interrupted_run_resumes(capture, tmp_path, monkeypatch):
+    assert _run(capture, tmp_path / "whole", "--frames", "3:17") == 0
+    whole = (tmp_path / "whole" / "objects.jsonl").read_bytes()
+    assert [json.loads(x)["frame"] for x in whole.splitlines()] == list(range(3, 17))
+    real = rec.process_frames
+
+    def dies_at_frame_11(path, options, config, a, b, kernels):
+        if a >= 11:
+            raise KeyboardInterrupt
+        return real(path, options, config, a, b, kernels)
+
+    monkeypatch.setattr(rec, "process_frames", dies_at_frame_11)
+    assert _run(capture, tmp_path / "o", "--frames", "3:17") == 130
+    part = tmp_path / "o" / "objects.jsonl.partial"
+    assert part.read_bytes() == whole[: len(part.read_bytes())] and part.stat().st_size
+    with open(part, "ab") as fh:  # a line cut short by the crash
+        fh.write(b'{"frame": 11, "ti')
+    monkeypatch.setattr(rec, "process_frames", real)
+    assert _run(capture, tmp_path / "o", "--frames", "3:17") == 0
+    assert (tmp_path / "o" / "objects.jsonl").read_bytes() == whole
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["frames_resumed"] == 8 and summary["frames_processed_now"] == 6
+    assert not part.exists() and outdir.verify(tmp_path / "o") == []
+
+
+def test_dask_workers_give_the_serial_result(capture, tmp_path):
+    pytest.importorskip("distributed")
+    assert _run(capture, tmp_path / "serial") == 0
+    assert _run(capture, tmp_path / "dask", "--workers", "2") == 0
+    for name in ("objects.jsonl", "objects.csv"):
+        assert (tmp_path / "serial" / name).read_bytes() == (tmp_path / "dask" / name).read_bytes()
+
+
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        ((), None),
+        (("--frames", "30:40"), "holds 20 frames"),
+        (("--frames", "5:2"), "START < STOP"),
+        (("--workers", "2", "--scheduler", "tcp://127.0.0.1:1"), "not both"),
+    ],
+)
+def test_bad_record_options(capture, tmp_path, capsys, extra, match):
+    if match is None:  # no --sensor-height
+        code = main(["run", "--data", str(capture / "cap.bin"), "--radar-config",
+                     str(capture / "p.cfg"), "--out", str(tmp_path / "o")])  # fmt: skip
+        match = "--sensor-height M"
+    else:
+        try:
+            code = _run(capture, tmp_path / "o", *extra)
+        except SystemExit as exc:  # argparse refuses it
+            code = exc.code
+    assert code == 2
+    assert match in capsys.readouterr().err

@@ -1,0 +1,389 @@
+"""TI mmWave configurations and DCA1000 captures built byte by byte from TI's documents.
+
+The captures here are written value by value with ``struct`` from the layouts of TI's
+"mmWave Radar Device ADC Raw Data Capture" (SWRA581) and the DCA1000 user guide (UDP packets:
+a little-endian uint32 sequence number from 1, a 48-bit byte count, the payload), not with
+radarloc's writer; OpenRadar's ``organize`` (the ``openradar`` package, a test dependency) is
+a second, independent reader of the 2-lane complex layout.
+"""
+
+import importlib.metadata
+import importlib.util
+import json
+import struct
+
+import numpy as np
+import pytest
+
+from radarloc.array import BOARDS, board
+from radarloc.errors import RadarlocWarning, ValidationError
+from radarloc.io import open_dca1000, read_dca1000, read_ti_config
+from radarloc.pipeline import Pipeline
+
+PROFILE = """\
+% an IWR1843 profile as the mmWave SDK's visualizer writes it
+sensorStop
+flushCfg
+dfeDataOutputMode 1
+channelCfg 15 5 0
+adcCfg 2 1
+adcbufCfg -1 0 {swap} 1 1
+profileCfg 0 77 7 6 60 0 0 60 1 64 2000 0 0 30
+chirpCfg 0 0 0 0 0 0 0 1
+chirpCfg 1 1 0 0 0 0 0 4
+frameCfg 0 1 {loops} 0 40 1 0
+lowPower 0 0
+guiMonitor -1 1 1 0 0 0 1
+cfarCfg -1 0 2 8 4 3 0 15 1
+lvdsStreamCfg -1 0 1 0
+sensorStart
+"""
+
+
+def _cfg(tmp_path, swap=1, loops=3, text=None, name="p.cfg"):
+    p = tmp_path / name
+    p.write_text(text if text is not None else PROFILE.format(swap=swap, loops=loops))
+    return p
+
+
+def _signal(frames, n_tx, n_rx, loops, n, complex_=True, seed=0):
+    """Integer test samples (frames, tx, rx, loops, n): a tone per channel plus noise."""
+    g = np.random.default_rng(seed)
+    t = np.arange(n)
+    f0 = 0.05 + 0.013 * np.arange(n_tx * n_rx).reshape(n_tx, n_rx)
+    tone = 3000 * np.exp(2j * np.pi * f0[..., None, None] * t)
+    x = tone[None] * np.exp(1j * g.uniform(0, 7, (frames, 1, 1, loops, 1)))
+    x = x + 20 * (g.standard_normal(x.shape) + 1j * g.standard_normal(x.shape))
+    x = np.rint(x.real) + 1j * np.rint(x.imag)
+    return x if complex_ else x.real
+
+
+def _encode(x, layout, swap=False):
+    """Bytes of samples (frames, tx, rx, loops, n) in TI's capture order, value by value."""
+    frames, n_tx, n_rx, loops, n = x.shape
+    out = bytearray()
+    put = lambda v: out.extend(struct.pack("<h", int(v)))  # noqa: E731
+    cplx = np.iscomplexobj(x)
+    for f in range(frames):
+        for loop in range(loops):
+            for t in range(n_tx):
+                if layout == "non-interleaved":  # receivers in turn; pairs I0 I1 Q0 Q1
+                    for r in range(n_rx):
+                        s = x[f, t, r, loop]
+                        for k in range(0, n, 2 if cplx else 1):
+                            if not cplx:
+                                put(s[k])
+                                continue
+                            first, second = (s.imag, s.real) if swap else (s.real, s.imag)
+                            put(first[k]), put(first[k + 1]), put(second[k]), put(second[k + 1])
+                else:  # four lanes side by side; unused lanes zero
+                    for k in range(n):
+                        lanes = [x[f, t, r, loop, k] if r < n_rx else 0 for r in range(4)]
+                        if not cplx:
+                            for v in lanes:
+                                put(np.real(v))
+                            continue
+                        first = [np.imag(v) if swap else np.real(v) for v in lanes]
+                        second = [np.real(v) if swap else np.imag(v) for v in lanes]
+                        for v in first + second:
+                            put(v)
+    return bytes(out)
+
+
+def _packets(stream, payload=1456, drop=(), swap=(), dup=()):
+    """DCA1000 UDP records (header + payload) of a byte stream, with faults injected."""
+    recs = []
+    for i, a in enumerate(range(0, len(stream), payload)):
+        head = struct.pack("<I", i + 1) + a.to_bytes(6, "little")
+        recs.append(head + stream[a : a + payload])
+    for i, j in swap:
+        recs[i], recs[j] = recs[j], recs[i]
+    for i in dup:
+        recs.insert(i + 1, recs[i])
+    return b"".join(r for k, r in enumerate(recs) if k not in drop)
+
+
+def _want(x):
+    """Expected FMCWData samples: (frames, tx * rx, loops, n)."""
+    f, t, r, loop, n = x.shape
+    return x.reshape(f, t * r, loop, n)
+
+
+# -- configuration files ------------------------------------------------------------------
+
+
+def test_sdk_profile_every_capture_field(tmp_path):
+    c = read_ti_config(_cfg(tmp_path, swap=1, loops=3))
+    w = c.waveform
+    assert (c.rx, c.tx, c.chirp_tx) == ((0, 1, 2, 3), (0, 2), (0, 2))
+    assert w.carrier == 77e9 and w.chirp_duration == pytest.approx(60e-6)
+    assert w.slope == pytest.approx(60e12) and w.sample_rate == pytest.approx(2e6)
+    assert w.samples_per_chirp == 64 and w.chirps_per_frame == 3 and w.complex_beat
+    assert c.iq_swap and not c.interleaved and c.adc_bits == 16 and not c.lvds_header
+    assert c.frames == 0 and c.frame_period == pytest.approx(0.040)
+    assert c.idle_time == pytest.approx(7e-6) and c.chirp_period == pytest.approx(67e-6)
+    assert [n.split(": ")[1].split()[0] for n in c.notes] == ["lowPower", "guiMonitor", "cfarCfg"]
+    assert "p.cfg:12" in c.notes[0]  # each note names its line
+    assert "Q first" in repr(c) and "TX[1, 3]" in repr(c)
+
+
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (("adcCfg 2 1", "adcCfg 2 0"), r"p.cfg:\d+: complex=True contradicts complex=False"),
+        (("chirpCfg 1 1 0 0 0 0 0 4", "chirpCfg 1 1 0 0 0 0 0 2"), "TX2, which .* not enable"),
+        (("chirpCfg 1 1 0 0 0 0 0 4", "chirpCfg 1 1 0 0 0 0 0 6"), "one transmitter per chirp"),
+        (("chirpCfg 1 1 0 0 0 0 0 4\n", ""), "chirp 1 of the frame has no chirpCfg"),
+        (("profileCfg 0 77 7 6 60", "profileCfg 0 77 7 40 60"), "after rampEndTime 60 us"),
+        (("profileCfg 0 77 7 6 60 0 0 60 1 64 2000 0 0 30", "profileCfg 0 77 7 6 60 0 0 60"),
+         r"p.cfg:8: profileCfg has 8 values; expected 14"),
+        (("adcCfg 2 1", "adcCfg 2 x1"), r"p.cfg:6: adcCfg adcOutputFmt='x1' is not a number"),
+        (("dfeDataOutputMode 1", "dfeDataOutputMode 3"), "advanced-frame"),
+        (("frameCfg 0 1 3 0 40 1 0\n", ""), "no frameCfg"),
+        (("channelCfg 15 5 0", "channelCfg 0 5 0"), "at least one bit"),
+        (("chirpCfg 0 0 0 0 0 0 0 1", "chirpCfg 0 0 0 5 0 0 0 1"), "per-chirp variations"),
+        (("frameCfg 0 1 3", "frameCfg 0 1 0"), r"p.cfg:11: frameCfg numLoops=0"),
+    ],
+)
+def test_sdk_profile_errors_name_the_line(tmp_path, edit, match):
+    text = PROFILE.format(swap=1, loops=3).replace(*edit)
+    with pytest.raises(ValidationError, match=match):
+        read_ti_config(_cfg(tmp_path, text=text))
+
+
+def test_hostile_config_files(tmp_path):
+    with pytest.raises(ValidationError, match="no such configuration file"):
+        read_ti_config(tmp_path / "none.cfg")
+    big = tmp_path / "big.cfg"
+    big.write_bytes(b"% " + b"x" * (5 * 2**20))
+    with pytest.raises(ValidationError, match="is not a radar configuration"):
+        read_ti_config(big)
+    binary = tmp_path / "bin.cfg"
+    binary.write_bytes(b"\xff\xfe\x00channelCfg")
+    with pytest.raises(ValidationError, match="not text"):
+        read_ti_config(binary)
+    deep = tmp_path / "deep.mmwave.json"
+    deep.write_text("[" * 100000 + "]" * 100000)
+    with pytest.raises(ValidationError, match="nested too deep|neither"):
+        read_ti_config(deep)
+    nan = PROFILE.format(swap=1, loops=3).replace("profileCfg 0 77", "profileCfg 0 nan")
+    with pytest.raises(ValidationError, match="must be finite"):
+        read_ti_config(_cfg(tmp_path, text=nan))
+    with pytest.raises(ValidationError, match="exactly one radar configuration"):
+        read_ti_config(_cfg(tmp_path, name="a.cfg"), _cfg(tmp_path, name="b.cfg"))
+
+
+def _studio_json(swap=0, lanes="0x3", tx="0x5", bits=2):
+    return {
+        "mmWaveDevice": "awr1843",
+        "mmWaveDevices": [{
+            "rfConfig": {
+                "rlChanCfg_t": {"rxChannelEn": "0xF", "txChannelEn": tx, "cascading": 0},
+                "rlAdcOutCfg_t": {"fmt": {"b2AdcBits": bits, "b2AdcOutFmt": 1}},
+                "rlProfiles": [{"rlProfileCfg_t": {
+                    "profileId": 0, "startFreqConst_GHz": 77.0, "idleTimeConst_usec": 7.0,
+                    "adcStartTimeConst_usec": 6.0, "rampEndTime_usec": 60.0,
+                    "freqSlopeConst_MHz_usec": 60.0, "numAdcSamples": 64,
+                    "digOutSampleRate": 2000.0}}],
+                "rlChirps": [
+                    {"rlChirpCfg_t": {"chirpStartIdx": 0, "chirpEndIdx": 0, "profileId": 0,
+                                      "txEnable": "0x1"}},
+                    {"rlChirpCfg_t": {"chirpStartIdx": 1, "chirpEndIdx": 1, "profileId": 0,
+                                      "txEnable": "0x4"}}],
+                "rlFrameCfg_t": {"chirpStartIdx": 0, "chirpEndIdx": 1, "numLoops": 3,
+                                 "numFrames": 8, "framePeriodicity_msec": 40.0,
+                                 "numAdcSamples": 128},
+            },
+            "rawDataCaptureConfig": {
+                "rlDevDataFmtCfg_t": {"iqSwapSel": swap, "chInterleave": 1},
+                "rlDevLaneEnable_t": {"laneEn": lanes},
+            },
+        }],
+    }  # fmt: skip
+
+
+def test_mmwave_studio_json_and_setup(tmp_path):
+    mm = tmp_path / "cap.mmwave.json"
+    mm.write_text(json.dumps(_studio_json()))
+    setup = tmp_path / "cap.setup.json"
+    setup.write_text(json.dumps({
+        "configUsed": "C:\\elsewhere\\cap.mmwave.json", "mmWaveDevice": "awr1843",
+        "DCA1000Config": {"lvdsMode": 2, "dataLoggingMode": "raw"},
+    }))  # fmt: skip
+    c = read_ti_config(mm, setup)
+    assert (c.chirp_tx, c.rx, c.frames, c.lanes, c.device) == ((0, 2), (0, 1, 2, 3), 8, 2,
+                                                               "xwr18xx")  # fmt: skip
+    assert not c.iq_swap and c.waveform.samples_per_chirp == 64
+    assert any("configUsed not opened" in n for n in c.notes)
+    # the same radar as the .cfg (with I first)
+    cfg = read_ti_config(_cfg(tmp_path, swap=0, loops=3))
+    assert c.waveform == cfg.waveform and c.chirp_tx == cfg.chirp_tx
+    setup.write_text(json.dumps({"DCA1000Config": {"lvdsMode": 1}}))
+    with pytest.raises(ValidationError, match="lanes=4 contradicts lanes=2"):
+        read_ti_config(mm, setup)
+    bad = _studio_json()
+    bad["mmWaveDevices"][0]["rfConfig"]["rlFrameCfg_t"]["numAdcSamples"] = 100
+    mm.write_text(json.dumps(bad))
+    with pytest.raises(ValidationError, match="numAdcSamples=100 but the profile has 64"):
+        read_ti_config(mm)
+    mm.write_text(json.dumps(_studio_json(tx=True)))
+    with pytest.raises(ValidationError, match="txChannelEn=True must be an integer"):
+        read_ti_config(mm)
+
+
+# -- captures ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("swap", [0, 1])
+def test_two_lane_complex_capture_by_hand(tmp_path, swap):
+    cfg = read_ti_config(_cfg(tmp_path, swap=swap, loops=3))
+    x = _signal(2, 2, 4, 3, 64)
+    p = tmp_path / "adc_data.bin"
+    p.write_bytes(_encode(x, "non-interleaved", swap=bool(swap)))
+    d = read_dca1000(p, config=cfg)
+    np.testing.assert_array_equal(d.samples, _want(x))
+    assert d.pairs.tolist() == [[t, 2 + r] for t in range(2) for r in range(4)]
+    assert d.lost is None
+    # read with the wrong I/Q order, the spectrum is mirrored: the reader says so
+    wrong = _cfg(tmp_path, swap=1 - swap, loops=3, name="wrong.cfg")
+    with pytest.warns(RadarlocWarning, match="mirrored spectrum"):
+        read_dca1000(p, config=wrong)
+
+
+def _openradar_organize():
+    """OpenRadar's DCA1000.organize, loaded from its file (its package imports scikit-learn)."""
+    try:
+        dist = importlib.metadata.distribution("openradar")
+    except importlib.metadata.PackageNotFoundError:
+        pytest.skip("openradar (a test dependency) is not installed")
+    spec = importlib.util.spec_from_file_location(
+        "openradar_adc", dist.locate_file("mmwave/dataloader/adc.py")
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.DCA1000.organize
+
+
+def test_agrees_with_openradar(tmp_path):
+    organize = _openradar_organize()
+    cfg = read_ti_config(_cfg(tmp_path, swap=0, loops=3))
+    x = _signal(2, 2, 4, 3, 64, seed=3)
+    raw = _encode(x, "non-interleaved")
+    p = tmp_path / "adc_data.bin"
+    p.write_bytes(raw)
+    d = read_dca1000(p, config=cfg)
+    values = np.frombuffer(raw, "<i2")
+    per = values.size // 2
+    for f in range(2):
+        theirs = organize(values[f * per : (f + 1) * per].astype(float), 3 * 2, 4, 64)
+        # theirs: (loops * tx, rx, n) in time order; ours (tx * rx, loops, n)
+        ours = d.samples[f].reshape(2, 4, 3, 64).transpose(2, 0, 1, 3).reshape(6, 4, 64)
+        np.testing.assert_array_equal(ours, theirs)
+
+
+@pytest.mark.parametrize("complex_", [True, False])
+@pytest.mark.parametrize("swap", [False, True])
+def test_four_lane_interleaved_capture_by_hand(tmp_path, complex_, swap):
+    text = PROFILE.format(swap=int(swap), loops=2).replace(f"adcbufCfg -1 0 {int(swap)} 1 1",
+                        f"adcbufCfg -1 {0 if complex_ else 1} {int(swap)} 0 1")  # fmt: skip
+    text = text.replace("adcCfg 2 1", "adcCfg 2 1" if complex_ else "adcCfg 2 0")
+    text = text.replace("channelCfg 15 5 0", "channelCfg 7 5 0")  # three receivers
+    cfg = read_ti_config(_cfg(tmp_path, text=text))
+    assert cfg.interleaved and cfg.rx == (0, 1, 2)
+    x = _signal(2, 2, 3, 2, 64, complex_=complex_, seed=5)
+    p = tmp_path / "adc_data.bin"
+    p.write_bytes(_encode(x, "interleaved", swap=swap))
+    d = read_dca1000(p, config=cfg, device="xwr14xx")
+    np.testing.assert_array_equal(d.samples, _want(x))
+    with pytest.raises(ValidationError, match="lane layout"):
+        read_dca1000(p, config=cfg, device="xwr18xx")
+
+
+def test_packets_lost_reordered_duplicated(tmp_path):
+    cfg = read_ti_config(_cfg(tmp_path, swap=1, loops=3))
+    x = _signal(4, 2, 4, 3, 64, seed=7)
+    stream = _encode(x, "non-interleaved", swap=True)
+    frame_bytes = len(stream) // 4  # 6144: packets of 1456 bytes straddle chirps and frames
+    p = tmp_path / "adc_data_Raw_0.bin"
+    p.write_bytes(_packets(stream, drop=(5,), swap=((2, 3),), dup=(8,)))
+    cap = open_dca1000(p, config=cfg)
+    assert cap.packets and len(cap) == 4
+    assert "1 UDP packets lost, 1 out of order, 1 duplicated" in cap.report[0]
+    d = cap.read()
+    # packet 5 (0-based) held stream bytes 7280..8736: frame 1, bytes 1136..2592 of it
+    a, b = 5 * 1456 - frame_bytes, 6 * 1456 - frame_bytes
+    chirp_bytes = 4 * 64 * 4  # one chirp of four receivers, complex int16
+    hit = set(range(a // chirp_bytes, (b - 1) // chirp_bytes + 1))  # chirps (loop, tx) in time
+    want_lost = np.zeros((4, 8, 3), bool)
+    for c in hit:
+        loop, t = divmod(c, 2)
+        rx_bytes = 64 * 4
+        for r in range(4):
+            lo, hi = c * chirp_bytes + r * rx_bytes, c * chirp_bytes + (r + 1) * rx_bytes
+            if lo < b and hi > a:
+                want_lost[1, t * 4 + r, loop] = True
+    np.testing.assert_array_equal(d.lost, want_lost)
+    good = ~d.lost[..., None] & np.ones(64, bool)
+    np.testing.assert_array_equal(d.samples[good], _want(x)[good])  # nothing shifted
+    # the lost packet's bytes, and only those, read as zeros
+    holed = tmp_path / "holed.bin"
+    holed.write_bytes(stream[: 5 * 1456] + bytes(1456) + stream[6 * 1456 :])
+    np.testing.assert_array_equal(d.samples, read_dca1000(holed, config=cfg).samples)
+    # frame by frame gives the same, with the loss only on frame 1
+    per = list(cap.frames())
+    assert [f.lost is not None for f in per] == [False, True, False, False]
+    np.testing.assert_array_equal(np.concatenate([f.samples for f in per]), d.samples)
+    # the same stream without headers reads the same where nothing was lost
+    raw = tmp_path / "adc_data.bin"
+    raw.write_bytes(stream)
+    np.testing.assert_array_equal(read_dca1000(raw, config=cfg).samples, _want(x))
+
+
+def test_packets_of_another_size_and_truncation(tmp_path):
+    cfg = read_ti_config(_cfg(tmp_path, swap=1, loops=3))
+    x = _signal(2, 2, 4, 3, 64, seed=8)
+    stream = _encode(x, "non-interleaved", swap=True)
+    p = tmp_path / "raw.bin"
+    p.write_bytes(_packets(stream, payload=1024))
+    d = read_dca1000(p, config=cfg, packet_bytes=1024)
+    np.testing.assert_array_equal(d.samples, _want(x))
+    with pytest.raises(ValidationError, match="byte count .* 1456"):
+        read_dca1000(p, config=cfg, packets=True)
+    p.write_bytes(_packets(stream)[:-100])  # the last frame cut short
+    with pytest.raises(ValidationError, match="1 whole frames"):
+        read_dca1000(p, config=cfg)
+    d = read_dca1000(p, config=cfg, partial="drop")
+    np.testing.assert_array_equal(d.samples, _want(x)[:1])
+
+
+def test_boards_rebuild_tis_virtual_tables_and_place_antennas(tmp_path):
+    aop = board("iwr6843aop").virtual()
+    np.testing.assert_array_equal(aop[:, 0], [-1, -1, 0, 0, -3, -3, -2, -2, -1, -1, 0, 0])
+    np.testing.assert_array_equal(aop[:, 1], [-1, 0, -1, 0, -3, -2, -3, -2, -3, -2, -3, -2])
+    isk = board("IWR6843ISK").virtual()
+    np.testing.assert_array_equal(isk[:, 0], [0, -1, -2, -3, -2, -3, -4, -5, -4, -5, -6, -7])
+    np.testing.assert_array_equal(isk[:, 1], [-1] * 4 + [0] * 4 + [-1] * 4)
+    assert {"AWR1843BOOST", "IWR1843BOOST", "IWR6843ISK", "IWR6843AOP"} <= set(BOARDS)
+    cfg = read_ti_config(_cfg(tmp_path, swap=1, loops=3))
+    x = _signal(1, 2, 4, 3, 64)
+    p = tmp_path / "adc_data.bin"
+    p.write_bytes(_encode(x, "non-interleaved", swap=True))
+    d = read_dca1000(p, config=cfg, board="awr1843boost", origin=(0, 0, 0.5))
+    lam = cfg.waveform.wavelength
+    tx, rx = d.positions[:2], d.positions[2:]
+    np.testing.assert_allclose(tx[1] - tx[0], [-2 * lam, 0, 0])  # TX1 and TX3: 2 wavelengths
+    np.testing.assert_allclose(np.diff(rx[:, 0]), -lam / 2)
+    assert tx[0, 2] == pytest.approx(0.5 - lam / 2)
+    with pytest.raises(ValidationError, match="expected one of"):
+        read_dca1000(p, config=cfg, board="AWR9999")
+
+
+def test_pipeline_leaves_lost_chirps_out(tmp_path):
+    cfg = read_ti_config(_cfg(tmp_path, swap=1, loops=3))
+    x = _signal(2, 2, 4, 3, 64, seed=9)
+    p = tmp_path / "r.bin"
+    p.write_bytes(_packets(_encode(x, "non-interleaved", swap=True), drop=(1,)))
+    d = read_dca1000(p, config=cfg, origin=(0, 0, 0.5))
+    assert d.lost is not None and d.lost[0, 0].any()
+    frames = list(Pipeline().run_frames(d))
+    assert [k for k, _ in frames] == [0, 1]
