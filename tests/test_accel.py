@@ -6,7 +6,7 @@ import warnings
 import numpy as np
 import pytest
 
-from radarloc import ValidationError, _accel
+from radarloc import ValidationError, _accel, _linalg_kernel
 from radarloc.geometry import planar_points, two_circles
 
 
@@ -191,7 +191,7 @@ def test_tall_svd_equals_lapack_svd():
             a = a * np.logspace(0, -8, k)  # graded columns
         elif kind == 4 and k > 2:
             a[:, 2] = a[:, 0] + 1e-9 * a[:, 1]  # nearly dependent
-        u, s, vh = _accel.tall_svd(a)
+        u, s, vh = _linalg_kernel.tall_svd(a)
         u2, s2, _ = np.linalg.svd(a, full_matrices=False)
         assert np.all(np.diff(s) <= 0)
         # singular values to rounding of the largest (Jacobi is accurate for tiny ones too)
@@ -205,7 +205,7 @@ def test_tall_svd_equals_lapack_svd():
         u2k = u2[:, keep2]
         np.testing.assert_allclose(uk @ uk.conj().T, u2k @ u2k.conj().T, atol=1e-12)
         np.testing.assert_allclose(vh @ vh.conj().T, np.eye(k), atol=1e-13)
-    u, s, vh = _accel.tall_svd(np.zeros((5, 3), complex))
+    u, s, vh = _linalg_kernel.tall_svd(np.zeros((5, 3), complex))
     assert (s == 0).all() and (u == 0).all()
 
 
@@ -733,7 +733,7 @@ def test_no_kernel_runs_as_python_when_the_kernels_are_on():
         for m in METHODS.values():
             m.solve(r, r + 0.01, sensors=(0.0, -0.2, 0.2) if m.n_sensors == 3 else (0.0, 0.2))
         multilaterate(z, model, sigma=1e-3)
-        _accel.tall_svd(np.ones((8, 2), complex))
+        _linalg_kernel.tall_svd(np.ones((8, 2), complex))
     finally:
         sys.setprofile(None)
     assert not seen, f"kernels run as Python: {sorted(seen)}"

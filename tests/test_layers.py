@@ -9,7 +9,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "src" / "radarloc"
 LAYERS = [
     {"errors", "constants", "__init__"},
     {"limits", "_validation", "_signal", "_accel", "results"},
-    {"waveform"},
+    {"waveform", "_linalg_kernel"},
     {"data", "geometry", "array"},
     {"spectral", "analysis", "simulation"},
     {"multipath", "association"},

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from . import _accel
+from . import _accel, _linalg_kernel
 
 
 def _both(fn):
@@ -131,7 +131,7 @@ def check_tall_svd() -> None:
         a = g.standard_normal((m, k)) + 1j * g.standard_normal((m, k))
         if trial % 3 == 1 and k > 1:
             a[:, 1] = a[:, 0]
-        _, s, _ = _accel.tall_svd(a)
+        _, s, _ = _linalg_kernel.tall_svd(a)
         s2 = np.linalg.svd(a, compute_uv=False)
         if not np.allclose(s, s2, rtol=1e-12, atol=1e-14 * s2[0]):
             raise AssertionError("singular values differ from LAPACK's")

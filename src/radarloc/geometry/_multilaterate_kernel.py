@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _accel
-from .._accel import jacobi_svd as _jacobi_svd
-from .._accel import solve_small as _solve
+from .._linalg_kernel import jacobi_svd as _jacobi_svd
+from .._linalg_kernel import solve_small as _solve
 
 __all__ = ["lm_positions"]
 

@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _accel
-from .._accel import gram_schmidt as _gram_schmidt
-from .._accel import jacobi_svd as _jacobi_svd
-from .._accel import solve_small as _solve
+from .._linalg_kernel import gram_schmidt as _gram_schmidt
+from .._linalg_kernel import jacobi_svd as _jacobi_svd
+from .._linalg_kernel import solve_small as _solve
 
 __all__ = ["LM_MAX_DAMPING", "lm_stopped"]
 
@@ -245,7 +245,7 @@ def _vp_rows(
 
     Real and imaginary parts in separate rows (planar: the loops over samples vectorise).
     The columns' QR by reorthogonalised Gram-Schmidt and the SVD of ``R = U_r S V_h``
-    (:func:`radarloc._accel.tall_svd`'s parts) stay factored: the projection onto the kept
+    (:func:`radarloc._linalg_kernel.tall_svd`'s parts) stay factored: the projection onto the kept
     left singular vectors is ``Q U_k U_k^H Q^H``, applied through the few columns of ``Q``;
     the numpy path's SVD to rounding. ``ws`` is :func:`_vp_workspace` (an LM loop keeps one
     for all its evaluations).
@@ -400,7 +400,7 @@ def _inverse_gram(jac, out):  # pragma: no cover - numba
     """``(J^T J)^-1`` of ``J`` (M, P) into ``out`` (P, P); False if singular or non-finite.
 
     ``J^T J`` by the LM's :func:`_gauss_newton_sums`, then Gaussian elimination with
-    partial pivoting per unit column (``_accel.solve_small``): a 4 x 4 system is too
+    partial pivoting per unit column (``_linalg_kernel.solve_small``): a 4 x 4 system is too
     small for LAPACK's call overhead, which would cost more than the whole inverse.
     """
     m_n, p = jac.shape

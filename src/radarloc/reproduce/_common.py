@@ -9,7 +9,7 @@ from ..simulation import Scatterers, Scene, Sensor, sweep_sparameters
 from ..spectral import sweep_delays
 from ..waveform import SteppedFrequency
 
-__all__ = ["sweep_paths"]
+__all__ = ["sweep_paths", "stack_ranges"]
 
 
 def sweep_paths(
@@ -50,3 +50,39 @@ def sweep_paths(
         axis=1,
     )
     return np.sort(paths, axis=-1)
+
+
+def stack_ranges(
+    zs: object,
+    points: object,
+    sweep,
+    *,
+    snr_db: float,
+    frames: int,
+    rng: np.random.Generator,
+    order: object = 1,
+    amplitudes: object = None,
+) -> np.ndarray:
+    """Simulated one-way ranges (frames, sensors, K) of monostatic sensors on a baseline.
+
+    Shishanov 2019's frame: sensors at ``x = zs`` on the baseline, reflection points ``(x, y)``;
+    each
+    sensor's ``S_ii`` through matrix pencil, no spreading loss, ranges sorted (NaN: not found).
+    """
+    zs = np.asarray(zs, float)
+    return (
+        sweep_paths(
+            points,
+            np.column_stack([zs, np.zeros(zs.size)]),
+            sweep,
+            channels=[(i, i) for i in range(zs.size)],
+            snr_db=snr_db,
+            frames=frames,
+            order=order,
+            estimator="matrix_pencil",
+            spreading="none",
+            amplitudes=amplitudes,
+            rng=rng,
+        )
+        / 2.0
+    )

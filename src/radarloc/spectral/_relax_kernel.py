@@ -26,7 +26,7 @@ import functools
 import numpy as np
 
 from .. import _accel
-from .._accel import solve_small as _solve
+from .._linalg_kernel import solve_small as _solve
 from ._relax_tones import (
     _F_TOL,
     _TWO_PI,
