@@ -106,3 +106,33 @@ def test_bad_record_options(capture, tmp_path, capsys, extra, match):
             code = exc.code
     assert code == 2
     assert match in capsys.readouterr().err
+
+
+def test_folder_of_captures_serial_and_on_dask(capture, tmp_path):
+    folder = tmp_path / "fleet"
+    folder.mkdir()
+    for name, seed in (("a", 1), ("b", 2)):
+        x = _signal(9, 2, 4, 8, 64, seed=seed)
+        (folder / f"{name}.bin").write_bytes(_encode(x, "non-interleaved", swap=True))
+    (folder / "notes.txt").write_text("not a capture")
+    args = ["run", "--data", str(folder), "--radar-config", str(capture / "p.cfg"),
+            "--sensor-height", "0.5", "-q"]  # fmt: skip
+    assert main([*args, "--out", str(tmp_path / "serial")]) == 0
+    top = json.loads((tmp_path / "serial" / "summary.json").read_text())
+    assert [c["folder"] for c in top["captures"]] == ["a", "b"]
+    assert top["total"]["frames"] == 18
+    for name in ("a", "b"):
+        alone = tmp_path / f"alone-{name}"
+        assert main(["run", "--data", str(folder / f"{name}.bin"), "--radar-config",
+                     str(capture / "p.cfg"), "--sensor-height", "0.5", "-q", "--out",
+                     str(alone)]) == 0  # fmt: skip
+        got = (tmp_path / "serial" / name / "objects.jsonl").read_bytes()
+        assert got == (alone / "objects.jsonl").read_bytes()
+        assert outdir.verify(tmp_path / "serial" / name) == []
+    assert outdir.verify(tmp_path / "serial") == []
+    pytest.importorskip("distributed")
+    assert main([*args, "--out", str(tmp_path / "dask"), "--workers", "2"]) == 0
+    for name in ("a", "b"):
+        for f in ("objects.jsonl", "objects.csv"):
+            want = (tmp_path / "serial" / name / f).read_bytes()
+            assert (tmp_path / "dask" / name / f).read_bytes() == want

@@ -387,3 +387,61 @@ def test_pipeline_leaves_lost_chirps_out(tmp_path):
     assert d.lost is not None and d.lost[0, 0].any()
     frames = list(Pipeline().run_frames(d))
     assert [k for k, _ in frames] == [0, 1]
+
+
+def test_layout_file_equals_the_board_table(tmp_path):
+    from radarloc.io import load_layout
+
+    lay = tmp_path / "mine.toml"
+    lay.write_text(
+        'schema = 1\nname = "copy of the 1843 boost"\nunits = "wavelengths"\n'
+        "tx = [[0, -0.5], [-1, 0], [-2, -0.5]]\nrx = [[0, 0], [-0.5, 0], [-1, 0], [-1.5, 0]]\n"
+    )
+    b = load_layout(lay)
+    np.testing.assert_array_equal(b.virtual(), board("AWR1843BOOST").virtual())
+    cfg = read_ti_config(_cfg(tmp_path, swap=1, loops=3))
+    p = tmp_path / "adc_data.bin"
+    p.write_bytes(_encode(_signal(1, 2, 4, 3, 64), "non-interleaved", swap=True))
+    a = read_dca1000(p, config=cfg, board=b, origin=(0, 0, 0.5)).positions
+    want = read_dca1000(p, config=cfg, board="AWR1843BOOST", origin=(0, 0, 0.5)).positions
+    np.testing.assert_allclose(a, want, rtol=0, atol=1e-15)
+    lay.write_text('units = "m"\ntx = [[0, 0]]\nrx = [[0.002, 0], [0.004, 0]]\n')
+    np.testing.assert_allclose(load_layout(lay).positions(0.004)[1][:, 0], [0.002, 0.004])
+    for text, match in [
+        ('tx = [[0, 0]]\nrx = [[0, 0]]\nfoo = 1\n', "unknown keys"),
+        ('tx = [[0, 0]]\nrx = [[0, "a"]]\n', r"rx\[0\]"),
+        ('tx = [[0, 0]]\nrx = [[0, 0]]\nrx_sign = [2]\n', "rx_sign"),
+        ('tx = [[0, 0]]\nrx = [[0, 0]]\nunits = "feet"\n', "units"),
+        ("rx = [[0, 0]]\n", "tx must be a list"),
+        ('tx = [[0, 0]]\nrx = [[0, 1e300]]\n', r"rx\[0\]"),
+    ]:
+        lay.write_text(text)
+        with pytest.raises(ValidationError, match=match):
+            load_layout(lay)
+
+
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (("0 60 1 64 2000", "0 60 1 1000000000 2000"), r"p.cfg:8: .*1000000000 samples"),
+        (("frameCfg 0 1 3 0", "frameCfg 0 1 1000000000000 0"), r"p.cfg:11: frameCfg numLoops"),
+        (("profileCfg 0 77 7 6 60 0 0 60", "profileCfg 0 77 7 6 60 0 0 1e300"), "p.cfg:8"),
+        (("profileCfg 0 77", "profileCfg 0 1e308"), r"p.cfg:8: carrier"),
+        (("0 60 1 64 2000", "0 60 1 64 0"), "p.cfg:8"),
+        (("channelCfg 15 5 0", "channelCfg -1 5 0"), "rxChannelEn=-1"),
+        (("channelCfg 15 5 0", "channelCfg 15 5.5 0"), "txChannelEn"),
+        (("frameCfg 0 1 3", "frameCfg 0 100000 3"), "chirp 2 of the frame has no chirpCfg"),
+    ],
+)
+def test_extreme_config_values_are_one_line_errors(tmp_path, capsys, edit, match):
+    from radarloc.cli import main
+
+    text = PROFILE.format(swap=1, loops=3).replace(*edit)
+    cfg = _cfg(tmp_path, text=text)
+    with pytest.raises(ValidationError, match=match):
+        read_ti_config(cfg)
+    (tmp_path / "c.bin").write_bytes(bytes(64))
+    code = main(["run", "--data", str(tmp_path / "c.bin"), "--radar-config", str(cfg),
+                 "--sensor-height", "0.5", "--out", str(tmp_path / "o")])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("radarloc: error: ")

@@ -39,6 +39,9 @@ class Board:
         +1 or -1: receivers whose feed is rotated by 180 degrees carry -1.
     source : str
         Where the numbers come from.
+    unit : float or None
+        Metres per unit of ``tx`` and ``rx``; None (the tables): half a wavelength of the
+        waveform the positions are asked for.
     """
 
     name: str
@@ -47,6 +50,7 @@ class Board:
     rx: np.ndarray
     rx_sign: np.ndarray
     source: str
+    unit: float | None = None
 
     def positions(
         self, wavelength: float, *, tx: tuple[int, ...] | None = None,
@@ -68,12 +72,12 @@ class Board:
                 raise ValidationError(
                     f"{self.name} has {len(table)} {name} antennas; {name} {bad} is not one"
                 )
-            xz = table[list(idx)] * (wavelength / 2)
+            xz = table[list(idx)] * (wavelength / 2 if self.unit is None else self.unit)
             out.append(o + np.column_stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]]))
         return out[0], out[1]
 
     def virtual(self) -> np.ndarray:
-        """Virtual antennas ``tx + rx`` (half-wavelengths), shape (T * R, 2), TX-major."""
+        """Virtual antennas ``tx + rx`` (in the table's unit), shape (T * R, 2), TX-major."""
         return (self.tx[:, None, :] + self.rx[None, :, :]).reshape(-1, 2)
 
 

@@ -299,6 +299,10 @@ def _parser() -> argparse.ArgumentParser:
         help=f"evaluation board, for its antenna positions: {', '.join(BOARD_NAMES)}",
     )  # fmt: skip
     run.add_argument(
+        "--layout", default=None, metavar="FILE.toml",
+        help="antenna layout of a board not in --board's list (docs/io.md)",
+    )  # fmt: skip
+    run.add_argument(
         "--sensor-height", type=opt.bounded_float(0.0, 100.0, unit="m", lo_open=True),
         default=None, metavar="M",
         help="mounting height of the radar above the ground, metres (multipath height needs it)",

@@ -19,9 +19,17 @@ _CSV_HEAD = ["frame", "time_s", "x_m", "y_m", "z_m", "sigma_z_m", "label", "scor
 
 def _options(args: argparse.Namespace, config) -> dict:
     """Keyword arguments of open_dca1000 from the command line."""
+    board = args.board
+    if args.layout is not None:
+        from ..errors import ValidationError
+        from ..io import load_layout
+
+        if board is not None:
+            raise ValidationError("give --board or --layout, not both")
+        board = load_layout(args.layout)
     opts = {
         "config": config,
-        "board": args.board,
+        "board": board,
         "origin": (0.0, 0.0, float(args.sensor_height)),
         "packet_bytes": args.packet_bytes,
         "partial": "drop" if args.drop_partial else "error",
@@ -33,15 +41,16 @@ def _options(args: argparse.Namespace, config) -> dict:
     return opts
 
 
-def _identity(args: argparse.Namespace, start: int, stop) -> dict:
+def _identity(args: argparse.Namespace, data, start: int, stop) -> dict:
     """What makes this run: its inputs (by path, size, time, checksum) and options."""
     from ..io.recording import file_identity
 
     return {
         "command": "run",
-        "data": file_identity(args.data),
+        "data": file_identity(data),
         "radar_config": [file_identity(p) for p in args.radar_config],
         "board": args.board,
+        "layout": None if args.layout is None else file_identity(args.layout),
         "sensor_height_m": args.sensor_height,
         "frames": [start, stop],
         "device": args.device,
@@ -49,6 +58,31 @@ def _identity(args: argparse.Namespace, start: int, stop) -> dict:
         "packet_bytes": args.packet_bytes,
         "drop_partial": bool(args.drop_partial),
     }
+
+
+#: Most captures one folder may hold.
+MAX_CAPTURES = 10_000
+
+
+def _captures(data) -> list:
+    """The capture files ``--data`` names: the file, or a folder's ``*.bin`` (sorted)."""
+    from pathlib import Path
+
+    from ..errors import ValidationError
+
+    p = Path(data)
+    if p.is_dir():
+        found = sorted(q for q in p.glob("*.bin") if q.is_file())
+        if not found:
+            raise ValidationError(f"--data {p}: a folder with no .bin capture in it")
+        if len(found) > MAX_CAPTURES:
+            raise ValidationError(f"--data {p}: {len(found)} captures, over {MAX_CAPTURES}")
+        return found
+    if not p.name.lower().endswith(".bin"):
+        raise ValidationError(
+            "--radar-config needs --data CAPTURE.bin (a DCA1000 capture) or a folder of them"
+        )
+    return [p]
 
 
 def _num(v, fmt: str = ".6f") -> str:
@@ -99,16 +133,24 @@ def _summary(journal) -> dict:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    """Process every frame (or --frames) of a DCA1000 capture with its TI configuration."""
+    """Process every frame (or --frames) of DCA1000 captures with their TI configuration.
+
+    ``--data`` is one capture (results in ``--out``) or a folder of captures made with the
+    same configuration (each capture's results in ``--out/<name>/``, a summary of all in
+    ``--out``); on Dask every capture's frames share the workers.
+    """
+    import contextlib
+    from pathlib import Path
+
     from .. import __version__
     from ..errors import ValidationError
     from ..io import open_dca1000, read_ti_config
     from ..io.outdir import OutputFolder
-    from ..io.recording import FrameJournal, process_capture
+    from ..io.recording import FrameJournal, file_identity, process_captures
     from ..pipeline import PipelineConfig
 
-    if args.data is None or not str(args.data).lower().endswith(".bin"):
-        raise ValidationError("--radar-config needs --data CAPTURE.bin (a DCA1000 capture)")
+    if args.data is None:
+        raise ValidationError("--radar-config needs --data CAPTURE.bin or a folder of them")
     if args.scenario is not None:
         raise ValidationError("--radar-config replaces the scenario; give one or the other")
     if args.sensor_height is None:
@@ -118,67 +160,98 @@ def cmd_record(args: argparse.Namespace) -> int:
         )
     if args.workers is not None and args.scheduler is not None:
         raise ValidationError("give --workers (an embedded cluster) or --scheduler, not both")
+    files = _captures(args.data)
+    folder = Path(args.data).is_dir()
     config = read_ti_config(*args.radar_config)
     for note in config.notes if not args.quiet else ():
         print(f"radarloc: note: {note}", file=sys.stderr)
     options = _options(args, config)
-    cap = open_dca1000(args.data, **options)
-    start, stop = args.frames if args.frames is not None else (0, None)
-    stop = len(cap) if stop is None else stop
-    if start >= len(cap):
-        raise ValidationError(f"--frames {start}:{stop}: {args.data} holds {len(cap)} frames")
-    stop = min(stop, len(cap))
+    caps = [open_dca1000(f, **options) for f in files]
+    start, stop_arg = args.frames if args.frames is not None else (0, None)
+    for f, cap in zip(files, caps, strict=True):
+        if start >= len(cap):
+            raise ValidationError(f"--frames {start}:{stop_arg}: {f} holds {len(cap)} frames")
     scheduler = "inprocess"
     if args.scheduler is not None or (args.workers or 1) > 1:
         _require("distributed", "sweep", "--workers and --scheduler")
         scheduler = args.scheduler or "local"
-    ident = _identity(args, start, stop)
     pipe_cfg = PipelineConfig(sensor_height=float(args.sensor_height))
-    with OutputFolder(args.out, run=ident, files=_FILES, force=args.force) as out:
-        journal = FrameJournal(out.path, ident, first=start)
-        try:
+    with contextlib.ExitStack() as stack:
+        top = None
+        if folder:
+            run = {"command": "run", "data_folder": str(Path(args.data).resolve()),
+                   "captures": [file_identity(f) for f in files], "frames": [start, stop_arg]}
+            top = stack.enter_context(
+                OutputFolder(args.out, run=run, files=("summary.json",), force=args.force)
+            )  # fmt: skip
+        jobs, outs = [], []
+        for f, cap in zip(files, caps, strict=True):
+            stop = len(cap) if stop_arg is None else min(stop_arg, len(cap))
+            ident = _identity(args, f, start, stop)
+            where = Path(args.out) / f.stem if folder else Path(args.out)
+            out = stack.enter_context(
+                OutputFolder(where, run=ident, files=_FILES, force=args.force)
+            )
+            journal = FrameJournal(out.path, ident, first=start)
+            stack.callback(journal.close)
             if journal.resumed:
-                held = f"{journal.resumed} frames already in {journal.partial.name}"
-                _status(args, f"radarloc run: resuming at frame {journal.next} ({held})")
+                held = f"{journal.resumed} frames already in {journal.partial}"
+                _status(args, f"radarloc run: {f.name}: resuming at frame {journal.next} ({held})")
             _status(args, f"radarloc run: {cap!r}, frames {start}..{stop - 1}")
             for line in cap.report:
                 _status(args, f"radarloc: note: {line}")
-            bar = _progress_bar(args, "frames", unit="frames", every=5.0)
-            res = process_capture(
-                args.data, journal=journal, options=options, config=pipe_cfg, stop=stop,
-                scheduler=scheduler, workers=args.workers, progress=bar,
-            )  # fmt: skip
+            jobs.append((f, journal, stop))
+            outs.append(out)
+        bar = _progress_bar(args, "frames", unit="frames", every=5.0)
+        results = process_captures(
+            jobs, options=options, config=pipe_cfg, scheduler=scheduler, workers=args.workers,
+            progress=bar,
+        )  # fmt: skip
+        docs = []
+        for (f, journal, stop), out, res in zip(jobs, outs, results, strict=True):
             _write_csv(out, journal)
             summary = _summary(journal)
             journal.finish()
-        finally:
-            journal.close()
-        out.adopt("objects.jsonl")
-        _WRITTEN.extend(str(out.path / n) for n in ("objects.jsonl", "objects.csv"))
-        rate = res["frames"] / res["seconds"] if res["seconds"] > 0 else float("nan")
-        doc = {
-            "radarloc": __version__,
-            "data": str(args.data),
-            "radar_config": [str(p) for p in args.radar_config],
-            "capture": res["capture"],
-            "config": repr(config),
-            "frames": [start, stop],
-            "frames_processed_now": res["frames"],
-            "frames_resumed": res["resumed"],
-            "seconds": round(res["seconds"], 3),
-            "frames_per_second": round(rate, 2) if rate == rate else None,
-            "report": res["report"],
-            "summary": summary,
-        }
-        out.write("summary.json", json.dumps(doc, indent=1) + "\n")
-        _WRITTEN.append(str(out.path / "summary.json"))
-        _WRITTEN.append(str(out.commit()))
-    s = summary
-    print(
-        f"radarloc run: {args.data}: {s['frames']} frames ({res['frames']} now, "
-        f"{res['resumed']} resumed, {rate:.1f} frames/s), {s['objects']} objects "
-        f"({', '.join(f'{k} {v}' for k, v in s['traversable'].items()) or 'none'}); "
-        f"{s['frames_with_lost_chirps']} frames with lost chirps"
-    )
+            out.adopt("objects.jsonl")
+            rate = res["frames"] / res["seconds"] if res["seconds"] > 0 else float("nan")
+            doc = {
+                "radarloc": __version__,
+                "data": str(f),
+                "radar_config": [str(p) for p in args.radar_config],
+                "capture": res["capture"],
+                "config": repr(config),
+                "frames": [start, stop],
+                "frames_processed_now": res["frames"],
+                "frames_resumed": res["resumed"],
+                "seconds": round(res["seconds"], 3),
+                "frames_per_second": round(rate, 2) if rate == rate else None,
+                "report": res["report"],
+                "summary": summary,
+            }
+            out.write("summary.json", json.dumps(doc, indent=1) + "\n")
+            _WRITTEN.extend(str(out.path / n) for n in _FILES)
+            _WRITTEN.append(str(out.commit()))
+            docs.append(doc)
+            s = summary
+            print(
+                f"radarloc run: {f}: {s['frames']} frames ({res['frames']} now, "
+                f"{res['resumed']} resumed, {rate:.1f} frames/s), {s['objects']} objects "
+                f"({', '.join(f'{k} {v}' for k, v in s['traversable'].items()) or 'none'}); "
+                f"{s['frames_with_lost_chirps']} frames with lost chirps"
+            )
+        if top is not None:
+            total = {k: sum(d["summary"][k] for d in docs)
+                     for k in ("frames", "objects", "frames_with_lost_chirps")}  # fmt: skip
+            seconds = results[0]["seconds"] if results else 0.0
+            now = sum(r["frames"] for r in results)
+            top.write("summary.json", json.dumps({
+                "radarloc": __version__, "data_folder": str(args.data),
+                "captures": [{"data": d["data"], "folder": Path(d["data"]).stem,
+                              "summary": d["summary"]} for d in docs],
+                "total": total, "seconds": round(seconds, 3),
+                "frames_per_second": round(now / seconds, 2) if seconds > 0 else None,
+            }, indent=1) + "\n")  # fmt: skip
+            _WRITTEN.append(str(top.path / "summary.json"))
+            _WRITTEN.append(str(top.commit()))
     _status(args, f"wrote {', '.join(_WRITTEN)}")
     return 0

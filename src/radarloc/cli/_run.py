@@ -111,7 +111,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         from ._record import cmd_record
 
         return cmd_record(args)
-    for opt, value in (("--board", args.board), ("--frames", args.frames),
+    for opt, value in (("--board", args.board), ("--layout", args.layout),
+                       ("--frames", args.frames),
                        ("--workers", args.workers), ("--scheduler", args.scheduler),
                        ("--sensor-height", args.sensor_height)):  # fmt: skip
         if value is not None:

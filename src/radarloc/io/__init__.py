@@ -2,6 +2,7 @@
 
 from .dca1000 import DCA1000_DEVICES, DCA1000Capture, open_dca1000, read_dca1000, write_dca1000
 from .hdf5 import load_hdf5, save_hdf5
+from .layout import load_layout
 from .npz import load_npz, save_npz
 from .results import (
     RESULTS_SCHEMA_VERSION,
@@ -48,4 +49,5 @@ __all__ = [
     "write_dca1000",
     "TIConfig",
     "read_ti_config",
+    "load_layout",
 ]

@@ -314,6 +314,7 @@ class DCA1000Capture:
 
 
 def _positions(config, board, tx_positions, rx_positions, n_tx, n_rx, wavelength, origin):
+    from ..array import Board
     from ..array import board as get_board
 
     if tx_positions is not None or rx_positions is not None:
@@ -330,7 +331,7 @@ def _positions(config, board, tx_positions, rx_positions, n_tx, n_rx, wavelength
     o = np.asarray(origin, float).reshape(3)
     if board is None:  # the aperture (millimetres) is below what a range or height resolves
         return np.tile(o, (n_tx, 1)), np.tile(o, (n_rx, 1))
-    b = get_board(board)
+    b = board if isinstance(board, Board) else get_board(board)
     if config is not None:
         return b.positions(wavelength, tx=config.chirp_tx, rx=config.rx, origin=o)
     return b.positions(wavelength, tx=tuple(range(n_tx)), rx=tuple(range(n_rx)), origin=o)
@@ -343,7 +344,7 @@ def open_dca1000(
     waveform: FMCW | None = None,
     tx_positions: object = None,
     rx_positions: object = None,
-    board: str | None = None,
+    board: object = None,
     origin: object = (0.0, 0.0, 0.0),
     device: str | None = None,
     adc_bits: int | None = None,
@@ -434,9 +435,10 @@ def read_dca1000(
     tx_positions, rx_positions : array_like, shape (T, 3) and (R, 3), optional
         Positions of the transmitters (in TDM chirp order) and receivers, metres. Needed
         without a config; with one they replace the board's.
-    board : str, optional
-        An evaluation board of :data:`radarloc.array.BOARDS`: antenna positions from its
-        table (at the waveform's wavelength) around ``origin``. With neither positions nor a
+    board : str or Board, optional
+        An evaluation board of :data:`radarloc.array.BOARDS` (or a layout file's, from
+        :func:`radarloc.io.load_layout`): antenna positions from its table (at the
+        waveform's wavelength) around ``origin``. With neither positions nor a
         board, every antenna sits at ``origin`` (enough for range and multipath height).
     origin : array_like, shape (3,)
         Where the board's TX1 is, metres (e.g. ``(0, 0, mounting height)``).

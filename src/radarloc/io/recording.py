@@ -23,7 +23,9 @@ from ..pipeline import Pipeline, PipelineConfig
 from .dca1000 import open_dca1000
 from .results import _objects
 
-__all__ = ["FrameJournal", "process_capture", "frame_record", "CHUNK_FRAMES"]
+__all__ = [
+    "FrameJournal", "process_capture", "process_captures", "frame_record", "CHUNK_FRAMES",
+]  # fmt: skip
 
 #: Frames one task processes (one Dask task, or one read of the memory map in-process).
 CHUNK_FRAMES = 8
@@ -201,30 +203,53 @@ def process_capture(
         ``frames`` processed now, ``resumed`` (frames the journal held), ``seconds``,
         ``capture`` (its repr) and ``report`` (what the reader found).
     """
+    return process_captures(
+        [(path, journal, stop)], options=options, config=config, scheduler=scheduler,
+        workers=workers, progress=progress,
+    )[0]  # fmt: skip
+
+
+def process_captures(
+    jobs: list[tuple],
+    *,
+    options: dict,
+    config: PipelineConfig | None = None,
+    scheduler: str = "inprocess",
+    workers: int | None = None,
+    progress: Callable[[int, int, float], None] | None = None,
+) -> list[dict]:
+    """:func:`process_capture` for several captures ``(path, journal, stop)`` at once.
+
+    On Dask every capture's chunks share the cluster (a folder of captures keeps all workers
+    busy); each journal still receives its frames in order. Returns one dict per capture.
+    """
     from .. import _accel
 
     config = PipelineConfig() if config is None else config
     kernels = _accel.available()
-    cap = open_dca1000(path, **options)
-    stop = len(cap) if stop is None else min(stop, len(cap))
-    start = journal.next
-    cap.read(min(start, len(cap) - 1), min(start, len(cap) - 1) + 1)  # its warnings, said here
-    chunks = [(a, min(a + CHUNK_FRAMES, stop)) for a in range(start, stop, CHUNK_FRAMES)]
-    total = max(stop - start, 0)
+    caps, chunks = [], []
+    for j, (path, journal, stop) in enumerate(jobs):
+        cap = open_dca1000(path, **options)
+        stop = len(cap) if stop is None else min(stop, len(cap))
+        last = min(journal.next, len(cap) - 1)
+        cap.read(last, last + 1)  # the capture's warnings, said here
+        caps.append(cap)
+        starts = range(journal.next, stop, CHUNK_FRAMES)
+        chunks += [(j, a, min(a + CHUNK_FRAMES, stop)) for a in starts]
+    total = sum(b - a for _, a, b in chunks)
     t0 = time.perf_counter()
-    done = 0
+    done = [0] * len(jobs)
 
-    def emit(records: list) -> None:
-        nonlocal done
+    def emit(j: int, records: list) -> None:
         for r in records:
-            journal.append(r)
-        done += len(records)
+            jobs[j][1].append(r)
+        done[j] += len(records)
         if progress is not None:
-            progress(done, total, time.perf_counter() - t0)
+            progress(sum(done), total, time.perf_counter() - t0)
 
     if scheduler == "inprocess" or len(chunks) <= 1:
-        for a, b in chunks:
-            emit(process_frames(str(path), options, config, a, b, kernels))
+        for j, a, b in chunks:
+            emit(j, process_frames(str(jobs[j][0]), options, config, a, b, kernels))
     else:
         from distributed import as_completed
 
@@ -232,26 +257,31 @@ def process_capture(
 
         client, cluster = dask_client(scheduler, workers, len(chunks))
         try:
-            task = (str(path), options, config)
             futs = {
-                client.submit(process_frames, *task, a, b, kernels, pure=False): a
-                for a, b in chunks
-            }
-            waiting: dict[int, list] = {}
+                client.submit(process_frames, str(jobs[j][0]), options, config, a, b, kernels,
+                              pure=False): (j, a)
+                for j, a, b in chunks
+            }  # fmt: skip
+            waiting: dict[tuple, list] = {}
             for fut in as_completed(futs):
                 waiting[futs[fut]] = fut.result()
-                while journal.next in waiting:  # in frame order, whatever order they finish
-                    emit(waiting.pop(journal.next))
+                for j, (_, journal, _) in enumerate(jobs):  # in frame order, as they finish
+                    while (j, journal.next) in waiting:
+                        emit(j, waiting.pop((j, journal.next)))
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
-    journal.flush()
-    return {
-        "frames": done,
-        "resumed": journal.resumed,
-        "seconds": time.perf_counter() - t0,
-        "capture": repr(cap),
-        "report": list(cap.report),
-        "radarloc": __version__,
-    }
+    out = []
+    seconds = time.perf_counter() - t0
+    for j, (_, journal, _) in enumerate(jobs):
+        journal.flush()
+        out.append({
+            "frames": done[j],
+            "resumed": journal.resumed,
+            "seconds": seconds,
+            "capture": repr(caps[j]),
+            "report": list(caps[j].report),
+            "radarloc": __version__,
+        })  # fmt: skip
+    return out

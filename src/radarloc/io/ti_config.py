@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ValidationError
-from ..limits import COUNTS
+from ..limits import COUNTS, check_range
 from ..waveform import FMCW
 
 __all__ = ["TIConfig", "read_ti_config", "device_family"]
@@ -55,6 +55,16 @@ _CFG_ARGS = {
     "frameCfg": ("chirpStartIdx", "chirpEndIdx", "numLoops", "numFrames",
                  "framePeriodicity", "triggerSelect", "frameTriggerDelay"),
     "lvdsStreamCfg": ("subFrameIdx", "enableHeader", "dataFmt", "enableSW"),
+}  # fmt: skip
+#: Arguments that are counts, indices, masks or codes: integers.
+_INTEGER_ARGS = {
+    *(f"channelCfg {n}" for n in _CFG_ARGS["channelCfg"]),
+    *(f"adcCfg {n}" for n in _CFG_ARGS["adcCfg"]),
+    *(f"adcbufCfg {n}" for n in _CFG_ARGS["adcbufCfg"]),
+    *(f"lvdsStreamCfg {n}" for n in _CFG_ARGS["lvdsStreamCfg"]),
+    "dfeDataOutputMode modeType", "profileCfg profileId", "profileCfg numAdcSamples",
+    "chirpCfg startIdx", "chirpCfg endIdx", "chirpCfg profileId", "chirpCfg txEnableMask",
+    "frameCfg chirpStartIdx", "frameCfg chirpEndIdx", "frameCfg numLoops", "frameCfg numFrames",
 }  # fmt: skip
 #: Commands that change nothing in the capture and are not worth a note.
 _QUIET = {"sensorStop", "flushCfg", "sensorStart"}
@@ -220,7 +230,8 @@ def _parse_cfg(text: str, path: Path, f: _Fields) -> None:
                 f"({' '.join(names)})"
             )
         vals = zip(names, args[: len(names)], strict=True)
-        v = {n: _number(t, where, f"{cmd} {n}") for n, t in vals}
+        v = {n: _number(t, where, f"{cmd} {n}", integer=f"{cmd} {n}" in _INTEGER_ARGS)
+             for n, t in vals}  # fmt: skip
         if cmd == "dfeDataOutputMode":
             if v["modeType"] != 1:
                 raise ValidationError(
@@ -288,6 +299,9 @@ def _profiles(profiles: dict[int, tuple], f: _Fields) -> None:
             "is supported"
         )
     for pid, (v, where) in profiles.items():
+        if v["numAdcSamples"] != int(v["numAdcSamples"]):
+            n = v["numAdcSamples"]
+            raise ValidationError(f"{where}: numAdcSamples={n:g} must be an integer")
         if used and pid not in used:
             f.notes.append(f"{where}: profile {pid} not used by any chirp")
             continue
@@ -322,6 +336,13 @@ def _num(d: dict, key: str, where: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise ValidationError(f"{where}.{key}={v!r} must be a finite number")
     return float(v)
+
+
+def _int(d: dict, key: str, where: str) -> int:
+    v = _num(d, key, where)
+    if v != int(v):
+        raise ValidationError(f"{where}.{key}={d[key]!r} must be an integer")
+    return int(v)
 
 
 def _node(d: object, key: str, where: str) -> dict:
@@ -360,7 +381,7 @@ def _parse_mmwave_json(doc: object, path: Path, f: _Fields) -> None:
             "numAdcSamples": _num(pc, "numAdcSamples", w),
             "digOutSampleRate": _num(pc, "digOutSampleRate", w),
         }
-        profiles[int(_num(pc, "profileId", w))] = (v, w)
+        profiles[_int(pc, "profileId", w)] = (v, w)
     for k, c in enumerate(rf.get("rlChirps") or []):
         w = f"{where}.rlChirps[{k}].rlChirpCfg_t"
         cc = _node(c, "rlChirpCfg_t", f"{where}.rlChirps[{k}]")
@@ -368,18 +389,18 @@ def _parse_mmwave_json(doc: object, path: Path, f: _Fields) -> None:
                   "adcStartTimeVar_usec"):  # fmt: skip
             if n in cc and _num(cc, n, w) != 0:
                 raise ValidationError(f"{w}.{n}: per-chirp variations are not supported")
-        f.chirps.append((int(_num(cc, "chirpStartIdx", w)), int(_num(cc, "chirpEndIdx", w)),
-                         int(_num(cc, "profileId", w)), _hex(cc.get("txEnable"), f"{w}.txEnable"),
+        f.chirps.append((_int(cc, "chirpStartIdx", w), _int(cc, "chirpEndIdx", w),
+                         _int(cc, "profileId", w), _hex(cc.get("txEnable"), f"{w}.txEnable"),
                          w))  # fmt: skip
     fr = _node(rf, "rlFrameCfg_t", where)
     w = f"{where}.rlFrameCfg_t"
-    f.set("chirp_start", int(_num(fr, "chirpStartIdx", w)), w)
-    f.set("chirp_end", int(_num(fr, "chirpEndIdx", w)), w)
-    f.set("loops", int(_num(fr, "numLoops", w)), w)
-    f.set("frames", int(_num(fr, "numFrames", w)), w)
+    f.set("chirp_start", _int(fr, "chirpStartIdx", w), w)
+    f.set("chirp_end", _int(fr, "chirpEndIdx", w), w)
+    f.set("loops", _int(fr, "numLoops", w), w)
+    f.set("frames", _int(fr, "numFrames", w), w)
     f.set("frame_period", _num(fr, "framePeriodicity_msec", w) * 1e-3, w)
     if "numAdcSamples" in fr:
-        f.set("frame_adc_values", int(_num(fr, "numAdcSamples", w)), w)
+        f.set("frame_adc_values", _int(fr, "numAdcSamples", w), w)
     _profiles(profiles, f)
     raw = devs[0].get("rawDataCaptureConfig")
     if isinstance(raw, dict):
@@ -526,6 +547,17 @@ def _build(f: _Fields, sources: tuple[str, ...]) -> TIConfig:
     n, at_p = get("samples", "profileCfg")
     fs = get("sample_rate", "profileCfg")[0]
     adc_start, ramp = get("adc_start", "profileCfg")[0], get("ramp_end", "profileCfg")[0]
+    for name, value, kind in (("digOutSampleRate", fs, "sample_rate"),
+                              ("rampEndTime", ramp, "chirp_duration")):  # fmt: skip
+        try:
+            check_range(name, value, kind)
+        except ValidationError as exc:
+            raise ValidationError(f"{at_p}: {exc} (in SI units)") from None
+    if not (0 <= adc_start < ramp and 1 <= n <= COUNTS["samples_per_chirp"]):
+        raise ValidationError(
+            f"{at_p}: adcStartTime {adc_start * 1e6:g} us and {n} samples: expected an ADC "
+            f"start within the ramp and 1 to {COUNTS['samples_per_chirp']} samples"
+        )
     if adc_start + n / fs > ramp * (1 + 1e-9):
         raise ValidationError(
             f"{at_p}: {n} samples at {fs / 1e3:g} ksps from adcStartTime {adc_start * 1e6:g} us "
