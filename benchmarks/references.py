@@ -78,6 +78,27 @@ def matrix_pencil_reference(x: np.ndarray, k: int) -> np.ndarray:
     return out
 
 
+def esprit_covariance_reference(x: np.ndarray, k: int) -> np.ndarray:
+    """Textbook ESPRIT: forward-backward covariance of length-N/2 windows, eigh, LS shift.
+
+    Frequencies (B, k). The plain route of open-source DOA packages: one dense Hermitian
+    eigendecomposition of an M x M covariance per frame.
+    """
+    b, n = x.shape
+    m = n // 2
+    j = np.eye(m)[::-1]
+    out = np.zeros((b, k))
+    for row in range(b):
+        snaps = np.lib.stride_tricks.sliding_window_view(x[row], m).T  # (M, N - M + 1)
+        r = snaps @ snaps.conj().T / snaps.shape[1]
+        r = 0.5 * (r + j @ r.conj() @ j)
+        _, v = np.linalg.eigh(r)
+        es = v[:, -k:]
+        z = np.linalg.eigvals(np.linalg.pinv(es[:-1]) @ es[1:])
+        out[row] = np.mod(np.angle(z) / (2 * np.pi), 1.0)
+    return out
+
+
 def two_circles_reference(r1: np.ndarray, r2: np.ndarray, d: float):
     """Plain numpy 'two circles' (000 eq 4) with temporaries, sensors at 0 and d."""
     x = (r1**2 - r2**2 + d**2) / (2 * d)

@@ -178,6 +178,42 @@ def _spectrum_rows(name, f, frames, rows):
             )
 
 
+def case_subspace(frames, rows):
+    """ESPRIT at N = 256 against a textbook covariance ESPRIT; the SVD route by size."""
+    import scipy.sparse.linalg
+
+    from radarloc.spectral._common import check_svd_size, hankel
+
+    f, a, n = np.array([0.1, 0.1 + 1.0 / 256]), np.ones(2), 256
+    x, s2 = tones(f, a, n, frames, 20.0, 5)
+    ours = esprit(x, 2)
+    t_ours = median_time(lambda: esprit(x, 2), 3) / frames
+    ref = references.esprit_covariance_reference(x, 2)
+    t_ref = median_time(lambda: references.esprit_covariance_reference(x, 2), 3) / frames
+    rows.append(dict(
+        case="esprit N=256 K=2 close pair vs covariance ESPRIT", ours_s=t_ours, ref_s=t_ref,
+        unit="s/frame", ours_acc=rmse_ratio(ours.frequencies, f, a, n, s2),
+        ref_acc=rmse_ratio(ref, f, a, n, s2), acc="RMSE/sqrt(CRB)",
+        reference="forward-backward covariance (M = N/2), numpy eigh, LS shift invariance",
+    ))  # fmt: skip
+    notes = []
+    for size, p in ((128, 2), (256, 2), (256, 8), (384, 2), (1601, 4)):
+        # ESPRIT's own matrix: forward-backward windows of p tones at 20 dB
+        y, _ = tones(np.linspace(0.1, 0.4, p), np.ones(p), size, 1, 20.0, 6)
+        h = hankel(y, 2 * size // 3)
+        h = np.concatenate([h, np.flip(h, axis=-2).conj()], axis=-1)[0]
+        h = np.ascontiguousarray(h.conj().T)
+        t_full = median_time(lambda h=h: np.linalg.svd(h, full_matrices=False), 3)
+        v0 = np.ones(min(h.shape), complex)
+        t_trunc = median_time(
+            lambda h=h, p=p, v0=v0: scipy.sparse.linalg.svds(h, k=p, v0=v0, tol=1e-12), 3
+        )
+        pick = "full" if check_svd_size("bench", 1, *h.shape, p) else "truncated"
+        notes.append(f"N={size} K={p}: full {t_full * 1e3:.1f} ms, truncated "
+                     f"{t_trunc * 1e3:.1f} ms -> {pick}")  # fmt: skip
+    rows[-1]["note"] = "SVD choice (one frame): " + "; ".join(notes)
+
+
 def case_mp(frames, repeat, rows):
     n = 1601
     f = np.array([0.1, 0.1 + 1.5 / n, 0.3])
@@ -546,6 +582,7 @@ def main(argv=None) -> int:
         "relax K=4 close pair", np.array([0.1, 0.1 + 0.8 / 256, 0.3, 0.35]), 5 if q else 40, rows
     )
     case_mp(2 if q else 10, 3, rows)
+    case_subspace(5 if q else 40, rows)
     case_two_circles(10**5 if q else 10**7, 9, rows)
     case_three_sensor(10**5 if q else 10**7, 9, rows)
     case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)

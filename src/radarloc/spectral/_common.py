@@ -263,7 +263,10 @@ def check_svd_size(what: str, b: int, r: int, c: int, p: int, *, n: int | None =
     full SVD copies the whole batch and needs about as much again in workspace; the
     truncated one copies one matrix at a time. ``n``: the samples (default ``r + c - 1``).
     """
-    full = min(r, c) < 256 or 3 * p >= min(r, c)
+    small = min(r, c)
+    # make bench's "SVD choice" row: the truncated SVD wins from ~100 columns while the
+    # components are at most a third of them
+    full = small < 96 or 3 * p >= small
     need = 16.0 * r * c * (3 * b if full else 2)
     check_bytes(
         f"{what} on {r + c - 1 if n is None else n} samples (a {r} x {c} data matrix)", need,
@@ -276,9 +279,10 @@ def check_svd_size(what: str, b: int, r: int, c: int, p: int, *, n: int | None =
 def principal_right(y: np.ndarray, p: int, *, what: str = "the estimator") -> np.ndarray:
     """The ``p`` principal right singular vectors of each matrix (B, r, c), as (B, c, p).
 
-    Large matrices with few components use a truncated Lanczos SVD
-    (`scipy.sparse.linalg.svds`), several times faster than the full SVD at 1601 points.
-    Small ones use LAPACK's full SVD, which is faster there. ``y`` is usually a strided
+    Matrices of a hundred columns or more with few components use a truncated Lanczos SVD
+    (`scipy.sparse.linalg.svds`): four times faster than LAPACK's full SVD at 256 samples
+    and two components, many times at 1601 points. Small ones, or many components, use the
+    full SVD, which is faster there (:func:`check_svd_size` decides). ``y`` is usually a strided
     Hankel view: the memory its factorisation needs is checked first (``what`` names the
     caller in the message).
     """
