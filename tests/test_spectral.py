@@ -356,3 +356,81 @@ def test_smooth_length_is_the_next_5_smooth_integer():
     for n in [*range(1, 2100), 6404, 123457]:
         assert smooth_length(n) == brute(n), n
     assert smooth_length(4 * 1601) == 6480  # not scipy's 6468 = 2^2 3 7^2 11
+
+
+def test_matrix_pencil_forward_backward_nears_the_bound_for_close_pairs():
+    # Two undamped tones 0.8 bin apart at N = 256, 30 dB; the Cramer-Rao bound from
+    # analysis.crb_tones (Fisher matrix), tones generated here. Subspace methods stay above
+    # the bound for close pairs at any SNR (their asymptotic variance); forward-backward
+    # averaging removes a good part of the gap (2.0x -> 1.5x here, 500 frames: +-5 %).
+    g = np.random.default_rng(21)
+    n, frames, s2 = 256, 500, 10 ** (-30 / 10)
+    f = np.array([0.1, 0.1 + 0.8 / n])
+    t = np.arange(n)
+    ph = np.exp(2j * np.pi * g.uniform(0, 1, (frames, 2)))
+    x = (ph[:, :, None] * np.exp(2j * np.pi * f[:, None] * t)).sum(1)
+    x = x + np.sqrt(s2 / 2) * (g.standard_normal(x.shape) + 1j * g.standard_normal(x.shape))
+    crb = np.sqrt(crb_tones(f, np.ones(2), n, s2))
+
+    def ratio(res):
+        e = np.sort(res.frequencies, axis=-1) - f
+        return np.max(np.sqrt(np.mean(e**2, axis=0)) / crb)
+
+    plain = ratio(matrix_pencil(x, 2))
+    fb = ratio(matrix_pencil(x, 2, forward_backward=True))
+    assert fb < 0.85 * plain and fb < 1.7
+    # apart, both at the bound; damped data keep the default (no averaging)
+    far = np.array([0.1, 0.3])
+    y = (ph[:50, :, None] * np.exp(2j * np.pi * far[:, None] * t)).sum(1)
+    y = y + np.sqrt(s2 / 2) * (g.standard_normal(y.shape) + 1j * g.standard_normal(y.shape))
+    e = np.sort(matrix_pencil(y, 2, forward_backward=True).frequencies, axis=-1) - far
+    assert np.max(np.sqrt(np.mean(e**2, axis=0)) / np.sqrt(crb_tones(far, np.ones(2), n, s2))) < 1.3
+    with pytest.raises(ValidationError, match="forward_backward"):
+        matrix_pencil(y, 2, forward_backward=1)
+
+
+@pytest.mark.parametrize("snr_db", [None, 30.0])
+def test_relax_four_tones_a_bin_apart_reach_the_least_squares_optimum(snr_db):
+    # Four equal tones 1 bin apart, N = 64, random phases (generated here). RELAX alone
+    # ended in a local minimum in 6-12 % of such frames with converged=True; with the
+    # subspace-started joint fits every frame reaches the optimum that the joint polish
+    # started from the truth finds (the cost to 1e-6); the worst frequency error at 30 dB is
+    # then a noise excursion of a tight cluster (under 0.25 bin; local minima were 0.6).
+    from radarloc.spectral.relax import _component, _polish
+
+    g = np.random.default_rng(40)
+    n, frames = 64, 150
+    f = 0.1 + np.arange(4) / n
+    t = np.arange(n)
+    ph = np.exp(2j * np.pi * g.uniform(0, 1, (frames, 4)))
+    x = (ph[:, :, None] * np.exp(2j * np.pi * f[:, None] * t)).sum(1)
+    if snr_db is not None:
+        s2 = 10 ** (-snr_db / 10)
+        x = x + np.sqrt(s2 / 2) * (g.standard_normal(x.shape) + 1j * g.standard_normal(x.shape))
+    r = relax(x, 4)
+    ft, at, _ = _polish(x, np.tile(f, (frames, 1)), ph.astype(complex), False, iters=100)
+    res = x - _component(ft, at, n, False)
+    best = np.einsum("bn,bn->b", res.conj(), res).real
+    assert (r.cost <= best * (1 + 1e-6) + 1e-18 * n).all()
+    assert np.abs(np.sort(r.frequencies, axis=-1) - f).max() * n < 0.25
+    assert r.converged.all()
+
+
+def test_relax_says_when_the_residual_keeps_a_tone_inside_the_cluster():
+    # three tones a bin apart fitted with two: the fit cannot be right there, so converged
+    # is False (a tone far from the fitted ones is not this check's business)
+    g = np.random.default_rng(41)
+    n = 64
+    t = np.arange(n)
+    f = 0.2 + np.arange(3) / n
+    ph = np.exp(2j * np.pi * g.uniform(0, 1, (20, 3)))
+    x = (ph[:, :, None] * np.exp(2j * np.pi * f[:, None] * t)).sum(1)
+    x = x + 0.01 * (g.standard_normal(x.shape) + 1j * g.standard_normal(x.shape))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # said by converged, not by a warning
+        r = relax(x, 2)
+    assert (~r.converged).mean() > 0.6
+    far = np.exp(2j * np.pi * 0.1 * t) + np.exp(2j * np.pi * 0.4 * t) + 0.01 * x[:1].real
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert relax(far, 1).converged.all()

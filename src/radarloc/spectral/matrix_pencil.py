@@ -11,6 +11,7 @@ from ..results import SpectralResult
 from ._common import (
     as_samples,
     check_fs,
+    check_svd_size,
     finish_poles,
     hankel,
     principal_right,
@@ -37,6 +38,7 @@ def matrix_pencil(
     order: int | Literal["mdl", "aic"] = 1,
     *,
     pencil: int | None = None,
+    forward_backward: bool = False,
     fs: float = 1.0,
 ) -> SpectralResult:
     """Matrix-pencil estimate of ``K`` (damped) complex exponentials.
@@ -50,6 +52,12 @@ def matrix_pencil(
     pencil : int, optional
         Pencil parameter ``L``, ``K <= L <= N - K``; default ``N // 3``, inside the band
         ``N/3 <= L <= 2N/3`` where Hua & Sarkar found the variance lowest.
+    forward_backward : bool
+        Stack the backward (conjugate-reversed) data's Hankel rows under the forward ones.
+        For undamped tones (poles on the unit circle, as delays of a stepped sweep) the two
+        share the signal subspace and the noise averages: closely spaced pairs come nearer the
+        Cramer-Rao bound. It pulls damped poles towards the unit circle, so it is off by
+        default.
     fs : float
         Sample rate: frequencies (and damping) come back in its unit.
 
@@ -84,6 +92,8 @@ def matrix_pencil(
     """
     xs = as_samples(x, min_samples=3)
     fs = check_fs(fs)
+    if not isinstance(forward_backward, bool):
+        raise ValidationError(f"forward_backward={forward_backward!r} must be True or False")
     real = xs.dtype.kind == "f"
     n = xs.shape[-1]
     batch = xs.shape[:-1]
@@ -94,6 +104,9 @@ def matrix_pencil(
     def poles(frames: np.ndarray, p: int) -> np.ndarray:
         lp = _pencil_length(pencil, n, p)
         y = hankel(frames.astype(np.complex128), n - lp)  # (B, N - L, L + 1)
+        if forward_backward:  # backward rows: conj(x[N-1-n]) has the same unit-circle poles
+            check_svd_size("matrix_pencil", y.shape[0], 2 * y.shape[1], y.shape[2], p, n=n)
+            y = np.concatenate([y, np.flip(y, axis=(-2, -1)).conj()], axis=-2)
         return shift_invariant_poles(principal_right(y, p, what="matrix_pencil"))
 
     return finish_poles("matrix_pencil", flat, batch, orders, kmax, poles, fs=fs)
