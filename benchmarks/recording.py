@@ -98,13 +98,13 @@ def case_recording(rows: list, frames: int = 1000, captures: int = 4) -> None:
             reference=f"the first {part} frames of the same capture",
             note=f"{frames} frames ({cap.stat().st_size / 2**20:.0f} MiB) in {t_all:.1f} s, "
             f"{frames / t_all:.1f} frames/s with start-up, {doc['frames_per_second']:.1f} "
-            "frames/s once started; peak RSS {rss_all:.0f} MiB against "
-            f"{rss_part:.0f} MiB for {part} frames (flat: memory-mapped, one frame at a time); "
+            f"frames/s once started; peak RSS {rss_all:.0f} MiB against "
+            f"{rss_part:.0f} MiB for {part} frames (one frame read at a time); "
             f"objects {summary['traversable']}; capture written in {made:.1f} s",
         ))  # fmt: skip
         fleet = tmp / "fleet"
         fleet.mkdir()
-        per = max(frames // captures, 1)
+        per = max(frames // 2, 1)  # enough work a capture for the workers to pay their start
         for k in range(captures):
             write_capture(fleet / f"cap{k}.bin", per, seed=10 + k)
         t1, _ = _run(fleet, cfg, tmp / "f1")

@@ -53,6 +53,7 @@ def test_every_frame_to_jsonl_csv_and_summary(capture, tmp_path, capsys):
 
 
 def test_frames_range_and_interrupted_run_resumes(capture, tmp_path, monkeypatch):
+    monkeypatch.setattr(rec, "CHUNK_FRAMES", 4)  # frames 3-6, 7-10 finish, 11- is cut
     assert _run(capture, tmp_path / "whole", "--frames", "3:17") == 0
     whole = (tmp_path / "whole" / "objects.jsonl").read_bytes()
     assert [json.loads(x)["frame"] for x in whole.splitlines()] == list(range(3, 17))
@@ -136,3 +137,18 @@ def test_folder_of_captures_serial_and_on_dask(capture, tmp_path):
         for f in ("objects.jsonl", "objects.csv"):
             want = (tmp_path / "serial" / name / f).read_bytes()
             assert (tmp_path / "dask" / name / f).read_bytes() == want
+
+
+def test_netcdf_objects_with_units(capture, tmp_path):
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("h5netcdf")
+    assert _run(capture, tmp_path / "o", "--netcdf", "--frames", "0:6") == 0
+    ds = xr.open_dataset(tmp_path / "o" / "objects.nc", engine="h5netcdf")
+    recs = [json.loads(x) for x in (tmp_path / "o" / "objects.jsonl").read_text().splitlines()]
+    ys = [np.nan if o["y_m"] is None else o["y_m"] for r in recs for o in r["objects"]]
+    np.testing.assert_array_equal(ds["y_m"].values, ys)
+    assert ds["y_m"].attrs == {"long_name": "range", "units": "m"}
+    assert ds["time_s"].attrs["units"] == "s" and ds["label"].attrs["long_name"]
+    assert ds["frame"].values.tolist() == [r["frame"] for r in recs for _ in r["objects"]]
+    ds.close()
+    assert outdir.verify(tmp_path / "o") == []

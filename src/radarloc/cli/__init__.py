@@ -320,6 +320,10 @@ def _parser() -> argparse.ArgumentParser:
         help="process frames on an existing Dask scheduler, tcp://HOST:PORT",
     )  # fmt: skip
     run.add_argument(
+        "--netcdf", action="store_true",
+        help="also write objects.nc (xarray / NetCDF-4, CF units) with --radar-config",
+    )
+    run.add_argument(
         "--device", default=None, choices=DCA1000_DEVICE_NAMES,
         help="DCA1000 lane layout of the capture's device (default: from the configuration, "
         "else xwr18xx)",

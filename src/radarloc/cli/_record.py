@@ -160,6 +160,9 @@ def cmd_record(args: argparse.Namespace) -> int:
         )
     if args.workers is not None and args.scheduler is not None:
         raise ValidationError("give --workers (an embedded cluster) or --scheduler, not both")
+    if args.netcdf:
+        _require("xarray", "sweep", "--netcdf")
+        _require("h5netcdf", "sweep", "--netcdf")
     files = _captures(args.data)
     folder = Path(args.data).is_dir()
     config = read_ti_config(*args.radar_config)
@@ -190,7 +193,8 @@ def cmd_record(args: argparse.Namespace) -> int:
             ident = _identity(args, f, start, stop)
             where = Path(args.out) / f.stem if folder else Path(args.out)
             out = stack.enter_context(
-                OutputFolder(where, run=ident, files=_FILES, force=args.force)
+                OutputFolder(where, run=ident, files=_FILES + ("objects.nc",) * args.netcdf,
+                             force=args.force)  # fmt: skip
             )
             journal = FrameJournal(out.path, ident, first=start)
             stack.callback(journal.close)
@@ -210,6 +214,13 @@ def cmd_record(args: argparse.Namespace) -> int:
         docs = []
         for (f, journal, stop), out, res in zip(jobs, outs, results, strict=True):
             _write_csv(out, journal)
+            if args.netcdf:
+                from ..io.recording import objects_dataset
+                from ..io.sweep import save_sweep
+
+                save_sweep(objects_dataset(journal.records()), out.path / "objects.nc")
+                out.adopt("objects.nc")
+                _WRITTEN.append(str(out.path / "objects.nc"))
             summary = _summary(journal)
             journal.finish()
             out.adopt("objects.jsonl")

@@ -114,7 +114,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     for opt, value in (("--board", args.board), ("--layout", args.layout),
                        ("--frames", args.frames),
                        ("--workers", args.workers), ("--scheduler", args.scheduler),
-                       ("--sensor-height", args.sensor_height)):  # fmt: skip
+                       ("--sensor-height", args.sensor_height),
+                       ("--netcdf", args.netcdf or None)):  # fmt: skip
         if value is not None:
             from ..errors import ValidationError
 

@@ -19,6 +19,42 @@ import numpy as np
 
 from ..errors import ValidationError
 
+
+class FileBytes:
+    """A file read by offset, sliced like a ``uint8`` array: ``f[a:b]``.
+
+    Unlike a memory map, the pages read do not stay mapped into the process, so its
+    resident memory stays that of one frame however much of a long capture is read.
+    """
+
+    def __init__(self, path) -> None:
+        self.path = str(path)
+        self._fh = open(self.path, "rb", buffering=0)  # noqa: SIM115 (closed in close())
+        self._fh.seek(0, 2)
+        self.size = self._fh.tell()
+
+    def __getitem__(self, item: slice) -> np.ndarray:
+        a, b, _ = item.indices(self.size)
+        out = np.empty(max(b - a, 0), np.uint8)
+        view, got = memoryview(out), 0
+        self._fh.seek(a)
+        while got < out.size:
+            k = self._fh.readinto(view[got:])
+            if not k:
+                raise ValidationError(f"{self.path}: shorter than it was ({a + got} bytes)")
+            got += k
+        return out
+
+    def close(self) -> None:
+        """Close the file (idempotent)."""
+        self._fh.close()
+
+    def __del__(self) -> None:
+        fh = getattr(self, "_fh", None)
+        if fh is not None:
+            fh.close()
+
+
 #: Header: sequence number (4 bytes) + byte count (6 bytes).
 HEADER_BYTES = 10
 #: The DCA1000's default payload size.
@@ -63,10 +99,20 @@ class PacketIndex:
         return out, holes
 
 
-def _headers(mm: np.ndarray, record: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Sequence numbers and byte counts of ``n`` records of ``record`` bytes."""
-    h = np.lib.stride_tricks.as_strided(mm, shape=(n, HEADER_BYTES), strides=(record, 1))
-    h = np.array(h, dtype=np.uint64)
+def _headers(mm, record: int, n: int, start: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Sequence numbers and byte counts of ``n`` records of ``record`` bytes from ``start``.
+
+    Read in blocks of records, so a file of any size costs a few megabytes.
+    """
+    parts = []
+    step = max(1, 2**22 // record)
+    for k in range(0, n, step):
+        m = min(step, n - k)
+        block = mm[start + k * record : start + (k + m) * record]
+        if block.size < m * record:  # the last record of the file may be short
+            block = np.concatenate([block, np.zeros(m * record - block.size, np.uint8)])
+        parts.append(block.reshape(m, record)[:, :HEADER_BYTES])
+    h = np.concatenate(parts).astype(np.uint64) if parts else np.zeros((0, 10), np.uint64)
     seq = h[:, 0] | h[:, 1] << 8 | h[:, 2] << 16 | h[:, 3] << 24
     count = np.zeros(n, np.uint64)
     for i in range(6):
@@ -105,10 +151,7 @@ def index_packets(mm: np.ndarray, path: object, payload: int = DEFAULT_PAYLOAD) 
             f"{path}: ends {tail} bytes into a packet header (a truncated packet file, or "
             f"packets of another size than {payload} bytes)"
         )
-    seq, count = _headers(mm[: full * record], record, full) if full else (np.zeros(0, int),) * 2
-    if tail:
-        s2, c2 = _headers(mm[full * record :], record, 1)
-        seq, count = np.concatenate([seq, s2]), np.concatenate([count, c2])
+    seq, count = _headers(mm, record, n)
     lengths = np.full(n, payload, np.int64)
     if tail:
         lengths[-1] = tail - HEADER_BYTES

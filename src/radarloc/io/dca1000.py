@@ -21,7 +21,7 @@ output: a 10-byte header of sequence number and byte count before each payload) 
 and read by the byte counts, so a lost packet zero-fills and flags the chirps it held
 (:attr:`radarloc.data.FMCWData.lost`) instead of shifting every later sample.
 
-:func:`open_dca1000` opens a capture for reading frame by frame from a memory map (memory
+:func:`open_dca1000` opens a capture for reading frame by frame by file offset (memory
 stays flat however long the capture); :func:`read_dca1000` reads frames into one `FMCWData`.
 """
 
@@ -124,7 +124,7 @@ def _sign_extend(v: np.ndarray, bits: int) -> np.ndarray:
 
 
 class DCA1000Capture:
-    """A DCA1000 capture opened for reading, frame by frame, from a memory map.
+    """A DCA1000 capture opened for reading, frame by frame, by file offset.
 
     Made by :func:`open_dca1000`. ``len(capture)`` is the number of whole frames; frames are
     numbered from the start of the capture (a later piece of a split packet capture starts
@@ -169,7 +169,7 @@ class DCA1000Capture:
         size = p.stat().st_size
         if size == 0:
             raise ValidationError(f"{p}: empty file")
-        self._mm = np.memmap(p, dtype=np.uint8, mode="r")
+        self._mm = packets_.FileBytes(p)
         report = []
         if packets == "auto":
             packets = packets_.looks_like_packets(self._mm, packet_bytes)
@@ -232,7 +232,7 @@ class DCA1000Capture:
         fb = self.frame_bytes
         a = (self.first_frame + k) * fb
         if self._index is None:
-            v = self._mm[a : a + count * fb].view("<i2")
+            v = self._mm[a : a + count * fb].view("<i2")  # read by offset, not mapped
             return v, None
         b, holes = self._index.read(self._mm, a, a + count * fb)
         if not holes:
@@ -458,7 +458,7 @@ def read_dca1000(
         What to do with a trailing incomplete frame (a capture stopped mid-frame): raise
         (default) or drop it (reported in the capture's ``report``).
     first_frame, max_frames : int
-        Read only frames ``first_frame .. first_frame + max_frames - 1`` (memory-mapped).
+        Read only frames ``first_frame .. first_frame + max_frames - 1`` (only those are read).
 
     Returns
     -------

@@ -1,6 +1,6 @@
 """Every frame of a recording through the pipeline, into a journal that survives interruption.
 
-:func:`process_capture` reads a DCA1000 capture frame by frame (a memory map: memory stays
+:func:`process_capture` reads a DCA1000 capture frame by frame (by file offset: memory stays
 flat however long the capture), runs :class:`radarloc.pipeline.Pipeline` on each frame, in
 this process or on Dask workers (an embedded ``LocalCluster`` or a scheduler's address: the
 frames are independent, so the results are the same), and appends one JSON line per frame
@@ -25,10 +25,14 @@ from .results import _objects
 
 __all__ = [
     "FrameJournal", "process_capture", "process_captures", "frame_record", "CHUNK_FRAMES",
+    "objects_dataset", "OBJECT_FIELDS",
 ]  # fmt: skip
 
-#: Frames one task processes (one Dask task, or one read of the memory map in-process).
-CHUNK_FRAMES = 8
+#: Frames one task processes (one Dask task): long enough to dwarf a task's overhead,
+#: short enough to spread a capture over the workers and to report progress often.
+CHUNK_FRAMES = 32
+#: Captures a process keeps open for its next task (a packet capture's index is read once).
+_OPEN: dict = {}
 
 
 def frame_record(frame: int, time_s: float, objs, lost_chirps: int) -> dict:
@@ -63,7 +67,7 @@ def process_frames(
         # the capture's warnings were said when it was opened
         warnings.simplefilter("ignore", RadarlocWarning)
         warnings.simplefilter("ignore", _accel.KernelsNotBuiltWarning)
-        cap = open_dca1000(path, **options)
+        cap = _open(path, options)
         pipe = Pipeline(config)
         period = cap.config.frame_period if cap.config is not None else 0.0
         out = []
@@ -74,6 +78,19 @@ def process_frames(
             out.append(frame_record(k, (cap.first_frame + k) * period, objs, lost))
     _accel.enabled = was
     return out
+
+
+def _open(path: str, options: dict):
+    """open_dca1000, kept for the next chunk of the same capture in this process."""
+    import pickle
+
+    st = os.stat(path)
+    key = (os.path.realpath(path), st.st_size, st.st_mtime_ns, pickle.dumps(options))
+    if key not in _OPEN:
+        if len(_OPEN) >= 4:
+            _OPEN.pop(next(iter(_OPEN)))
+        _OPEN[key] = open_dca1000(path, **options)
+    return _OPEN[key]
 
 
 class FrameJournal:
@@ -153,6 +170,51 @@ class FrameJournal:
         os.replace(self.partial, self.path)
         self.sidecar.unlink(missing_ok=True)
         return self.path
+
+
+#: The object columns of a journal, with their units and long names (CF attributes).
+OBJECT_FIELDS = {
+    "frame": ("1", "frame index from the start of the capture"),
+    "time_s": ("s", "frame start time from the start of the capture"),
+    "x_m": ("m", "cross-range"),
+    "y_m": ("m", "range"),
+    "z_m": ("m", "height above the ground"),
+    "sigma_z_m": ("m", "standard deviation of the height"),
+    "label": ("", "real, ghost or ambiguous"),
+    "score": ("1", "association score"),
+    "traversable": ("", "drive_over, drive_under, obstacle or unknown"),
+    "source": ("", "stage that produced the object"),
+}
+
+
+def objects_dataset(records):
+    """The objects of journal records as an ``xarray.Dataset`` over dimension ``object``.
+
+    Each variable of :data:`OBJECT_FIELDS` carries CF ``units`` and ``long_name``; missing
+    values are NaN. Needs xarray (the ``sweep`` extra).
+    """
+    import numpy as np
+    import xarray as xr
+
+    cols: dict[str, list] = {k: [] for k in OBJECT_FIELDS}
+    for rec in records:
+        for o in rec["objects"]:
+            cov = o["covariance_m2"][2][2]
+            row = dict(o, frame=rec["frame"], time_s=rec["time_s"],
+                       sigma_z_m=None if cov is None else max(cov, 0.0) ** 0.5)  # fmt: skip
+            for k in cols:
+                cols[k].append(row[k])
+    data = {}
+    for k, (unit, name) in OBJECT_FIELDS.items():
+        if k in ("label", "traversable", "source"):
+            v = np.asarray(cols[k], dtype=str)
+        elif k == "frame":
+            v = np.asarray(cols[k], dtype=np.int64)
+        else:
+            v = np.asarray([np.nan if c is None else c for c in cols[k]], dtype=float)
+        attrs = {"long_name": name} | ({"units": unit} if unit else {})
+        data[k] = xr.Variable(("object",), v, attrs=attrs)
+    return xr.Dataset(data, attrs={"radarloc": __version__, "Conventions": "CF-1.8"})
 
 
 def file_identity(path: str | os.PathLike) -> dict:

@@ -249,7 +249,7 @@ class SweepStore:
 
 
 def save_sweep(ds, path: str | os.PathLike) -> Path:
-    """Write a sweep's dataset: ``.nc`` (NetCDF-4 via h5netcdf), ``.zarr`` or ``.csv`` (flat).
+    """Write a sweep's (or any) dataset: ``.nc`` (NetCDF-4 via h5netcdf), ``.zarr`` or ``.csv``.
 
     Written atomically (NetCDF and CSV via a temporary file and a rename).
     """

@@ -287,14 +287,23 @@ def dask_client(scheduler: str, workers: int | None, n_tasks: int):
     old = signal.getsignal(signal.SIGINT) if _main_thread() else None
     if old is not None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+    import dask
+
+    # Dask starts workers with MALLOC_TRIM_THRESHOLD_=65536, which also turns off glibc's
+    # adaptive mmap threshold: every array over 128 kB is then a fresh mmap whose pages are
+    # faulted in anew, and a worker spends as much time in the kernel as in radarloc.
+    # Thresholds of tens of megabytes keep such arrays on the heap.
+    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    env.update(MALLOC_TRIM_THRESHOLD_=str(128 << 20), MALLOC_MMAP_THRESHOLD_=str(32 << 20))
     try:
-        cluster = LocalCluster(
-            n_workers=max(1, min(n, n_tasks)),
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",  # a free port: a busy 8787 is no warning
-            silence_logs=50,
-        )
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": env}):
+            cluster = LocalCluster(
+                n_workers=max(1, min(n, n_tasks)),
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",  # a free port: a busy 8787 is no warning
+                silence_logs=50,
+            )
     finally:
         if old is not None:
             signal.signal(signal.SIGINT, old)
