@@ -164,27 +164,37 @@ def _cmd_tof(args: argparse.Namespace) -> int:
     _require("skrf", "io", "Touchstone files")
     import numpy as np
 
-    from ..constants import C
     from ..io import read_touchstone
-    from ..spectral import sweep_delays
+    from ..spectral import ECHO_FLAGS, sweep_echoes
+    from ..spectral.echoes import one_way
 
     data = read_touchstone(args.file)
+    cutoff = None if args.waveguide_cutoff_ghz is None else args.waveguide_cutoff_ghz * 1e9
     head = (
         f"{args.file}: {data.sweep.points} points, {data.sweep.start / 1e9:g}-"
         f"{data.sweep.stop / 1e9:g} GHz, method {args.method}, order {args.order}"
+        + (f", waveguide cut-off {args.waveguide_cutoff_ghz:g} GHz" if cutoff else "")
     )
-    rows = []
+    rows, dropped = [], {}
     for p, (tx, rx) in enumerate(data.pairs):
-        r = sweep_delays(data.s[0, p], data.sweep, method=args.method, order=args.order)
-        for k in np.argsort(np.where(r.valid, r.delays, np.inf)):
-            if r.valid[k]:
-                rows.append(
-                    f"S{rx + 1}{tx + 1} {r.delays[k] * 1e9:10.4f} {r.delays[k] * C:9.4f} "
-                    f"{abs(r.amplitudes[k]):10.3e}"
-                )
+        e = sweep_echoes(data.s[0, p], data.sweep, method=args.method, order=args.order,
+                         cutoff=cutoff, threshold_db=args.threshold_db)  # fmt: skip
+        dist = one_way(e.delays, reflection=tx == rx)
+        for k in np.argsort(e.delays):
+            flag = str(e.flags[k])
+            if flag != "echo" and not args.all:
+                dropped[flag] = dropped.get(flag, 0) + 1
+                continue
+            rows.append(
+                f"S{rx + 1}{tx + 1} {e.delays[k] * 1e12:11.3f} {dist[k]:11.6f} "
+                f"{abs(e.amplitudes[k]):10.3e} {e.relative_db[k]:8.1f}  {flag}"
+            )
     print(head)  # after the estimation: an error leaves no half-printed table
-    print(f"{'S':>4} {'delay ns':>10} {'path m':>9} {'|a|':>10}")
+    print(f"{'S':>4} {'delay ps':>11} {'one-way m':>11} {'|a|':>10} {'dB':>8}  flag")
     print("\n".join(rows))
+    if dropped:
+        why = "; ".join(f"{n} {f}: {ECHO_FLAGS[f]}" for f, n in sorted(dropped.items()))
+        print(f"not listed (--all lists them): {why}")
     return 0
 
 
@@ -370,6 +380,21 @@ def _parser() -> argparse.ArgumentParser:
     tof.add_argument(
         "--order", type=opt.order, default="mdl", help="echoes per channel (1-1000), mdl or aic"
     )
+    tof.add_argument(
+        "--waveguide-cutoff-ghz", type=opt.bounded_float(0.0, 1000.0, unit="GHz", lo_open=True),
+        default=None, metavar="GHZ",
+        help="the measurement is in a waveguide of this cut-off (WR-10: 59.01): its dispersion "
+        "is removed, delays are free-space equivalents",
+    )  # fmt: skip
+    tof.add_argument(
+        "--threshold-db", type=opt.bounded_float(0.0, 400.0, unit="dB", lo_open=True),
+        default=None, metavar="DB", help="list only echoes within DB of the strongest",
+    )  # fmt: skip
+    tof.add_argument(
+        "--all", action="store_true",
+        help="also list the echoes flagged below-noise, below-threshold, unphysical or "
+        "window-edge",
+    )  # fmt: skip
     tof.set_defaults(func=_cmd_tof)
 
     sw = command(

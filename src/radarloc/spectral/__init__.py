@@ -30,6 +30,7 @@ from collections.abc import Callable
 
 from ..errors import ValidationError
 from ..results import SpectralResult
+from .echoes import ECHO_FLAGS, EchoList, sweep_echoes
 from .esprit import esprit
 from .fft import fft_peaks
 from .matrix_pencil import matrix_pencil
@@ -67,6 +68,9 @@ __all__ = [
     "beat_ranges",
     "sweep_delays",
     "RangeResult",
+    "sweep_echoes",
+    "EchoList",
+    "ECHO_FLAGS",
 ]
 
 #: Registry of spectral estimators, keyed by lower-case name.
