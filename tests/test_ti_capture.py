@@ -360,9 +360,9 @@ def test_boards_rebuild_tis_virtual_tables_and_place_antennas(tmp_path):
     aop = board("iwr6843aop").virtual()
     np.testing.assert_array_equal(aop[:, 0], [-1, -1, 0, 0, -3, -3, -2, -2, -1, -1, 0, 0])
     np.testing.assert_array_equal(aop[:, 1], [-1, 0, -1, 0, -3, -2, -3, -2, -3, -2, -3, -2])
-    isk = board("IWR6843ISK").virtual()
+    isk = board("IWR6843ISK").virtual()  # TI's table up to a constant (TX1 level with RX)
     np.testing.assert_array_equal(isk[:, 0], [0, -1, -2, -3, -2, -3, -4, -5, -4, -5, -6, -7])
-    np.testing.assert_array_equal(isk[:, 1], [-1] * 4 + [0] * 4 + [-1] * 4)
+    np.testing.assert_array_equal(isk[:, 1] - 1, [-1] * 4 + [0] * 4 + [-1] * 4)
     assert {"AWR1843BOOST", "IWR1843BOOST", "IWR6843ISK", "IWR6843AOP"} <= set(BOARDS)
     cfg = read_ti_config(_cfg(tmp_path, swap=1, loops=3))
     x = _signal(1, 2, 4, 3, 64)
@@ -373,7 +373,7 @@ def test_boards_rebuild_tis_virtual_tables_and_place_antennas(tmp_path):
     tx, rx = d.positions[:2], d.positions[2:]
     np.testing.assert_allclose(tx[1] - tx[0], [-2 * lam, 0, 0])  # TX1 and TX3: 2 wavelengths
     np.testing.assert_allclose(np.diff(rx[:, 0]), -lam / 2)
-    assert tx[0, 2] == pytest.approx(0.5 - lam / 2)
+    assert tx[0, 2] == pytest.approx(0.5) and (rx[:, 2] == 0.5).all()  # TX1 level with RX
     with pytest.raises(ValidationError, match="expected one of"):
         read_dca1000(p, config=cfg, board="AWR9999")
 
@@ -395,7 +395,7 @@ def test_layout_file_equals_the_board_table(tmp_path):
     lay = tmp_path / "mine.toml"
     lay.write_text(
         'schema = 1\nname = "copy of the 1843 boost"\nunits = "wavelengths"\n'
-        "tx = [[0, -0.5], [-1, 0], [-2, -0.5]]\nrx = [[0, 0], [-0.5, 0], [-1, 0], [-1.5, 0]]\n"
+        "tx = [[0, 0], [-1, 0.5], [-2, 0]]\nrx = [[0, 0], [-0.5, 0], [-1, 0], [-1.5, 0]]\n"
     )
     b = load_layout(lay)
     np.testing.assert_array_equal(b.virtual(), board("AWR1843BOOST").virtual())

@@ -335,30 +335,35 @@ class Pipeline:
         )
 
     def _radars(self, positions: np.ndarray, pairs: np.ndarray, lost=None) -> list[tuple]:
-        """``(channel, tx, rx, sensor, sensor_height)`` of the channels that give heights.
+        """``(channel, tx, rx, sensor, sensor_height, members)`` of the radars.
 
-        One (quasi-)monostatic channel per radar (see ``colocated``), the first that kept a
-        chirp in this frame (``lost``: (P, chirps)); kept for the next frame of the same
-        layout, as :meth:`_geometry` keeps its model.
+        One (quasi-)monostatic channel per radar gives its heights (see ``colocated``): the
+        first that kept a chirp in this frame (``lost``: (P, chirps)). ``members`` are all
+        that radar's channels (a MIMO radar's virtual array, for the azimuth). Kept for the
+        next frame of the same layout, as :meth:`_geometry` keeps its model.
         """
         cfg = self.config
         key = (positions.shape, positions.tobytes(), pairs.shape, pairs.tobytes())
         if lost is not None:
             key = key + (lost.all(axis=1).tobytes(),)
         if self._fmcw_layout is None or self._fmcw_layout[0] != key:
+            mids = (positions[pairs[:, 0]] + positions[pairs[:, 1]]) / 2
+            mono = np.linalg.norm(positions[pairs[:, 0]] - positions[pairs[:, 1]], axis=-1)
+            alive = np.ones(len(pairs), bool) if lost is None else ~lost.all(axis=1)
             chosen, radars = [], []
             for p, (tx, rx) in enumerate(pairs):
-                a, b = positions[tx], positions[rx]
-                if np.linalg.norm(a - b) > cfg.colocated:
+                if mono[p] > cfg.colocated:
                     continue  # multipath heights need a (quasi-)monostatic channel
-                if lost is not None and lost[p].all():
+                if not alive[p]:
                     continue  # every chirp of this channel was lost in this frame
-                sensor = (a + b) / 2
+                sensor = mids[p]
                 if any(np.linalg.norm(sensor - q) <= cfg.colocated for q in radars):
                     continue  # another channel of a radar already used
                 radars.append(sensor)
                 hs = cfg.sensor_height if cfg.sensor_height is not None else sensor[2]
-                chosen.append((p, int(tx), int(rx), sensor, float(hs)))
+                near = np.linalg.norm(mids - sensor, axis=-1) <= cfg.colocated
+                members = np.nonzero(near & (mono <= cfg.colocated) & alive)[0]
+                chosen.append((p, int(tx), int(rx), sensor, float(hs), members))
             self._fmcw_layout = (key, chosen)
         return self._fmcw_layout[1]
 
@@ -367,13 +372,19 @@ class Pipeline:
         finder = height_finder if cfg.height == "exact" else paper_height_finder
         results, ys, hs, stds, unres = {}, [], [], [], []
         lost = _lost(data, frame)
-        for p, tx, rx, sensor, h_s in self._radars(data.positions, data.pairs, lost):
+        xs, sxs = [], []
+        for p, tx, rx, sensor, h_s, members in self._radars(data.positions, data.pairs, lost):
             x = data.samples[frame, p]
             if lost is not None:  # chirps a recording lost are zeros, not measurements
                 x = x[~lost[p]]
             res = finder(x, data.waveform, sensor_height=h_s)
             results[(tx, rx)] = res
-            ys.append(sensor[1] + res.ground_distance)
+            u, u_std, centre = _azimuths(data, frame, lost, members, sensor, res)
+            slant = res.direct * u  # x = R u_x for the direct path's slant range R
+            xs.append(sensor[0] + centre + slant)
+            sxs.append(res.direct * u_std)
+            ground = np.sqrt(np.maximum(res.ground_distance**2 - np.nan_to_num(slant) ** 2, 0))
+            ys.append(sensor[1] + ground)
             hs.append(res.height)
             stds.append(res.height_std)
             unres.append(res.status == HeightStatus.UNRESOLVED)
@@ -381,9 +392,11 @@ class Pipeline:
         pos = np.full((k, 3), np.nan)  # a single radar does not measure cross-range
         hstd = np.concatenate(stds) if stds else np.zeros(0)
         unresolved = np.concatenate(unres) if unres else np.zeros(0, bool)
-        if k:
-            pos[:, 1], pos[:, 2] = np.concatenate(ys), np.concatenate(hs)
         cov = np.full((k, 3, 3), np.nan)
+        if k:
+            pos[:, 0], pos[:, 1] = np.concatenate(xs), np.concatenate(ys)
+            pos[:, 2] = np.concatenate(hs)
+            cov[:, 0, 0] = np.concatenate(sxs) ** 2
         cov[:, 2, 2] = hstd**2
         trav = self._labels(pos[:, 2], hstd) if k else None
         labels = trav.label.copy() if k else np.zeros(0, "<U11")
@@ -399,6 +412,54 @@ class Pipeline:
             source=frozen(np.full(k, f"height:{cfg.height}", "<U24")),
             details={"heights": results, "traversability": trav},
         )
+
+
+def _azimuths(data: FMCWData, frame: int, lost, members, sensor, res) -> tuple:
+    """Direction cosines ``u_x``, their sigmas and the phase centre's x offset (metres).
+
+    From the radar's virtual row (:mod:`radarloc.array.angle`).
+
+    NaN for a radar without a horizontal row of two or more distinct virtual elements, for
+    objects without a direct echo, and where a grating lobe makes the direction ambiguous.
+    """
+    from .array.angle import azimuth, azimuth_row
+
+    t = len(res.direct)
+    nan = (np.full(t, np.nan), np.full(t, np.nan), 0.0)
+    if len(members) < 2 or t == 0:
+        return nan
+    pos, pairs, w = data.positions, data.pairs, data.waveform
+    virtual = pos[pairs[members, 0]] + pos[pairs[members, 1]] - 2 * sensor
+    row = members[azimuth_row(virtual)]
+    virtual = pos[pairs[row, 0]] + pos[pairs[row, 1]] - 2 * sensor
+    if len(row) < 2 or np.ptp(virtual[:, 0]) <= 0:
+        return nan
+    x = data.samples[frame, row]  # (C, chirps, N)
+    if lost is not None:  # chirp averages over the chirps each channel kept
+        keep = ~lost[row][..., None]
+        x = (x * keep).sum(axis=1) / np.maximum(keep.sum(axis=1), 1)
+    else:
+        x = x.mean(axis=1)
+    n = w.samples_per_chirp
+    cells = np.abs(np.fft.fft(x[0])) ** 2
+    var = float(np.median(cells) / np.log(2.0)) / n  # per chirp-averaged sample
+    ok = np.isfinite(res.direct)
+    ab = np.where(ok, res.direct, 0.0)
+    acb = np.where(ok & np.isfinite(res.indirect), res.indirect, ab)
+    # every echo of every object, fitted per channel: the direct path's amplitude apart
+    # from the ground-bounced ones (they share its cell but not its direction cosine)
+    beat = w.beat_frequency(np.concatenate([ab, (ab + acb) / 2, acb]))
+    e = np.exp(2j * np.pi * np.outer(np.arange(n) / w.sample_rate, beat))  # (N, 3T)
+    gram_inv = np.linalg.pinv(e.conj().T @ e)
+    amps = (gram_inv @ (e.conj().T @ x.T))[:t]  # the direct echoes' amplitudes (T, C)
+    noise_var = var * float(np.real(np.diag(gram_inv)[:t]).max())
+    wavelength = C / (w.carrier + w.slope * n / (2 * w.sample_rate))  # mid-sampling
+    az = azimuth(amps, virtual[:, 0], wavelength, noise_var)
+    bad = ~ok | az.ambiguous
+    # the direction is seen from the virtual array's phase centre (half the mean of the
+    # sums tx + rx), not from the channel that gave the heights
+    centre = 0.5 * float(virtual[:, 0].mean())
+    return np.where(bad, np.nan, az.u), np.where(bad, np.nan, az.u_std), centre
 
 
 def _lost(data: SweepData | FMCWData, frame: int) -> np.ndarray | None:

@@ -4,9 +4,13 @@ A radar's configuration says which antennas are on, not where they are. The posi
 in half-wavelengths (at the board's design frequency) in the board's plane, ``(x, z)``: ``x``
 along the receive row, ``z`` up, the signs of TI's virtual-antenna tables (``antGeometry0`` /
 ``antGeometry1`` of the mmWave industrial toolbox configurations, where ``antPhaseRot`` also
-gives each receiver's feed sign). TI's tables list the virtual antennas, transmitter-major;
-they are split here into receivers (transmitter 1 at the origin) and transmitters, and a test
-rebuilds TI's tables from them.
+gives each receiver's feed sign). TI's tables list the virtual antennas (``tx + rx``),
+transmitter-major, relative to an arbitrary origin; they are split here into receivers and
+transmitters with transmitter 1 at the origin and level with the receivers, as the boards'
+user guides describe them (one transmitter raised half a wavelength), and a test rebuilds
+TI's tables from them up to that constant. Angles depend on ``tx + rx`` alone; multipath
+heights depend on each antenna's own height, so where that matters and the board is not one
+of these, give a layout file.
 
 Boards not listed (AWR2944EVM among them) need a layout file: see
 :func:`radarloc.io.load_layout`.
@@ -99,21 +103,22 @@ _ISK_SOURCE = (
 BOARDS: dict[str, Board] = {
     b.name: b
     for b in (
-        _board("IWR6843ISK", "xwr68xx", [[0, -1], [-2, 0], [-4, -1]],
+        _board("IWR6843ISK", "xwr68xx", [[0, 0], [-2, 1], [-4, 0]],
                [[0, 0], [-1, 0], [-2, 0], [-3, 0]], [1, 1, 1, 1], _ISK_SOURCE),
-        _board("AWR1843BOOST", "xwr18xx", [[0, -1], [-2, 0], [-4, -1]],
+        _board("AWR1843BOOST", "xwr18xx", [[0, 0], [-2, 1], [-4, 0]],
                [[0, 0], [-1, 0], [-2, 0], [-3, 0]], [1, 1, 1, 1],
                "AWR1843BOOST user guide: TX1 and TX3 two wavelengths apart in azimuth, TX2 "
                "one wavelength from TX1 and half a wavelength higher, RX half a wavelength "
                "apart (the IWR6843ISK's layout, in TI's table convention)"),
-        _board("IWR1843BOOST", "xwr18xx", [[0, -1], [-2, 0], [-4, -1]],
+        _board("IWR1843BOOST", "xwr18xx", [[0, 0], [-2, 1], [-4, 0]],
                [[0, 0], [-1, 0], [-2, 0], [-3, 0]], [1, 1, 1, 1],
                "as AWR1843BOOST (the same antenna board)"),
         _board("IWR6843AOP", "xwr68xx", [[0, 0], [-2, -2], [0, -2]],
                [[-1, -1], [-1, 0], [0, -1], [0, 0]], [1, -1, 1, -1],
                "TI mmWave industrial toolbox, 3D people tracking, IWR6843AOP configuration: "
                "antGeometry0 -1 -1 0 0 -3 -3 -2 -2 -1 -1 0 0, antGeometry1 -1 0 -1 0 -3 -2 -3 "
-               "-2 -3 -2 -3 -2, antPhaseRot 1 -1 1 -1 1 -1 1 -1 1 -1 1 -1"),
+               "-2 -3 -2 -3 -2, antPhaseRot 1 -1 1 -1 1 -1 1 -1 1 -1 1 -1 (the split of these "
+               "sums into transmitters and receivers is this table's: TI does not give it)"),
     )
 }  # fmt: skip
 

@@ -1,0 +1,116 @@
+"""Azimuth of an echo from the virtual channels of one MIMO radar (FFT-style beamforming).
+
+A far-field echo from the direction ``u`` (unit vector) reaches the channel of transmitter
+``t`` and receiver ``r`` with the round-trip delay ``(2 R - u . (p_t + p_r)) / c``, so its
+beat phase ``2 pi f tau`` carries ``-k u . v`` with ``v = p_t + p_r`` the channel's virtual
+position and ``k = 2 pi f / c``. On a row of virtual elements along ``x``, the channel
+amplitudes of one range cell are ``y_c = a exp(-j k v_c u_x) + noise``; the conventional
+beamformer ``|sum_c y_c exp(+j k v_c u)|^2`` peaks at ``u = u_x``, the direction cosine
+(``sin`` of the azimuth for an object in the horizontal plane; ``x = R u_x`` in general).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ValidationError
+
+__all__ = ["AzimuthResult", "azimuth", "channel_amplitudes", "azimuth_row"]
+
+
+@dataclass(frozen=True, eq=False)
+class AzimuthResult:
+    """Direction cosines along the array row, one per echo.
+
+    Attributes
+    ----------
+    u : ndarray, shape (K,)
+        ``u_x`` in [-1, 1] (NaN where the array cannot tell: a single element).
+    u_std : ndarray, shape (K,)
+        Cramer-Rao standard deviation of ``u`` for one source in white noise at the
+        measured SNR.
+    ambiguous : ndarray of bool, shape (K,)
+        A grating lobe (an element spacing over half a wavelength) reaches the peak's
+        height within 1 dB: the direction is not unique.
+    """
+
+    u: np.ndarray
+    u_std: np.ndarray
+    ambiguous: np.ndarray
+
+
+def channel_amplitudes(x: np.ndarray, beat: np.ndarray, fs: float) -> np.ndarray:
+    """Each channel's complex amplitude at each beat frequency: (C, N) samples -> (K, C).
+
+    ``x`` holds chirp-averaged samples of the channels; the amplitude is the DTFT at ``beat``
+    (Hz) divided by ``N`` (a tone ``a exp(2j pi f n / fs)`` gives ``a``).
+    """
+    n = x.shape[-1]
+    e = np.exp(-2j * np.pi * np.outer(np.asarray(beat, float) / fs, np.arange(n)))  # (K, N)
+    return e @ x.T / n
+
+
+def azimuth_row(virtual: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+    """Indices of the virtual elements on the most populated horizontal row (same ``z``)."""
+    z = np.round(np.asarray(virtual)[:, 2] / tol) * tol
+    vals, counts = np.unique(z, return_counts=True)
+    return np.nonzero(z == vals[np.argmax(counts)])[0]
+
+
+def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: float) -> AzimuthResult:
+    """Direction cosines of echoes from their channel amplitudes on one row of elements.
+
+    Parameters
+    ----------
+    amps : ndarray of complex, shape (K, C)
+        Channel amplitudes of each echo (:func:`channel_amplitudes`).
+    xs : ndarray, shape (C,)
+        Virtual positions ``p_t + p_r`` of the channels along the row, metres.
+    wavelength : float
+        Metres, at the centre of the sampled sweep.
+    noise_var : float
+        Noise variance of each amplitude (the per-sample noise variance over ``N``).
+
+    Returns
+    -------
+    AzimuthResult
+
+    Notes
+    -----
+    The beamformer is scanned on a grid of ``u`` fine enough for the aperture (eight points a
+    beamwidth) and refined by a parabola through the peak's three cells. The bound for one
+    source, ``var(u) = 1 / (2 k^2 sum_c |a|^2 / s2 (v_c - mean v)^2)``, is the deterministic
+    Cramer-Rao bound of a linear array (Stoica & Nehorai 1989).
+    """
+    amps = np.atleast_2d(np.asarray(amps, complex))
+    xs = np.asarray(xs, float)
+    if amps.shape[-1] != xs.size:
+        raise ValidationError(f"{amps.shape[-1]} channel amplitudes for {xs.size} positions")
+    k_echo = amps.shape[0]
+    nan = np.full(k_echo, np.nan)
+    span = xs.max() - xs.min() if xs.size else 0.0
+    if xs.size < 2 or span <= 0:
+        return AzimuthResult(nan, nan, np.zeros(k_echo, bool))
+    k = 2 * np.pi / wavelength
+    m = int(np.clip(16 * span / wavelength, 64, 8192))  # 8 points a beamwidth (lambda / span)
+    grid = np.linspace(-1.0, 1.0, m)
+    steer = np.exp(1j * k * np.outer(grid, xs))  # (M, C)
+    power = np.abs(amps @ steer.T) ** 2  # (K, M)
+    i = np.argmax(power, axis=-1)
+    inner = np.clip(i, 1, m - 2)
+    p0, p1, p2 = (power[np.arange(k_echo), inner + d] for d in (-1, 0, 1))
+    denom = p0 - 2 * p1 + p2
+    shift = np.where(denom < 0, 0.5 * (p0 - p2) / np.where(denom < 0, denom, -1.0), 0.0)
+    du = grid[1] - grid[0]
+    u = np.clip(grid[inner] + np.clip(shift, -0.5, 0.5) * du, -1.0, 1.0)
+    # a second lobe within 1 dB, a beamwidth or more away: grating lobes
+    width = wavelength / (2 * span)
+    far = np.abs(grid[None, :] - u[:, None]) > 2 * width
+    second = np.max(np.where(far, power, 0.0), axis=-1)
+    ambiguous = second > 10 ** (-0.1) * power[np.arange(k_echo), i]
+    snr = np.abs(amps) ** 2 / max(noise_var, 1e-300)  # (K, C)
+    spread = (xs - xs.mean()) ** 2
+    u_std = 1.0 / np.sqrt(2 * k**2 * (snr * spread).sum(axis=-1))
+    return AzimuthResult(u, u_std, ambiguous)
