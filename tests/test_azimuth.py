@@ -19,12 +19,12 @@ F0, B, T, N, FS, LOOPS = 77e9, 3e9, 64e-6, 256, 4e6, 16
 HS = 0.56
 
 
-def _capture(objects, rng, snr_db=25.0, rho=-0.7):
-    """FMCWData of an AWR1843BOOST (TX1, TX3 azimuth row, four RX) at HS over flat ground."""
+def _capture(objects, rng, snr_db=25.0, rho=-0.7, tx_used=(0, 2)):
+    """FMCWData of an AWR1843BOOST (by default TX1, TX3: the azimuth row) at HS over ground."""
     w = FMCW(carrier=F0, bandwidth=B, chirp_duration=T, samples_per_chirp=N, sample_rate=FS,
              chirps_per_frame=LOOPS)  # fmt: skip
     lam = C / (F0 + B * (N / FS) / T / 2)
-    tx, rx = board("AWR1843BOOST").positions(lam, tx=(0, 2), origin=(0.0, 0.0, HS))
+    tx, rx = board("AWR1843BOOST").positions(lam, tx=tx_used, origin=(0.0, 0.0, HS))
     slope, t = B / T, np.arange(N) / FS
     chans = []
     for a in tx:
@@ -42,7 +42,8 @@ def _capture(objects, rng, snr_db=25.0, rho=-0.7):
     x = np.array(chans)[None, :, None, :].repeat(LOOPS, axis=2)
     sigma = max(abs(o[1]) for o in objects) * 10 ** (-snr_db / 20)
     x = x + sigma / np.sqrt(2) * (rng.standard_normal(x.shape) + 1j * rng.standard_normal(x.shape))
-    pairs = [(i, 2 + j) for i in range(2) for j in range(4)]
+    nt = len(tx_used)
+    pairs = [(i, nt + j) for i in range(nt) for j in range(4)]
     return FMCWData(x, w, pairs, np.vstack([tx, rx]))
 
 
@@ -92,3 +93,15 @@ def test_grating_lobes_are_refused():
     dense = np.arange(8) * lam / 2
     r = azimuth(np.exp(-2j * np.pi / lam * dense * u0)[None], dense, lam, 1e-6)
     assert not r.ambiguous[0] and r.u[0] == pytest.approx(u0, abs=1e-3)
+
+
+def test_heights_come_from_a_level_channel():
+    # TX2 sits half a wavelength above the receivers: its channels' mixed paths do not add
+    # as the multipath model has them. With TX2's chirp first in the capture, the pipeline
+    # still takes its heights from a level channel (TX1), and x from the azimuth row.
+    g = np.random.default_rng(6)
+    d = _capture([((1.2, 6.0, 2.3), 1.0, 1.0)], g, tx_used=(1, 0, 2))
+    objs = Pipeline(sensor_height=HS).run(d)
+    assert len(objs) == 1
+    assert objs.positions[0, 2] == pytest.approx(2.3, abs=0.05)
+    assert objs.positions[0, 0] == pytest.approx(1.2, abs=0.05)

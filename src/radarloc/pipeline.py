@@ -337,8 +337,9 @@ class Pipeline:
     def _radars(self, positions: np.ndarray, pairs: np.ndarray, lost=None) -> list[tuple]:
         """``(channel, tx, rx, sensor, sensor_height, members)`` of the radars.
 
-        One (quasi-)monostatic channel per radar gives its heights (see ``colocated``): the
-        first that kept a chirp in this frame (``lost``: (P, chirps)). ``members`` are all
+        One (quasi-)monostatic channel per radar gives its heights (see ``colocated``): of
+        those that kept a chirp in this frame (``lost``: (P, chirps)), the first with its
+        transmitter and receiver at one height (to 10 um), else the first. ``members`` are all
         that radar's channels (a MIMO radar's virtual array, for the azimuth). Kept for the
         next frame of the same layout, as :meth:`_geometry` keeps its model.
         """
@@ -351,7 +352,12 @@ class Pipeline:
             mono = np.linalg.norm(positions[pairs[:, 0]] - positions[pairs[:, 1]], axis=-1)
             alive = np.ones(len(pairs), bool) if lost is None else ~lost.all(axis=1)
             chosen, radars = [], []
-            for p, (tx, rx) in enumerate(pairs):
+            # level channels first: the multipath model has transmitter and receiver at one
+            # height (a vertical offset of half a wavelength turns the two mixed paths half
+            # a cycle apart); otherwise the order of the data
+            level = np.abs(positions[pairs[:, 0], 2] - positions[pairs[:, 1], 2])
+            for p in np.lexsort((np.arange(len(pairs)), np.round(level, 5))):
+                tx, rx = pairs[p]
                 if mono[p] > cfg.colocated:
                     continue  # multipath heights need a (quasi-)monostatic channel
                 if not alive[p]:

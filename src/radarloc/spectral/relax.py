@@ -287,6 +287,11 @@ def _component(f: np.ndarray, a: np.ndarray, n: int, real: bool) -> np.ndarray:
     return 2.0 * s.real if real else s
 
 
+#: Longest frames refitted from subspace starts (a subspace fit costs O(N^3) at most; longer
+#: frames whose fit is doubtful are flagged only).
+MAX_RESTART_SAMPLES = 1024
+
+
 def _leftover(flat, freqs, amps, have, cost, rows):
     """Rows whose residual keeps a component within four cells of the fitted ones.
 
@@ -343,8 +348,8 @@ def _subspace_starts(flat, freqs, amps, have, cost):
     settled_rows = np.zeros(b, bool)
     for k in np.unique(k_row[doubt]):
         idx = np.nonzero(doubt & (k_row == k))[0]
-        if 3 * k >= n:
-            continue
+        if 3 * k >= n or n > MAX_RESTART_SAMPLES:
+            continue  # flagged below, not refitted
         for f0 in _starts(flat[idx], int(k)):
             e = _phasors(f0, n)  # (B', k, N): least-squares amplitudes for the start
             a0 = np.einsum("bkn,bn->bk", np.linalg.pinv(np.swapaxes(e, -1, -2)), flat[idx])
@@ -503,7 +508,10 @@ def relax(
         False where the cycles ran into ``max_iter`` and no joint fit from a subspace start
         settled at a lower cost (a :class:`ConvergenceWarning` is issued), and where the
         residual keeps a component within four cells of the fitted ones (the fit is not
-        the data's there: a local minimum, or more tones than the order; no warning).
+        the data's there: a local minimum, or more tones than the order; no warning). The
+        subspace restarts and this check run for complex samples with a fixed order or a
+        criterion (``'cfar'`` grows the model until its residual has no detection), the
+        restarts on frames of up to 1024 samples.
 
     Notes
     -----
@@ -591,7 +599,8 @@ def relax(
         res = flat - model
         cost = np.einsum("bn,bn->b", res.conj(), res).real
     suspect = np.zeros(b, bool)
-    if not real and kmax >= 2:
+    # order='cfar' grew the model until the residual held no detection: its own check
+    if not real and kmax >= 2 and not use_cfar:
         freqs, amps, cost, replaced, suspect = _subspace_starts(flat, freqs, amps, have, cost)
         converged = converged | replaced  # a settled joint fit from ESPRIT has converged
     if not converged.all():
