@@ -6,7 +6,7 @@
     name = "my radar"
     device = "xwr18xx"          # optional: the DCA1000 lane layout
     units = "half-wavelengths"  # or "wavelengths", or "m"
-    tx = [[0, -1], [-2, 0], [-4, -1]]           # (x, z) in the board's plane, TX1 first
+    tx = [[0, 0], [-2, 1], [-4, 0]]             # (x, z) in the board's plane, TX1 first
     rx = [[0, 0], [-1, 0], [-2, 0], [-3, 0]]    # RX1 first
     rx_sign = [1, 1, 1, 1]      # optional: -1 for a receiver whose feed is turned 180 deg
 
