@@ -152,3 +152,11 @@ def test_netcdf_objects_with_units(capture, tmp_path):
     assert ds["frame"].values.tolist() == [r["frame"] for r in recs for _ in r["objects"]]
     ds.close()
     assert outdir.verify(tmp_path / "o") == []
+
+
+def test_progress_names_frames_a_second(capture, tmp_path, capsys):
+    code = main(["run", "--data", str(capture / "cap.bin"), "--radar-config",
+                 str(capture / "p.cfg"), "--sensor-height", "0.5",
+                 "--out", str(tmp_path / "o")])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0 and "20/20 frames" in err and "frames/s" in err and "s left" in err

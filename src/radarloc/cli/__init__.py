@@ -73,8 +73,10 @@ def _progress_bar(args: argparse.Namespace, what: str, unit: str = "tasks", ever
         frac = done / total if total else 1.0
         left = elapsed / max(frac, 1e-9) * (1 - frac) if done else float("nan")
         bar = "#" * int(24 * frac)
+        rate = f", {done / elapsed:.1f} {unit}/s" if elapsed > 0 else ""
         line = (
-            f"{what}: [{bar:<24}] {done}/{total} {unit}, {elapsed:.1f} s, ~{left:.1f} s left"
+            f"{what}: [{bar:<24}] {done}/{total} {unit}{rate}, {elapsed:.1f} s, "
+            f"~{left:.1f} s left"
             if left == left
             else f"{what}: {done}/{total} {unit}"
         )
