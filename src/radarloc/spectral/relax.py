@@ -287,104 +287,6 @@ def _component(f: np.ndarray, a: np.ndarray, n: int, real: bool) -> np.ndarray:
     return 2.0 * s.real if real else s
 
 
-#: Longest frames refitted from subspace starts (a subspace fit costs O(N^3) at most; longer
-#: frames whose fit is doubtful are flagged only).
-MAX_RESTART_SAMPLES = 1024
-
-
-def _leftover(flat, freqs, amps, have, cost, rows):
-    """Rows whose residual keeps a component within four cells of the fitted ones.
-
-    The residual periodogram (N cells) against the level white noise exceeds with
-    probability 1e-6 a cell, the noise taken from the median cell (exponential cells: the
-    median is ``ln 2`` times the mean). Fits that explain the data to rounding (cost below
-    1e-20 of the energy) have nothing left to find.
-    """
-    b, n = flat.shape
-    out = np.zeros(b, bool)
-    energy = np.einsum("bn,bn->b", flat.conj(), flat).real
-    rows = rows[cost[rows] > 1e-20 * energy[rows]]
-    if rows.size == 0:
-        return out
-    fit = _component(np.where(have[rows], freqs[rows], 0.0),
-                     np.where(have[rows], amps[rows], 0.0), n, False)  # fmt: skip
-    cells = np.abs(np.fft.fft(flat[rows] - fit, axis=-1)) ** 2
-    noise = np.median(cells, axis=-1) / np.log(2.0)
-    f = np.where(have[rows], np.mod(freqs[rows], 1.0), np.nan)
-    d = np.abs((np.arange(n)[None, :, None] / n - f[:, None, :] + 0.5) % 1.0 - 0.5)
-    near = np.nanmin(d, axis=-1) <= 4.0 / n  # a local minimum's misfit leaks a few cells
-    out[rows] = np.max(np.where(near, cells, 0.0), axis=-1) > noise * np.log(n / 1e-6)
-    return out
-
-
-def _subspace_starts(flat, freqs, amps, have, cost):
-    """Frames of several components fitted again from ESPRIT's poles where RELAX may be stuck.
-
-    RELAX adds components one at a time; in a cluster of tones about a cell apart the
-    first one lands between two of them and the cyclic updates can settle in a local
-    minimum of eq 9 (in a few to a few tens of per cent of frames). Frames with two
-    components on one tone, or whose residual keeps a component near the fit
-    (:func:`_leftover`), are fitted again: ESPRIT resolves such a cluster from the signal
-    subspace, the joint least-squares polish from its poles finds the neighbouring minimum,
-    and the lower of the two costs is kept, so the result is never worse than RELAX's own.
-    Returns ``freqs, amps, cost, replaced, suspect`` (row masks; ``suspect``: a component
-    still left near the fit).
-    """
-    b, n = flat.shape
-    k_row = have.sum(axis=-1)
-    fk = np.sort(np.where(have, np.mod(freqs, 1.0), 2.0), axis=-1)  # 2: an unused slot
-    span = fk[np.arange(b), np.maximum(k_row - 1, 0)] - fk[:, 0]
-    gaps = np.concatenate([np.diff(fk, axis=-1), (1.0 - span)[:, None]], axis=-1)
-    used = np.concatenate([k_row[:, None] > np.arange(1, have.shape[1])[None, :],
-                           np.ones((b, 1), bool)], axis=-1)  # fmt: skip
-    gaps = np.where(used, gaps, np.inf)
-    several = np.nonzero(k_row >= 2)[0]
-    # two components on one tone (a tenth of a cell apart) mark a minimum RELAX's one-at-a-
-    # time updates made; a residual that keeps a component near the fit marks any other
-    doubt = (k_row >= 2) & (gaps.min(axis=-1) < 0.1 / n)
-    doubt |= _leftover(flat, freqs, amps, have, cost, several)
-    freqs, amps, cost = freqs.copy(), amps.copy(), cost.copy()
-    replaced = np.zeros(b, bool)
-    settled_rows = np.zeros(b, bool)
-    for k in np.unique(k_row[doubt]):
-        idx = np.nonzero(doubt & (k_row == k))[0]
-        if 3 * k >= n or n > MAX_RESTART_SAMPLES:
-            continue  # flagged below, not refitted
-        for f0 in _starts(flat[idx], int(k)):
-            e = _phasors(f0, n)  # (B', k, N): least-squares amplitudes for the start
-            a0 = np.einsum("bkn,bn->bk", np.linalg.pinv(np.swapaxes(e, -1, -2)), flat[idx])
-            f1, a1, settled = _polish(flat[idx], f0, a0, False, iters=200)
-            r = flat[idx] - _component(f1, a1, n, False)
-            c1 = np.einsum("bn,bn->b", r.conj(), r).real
-            better = c1 < cost[idx] * (1 - 1e-9)
-            rows = idx[better]
-            slots = np.argsort(~have[rows], axis=-1, kind="stable")[:, :k]  # the used slots
-            freqs[rows[:, None], slots] = f1[better]
-            amps[rows[:, None], slots] = a1[better]
-            cost[rows] = c1[better]
-            replaced[rows] = True
-            settled_rows[rows] = settled[better]
-    suspect = _leftover(flat, freqs, amps, have, cost, np.nonzero(doubt)[0])
-    suspect |= replaced & ~settled_rows  # a better fit, but the polish did not settle
-    return freqs, amps, cost, replaced & settled_rows, suspect
-
-
-def _starts(frames: np.ndarray, k: int):
-    """Starting frequencies (B, k) for the joint fit: subspace estimates of several shapes.
-
-    Each resolves a tight cluster in some frames where another does not (their windows
-    trade resolution against noise averaging), so all are tried and the best fit kept.
-    """
-    from .esprit import esprit
-    from .matrix_pencil import matrix_pencil
-
-    n = frames.shape[-1]
-    yield np.nan_to_num(esprit(frames, k).frequencies)
-    if k < n // 3:
-        yield np.nan_to_num(esprit(frames, k, rows=n // 3 + 1).frequencies)
-    yield np.nan_to_num(matrix_pencil(frames, k).frequencies)
-
-
 def _numpy_frames(flat, orders, kmax, m, n_candidates, max_iter, tol, floor, use_cfar, pfa, real):
     """The numpy path of :func:`relax` over frames (B, N): (freqs, amps, have, n_iter, conv)."""
     b, n = flat.shape
@@ -601,7 +503,9 @@ def relax(
     suspect = np.zeros(b, bool)
     # order='cfar' grew the model until the residual held no detection: its own check
     if not real and kmax >= 2 and not use_cfar:
-        freqs, amps, cost, replaced, suspect = _subspace_starts(flat, freqs, amps, have, cost)
+        from ._relax_restarts import subspace_starts
+
+        freqs, amps, cost, replaced, suspect = subspace_starts(flat, freqs, amps, have, cost)
         converged = converged | replaced  # a settled joint fit from ESPRIT has converged
     if not converged.all():
         warnings.warn(
