@@ -60,3 +60,25 @@ def test_radarloc_run_writes_results(tmp_path, capsys):
     assert (tmp_path / "objects.png").read_bytes()[:4] == b"\x89PNG"
     assert not list(tmp_path.glob(".*"))  # no temporary files left behind
     assert main(["run", "scene.toml"]) == 2
+
+
+def test_results_show_themselves_briefly():
+    # a frame's repr was kilobytes of array dump; now a line (data) or a short table
+    import pytest
+
+    from radarloc.scenario import builtin_pipelines, builtin_scene
+
+    scene = builtin_scene(rng=0)
+    stack, radar = builtin_pipelines()
+    assert repr(scene.fmcw_data).startswith("FMCWData(1 frame x 1 channel x 16 chirps x 256")
+    assert len(repr(scene.sweep_data)) < 120
+    objs = radar.run(scene.fmcw_data)
+    text = repr(objs)
+    assert text.splitlines()[0].startswith("ObjectList: 2 objects") and "drive_under" in text
+    heights = repr(objs.details["heights"][(0, 0)])
+    assert heights.startswith("HeightResult(") and len(heights) < 600
+    pd = pytest.importorskip("pandas")
+    df = objs.to_dataframe()
+    assert isinstance(df, pd.DataFrame) and len(df) == 2
+    assert list(df.columns[:6]) == ["x_m", "y_m", "z_m", "sigma_x_m", "sigma_y_m", "sigma_z_m"]
+    np.testing.assert_allclose(df["z_m"], objs.positions[:, 2])

@@ -214,3 +214,4 @@ def quiet_fp(fn):
             return fn(*args, **kwargs)
 
     return wrapper
+

@@ -34,6 +34,10 @@ def _samples(name: str, value: object, *, complex_only: bool = False) -> np.ndar
     return x
 
 
+def _n(k: int, noun: str) -> str:
+    return f"{k} {noun}{'s' * (k != 1)}"
+
+
 def _positions(value: object) -> np.ndarray:
     pos = as_positions("positions", value, dims=(3,)).reshape(-1, 3)
     low, high, _ = RANGES["coordinate"]
@@ -118,6 +122,17 @@ class FMCWData:
         object.__setattr__(self, "pairs", pr)
         object.__setattr__(self, "positions", frozen(pos))
 
+    def __repr__(self) -> str:
+        f, p, loops, n = self.samples.shape
+        w = self.waveform
+        lost = "" if self.lost is None else f", {int(self.lost.sum())} chirps lost"
+        return (
+            f"FMCWData({_n(f, 'frame')} x {_n(p, 'channel')} x {_n(loops, 'chirp')} x {n} "
+            f"{'complex' if w.complex_beat else 'real'} samples; {w.carrier / 1e9:g} GHz, "
+            f"{w.bandwidth / 1e9:g} GHz in {w.chirp_duration * 1e6:g} us, "
+            f"{w.sample_rate / 1e6:g} Msps; {_n(self.positions.shape[0], 'antenna')}{lost})"
+        )
+
     def channel(self, tx: int, rx: int) -> np.ndarray:
         """Samples of one channel, shape (frames, chirps, samples_per_chirp)."""
         return self.samples[:, _pair_index(self.pairs, tx, rx)]
@@ -168,6 +183,14 @@ class SweepData:
         object.__setattr__(self, "s", frozen(x))
         object.__setattr__(self, "pairs", pr)
         object.__setattr__(self, "positions", frozen(pos))
+
+    def __repr__(self) -> str:
+        f, p, n = self.s.shape
+        sw = self.sweep
+        return (
+            f"SweepData({_n(f, 'frame')} x {_n(p, 'channel')} x {n} points; "
+            f"{sw.start / 1e9:g}-{sw.stop / 1e9:g} GHz; {_n(self.positions.shape[0], 'port')})"
+        )
 
     def sparam(self, receiver: int, transmitter: int) -> np.ndarray:
         """``S_receiver,transmitter`` (0-based ports), shape (frames, points)."""

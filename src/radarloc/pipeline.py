@@ -157,6 +157,57 @@ class ObjectList:
     source: np.ndarray
     details: dict = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        return "\n".join(self._rows(limit=10))
+
+    def _rows(self, limit: int | None = None) -> list[str]:
+        """A table: position (m), sigmas (mm), label, traversability, source."""
+        k = len(self)
+        rows = [
+            f"ObjectList: {k} object{'s' * (k != 1)} (x cross-range, y range, z height)",
+            f"{'#':>3} {'x m':>8} {'y m':>8} {'z m':>8} {'sx mm':>7} {'sz mm':>7}  "
+            f"{'label':<9} {'traversable':<11} source",
+        ]
+
+        def num(v: float, fmt: str, w: int) -> str:
+            return format(v, fmt).rjust(w) if np.isfinite(v) else "-".rjust(w)
+
+        for i in range(k if limit is None else min(k, limit)):
+            x, y, z = self.positions[i]
+            sx, sz = (np.sqrt(self.covariance[i, j, j]) * 1e3 for j in (0, 2))
+            rows.append(
+                f"{i:>3} {num(x, '.3f', 8)} {num(y, '.3f', 8)} {num(z, '.3f', 8)} "
+                f"{num(sx, '.1f', 7)} {num(sz, '.1f', 7)}  {self.label[i]:<9} "
+                f"{self.traversable[i]:<11} {self.source[i]}"
+            )
+        if limit is not None and k > limit:
+            rows.append(f"... {k - limit} more")
+        return rows
+
+    def to_dataframe(self):
+        """The objects as a ``pandas.DataFrame`` (one row each; metres, m^2), pandas needed."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ValidationError(
+                "ObjectList.to_dataframe needs pandas (pip install pandas)"
+            ) from None
+        var = np.einsum("kii->ki", self.covariance) if len(self) else np.zeros((0, 3))
+        return pd.DataFrame(
+            {
+                "x_m": self.positions[:, 0],
+                "y_m": self.positions[:, 1],
+                "z_m": self.positions[:, 2],
+                "sigma_x_m": np.sqrt(var[:, 0]),
+                "sigma_y_m": np.sqrt(var[:, 1]),
+                "sigma_z_m": np.sqrt(var[:, 2]),
+                "label": self.label,
+                "score": self.score,
+                "traversable": self.traversable,
+                "source": self.source,
+            }
+        )
+
     def __len__(self) -> int:
         return int(self.positions.shape[0])
 

@@ -253,3 +253,39 @@ class HeightResult:
         """Status as lower-case strings, shape (T,)."""
         names = np.array([s.name.lower() for s in HeightStatus])
         return names[self.status]
+
+
+def short_repr(obj: object) -> str:
+    """``Name(field=value, array=<complex128 (1, 8, 16, 256)>, ...)``: arrays by shape.
+
+    The default dataclass repr of a result prints every array in full (kilobytes for one
+    frame); this one shows what each field is and how big, and scalars as they are.
+    """
+    import dataclasses
+
+    parts = []
+    for f in dataclasses.fields(obj):
+        if not f.repr:
+            continue
+        v = getattr(obj, f.name)
+        if isinstance(v, np.ndarray):
+            if v.size <= 4:
+                text = np.array2string(v, precision=4, separator=", ", threshold=4)
+            else:
+                text = f"<{v.dtype} {tuple(v.shape)}>"
+        elif isinstance(v, dict):
+            text = "{" + ", ".join(map(str, v)) + "}" if len(v) <= 6 else f"<{len(v)} keys>"
+        else:
+            text = repr(v)
+            if len(text) > 80:
+                text = f"<{type(v).__name__}>"
+        parts.append(f"{f.name}={text}")
+    return f"{type(obj).__name__}(" + ", ".join(parts) + ")"
+
+
+# results show their arrays by shape (a frame's arrays would fill the screen)
+IntersectionResult.__repr__ = short_repr  # type: ignore[method-assign]
+TrilaterationResult.__repr__ = short_repr  # type: ignore[method-assign]
+MultilaterationResult.__repr__ = short_repr  # type: ignore[method-assign]
+SpectralResult.__repr__ = short_repr  # type: ignore[method-assign]
+HeightResult.__repr__ = short_repr  # type: ignore[method-assign]

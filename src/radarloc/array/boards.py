@@ -24,6 +24,7 @@ import numpy as np
 
 from .._validation import frozen
 from ..errors import ValidationError
+from ..results import short_repr
 
 __all__ = ["Board", "BOARDS", "board"]
 
@@ -129,3 +130,7 @@ def board(name: object) -> Board:
     if key not in BOARDS:
         raise ValidationError(f"board={name!r}; expected one of {sorted(BOARDS)}")
     return BOARDS[key]
+
+
+# results show their arrays by shape (a frame's arrays would fill the screen)
+Board.__repr__ = short_repr  # type: ignore[method-assign]

@@ -16,6 +16,7 @@ import numpy as np
 from .._validation import frozen
 from ..constants import C
 from ..errors import ValidationError
+from ..results import short_repr
 from ..waveform import SteppedFrequency
 from ._common import as_samples
 from .ranging import sweep_delays
@@ -210,3 +211,7 @@ def sweep_echoes(
 def one_way(delay: np.ndarray, reflection: bool) -> np.ndarray:
     """One-way distance of echoes: half the path of a reflection, the path of a transmission."""
     return C * np.asarray(delay) / (2.0 if reflection else 1.0)
+
+
+# results show their arrays by shape (a frame's arrays would fill the screen)
+EchoList.__repr__ = short_repr  # type: ignore[method-assign]

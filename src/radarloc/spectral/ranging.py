@@ -9,7 +9,7 @@ import numpy as np
 from .._validation import frozen
 from ..constants import C
 from ..errors import ValidationError
-from ..results import SpectralResult
+from ..results import SpectralResult, short_repr
 from ..waveform import FMCW, SteppedFrequency
 from ._common import as_samples
 
@@ -152,3 +152,7 @@ def sweep_delays(
     res = _run(x.conj(), method, order, {**options, "fs": 1.0 / sweep.step})
     tau = res.frequencies
     return _result(tau, res.amplitudes.conj() * np.exp(2j * np.pi * sweep.start * tau), res)
+
+
+# results show their arrays by shape (a frame's arrays would fill the screen)
+RangeResult.__repr__ = short_repr  # type: ignore[method-assign]
