@@ -82,3 +82,12 @@ def test_results_show_themselves_briefly():
     assert isinstance(df, pd.DataFrame) and len(df) == 2
     assert list(df.columns[:6]) == ["x_m", "y_m", "z_m", "sigma_x_m", "sigma_y_m", "sigma_z_m"]
     np.testing.assert_allclose(df["z_m"], objs.positions[:, 2])
+
+
+def test_objects_csv_lines_end_with_newline_only():
+    from radarloc.io import objects_csv
+    from radarloc.scenario import builtin_pipelines, builtin_scene
+
+    _, radar = builtin_pipelines()
+    text = objects_csv(radar.run(builtin_scene(rng=0).fmcw_data))
+    assert "\r" not in text and text.endswith("\n") and len(text.splitlines()) == 3

@@ -14,7 +14,7 @@ __all__ = ["cmd_record"]
 
 _FILES = ("objects.jsonl", "objects.csv", "summary.json")
 _CSV_HEAD = ["frame", "time_s", "x_m", "y_m", "z_m", "sigma_z_m", "label", "score",
-             "traversable", "source"]  # fmt: skip
+             "traversable", "source", "sigma_x_m"]  # fmt: skip
 
 
 def _options(args: argparse.Namespace, config) -> dict:
@@ -92,11 +92,12 @@ def _num(v, fmt: str = ".6f") -> str:
 def _csv_rows(rec: dict):
     """CSV rows of one journal record: one per object, the frame and time first."""
     for o in rec["objects"]:
-        cov = o["covariance_m2"][2][2]
+        cz, cx = o["covariance_m2"][2][2], o["covariance_m2"][0][0]
         yield [
             rec["frame"], f"{rec['time_s']:.6f}", _num(o["x_m"]), _num(o["y_m"]),
-            _num(o["z_m"]), _num(None if cov is None else max(cov, 0.0) ** 0.5),
+            _num(o["z_m"]), _num(None if cz is None else max(cz, 0.0) ** 0.5),
             o["label"], _num(o["score"], ".6g"), o["traversable"], o["source"],
+            _num(None if cx is None else max(cx, 0.0) ** 0.5),
         ]  # fmt: skip
 
 

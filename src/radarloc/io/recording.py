@@ -184,6 +184,7 @@ OBJECT_FIELDS = {
     "score": ("1", "association score"),
     "traversable": ("", "drive_over, drive_under, obstacle or unknown"),
     "source": ("", "stage that produced the object"),
+    "sigma_x_m": ("m", "standard deviation of the cross-range"),
 }
 
 
@@ -199,9 +200,10 @@ def objects_dataset(records):
     cols: dict[str, list] = {k: [] for k in OBJECT_FIELDS}
     for rec in records:
         for o in rec["objects"]:
-            cov = o["covariance_m2"][2][2]
+            cz, cx = o["covariance_m2"][2][2], o["covariance_m2"][0][0]
             row = dict(o, frame=rec["frame"], time_s=rec["time_s"],
-                       sigma_z_m=None if cov is None else max(cov, 0.0) ** 0.5)  # fmt: skip
+                       sigma_z_m=None if cz is None else max(cz, 0.0) ** 0.5,
+                       sigma_x_m=None if cx is None else max(cx, 0.0) ** 0.5)  # fmt: skip
             for k in cols:
                 cols[k].append(row[k])
     data = {}

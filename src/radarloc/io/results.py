@@ -218,10 +218,15 @@ def write_objects_csv(path: str | os.PathLike, objects: ObjectList) -> Path:
 
 
 def objects_csv(objects: ObjectList) -> str:
-    """One row per object: x_m, y_m, z_m, sigma_z_m, label, score, traversable, source."""
+    """One row per object, as CSV text.
+
+    Columns ``x_m, y_m, z_m, sigma_z_m, label, score, traversable, source, sigma_x_m``;
+    lengths in metres, empty where not measured; lines end with ``\\n``.
+    """
     buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["x_m", "y_m", "z_m", "sigma_z_m", "label", "score", "traversable", "source"])
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["x_m", "y_m", "z_m", "sigma_z_m", "label", "score", "traversable", "source",
+                "sigma_x_m"])  # fmt: skip
     for i in range(len(objects)):
         x, y, z = objects.positions[i]
         sz = (
@@ -235,6 +240,11 @@ def objects_csv(objects: ObjectList) -> str:
                 f"{objects.score[i]:.3f}",
                 objects.traversable[i],
                 objects.source[i],
+                _cell(np.sqrt(objects.covariance[i, 0, 0])),
             ]
         )
     return buf.getvalue()
+
+
+def _cell(v: float) -> str:
+    return f"{v:.6f}" if np.isfinite(v) else ""
