@@ -92,3 +92,11 @@ def test_tof_command_on_the_measured_file(short, capsys):
     assert main(["tof", str(path), "--waveguide-cutoff-ghz", "59.01", "--threshold-db", "60"]) == 0
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("S11")]
     assert len(rows) == 1 and "7.02" in rows[0]
+
+
+@pytest.mark.filterwarnings("default")
+def test_cli_warnings_are_one_line(short, capsys):
+    path, _, _ = short
+    assert main(["tof", str(path), "--method", "relax", "--waveguide-cutoff-ghz", "59.01"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err and all(line.startswith("radarloc: warning: relax: ") for line in err)

@@ -109,6 +109,13 @@ def png_bytes(draw) -> bytes:
     return buf.getvalue()
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line a user reads: ``radarloc: warning: MESSAGE``."""
+    from ._text import safe
+
+    print(f"radarloc: warning: {safe(str(message))}", file=sys.stderr if file is None else file)
+
+
 def _kernel_note(args: argparse.Namespace) -> None:
     """One line when numba is installed but the compiled kernels are not built here."""
     import warnings
@@ -536,6 +543,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     kernels = _accel.enabled
     try:
         with warnings.catch_warnings():
+            warnings.showwarning = _show_warning  # restored when the block ends
             if _repays_kernels(args):
                 _kernel_note(args)
             else:
