@@ -479,7 +479,7 @@ def _azimuths(data: FMCWData, frame: int, lost, members, sensor, res) -> tuple:
     NaN for a radar without a horizontal row of two or more distinct virtual elements, for
     objects without a direct echo, and where a grating lobe makes the direction ambiguous.
     """
-    from .array.angle import azimuth, azimuth_row
+    from .array.angle import azimuth, azimuth_row, echo_amplitudes
 
     t = len(res.direct)
     nan = (np.full(t, np.nan), np.full(t, np.nan), 0.0)
@@ -487,8 +487,8 @@ def _azimuths(data: FMCWData, frame: int, lost, members, sensor, res) -> tuple:
         return nan
     pos, pairs, w = data.positions, data.pairs, data.waveform
     virtual = pos[pairs[members, 0]] + pos[pairs[members, 1]] - 2 * sensor
-    row = members[azimuth_row(virtual)]
-    virtual = pos[pairs[row, 0]] + pos[pairs[row, 1]] - 2 * sensor
+    on_row = azimuth_row(virtual)
+    row, virtual = members[on_row], virtual[on_row]
     if len(row) < 2 or np.ptp(virtual[:, 0]) <= 0:
         return nan
     x = data.samples[frame, row]  # (C, chirps, N)
@@ -503,13 +503,10 @@ def _azimuths(data: FMCWData, frame: int, lost, members, sensor, res) -> tuple:
     ok = np.isfinite(res.direct)
     ab = np.where(ok, res.direct, 0.0)
     acb = np.where(ok & np.isfinite(res.indirect), res.indirect, ab)
-    # every echo of every object, fitted per channel: the direct path's amplitude apart
-    # from the ground-bounced ones (they share its cell but not its direction cosine)
+    # every echo of every object: the direct path's amplitude apart from the ground bounces
     beat = w.beat_frequency(np.concatenate([ab, (ab + acb) / 2, acb]))
-    e = np.exp(2j * np.pi * np.outer(np.arange(n) / w.sample_rate, beat))  # (N, 3T)
-    gram_inv = np.linalg.pinv(e.conj().T @ e)
-    amps = (gram_inv @ (e.conj().T @ x.T))[:t]  # the direct echoes' amplitudes (T, C)
-    noise_var = var * float(np.real(np.diag(gram_inv)[:t]).max())
+    amps, factor = echo_amplitudes(x, beat, w.sample_rate)
+    amps, noise_var = amps[:t], var * float(factor[:t].max())
     wavelength = C / (w.carrier + w.slope * n / (2 * w.sample_rate))  # mid-sampling
     az = azimuth(amps, virtual[:, 0], wavelength, noise_var)
     bad = ~ok | az.ambiguous

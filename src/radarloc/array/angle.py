@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import ValidationError
 
-__all__ = ["AzimuthResult", "azimuth", "channel_amplitudes", "azimuth_row"]
+__all__ = ["AzimuthResult", "azimuth", "echo_amplitudes", "azimuth_row"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,15 +41,18 @@ class AzimuthResult:
     ambiguous: np.ndarray
 
 
-def channel_amplitudes(x: np.ndarray, beat: np.ndarray, fs: float) -> np.ndarray:
-    """Each channel's complex amplitude at each beat frequency: (C, N) samples -> (K, C).
+def echo_amplitudes(x: np.ndarray, beat: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each channel's least-squares amplitudes of tones at ``beat`` (Hz): (C, N) -> (K, C).
 
-    ``x`` holds chirp-averaged samples of the channels; the amplitude is the DTFT at ``beat``
-    (Hz) divided by ``N`` (a tone ``a exp(2j pi f n / fs)`` gives ``a``).
+    All tones are fitted together, so echoes sharing a range cell (a direct echo and its
+    ground bounces, which reach the array from other elevations) are told apart. Returns
+    the amplitudes and, per tone, the factor ``(E^H E)^-1_kk`` that turns the per-sample
+    noise variance into the variance of its amplitude.
     """
     n = x.shape[-1]
-    e = np.exp(-2j * np.pi * np.outer(np.asarray(beat, float) / fs, np.arange(n)))  # (K, N)
-    return e @ x.T / n
+    e = np.exp(2j * np.pi * np.outer(np.arange(n) / fs, np.asarray(beat, float)))  # (N, K)
+    gram_inv = np.linalg.pinv(e.conj().T @ e)
+    return gram_inv @ (e.conj().T @ x.T), np.real(np.diag(gram_inv))
 
 
 def azimuth_row(virtual: np.ndarray, tol: float = 1e-6) -> np.ndarray:
@@ -65,7 +68,7 @@ def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: floa
     Parameters
     ----------
     amps : ndarray of complex, shape (K, C)
-        Channel amplitudes of each echo (:func:`channel_amplitudes`).
+        Channel amplitudes of each echo (:func:`echo_amplitudes`).
     xs : ndarray, shape (C,)
         Virtual positions ``p_t + p_r`` of the channels along the row, metres.
     wavelength : float

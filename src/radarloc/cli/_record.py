@@ -101,29 +101,27 @@ def _csv_rows(rec: dict):
         ]  # fmt: skip
 
 
-def _write_csv(out, journal) -> None:
-    """objects.csv from the journal, streamed, renamed into place when complete."""
+def _csv_and_summary(out, journal) -> dict:
+    """objects.csv from the journal and the counts over its frames, in one reading of it.
+
+    The CSV is streamed to a temporary file and renamed into place when complete.
+    """
     from ..io.results import atomic_open
 
+    frames = objects = lost = 0
+    labels: collections.Counter = collections.Counter()
+    trav: collections.Counter = collections.Counter()
     with atomic_open(out.path / "objects.csv", "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(_CSV_HEAD)
         for rec in journal.records():
             w.writerows(_csv_rows(rec))
+            frames += 1
+            objects += len(rec["objects"])
+            lost += rec["lost_chirps"] > 0
+            labels.update(o["label"] for o in rec["objects"])
+            trav.update(o["traversable"] for o in rec["objects"])
     out.adopt("objects.csv")
-
-
-def _summary(journal) -> dict:
-    """Counts over every frame of the journal."""
-    frames = objects = lost = 0
-    labels: collections.Counter = collections.Counter()
-    trav: collections.Counter = collections.Counter()
-    for rec in journal.records():
-        frames += 1
-        objects += len(rec["objects"])
-        lost += rec["lost_chirps"] > 0
-        labels.update(o["label"] for o in rec["objects"])
-        trav.update(o["traversable"] for o in rec["objects"])
     return {
         "frames": frames,
         "objects": objects,
@@ -214,7 +212,7 @@ def cmd_record(args: argparse.Namespace) -> int:
         )  # fmt: skip
         docs = []
         for (f, journal, stop), out, res in zip(jobs, outs, results, strict=True):
-            _write_csv(out, journal)
+            summary = _csv_and_summary(out, journal)
             if args.netcdf:
                 from ..io.recording import objects_dataset
                 from ..io.sweep import save_sweep
@@ -222,7 +220,6 @@ def cmd_record(args: argparse.Namespace) -> int:
                 save_sweep(objects_dataset(journal.records()), out.path / "objects.nc")
                 out.adopt("objects.nc")
                 _WRITTEN.append(str(out.path / "objects.nc"))
-            summary = _summary(journal)
             journal.finish()
             out.adopt("objects.jsonl")
             rate = res["frames"] / res["seconds"] if res["seconds"] > 0 else float("nan")

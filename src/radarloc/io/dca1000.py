@@ -261,9 +261,10 @@ class DCA1000Capture:
             "read fewer frames at a time (first_frame/max_frames, or frames())",
         )  # fmt: skip
         v, mask = self._raw(start, count)
+        ext = _sign_extend(v, self.adc_bits)
         x = _decode(
-            _sign_extend(v, self.adc_bits), self.waveform, self.tx_positions.shape[0],
-            self.rx_positions.shape[0], self._lay, self.iq_swap,
+            ext, self.waveform, self.tx_positions.shape[0], self.rx_positions.shape[0],
+            self._lay, self.iq_swap,
         )  # fmt: skip
         lost = None
         if mask is not None:
@@ -272,7 +273,7 @@ class DCA1000Capture:
             lost = np.abs(m).max(axis=-1) > 0
         if not self._checked:
             self._checked = True
-            self._inspect(v, x, lost)
+            self._inspect(ext, x, lost)
         n_tx, n_rx = self.tx_positions.shape[0], self.rx_positions.shape[0]
         pairs = np.array([(t, n_tx + r) for t in range(n_tx) for r in range(n_rx)], np.int64)
         pos = np.vstack([self.tx_positions, self.rx_positions])
@@ -284,11 +285,13 @@ class DCA1000Capture:
         for k in range(start, stop):
             yield self.read(k, k + 1)
 
-    def _inspect(self, v: np.ndarray, x: np.ndarray, lost) -> None:
-        """Warn of what the first frame read says about the capture: clipping, mirrored I/Q."""
+    def _inspect(self, ext: np.ndarray, x: np.ndarray, lost) -> None:
+        """Warn of what the first frame read says about the capture: clipping, mirrored I/Q.
+
+        ``ext``: the frame's sign-extended ADC values; ``x`` its samples.
+        """
         notes = []
         top = (1 << (self.adc_bits - 1)) - 1
-        ext = _sign_extend(v, self.adc_bits)
         clipped = np.count_nonzero((ext >= top) | (ext <= -top - 1)) / max(ext.size, 1)
         if clipped > CLIPPED_FRACTION:
             notes.append(
