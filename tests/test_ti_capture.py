@@ -244,6 +244,9 @@ def test_two_lane_complex_capture_by_hand(tmp_path, swap):
     np.testing.assert_array_equal(d.samples, _want(x))
     assert d.pairs.tolist() == [[t, 2 + r] for t in range(2) for r in range(4)]
     assert d.lost is None
+    # TDM: TX1 then TX3, each chirp idle 7 us + ramp 60 us: a channel chirps every 134 us
+    assert d.chirp_interval == pytest.approx(134e-6, rel=1e-12)
+    np.testing.assert_allclose(d.chirp_offset, [0.0] * 4 + [67e-6] * 4, rtol=1e-12)
     # read with the wrong I/Q order, the spectrum is mirrored: the reader says so
     wrong = _cfg(tmp_path, swap=1 - swap, loops=3, name="wrong.cfg")
     with pytest.warns(RadarlocWarning, match="mirrored spectrum"):

@@ -13,7 +13,7 @@ import numpy as np
 
 from ._validation import as_positions, frozen
 from .errors import ValidationError
-from .limits import RANGES
+from .limits import RANGES, check_range
 from .waveform import FMCW, SteppedFrequency
 
 __all__ = ["FMCWData", "SweepData"]
@@ -84,6 +84,13 @@ class FMCWData:
     lost : ndarray of bool, shape (frames, P, chirps), optional
         Chirps a recording lost (zero-filled where a capture's packets went missing); the
         pipeline leaves them out. None when nothing was lost.
+    chirp_interval : float, optional
+        Seconds from one chirp of a channel to its next (the slow-time sampling interval
+        that Doppler is measured in; a TDM-MIMO loop of ``T`` transmitters makes it ``T``
+        chirp periods). None when unknown: no velocity is measured.
+    chirp_offset : ndarray, shape (P,), optional
+        Seconds from the start of a loop to each channel's chirp (its time-division slot);
+        zeros by default (every channel chirps at once). Only with ``chirp_interval``.
     """
 
     samples: np.ndarray
@@ -92,6 +99,8 @@ class FMCWData:
     positions: np.ndarray
     truth: Any = None
     lost: np.ndarray | None = None
+    chirp_interval: float | None = None
+    chirp_offset: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.waveform, FMCW):
@@ -118,9 +127,34 @@ class FMCWData:
                     f"lost must be boolean with shape {x.shape[:3]}, got {lost.dtype} {lost.shape}"
                 )
             object.__setattr__(self, "lost", frozen(lost) if lost.any() else None)
+        self._timing(pr.shape[0])
         object.__setattr__(self, "samples", frozen(x))
         object.__setattr__(self, "pairs", pr)
         object.__setattr__(self, "positions", frozen(pos))
+
+    def _timing(self, p: int) -> None:
+        """Check ``chirp_interval`` and ``chirp_offset`` (``p`` channels)."""
+        if self.chirp_interval is None:
+            if self.chirp_offset is not None:
+                raise ValidationError("chirp_offset needs chirp_interval")
+            return
+        dt = check_range("chirp_interval", self.chirp_interval)
+        w = self.waveform
+        if dt < w.samples_per_chirp / w.sample_rate * (1 - 1e-12):
+            raise ValidationError(
+                f"chirp_interval={dt:g} s is shorter than the {w.samples_per_chirp} samples "
+                f"of a chirp ({w.samples_per_chirp / w.sample_rate:g} s)"
+            )
+        off = np.zeros(p) if self.chirp_offset is None else np.asarray(self.chirp_offset)
+        if off.dtype.kind not in "iuf" or off.shape != (p,):
+            raise ValidationError(f"chirp_offset must be {p} numbers (s), got {off!r}")
+        off = off.astype(float)
+        if not (np.isfinite(off).all() and (off >= 0).all() and (off < dt).all()):
+            raise ValidationError(
+                f"chirp_offset must lie in [0, chirp_interval={dt:g} s), got {off.tolist()}"
+            )
+        object.__setattr__(self, "chirp_interval", dt)
+        object.__setattr__(self, "chirp_offset", frozen(off))
 
     def __repr__(self) -> str:
         f, p, loops, n = self.samples.shape

@@ -29,6 +29,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "carrier": (1e9, 1e12, "Hz"),
     "bandwidth": (1e3, 1e12, "Hz"),
     "chirp_duration": (1e-9, 1.0, "s"),
+    "chirp_interval": (1e-9, 1.0, "s"),
     "sample_rate": (1e3, 1e12, "Hz"),
     "sweep_frequency": (0.0, 1e12, "Hz"),
     "coordinate": (-1e4, 1e4, "m"),

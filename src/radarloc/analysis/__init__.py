@@ -10,7 +10,7 @@ References
 """
 
 from .ambiguity import ambiguity_area
-from .crlb import crb_frequency, crb_tones
+from .crlb import crb_direction, crb_frequency, crb_tones, crb_velocity
 from .detection import (
     detection_probability,
     detection_snr,
@@ -37,6 +37,8 @@ __all__ = [
     "ambiguity_area",
     "crb_frequency",
     "crb_tones",
+    "crb_velocity",
+    "crb_direction",
     "detection_probability",
     "detection_snr",
     "radar_snr",

@@ -7,7 +7,7 @@ import numpy as np
 from .._validation import as_float
 from ..errors import ValidationError
 
-__all__ = ["crb_frequency", "crb_tones"]
+__all__ = ["crb_frequency", "crb_tones", "crb_velocity", "crb_direction"]
 
 
 def crb_frequency(n_samples: int, snr: object, *, fs: float = 1.0) -> np.ndarray:
@@ -111,3 +111,90 @@ def crb_tones(
         return cov
     k = f.shape[-1]
     return np.diagonal(cov, axis1=-2, axis2=-1)[..., :k].copy()
+
+
+def crb_velocity(
+    n_chirps: int, snr: object, *, wavelength: float, chirp_interval: float
+) -> np.ndarray:
+    """Cramer-Rao bound on the variance of a radial velocity measured over ``n_chirps``.
+
+    Parameters
+    ----------
+    n_chirps : int
+        Chirps ``M`` of one channel in the frame (>= 2).
+    snr : array_like
+        SNR of one chirp's echo amplitude, ``|a|^2 / sigma^2`` (linear): the per-sample SNR
+        times the samples of a chirp and the channels combined, for an estimate from the
+        range-FFT cell of the object.
+    wavelength : float
+        Metres.
+    chirp_interval : float
+        Seconds from one chirp of a channel to its next.
+
+    Returns
+    -------
+    ndarray
+        ``var(v) >= (lambda / 2)^2 var(f_D)``, m^2/s^2, with ``var(f_D)`` the bound of
+        :func:`crb_frequency` for ``M`` slow-time samples at the rate ``1 / chirp_interval``.
+
+    Notes
+    -----
+    The echo of an object at radial velocity ``v`` turns its phase by
+    ``4 pi v T / lambda`` from one chirp to the next (the Doppler frequency
+    ``f_D = 2 v / lambda``), so the chirp amplitudes of its range cell are one tone in
+    slow time.
+    """
+    lam = float(as_float("wavelength", wavelength, positive=True))
+    dt = float(as_float("chirp_interval", chirp_interval, positive=True))
+    return (lam / 2) ** 2 * crb_frequency(n_chirps, snr, fs=1.0 / dt)
+
+
+def crb_direction(positions: object, snr: object, *, wavelength: float) -> np.ndarray:
+    """Cramer-Rao bound on the variance of one source's direction cosine along a linear array.
+
+    Parameters
+    ----------
+    positions : array_like, shape (C,)
+        Virtual element positions ``p_t + p_r`` along the array (metres): the two-way
+        phase of element ``c`` is ``-k v_c u`` with ``k = 2 pi / lambda``.
+    snr : array_like, shape (..., C) or (...)
+        Per-element SNR ``|a_c|^2 / sigma^2`` (linear); a shape without the element axis
+        means the same SNR at every element.
+    wavelength : float
+        Metres.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        ``var(u) >= 1 / (2 k^2 sum_c snr_c (v_c - vbar)^2)``, ``vbar`` the SNR-weighted mean
+        position (an unknown amplitude and phase take the mean out).
+
+    Notes
+    -----
+    The deterministic (conditional) bound of one source (Stoica & Nehorai 1989), from the
+    Fisher information ``2 k^2 sum_c |a_c|^2 (v_c - vbar)^2 / sigma^2``. Unitless.
+
+    References
+    ----------
+    P. Stoica and A. Nehorai, "MUSIC, maximum likelihood, and Cramer-Rao bound," IEEE Trans.
+    ASSP 37(5), 1989, doi:10.1109/29.17564.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from radarloc.analysis import crb_direction
+    >>> lam = 3.9e-3
+    >>> v = np.arange(8) * lam / 2
+    >>> float(np.sqrt(crb_direction(v, 100.0, wavelength=lam)))  # doctest: +ELLIPSIS
+    0.0034...
+    """
+    v = np.asarray(as_float("positions", positions), float).reshape(-1)
+    lam = float(as_float("wavelength", wavelength, positive=True))
+    q = np.asarray(as_float("snr", snr, nonnegative=True), float)
+    if q.ndim == 0 or q.shape[-1] != v.size:
+        q = np.broadcast_to(q[..., None], q.shape + (v.size,))
+    total = q.sum(axis=-1)
+    vbar = (q * v).sum(axis=-1) / np.where(total > 0, total, 1.0)
+    info = 2 * (2 * np.pi / lam) ** 2 * (q * (v - vbar[..., None]) ** 2).sum(axis=-1)
+    with np.errstate(divide="ignore"):
+        return np.where(info > 0, 1.0 / np.where(info > 0, info, 1.0), np.inf)

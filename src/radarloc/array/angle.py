@@ -15,9 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..analysis.crlb import crb_direction
 from ..errors import ValidationError
 
-__all__ = ["AzimuthResult", "azimuth", "echo_amplitudes", "azimuth_row"]
+__all__ = ["AzimuthResult", "azimuth", "echo_amplitudes", "azimuth_row", "periodogram_peak"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,6 +40,41 @@ class AzimuthResult:
     u: np.ndarray
     u_std: np.ndarray
     ambiguous: np.ndarray
+
+
+def periodogram_peak(
+    y: np.ndarray, t: np.ndarray, f0: float, step: float, iters: int = 6
+) -> float:
+    """The frequency nearest ``f0`` maximising ``sum_c |sum_n y[c, n] exp(-2j pi f t_n)|^2``.
+
+    Newton steps from ``f0`` (half a ``step`` uphill where the objective is not concave),
+    each at most ``step`` and taken only where the objective rises, so the estimate stays on
+    the peak it starts on: the maximum-likelihood frequency
+    of one tone with a free complex amplitude per row of ``y`` (C, N), sampled at ``t``
+    (N,), in the reciprocal unit of ``t``.
+    """
+    w = 2 * np.pi * np.asarray(t, float)
+
+    def parts(f: float) -> tuple[float, float, float]:
+        e = np.exp(-1j * w * f)
+        x0, x1, x2 = y @ e, y @ (-1j * w * e), y @ (-(w**2) * e)
+        j = float(np.sum(np.abs(x0) ** 2))
+        g = 2 * float(np.real(np.sum(np.conj(x0) * x1)))
+        h = 2 * float(np.real(np.sum(np.abs(x1) ** 2 + np.conj(x0) * x2)))
+        return j, g, h
+
+    f = float(f0)
+    j, g, h = parts(f)
+    for _ in range(iters):
+        # off the peak's concave cap, a plain step uphill
+        df = float(np.clip(-g / h, -step, step)) if h < 0 else float(np.sign(g)) * step / 2
+        j1, g1, h1 = parts(f + df)
+        if j1 < j:
+            break
+        f, j, g, h = f + df, j1, g1, h1
+        if abs(df) <= 1e-12 * max(step, 1e-300):
+            break
+    return f
 
 
 def echo_amplitudes(x: np.ndarray, beat: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
@@ -83,7 +119,8 @@ def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: floa
     Notes
     -----
     The beamformer is scanned on a grid of ``u`` fine enough for the aperture (eight points a
-    beamwidth) and refined by a parabola through the peak's three cells. The bound for one
+    beamwidth), refined by a parabola through the peak's three cells, then by Newton steps
+    on the beamformer itself (:func:`periodogram_peak`). The bound for one
     source, ``var(u) = 1 / (2 k^2 sum_c |a|^2 / s2 (v_c - mean v)^2)``, is the deterministic
     Cramer-Rao bound of a linear array (Stoica & Nehorai 1989).
     """
@@ -108,12 +145,16 @@ def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: floa
     shift = np.where(denom < 0, 0.5 * (p0 - p2) / np.where(denom < 0, denom, -1.0), 0.0)
     du = grid[1] - grid[0]
     u = np.clip(grid[inner] + np.clip(shift, -0.5, 0.5) * du, -1.0, 1.0)
+    # the parabola is biased by a fraction of a grid cell; the beamformer's own maximum is
+    # the maximum-likelihood direction of one source: Newton steps on it in f = -u / lambda
+    for e in range(k_echo):
+        f = periodogram_peak(amps[e : e + 1], xs, -u[e] / wavelength, du / wavelength)
+        u[e] = np.clip(-f * wavelength, -1.0, 1.0)
     # a second lobe within 1 dB, a beamwidth or more away: grating lobes
     width = wavelength / (2 * span)
     far = np.abs(grid[None, :] - u[:, None]) > 2 * width
     second = np.max(np.where(far, power, 0.0), axis=-1)
     ambiguous = second > 10 ** (-0.1) * power[np.arange(k_echo), i]
     snr = np.abs(amps) ** 2 / max(noise_var, 1e-300)  # (K, C)
-    spread = (xs - xs.mean()) ** 2
-    u_std = 1.0 / np.sqrt(2 * k**2 * (snr * spread).sum(axis=-1))
+    u_std = np.sqrt(crb_direction(xs, snr, wavelength=wavelength))
     return AzimuthResult(u, u_std, ambiguous)

@@ -277,7 +277,13 @@ class DCA1000Capture:
         n_tx, n_rx = self.tx_positions.shape[0], self.rx_positions.shape[0]
         pairs = np.array([(t, n_tx + r) for t in range(n_tx) for r in range(n_rx)], np.int64)
         pos = np.vstack([self.tx_positions, self.rx_positions])
-        return FMCWData(x, self.waveform, pairs, pos, lost=lost)
+        interval = offset = None
+        if self.config is not None:  # TDM: chirp t of a loop starts t chirp periods in
+            period = self.config.chirp_period
+            interval, offset = n_tx * period, pairs[:, 0] * period
+        return FMCWData(
+            x, self.waveform, pairs, pos, lost=lost, chirp_interval=interval, chirp_offset=offset
+        )
 
     def frames(self, start: int = 0, stop: int | None = None) -> Iterator[FMCWData]:
         """Frames ``start .. stop - 1``, one `FMCWData` each, read as they are asked for."""

@@ -30,6 +30,7 @@ from collections.abc import Callable
 
 from ..errors import ValidationError
 from ..results import SpectralResult
+from .cfar2d import cfar_2d, peaks_2d
 from .echoes import ECHO_FLAGS, EchoList, sweep_echoes
 from .esprit import esprit
 from .fft import fft_peaks
@@ -63,6 +64,8 @@ __all__ = [
     "parabolic_interpolation",
     "cfar",
     "cfar_factor",
+    "cfar_2d",
+    "peaks_2d",
     "CFARResult",
     "adaptive_threshold",
     "beat_ranges",

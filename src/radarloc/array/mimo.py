@@ -1,0 +1,292 @@
+"""Detections of one MIMO FMCW radar: range, radial velocity and azimuth from every channel.
+
+The steps a TI-board user knows, with estimates refined to the Cramer-Rao bound:
+
+1. a range-Doppler map of every virtual channel (:func:`radarloc.array.doppler.range_doppler`),
+   integrated non-coherently over the channels;
+2. 2-D CFAR (cell averaging or ordered statistic) and one peak per group of detections
+   (:func:`radarloc.spectral.cfar_2d`, :func:`radarloc.spectral.peaks_2d`);
+3. per peak, the beat and Doppler frequencies that maximise the channels' summed
+   periodogram (Newton steps from the FFT cell, unwindowed: the maximum-likelihood estimate
+   of one echo with a free amplitude per channel), the channels' amplitudes there, the TDM
+   slot phases removed, and the direction from the virtual row: conventional beamforming
+   (``'fft'``) or ESPRIT with forward-backward averaging on a uniform row (``'esprit'``,
+   which separates echoes sharing a range-Doppler cell).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import scipy.signal
+
+from ..analysis.crlb import crb_direction, crb_frequency, crb_velocity
+from ..constants import C
+from ..data import FMCWData
+from ..errors import ValidationError
+from ..results import short_repr
+from ..spectral import cfar_2d, esprit, peaks_2d
+from .angle import azimuth, azimuth_row, periodogram_peak
+from .doppler import noise_power, range_doppler, tdm_compensate, velocity_axis
+
+__all__ = ["MIMODetections", "detect_mimo", "ANGLE_METHODS"]
+
+#: Direction estimators over the virtual row.
+ANGLE_METHODS = ("fft", "esprit")
+
+
+@dataclass(frozen=True, eq=False)
+class MIMODetections:
+    """Echoes found in one frame of one MIMO radar, strongest first.
+
+    Attributes
+    ----------
+    range, range_std : ndarray, shape (K,)
+        Monostatic range (half the path), metres, and its Cramer-Rao sigma: the mean over
+        the frame's samples (a moving object's range at the middle of the frame), its
+        Doppler frequency taken out of the beat.
+    velocity, velocity_std : ndarray, shape (K,)
+        Radial velocity (m/s, positive receding) and its sigma; NaN without a chirp interval.
+    u, u_std : ndarray, shape (K,)
+        Direction cosine along the virtual row (``sin`` of the azimuth in the horizontal
+        plane) seen from the row's phase centre (half the mean of the sums ``p_t + p_r``),
+        and its sigma; NaN where the array cannot tell (one element, a grating lobe).
+    snr_db : ndarray, shape (K,)
+        SNR of the echo after integration over samples, chirps and channels, dB.
+    cell : ndarray of int, shape (K, 2)
+        ``(doppler_bin, range_bin)`` of the map the echo was detected in.
+    ambiguous : ndarray of bool, shape (K,)
+        The direction has a grating lobe within 1 dB.
+    amplitudes : ndarray of complex, shape (K, P)
+        Channel amplitudes of each echo, TDM slot phases removed (a calibration applies
+        to these).
+    map : RangeDopplerMap
+        The frame's map and its CFAR threshold, for plots (``details``).
+    threshold : ndarray, shape (D, R)
+        The CFAR threshold on ``map.power``.
+    """
+
+    range: np.ndarray
+    range_std: np.ndarray
+    velocity: np.ndarray
+    velocity_std: np.ndarray
+    u: np.ndarray
+    u_std: np.ndarray
+    snr_db: np.ndarray
+    cell: np.ndarray
+    ambiguous: np.ndarray
+    amplitudes: np.ndarray
+    map: object
+    threshold: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.range.shape[0])
+
+
+MIMODetections.__repr__ = short_repr  # type: ignore[method-assign]
+
+
+def _enbw(window: object, n: int) -> float:
+    """``n sum w^2 / (sum w)^2``, a window-normalised FFT cell's noise power.
+
+    In units of the noise power of an unwindowed, ``1 / n``-normalised cell.
+    """
+    w = scipy.signal.get_window(window, n, fftbins=True)
+    return float(n * np.sum(w**2) / np.sum(w) ** 2)
+
+
+def detect_mimo(
+    data: FMCWData,
+    *,
+    frame: int = 0,
+    channels: object = None,
+    window: object = "hann",
+    doppler_window: object = "hann",
+    remove_static: bool = False,
+    method: Literal["ca", "os"] = "ca",
+    guard: int | tuple[int, int] = (2, 2),
+    train: int | tuple[int, int] = (4, 8),
+    pfa: float = 1e-6,
+    angle: Literal["fft", "esprit"] = "fft",
+    max_detections: int = 64,
+) -> MIMODetections:
+    """Range, radial velocity and direction of every echo CFAR finds in one frame.
+
+    Parameters
+    ----------
+    data : FMCWData
+        One radar's channels (``pairs`` into ``positions``); ``chirp_interval`` and
+        ``chirp_offset`` give velocities and the TDM phase correction.
+    frame : int
+    channels : array_like of int, optional
+        The channels (indices into ``pairs``) of the radar; default all.
+    window, doppler_window : str or tuple
+        Windows of the range and Doppler FFTs of the map (detection only: the refined
+        estimates use every sample with equal weight).
+    remove_static : bool
+        Remove what does not move first (:func:`~radarloc.array.doppler.range_doppler`).
+    method, guard, train, pfa
+        The 2-D CFAR (:func:`radarloc.spectral.cfar_2d`).
+    angle : {'fft', 'esprit'}
+        Conventional beamforming over the virtual row, or ESPRIT (order by MDL) on a uniform
+        row, one detection per direction found.
+    max_detections : int
+        The strongest peaks kept.
+
+    Returns
+    -------
+    MIMODetections
+
+    Notes
+    -----
+    The sigmas are Cramer-Rao bounds at the measured SNR: for the beat
+    :func:`~radarloc.analysis.crb_frequency` over the ``N`` samples of a chirp with the
+    SNR of all chirps and channels, for the Doppler frequency the same over the ``M`` chirps
+    (:func:`~radarloc.analysis.crb_velocity`), for the direction
+    :func:`~radarloc.analysis.crb_direction`. The noise is the map's median cell.
+    Chirps a recording lost are zeros here: they lower the SNR and raise Doppler sidelobes.
+    """
+    if not isinstance(data, FMCWData):
+        raise ValidationError(f"data must be FMCWData, got {type(data).__name__}")
+    if angle not in ANGLE_METHODS:
+        raise ValidationError(f"angle={angle!r}; expected one of {ANGLE_METHODS}")
+    w = data.waveform
+    nf, p_all, m, n = data.samples.shape
+    if not (isinstance(frame, (int, np.integer)) and 0 <= frame < nf):
+        raise ValidationError(f"frame={frame!r}; data hold frames 0..{nf - 1}")
+    ch = np.arange(p_all) if channels is None else np.asarray(channels, int).reshape(-1)
+    if ch.size == 0 or ch.min() < 0 or ch.max() >= p_all:
+        raise ValidationError(f"channels={channels!r} must index the {p_all} channels")
+    if not (isinstance(max_detections, (int, np.integer)) and max_detections >= 1):
+        raise ValidationError(f"max_detections={max_detections!r} must be an integer >= 1")
+    x = np.asarray(data.samples[frame, ch])
+    if not np.iscomplexobj(x):
+        x = x.astype(float)
+    cube = range_doppler(x, window=window, doppler_window=doppler_window,
+                         remove_static=remove_static)  # fmt: skip
+    power = np.sum(np.abs(cube) ** 2, axis=0)
+    d_bins, r_bins = power.shape
+    f_mid = w.carrier + w.slope * (n - 1) / (2 * w.sample_rate)  # at the mean sample
+    lam = C / f_mid
+    dt = data.chirp_interval
+    offsets = np.zeros(ch.size) if dt is None else data.chirp_offset[ch]
+    vel_axis = (np.full(d_bins, np.nan) if dt is None
+                else velocity_axis(d_bins, wavelength=lam, chirp_interval=dt))  # fmt: skip
+    from .doppler import RangeDopplerMap
+
+    noise = noise_power(cube)
+    rd = RangeDopplerMap(cube, power, w.range_axis()[:r_bins], vel_axis, noise)
+    res = cfar_2d(power, method=method, guard=guard, train=train, pfa=pfa)
+    peaks = peaks_2d(power, res.detections)[:max_detections]
+    # per-sample noise variance of the channels (the map's cells are window-normalised)
+    var = float(noise.mean()) * n * m / (_enbw(window, n) * _enbw(doppler_window, m))
+    if remove_static:
+        x = x - x.mean(axis=-2, keepdims=True)
+    pos, pairs = data.positions, data.pairs[ch]
+    virtual = pos[pairs[:, 0]] + pos[pairs[:, 1]]
+    row = azimuth_row(virtual)
+    xs = virtual[row, 0]
+    out = []
+    t_m, t_n = np.arange(m), np.arange(n)
+    log_p = np.log(np.maximum(power, 1e-300))
+    for d, r in peaks:
+        # start at the windowed map's peak, a parabola through the log power each way
+        fd_c = (d + _vertex(log_p[:, r], d, True) - d_bins // 2) / d_bins  # cycles/chirp
+        fb_c = (r + _vertex(log_p[d], r, False)) / n
+        # slow time at the FFT beat, fast time at the refined Doppler (separable for one echo)
+        y_slow = np.einsum("cmn,n->cm", x, np.exp(-2j * np.pi * fb_c * t_n))
+        fd = periodogram_peak(y_slow, t_m, fd_c, 0.5 / m)
+        y_fast = np.einsum("cmn,m->cn", x, np.exp(-2j * np.pi * fd * t_m))
+        fb = periodogram_peak(y_fast, t_n, fb_c, 0.5 / n)
+        e = np.exp(-2j * np.pi * fb * t_n)
+        amps = (y_fast @ e) / (m * n)  # (C,) least-squares amplitudes of one echo
+        fd_hz = fd / dt if dt is not None else 0.0
+        amps = tdm_compensate(amps, fd_hz, offsets)
+        power_c = np.abs(amps) ** 2
+        snr_sample = float(power_c.sum()) / max(var, 1e-300)  # all channels, per sample
+        # the beat carries the Doppler frequency too (range-Doppler coupling)
+        f_range = fb * w.sample_rate - fd_hz
+        rng_m = float(w.range_from_beat(f_range))
+        # a delay change moves the phase of the cell by (f0 + S t - S tau) per second of
+        # delay: the carrier at mid-sampling less the beat (the residual video phase)
+        lam_e = C / (f_mid - f_range)
+        rng_std = float(np.sqrt(crb_frequency(n, snr_sample * m, fs=w.sample_rate))) * C / (
+            2 * w.slope
+        )
+        if dt is not None and m >= 2:
+            v = lam_e / 2 * fd_hz
+            v_std = float(np.sqrt(crb_velocity(m, snr_sample * n, wavelength=lam_e,
+                                               chirp_interval=dt)))  # fmt: skip
+        else:
+            v, v_std = np.nan, np.nan
+        noise_amp = var / (m * n)
+        snr_db = 10 * np.log10(max(snr_sample * m * n, 1e-300))
+        for u, u_std, amb in _directions(amps[row], xs, lam_e, noise_amp, angle):
+            out.append((rng_m, rng_std, v, v_std, u, u_std, snr_db, d, r, amb, amps))
+    k = len(out)
+    cols = list(zip(*out, strict=True)) if k else [()] * 11
+
+    def col(i, dtype=float):
+        return np.asarray(cols[i], dtype) if k else np.zeros(0, dtype)
+
+    return MIMODetections(
+        range=col(0), range_std=col(1), velocity=col(2), velocity_std=col(3),
+        u=col(4), u_std=col(5), snr_db=col(6),
+        cell=np.column_stack([col(7, int), col(8, int)]) if k else np.zeros((0, 2), int),
+        ambiguous=col(9, bool),
+        amplitudes=np.asarray(cols[10], complex) if k else np.zeros((0, ch.size), complex),
+        map=rd, threshold=res.threshold,
+    )  # fmt: skip
+
+
+def _vertex(y: np.ndarray, i: int, circular: bool) -> float:
+    """The offset (bins, within +-1/2) of a parabola's vertex through ``y[i - 1 : i + 2]``."""
+    m = y.size
+    if not circular and not 0 < i < m - 1:
+        return 0.0
+    a, b, c = y[(i - 1) % m], y[i], y[(i + 1) % m]
+    den = a - 2 * b + c
+    return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5)) if den < 0 else 0.0
+
+
+def _uniform_step(xs: np.ndarray) -> float | None:
+    """The element spacing of a row whose sorted positions are uniform (to 1 um), else None."""
+    s = np.sort(xs)
+    d = np.diff(s)
+    if d.size == 0 or d[0] <= 0 or np.ptp(d) > 1e-6:
+        return None
+    return float(d[0])
+
+
+def _directions(z: np.ndarray, xs: np.ndarray, lam: float, noise_amp: float, angle: str):
+    """``(u, u_std, ambiguous)`` of each direction in a row's amplitudes ``z`` (C,)."""
+    if xs.size < 2 or np.ptp(xs) <= 0:
+        return [(np.nan, np.nan, False)]
+    step = _uniform_step(xs) if angle == "esprit" else None
+    if step is not None and xs.size >= 4:
+        order = np.argsort(xs)
+        zz = z[order]
+        kmax = max(1, xs.size // 3)
+        res = esprit(zz, order="mdl") if kmax > 1 else esprit(zz, 1)
+        f = res.frequencies[res.valid][:kmax]
+        amps = res.amplitudes[res.valid][:kmax]
+        # a component 20 dB under the strongest is the array's model error (near field,
+        # element gains), not an echo: sidelobes of a uniform row are at -13 dB
+        keep = np.abs(amps) >= 0.1 * np.abs(amps).max() if amps.size else amps.astype(bool)
+        f, amps = f[keep], amps[keep]
+        if f.size:
+            # element c at x_c: phase -k x_c u, so the tone over the sorted row is
+            # f = -step u / lambda cycles per element
+            f = (f + 0.5) % 1.0 - 0.5
+            u = -f * lam / step
+            ok = np.abs(u) <= 1
+            out = []
+            for ui, ai in zip(u[ok], amps[ok], strict=True):
+                var = crb_direction(xs, np.abs(ai) ** 2 / max(noise_amp, 1e-300), wavelength=lam)
+                out.append((float(ui), float(np.sqrt(var)), bool(step > lam / 2 * (1 + 1e-6))))
+            if out:
+                return out
+    az = azimuth(z[None, :], xs, lam, noise_amp)
+    return [(float(az.u[0]), float(az.u_std[0]), bool(az.ambiguous[0]))]

@@ -1,0 +1,164 @@
+"""Two-dimensional CFAR on range-Doppler maps, and the grouping of its detections into peaks."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from .._validation import as_float, as_int
+from ..errors import ValidationError
+from ..limits import check_bytes
+from .peaks import CFARResult, _rank, cfar_factor
+
+__all__ = ["cfar_2d", "peaks_2d"]
+
+
+def _pair(name: str, value: object) -> tuple[int, int]:
+    v = (value, value) if np.ndim(value) == 0 else tuple(value)  # type: ignore[arg-type]
+    if len(v) != 2:
+        raise ValidationError(f"{name}={value!r} must be an integer or two (Doppler, range)")
+    return as_int(name, v[0], 0), as_int(name, v[1], 0)
+
+
+def _pad(p: np.ndarray, half: tuple[int, int], circular: tuple[bool, bool]) -> np.ndarray:
+    """Pad the last two axes: periodic where ``circular``, reflected otherwise."""
+    for axis, h, wrap in zip((-2, -1), half, circular, strict=True):
+        width = [(0, 0)] * p.ndim
+        width[axis] = (h, h)
+        p = np.pad(p, width, mode="wrap" if wrap else "reflect")
+    return p
+
+
+def _box_sum(p: np.ndarray, h: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
+    """Sum over the ``(2 h0 + 1) x (2 h1 + 1)`` box around each cell of a padded array.
+
+    ``p`` is padded by at least ``h`` on both sides of the last two axes; ``shape`` is the
+    unpadded one.
+    """
+    c = np.cumsum(np.cumsum(p, axis=-2), axis=-1)
+    c = np.pad(c, [(0, 0)] * (p.ndim - 2) + [(1, 0), (1, 0)])
+    oy, ox = (p.shape[-2] - shape[0]) // 2, (p.shape[-1] - shape[1]) // 2
+    y0, x0 = oy - h[0], ox - h[1]
+    y1, x1 = y0 + 2 * h[0] + 1, x0 + 2 * h[1] + 1
+    d, r = shape
+    return (c[..., y1 : y1 + d, x1 : x1 + r] - c[..., y0 : y0 + d, x1 : x1 + r]
+            - c[..., y1 : y1 + d, x0 : x0 + r] + c[..., y0 : y0 + d, x0 : x0 + r])  # fmt: skip
+
+
+def cfar_2d(
+    power: object,
+    *,
+    method: Literal["ca", "os"] = "ca",
+    guard: int | tuple[int, int] = (2, 2),
+    train: int | tuple[int, int] = (4, 8),
+    pfa: float = 1e-6,
+    rank: int | None = None,
+    circular: tuple[bool, bool] = (True, False),
+) -> CFARResult:
+    """CFAR detection on the last two axes of a power map (Doppler, range).
+
+    Parameters
+    ----------
+    power : array_like, shape (..., D, R)
+        Square-law power (not dB), finite and >= 0.
+    method : {'ca', 'os'}
+        Cell averaging or ordered statistic over the training cells.
+    guard, train : int or (int, int)
+        Guard and training cells on each side of the cell under test, (Doppler, range).
+        The training cells are the rectangle of half-sides ``guard + train`` less the
+        guard rectangle of half-sides ``guard``.
+    pfa : float
+        Design false-alarm probability per cell (exponential noise power).
+    rank : int, optional
+        OS rank (1-based) among the training cells; default 3/4 of them.
+    circular : (bool, bool)
+        Periodic axes (the Doppler axis of an FFT is; a range axis is reflected at its ends).
+
+    Returns
+    -------
+    CFARResult
+        ``detections``, ``threshold`` and ``noise`` of the map's shape.
+
+    Notes
+    -----
+    The factor is that of :func:`radarloc.spectral.cfar_factor` for the number of training
+    cells, exact for independent exponential cells; windowed FFTs correlate neighbouring
+    cells, so keep the guard at least the main lobe's half-width. A sum over the training
+    region is two box sums of a summed-area table (cost independent of the window).
+    """
+    p = as_float("power", power, nonnegative=True)
+    if p.ndim < 2:
+        raise ValidationError(f"power must have Doppler and range axes last, got shape {p.shape}")
+    g, t = _pair("guard", guard), _pair("train", train)
+    if min(t) < 0 or t == (0, 0):
+        raise ValidationError(f"train={train!r} must give at least one training cell")
+    if not (isinstance(circular, tuple) and len(circular) == 2):
+        raise ValidationError(f"circular={circular!r} must be two booleans (Doppler, range)")
+    outer = (g[0] + t[0], g[1] + t[1])
+    d, r = p.shape[-2:]
+    for axis, h, n in (("Doppler", outer[0], d), ("range", outer[1], r)):
+        if 2 * h + 1 > n:
+            raise ValidationError(
+                f"guard + train = {h} cells on each side of the {axis} axis need "
+                f"{2 * h + 1} cells; the map has {n}"
+            )
+    n_train = (2 * outer[0] + 1) * (2 * outer[1] + 1) - (2 * g[0] + 1) * (2 * g[1] + 1)
+    alpha = cfar_factor(pfa, n_train, method=method, rank=rank)
+    padded = _pad(p, outer, circular)
+    if method == "ca":
+        total = _box_sum(padded, outer, (d, r)) - _box_sum(padded, g, (d, r))
+        noise = np.maximum(total, 0.0) / n_train
+    else:
+        box = (2 * outer[0] + 1, 2 * outer[1] + 1)
+        check_bytes("OS-CFAR training windows", p.size * box[0] * box[1] * 8,
+                    "use method='ca' or fewer training cells")  # fmt: skip
+        win = np.lib.stride_tricks.sliding_window_view(padded, box, axis=(-2, -1))
+        keep = np.ones(box, bool)
+        keep[t[0] : t[0] + 2 * g[0] + 1, t[1] : t[1] + 2 * g[1] + 1] = False
+        cells = win[..., keep]
+        k = _rank(rank, n_train)
+        noise = np.partition(cells, k - 1, axis=-1)[..., k - 1]
+    thr = alpha * noise
+    return CFARResult(detections=p > thr, threshold=thr, noise=noise, factor=float(alpha))
+
+
+def peaks_2d(
+    power: object, detections: object, *, circular: tuple[bool, bool] = (True, False)
+) -> np.ndarray:
+    """Cells that are detections and the largest of their 3 x 3 neighbourhood.
+
+    Parameters
+    ----------
+    power : array_like, shape (D, R)
+    detections : array_like of bool, shape (D, R)
+    circular : (bool, bool)
+        Periodic axes, as in :func:`cfar_2d`.
+
+    Returns
+    -------
+    ndarray of int, shape (K, 2)
+        ``(doppler_bin, range_bin)`` of each peak, strongest first: one per group of
+        neighbouring detections of one echo.
+    """
+    p = np.asarray(as_float("power", power), float)
+    det = np.asarray(detections, bool)
+    if p.ndim != 2 or det.shape != p.shape:
+        raise ValidationError(
+            f"power and detections must be one (D, R) map each, got {p.shape} and {det.shape}"
+        )
+    padded = _pad(p, (1, 1), circular)
+    if not circular[0]:  # reflected padding would copy a neighbour: compare with -inf
+        padded[0], padded[-1] = -np.inf, -np.inf
+    if not circular[1]:
+        padded[:, 0], padded[:, -1] = -np.inf, -np.inf
+    d, r = p.shape
+    top = np.ones(p.shape, bool)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dy or dx:
+                nb = padded[1 + dy : 1 + dy + d, 1 + dx : 1 + dx + r]
+                # ties go to the first cell in scan order, so a flat top gives one peak
+                top &= (p > nb) | ((p == nb) & ((dy > 0) | ((dy == 0) & (dx > 0))))
+    idx = np.argwhere(top & det)
+    return idx[np.argsort(-p[idx[:, 0], idx[:, 1]], kind="stable")]

@@ -1,0 +1,249 @@
+"""One MIMO radar's channels: range-Doppler maps, 2-D CFAR, velocity and azimuth.
+
+The beats come from tests/tdm_oracle.py (TDM chirps of moving objects, written from the
+geometry), the CFAR from brute-force loops over the training cells, the bounds from the
+formulas of radarloc.analysis checked against a numerical Fisher matrix.
+"""
+
+import numpy as np
+import pytest
+
+import tdm_oracle as O
+from radarloc.analysis import crb_direction, crb_velocity
+from radarloc.array.doppler import range_doppler, tdm_compensate, velocity_axis
+from radarloc.array.mimo import detect_mimo
+from radarloc.data import FMCWData
+from radarloc.errors import ValidationError
+from radarloc.spectral import cfar_2d, cfar_factor, peaks_2d
+from radarloc.waveform import FMCW
+
+W = FMCW(carrier=O.F0, bandwidth=O.SLOPE * O.N / O.FS, chirp_duration=O.N / O.FS,
+         samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)  # fmt: skip
+TX, RX = O.single_row()
+PAIRS = [(i, 3 + j) for i in range(3) for j in range(4)]
+POS = np.vstack([TX, RX])
+INTERVAL, OFFSET = 3 * O.TC, np.repeat(np.arange(3), 4) * O.TC
+#: The virtual row's phase centre (half the mean of tx + rx): directions are seen from it.
+CENTRE = np.array([(TX[:, None, 0] + RX[None, :, 0]).mean() / 2, 0.0, 0.0])
+BIN_V = O.LAMBDA / 2 / (O.LOOPS * INTERVAL)
+
+
+def _data(objects, snr_db, rng, timing=True):
+    x, _ = O.beats(objects, TX, RX, snr_db=snr_db, rng=rng)
+    if not timing:
+        return FMCWData(x, W, PAIRS, POS)
+    return FMCWData(x, W, PAIRS, POS, chirp_interval=INTERVAL, chirp_offset=OFFSET)
+
+
+def _object(g, r=None, az_deg=None, v=None):
+    r = g.uniform(2, 20) if r is None else r
+    az = np.deg2rad(g.uniform(-50, 50) if az_deg is None else az_deg)
+    v = g.uniform(-5, 5) if v is None else v
+    p0 = np.array([r * np.sin(az), r * np.cos(az), 0.0])
+    return p0, v * p0 / r, np.exp(2j * np.pi * g.uniform())
+
+
+def _truth(p0, vel):
+    """Range, direction cosine (from the phase centre) and radial speed at mid-frame."""
+    p = p0 + vel * O.mid_time(3) - CENTRE
+    r = np.linalg.norm(p)
+    return r, p[0] / r, float(vel @ p / r)
+
+
+# --- CFAR -------------------------------------------------------------------------------
+
+
+def _cfar_loops(p, g, t, method, rank=None):
+    d, r = p.shape
+    thr = np.zeros_like(p)
+    n_train = (2 * (g[0] + t[0]) + 1) * (2 * (g[1] + t[1]) + 1) - (2 * g[0] + 1) * (2 * g[1] + 1)
+    alpha = cfar_factor(1e-4, n_train, method=method, rank=rank)
+    for i in range(d):
+        for j in range(r):
+            cells = []
+            for di in range(-(g[0] + t[0]), g[0] + t[0] + 1):
+                for dj in range(-(g[1] + t[1]), g[1] + t[1] + 1):
+                    if abs(di) <= g[0] and abs(dj) <= g[1]:
+                        continue
+                    jj = j + dj  # reflected range axis (numpy's 'reflect')
+                    jj = -jj if jj < 0 else (2 * (r - 1) - jj if jj >= r else jj)
+                    cells.append(p[(i + di) % d, jj])
+            cells = np.sort(cells)
+            k = round(0.75 * n_train) if rank is None else rank
+            thr[i, j] = alpha * (np.mean(cells) if method == "ca" else cells[k - 1])
+    return thr
+
+
+@pytest.mark.parametrize("method", ["ca", "os"])
+def test_cfar_2d_equals_the_loops(method):
+    g = np.random.default_rng(0)
+    p = g.exponential(size=(12, 20))
+    res = cfar_2d(p, method=method, guard=(1, 2), train=(2, 3), pfa=1e-4)
+    np.testing.assert_allclose(res.threshold, _cfar_loops(p, (1, 2), (2, 3), method), rtol=1e-9)
+    np.testing.assert_array_equal(res.detections, p > res.threshold)
+
+
+def test_cfar_2d_false_alarm_rate_on_noise():
+    # exponential cells (white noise, unwindowed): the measured rate is the design one
+    g = np.random.default_rng(1)
+    p = g.exponential(size=(40, 64, 256))
+    res = cfar_2d(p, pfa=1e-3)
+    rate = res.detections.mean()
+    assert rate == pytest.approx(1e-3, rel=0.1)  # 655k cells: 4 % Poisson sigma
+
+
+def test_cfar_2d_refuses_what_does_not_fit():
+    with pytest.raises(ValidationError, match="range axis need 21 cells; the map has 16"):
+        cfar_2d(np.ones((32, 16)), guard=2, train=8)
+    with pytest.raises(ValidationError, match="power must have Doppler and range"):
+        cfar_2d(np.ones(16))
+    with pytest.raises(ValidationError, match="power"):
+        cfar_2d(-np.ones((32, 32)))
+
+
+def test_peaks_2d_one_peak_per_group():
+    p = np.zeros((8, 10))
+    p[3, 4], p[3, 5], p[4, 4] = 10.0, 9.0, 8.0  # one echo spread over three cells
+    p[0, 9] = 5.0  # at the range axis' end
+    p[7, 0], p[0, 0] = 4.0, 3.0  # neighbours across the periodic Doppler axis
+    peaks = peaks_2d(p, p > 1)
+    assert peaks.tolist() == [[3, 4], [0, 9], [7, 0]]
+
+
+# --- maps and bounds --------------------------------------------------------------------
+
+
+def test_range_doppler_puts_a_tone_in_its_cell_at_its_amplitude():
+    m, n = 16, 32
+    x = 2.5 * np.exp(2j * np.pi * (3 / m * np.arange(m)[:, None] + 5 / n * np.arange(n)))
+    rd = range_doppler(x)
+    d, r = np.unravel_index(np.argmax(abs(rd)), rd.shape)
+    assert (d - m // 2, r) == (3, 5) and abs(rd[d, r]) == pytest.approx(2.5, rel=1e-12)
+    # a real beat keeps the positive range bins
+    assert range_doppler(x.real).shape == (m, n // 2)
+    # what does not move leaves the map
+    assert np.abs(range_doppler(np.ones((m, n)), remove_static=True)).max() < 1e-12
+    v = velocity_axis(m, wavelength=4e-3, chirp_interval=1e-4)
+    assert v[m // 2] == 0 and v[m // 2 + 1] == pytest.approx(4e-3 / 2 / (m * 1e-4))
+
+
+def test_tdm_compensate_undoes_the_slot_phase():
+    fd, t = 523.0, np.array([0.0, 6e-5, 1.2e-4])
+    a = np.exp(2j * np.pi * fd * t) * 3
+    np.testing.assert_allclose(tdm_compensate(a, fd, t), [3, 3, 3], rtol=1e-12)
+
+
+def test_bounds_equal_a_numerical_fisher_matrix():
+    # one tone in slow time: a finite-difference Fisher matrix of (amplitude re, im, v)
+    m, lam, dt, snr = 32, 3.9e-3, 1e-4, 5.0
+    t = np.arange(m) * dt
+
+    def model(th):
+        return (th[0] + 1j * th[1]) * np.exp(2j * np.pi * 2 * th[2] / lam * t)
+
+    th, h = np.array([1.0, 0.3, 1.2]), 1e-7
+    jac = np.array([(model(th + h * e) - model(th - h * e)) / (2 * h) for e in np.eye(3)])
+    s2 = abs(th[0] + 1j * th[1]) ** 2 / snr
+    fim = 2 / s2 * np.real(jac.conj() @ jac.T)
+    assert crb_velocity(m, snr, wavelength=lam, chirp_interval=dt) == pytest.approx(
+        np.linalg.inv(fim)[2, 2], rel=1e-5
+    )
+    xs = np.array([0.0, 1.0, 2.5, 4.0]) * lam / 2
+
+    def model_u(th):
+        return (th[0] + 1j * th[1]) * np.exp(-2j * np.pi / lam * xs * th[2])
+
+    th = np.array([0.8, -0.2, 0.3])
+    jac = np.array([(model_u(th + h * e) - model_u(th - h * e)) / (2 * h) for e in np.eye(3)])
+    s2 = abs(th[0] + 1j * th[1]) ** 2 / snr
+    fim = 2 / s2 * np.real(jac.conj() @ jac.T)
+    assert crb_direction(xs, snr, wavelength=lam) == pytest.approx(
+        np.linalg.inv(fim)[2, 2], rel=1e-5
+    )
+
+
+# --- the bars of one radar --------------------------------------------------------------
+
+
+def test_known_scenes_range_velocity_azimuth_within_the_bars():
+    # 3 TX x 4 RX single row, 2-20 m, +-50 degrees, +-5 m/s, 20 dB per sample and channel
+    g = np.random.default_rng(7)
+    for _ in range(12):
+        p0, vel, a = _object(g)
+        det = detect_mimo(_data([(p0, vel, a)], 20.0, g))
+        assert len(det) == 1
+        r, u, v = _truth(p0, vel)
+        assert abs(det.range[0] - r) < 0.02
+        assert abs(np.rad2deg(np.arcsin(det.u[0]) - np.arcsin(u))) < 1.0
+        assert abs(det.velocity[0] - v) < 0.1 * BIN_V
+        assert not det.ambiguous[0]
+
+
+def test_rmse_of_angle_and_velocity_within_1_5_of_the_bound():
+    # at -10 dB per sample (43 dB after integration) the bound is well above the near-field
+    # departure of a 21 mm array from a far-field row (below 1e-5 in u beyond 5 m)
+    g = np.random.default_rng(11)
+    eu, ev, er, su, sv, sr = [], [], [], [], [], []
+    for _ in range(40):
+        p0, vel, a = _object(g, r=g.uniform(5, 20))
+        det = detect_mimo(_data([(p0, vel, a)], -10.0, g))
+        r, u, v = _truth(p0, vel)
+        eu.append(det.u[0] - u), ev.append(det.velocity[0] - v), er.append(det.range[0] - r)
+        su.append(det.u_std[0]), sv.append(det.velocity_std[0]), sr.append(det.range_std[0])
+
+    def ratio(e, s):
+        return np.sqrt(np.mean(np.square(e))) / np.sqrt(np.mean(np.square(s)))
+
+    # 40 trials: the RMSE of an efficient estimator is within 1 +- 0.11 of the bound
+    assert ratio(eu, su) < 1.5
+    assert ratio(ev, sv) < 1.5
+    assert ratio(er, sr) < 1.5
+
+
+def test_two_objects_at_one_range_ten_degrees_apart():
+    g = np.random.default_rng(5)
+    for _ in range(6):
+        r, a0 = g.uniform(3, 18), g.uniform(-30, 20)
+        objs = [_object(g, r=r, az_deg=a, v=0.0) for a in (a0, a0 + 10)]
+        det = detect_mimo(_data(objs, 20.0, g), angle="esprit")
+        assert len(det) == 2
+        want = np.sort([np.rad2deg(np.arcsin(_truth(p, v)[1])) for p, v, _ in objs])
+        got = np.sort(np.rad2deg(np.arcsin(det.u)))
+        np.testing.assert_allclose(got, want, atol=1.0)
+        # conventional beamforming over 12 elements (a 9.6 degree beam) sees one
+        assert len(detect_mimo(_data(objs, 20.0, g))) == 1
+
+
+def test_without_tdm_timing_no_velocity_and_a_moving_object_turns():
+    g = np.random.default_rng(2)
+    p0, vel, a = _object(g, r=8.0, az_deg=20.0, v=3.0)
+    x, _ = O.beats([(p0, vel, a)], TX, RX, snr_db=20.0, rng=g)
+    timed = detect_mimo(FMCWData(x, W, PAIRS, POS, chirp_interval=INTERVAL, chirp_offset=OFFSET))
+    plain = detect_mimo(FMCWData(x, W, PAIRS, POS))
+    assert np.isnan(plain.velocity).all()
+    _, u, _ = _truth(p0, vel)
+    assert abs(timed.u[0] - u) < 1e-3
+    # the slots' Doppler phases tilt the row: the angle is off by degrees without them
+    assert abs(np.rad2deg(np.arcsin(plain.u[0]) - np.arcsin(u))) > 2
+
+
+def test_static_clutter_removal_leaves_the_mover():
+    g = np.random.default_rng(4)
+    still = _object(g, r=6.0, az_deg=-10.0, v=0.0)
+    mover = _object(g, r=12.0, az_deg=15.0, v=2.0)
+    d = _data([still, mover], 20.0, g)
+    assert len(detect_mimo(d)) == 2
+    det = detect_mimo(d, remove_static=True)
+    assert len(det) == 1 and det.velocity[0] == pytest.approx(2.0, abs=0.1 * BIN_V)
+
+
+def test_timing_is_checked():
+    x = np.zeros((1, 12, O.LOOPS, O.N), complex)
+    with pytest.raises(ValidationError, match="chirp_offset needs chirp_interval"):
+        FMCWData(x, W, PAIRS, POS, chirp_offset=OFFSET)
+    with pytest.raises(ValidationError, match="shorter than the 256 samples"):
+        FMCWData(x, W, PAIRS, POS, chirp_interval=1e-6)
+    with pytest.raises(ValidationError, match=r"chirp_offset must lie in \[0"):
+        FMCWData(x, W, PAIRS, POS, chirp_interval=INTERVAL, chirp_offset=OFFSET + INTERVAL)
+    with pytest.raises(ValidationError, match="angle='music'"):
+        detect_mimo(FMCWData(x + 1, W, PAIRS, POS), angle="music")
