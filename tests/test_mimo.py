@@ -247,3 +247,48 @@ def test_timing_is_checked():
         FMCWData(x, W, PAIRS, POS, chirp_interval=INTERVAL, chirp_offset=OFFSET + INTERVAL)
     with pytest.raises(ValidationError, match="angle='music'"):
         detect_mimo(FMCWData(x + 1, W, PAIRS, POS), angle="music")
+
+
+# --- one object list --------------------------------------------------------------------
+
+
+def test_pipeline_gives_height_velocity_and_ghost_images(tmp_path):
+    from radarloc.io.results import objects_csv, read_results_json, write_results_json
+    from radarloc.pipeline import Pipeline
+
+    hs = 0.56
+    tx, rx = O.single_row(height=hs)
+    pos = np.vstack([tx, rx])
+    g = np.random.default_rng(3)
+    p1 = np.array([3.0, 9.0, 1.0])
+    mover = (p1, -2.0 * p1 / np.linalg.norm(p1), 0.7)
+    for _ in range(3):
+        r, h, az = g.uniform(4, 15), g.uniform(0.2, 2.5), np.deg2rad(g.uniform(-30, 30))
+        still = ((r * np.sin(az), r * np.cos(az), h), (0, 0, 0), 1.0)
+        x, _ = O.beats([still, mover], tx, rx, snr_db=20.0, rng=g, rho=-0.7)
+        d = FMCWData(x, W, PAIRS, pos, chirp_interval=INTERVAL, chirp_offset=OFFSET)
+        objs = Pipeline(sensor_height=hs).run(d)
+        heights = objs.source == "height:exact"
+        assert heights.sum() == 1
+        i = int(np.argmax(heights))
+        assert abs(objs.positions[i, 2] - h) < 0.05
+        assert abs(objs.positions[i, 0] - r * np.sin(az)) < 0.02
+        assert abs(objs.velocity[i]) < 0.1 * BIN_V
+        moving = np.nonzero(objs.source == "mimo")[0]
+        assert len(moving) == 1
+        j = moving[0]
+        assert objs.velocity[j] == pytest.approx(-2.0, abs=0.1 * BIN_V)
+        assert np.isnan(objs.positions[j, 2]) and objs.traversable[j] == "unknown"
+        # its height unknown, its range over the ground says so in its sigma
+        y_mid = (p1 + mover[1] * O.mid_time(3))[1]
+        assert abs(objs.positions[j, 1] - y_mid) <= 3 * np.sqrt(objs.covariance[j, 1, 1])
+        ghosts = objs.label == "ghost"
+        assert (objs.positions[ghosts, 2] < 0).all()
+        assert (objs.source[ghosts] == "mimo:multipath").all()
+        assert len(objs.reported()) == len(objs) - ghosts.sum()
+    # velocities travel through results.json and the CSV
+    write_results_json(tmp_path / "r.json", objs, meta={})
+    back, _ = read_results_json(tmp_path / "r.json")
+    np.testing.assert_allclose(back.velocity, objs.velocity, rtol=1e-12)
+    head = objects_csv(objs).splitlines()[0].split(",")
+    assert head[-2:] == ["velocity_m_s", "sigma_velocity_m_s"]

@@ -12,6 +12,7 @@ ESTIMATORS`), the association method (:data:`ASSOCIATION_METHODS`) and the heigh
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
@@ -147,6 +148,9 @@ class ObjectList:
         Which stage produced each object (``'association:global'``, ``'height:exact'``).
     details : dict
         The stages' own result objects.
+    velocity, velocity_std : ndarray, shape (K,)
+        Radial velocity (m/s, positive receding) and its sigma; NaN where not measured
+        (default: none measured).
     """
 
     positions: np.ndarray
@@ -156,17 +160,28 @@ class ObjectList:
     traversable: np.ndarray
     source: np.ndarray
     details: dict = field(default_factory=dict)
+    velocity: np.ndarray | None = None
+    velocity_std: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        k = np.shape(self.positions)[0]
+        for name in ("velocity", "velocity_std"):
+            v = getattr(self, name)
+            v = np.full(k, np.nan) if v is None else np.asarray(v, float).reshape(-1)
+            if v.shape != (k,):
+                raise ValidationError(f"{name} must have {k} values, got {v.shape}")
+            object.__setattr__(self, name, frozen(v))
 
     def __repr__(self) -> str:
         return "\n".join(self._rows(limit=10))
 
     def _rows(self, limit: int | None = None) -> list[str]:
-        """A table: position (m), sigmas (mm), label, traversability, source."""
+        """A table: position (m), sigmas (mm), radial velocity, label, traversability, source."""
         k = len(self)
         rows = [
             f"ObjectList: {k} object{'s' * (k != 1)} (x cross-range, y range, z height)",
-            f"{'#':>3} {'x m':>8} {'y m':>8} {'z m':>8} {'sx mm':>7} {'sz mm':>7}  "
-            f"{'label':<9} {'traversable':<11} source",
+            f"{'#':>3} {'x m':>8} {'y m':>8} {'z m':>8} {'sx mm':>7} {'sz mm':>7} "
+            f"{'v m/s':>7}  {'label':<9} {'traversable':<11} source",
         ]
 
         def num(v: float, fmt: str, w: int) -> str:
@@ -177,7 +192,8 @@ class ObjectList:
             sx, sz = (np.sqrt(self.covariance[i, j, j]) * 1e3 for j in (0, 2))
             rows.append(
                 f"{i:>3} {num(x, '.3f', 8)} {num(y, '.3f', 8)} {num(z, '.3f', 8)} "
-                f"{num(sx, '.1f', 7)} {num(sz, '.1f', 7)}  {self.label[i]:<9} "
+                f"{num(sx, '.1f', 7)} {num(sz, '.1f', 7)} {num(self.velocity[i], '.3f', 7)}  "
+                f"{self.label[i]:<9} "
                 f"{self.traversable[i]:<11} {self.source[i]}"
             )
         if limit is not None and k > limit:
@@ -205,6 +221,8 @@ class ObjectList:
                 "score": self.score,
                 "traversable": self.traversable,
                 "source": self.source,
+                "velocity_m_s": self.velocity,
+                "sigma_velocity_m_s": self.velocity_std,
             }
         )
 
@@ -224,6 +242,8 @@ class ObjectList:
             traversable=np.concatenate([o.traversable for o in lists]),
             source=np.concatenate([o.source for o in lists]),
             details={i: o.details for i, o in enumerate(lists)},
+            velocity=np.concatenate([o.velocity for o in lists]),
+            velocity_std=np.concatenate([o.velocity_std for o in lists]),
         )
 
     def reported(self) -> ObjectList:
@@ -237,6 +257,8 @@ class ObjectList:
             self.traversable[keep],
             self.source[keep],
             self.details,
+            self.velocity[keep],
+            self.velocity_std[keep],
         )
 
 
@@ -429,7 +451,7 @@ class Pipeline:
         finder = height_finder if cfg.height == "exact" else paper_height_finder
         results, ys, hs, stds, unres = {}, [], [], [], []
         lost = _lost(data, frame)
-        xs, sxs = [], []
+        xs, sxs, vels, extras = [], [], [], []
         for p, tx, rx, sensor, h_s, members in self._radars(data.positions, data.pairs, lost):
             x = data.samples[frame, p]
             if lost is not None:  # chirps a recording lost are zeros, not measurements
@@ -445,6 +467,9 @@ class Pipeline:
             hs.append(res.height)
             stds.append(res.height_std)
             unres.append(res.status == HeightStatus.UNRESOLVED)
+            v, more = _moving(data, frame, members, sensor, h_s, centre, res, xs[-1], ys[-1])
+            vels.append(v)
+            extras.append(more)
         k = sum(len(r) for r in results.values())
         pos = np.full((k, 3), np.nan)  # a single radar does not measure cross-range
         hstd = np.concatenate(stds) if stds else np.zeros(0)
@@ -460,7 +485,8 @@ class Pipeline:
         # an object the data cannot separate from its neighbours has no height to act on:
         # whatever its sigma says, a car does not drive under it on that estimate
         labels[unresolved] = "unknown"
-        return ObjectList(
+        v = np.concatenate(vels, axis=1) if vels else np.zeros((2, 0))
+        found = ObjectList(
             positions=frozen(pos),
             covariance=frozen(cov),
             label=frozen(np.where(unresolved, "ambiguous", "real").astype("<U9")),
@@ -468,7 +494,14 @@ class Pipeline:
             traversable=frozen(labels),
             source=frozen(np.full(k, f"height:{cfg.height}", "<U24")),
             details={"heights": results, "traversability": trav},
+            velocity=v[0],
+            velocity_std=v[1],
         )
+        extras = [e for e in extras if e is not None]
+        if not extras:
+            return found
+        out = ObjectList.concat(found, *extras)
+        return dataclasses.replace(out, details=found.details | {"mimo": extras})
 
 
 def _azimuths(data: FMCWData, frame: int, lost, members, sensor, res) -> tuple:
@@ -514,6 +547,74 @@ def _azimuths(data: FMCWData, frame: int, lost, members, sensor, res) -> tuple:
     # sums tx + rx), not from the channel that gave the heights
     centre = 0.5 * float(virtual[:, 0].mean())
     return np.where(bad, np.nan, az.u), np.where(bad, np.nan, az.u_std), centre
+
+
+def _moving(data: FMCWData, frame: int, members, sensor, h_s: float, centre: float, res, xs, ys):
+    """Radial velocities of a radar's objects, and the echoes the height finder has not.
+
+    With the chirps' timing (``FMCWData.chirp_interval``) and two or more chirps, the
+    radar's channels go through :func:`radarloc.array.mimo.detect_mimo`. Echoes within a
+    range cell of an object's direct, mixed or ground-bounced path are that object's: the
+    one nearest its direct path gives its velocity, the others are its image below the
+    ground (``'ghost'``, ``z = -h``). Any other echo is an object of its own (``source
+    'mimo'``, ``z`` unknown: moving objects smear in the chirp average that heights are
+    found in); ``h_s`` is the radar's height above the ground. Returns
+    ``((velocity, sigma), ObjectList or None)``.
+    """
+    from .array.mimo import detect_mimo
+
+    t = len(res.direct)
+    none = np.full((2, t), np.nan)
+    if data.chirp_interval is None or data.waveform.chirps_per_frame < 2:
+        return none, None
+    det = detect_mimo(data, frame=frame, channels=members)
+    cell = data.waveform.range_resolution
+    used = np.zeros(len(det), bool)
+    rows, ghosts = [], []
+    for i in range(t):
+        paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
+        gap = np.abs(det.range[:, None] - paths[None, :])  # (detections, paths)
+        mine = np.nonzero(~used & (np.nanmin(gap, axis=1, initial=np.inf) <= cell))[0]
+        if not mine.size:
+            continue
+        used[mine] = True
+        # every path of an object has its velocity: the echo nearest its direct path gives
+        # it; echoes of its other paths are its image below the ground
+        near = mine[np.argmin(np.nan_to_num(gap[mine, 0], nan=np.inf))]
+        none[:, i] = det.velocity[near], det.velocity_std[near]
+        ghosts += [(xs[i], ys[i], -res.height[i], j) for j in mine
+                   if j != near or not gap[j, 0] <= cell]  # fmt: skip
+    # an echo of no object has no height: its range over the ground is that of a height
+    # anywhere from the ground to 3 m, the midpoint with half the spread as its sigma
+    dz = max(h_s, 3.0 - h_s)
+    for j in np.nonzero(~used)[0]:
+        u, r = det.u[j], det.range[j]
+        dx = r * u if np.isfinite(u) and not det.ambiguous[j] else np.nan
+        flat = max(r**2 - np.nan_to_num(dx) ** 2, 0.0)
+        hi, lo = np.sqrt(flat), np.sqrt(max(flat - dz**2, 0.0))
+        rows.append((sensor[0] + centre + dx, sensor[1] + (hi + lo) / 2, np.nan, j, "real",
+                     (hi - lo) / 2))  # fmt: skip
+    rows += [(x, y, z, j, "ghost", 0.0) for x, y, z, j in ghosts]
+    if not rows:
+        return none, None
+    k = len(rows)
+    idx = np.array([r[3] for r in rows], int)
+    pos = np.array([r[:3] for r in rows], float)
+    cov = np.full((k, 3, 3), np.nan)
+    cov[:, 0, 0] = (det.range[idx] * det.u_std[idx]) ** 2
+    cov[:, 1, 1] = det.range_std[idx] ** 2 + np.array([r[5] for r in rows]) ** 2
+    return none, ObjectList(
+        positions=frozen(pos),
+        covariance=frozen(cov),
+        label=frozen(np.array([r[4] for r in rows], "<U9")),
+        score=frozen(np.zeros(k)),
+        traversable=frozen(np.full(k, "unknown", "<U11")),
+        source=frozen(np.array(["mimo" if r[4] == "real" else "mimo:multipath" for r in rows],
+                               "<U24")),
+        details={"detections": det},
+        velocity=det.velocity[idx],
+        velocity_std=det.velocity_std[idx],
+    )  # fmt: skip
 
 
 def _lost(data: SweepData | FMCWData, frame: int) -> np.ndarray | None:

@@ -106,8 +106,8 @@ def detect_mimo(
     doppler_window: object = "hann",
     remove_static: bool = False,
     method: Literal["ca", "os"] = "ca",
-    guard: int | tuple[int, int] = (2, 2),
-    train: int | tuple[int, int] = (4, 8),
+    guard: int | tuple[int, int] | None = None,
+    train: int | tuple[int, int] | None = None,
     pfa: float = 1e-6,
     angle: Literal["fft", "esprit"] = "fft",
     max_detections: int = 64,
@@ -128,7 +128,9 @@ def detect_mimo(
     remove_static : bool
         Remove what does not move first (:func:`~radarloc.array.doppler.range_doppler`).
     method, guard, train, pfa
-        The 2-D CFAR (:func:`radarloc.spectral.cfar_2d`).
+        The 2-D CFAR (:func:`radarloc.spectral.cfar_2d`); by default guard 2 and training
+        4 Doppler cells (fewer where the frame has fewer than 13 chirps), guard 2 and
+        training 8 range cells.
     angle : {'fft', 'esprit'}
         Conventional beamforming over the virtual row, or ESPRIT (order by MDL) on a uniform
         row, one detection per direction found.
@@ -178,6 +180,12 @@ def detect_mimo(
 
     noise = noise_power(cube)
     rd = RangeDopplerMap(cube, power, w.range_axis()[:r_bins], vel_axis, noise)
+    if guard is None and train is None:  # (2, 2) and (4, 8), shrunk to fit a short frame
+        h = (min(6, (d_bins - 1) // 2), min(10, (r_bins - 1) // 2))
+        guard = (min(2, h[0] // 3), min(2, h[1] // 5))
+        train = (h[0] - guard[0], h[1] - guard[1])
+    guard = (2, 2) if guard is None else guard
+    train = (4, 8) if train is None else train
     res = cfar_2d(power, method=method, guard=guard, train=train, pfa=pfa)
     peaks = peaks_2d(power, res.detections)[:max_detections]
     # per-sample noise variance of the channels (the map's cells are window-normalised)

@@ -185,6 +185,8 @@ OBJECT_FIELDS = {
     "traversable": ("", "drive_over, drive_under, obstacle or unknown"),
     "source": ("", "stage that produced the object"),
     "sigma_x_m": ("m", "standard deviation of the cross-range"),
+    "velocity_m_s": ("m s-1", "radial velocity, positive receding"),
+    "sigma_velocity_m_s": ("m s-1", "standard deviation of the radial velocity"),
 }
 
 
@@ -205,7 +207,7 @@ def objects_dataset(records):
                        sigma_z_m=None if cz is None else max(cz, 0.0) ** 0.5,
                        sigma_x_m=None if cx is None else max(cx, 0.0) ** 0.5)  # fmt: skip
             for k in cols:
-                cols[k].append(row[k])
+                cols[k].append(row.get(k))
     data = {}
     for k, (unit, name) in OBJECT_FIELDS.items():
         if k in ("label", "traversable", "source"):

@@ -86,6 +86,8 @@ def _objects(objs: ObjectList) -> list[dict]:
                 "score": _num(objs.score[i]),
                 "traversable": str(objs.traversable[i]),
                 "source": str(objs.source[i]),
+                "velocity_m_s": _num(objs.velocity[i]),
+                "sigma_velocity_m_s": _num(objs.velocity_std[i]),
             }
         )
     return out
@@ -166,6 +168,7 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
     n = len(objs)
     pos, cov = np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan)
     label, trav, src, score = [], [], [], np.zeros(n)
+    vel, vstd = np.full(n, np.nan), np.full(n, np.nan)
     for i, o in enumerate(objs):
         if not isinstance(o, dict):
             raise ValidationError(f"{p}: objects[{i}] must be an object")
@@ -201,6 +204,9 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
             )
         )
         src.append(text(i, "source", o["source"]))
+        # optional: a file without the radial velocity has none measured
+        vel[i] = num(i, "velocity_m_s", o.get("velocity_m_s"))
+        vstd[i] = num(i, "sigma_velocity_m_s", o.get("sigma_velocity_m_s"))
     objects = ObjectList(
         positions=pos,
         covariance=cov,
@@ -208,6 +214,8 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
         score=score,
         traversable=np.array(trav, "<U11"),
         source=np.array(src, "<U24") if src else np.zeros(0, "<U24"),
+        velocity=vel,
+        velocity_std=vstd,
     )
     return objects, meta
 
@@ -220,13 +228,14 @@ def write_objects_csv(path: str | os.PathLike, objects: ObjectList) -> Path:
 def objects_csv(objects: ObjectList) -> str:
     """One row per object, as CSV text.
 
-    Columns ``x_m, y_m, z_m, sigma_z_m, label, score, traversable, source, sigma_x_m``;
-    lengths in metres, empty where not measured; lines end with ``\\n``.
+    Columns ``x_m, y_m, z_m, sigma_z_m, label, score, traversable, source, sigma_x_m,
+    velocity_m_s, sigma_velocity_m_s``; metres and metres per second, empty where not
+    measured; lines end with ``\\n``.
     """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["x_m", "y_m", "z_m", "sigma_z_m", "label", "score", "traversable", "source",
-                "sigma_x_m"])  # fmt: skip
+                "sigma_x_m", "velocity_m_s", "sigma_velocity_m_s"])  # fmt: skip
     for i in range(len(objects)):
         x, y, z = objects.positions[i]
         sz = (
@@ -241,6 +250,8 @@ def objects_csv(objects: ObjectList) -> str:
                 objects.traversable[i],
                 objects.source[i],
                 _cell(np.sqrt(objects.covariance[i, 0, 0])),
+                _cell(objects.velocity[i]),
+                _cell(objects.velocity_std[i]),
             ]
         )
     return buf.getvalue()
