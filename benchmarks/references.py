@@ -274,3 +274,34 @@ def spectrum_music(x: np.ndarray, k: int, order: int = 20, nfft: int = 4096) -> 
         out[row, : found.size] = np.mod(found, 1.0)
         out[row, found.size :] = np.nan
     return out
+
+
+def mimo_frame_reference(x: np.ndarray, *, guard: int = 2, train: int = 8, pfa: float = 1e-6,
+                         n_angle: int = 64):  # fmt: skip
+    """One TDM-MIMO frame as the open-source TI toolchains process it: (P, M, N) -> peaks.
+
+    Hann range FFT, Hann Doppler FFT (centred), non-coherent sum over channels, CA-CFAR
+    along range on every Doppler row (np.convolve of the training kernel), 3 x 3 local
+    maxima, and a zero-padded angle FFT of each detected cell's channels (no TDM phase
+    correction, no interpolation). Returns ``(doppler_bin, range_bin, angle_bin)`` rows.
+    """
+    p, m, n = x.shape
+    rfft = np.fft.fft(x * np.hanning(n + 1)[:-1], axis=-1)
+    rd = np.fft.fftshift(np.fft.fft(rfft * np.hanning(m + 1)[:-1, None], axis=1), axes=1)
+    power = np.sum(np.abs(rd) ** 2, axis=0)
+    kernel = np.r_[np.ones(train), np.zeros(2 * guard + 1), np.ones(train)] / (2 * train)
+    alpha = 2 * train * (pfa ** (-1 / (2 * train)) - 1)
+    padded = np.pad(power, ((0, 0), (guard + train, guard + train)), mode="reflect")
+    noise = np.array([np.convolve(row, kernel, mode="valid") for row in padded])
+    det = power > alpha * noise
+    big = np.pad(power, 1, mode="wrap")
+    top = np.ones_like(det)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dy or dx:
+                top &= power >= big[1 + dy : 1 + dy + m, 1 + dx : 1 + dx + n]
+    out = []
+    for d, r in np.argwhere(det & top):
+        spec = np.fft.fftshift(np.fft.fft(rd[:, d, r], n_angle))
+        out.append((d, r, int(np.argmax(np.abs(spec)))))
+    return np.array(out, int).reshape(-1, 3)

@@ -280,6 +280,59 @@ def case_pipeline(repeat, rows):
     )
 
 
+def case_mimo(repeat, rows, frames=200):
+    """One TDM-MIMO frame (3 TX x 4 RX, 64 loops, 256 samples) against the TI-style numpy chain.
+
+    Two moving objects at 10 dB per sample, from tests/tdm_oracle.py (independent of
+    radarloc.simulation). Accuracy: the worst angle error of the two objects, degrees.
+    """
+    import tracemalloc
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    import tdm_oracle as O
+    from radarloc.array.mimo import detect_mimo
+    from radarloc.data import FMCWData
+    from radarloc.waveform import FMCW
+
+    w = FMCW(carrier=O.F0, bandwidth=O.SLOPE * O.N / O.FS, chirp_duration=O.N / O.FS,
+             samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)  # fmt: skip
+    tx, rx = O.single_row()
+    pairs = [(i, 3 + j) for i in range(3) for j in range(4)]
+    objs = [((2.0, 8.0, 0.0), (0.5, 1.0, 0.0), 1.0), ((-3.0, 12.0, 0.0), (0.0, -1.0, 0.0), 0.5)]
+    x, _ = O.beats(objs, tx, rx, snr_db=10.0, rng=9)
+    d = FMCWData(x, w, pairs, np.vstack([tx, rx]), chirp_interval=3 * O.TC,
+                 chirp_offset=np.repeat(np.arange(3), 4) * O.TC)  # fmt: skip
+    centre = (tx[:, None, 0] + rx[None, :, 0]).mean() / 2
+    want = np.sort([np.degrees(np.arcsin((p[0] + v[0] * O.mid_time(3) - centre)
+                    / np.linalg.norm(np.add(p, np.multiply(v, O.mid_time(3))) - [centre, 0, 0])))
+                    for p, v, _ in objs])  # fmt: skip
+    frame = d.samples[0]
+    t_ours, t_ref = interleaved_medians(
+        [lambda: detect_mimo(d), lambda: references.mimo_frame_reference(frame)], repeat
+    )
+    det = detect_mimo(d)
+    ours_err = float(np.max(np.abs(np.sort(np.degrees(np.arcsin(det.u))) - want)))
+    ref = references.mimo_frame_reference(frame)
+    ref_deg = np.sort(np.degrees(np.arcsin((ref[:, 2] - 32) / 32)))
+    ref_err = float(np.max(np.abs(ref_deg - want))) if len(ref) == 2 else float("nan")
+    tracemalloc.start()
+    peaks = []
+    for k in range(frames):
+        detect_mimo(d)
+        if k in (0, frames - 1):
+            peaks.append(tracemalloc.get_traced_memory()[1] / 2**20)
+            tracemalloc.reset_peak()
+    tracemalloc.stop()
+    rows.append(dict(
+        case="MIMO frame 3TX x 4RX, 64 x 256: detect_mimo vs TI-style numpy chain",
+        ours_s=t_ours, ref_s=t_ref, unit="s/frame", ours_acc=ours_err, ref_acc=ref_err,
+        acc="max angle error (deg)",
+        reference="Hann range + Doppler FFT, CA-CFAR on range rows, 64-point angle FFT",
+        note=f"ours {len(det)} detections, reference {len(ref)}; traced peak memory "
+             f"{peaks[0]:.1f} MiB in frame 1, {peaks[1]:.1f} MiB in frame {frames}",
+    ))  # fmt: skip
+
+
 HWM = (
     "def hwm():\n"
     "    for line in open('/proc/self/status'):\n"
@@ -587,6 +640,7 @@ def main(argv=None) -> int:
     case_three_sensor(10**5 if q else 10**7, 9, rows)
     case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)
     case_pipeline(5 if q else 101, rows)  # ~2.5 s: medians of 9 moved by 2x with the machine
+    case_mimo(5 if q else 51, rows, frames=20 if q else 200)
     case_memory(rows, frames=100 if q else 1000)
     case_cli(3 if q else 5, rows)
     case_sweep(4 if q else 1200, rows)  # ~20 s of work: a cluster start is ~2.4 s a run

@@ -14,10 +14,13 @@ from .errors import ValidationError
 __all__ = ["as_samples", "unit_peak"]
 
 
-def as_samples(x: object, *, min_samples: int = 2, name: str = "x") -> np.ndarray:
+def as_samples(
+    x: object, *, min_samples: int = 2, name: str = "x", keep_single: bool = False
+) -> np.ndarray:
     """Validate signal samples (samples on the last axis) and return them as an array.
 
-    Real input stays real (float64); anything else becomes complex128.
+    Real input stays real (float64); anything else becomes complex128. With
+    ``keep_single``, float32 and complex64 input stays in single precision.
 
     Raises
     ------
@@ -40,6 +43,8 @@ def as_samples(x: object, *, min_samples: int = 2, name: str = "x") -> np.ndarra
     if arr.size and not np.isfinite(arr).all():
         bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
         raise ValidationError(f"{name} must be finite; found {arr[bad]!r} at index {bad}")
+    if keep_single and arr.dtype in (np.float32, np.complex64):
+        return arr
     if arr.dtype.kind == "c":
         return arr.astype(np.complex128, copy=False)
     return arr.astype(np.float64, copy=False)

@@ -72,7 +72,7 @@ def periodogram_peak(
         if j1 < j:
             break
         f, j, g, h = f + df, j1, g1, h1
-        if abs(df) <= 1e-12 * max(step, 1e-300):
+        if abs(df) <= 1e-7 * step:  # far below any bound at a radar's SNR
             break
     return f
 

@@ -38,8 +38,7 @@ class RangeDopplerMap:
         Radial velocity at each Doppler bin, m/s (positive receding); NaN when the chirp
         interval is unknown.
     noise : ndarray, shape (P,)
-        Noise power of one cell of each channel, from the median cell (``median / ln 2``
-        for exponential noise power).
+        Noise power of one cell of each channel, from the median cell of ``power``.
     """
 
     cube: np.ndarray
@@ -99,8 +98,8 @@ def range_doppler(
     spec = range_profile(xs, window=window, n_fft=n_range)  # (..., M, R)
     if not np.iscomplexobj(xs):
         spec = spec[..., : spec.shape[-1] // 2]
-    dop = range_profile(np.swapaxes(spec, -1, -2), window=doppler_window, n_fft=n_doppler)
-    return np.fft.fftshift(np.swapaxes(dop, -1, -2), axes=-2)
+    dop = range_profile(spec, window=doppler_window, n_fft=n_doppler, axis=-2)
+    return np.fft.fftshift(dop, axes=-2)
 
 
 def tdm_compensate(amplitudes: object, doppler: object, offsets: object) -> np.ndarray:
@@ -129,9 +128,3 @@ def tdm_compensate(amplitudes: object, doppler: object, offsets: object) -> np.n
     a = np.asarray(amplitudes, complex)
     fd = np.asarray(doppler, float)[..., None]
     return a * np.exp(-2j * np.pi * fd * np.asarray(offsets, float))
-
-
-def noise_power(cube: np.ndarray) -> np.ndarray:
-    """Noise power of one cell of each channel of a (P, D, R) cube: median / ln 2."""
-    p = np.abs(cube.reshape(cube.shape[0], -1)) ** 2
-    return np.median(p, axis=-1) / np.log(2.0)

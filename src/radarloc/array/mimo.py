@@ -21,6 +21,7 @@ from typing import Literal
 
 import numpy as np
 import scipy.signal
+import scipy.special
 
 from ..analysis.crlb import crb_direction, crb_frequency, crb_velocity
 from ..constants import C
@@ -29,7 +30,7 @@ from ..errors import ValidationError
 from ..results import short_repr
 from ..spectral import cfar_2d, esprit, peaks_2d
 from .angle import azimuth, azimuth_row, periodogram_peak
-from .doppler import noise_power, range_doppler, tdm_compensate, velocity_axis
+from .doppler import RangeDopplerMap, range_doppler, tdm_compensate, velocity_axis
 
 __all__ = ["MIMODetections", "detect_mimo", "ANGLE_METHODS"]
 
@@ -166,9 +167,15 @@ def detect_mimo(
     x = np.asarray(data.samples[frame, ch])
     if not np.iscomplexobj(x):
         x = x.astype(float)
-    cube = range_doppler(x, window=window, doppler_window=doppler_window,
+    # the map finds echoes and where to start their estimates, which use the samples
+    # themselves: single precision is enough for it (its noise is 80 dB over rounding)
+    single = x.astype(np.complex64 if np.iscomplexobj(x) else np.float32)
+    cube = range_doppler(single, window=window, doppler_window=doppler_window,
                          remove_static=remove_static)  # fmt: skip
-    power = np.sum(np.abs(cube) ** 2, axis=0)
+    power = np.einsum("pdr,pdr->dr", cube.real, cube.real) + np.einsum(
+        "pdr,pdr->dr", cube.imag, cube.imag
+    )
+    power = power.astype(float)
     d_bins, r_bins = power.shape
     f_mid = w.carrier + w.slope * (n - 1) / (2 * w.sample_rate)  # at the mean sample
     lam = C / f_mid
@@ -176,10 +183,7 @@ def detect_mimo(
     offsets = np.zeros(ch.size) if dt is None else data.chirp_offset[ch]
     vel_axis = (np.full(d_bins, np.nan) if dt is None
                 else velocity_axis(d_bins, wavelength=lam, chirp_interval=dt))  # fmt: skip
-    from .doppler import RangeDopplerMap
 
-    noise = noise_power(cube)
-    rd = RangeDopplerMap(cube, power, w.range_axis()[:r_bins], vel_axis, noise)
     if guard is None and train is None:  # (2, 2) and (4, 8), shrunk to fit a short frame
         h = (min(6, (d_bins - 1) // 2), min(10, (r_bins - 1) // 2))
         guard = (min(2, h[0] // 3), min(2, h[1] // 5))
@@ -188,6 +192,11 @@ def detect_mimo(
     train = (4, 8) if train is None else train
     res = cfar_2d(power, method=method, guard=guard, train=train, pfa=pfa)
     peaks = peaks_2d(power, res.detections)[:max_detections]
+    # a cell's noise power per channel from the map's median cell (echoes barely move it):
+    # the sum of P channels' exponential noise powers has the Gamma(P) distribution
+    med = float(np.median(power)) / float(scipy.special.gammaincinv(ch.size, 0.5))
+    noise = np.full(ch.size, med)
+    rd = RangeDopplerMap(cube, power, w.range_axis()[:r_bins], vel_axis, noise)
     # per-sample noise variance of the channels (the map's cells are window-normalised)
     var = float(noise.mean()) * n * m / (_enbw(window, n) * _enbw(doppler_window, m))
     if remove_static:
@@ -198,15 +207,14 @@ def detect_mimo(
     xs = virtual[row, 0]
     out = []
     t_m, t_n = np.arange(m), np.arange(n)
-    log_p = np.log(np.maximum(power, 1e-300))
     for d, r in peaks:
         # start at the windowed map's peak, a parabola through the log power each way
-        fd_c = (d + _vertex(log_p[:, r], d, True) - d_bins // 2) / d_bins  # cycles/chirp
-        fb_c = (r + _vertex(log_p[d], r, False)) / n
+        fd_c = (d + _vertex(power[:, r], d, True) - d_bins // 2) / d_bins  # cycles/chirp
+        fb_c = (r + _vertex(power[d], r, False)) / n
         # slow time at the FFT beat, fast time at the refined Doppler (separable for one echo)
-        y_slow = np.einsum("cmn,n->cm", x, np.exp(-2j * np.pi * fb_c * t_n))
+        y_slow = x @ np.exp(-2j * np.pi * fb_c * t_n)
         fd = periodogram_peak(y_slow, t_m, fd_c, 0.5 / m)
-        y_fast = np.einsum("cmn,m->cn", x, np.exp(-2j * np.pi * fd * t_m))
+        y_fast = np.exp(-2j * np.pi * fd * t_m) @ x  # (C, N)
         fb = periodogram_peak(y_fast, t_n, fb_c, 0.5 / n)
         e = np.exp(-2j * np.pi * fb * t_n)
         amps = (y_fast @ e) / (m * n)  # (C,) least-squares amplitudes of one echo
@@ -250,11 +258,11 @@ def detect_mimo(
 
 
 def _vertex(y: np.ndarray, i: int, circular: bool) -> float:
-    """The offset (bins, within +-1/2) of a parabola's vertex through ``y[i - 1 : i + 2]``."""
+    """The offset (bins, within +-1/2) of a parabola's vertex through ``log y[i-1 : i+2]``."""
     m = y.size
     if not circular and not 0 < i < m - 1:
         return 0.0
-    a, b, c = y[(i - 1) % m], y[i], y[(i + 1) % m]
+    a, b, c = np.log(np.maximum([y[(i - 1) % m], y[i], y[(i + 1) % m]], 1e-300))
     den = a - 2 * b + c
     return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5)) if den < 0 else 0.0
 

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+import scipy.fft
 import scipy.optimize
 import scipy.signal
 
@@ -59,7 +60,9 @@ def _n_fft(n_fft: object, n: int) -> int:
     return n if n_fft is None else as_int("n_fft", n_fft, n)
 
 
-def range_profile(x: object, *, window: object = "hann", n_fft: int | None = None) -> np.ndarray:
+def range_profile(
+    x: object, *, window: object = "hann", n_fft: int | None = None, axis: int = -1
+) -> np.ndarray:
     """Windowed, zero-padded FFT of each frame, scaled so a tone's peak is its amplitude.
 
     Parameters
@@ -70,10 +73,13 @@ def range_profile(x: object, *, window: object = "hann", n_fft: int | None = Non
         Any window of :func:`scipy.signal.get_window` ('boxcar' for none; Laribi 2017 uses 'hann').
     n_fft : int, optional
         FFT length (zero padding); default ``N``.
+    axis : int
+        The axis of the samples (the last by default; e.g. the chirps' axis for Doppler).
 
     Returns
     -------
     ndarray of complex, shape (..., n_fft)
+        Single precision for single-precision ``x``, double otherwise.
         ``X[k] = sum_n w[n] x[n] exp(-2j pi k n / n_fft) / sum_n w[n]``: a tone
         ``a exp(2j pi f n)`` on a bin gives ``|X| = |a|`` there (coherent gain removed).
         Bin ``k`` is the frequency ``k / n_fft`` cycles/sample.
@@ -87,14 +93,25 @@ def range_profile(x: object, *, window: object = "hann", n_fft: int | None = Non
     >>> int(np.argmax(abs(p))), round(float(abs(p).max()), 6)
     (32, 2.0)
     """
-    xs = as_samples(x, min_samples=1)
-    n = xs.shape[-1]
-    return _profile(xs, _window(window, n), _n_fft(n_fft, n))
+    xs = as_samples(x, min_samples=1, keep_single=True)
+    if not (is_int(axis) and -xs.ndim <= axis < xs.ndim):
+        raise ValidationError(f"axis={axis!r} is not an axis of x (shape {xs.shape})")
+    n = xs.shape[axis]
+    return _profile(xs, _window(window, n), _n_fft(n_fft, n), axis)
 
 
-def _profile(xs: np.ndarray, w: np.ndarray, m: int) -> np.ndarray:
-    """:func:`range_profile` of validated samples, window and FFT length."""
-    return np.fft.fft(xs * w, n=m, axis=-1) / w.sum()
+def _profile(xs: np.ndarray, w: np.ndarray, m: int, axis: int = -1) -> np.ndarray:
+    """:func:`range_profile` of validated samples, window, FFT length and axis.
+
+    Single-precision samples give a single-precision spectrum (half the memory; scipy.fft
+    transforms them natively, where numpy.fft's single precision is slower than its double).
+    """
+    w = w / w.sum()
+    if xs.dtype in (np.float32, np.complex64):
+        w = w.astype(np.float32)
+    shape = [1] * xs.ndim
+    shape[axis] = w.size
+    return scipy.fft.fft(xs * w.reshape(shape), n=m, axis=axis)
 
 
 def _peak_mask(p: np.ndarray, circular: bool) -> np.ndarray:
