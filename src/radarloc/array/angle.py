@@ -55,9 +55,10 @@ def periodogram_peak(
     """
     w = 2 * np.pi * np.asarray(t, float)
 
+    basis = np.stack([np.ones_like(w), -1j * w, -(w**2)], axis=-1)  # d/df of exp(-j w f)
+
     def parts(f: float) -> tuple[float, float, float]:
-        e = np.exp(-1j * w * f)
-        x0, x1, x2 = y @ e, y @ (-1j * w * e), y @ (-(w**2) * e)
+        x0, x1, x2 = (y @ (basis * np.exp(-1j * w * f)[:, None])).T
         j = float(np.sum(np.abs(x0) ** 2))
         g = 2 * float(np.real(np.sum(np.conj(x0) * x1)))
         h = 2 * float(np.real(np.sum(np.abs(x1) ** 2 + np.conj(x0) * x2)))

@@ -164,7 +164,8 @@ def detect_mimo(
         raise ValidationError(f"channels={channels!r} must index the {p_all} channels")
     if not (isinstance(max_detections, (int, np.integer)) and max_detections >= 1):
         raise ValidationError(f"max_detections={max_detections!r} must be an integer >= 1")
-    x = np.asarray(data.samples[frame, ch])
+    everyone = ch.size == p_all and bool((ch == np.arange(p_all)).all())
+    x = data.samples[frame] if everyone else data.samples[frame, ch]  # a view when it can
     if not np.iscomplexobj(x):
         x = x.astype(float)
     # the map finds echoes and where to start their estimates, which use the samples
@@ -172,10 +173,7 @@ def detect_mimo(
     single = x.astype(np.complex64 if np.iscomplexobj(x) else np.float32)
     cube = range_doppler(single, window=window, doppler_window=doppler_window,
                          remove_static=remove_static)  # fmt: skip
-    power = np.einsum("pdr,pdr->dr", cube.real, cube.real) + np.einsum(
-        "pdr,pdr->dr", cube.imag, cube.imag
-    )
-    power = power.astype(float)
+    power = (cube.real**2 + cube.imag**2).sum(axis=0, dtype=float)
     d_bins, r_bins = power.shape
     f_mid = w.carrier + w.slope * (n - 1) / (2 * w.sample_rate)  # at the mean sample
     lam = C / f_mid
