@@ -292,3 +292,122 @@ def test_pipeline_gives_height_velocity_and_ghost_images(tmp_path):
     np.testing.assert_allclose(back.velocity, objs.velocity, rtol=1e-12)
     head = objects_csv(objs).splitlines()[0].split(",")
     assert head[-2:] == ["velocity_m_s", "sigma_velocity_m_s"]
+
+
+# --- calibration ------------------------------------------------------------------------
+
+#: Channel errors of a hypothetical radar: gains 0.7-1.3, phases anywhere.
+_ERR = np.random.default_rng(99).uniform(0.7, 1.3, 12) * np.exp(
+    2j * np.pi * np.random.default_rng(98).uniform(size=12)
+)
+
+
+def _object_at(r, az_deg):
+    # from the phase centre, so the true direction is exactly az_deg
+    az = np.deg2rad(az_deg)
+    return (CENTRE + r * np.array([np.sin(az), np.cos(az), 0.0]), np.zeros(3), 1.0)
+
+
+def test_calibration_from_a_reflector_restores_the_angle_and_range():
+    from radarloc.array import calibrate_channels
+
+    g = np.random.default_rng(12)
+    bias = 0.031  # the chip's internal delay: every path reads 31 mm long
+
+    def capture(obj, frames):
+        p0, v, a = obj
+        x, _ = O.beats([(p0 + bias * p0 / np.linalg.norm(p0), v, a)], TX, RX, snr_db=10.0,
+                       rng=g, frames=frames)  # fmt: skip
+        return FMCWData(x * _ERR[None, :, None, None], W, PAIRS, POS, chirp_interval=INTERVAL,
+                        chirp_offset=OFFSET)  # fmt: skip
+
+    cal = calibrate_channels(capture(_object_at(5.0, 0.0), 4), target_range=5.0)
+    assert cal.frames == 4 and cal.range_bias == pytest.approx(bias, abs=1e-3)
+    fixed = cal.gain * _ERR  # the same for every channel once calibrated
+    np.testing.assert_allclose(np.angle(fixed / fixed[0]), 0.0, atol=np.deg2rad(0.5))
+    np.testing.assert_allclose(abs(fixed / fixed[0]), 1.0, rtol=0.01)
+    assert np.abs(cal.gain).max() == pytest.approx(1.0)
+    # a reflector elsewhere: off by degrees before, right after
+    import dataclasses
+
+    scene = capture(_object_at(9.0, 25.0), 1)
+    raw = detect_mimo(scene)
+    good = detect_mimo(dataclasses.replace(scene, channel_gain=cal.gain, range_bias=cal.range_bias))
+    assert abs(np.rad2deg(np.arcsin(raw.u[0])) - 25.0) > 2.0 or len(raw) != 1
+    assert abs(np.rad2deg(np.arcsin(good.u[0])) - 25.0) < 0.2
+    assert good.range[0] == pytest.approx(9.0, abs=2e-3)
+    line = cal.ti_command().split()
+    assert line[0] == "compRangeBiasAndRxChanPhase" and len(line) == 2 + 2 * 12
+
+
+def test_radarloc_calibrate_writes_the_line_the_profile_takes(tmp_path, capsys):
+    from radarloc.cli import main
+    from radarloc.io import read_dca1000, read_ti_config, write_dca1000
+
+    # an IWR1843-like profile: TX1, TX2, TX3 in turn (the single-row test layout), 64 loops of
+    # 256 samples at 10 Msps, 60 MHz/us, 60 us a chirp (7 idle + 53 ramp), ADC from 0 us
+    profile = (
+        "channelCfg 15 7 0\nadcCfg 2 1\nadcbufCfg -1 0 0 1 1\n"
+        "profileCfg 0 77 7 0 53 0 0 60 1 256 10000 0 0 30\n"
+        "chirpCfg 0 0 0 0 0 0 0 1\nchirpCfg 1 1 0 0 0 0 0 2\nchirpCfg 2 2 0 0 0 0 0 4\n"
+        "frameCfg 0 2 64 0 40 1 0\n"
+    )
+    cfg = tmp_path / "p.cfg"
+    cfg.write_text(profile)
+    layout = tmp_path / "row.toml"
+    lam2 = O.C / O.F0 / 2
+    tx_x, rx_x = [0, 4 * lam2, 8 * lam2], [0, lam2, 2 * lam2, 3 * lam2]
+    layout.write_text(
+        'name = "row"\ndevice = "xwr18xx"\nunits = "m"\n'
+        f"tx = {[[v, 0] for v in tx_x]}\nrx = {[[v, 0] for v in rx_x]}\n"
+    )
+    g = np.random.default_rng(13)
+
+    def write(obj, name):
+        x, _ = O.beats([obj], TX, RX, snr_db=25.0, rng=g, frames=2)
+        d = FMCWData(np.round(x * _ERR[None, :, None, None] * 300), W, PAIRS, POS)
+        return write_dca1000(tmp_path / name, d, n_tx=3)
+
+    write(_object_at(5.0, 0.0), "reflector.bin")
+    write(_object_at(9.0, 25.0), "scene.bin")
+    out = tmp_path / "cal.json"
+    assert main(["calibrate", "--data", str(tmp_path / "reflector.bin"), "--radar-config",
+                 str(cfg), "--layout", str(layout), "--target-range", "5", "--out",
+                 str(out)]) == 0  # fmt: skip
+    printed = capsys.readouterr().out
+    line = printed.strip().splitlines()[-1]
+    assert line.startswith("compRangeBiasAndRxChanPhase") and "range bias" in printed
+    cfg.write_text(profile + line + "\n")
+    config = read_ti_config(cfg)
+    assert len(config.channel_gain) == 12
+    from radarloc.io import load_layout
+
+    d = read_dca1000(tmp_path / "scene.bin", config=config, board=load_layout(layout))
+    det = detect_mimo(d)
+    assert abs(np.rad2deg(np.arcsin(det.u[0])) - 25.0) < 0.3
+    assert d.range_bias == pytest.approx(config.range_bias)
+
+
+def test_calibration_lines_are_checked(tmp_path):
+    from radarloc.io import read_ti_config
+
+    base = (
+        "channelCfg 15 5 0\nadcCfg 2 1\nadcbufCfg -1 0 0 1 1\n"
+        "profileCfg 0 77 7 6 60 0 0 60 1 64 2000 0 0 30\n"
+        "chirpCfg 0 0 0 0 0 0 0 1\nchirpCfg 1 1 0 0 0 0 0 4\nframeCfg 0 1 3 0 40 1 0\n"
+    )
+    p = tmp_path / "p.cfg"
+    for line, match in (
+        ("compRangeBiasAndRxChanPhase 0.0 1 0 1 0", "has 2 channel factors; the capture has "
+         "2 chirps a loop x 4 receivers = 8"),
+        ("compRangeBiasAndRxChanPhase 0.0 1 0 1", "has 4 values"),
+        ("compRangeBiasAndRxChanPhase 0.0" + " 2 0" * 8, r"must lie in \[-1, 1\]"),
+        ("compRangeBiasAndRxChanPhase 500" + " 1 0" * 8, "outside"),
+        ("compRangeBiasAndRxChanPhase 0.0" + " 0 0" * 8, "virtual channel 0 is 0"),
+    ):
+        p.write_text(base + line + "\n")
+        with pytest.raises(ValidationError, match=match):
+            read_ti_config(p)
+    p.write_text(base + "compRangeBiasAndRxChanPhase 0.02" + " 0.5 -0.5" * 8 + "\n")
+    c = read_ti_config(p)
+    assert c.range_bias == 0.02 and c.channel_gain == (0.5 - 0.5j,) * 8

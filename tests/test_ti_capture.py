@@ -116,7 +116,8 @@ def test_sdk_profile_every_capture_field(tmp_path):
     c = read_ti_config(_cfg(tmp_path, swap=1, loops=3))
     w = c.waveform
     assert (c.rx, c.tx, c.chirp_tx) == ((0, 1, 2, 3), (0, 2), (0, 2))
-    assert w.carrier == 77e9 and w.chirp_duration == pytest.approx(60e-6)
+    # 77 GHz at the ramp's start, 60 MHz/us, the ADC starting 6 us in
+    assert w.carrier == pytest.approx(77.36e9) and w.chirp_duration == pytest.approx(60e-6)
     assert w.slope == pytest.approx(60e12) and w.sample_rate == pytest.approx(2e6)
     assert w.samples_per_chirp == 64 and w.chirps_per_frame == 3 and w.complex_beat
     assert c.iq_swap and not c.interleaved and c.adc_bits == 16 and not c.lvds_header

@@ -91,6 +91,13 @@ class FMCWData:
     chirp_offset : ndarray, shape (P,), optional
         Seconds from the start of a loop to each channel's chirp (its time-division slot);
         zeros by default (every channel chirps at once). Only with ``chirp_interval``.
+    channel_gain : ndarray of complex, shape (P,), optional
+        Calibration: the factor each channel's echo amplitudes are multiplied by to undo
+        its gain and phase offset (TI's ``compRangeBiasAndRxChanPhase``,
+        :func:`radarloc.array.calibrate_channels`); None: the channels match.
+    range_bias : float
+        Calibration: metres the radar's ranges read long (subtracted from them); 0 by
+        default.
     """
 
     samples: np.ndarray
@@ -101,6 +108,8 @@ class FMCWData:
     lost: np.ndarray | None = None
     chirp_interval: float | None = None
     chirp_offset: np.ndarray | None = None
+    channel_gain: np.ndarray | None = None
+    range_bias: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.waveform, FMCW):
@@ -128,6 +137,7 @@ class FMCWData:
                 )
             object.__setattr__(self, "lost", frozen(lost) if lost.any() else None)
         self._timing(pr.shape[0])
+        self._calibration(pr.shape[0])
         object.__setattr__(self, "samples", frozen(x))
         object.__setattr__(self, "pairs", pr)
         object.__setattr__(self, "positions", frozen(pos))
@@ -155,6 +165,24 @@ class FMCWData:
             )
         object.__setattr__(self, "chirp_interval", dt)
         object.__setattr__(self, "chirp_offset", frozen(off))
+
+    def _calibration(self, p: int) -> None:
+        """Check ``channel_gain`` (``p`` channels) and ``range_bias``."""
+        bias = self.range_bias
+        if isinstance(bias, bool) or not isinstance(bias, (int, float, np.floating, np.integer)):
+            raise ValidationError(f"range_bias={bias!r} must be a number of metres")
+        if not (np.isfinite(bias) and abs(bias) <= 100.0):
+            raise ValidationError(f"range_bias={bias!r} must be finite, within +-100 m")
+        object.__setattr__(self, "range_bias", float(bias))
+        if self.channel_gain is None:
+            return
+        g = np.asarray(self.channel_gain)
+        if g.dtype.kind not in "iufc" or g.shape != (p,):
+            raise ValidationError(f"channel_gain must be {p} complex numbers, got {g!r}")
+        g = g.astype(complex)
+        if not (np.isfinite(g).all() and (np.abs(g) > 0).all()):
+            raise ValidationError(f"channel_gain must be finite and nonzero, got {g.tolist()}")
+        object.__setattr__(self, "channel_gain", frozen(g))
 
     def __repr__(self) -> str:
         f, p, loops, n = self.samples.shape

@@ -540,6 +540,8 @@ def _azimuths(data: FMCWData, frame: int, lost, members, sensor, res) -> tuple:
     beat = w.beat_frequency(np.concatenate([ab, (ab + acb) / 2, acb]))
     amps, factor = echo_amplitudes(x, beat, w.sample_rate)
     amps, noise_var = amps[:t], var * float(factor[:t].max())
+    if data.channel_gain is not None:  # the channels' calibration
+        amps = amps * data.channel_gain[row]
     wavelength = C / (w.carrier + w.slope * n / (2 * w.sample_rate))  # mid-sampling
     az = azimuth(amps, virtual[:, 0], wavelength, noise_var)
     bad = ~ok | az.ambiguous

@@ -61,8 +61,8 @@ class MIMODetections:
     ambiguous : ndarray of bool, shape (K,)
         The direction has a grating lobe within 1 dB.
     amplitudes : ndarray of complex, shape (K, P)
-        Channel amplitudes of each echo, TDM slot phases removed (a calibration applies
-        to these).
+        Channel amplitudes of each echo, TDM slot phases removed and the data's
+        ``channel_gain`` applied (ranges have its ``range_bias`` taken off).
     map : RangeDopplerMap
         The frame's map and its CFAR threshold, for plots (``details``).
     threshold : ndarray, shape (D, R)
@@ -218,11 +218,13 @@ def detect_mimo(
         amps = (y_fast @ e) / (m * n)  # (C,) least-squares amplitudes of one echo
         fd_hz = fd / dt if dt is not None else 0.0
         amps = tdm_compensate(amps, fd_hz, offsets)
+        if data.channel_gain is not None:  # the calibration (TI's compRangeBiasAndRxChanPhase)
+            amps = amps * data.channel_gain[ch]
         power_c = np.abs(amps) ** 2
         snr_sample = float(power_c.sum()) / max(var, 1e-300)  # all channels, per sample
         # the beat carries the Doppler frequency too (range-Doppler coupling)
         f_range = fb * w.sample_rate - fd_hz
-        rng_m = float(w.range_from_beat(f_range))
+        rng_m = float(w.range_from_beat(f_range)) - data.range_bias
         # a delay change moves the phase of the cell by (f0 + S t - S tau) per second of
         # delay: the carrier at mid-sampling less the beat (the residual video phase)
         lam_e = C / (f_mid - f_range)

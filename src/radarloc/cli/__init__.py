@@ -169,6 +169,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return cmd_run(args)
 
 
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from ._record import cmd_calibrate
+
+    return cmd_calibrate(args)
+
+
 def _cmd_tof(args: argparse.Namespace) -> int:
     _require("skrf", "io", "Touchstone files")
     import numpy as np
@@ -382,6 +388,54 @@ def _parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     run.add_argument("--quiet", "-q", **quiet)
     run.set_defaults(func=_cmd_run)
+
+    cal = command(
+        "calibrate",
+        "channel phases, gains and range bias of a TI radar from a corner-reflector capture",
+        "Measure each virtual channel's calibration factor and the range bias from a DCA1000 "
+        "capture of a corner reflector at a known range and angle, and print the mmWave SDK "
+        "line (compRangeBiasAndRxChanPhase) that applies them: add it to the profile, and "
+        "radarloc run --radar-config uses it.",
+    )
+    cal.add_argument("--data", required=True, help="the DCA1000 capture of the reflector (.bin)")
+    cal.add_argument(
+        "--radar-config", action="append", required=True, metavar="FILE",
+        help="the radar's TI configuration (.cfg, or .mmwave.json [+ .setup.json])",
+    )  # fmt: skip
+    cal.add_argument(
+        "--board", default=None, type=str.upper, choices=BOARD_NAMES, metavar="NAME",
+        help=f"evaluation board, for its antenna positions: {', '.join(BOARD_NAMES)}",
+    )  # fmt: skip
+    cal.add_argument("--layout", default=None, metavar="FILE.toml", help="antenna layout file")
+    cal.add_argument(
+        "--target-range", required=True, metavar="M",
+        type=opt.bounded_float(0.0, 1e4, unit="m", lo_open=True),
+        help="the reflector's range from the radar, metres",
+    )  # fmt: skip
+    cal.add_argument(
+        "--target-angle", default=0.0, metavar="DEG",
+        type=opt.bounded_float(-90.0, 90.0, unit="deg"),
+        help="the reflector's azimuth, degrees (0: boresight)",
+    )  # fmt: skip
+    cal.add_argument(
+        "--search", default=0.5, metavar="M",
+        type=opt.bounded_float(0.0, 100.0, unit="m", lo_open=True),
+        help="the reflector is the strongest echo within this many metres of --target-range",
+    )  # fmt: skip
+    cal.add_argument(
+        "--frames", type=opt.frame_range, default=None, metavar="START:STOP",
+        help="frames to use (0-based, STOP excluded)",
+    )  # fmt: skip
+    cal.add_argument("--device", default=None, choices=DCA1000_DEVICE_NAMES,
+                     help="DCA1000 lane layout (default: from the configuration)")  # fmt: skip
+    cal.add_argument("--adc-bits", type=int, default=None, choices=(12, 14, 16),
+                     help="ADC bits (default: from the configuration)")  # fmt: skip
+    cal.add_argument("--packet-bytes", type=opt.bounded_int(2, 65536), default=1456,
+                     metavar="N", help="payload bytes of each UDP packet in a packet capture")
+    cal.add_argument("--format", choices=("table", "json"), default="table",
+                     help="what to print on stdout")  # fmt: skip
+    cal.add_argument("--out", default=None, metavar="FILE.json", help="also write the JSON here")
+    cal.set_defaults(func=_cmd_calibrate)
 
     tof = command("tof", "time of flight of every S-parameter of a Touchstone file")
     tof.add_argument("file", help=".s1p / .s2p / .snp file (uniform frequency grid)")

@@ -10,7 +10,7 @@ import sys
 
 from . import _WRITTEN, _progress_bar, _require, _status
 
-__all__ = ["cmd_record"]
+__all__ = ["cmd_record", "cmd_calibrate"]
 
 _FILES = ("objects.jsonl", "objects.csv", "summary.json")
 _CSV_HEAD = ["frame", "time_s", "x_m", "y_m", "z_m", "sigma_z_m", "label", "score",
@@ -265,4 +265,59 @@ def cmd_record(args: argparse.Namespace) -> int:
             _WRITTEN.append(str(top.path / "summary.json"))
             _WRITTEN.append(str(top.commit()))
     _status(args, f"wrote {', '.join(_WRITTEN)}")
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    """Channel factors and range bias from a capture of a corner reflector at a known place."""
+    import json
+    import math
+
+    from ..array import calibrate_channels
+    from ..errors import ValidationError
+    from ..io import open_dca1000, read_ti_config
+    from ..io.results import atomic_write
+
+    files = _captures(args.data)
+    if len(files) != 1:
+        raise ValidationError("--data: give the one capture of the reflector, not a folder")
+    config = read_ti_config(*args.radar_config)
+    args.sensor_height, args.drop_partial = 0.0, False  # heights play no part here
+    cap = open_dca1000(files[0], **_options(args, config))
+    start, stop = args.frames if args.frames is not None else (0, None)
+    stop = len(cap) if stop is None else min(stop, len(cap))
+    if start >= stop:
+        raise ValidationError(f"--frames {start}:{stop}: {files[0]} holds {len(cap)} frames")
+    cal = calibrate_channels(
+        cap.frames(start, stop), target_range=args.target_range,
+        target_u=math.sin(math.radians(args.target_angle)), search=args.search,
+    )  # fmt: skip
+    pairs = [(config.chirp_tx[t] + 1, config.rx[r] + 1) for t in range(len(config.chirp_tx))
+             for r in range(len(config.rx))]  # fmt: skip
+    doc = {
+        "range_bias_m": cal.range_bias,
+        "frames": cal.frames,
+        "snr_db": cal.snr_db,
+        "channels": [
+            {"tx": t, "rx": r, "gain_re": g.real, "gain_im": g.imag,
+             "gain_db": 20 * math.log10(abs(g)),
+             "phase_deg": math.degrees(math.atan2(g.imag, g.real)),
+             "phase_std_deg": math.degrees(s)}
+            for (t, r), g, s in zip(pairs, cal.gain.tolist(), cal.phase_std.tolist(), strict=True)
+        ],
+        "ti_command": cal.ti_command(),
+    }  # fmt: skip
+    if args.format == "json":
+        print(json.dumps(doc, indent=2))
+    else:
+        print(f"reflector in {cal.frames} frames, SNR {cal.snr_db:.1f} dB; range bias "
+              f"{cal.range_bias * 1e3:+.1f} mm")  # fmt: skip
+        print(f"{'TX':>3} {'RX':>3} {'gain dB':>8} {'phase deg':>10} {'spread deg':>11}")
+        for c in doc["channels"]:
+            print(f"{c['tx']:>3} {c['rx']:>3} {c['gain_db']:>8.2f} {c['phase_deg']:>10.2f} "
+                  f"{c['phase_std_deg']:>11.2f}")  # fmt: skip
+        print("add to the profile (.cfg):")
+        print(cal.ti_command())
+    if args.out is not None:
+        atomic_write(args.out, json.dumps(doc, indent=2) + "\n")
     return 0

@@ -277,13 +277,17 @@ class DCA1000Capture:
         n_tx, n_rx = self.tx_positions.shape[0], self.rx_positions.shape[0]
         pairs = np.array([(t, n_tx + r) for t in range(n_tx) for r in range(n_rx)], np.int64)
         pos = np.vstack([self.tx_positions, self.rx_positions])
-        interval = offset = None
+        interval = offset = gain = None
+        bias = 0.0
         if self.config is not None:  # TDM: chirp t of a loop starts t chirp periods in
             period = self.config.chirp_period
             interval, offset = n_tx * period, pairs[:, 0] * period
+            gain = np.asarray(self.config.channel_gain) if self.config.channel_gain else None
+            bias = self.config.range_bias
         return FMCWData(
-            x, self.waveform, pairs, pos, lost=lost, chirp_interval=interval, chirp_offset=offset
-        )
+            x, self.waveform, pairs, pos, lost=lost, chirp_interval=interval,
+            chirp_offset=offset, channel_gain=gain, range_bias=bias,
+        )  # fmt: skip
 
     def frames(self, start: int = 0, stop: int | None = None) -> Iterator[FMCWData]:
         """Frames ``start .. stop - 1``, one `FMCWData` each, read as they are asked for."""

@@ -14,9 +14,10 @@ radar ran with. :func:`read_ti_config` reads it from
 
 into one frozen :class:`TIConfig`. Every field that changes how bytes become samples (real or
 complex ADC, bits, I/Q order, channel interleave, lanes, packet headers) is honoured by
-:func:`radarloc.io.read_dca1000`. Commands that do not touch the capture (CFAR, GUI, tracking)
-are ignored and listed in :attr:`TIConfig.notes`; contradictory or missing values are a
-`ValidationError` naming the file and line.
+:func:`radarloc.io.read_dca1000`, and so are the timing of the chirps (for Doppler) and the
+calibration of ``compRangeBiasAndRxChanPhase``. Commands that do not touch the capture (CFAR,
+GUI, tracking) are ignored and listed in :attr:`TIConfig.notes`; contradictory or missing
+values are a `ValidationError` naming the file and line.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from ..errors import ValidationError
 from ..limits import COUNTS, check_range
@@ -77,8 +80,9 @@ class TIConfig:
     Attributes
     ----------
     waveform : FMCW
-        ``carrier`` = start frequency (Hz), ``chirp_duration`` = ramp end time (s),
-        ``bandwidth`` = slope x ramp end time, ``samples_per_chirp`` ADC samples at
+        ``carrier`` = the frequency at the first ADC sample (start frequency + slope x ADC
+        start time, Hz), ``chirp_duration`` = ramp end time (s), ``bandwidth`` = slope x
+        ramp end time, ``samples_per_chirp`` ADC samples at
         ``sample_rate``, ``chirps_per_frame`` = chirp loops per frame, ``complex_beat``.
     rx, tx : tuple of int
         Enabled receivers and transmitters (0-based: RX1 is 0).
@@ -104,6 +108,11 @@ class TIConfig:
         The files read.
     notes : tuple of str
         Commands and keys ignored, one line each.
+    range_bias : float
+        Metres the ranges read long (``compRangeBiasAndRxChanPhase``; 0 without it).
+    channel_gain : tuple of complex
+        Each virtual channel's calibration factor, in the capture's channel order (TDM
+        slot-major); empty without ``compRangeBiasAndRxChanPhase``.
     """
 
     waveform: FMCW
@@ -123,6 +132,8 @@ class TIConfig:
     device: str | None = None
     sources: tuple[str, ...] = ()
     notes: tuple[str, ...] = ()
+    range_bias: float = 0.0
+    channel_gain: tuple[complex, ...] = ()
 
     @property
     def chirp_period(self) -> float:
@@ -218,6 +229,9 @@ def _parse_cfg(text: str, path: Path, f: _Fields) -> None:
         where = f"{path}:{i}"
         if cmd in _QUIET:
             continue
+        if cmd == "compRangeBiasAndRxChanPhase":
+            _calibration(args, where, f)
+            continue
         if cmd not in _CFG_ARGS:
             f.notes.append(f"{where}: {cmd} ignored (does not change the capture)")
             continue
@@ -284,6 +298,33 @@ def _parse_cfg(text: str, path: Path, f: _Fields) -> None:
             if v["dataFmt"] == 0:
                 f.notes.append(f"{where}: lvdsStreamCfg dataFmt 0: LVDS streaming is off")
     _profiles(profiles, f)
+
+
+def _calibration(args: list[str], where: str, f: _Fields) -> None:
+    """``compRangeBiasAndRxChanPhase rangeBias Re00 Im00 Re01 Im01 ...`` (mmWave SDK).
+
+    The range bias in metres, then one complex factor per virtual channel (transmitter-
+    major: TX slot 0 with every receiver, then slot 1, ...), each part in [-1, 1] (the
+    SDK's Q15 fractions).
+    """
+    if len(args) < 3 or len(args) % 2 != 1:
+        raise ValidationError(
+            f"{where}: compRangeBiasAndRxChanPhase has {len(args)} values; expected the range "
+            "bias and a (real, imaginary) pair per virtual channel"
+        )
+    name = "compRangeBiasAndRxChanPhase value"
+    v = [_number(t, where, f"{name} {i + 1}") for i, t in enumerate(args)]
+    if abs(v[0]) > 100.0:
+        raise ValidationError(f"{where}: rangeBias={args[0]} m is outside +-100 m")
+    parts = np.asarray(v[1:])
+    if (np.abs(parts) > 1.0).any():
+        raise ValidationError(f"{where}: compRangeBiasAndRxChanPhase factors must lie in [-1, 1]")
+    gain = parts[0::2] + 1j * parts[1::2]
+    if (gain == 0).any():
+        k = int(np.argmax(gain == 0))
+        raise ValidationError(f"{where}: the factor of virtual channel {k} is 0")
+    f.set("range_bias", float(v[0]), where)
+    f.set("channel_gain", tuple(complex(g) for g in gain), where)
 
 
 def _profiles(profiles: dict[int, tuple], f: _Fields) -> None:
@@ -575,7 +616,9 @@ def _build(f: _Fields, sources: tuple[str, ...]) -> TIConfig:
     slope = get("slope", "profileCfg")[0]
     try:
         waveform = FMCW(
-            carrier=get("start_freq", "profileCfg")[0],
+            # the beat's first sample is adcStartTime into the ramp: its frequency there is
+            # the carrier of the sampled sweep
+            carrier=get("start_freq", "profileCfg")[0] + slope * adc_start,
             bandwidth=slope * ramp,
             chirp_duration=ramp,
             samples_per_chirp=n,
@@ -600,6 +643,13 @@ def _build(f: _Fields, sources: tuple[str, ...]) -> TIConfig:
             )
         interleaved = DCA1000_DEVICES[device] == "interleaved"
     frames, _ = get("frames", "frameCfg")
+    gain, at_g = f.values.get("channel_gain", ((), ""))
+    if gain and len(gain) != len(chirp_tx) * len(rx):
+        raise ValidationError(
+            f"{at_g}: compRangeBiasAndRxChanPhase has {len(gain)} channel factors; the "
+            f"capture has {len(chirp_tx)} chirps a loop x {len(rx)} receivers = "
+            f"{len(chirp_tx) * len(rx)} virtual channels"
+        )
     return TIConfig(
         waveform=waveform,
         rx=rx,
@@ -618,4 +668,6 @@ def _build(f: _Fields, sources: tuple[str, ...]) -> TIConfig:
         device=device,
         sources=sources,
         notes=tuple(f.notes),
+        range_bias=float(f.values.get("range_bias", (0.0, ""))[0]),
+        channel_gain=tuple(gain),
     )
