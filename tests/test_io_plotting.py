@@ -146,3 +146,75 @@ def test_geometry_covariance_and_height_finder_plots(tmp_path):
     assert "2.40" in out["labels"][0].get_text()
     fig.savefig(tmp_path / "p.png")
     plt.close(fig)
+
+
+def _inside(inner, outer):
+    return (inner.x0 >= outer.x0 - 1 and inner.y0 >= outer.y0 - 1 and inner.x1 <= outer.x1 + 1
+            and inner.y1 <= outer.y1 + 1)  # fmt: skip
+
+
+def _legend_clear_of_data(fig, ax, points):
+    """The legend lies inside the figure and over none of the points (data coordinates)."""
+    fig.canvas.draw()
+    leg = ax.get_legend().get_window_extent()
+    assert _inside(leg, fig.bbox), (leg, fig.bbox)
+    disp = ax.transData.transform(np.asarray(points, float))
+    over = (disp[:, 0] >= leg.x0) & (disp[:, 0] <= leg.x1) & (disp[:, 1] >= leg.y0) & (
+        disp[:, 1] <= leg.y1)  # fmt: skip
+    assert not over.any()
+
+
+def test_objects_figure_has_what_a_reader_needs():
+    from radarloc.pipeline import ObjectList
+
+    pos = np.array([[0.0, 3.0, 0.15], [0.2, 6.0, 2.4], [1.0, 5.0, 1.0], [0.2, 6.0, -2.4]])
+    cov = np.zeros((4, 3, 3))
+    cov[:, 1, 1], cov[:, 2, 2], cov[:, 0, 0] = 0.01**2, 0.05**2, 0.02**2
+    objs = ObjectList(pos, cov, np.array(["real", "real", "ambiguous", "ghost"]), np.zeros(4),
+                      np.array(["drive_over", "drive_under", "unknown", "unknown"]),
+                      np.full(4, "height:exact"), velocity=[0.0, 0.0, -1.5, 0.0])  # fmt: skip
+    fig = plt.figure(figsize=(7.5, 4.5))
+    ax = fig.add_subplot()
+    out = objs.plot(ax=ax, sensors=[[0, 0, 0.56]], ground_clearance=0.18, vehicle_height=2.1)
+    assert ax.get_xlabel() == "range y (m)" and ax.get_ylabel() == "height z (m)"
+    assert len(out["ellipses"]) == 3 and out["ghosts"] is not None
+    assert [ln.get_label() for ln in out["lines"]] == ["ground", "ground clearance",
+                                                      "vehicle height"]  # fmt: skip
+    assert len(out["texts"]) == 4 and out["texts"][3].get_text() == "3 ghost"
+    fig.tight_layout()
+    _legend_clear_of_data(fig, ax, pos[:, [1, 2]])
+    # the plan view: equal aspect, velocities as arrows
+    fig2 = plt.figure(figsize=(7.5, 4.5))
+    ax2 = fig2.add_subplot()
+    out2 = objs.plot(ax=ax2, view="plan")
+    assert ax2.get_aspect() == 1.0 and out2["velocity"] is not None
+    assert ax2.get_xlabel() == "cross-range x (m)"
+    fig2.tight_layout()
+    _legend_clear_of_data(fig2, ax2, pos[:, [0, 1]])
+    plt.close("all")
+    with pytest.raises(ValidationError, match="view='top'"):
+        objs.plot(view="top")
+
+
+def test_range_doppler_figure():
+    import tdm_oracle as O
+    from radarloc.array import detect_mimo
+    from radarloc.data import FMCWData
+
+    w = FMCW(carrier=O.F0, bandwidth=O.SLOPE * O.N / O.FS, chirp_duration=O.N / O.FS,
+             samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)  # fmt: skip
+    tx, rx = O.single_row()
+    x, _ = O.beats([((1.0, 6.0, 0.0), (0.0, 2.0, 0.0), 1.0)], tx, rx, snr_db=10.0, rng=1)
+    d = FMCWData(x, w, [(i, 3 + j) for i in range(3) for j in range(4)], np.vstack([tx, rx]),
+                 chirp_interval=3 * O.TC, chirp_offset=np.repeat(np.arange(3), 4) * O.TC)
+    det = detect_mimo(d)
+    fig = plt.figure(figsize=(7.5, 4.5))
+    ax = fig.add_subplot()
+    out = det.plot(ax=ax)
+    assert ax.get_xlabel() == "range (m)" and ax.get_ylabel() == "radial velocity (m/s)"
+    assert out["colorbar"].ax.get_ylabel().startswith("power (dB")
+    assert out["estimates"].get_offsets().shape == (len(det), 2)
+    fig.canvas.draw()
+    leg = ax.get_legend().get_window_extent()
+    assert _inside(leg, fig.bbox) and leg.y0 >= ax.get_window_extent().y1 - 1  # above the map
+    plt.close("all")

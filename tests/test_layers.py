@@ -12,10 +12,12 @@ LAYERS = [
     {"waveform", "_linalg_kernel"},
     {"data", "geometry"},
     {"spectral", "analysis", "simulation"},
+    # below the results whose .plot() delegates to it (matplotlib is imported lazily there)
+    {"plotting"},
     {"multipath", "association", "array"},
     {"pipeline"},
     {"scenario", "demo", "sweep", "reproduce"},
-    {"io", "plotting", "_selftest"},
+    {"io", "_selftest"},
     {"cli"},
     {"__main__"},
 ]

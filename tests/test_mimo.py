@@ -282,6 +282,8 @@ def test_pipeline_gives_height_velocity_and_ghost_images(tmp_path):
         # its height unknown, its range over the ground says so in its sigma
         y_mid = (p1 + mover[1] * O.mid_time(3))[1]
         assert abs(objs.positions[j, 1] - y_mid) <= 3 * np.sqrt(objs.covariance[j, 1, 1])
+        x_mid = (p1 + mover[1] * O.mid_time(3))[0]
+        assert abs(objs.positions[j, 0] - x_mid) <= 3 * np.sqrt(objs.covariance[j, 0, 0])
         ghosts = objs.label == "ghost"
         assert (objs.positions[ghosts, 2] < 0).all()
         assert (objs.source[ghosts] == "mimo:multipath").all()

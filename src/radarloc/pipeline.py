@@ -229,6 +229,12 @@ class ObjectList:
     def __len__(self) -> int:
         return int(self.positions.shape[0])
 
+    def plot(self, ax=None, **options):
+        """:func:`radarloc.plotting.plot_objects` of this list (matplotlib needed)."""
+        from .plotting import plot_objects
+
+        return plot_objects(self, ax=ax, **options)
+
     @classmethod
     def concat(cls, *lists: ObjectList) -> ObjectList:
         """One list of the objects of several (e.g. two sensor systems); details by index."""
@@ -459,15 +465,14 @@ class Pipeline:
             res = finder(x, data.waveform, sensor_height=h_s)
             results[(tx, rx)] = res
             u, u_std, centre = _azimuths(data, frame, lost, members, sensor, res)
-            slant = res.direct * u  # x = R u_x for the direct path's slant range R
-            xs.append(sensor[0] + centre + slant)
+            v, u, u_std, more = _moving(data, frame, members, sensor, h_s, centre, res, u, u_std)
+            x, y = _plan(sensor, centre, res, u)
+            xs.append(x)
             sxs.append(res.direct * u_std)
-            ground = np.sqrt(np.maximum(res.ground_distance**2 - np.nan_to_num(slant) ** 2, 0))
-            ys.append(sensor[1] + ground)
+            ys.append(y)
             hs.append(res.height)
             stds.append(res.height_std)
             unres.append(res.status == HeightStatus.UNRESOLVED)
-            v, more = _moving(data, frame, members, sensor, h_s, centre, res, xs[-1], ys[-1])
             vels.append(v)
             extras.append(more)
         k = sum(len(r) for r in results.values())
@@ -551,7 +556,17 @@ def _azimuths(data: FMCWData, frame: int, lost, members, sensor, res) -> tuple:
     return np.where(bad, np.nan, az.u), np.where(bad, np.nan, az.u_std), centre
 
 
-def _moving(data: FMCWData, frame: int, members, sensor, h_s: float, centre: float, res, xs, ys):
+def _plan(sensor, centre: float, res, u) -> tuple[np.ndarray, np.ndarray]:
+    """Cross-range and range over the ground of a radar's objects from their directions ``u``.
+
+    ``x = R u`` for the direct path's slant range ``R`` from the virtual array's phase centre.
+    """
+    slant = res.direct * u
+    ground = np.sqrt(np.maximum(res.ground_distance**2 - np.nan_to_num(slant) ** 2, 0))
+    return sensor[0] + centre + slant, sensor[1] + ground
+
+
+def _moving(data: FMCWData, frame: int, members, sensor, h_s: float, centre: float, res, u, u_std):
     """Radial velocities of a radar's objects, and the echoes the height finder has not.
 
     With the chirps' timing (``FMCWData.chirp_interval``) and two or more chirps, the
@@ -560,17 +575,32 @@ def _moving(data: FMCWData, frame: int, members, sensor, h_s: float, centre: flo
     one nearest its direct path gives its velocity, the others are its image below the
     ground (``'ghost'``, ``z = -h``). Any other echo is an object of its own (``source
     'mimo'``, ``z`` unknown: moving objects smear in the chirp average that heights are
-    found in); ``h_s`` is the radar's height above the ground. Returns
-    ``((velocity, sigma), ObjectList or None)``.
+    found in); ``h_s`` is the radar's height above the ground. An object without a direction
+    ``u`` from the chirp average (``u_std`` its sigma; the direct echo fitted apart from the
+    ground paths there) takes its echo's, with the ground paths' spread in its sigma.
+
+    Returns
+    -------
+    ``((velocity, sigma), u, u_std, ObjectList or None)``.
     """
     from .array.mimo import detect_mimo
 
     t = len(res.direct)
     none = np.full((2, t), np.nan)
+    u, u_std = np.array(u, float), np.array(u_std, float)
     if data.chirp_interval is None or data.waveform.chirps_per_frame < 2:
-        return none, None
+        return none, u, u_std, None
     det = detect_mimo(data, frame=frame, channels=members)
-    cell = data.waveform.range_resolution
+    w = data.waveform
+    cell = w.range_resolution
+    half_bin = w.wavelength / (4 * w.chirps_per_frame * data.chirp_interval)
+
+    def spread(r):
+        # an echo's cell also holds its ground paths, whose direction cosine along the row
+        # is smaller by about their extra length over the range, (ACB - AB) / AB ~
+        # 2 h h_s / R^2, for a height h up to 3 m: a relative spread of u not in the bound
+        return 2 * 3.0 * h_s / np.maximum(r, cell) ** 2
+
     used = np.zeros(len(det), bool)
     rows, ghosts = [], []
     for i in range(t):
@@ -584,28 +614,37 @@ def _moving(data: FMCWData, frame: int, members, sensor, h_s: float, centre: flo
         # it; echoes of its other paths are its image below the ground
         near = mine[np.argmin(np.nan_to_num(gap[mine, 0], nan=np.inf))]
         none[:, i] = det.velocity[near], det.velocity_std[near]
-        ghosts += [(xs[i], ys[i], -res.height[i], j) for j in mine
-                   if j != near or not gap[j, 0] <= cell]  # fmt: skip
+        # the echo's direction, its sigma widened for the ground paths that share its cell,
+        # for a mover (half a Doppler bin or more: it smears in the chirp average, whose
+        # sigma does not say so) or where the chirp average's is worse or missing
+        su = np.hypot(det.u_std[near], det.u[near] * spread(det.range[near]))
+        moves = abs(det.velocity[near]) >= half_bin
+        if not det.ambiguous[near] and (moves or not su >= u_std[i]):  # NaN: none measured
+            u[i], u_std[i] = det.u[near], su
+        ghosts += [(i, j) for j in mine if j != near or not gap[j, 0] <= cell]
+    xs, ys = _plan(sensor, centre, res, u)
+    ghosts = [(xs[i], ys[i], -res.height[i], j) for i, j in ghosts]
     # an echo of no object has no height: its range over the ground is that of a height
     # anywhere from the ground to 3 m, the midpoint with half the spread as its sigma
     dz = max(h_s, 3.0 - h_s)
     for j in np.nonzero(~used)[0]:
-        u, r = det.u[j], det.range[j]
-        dx = r * u if np.isfinite(u) and not det.ambiguous[j] else np.nan
+        r = det.range[j]
+        dx = r * det.u[j] if np.isfinite(det.u[j]) and not det.ambiguous[j] else np.nan
         flat = max(r**2 - np.nan_to_num(dx) ** 2, 0.0)
         hi, lo = np.sqrt(flat), np.sqrt(max(flat - dz**2, 0.0))
         rows.append((sensor[0] + centre + dx, sensor[1] + (hi + lo) / 2, np.nan, j, "real",
                      (hi - lo) / 2))  # fmt: skip
     rows += [(x, y, z, j, "ghost", 0.0) for x, y, z, j in ghosts]
     if not rows:
-        return none, None
+        return none, u, u_std, None
     k = len(rows)
     idx = np.array([r[3] for r in rows], int)
     pos = np.array([r[:3] for r in rows], float)
     cov = np.full((k, 3, 3), np.nan)
-    cov[:, 0, 0] = (det.range[idx] * det.u_std[idx]) ** 2
+    su = np.hypot(det.u_std[idx], det.u[idx] * spread(det.range[idx]))
+    cov[:, 0, 0] = (det.range[idx] * su) ** 2
     cov[:, 1, 1] = det.range_std[idx] ** 2 + np.array([r[5] for r in rows]) ** 2
-    return none, ObjectList(
+    return none, u, u_std, ObjectList(
         positions=frozen(pos),
         covariance=frozen(cov),
         label=frozen(np.array([r[4] for r in rows], "<U9")),

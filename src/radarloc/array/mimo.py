@@ -85,6 +85,12 @@ class MIMODetections:
     def __len__(self) -> int:
         return int(self.range.shape[0])
 
+    def plot(self, ax=None, **options):
+        """:func:`radarloc.plotting.plot_range_doppler` of this frame (matplotlib needed)."""
+        from ..plotting import plot_range_doppler
+
+        return plot_range_doppler(self, ax=ax, **options)
+
 
 MIMODetections.__repr__ = short_repr  # type: ignore[method-assign]
 

@@ -90,7 +90,7 @@ def _progress_bar(args: argparse.Namespace, what: str, unit: str = "tasks", ever
 
 
 def png_bytes(draw) -> bytes:
-    """Render ``draw(ax)`` on a fresh 6 x 4 in figure with matplotlib's Agg backend."""
+    """Render ``draw(ax)`` on a fresh 7.5 x 4.5 in figure with matplotlib's Agg backend."""
     import io as _io
 
     import matplotlib
@@ -98,12 +98,13 @@ def png_bytes(draw) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
     try:
         draw(ax)
         fig.tight_layout()
         buf = _io.BytesIO()
-        fig.savefig(buf, format="png", dpi=120)
+        # the legend sits outside the axes: the saved figure's box takes it in
+        fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
     finally:
         plt.close(fig)
     return buf.getvalue()

@@ -8,7 +8,7 @@ import csv
 import json
 import sys
 
-from . import _WRITTEN, _progress_bar, _require, _status
+from . import _WRITTEN, _extra_missing, _progress_bar, _require, _status, png_bytes
 
 __all__ = ["cmd_record", "cmd_calibrate"]
 
@@ -194,8 +194,8 @@ def cmd_record(args: argparse.Namespace) -> int:
             ident = _identity(args, f, start, stop)
             where = Path(args.out) / f.stem if folder else Path(args.out)
             out = stack.enter_context(
-                OutputFolder(where, run=ident, files=_FILES + ("objects.nc",) * args.netcdf,
-                             force=args.force)  # fmt: skip
+                OutputFolder(where, run=ident, files=_FILES + ("objects.nc",) * args.netcdf
+                             + ("range_doppler.png",), force=args.force)  # fmt: skip
             )
             journal = FrameJournal(out.path, ident, first=start)
             stack.callback(journal.close)
@@ -241,6 +241,7 @@ def cmd_record(args: argparse.Namespace) -> int:
             }
             out.write("summary.json", json.dumps(doc, indent=1) + "\n")
             _WRITTEN.extend(str(out.path / n) for n in _FILES)
+            _range_doppler_png(args, out, caps[files.index(f)], start)
             _WRITTEN.append(str(out.commit()))
             docs.append(doc)
             s = summary
@@ -266,6 +267,26 @@ def cmd_record(args: argparse.Namespace) -> int:
             _WRITTEN.append(str(top.commit()))
     _status(args, f"wrote {', '.join(_WRITTEN)}")
     return 0
+
+
+def _range_doppler_png(args, out, cap, frame: int) -> None:
+    """range_doppler.png: the first frame's map, CFAR cells and detections (matplotlib)."""
+    if cap.waveform.chirps_per_frame < 2:
+        return
+    missing = _extra_missing("matplotlib", "plot", "range_doppler.png")
+    if missing:
+        _status(args, f"radarloc: note: {missing}; range_doppler.png not written")
+        return
+    from ..array import detect_mimo
+
+    det = detect_mimo(cap.read(frame, frame + 1))
+
+    def draw(ax):
+        det.plot(ax=ax)
+        ax.set_title(f"{cap.path.name}, frame {frame}", loc="left", pad=28)
+
+    out.write("range_doppler.png", png_bytes(draw))
+    _WRITTEN.append(str(out.path / "range_doppler.png"))
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:

@@ -141,10 +141,12 @@ def _run(args: argparse.Namespace, sc, out) -> int:
     from ..scenario import builtin_pipelines, builtin_scene
 
     sections = []  # (title, objects, truth labels, truth positions)
+    sensors = []  # antenna positions of every radar, for the figure
     if args.data is not None:
         from ..data import SweepData
 
         data = _load_data(args, sc)
+        sensors.append(data.positions)
         objs = Pipeline(sc.pipeline if sc is not None else None).run(data)
         frames = int((data.s if isinstance(data, SweepData) else data.samples).shape[0])
         if frames > 1:  # said even with --quiet: the user's other frames were not used
@@ -169,7 +171,9 @@ def _run(args: argparse.Namespace, sc, out) -> int:
         from ..io import simulate_scenario
 
         _status(args, f"simulating {args.scenario} ...")
-        objs = Pipeline(sc.pipeline).run(simulate_scenario(sc))
+        sim = simulate_scenario(sc)
+        sensors.append(sim.positions)
+        objs = Pipeline(sc.pipeline).run(sim)
         header = (
             f"radarloc run: {args.scenario} ({len(sc.scene.sensors)} sensors, "
             f"{len(sc.scene.scatterers)} scatterers)"
@@ -185,6 +189,7 @@ def _run(args: argparse.Namespace, sc, out) -> int:
         stack_pipe, radar_pipe = builtin_pipelines()
         stack = stack_pipe.run(scene.sweep_data)
         radar = radar_pipe.run(scene.fmcw_data)
+        sensors += [scene.sweep_data.positions, scene.fmcw_data.positions]
         header = (
             "radarloc run: built-in scene (three 300 GHz transceivers stacked at 0.45/0.63/0.81 "
             "m, 2-18 GHz; a 77 GHz FMCW radar at 0.56 m)"
@@ -218,7 +223,8 @@ def _run(args: argparse.Namespace, sc, out) -> int:
         _status(args, f"radarloc: note: {no_plot}; objects.png not written")
         (out.path / "objects.png").unlink(missing_ok=True)  # not left from an earlier run
     else:
-        fig = out.write("objects.png", png_bytes(lambda ax: _draw(ax, both, truth_all)))
+        fig = out.write("objects.png", png_bytes(
+            lambda ax: _draw(ax, both, truth_all, np.vstack(sensors) if sensors else None)))
         _WRITTEN.append(str(fig))
     man = out.commit()
     _WRITTEN.append(str(man))
@@ -235,8 +241,12 @@ def _run(args: argparse.Namespace, sc, out) -> int:
     return 0
 
 
-def _draw(ax, objects, truth) -> None:
+def _draw(ax, objects, truth, sensors) -> None:
+    from ..pipeline import PipelineConfig
     from ..plotting import plot_objects
 
-    plot_objects(objects, truth=truth, ax=ax)
+    cfg = PipelineConfig()  # the vehicle's limits the labels were made with
+    plot_objects(objects, truth=truth, sensors=sensors, ax=ax,
+                 ground_clearance=float(cfg.ground_clearance),
+                 vehicle_height=float(cfg.vehicle_height))  # fmt: skip
     ax.set_title("radarloc run: objects (colour = traversability) and truth (+)")

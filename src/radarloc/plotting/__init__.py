@@ -14,6 +14,7 @@ __all__ = [
     "plot_conics",
     "plot_covariance",
     "plot_height_finder",
+    "plot_range_doppler",
 ]
 
 
@@ -191,34 +192,152 @@ def plot_height_finder(samples, waveform, result, *, ax=None):
     return out
 
 
-def plot_objects(objects, *, truth=None, ax=None):
-    """Object list in the (range, height) plane, or in plan view without heights.
+_TRAV_COLOURS = {"drive_over": "C2", "drive_under": "C0", "obstacle": "C3", "unknown": "0.5"}
 
-    Points are coloured by traversability.
+
+def _legend_outside(ax) -> None:
+    """The legend right of the axes: it covers no data."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+                  fontsize="small")  # fmt: skip
+
+
+def plot_objects(objects, *, truth=None, sensors=None, ground_clearance=None,
+                 vehicle_height=None, view="auto", n_sigma=1.0, labels=True, ax=None):  # fmt: skip
+    """An object list: side view (range, height) or plan view (cross-range, range).
+
+    Parameters
+    ----------
+    objects : ObjectList
+    truth : array_like, shape (T, 3), optional
+        True positions, drawn as ``+``.
+    sensors : array_like, shape (S, 3), optional
+        Antenna positions, drawn as triangles.
+    ground_clearance, vehicle_height : float, optional
+        The vehicle's limits, drawn as horizontal lines in the side view (with the ground).
+    view : {'auto', 'side', 'plan'}
+        'auto': the side view when any height is measured, else the plan view (equal aspect).
+    n_sigma : float
+        Size of each object's covariance ellipse (0: none).
+    labels : bool
+        Write each object's index and label beside it.
 
     Returns
     -------
     dict
-        ``{"objects": PathCollection, "truth": PathCollection or None}``.
+        ``{"objects": PathCollection, "ghosts": PathCollection or None, "truth": ...,
+        "sensors": ..., "ellipses": [Line2D, ...], "lines": [Line2D, ...],
+        "velocity": Quiver or None, "texts": [Text, ...]}``.
+
+    Notes
+    -----
+    Filled squares are objects coloured by traversability, hollow ones ghosts (multipath
+    images below the ground, phantoms). In the plan view, arrows show radial velocities.
     """
+    if view not in ("auto", "side", "plan"):
+        from ..errors import ValidationError
+
+        raise ValidationError(f"view={view!r}; expected 'auto', 'side' or 'plan'")
     ax = _axes(ax)
-    colours = {"drive_over": "C2", "drive_under": "C0", "obstacle": "C3", "unknown": "0.5"}
-    pos = objects.positions
-    # (range, height) when heights are measured, else the plan view (cross-range, range)
-    if np.isfinite(pos[:, 2]).any():
-        (a, b), labels = (1, 2), ("range y (m)", "height z (m)")
-    else:
-        (a, b), labels = (0, 1), ("cross-range x (m)", "range y (m)")
+    pos = np.asarray(objects.positions, float)
+    side = view == "side" or (view == "auto" and np.isfinite(pos[:, 2]).any())
+    (a, b), names = ((1, 2), ("range y (m)", "height z (m)")) if side else (
+        (0, 1), ("cross-range x (m)", "range y (m)"))  # fmt: skip
     keep = np.isfinite(pos[:, a]) & np.isfinite(pos[:, b])
-    c = [colours.get(str(t), "0.5") for t in objects.traversable[keep]]
-    out = {"objects": ax.scatter(pos[keep, a], pos[keep, b], c=c, marker="s")}
-    for name in dict.fromkeys(str(t) for t in objects.traversable[keep]):  # legend entries
-        ax.scatter([], [], c=colours.get(name, "0.5"), marker="s", label=name.replace("_", " "))
+    ghost = np.asarray(objects.label) == "ghost"
+    real = keep & ~ghost
+    c = [_TRAV_COLOURS.get(str(t), "0.5") for t in objects.traversable[real]]
+    out = {"objects": ax.scatter(pos[real, a], pos[real, b], c=c, marker="s", zorder=3)}
+    for name in dict.fromkeys(str(t) for t in objects.traversable[real]):  # legend entries
+        ax.scatter([], [], c=_TRAV_COLOURS.get(name, "0.5"), marker="s",
+                   label=name.replace("_", " "))  # fmt: skip
+    g = keep & ghost
+    out["ghosts"] = (ax.scatter(pos[g, a], pos[g, b], facecolors="none", edgecolors="0.4",
+                                marker="s", label="ghost") if g.any() else None)  # fmt: skip
+    cov = np.asarray(objects.covariance, float)[:, [a, b]][:, :, [a, b]]
+    out["ellipses"] = (plot_covariance(pos[real][:, [a, b]], cov[real], n_sigma=n_sigma, ax=ax,
+                                       color="0.3") if n_sigma > 0 else [])  # fmt: skip
+    if out["ellipses"]:
+        out["ellipses"][0].set_label(f"{n_sigma:g} sigma")
+    out["texts"] = []
+    if labels:
+        for i in np.nonzero(keep)[0]:
+            out["texts"].append(ax.annotate(f"{i} {objects.label[i]}", (pos[i, a], pos[i, b]),
+                                            xytext=(4, 4), textcoords="offset points",
+                                            fontsize="x-small"))  # fmt: skip
     out["truth"] = None
     if truth is not None:
-        t = np.asarray(truth, float)
+        t = np.asarray(truth, float).reshape(-1, 3)
         out["truth"] = ax.scatter(t[:, a], t[:, b], marker="+", c="k", s=80, label="truth")
-    ax.set_xlabel(labels[0])
-    ax.set_ylabel(labels[1])
-    ax.legend(loc="best", fontsize="small")
+    out["sensors"] = None
+    if sensors is not None:
+        sp = np.asarray(sensors, float).reshape(-1, 3)
+        out["sensors"] = ax.scatter(sp[:, a], sp[:, b], marker="^", c="k", label="sensors")
+    out["lines"], out["velocity"] = [], None
+    if side:
+        levels = ((0.0, "-", "ground"), (ground_clearance, "--", "ground clearance"),
+                  (vehicle_height, ":", "vehicle height"))  # fmt: skip
+        for level, style, name in levels:
+            if level is not None:
+                out["lines"].append(ax.axhline(level, color="k", ls=style, lw=0.8, label=name))
+    else:
+        v = np.asarray(objects.velocity, float)
+        moving = real & np.isfinite(v)
+        if moving.any():
+            # radial: along the line of sight from the origin
+            d = pos[moving][:, [0, 1]]
+            d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+            out["velocity"] = ax.quiver(pos[moving, 0], pos[moving, 1], d[:, 0] * v[moving],
+                                        d[:, 1] * v[moving], angles="xy", scale_units="xy",
+                                        scale=1.0, color="C1", width=0.004,
+                                        label="radial velocity (m/s = m)")  # fmt: skip
+        ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(names[0])
+    ax.set_ylabel(names[1])
+    _legend_outside(ax)
     return out
+
+
+def plot_range_doppler(detections, *, ax=None, db_range=60.0):
+    """A frame's range-Doppler map (dB), its CFAR detections and the estimates.
+
+    Parameters
+    ----------
+    detections : MIMODetections
+        From :func:`radarloc.array.detect_mimo` (its map and threshold).
+    db_range : float
+        Dynamic range shown below the map's peak, dB.
+
+    Returns
+    -------
+    dict
+        ``{"image": AxesImage, "colorbar": Colorbar, "cfar": PathCollection,
+        "estimates": PathCollection}``: the cells above the CFAR threshold and the refined
+        (range, velocity) of each detection.
+    """
+    ax = _axes(ax)
+    rd = detections.map
+    p = 10 * np.log10(np.maximum(rd.power, 1e-300))
+    top = float(p.max())
+    r, v = np.asarray(rd.range, float), np.asarray(rd.velocity, float)
+    dop = v if np.isfinite(v).all() else np.arange(v.size) - v.size // 2
+    dr = r[1] - r[0] if r.size > 1 else 1.0
+    dv = dop[1] - dop[0] if dop.size > 1 else 1.0
+    extent = (r[0] - dr / 2, r[-1] + dr / 2, dop[0] - dv / 2, dop[-1] + dv / 2)
+    img = ax.imshow(p, origin="lower", aspect="auto", extent=extent, vmin=top - db_range,
+                    vmax=top, cmap="viridis", interpolation="nearest")  # fmt: skip
+    cb = ax.figure.colorbar(img, ax=ax, label="power (dB, channels summed)")
+    hit = np.argwhere(rd.power > detections.threshold)
+    cfar = ax.scatter(r[hit[:, 1]], dop[hit[:, 0]], s=8, marker=".", c="w", edgecolors="k",
+                      linewidths=0.3, label="above CFAR")  # fmt: skip
+    vel = np.asarray(detections.velocity, float)
+    y = vel if np.isfinite(v).all() else detections.cell[:, 0] - v.size // 2
+    est = ax.scatter(detections.range, y, marker="o", facecolors="none", edgecolors="C3", s=60,
+                     label="detections")  # fmt: skip
+    ax.set_xlabel("range (m)")
+    ax.set_ylabel("radial velocity (m/s)" if np.isfinite(v).all() else "Doppler bin")
+    # above the map (the map is data everywhere, the colour bar is on its right)
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=2, borderaxespad=0.0,
+              fontsize="small")  # fmt: skip
+    return {"image": img, "colorbar": cb, "cfar": cfar, "estimates": est}
