@@ -26,6 +26,7 @@ INTERVAL, OFFSET = 3 * O.TC, np.repeat(np.arange(3), 4) * O.TC
 #: The virtual row's phase centre (half the mean of tx + rx): directions are seen from it.
 CENTRE = np.array([(TX[:, None, 0] + RX[None, :, 0]).mean() / 2, 0.0, 0.0])
 BIN_V = O.LAMBDA / 2 / (O.LOOPS * INTERVAL)
+EXAMPLE = __import__("pathlib").Path(__file__).parents[1] / "examples" / "mimo.toml"
 
 
 def _data(objects, snr_db, rng, timing=True):
@@ -413,3 +414,67 @@ def test_calibration_lines_are_checked(tmp_path):
     p.write_text(base + "compRangeBiasAndRxChanPhase 0.02" + " 0.5 -0.5" * 8 + "\n")
     c = read_ti_config(p)
     assert c.range_bias == 0.02 and c.channel_gain == (0.5 - 0.5j,) * 8
+
+
+# --- simulation and scenarios -----------------------------------------------------------
+
+
+def test_fmcw_beat_of_moving_points_equals_the_oracle():
+    from radarloc.simulation import Scatterers, Scene, Sensor, fmcw_beat
+
+    sensors = [Sensor(tuple(p), role="tx") for p in TX] + [Sensor(tuple(p), role="rx") for p in RX]
+    p0, vel = np.array([2.0, 8.0, 0.3]), np.array([0.5, -3.0, 0.0])
+    scene = Scene(sensors, Scatterers.point(p0, velocity=vel), spreading="none")
+    d = fmcw_beat(scene, W, pairs=PAIRS, chirp_interval=INTERVAL, chirp_offset=OFFSET)
+    want, _ = O.beats([(p0, vel, 1.0)], TX, RX, snr_db=300.0, rng=0)
+    # tau linear within each chirp against the exact path at every sample: the curvature of
+    # |p(t) - antenna| over 25.6 us is below 1e-9 of a cycle
+    np.testing.assert_allclose(d.samples, want, atol=1e-6)
+    assert d.chirp_interval == INTERVAL
+    with pytest.raises(ValidationError, match="moving scatterers need chirp_interval"):
+        fmcw_beat(scene, W, pairs=PAIRS)
+
+
+def test_scenario_names_a_board_and_moving_targets(tmp_path):
+    from radarloc.io import load_scenario, simulate_scenario
+    from radarloc.io.scenario import ScenarioError
+    from radarloc.pipeline import Pipeline
+
+    sc = load_scenario(EXAMPLE)
+    assert len(sc.scene.sensors) == 6 and sc.pairs.shape == (8, 2)
+    assert sc.chirp_interval == pytest.approx(120e-6)
+    d = simulate_scenario(sc)
+    objs = Pipeline(sc.pipeline).run(d)
+    truth = dict(zip(sc.scene.scatterers.labels, sc.scene.scatterers.positions, strict=True))
+    hs = 0.56
+    real = objs.label == "real"
+    for name, p in truth.items():
+        k = int(np.argmin(np.linalg.norm(np.nan_to_num(objs.positions[real]) - p, axis=1)))
+        got = objs.positions[real][k]
+        assert abs(got[2] - p[2]) < 0.15, name
+        v = objs.velocity[real][k]
+        if name == "pedestrian":
+            q = p + np.array([0, -1.4, 0]) * (O.LOOPS * 120e-6 / 2) - [0, 0, hs]
+            want = -1.4 * q[1] / np.linalg.norm(q)
+            assert abs(v - want) <= 3 * objs.velocity_std[real][k]
+        else:
+            assert abs(v) < 0.01
+    text = EXAMPLE.read_text()
+    p = tmp_path / "s.toml"
+    for edit, match in (
+        (("[radar]", "[[sensor]]\nposition_m = [0, 0, 1]\n\n[radar]"), "not both"),
+        (("tx = [1, 3]", "tx = [1, 4]"), r"AWR1843BOOST has tx 1..3"),
+        (('board = "AWR1843BOOST"', 'board = "AWR9999"'), "radar.board"),
+        (("chirp_period_s = 60e-6", "chirp_period_s = 1e-6"), "shorter than a chirp"),
+        (("chirp_period_s = 60e-6", ""), "chirp_period_s"),
+    ):
+        p.write_text(text.replace(*edit))
+        with pytest.raises(ScenarioError, match=match):
+            load_scenario(p)
+    # the pedestrian moves, but plain sensors have no chirp timing
+    lines = text.splitlines()
+    start = lines.index("[radar]")
+    body = lines[:start] + ["[[sensor]]", "position_m = [0.0, 0.0, 0.56]"] + lines[start + 5:]
+    p.write_text("\n".join(body) + "\n")
+    with pytest.raises(ScenarioError, match="a target moves"):
+        load_scenario(p)

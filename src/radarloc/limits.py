@@ -33,6 +33,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "sample_rate": (1e3, 1e12, "Hz"),
     "sweep_frequency": (0.0, 1e12, "Hz"),
     "coordinate": (-1e4, 1e4, "m"),
+    "velocity": (-1e3, 1e3, "m/s"),
     "length": (0.0, 1e4, "m"),
     "snr_db": (-100.0, 200.0, "dB"),
     "rcs": (1e-12, 1e6, "m^2"),

@@ -613,7 +613,12 @@ def _moving(data: FMCWData, frame: int, members, sensor, h_s: float, centre: flo
         # every path of an object has its velocity: the echo nearest its direct path gives
         # it; echoes of its other paths are its image below the ground
         near = mine[np.argmin(np.nan_to_num(gap[mine, 0], nan=np.inf))]
-        none[:, i] = det.velocity[near], det.velocity_std[near]
+        # the ground paths in the echo's cell close at other rates: the radial velocity of
+        # a path to the antennas' image below the ground is smaller by (ACB - AB) / AB
+        rel = (res.indirect[i] - res.direct[i]) / res.direct[i]
+        rel = rel if np.isfinite(rel) else spread(det.range[near])
+        none[:, i] = det.velocity[near], np.hypot(det.velocity_std[near],
+                                                  det.velocity[near] * rel)  # fmt: skip
         # the echo's direction, its sigma widened for the ground paths that share its cell,
         # for a mover (half a Doppler bin or more: it smears in the chirp average, whose
         # sigma does not say so) or where the chirp average's is worse or missing
@@ -654,7 +659,7 @@ def _moving(data: FMCWData, frame: int, members, sensor, h_s: float, centre: flo
                                "<U24")),
         details={"detections": det},
         velocity=det.velocity[idx],
-        velocity_std=det.velocity_std[idx],
+        velocity_std=np.hypot(det.velocity_std[idx], det.velocity[idx] * spread(det.range[idx])),
     )  # fmt: skip
 
 

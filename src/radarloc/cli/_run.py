@@ -24,26 +24,28 @@ def _table(title: str, objs, truth_labels, truth_pos) -> list[str]:
 
     lines = [
         title,
-        f"{'#':>2} {'x m':>7} {'range m':>8} {'height m':>9} {'sigma h mm':>10}  "
+        f"{'#':>2} {'x m':>7} {'range m':>8} {'height m':>9} {'sigma h mm':>10} {'v m/s':>7}  "
         f"{'label':<9} {'traversable':<11}  nearest truth",
-        "-" * 82,
+        "-" * 90,
     ]
     for i in range(len(objs)):
         x, y, z = objs.positions[i]
         sz = objs.covariance[i, 2, 2]
         sz = f"{np.sqrt(sz) * 1e3:10.1f}" if np.isfinite(sz) else f"{'-':>10}"
         near = "-"
+        ghost = objs.label[i] == "ghost"
         if len(truth_pos):
+            zz = -z if ghost else z  # a ground image is the mirror of its object
             dx = truth_pos[:, 0] - x if np.isfinite(x) else 0.0
-            dz = truth_pos[:, 2] - z if np.isfinite(z) else 0.0
+            dz = truth_pos[:, 2] - zz if np.isfinite(zz) else 0.0
             k = int(np.argmin(np.sqrt(dx**2 + (truth_pos[:, 1] - y) ** 2 + dz**2)))
             near = (
-                f"{safe(truth_labels[k])} ({truth_pos[k, 0]:.2f}, {truth_pos[k, 1]:.2f}, "
-                f"{truth_pos[k, 2]:.2f}) m"
+                f"{'image of ' * ghost}{safe(truth_labels[k])} ({truth_pos[k, 0]:.2f}, "
+                f"{truth_pos[k, 1]:.2f}, {truth_pos[k, 2]:.2f}) m"
             )
         lines.append(
-            f"{i:>2} {num(x, 7)} {num(y, 8)} {num(z, 9)} {sz}  {objs.label[i]:<9} "
-            f"{objs.traversable[i]:<11}  {near}"
+            f"{i:>2} {num(x, 7)} {num(y, 8)} {num(z, 9)} {sz} {num(objs.velocity[i], 7)}  "
+            f"{objs.label[i]:<9} {objs.traversable[i]:<11}  {near}"
         )
     return lines + [""]
 

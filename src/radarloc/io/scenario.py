@@ -162,6 +162,8 @@ class Scenario:
     pairs: np.ndarray | None
     pipeline: PipelineConfig
     source: str
+    chirp_interval: float | None = None
+    chirp_offset: np.ndarray | None = None
 
 
 def _waveform(t: object) -> FMCW | SteppedFrequency:
@@ -231,13 +233,53 @@ def _sensor(i: int, t: dict) -> Sensor:
     )
 
 
+def _radar(t: object, wf) -> tuple[list[Sensor], np.ndarray, float, np.ndarray]:
+    """``[radar]``: a board's antennas, TDM order and chirp period -> sensors, pairs, timing."""
+    from ..array import BOARDS
+
+    _table("radar", t)
+    _check_keys("radar", t, {"board", "position_m", "chirp_period_s"}, {"tx", "rx"})
+    if not isinstance(wf, FMCW):
+        raise ScenarioError("radar: a [radar] needs an FMCW [waveform]")
+    name = _str("radar.board", t["board"], tuple(sorted(BOARDS)))
+    board = BOARDS[name]
+    picks = []
+    for key, table in (("tx", board.tx), ("rx", board.rx)):
+        v = t.get(key, list(range(1, len(table) + 1)))
+        ok = isinstance(v, list) and v and len(v) <= 64
+        if not ok or not all(isinstance(i, int) and not isinstance(i, bool) for i in v):
+            raise ScenarioError(f"radar.{key} = {_show(v)} must be a list of 1-based {key} numbers")
+        if not all(1 <= i <= len(table) for i in v):
+            raise ScenarioError(f"radar.{key} = {_show(v)}: {name} has {key} 1..{len(table)}")
+        picks.append(tuple(i - 1 for i in v))
+    if len(set(picks[1])) != len(picks[1]):
+        raise ScenarioError(f"radar.rx = {_show(t['rx'])} names a receiver twice")
+    origin = _vec("radar.position_m", t["position_m"], 3)
+    period = _num("radar.chirp_period_s", t["chirp_period_s"], kind="chirp_interval")
+    if period < wf.samples_per_chirp / wf.sample_rate:
+        raise ScenarioError(
+            f"radar.chirp_period_s = {period:g} is shorter than a chirp's samples "
+            f"({wf.samples_per_chirp / wf.sample_rate:g} s)"
+        )
+    tx, rx = board.positions(wf.wavelength, tx=picks[0], rx=picks[1], origin=origin)
+    sensors = [
+        Sensor(tuple(p), role=role, name=f"{name} {role.upper()}{i + 1}")
+        for role, where, pick in (("tx", tx, picks[0]), ("rx", rx, picks[1]))
+        for p, i in zip(where, pick, strict=True)
+    ]
+    n_tx, n_rx = len(tx), len(rx)
+    pairs = np.array([(a, n_tx + b) for a in range(n_tx) for b in range(n_rx)], np.int64)
+    return sensors, pairs, n_tx * period, pairs[:, 0] * period
+
+
 def _target(i: int, t: dict) -> Scatterers:
     w = f"target[{i}]"
     _table(w, t)
     kind = _str(f"{w}.kind", t.get("kind"), ("point", "pedestrian", "curb", "beam"))
     label = _str(f"{w}.label", t.get("label", f"{kind}{i}"))
     if kind == "point":
-        _check_keys(w, t, {"kind", "position_m"}, {"rcs_m2", "amplitude", "label"})
+        _check_keys(w, t, {"kind", "position_m"},
+                    {"rcs_m2", "amplitude", "label", "velocity_m_s"})  # fmt: skip
         if "rcs_m2" in t and "amplitude" in t:
             raise ScenarioError(f"{w}: give rcs_m2 or amplitude, not both")
         return _wrap(
@@ -247,6 +289,8 @@ def _target(i: int, t: dict) -> Scatterers:
             _num(f"{w}.amplitude", t.get("amplitude", 1.0), kind="amplitude"),
             rcs=_num(f"{w}.rcs_m2", t["rcs_m2"], kind="rcs") if "rcs_m2" in t else None,
             label=label,
+            velocity=_vec(f"{w}.velocity_m_s", t.get("velocity_m_s", [0.0, 0.0, 0.0]), 3,
+                          "velocity"),
         )
     if kind == "pedestrian":
         _check_keys(w, t, {"kind", "ground_position_m"}, {"heights_m", "label"})
@@ -306,23 +350,32 @@ def _parse(doc: dict, source: str) -> Scenario:
     _check_keys(
         "scenario",
         doc,
-        {"schema", "waveform", "sensor", "target"},
-        {"ground", "simulation", "pipeline", "scene"},
+        {"schema", "waveform", "target"},
+        {"ground", "simulation", "pipeline", "scene", "sensor", "radar"},
     )
     schema = doc["schema"]
     if isinstance(schema, bool) or schema != SCENARIO_SCHEMA:
         raise ScenarioError(f"schema = {_show(schema)}; this radarloc reads schema 1")
     wf = _waveform(doc["waveform"])
+    if ("sensor" in doc) == ("radar" in doc):
+        raise ScenarioError("give [[sensor]] tables or one [radar] (a board's antennas), not "
+                            f"{'both' if 'radar' in doc else 'neither'}")  # fmt: skip
     for key in ("sensor", "target"):
+        if key not in doc:
+            continue
         v = doc[key]
         if not isinstance(v, list) or not v or not all(isinstance(t, dict) for t in v):
             raise ScenarioError(f"{key}: need at least one [[{key}]] table, got {_show(v)}")
-    if len(doc["sensor"]) > COUNTS["sensors"]:
-        raise ScenarioError(
-            f"sensor: {len(doc['sensor'])} [[sensor]] tables, over the limit of "
-            f"{COUNTS['sensors']}"
-        )
-    sensors = [_sensor(i, t) for i, t in enumerate(doc["sensor"])]
+    radar_pairs = timing = None
+    if "radar" in doc:
+        sensors, radar_pairs, *timing = _radar(doc["radar"], wf)
+    else:
+        if len(doc["sensor"]) > COUNTS["sensors"]:
+            raise ScenarioError(
+                f"sensor: {len(doc['sensor'])} [[sensor]] tables, over the limit of "
+                f"{COUNTS['sensors']}"
+            )
+        sensors = [_sensor(i, t) for i, t in enumerate(doc["sensor"])]
     targets = [_target(i, t) for i, t in enumerate(doc["target"])]
     pts = targets[0]
     for t in targets[1:]:
@@ -362,13 +415,26 @@ def _parse(doc: dict, source: str) -> Scenario:
                 f"({d[k]:.4f} m away); targets must be > 1 mm from sensors"
             )
     sim = doc.get("simulation", {})
-    _check_keys("simulation", sim, set(), {"frames", "snr_db", "seed", "pairs"})
+    _check_keys("simulation", sim, set(),
+                {"frames", "snr_db", "seed", "pairs", "chirp_interval_s"})  # fmt: skip
+    if "chirp_interval_s" in sim:
+        if timing is not None:
+            raise ScenarioError("simulation.chirp_interval_s: the [radar] sets its own timing")
+        dt = _num("simulation.chirp_interval_s", sim["chirp_interval_s"], kind="chirp_interval")
+        timing = [dt, None]
+    if pts.moving and timing is None:
+        raise ScenarioError(
+            "a target moves (velocity_m_s): give [simulation] chirp_interval_s (seconds from "
+            "a chirp to the next) or a [radar] with its chirp_period_s"
+        )
     frames = _int("simulation.frames", sim.get("frames", 1), count="frames")
     snr = sim.get("snr_db")
     if snr is not None:
         snr = float(_num("simulation.snr_db", snr, kind="snr_db"))
     seed = _int("simulation.seed", sim.get("seed", 0), low=0)
-    pairs = None
+    pairs = radar_pairs
+    if "pairs" in sim and radar_pairs is not None:
+        raise ScenarioError("simulation.pairs: the [radar] makes its own (every TX x RX)")
     if "pairs" in sim:
         p = sim["pairs"]
         ok = isinstance(p, list) and p and len(p) <= COUNTS["sensors"] ** 2
@@ -413,6 +479,8 @@ def _parse(doc: dict, source: str) -> Scenario:
         pairs=pairs,
         pipeline=cfg,
         source=source,
+        chirp_interval=None if timing is None else timing[0],
+        chirp_offset=None if timing is None else timing[1],
     )
 
 
@@ -457,6 +525,8 @@ def simulate_scenario(scenario: Scenario):
             snr_db=scenario.snr_db,
             pairs=scenario.pairs,
             rng=scenario.seed,
+            chirp_interval=scenario.chirp_interval,
+            chirp_offset=scenario.chirp_offset,
         )
     return sweep_sparameters(
         scenario.scene,

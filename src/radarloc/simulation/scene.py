@@ -157,6 +157,9 @@ class Scatterers:
         left out) times a phase.
     labels : sequence of str, length K
         Which object each point belongs to (for example ``'pedestrian:2'``).
+    velocities : array_like, shape (K, 3), optional
+        m/s; each point moves in a straight line from ``positions`` (at time 0). Default: at
+        rest.
 
     Examples
     --------
@@ -169,6 +172,7 @@ class Scatterers:
     positions: np.ndarray
     amplitudes: np.ndarray
     labels: tuple[str, ...]
+    velocities: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         pos = as_positions("positions", self.positions, dims=(3,))
@@ -192,9 +196,28 @@ class Scatterers:
         labels = tuple(self.labels)
         if len(labels) != pos.shape[0]:
             raise ValidationError(f"{len(labels)} labels for {pos.shape[0]} scatterers")
+        vel = np.zeros_like(pos) if self.velocities is None else np.asarray(
+            as_float("velocities", self.velocities), float)  # fmt: skip
+        vel = vel.reshape(-1, 3) if vel.size == pos.size else vel
+        if vel.shape != pos.shape:
+            raise ValidationError(f"velocities must be ({pos.shape[0]}, 3) m/s, got {vel.shape}")
+        low, high, _ = RANGES["velocity"]
+        if vel.size and not (low <= vel.min() and vel.max() <= high):
+            raise ValidationError(f"velocities must lie within {low:g} to {high:g} m/s")
         object.__setattr__(self, "positions", frozen(pos))
         object.__setattr__(self, "amplitudes", frozen(amp))
         object.__setattr__(self, "labels", labels)
+        object.__setattr__(self, "velocities", frozen(vel))
+
+    @property
+    def moving(self) -> bool:
+        """True when any point moves."""
+        return bool(np.any(self.velocities))
+
+    def at(self, time: float) -> Scatterers:
+        """The points where they are ``time`` seconds on (the same amplitudes and labels)."""
+        return Scatterers(self.positions + self.velocities * float(time), self.amplitudes,
+                          self.labels, self.velocities)  # fmt: skip
 
     def __len__(self) -> int:
         return int(self.positions.shape[0])
@@ -206,6 +229,7 @@ class Scatterers:
             np.concatenate([self.positions, other.positions]),
             np.concatenate([self.amplitudes, other.amplitudes]),
             self.labels + other.labels,
+            np.concatenate([self.velocities, other.velocities]),
         )
 
     @classmethod
@@ -216,16 +240,23 @@ class Scatterers:
         *,
         rcs: float | None = None,
         label: str = "point",
+        velocity: object = (0.0, 0.0, 0.0),
     ) -> Scatterers:
-        """One scatterer; ``rcs`` (m^2) sets ``amplitude = sqrt(rcs)`` (times its phase)."""
+        """One scatterer; ``rcs`` (m^2) sets ``amplitude = sqrt(rcs)`` (times its phase).
+
+        ``velocity`` (m/s, ``(vx, vy, vz)``) makes it move from ``position`` at time 0.
+        """
         p = _vec3("position", position)
+        v = as_float("velocity", velocity).reshape(-1)
+        if v.shape != (3,):
+            raise ValidationError(f"velocity must be (vx, vy, vz) m/s, got {velocity!r}")
         a = complex(amplitude)
         if not isinstance(label, str):
             raise ValidationError(f"label={label!r} must be a string")
         if rcs is not None:
             r = check_range("rcs", rcs)
             a = np.sqrt(r) * (a / abs(a) if a != 0 else 1.0)
-        return cls(p[None, :], np.array([a]), (label,))
+        return cls(p[None, :], np.array([a]), (label,), v[None, :])
 
 
 def _line(

@@ -64,6 +64,8 @@ def fmcw_beat(
     noise_std: float | None = None,
     pairs: object = None,
     rng: object = None,
+    chirp_interval: float | None = None,
+    chirp_offset: object = None,
 ) -> FMCWData:
     """Beat samples of every channel of ``scene`` for an FMCW chirp sequence (Laribi 2017 Sect 2-3).
 
@@ -83,12 +85,18 @@ def fmcw_beat(
         ``(transmitter, receiver)`` channels; default every pair.
     rng : None, int or numpy.random.Generator
         Seed or generator for the noise.
+    chirp_interval : float, optional
+        Seconds from one chirp of a channel to its next (a TDM-MIMO loop: transmitters x
+        chirp period); needed when a scatterer moves. The data carry it.
+    chirp_offset : array_like, shape (P,), optional
+        Each channel's chirp start within the interval (its TDM slot), seconds; zeros by
+        default.
 
     Returns
     -------
     FMCWData
         ``samples`` of shape (frames, P, chirps, samples_per_chirp); ``truth`` holds the
-        :class:`Echoes`.
+        :class:`Echoes` (of the scene at time 0 when it moves).
 
     Notes
     -----
@@ -97,7 +105,11 @@ def fmcw_beat(
     ``A exp(2j pi (f0 tau + S tau t - S tau^2 / 2))``, ``t = n / fs``: a beat at
     ``S tau = S L / c``, which :meth:`FMCW.range_from_beat` maps to ``L / 2`` (the range
     for a monostatic echo, half the path for a bistatic one). A real beat is the real part.
-    The scene is static: every chirp of a frame carries the same echoes.
+    A static scene gives every chirp of a frame the same echoes. When scatterers move, the
+    paths are computed at the start of each chirp of each channel (chirp ``m`` of channel
+    ``p`` at ``m T + t_p``, every frame the same times) and, within the chirp, change at
+    the rate they have over one sample span (``tau`` linear in ``t``: the Doppler shift in
+    fast time and the range migration from chirp to chirp both follow).
 
     Examples
     --------
@@ -129,13 +141,60 @@ def fmcw_beat(
         tt, aa = tau[:, e0 : e0 + step, None], amp[:, e0 : e0 + step, None]
         phase = f0 * tt + s * tt * t - 0.5 * s * tt**2
         clean += (aa * np.exp(2j * np.pi * phase)).sum(axis=1)
-    if real:
-        clean = clean.real
-    shape = (nf, p, waveform.chirps_per_frame, waveform.samples_per_chirp)
-    samples = np.broadcast_to(clean[None, :, None, :], shape)
+    timing = {}
+    if chirp_interval is not None or chirp_offset is not None or scene.scatterers.moving:
+        if chirp_interval is None:
+            raise ValidationError(
+                "moving scatterers need chirp_interval (seconds from a channel's chirp to its "
+                "next)"
+            )
+        offsets = np.zeros(p) if chirp_offset is None else np.asarray(chirp_offset, float)
+        timing = {"chirp_interval": chirp_interval, "chirp_offset": offsets}
+        # checked as the data check them, before any work
+        FMCWData(np.zeros((1, p, waveform.chirps_per_frame, waveform.samples_per_chirp),
+                          complex if not real else float), waveform, echoes.pairs,
+                 scene.positions, **timing)  # fmt: skip
+    if scene.scatterers.moving:
+        clean = _moving_beat(scene, waveform, echoes.pairs, float(chirp_interval), offsets)
+        if real:
+            clean = clean.real
+        shape = clean.shape
+        samples = np.broadcast_to(clean[None], (nf, *shape))
+    else:
+        if real:
+            clean = clean.real
+        shape = (p, waveform.chirps_per_frame, waveform.samples_per_chirp)
+        samples = np.broadcast_to(clean[:, None, :], (nf, *shape))
     if var > 0:
-        samples = samples + _noise(gen, shape, var, real)
-    return FMCWData(samples, waveform, echoes.pairs, scene.positions, truth=echoes)
+        samples = samples + _noise(gen, (nf, *shape), var, real)
+    return FMCWData(samples, waveform, echoes.pairs, scene.positions, truth=echoes, **timing)
+
+
+def _moving_beat(scene: Scene, w: FMCW, pairs: np.ndarray, interval: float,
+                 offsets: np.ndarray) -> np.ndarray:  # fmt: skip
+    """Complex beats (P, chirps, N) of a scene whose scatterers move (see fmcw_beat)."""
+    import dataclasses
+
+    p, m, n = pairs.shape[0], w.chirps_per_frame, w.samples_per_chirp
+    t = np.arange(n) / w.sample_rate
+    span = max(t[-1], 1.0 / w.sample_rate)
+    s, f0 = w.slope, w.carrier
+    out = np.zeros((p, m, n), np.complex128)
+    for slot in np.unique(offsets):
+        chans = np.nonzero(offsets == slot)[0]
+        for k in range(m):
+            t0 = k * interval + slot
+            ends = []
+            for tt in (t0, t0 + span):
+                moved = dataclasses.replace(scene, scatterers=scene.scatterers.at(tt))
+                e = echo_paths(moved, pairs[chans])
+                ends.append((np.where(e.exists, e.delays, 0.0).reshape(len(chans), -1),
+                             np.where(e.exists, e.amplitudes, 0.0).reshape(len(chans), -1)))
+            (tau0, amp), (tau1, _) = ends
+            tau = tau0[..., None] + (tau1 - tau0)[..., None] * (t / span)  # (C, E, N)
+            phase = f0 * tau + s * tau * t - 0.5 * s * tau**2
+            out[chans, k] = (amp[..., None] * np.exp(2j * np.pi * phase)).sum(axis=1)
+    return out
 
 
 def sweep_sparameters(
