@@ -15,6 +15,7 @@ LAYERS = [
     # below the results whose .plot() delegates to it (matplotlib is imported lazily there)
     {"plotting"},
     {"multipath", "association", "array"},
+    {"_fmcw"},
     {"pipeline"},
     {"scenario", "demo", "sweep", "reproduce"},
     {"io", "_selftest"},

@@ -275,12 +275,14 @@ def test_pipeline_gives_height_velocity_and_ghost_images(tmp_path):
         assert abs(objs.positions[i, 2] - h) < 0.05
         assert abs(objs.positions[i, 0] - r * np.sin(az)) < 0.02
         assert abs(objs.velocity[i]) < 0.1 * BIN_V
-        moving = np.nonzero(objs.source == "mimo")[0]
+        moving = np.nonzero((objs.source == "mimo:height") & (objs.label == "real"))[0]
         assert len(moving) == 1
         j = moving[0]
         assert objs.velocity[j] == pytest.approx(-2.0, abs=0.1 * BIN_V)
-        assert np.isnan(objs.positions[j, 2]) and objs.traversable[j] == "unknown"
-        # its height unknown, its range over the ground says so in its sigma
+        # its height from its own Doppler-compensated, beamformed chirp average
+        assert abs(objs.positions[j, 2] - p1[2]) <= 3 * np.sqrt(objs.covariance[j, 2, 2])
+        assert abs(objs.positions[j, 2] - p1[2]) < 0.05
+        assert objs.traversable[j] == "obstacle"
         y_mid = (p1 + mover[1] * O.mid_time(3))[1]
         assert abs(objs.positions[j, 1] - y_mid) <= 3 * np.sqrt(objs.covariance[j, 1, 1])
         x_mid = (p1 + mover[1] * O.mid_time(3))[0]

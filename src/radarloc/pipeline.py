@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _fmcw as fmcw
 from ._validation import check_positive, frozen, is_int
 from .association import associate, triangle_search
 from .constants import C
@@ -462,11 +463,26 @@ class Pipeline:
             x = data.samples[frame, p]
             if lost is not None:  # chirps a recording lost are zeros, not measurements
                 x = x[~lost[p]]
+            det = fmcw.detections(data, frame, members)
+            weights = fmcw.chirp_weights(det, data, x.shape[0])
+            if weights is not None:  # the height finder averages the chirps: tapered
+                x = x * weights[:, None]
             res = finder(x, data.waveform, sensor_height=h_s)
             results[(tx, rx)] = res
-            u, u_std, centre = _azimuths(data, frame, lost, members, sensor, res)
-            v, u, u_std, more = _moving(data, frame, members, sensor, h_s, centre, res, u, u_std)
-            x, y = _plan(sensor, centre, res, u)
+            u, u_std, centre = fmcw.azimuths(data, frame, lost, members, sensor, res, weights)
+            def height(j, members=members, h_s=h_s, det=det):
+                return fmcw.mover_height(det, j, data, frame, members, finder, h_s)
+
+            v, u, u_std, more = fmcw.moving(det, data, sensor, h_s, centre, res, u, u_std,
+                                            height=height)  # fmt: skip
+            if more is not None:  # movers with heights get their traversability too
+                z = more["positions"][:, 2]
+                known = np.isfinite(z) & (more["label"] == "real")
+                if known.any():
+                    more["traversable"][known] = self._labels(
+                        z[known], np.sqrt(more["covariance"][known, 2, 2])).label
+                more = ObjectList(**more)
+            x, y = fmcw.plan(sensor, centre, res, u)
             xs.append(x)
             sxs.append(res.direct * u_std)
             ys.append(y)
@@ -507,160 +523,6 @@ class Pipeline:
             return found
         out = ObjectList.concat(found, *extras)
         return dataclasses.replace(out, details=found.details | {"mimo": extras})
-
-
-def _azimuths(data: FMCWData, frame: int, lost, members, sensor, res) -> tuple:
-    """Direction cosines ``u_x``, their sigmas and the phase centre's x offset (metres).
-
-    From the radar's virtual row (:mod:`radarloc.array.angle`).
-
-    NaN for a radar without a horizontal row of two or more distinct virtual elements, for
-    objects without a direct echo, and where a grating lobe makes the direction ambiguous.
-    """
-    from .array.angle import azimuth, azimuth_row, echo_amplitudes
-
-    t = len(res.direct)
-    nan = (np.full(t, np.nan), np.full(t, np.nan), 0.0)
-    if len(members) < 2 or t == 0:
-        return nan
-    pos, pairs, w = data.positions, data.pairs, data.waveform
-    virtual = pos[pairs[members, 0]] + pos[pairs[members, 1]] - 2 * sensor
-    on_row = azimuth_row(virtual)
-    row, virtual = members[on_row], virtual[on_row]
-    if len(row) < 2 or np.ptp(virtual[:, 0]) <= 0:
-        return nan
-    x = data.samples[frame, row]  # (C, chirps, N)
-    if lost is not None:  # chirp averages over the chirps each channel kept
-        keep = ~lost[row][..., None]
-        x = (x * keep).sum(axis=1) / np.maximum(keep.sum(axis=1), 1)
-    else:
-        x = x.mean(axis=1)
-    n = w.samples_per_chirp
-    cells = np.abs(np.fft.fft(x[0])) ** 2
-    var = float(np.median(cells) / np.log(2.0)) / n  # per chirp-averaged sample
-    ok = np.isfinite(res.direct)
-    ab = np.where(ok, res.direct, 0.0)
-    acb = np.where(ok & np.isfinite(res.indirect), res.indirect, ab)
-    # every echo of every object: the direct path's amplitude apart from the ground bounces
-    beat = w.beat_frequency(np.concatenate([ab, (ab + acb) / 2, acb]))
-    amps, factor = echo_amplitudes(x, beat, w.sample_rate)
-    amps, noise_var = amps[:t], var * float(factor[:t].max())
-    if data.channel_gain is not None:  # the channels' calibration
-        amps = amps * data.channel_gain[row]
-    wavelength = C / (w.carrier + w.slope * n / (2 * w.sample_rate))  # mid-sampling
-    az = azimuth(amps, virtual[:, 0], wavelength, noise_var)
-    bad = ~ok | az.ambiguous
-    # the direction is seen from the virtual array's phase centre (half the mean of the
-    # sums tx + rx), not from the channel that gave the heights
-    centre = 0.5 * float(virtual[:, 0].mean())
-    return np.where(bad, np.nan, az.u), np.where(bad, np.nan, az.u_std), centre
-
-
-def _plan(sensor, centre: float, res, u) -> tuple[np.ndarray, np.ndarray]:
-    """Cross-range and range over the ground of a radar's objects from their directions ``u``.
-
-    ``x = R u`` for the direct path's slant range ``R`` from the virtual array's phase centre.
-    """
-    slant = res.direct * u
-    ground = np.sqrt(np.maximum(res.ground_distance**2 - np.nan_to_num(slant) ** 2, 0))
-    return sensor[0] + centre + slant, sensor[1] + ground
-
-
-def _moving(data: FMCWData, frame: int, members, sensor, h_s: float, centre: float, res, u, u_std):
-    """Radial velocities of a radar's objects, and the echoes the height finder has not.
-
-    With the chirps' timing (``FMCWData.chirp_interval``) and two or more chirps, the
-    radar's channels go through :func:`radarloc.array.mimo.detect_mimo`. Echoes within a
-    range cell of an object's direct, mixed or ground-bounced path are that object's: the
-    one nearest its direct path gives its velocity, the others are its image below the
-    ground (``'ghost'``, ``z = -h``). Any other echo is an object of its own (``source
-    'mimo'``, ``z`` unknown: moving objects smear in the chirp average that heights are
-    found in); ``h_s`` is the radar's height above the ground. An object without a direction
-    ``u`` from the chirp average (``u_std`` its sigma; the direct echo fitted apart from the
-    ground paths there) takes its echo's, with the ground paths' spread in its sigma.
-
-    Returns
-    -------
-    ``((velocity, sigma), u, u_std, ObjectList or None)``.
-    """
-    from .array.mimo import detect_mimo
-
-    t = len(res.direct)
-    none = np.full((2, t), np.nan)
-    u, u_std = np.array(u, float), np.array(u_std, float)
-    if data.chirp_interval is None or data.waveform.chirps_per_frame < 2:
-        return none, u, u_std, None
-    det = detect_mimo(data, frame=frame, channels=members)
-    w = data.waveform
-    cell = w.range_resolution
-    half_bin = w.wavelength / (4 * w.chirps_per_frame * data.chirp_interval)
-
-    def spread(r):
-        # an echo's cell also holds its ground paths, whose direction cosine along the row
-        # is smaller by about their extra length over the range, (ACB - AB) / AB ~
-        # 2 h h_s / R^2, for a height h up to 3 m: a relative spread of u not in the bound
-        return 2 * 3.0 * h_s / np.maximum(r, cell) ** 2
-
-    used = np.zeros(len(det), bool)
-    rows, ghosts = [], []
-    for i in range(t):
-        paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
-        gap = np.abs(det.range[:, None] - paths[None, :])  # (detections, paths)
-        mine = np.nonzero(~used & (np.nanmin(gap, axis=1, initial=np.inf) <= cell))[0]
-        if not mine.size:
-            continue
-        used[mine] = True
-        # every path of an object has its velocity: the echo nearest its direct path gives
-        # it; echoes of its other paths are its image below the ground
-        near = mine[np.argmin(np.nan_to_num(gap[mine, 0], nan=np.inf))]
-        # the ground paths in the echo's cell close at other rates: the radial velocity of
-        # a path to the antennas' image below the ground is smaller by (ACB - AB) / AB
-        rel = (res.indirect[i] - res.direct[i]) / res.direct[i]
-        rel = rel if np.isfinite(rel) else spread(det.range[near])
-        none[:, i] = det.velocity[near], np.hypot(det.velocity_std[near],
-                                                  det.velocity[near] * rel)  # fmt: skip
-        # the echo's direction, its sigma widened for the ground paths that share its cell,
-        # for a mover (half a Doppler bin or more: it smears in the chirp average, whose
-        # sigma does not say so) or where the chirp average's is worse or missing
-        su = np.hypot(det.u_std[near], det.u[near] * spread(det.range[near]))
-        moves = abs(det.velocity[near]) >= half_bin
-        if not det.ambiguous[near] and (moves or not su >= u_std[i]):  # NaN: none measured
-            u[i], u_std[i] = det.u[near], su
-        ghosts += [(i, j) for j in mine if j != near or not gap[j, 0] <= cell]
-    xs, ys = _plan(sensor, centre, res, u)
-    ghosts = [(xs[i], ys[i], -res.height[i], j) for i, j in ghosts]
-    # an echo of no object has no height: its range over the ground is that of a height
-    # anywhere from the ground to 3 m, the midpoint with half the spread as its sigma
-    dz = max(h_s, 3.0 - h_s)
-    for j in np.nonzero(~used)[0]:
-        r = det.range[j]
-        dx = r * det.u[j] if np.isfinite(det.u[j]) and not det.ambiguous[j] else np.nan
-        flat = max(r**2 - np.nan_to_num(dx) ** 2, 0.0)
-        hi, lo = np.sqrt(flat), np.sqrt(max(flat - dz**2, 0.0))
-        rows.append((sensor[0] + centre + dx, sensor[1] + (hi + lo) / 2, np.nan, j, "real",
-                     (hi - lo) / 2))  # fmt: skip
-    rows += [(x, y, z, j, "ghost", 0.0) for x, y, z, j in ghosts]
-    if not rows:
-        return none, u, u_std, None
-    k = len(rows)
-    idx = np.array([r[3] for r in rows], int)
-    pos = np.array([r[:3] for r in rows], float)
-    cov = np.full((k, 3, 3), np.nan)
-    su = np.hypot(det.u_std[idx], det.u[idx] * spread(det.range[idx]))
-    cov[:, 0, 0] = (det.range[idx] * su) ** 2
-    cov[:, 1, 1] = det.range_std[idx] ** 2 + np.array([r[5] for r in rows]) ** 2
-    return none, u, u_std, ObjectList(
-        positions=frozen(pos),
-        covariance=frozen(cov),
-        label=frozen(np.array([r[4] for r in rows], "<U9")),
-        score=frozen(np.zeros(k)),
-        traversable=frozen(np.full(k, "unknown", "<U11")),
-        source=frozen(np.array(["mimo" if r[4] == "real" else "mimo:multipath" for r in rows],
-                               "<U24")),
-        details={"detections": det},
-        velocity=det.velocity[idx],
-        velocity_std=np.hypot(det.velocity_std[idx], det.velocity[idx] * spread(det.range[idx])),
-    )  # fmt: skip
 
 
 def _lost(data: SweepData | FMCWData, frame: int) -> np.ndarray | None:

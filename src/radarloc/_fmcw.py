@@ -1,0 +1,274 @@
+"""One FMCW radar's frame into objects: heights' directions, velocities, movers, images.
+
+The pipeline's FMCW stage (:meth:`radarloc.pipeline.Pipeline.run`) finds heights from one
+level channel's chirp average (:mod:`radarloc.multipath`); the functions here add what the
+radar's other channels and chirps measure: each object's direction from the virtual row
+(:mod:`radarloc.array.angle`), and with the chirps' timing the range-Doppler detections of
+:func:`radarloc.array.mimo.detect_mimo` (radial velocities, moving objects, the objects'
+images below the ground).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .constants import C
+from .data import FMCWData
+
+__all__ = ["detections", "chirp_weights", "azimuths", "plan", "moving", "mover_height"]
+
+
+def detections(data: FMCWData, frame: int, members):
+    """:func:`~radarloc.array.mimo.detect_mimo` of a radar's channels, or None without timing."""
+    from .array.mimo import detect_mimo
+
+    if data.chirp_interval is None or data.waveform.chirps_per_frame < 2:
+        return None
+    return detect_mimo(data, frame=frame, channels=members)
+
+
+def _half_bin(data: FMCWData) -> float:
+    """Half a Doppler bin, m/s."""
+    w = data.waveform
+    return w.wavelength / (4 * w.chirps_per_frame * data.chirp_interval)
+
+
+def chirp_weights(det, data: FMCWData, chirps: int) -> np.ndarray | None:
+    """Weights (mean 1) for averaging ``chirps`` chirps, or None for the plain mean.
+
+    A mover's echo turns its phase from chirp to chirp; the plain mean leaks it into the
+    average at the level of a rectangular window's sidelobes (-13 dB and slowly falling),
+    where the height finder reads it as more echoes. With a mover in the frame (half a
+    Doppler bin or more), a Hann taper over the chirps keeps its leakage 80 dB down at ten
+    bins, for 1.8 dB of the static echoes' SNR.
+    """
+    if det is None or chirps < 3 or not (np.abs(det.velocity) >= _half_bin(data)).any():
+        return None
+    w = np.hanning(chirps + 2)[1:-1]
+    return w / w.mean()
+
+
+def azimuths(data: FMCWData, frame: int, lost, members, sensor, res, weights=None) -> tuple:
+    """Direction cosines ``u_x``, their sigmas and the phase centre's x offset (metres).
+
+    From the radar's virtual row (:mod:`radarloc.array.angle`), on each channel's chirp
+    average (``weights`` over the chirps: :func:`chirp_weights`).
+
+    NaN for a radar without a horizontal row of two or more distinct virtual elements, for
+    objects without a direct echo, and where a grating lobe makes the direction ambiguous.
+    """
+    from .array.angle import azimuth, azimuth_row, echo_amplitudes
+
+    t = len(res.direct)
+    nan = (np.full(t, np.nan), np.full(t, np.nan), 0.0)
+    if len(members) < 2 or t == 0:
+        return nan
+    pos, pairs, w = data.positions, data.pairs, data.waveform
+    virtual = pos[pairs[members, 0]] + pos[pairs[members, 1]] - 2 * sensor
+    on_row = azimuth_row(virtual)
+    row, virtual = members[on_row], virtual[on_row]
+    if len(row) < 2 or np.ptp(virtual[:, 0]) <= 0:
+        return nan
+    x = data.samples[frame, row]  # (C, chirps, N)
+    keep = np.ones(x.shape[:2] + (1,)) if lost is None else (~lost[row][..., None]).astype(float)
+    if weights is not None:  # over the kept chirps of the channel the heights came from
+        taper = np.zeros(x.shape[1])
+        taper[np.nonzero(keep[0, :, 0])[0][: len(weights)]] = weights
+        keep = keep * taper[None, :, None]
+    # chirp averages over the chirps each channel kept
+    x = (x * keep).sum(axis=1) / np.maximum(keep.sum(axis=1), 1e-300)
+    n = w.samples_per_chirp
+    cells = np.abs(np.fft.fft(x[0])) ** 2
+    var = float(np.median(cells) / np.log(2.0)) / n  # per chirp-averaged sample
+    ok = np.isfinite(res.direct)
+    ab = np.where(ok, res.direct, 0.0)
+    acb = np.where(ok & np.isfinite(res.indirect), res.indirect, ab)
+    # every echo of every object: the direct path's amplitude apart from the ground bounces
+    beat = w.beat_frequency(np.concatenate([ab, (ab + acb) / 2, acb]))
+    amps, factor = echo_amplitudes(x, beat, w.sample_rate)
+    amps, noise_var = amps[:t], var * float(factor[:t].max())
+    if data.channel_gain is not None:  # the channels' calibration
+        amps = amps * data.channel_gain[row]
+    wavelength = C / (w.carrier + w.slope * n / (2 * w.sample_rate))  # mid-sampling
+    az = azimuth(amps, virtual[:, 0], wavelength, noise_var)
+    bad = ~ok | az.ambiguous
+    # the direction is seen from the virtual array's phase centre (half the mean of the
+    # sums tx + rx), not from the channel that gave the heights
+    centre = 0.5 * float(virtual[:, 0].mean())
+    return np.where(bad, np.nan, az.u), np.where(bad, np.nan, az.u_std), centre
+
+
+def plan(sensor, centre: float, res, u) -> tuple[np.ndarray, np.ndarray]:
+    """Cross-range and range over the ground of a radar's objects from their directions ``u``.
+
+    ``x = R u`` for the direct path's slant range ``R`` from the virtual array's phase centre.
+    """
+    slant = res.direct * u
+    ground = np.sqrt(np.maximum(res.ground_distance**2 - np.nan_to_num(slant) ** 2, 0))
+    return sensor[0] + centre + slant, sensor[1] + ground
+
+
+def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std,
+           height=None):
+    """Radial velocities of a radar's objects, and the echoes the height finder has not.
+
+    ``det`` are the radar's detections (:func:`detections`; None: no velocities);
+    ``height(j)``, where given, the height of a moving echo's object (:func:`mover_height`).
+    Echoes within a
+    range cell of an object's direct, mixed or ground-bounced path are that object's: the
+    one nearest its direct path gives its velocity, the others are its image below the
+    ground (``'ghost'``, ``z = -h``). Any other echo is an object of its own (``source
+    'mimo'``, ``z`` unknown: moving objects smear in the chirp average that heights are
+    found in); ``h_s`` is the radar's height above the ground. An object without a direction
+    ``u`` from the chirp average (``u_std`` its sigma; the direct echo fitted apart from the
+    ground paths there) takes its echo's, with the ground paths' spread in its sigma.
+
+    Returns
+    -------
+    ``((velocity, sigma), u, u_std, extra)``: ``extra`` None or a dict of the
+    :class:`~radarloc.pipeline.ObjectList` fields of the echoes that are objects of their own
+    or images.
+    """
+    t = len(res.direct)
+    none = np.full((2, t), np.nan)
+    u, u_std = np.array(u, float), np.array(u_std, float)
+    if det is None:
+        return none, u, u_std, None
+    cell = data.waveform.range_resolution
+    half_bin = _half_bin(data)
+
+    def spread(r):
+        # an echo's cell also holds its ground paths, whose direction cosine along the row
+        # is smaller by about their extra length over the range, (ACB - AB) / AB ~
+        # 2 h h_s / R^2, for a height h up to 3 m: a relative spread of u not in the bound
+        return 2 * 3.0 * h_s / np.maximum(r, cell) ** 2
+
+    used = np.zeros(len(det), bool)
+    rows, ghosts = [], []
+    for i in range(t):
+        paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
+        gap = np.abs(det.range[:, None] - paths[None, :])  # (detections, paths)
+        mine = np.nonzero(~used & (np.nanmin(gap, axis=1, initial=np.inf) <= cell))[0]
+        if not mine.size:
+            continue
+        used[mine] = True
+        # every path of an object has its velocity: the echo nearest its direct path gives
+        # it; echoes of its other paths are its image below the ground
+        near = mine[np.argmin(np.nan_to_num(gap[mine, 0], nan=np.inf))]
+        # the ground paths in the echo's cell close at other rates: the radial velocity of
+        # a path to the antennas' image below the ground is smaller by (ACB - AB) / AB
+        rel = (res.indirect[i] - res.direct[i]) / res.direct[i]
+        rel = rel if np.isfinite(rel) else spread(det.range[near])
+        none[:, i] = det.velocity[near], np.hypot(det.velocity_std[near],
+                                                  det.velocity[near] * rel)  # fmt: skip
+        # the echo's direction, its sigma widened for the ground paths that share its cell,
+        # for a mover (half a Doppler bin or more: it smears in the chirp average, whose
+        # sigma does not say so) or where the chirp average's is worse or missing
+        su = np.hypot(det.u_std[near], det.u[near] * spread(det.range[near]))
+        moves = abs(det.velocity[near]) >= half_bin
+        if not det.ambiguous[near] and (moves or not su >= u_std[i]):  # NaN: none measured
+            u[i], u_std[i] = det.u[near], su
+        ghosts += [(i, j) for j in mine if j != near or not gap[j, 0] <= cell]
+    xs, ys = plan(sensor, centre, res, u)
+    ghosts = [(xs[i], ys[i], -res.height[i], j) for i, j in ghosts]
+    # an echo of no object: a mover's height from its own Doppler-compensated average
+    # (``height``), else none: its range over the ground is then that of a height anywhere
+    # from the ground to 3 m, the midpoint with half the spread as its sigma
+    dz = max(h_s, 3.0 - h_s)
+    heights = {}
+    for j in np.argsort(-det.snr_db):
+        if used[j]:
+            continue
+        used[j] = True
+        r = det.range[j]
+        dx = r * det.u[j] if np.isfinite(det.u[j]) and not det.ambiguous[j] else np.nan
+        found = height(j) if height is not None and abs(det.velocity[j]) >= half_bin else None
+        if found is not None:
+            h, h_std, _, paths = found
+            heights[j] = h_std
+            # over the ground from the fitted direct path (the mover's Doppler out of its
+            # beat) and the height: its sigma carries the height's through (h - h_s) / ground
+            ground = np.sqrt(max(paths[0] ** 2 - (h - h_s) ** 2, 0.0))
+            y = sensor[1] + np.sqrt(max(ground**2 - np.nan_to_num(dx) ** 2, 0.0))
+            rows.append((sensor[0] + centre + dx, y, h, j, "real",
+                         abs(h - h_s) / max(ground, cell) * h_std))  # fmt: skip
+            near = (np.abs(det.range[:, None] - paths[1:]) <= cell).any(axis=1)
+            img = np.nonzero(~used & near)[0]  # its images below the ground
+            used[img] = True
+            rows += [(sensor[0] + centre + dx, y, -h, i, "ghost", 0.0) for i in img]
+            continue
+        flat = max(r**2 - np.nan_to_num(dx) ** 2, 0.0)
+        hi, lo = np.sqrt(flat), np.sqrt(max(flat - dz**2, 0.0))
+        rows.append((sensor[0] + centre + dx, sensor[1] + (hi + lo) / 2, np.nan, j, "real",
+                     (hi - lo) / 2))  # fmt: skip
+    rows += [(x, y, z, j, "ghost", 0.0) for x, y, z, j in ghosts]
+    if not rows:
+        return none, u, u_std, None
+    k = len(rows)
+    idx = np.array([r[3] for r in rows], int)
+    pos = np.array([r[:3] for r in rows], float)
+    cov = np.full((k, 3, 3), np.nan)
+    su = np.hypot(det.u_std[idx], det.u[idx] * spread(det.range[idx]))
+    cov[:, 0, 0] = (det.range[idx] * su) ** 2
+    cov[:, 1, 1] = det.range_std[idx] ** 2 + np.array([r[5] for r in rows]) ** 2
+    for n, r in enumerate(rows):
+        if r[4] == "real" and r[3] in heights:
+            cov[n, 2, 2] = heights[r[3]] ** 2
+    return none, u, u_std, dict(
+        positions=pos,
+        covariance=cov,
+        label=np.array([r[4] for r in rows], "<U9"),
+        score=np.zeros(k),
+        traversable=np.full(k, "unknown", "<U11"),
+        source=np.array([("mimo:height" if r[3] in heights else "mimo") if r[4] == "real"
+                         else "mimo:multipath" for r in rows], "<U24"),  # fmt: skip
+        details={"detections": det},
+        velocity=det.velocity[idx],
+        velocity_std=np.hypot(det.velocity_std[idx], det.velocity[idx] * spread(det.range[idx])),
+    )
+
+
+def mover_height(det, j: int, data: FMCWData, frame: int, members, finder, h_s: float):
+    """The height of a moving echo's object from ground multipath, or None.
+
+    The radar's virtual row is steered to the echo (its direction, its TDM slot phases and
+    the channels' calibration), its Doppler is taken out of every chirp so that it stands
+    still in the average, the chirps are tapered (what does not move at its speed leaks
+    80 dB down) and averaged, and ``finder`` (the pipeline's height finder) fits the
+    result. Returns ``(h, h_std, ground_distance, paths)`` of the fitted object within a
+    range cell of the echo (``paths``: its direct, mixed and ground-bounced ranges), None
+    where there is none or it is unresolved.
+    """
+    from .array.angle import azimuth_row
+    from .results import HeightStatus
+
+    w = data.waveform
+    members = np.asarray(members)
+    v = data.positions[data.pairs[members, 0]] + data.positions[data.pairs[members, 1]]
+    ch = members[azimuth_row(v)]
+    v = data.positions[data.pairs[ch, 0]] + data.positions[data.pairs[ch, 1]]
+    n, m = w.samples_per_chirp, w.chirps_per_frame
+    f_range = w.slope * 2 * det.range[j] / C
+    lam = C / (w.carrier + w.slope * (n - 1) / (2 * w.sample_rate) - f_range)
+    fd = 2 * det.velocity[j] / lam
+    steer = np.ones(ch.size, complex)
+    if np.isfinite(det.u[j]) and not det.ambiguous[j]:
+        steer = np.exp(2j * np.pi / lam * det.u[j] * (v[:, 0] - v[0, 0]))
+    steer = steer * np.exp(-2j * np.pi * fd * data.chirp_offset[ch])
+    if data.channel_gain is not None:
+        steer = steer * data.channel_gain[ch]
+    slow = np.exp(-2j * np.pi * fd * data.chirp_interval * np.arange(m))
+    x = np.einsum("c,cmn->mn", steer / ch.size, data.samples[frame, ch]) * slow[:, None]
+    taper = np.hanning(m + 2)[1:-1]
+    res = finder(x * (taper / taper.mean())[:, None], w, sensor_height=h_s)
+    if not len(res.direct):
+        return None
+    i = int(np.argmin(np.abs(res.direct - det.range[j])))
+    ok = abs(res.direct[i] - det.range[j]) <= w.range_resolution
+    if not ok or res.status[i] == HeightStatus.UNRESOLVED or not np.isfinite(res.height[i]):
+        return None
+    # the fit reads the beat as range: the mover's Doppler frequency is in it too
+    shift = fd * C / (2 * w.slope)
+    paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
+    return float(res.height[i]), float(res.height_std[i]), float(res.ground_distance[i]), (
+        paths - shift)
