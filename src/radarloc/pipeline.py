@@ -201,6 +201,32 @@ class ObjectList:
             rows.append(f"... {k - limit} more")
         return rows
 
+    def _repr_html_(self) -> str:
+        """The table of ``repr`` as HTML, for notebooks (at most 50 rows)."""
+        import html
+
+        k = len(self)
+        head = ["#", "x (m)", "y (m)", "z (m)", "σx (mm)", "σy (mm)", "σz (mm)", "v (m/s)",
+                "label", "traversable", "source"]  # fmt: skip
+
+        def num(v: float, fmt: str) -> str:
+            return format(v, fmt) if np.isfinite(v) else "–"
+
+        rows = []
+        for i in range(min(k, 50)):
+            sd = np.sqrt(np.abs(np.diag(self.covariance[i]))) * 1e3
+            cells = [str(i), *(num(v, ".3f") for v in self.positions[i]),
+                     *(num(v, ".1f") for v in sd), num(self.velocity[i], ".3f"),
+                     *(html.escape(str(a[i])) for a in (self.label, self.traversable,
+                                                        self.source))]  # fmt: skip
+            rows.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+        more = f"<p>... {k - 50} more</p>" if k > 50 else ""
+        return (
+            f"<p><b>ObjectList</b>: {k} object{'s' * (k != 1)} (x cross-range, y range, "
+            "z height)</p><table><thead><tr>" + "".join(f"<th>{h}</th>" for h in head)
+            + "</tr></thead><tbody>" + "".join(rows) + "</tbody></table>" + more
+        )
+
     def to_dataframe(self):
         """The objects as a ``pandas.DataFrame`` (one row each; metres, m^2), pandas needed."""
         try:

@@ -191,7 +191,7 @@ def _cmd_tof(args: argparse.Namespace) -> int:
         f"{data.sweep.stop / 1e9:g} GHz, method {args.method}, order {args.order}"
         + (f", waveguide cut-off {args.waveguide_cutoff_ghz:g} GHz" if cutoff else "")
     )
-    rows, dropped = [], {}
+    rows, dropped, echoes = [], {}, []
     for p, (tx, rx) in enumerate(data.pairs):
         e = sweep_echoes(data.s[0, p], data.sweep, method=args.method, order=args.order,
                          cutoff=cutoff, threshold_db=args.threshold_db)  # fmt: skip
@@ -205,6 +205,16 @@ def _cmd_tof(args: argparse.Namespace) -> int:
                 f"S{rx + 1}{tx + 1} {e.delays[k] * 1e12:11.3f} {dist[k]:11.6f} "
                 f"{abs(e.amplitudes[k]):10.3e} {e.relative_db[k]:8.1f}  {flag}"
             )
+            echoes.append({"s": f"S{rx + 1}{tx + 1}", "delay_s": float(e.delays[k]),
+                           "one_way_m": float(dist[k]), "amplitude": float(abs(e.amplitudes[k])),
+                           "relative_db": float(e.relative_db[k]), "flag": flag})  # fmt: skip
+    if args.format == "json":
+        import json
+
+        print(json.dumps({"file": str(args.file), "method": args.method, "order": args.order,
+                          "waveguide_cutoff_hz": cutoff, "echoes": echoes,
+                          "not_listed": dropped}, indent=1))  # fmt: skip
+        return 0
     print(head)  # after the estimation: an error leaves no half-printed table
     print(f"{'S':>4} {'delay ps':>11} {'one-way m':>11} {'|a|':>10} {'dB':>8}  flag")
     print("\n".join(rows))
@@ -453,6 +463,10 @@ def _parser() -> argparse.ArgumentParser:
     tof.add_argument(
         "--threshold-db", type=opt.bounded_float(0.0, 400.0, unit="dB", lo_open=True),
         default=None, metavar="DB", help="list only echoes within DB of the strongest",
+    )  # fmt: skip
+    tof.add_argument(
+        "--format", choices=("table", "json"), default="table",
+        help="what to print: the table, or JSON (delays in s, distances in m)",
     )  # fmt: skip
     tof.add_argument(
         "--all", action="store_true",

@@ -20,6 +20,7 @@ from .scenario import (
     parse_scenario,
     simulate_scenario,
 )
+from .schemas import SCHEMAS, json_schema, schema_path
 from .ti_config import TIConfig, read_ti_config
 from .touchstone import read_touchstone, write_touchstone
 
@@ -50,4 +51,7 @@ __all__ = [
     "TIConfig",
     "read_ti_config",
     "load_layout",
+    "SCHEMAS",
+    "json_schema",
+    "schema_path",
 ]
