@@ -369,3 +369,30 @@ def test_height_study_smoke():
     ds = run_sweep(spec, scheduler="inprocess")
     assert (ds.failed == 0).all()
     assert (abs(ds.height_bias) < 0.05).all()  # Laribi 2017's scene at 8 m, 20 dB: ~2-4 mm RMSE
+
+
+@pytest.mark.filterwarnings("default")
+def test_datasets_carry_cf_units_and_the_cli_shows_them(tmp_path, capsys):
+    spec = SweepSpec("trilateration", grid={"method": ["two_circles"], "spacing_m": [0.1, 0.3]},
+                     trials=300, seed=1)  # fmt: skip
+    ds = run_sweep(spec, scheduler="inprocess")
+    for k in (*ds.data_vars, "spacing_m"):
+        assert ds[k].attrs["units"] and ds[k].attrs["long_name"], k
+    assert ds.rmse.attrs == {"long_name": "RMS position error", "units": "m"}
+    assert ds.spacing_m.attrs == {"long_name": "spacing", "units": "m"}
+    assert ds.method.attrs["long_name"] == "method" and "units" not in ds.method.attrs
+    toml = tmp_path / "s.toml"
+    toml.write_text('schema = 1\nstudy = "trilateration"\ntrials = 300\nseed = 1\n[grid]\n'
+                    'method = ["two_circles", "two_hyperbolas"]\nspacing_m = [0.1, 0.3]\n')
+    assert main(["sweep", str(toml), "--out", str(tmp_path / "o"), "--scheduler", "inprocess",
+                 "-q", "--plot"]) == 0  # fmt: skip
+    table = capsys.readouterr().out
+    assert "rmse (m)" in table and "failed (1)" in table and "0 failed" in table
+    assert (tmp_path / "o" / "sweep.png").stat().st_size > 1000
+    assert main(["sweep", str(toml), "--out", str(tmp_path / "o"), "--scheduler", "inprocess",
+                 "-q", "--format", "json"]) == 0  # fmt: skip
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["units"]["rmse"] == "m" and len(doc["points"]) == 4 and doc["failures"] == 0
+    assert main(["sweep", str(toml), "--out", str(tmp_path / "o"), "--scheduler", "inprocess",
+                 "-q", "--plot", "--metric", "nope"]) == 2  # fmt: skip
+    assert "--metric nope" in capsys.readouterr().err

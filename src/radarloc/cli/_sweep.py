@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from . import _WRITTEN, _extra_missing, _progress_bar, _require, _status
 
 __all__ = ["cmd_sweep"]
@@ -80,21 +82,82 @@ def _run(args, spec, scheduler, out, store) -> int:
         _WRITTEN.append(str(nc))
     csv = save_sweep(ds, out / "sweep.csv")
     _WRITTEN.append(str(csv))
-    df = ds.to_dataframe()
-    with __import__("pandas").option_context("display.width", 160, "display.max_rows", 60):
-        print(df.to_string(float_format=lambda v: f"{v:.4g}"))
     fails = json.loads(ds.attrs["failures"])
     discarded = json.loads(ds.attrs["tasks_discarded"])
+    if args.plot:
+        _plot(args, ds, out)
+    df = ds.to_dataframe()
+    if args.format == "json":
+        rows = df.reset_index().to_dict(orient="records")
+        print(json.dumps({
+            "study": ds.attrs["study"], "trials_per_point": int(ds.attrs["trials_per_point"]),
+            "units": {k: ds[k].attrs.get("units", "") for k in (*ds.data_vars, *spec.grid)},
+            "points": [{k: (None if isinstance(v, float) and v != v else v)
+                        for k, v in r.items()} for r in rows],
+            "tasks_computed": int(ds.attrs["tasks_computed"]),
+            "tasks_reused": int(ds.attrs["tasks_reused"]), "failures": len(fails),
+        }, indent=1, default=float))  # fmt: skip
+    else:
+        # every column headed with its units, as the dataset's attributes give them
+        df = df.rename(columns={k: f"{k} ({ds[k].attrs['units']})" for k in df.columns
+                                if ds[k].attrs.get("units")})  # fmt: skip
+        with __import__("pandas").option_context("display.width", 200, "display.max_rows", 60):
+            print(df.to_string(float_format=lambda v: f"{v:.4g}"))
+        print(
+            f"\n{ds.attrs['tasks_computed']} tasks computed, {ds.attrs['tasks_reused']} reused"
+            + (f" ({len(discarded)} stored ones set aside)" if discarded else "")
+            + f", {len(fails)} failed"
+        )
     for why in discarded[:5]:
         _status(args, f"radarloc: note: {why}")
-    print(
-        f"\n{ds.attrs['tasks_computed']} tasks computed, {ds.attrs['tasks_reused']} reused"
-        + (f" ({len(discarded)} stored ones set aside)" if discarded else "")
-        + f", {len(fails)} failed; wrote {', '.join(_WRITTEN)}"
-    )
+    _status(args, f"wrote {', '.join(_WRITTEN)}")
     for f in fails:
         print(
             f"failed: point {f['point']} chunk {f['chunk']} {f['params']}: {f['error']}",
             file=sys.stderr,
         )
     return 1 if fails else 0
+
+
+def _plot(args, ds, out) -> None:
+    """sweep.png: a metric against the grid's numeric parameter, a line per other value."""
+    missing = _extra_missing("matplotlib", "plot", "sweep --plot")
+    if missing:
+        _status(args, f"radarloc: note: {missing}; sweep.png not written")
+        return
+    from ..errors import ValidationError
+    from ..io.results import atomic_write_bytes
+    from . import png_bytes
+
+    metric = args.metric or next(iter(ds.data_vars))
+    if metric not in ds.data_vars:
+        raise ValidationError(f"--metric {metric}: the sweep has {list(ds.data_vars)}")
+    v = ds[metric]
+    numeric = [d for d in v.dims if np.issubdtype(ds[d].dtype, np.number)]
+    if not numeric:
+        raise ValidationError(f"--plot needs a numeric parameter on the grid; {v.dims} are not")
+    x = numeric[-1]
+
+    def draw(ax):
+        other = [d for d in v.dims if d != x]
+        series = v.stack(line=other) if other else v.expand_dims(line=[""])
+        for i in range(series.sizes["line"]):
+            s = series.isel(line=i)
+            name = ", ".join(f"{d} {s[d].item()}" for d in other) if other else metric
+            ax.plot(ds[x].values, s.transpose(x).values, "o-", color=f"C{i % 10}", label=name)
+            theory = {"rmse": "crlb", "rmse_x": "crlb_x", "rmse_y": "crlb_y"}.get(metric)
+            if theory in ds.data_vars:
+                t = ds[theory].stack(line=other).isel(line=i) if other else ds[theory]
+                ax.plot(ds[x].values, t.transpose(x).values, "--", color=f"C{i % 10}", lw=0.8)
+        unit = v.attrs.get("units")
+        ax.set_xlabel(f"{ds[x].attrs.get('long_name', x)}"
+                      + (f" ({ds[x].attrs['units']})" if ds[x].attrs.get("units") else ""))
+        ax.set_ylabel(f"{v.attrs.get('long_name', metric)}" + (f" ({unit})" if unit else ""))
+        if np.nanmin(v.values) > 0:
+            ax.set_yscale("log")
+        ax.set_title(f"sweep of {ds.attrs['study']}" + (" (dashed: first-order theory)"
+                     if metric in ("rmse", "rmse_x", "rmse_y") else ""), fontsize="small")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small")
+
+    path = atomic_write_bytes(out / "sweep.png", png_bytes(draw))
+    _WRITTEN.append(str(path))

@@ -454,6 +454,19 @@ def _jsonable(v):
     return v
 
 
+#: UDUNITS of a parameter by the suffix of its name.
+_SUFFIX_UNITS = {"_m": "m", "_hz": "Hz", "_s": "s", "_db": "dB", "_deg": "degree",
+                 "_m2": "m2", "_m_s": "m s-1"}  # fmt: skip
+
+
+def param_units(name: str) -> str | None:
+    """The units a parameter's name says (``spacing_m`` -> ``'m'``), None for a unitless one."""
+    for suffix in sorted(_SUFFIX_UNITS, key=len, reverse=True):
+        if name.endswith(suffix):
+            return _SUFFIX_UNITS[suffix]
+    return None
+
+
 def _dataset(spec, points, tasks, results, failures, *, computed, reused):
     import xarray as xr
 
@@ -492,6 +505,18 @@ def _dataset(spec, points, tasks, results, failures, *, computed, reused):
         {k: (spec.dims, np.asarray(v, float).reshape(shape)) for k, v in data.items()},
         coords=coords,
     )
+    units = {"trials": ("1", "trials at the point"), **st.units}
+    for k in ds.data_vars:
+        unit, name = units.get(k, (None, k.replace("_", " ")))
+        ds[k].attrs.update({"long_name": name} | ({"units": unit} if unit else {}))
+    for k in spec.grid:
+        unit, stem = param_units(k), k
+        for suffix in sorted(_SUFFIX_UNITS, key=len, reverse=True):
+            if unit and k.endswith(suffix):
+                stem = k[: -len(suffix)]
+                break
+        named = {"long_name": stem.replace("_", " ")}
+        ds[k].attrs.update(named | ({"units": unit} if unit else {}))
     from .. import __version__
 
     ds.attrs.update(

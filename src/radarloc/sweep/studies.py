@@ -36,6 +36,9 @@ class Study:
     theory : callable, optional
         ``theory(params) -> {metric: float}``, the analytic value of some metrics.
     doc : str
+    units : dict
+        Metric (or theory) name -> ``(units, long_name)``, the CF attributes its variable
+        carries in the sweep's dataset (UDUNITS strings: ``'m'``, ``'1'``).
     """
 
     name: str
@@ -46,6 +49,7 @@ class Study:
     doc: str = ""
     samples: tuple = field(default=())
     choices: dict = field(default_factory=dict)
+    units: dict = field(default_factory=dict)
 
     def resolve(self, given: dict) -> dict:
         """Defaults overlaid with ``given``; unknown names are an error that lists the known."""
@@ -179,6 +183,17 @@ register_study(
             "failed": ("failed", "err"),
         },
         theory=_trilateration_theory,
+        units={
+            "bias_x": ("m", "mean cross-range error"),
+            "bias_y": ("m", "mean range error"),
+            "rmse_x": ("m", "RMS cross-range error"),
+            "rmse_y": ("m", "RMS range error"),
+            "rmse": ("m", "RMS position error"),
+            "failed": ("1", "fraction of trials without a position"),
+            "crlb_x": ("m", "first-order cross-range standard deviation"),
+            "crlb_y": ("m", "first-order range standard deviation"),
+            "crlb": ("m", "first-order position standard deviation"),
+        },
         doc="Shishanov 2019's closed forms with Gaussian range noise at sigma_R (eqs 17-23); the "
         "first-"
         "order propagation (crlb_*) is its theory. Sensors in Shishanov 2019's frame for "
@@ -264,6 +279,11 @@ register_study(
             "f1": ("mean", "f1"),
             "found": ("mean", "found"),
         },
+        units={
+            "ghosts": ("1", "ghosts reported per scene"),
+            "f1": ("1", "F1 score of the reported objects"),
+            "found": ("1", "scatterers found per scene"),
+        },
         doc="Random point scenes (Rabe 2009 Fig 8's field), path lengths with Gaussian noise "
         "sigma_m; "
         "methods: global2 / global3 (radarloc, 2 antennas / 3 sensors), triangles (Rabe 2009), "
@@ -323,6 +343,11 @@ register_study(
             "height_bias": ("mean", "height_err"),
             "height_rmse": ("rms", "height_err"),
             "failed": ("failed", "height_err"),
+        },
+        units={
+            "height_bias": ("m", "mean height error"),
+            "height_rmse": ("m", "RMS height error"),
+            "failed": ("1", "fraction of trials without a height"),
         },
         doc="001's single 77 GHz radar over flat ground: one point target, exact multipath "
         "height (radarloc's three-echo fit), per-sample SNR of the direct echo.",
