@@ -211,3 +211,13 @@ def test_ctrl_c_stops_a_sweep_quietly_and_says_what_is_stored(tmp_path):
     assert "Traceback" not in err and len(lines) <= 6, err
     saved = len(list(tasks.glob("*.npz")))
     assert f"{saved} of 1600 tasks in {tasks}" in lines[-1] and saved >= 20
+
+
+def test_every_commands_help_shows_real_defaults_only(capsys):
+    for cmd in ("run", "tof", "sweep", "calibrate", "reproduce", "validate", "compile", "demo"):
+        with pytest.raises(SystemExit) as e:
+            main([cmd, "--help"])
+        assert e.value.code == 0
+        text = " ".join(capsys.readouterr().out.split())
+        assert "(default: None)" not in text and "(default: False)" not in text, cmd
+        assert text.count("(default") == text.count("(default:"), cmd  # argparse's own only

@@ -271,14 +271,23 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-class _RawHelp(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    """Defaults shown by argparse; the description kept as written (a list)."""
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """Defaults shown by argparse, except where there is none to show (None, a flag)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        if action.default is None or action.default is False:
+            return action.help or ""
+        return super()._get_help_string(action)
+
+
+class _RawHelp(_Help, argparse.RawDescriptionHelpFormatter):
+    """:class:`_Help`, with the description kept as written (a list)."""
 
 
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="radarloc",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_Help,
         description=(
             "Automotive radar localization: where is that object, how high is it, and is it "
             "real or a ghost? Lengths are in metres, frequencies in GHz on the command line."
@@ -288,7 +297,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     def command(name: str, help: str, description: str | None = None, *, raw: bool = False):
-        fmt = _RawHelp if raw else argparse.ArgumentDefaultsHelpFormatter
+        fmt = _RawHelp if raw else _Help
         return sub.add_parser(name, help=help, description=description or help, formatter_class=fmt)
 
     quiet = {"action": "store_true", "help": "no progress lines on stderr"}
@@ -370,7 +379,7 @@ def _parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     run.add_argument(
         "--packet-bytes", type=opt.bounded_int(2, 65536), default=1456, metavar="N",
-        help="payload bytes of each UDP packet in a packet capture (DCA1000 default 1456)",
+        help="payload bytes of each UDP packet in a packet capture (the DCA1000's)",
     )  # fmt: skip
     run.add_argument(
         "--allow-external-data",
@@ -498,6 +507,16 @@ def _parser() -> argparse.ArgumentParser:
         "--retries", type=opt.bounded_int(0, 100), default=2, help="retries of a failing task"
     )
     sw.add_argument("--list", action="store_true", help="list the studies and their parameters")
+    sw.add_argument(
+        "--format", choices=("table", "json"), default="table",
+        help="what to print: the table (units in the headers) or JSON",
+    )  # fmt: skip
+    sw.add_argument(
+        "--plot", action="store_true",
+        help="also write sweep.png: --metric against the grid's numeric parameter",
+    )  # fmt: skip
+    sw.add_argument("--metric", default=None,
+                    help="the metric --plot draws (default: the study's first)")  # fmt: skip
     sw.add_argument("--quiet", "-q", **quiet)
     sw.set_defaults(func=_cmd_sweep)
 
