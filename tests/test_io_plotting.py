@@ -218,3 +218,31 @@ def test_range_doppler_figure():
     leg = ax.get_legend().get_window_extent()
     assert _inside(leg, fig.bbox) and leg.y0 >= ax.get_window_extent().y1 - 1  # above the map
     plt.close("all")
+
+
+def test_reproduction_figures_read_as_the_issue_asks():
+    from radarloc.reproduce import shishanov2019 as s
+    from radarloc.reproduce.laribi2017 import laribi_table1
+
+    # 000 Fig 6: mm on a log axis, every method a line of its own, the legend outside
+    fig = plt.figure(figsize=(8, 4.5))
+    ax = fig.add_subplot()
+    curves = s.fig6()
+    lines = curves.plot(ax=ax)
+    assert ax.get_yscale() == "log" and ax.get_ylabel().endswith("(mm)")
+    assert ax.get_xlabel().endswith("(m)")
+    assert len({(ln.get_marker(), ln.get_linewidth()) for ln in lines}) == len(lines)
+    first = next(iter(curves.curves.values()))
+    np.testing.assert_allclose(lines[0].get_ydata(), first * 1e3)
+    fig.tight_layout()
+    fig.canvas.draw()
+    leg = ax.get_legend().get_window_extent()
+    assert leg.x0 >= ax.get_window_extent().x1 - 1  # right of the data
+    plt.close(fig)
+    # 001 Table 1: a panel per height, one legend
+    t = laribi_table1(estimates=1, heights=[0.29, 1.2], ranges=[2.0, 3.0], rng=0)
+    out = t.plot()
+    assert len(out["axes"]) == 2 and out["axes"][0].get_ylabel().endswith("(mm)")
+    assert [a.get_title() for a in out["axes"]] == ["target at 0.29 m", "target at 1.2 m"]
+    assert sum(a.get_legend() is not None for a in out["axes"]) == 1
+    plt.close("all")

@@ -178,30 +178,47 @@ class Table1Result:
         return "\n".join(rows) + "\n"
 
     def plot(self, ax=None):
-        """|Mean error| vs height at each range: measured, the paper's method, exact (log)."""
-        if ax is None:
-            import matplotlib.pyplot as plt
+        """A panel per target height: |mean error| (mm, log) against range.
 
-            ax = plt.figure().add_subplot()
-        arts = []
-        for i, r in enumerate(self.ranges):
-            c = f"C{i}"
-            arts.append(ax.plot(self.heights, np.abs(self.measured[i]), ":", color=c)[0])
-            arts.append(ax.plot(self.heights, np.abs(self.paper_method[i]), "--", color=c)[0])
-            arts.append(
-                ax.plot(
-                    self.heights, np.abs(self.exact_method[i]), "-o", color=c, label=f"{r:g} m"
-                )[0]
-            )
-        ax.set_yscale("log")
-        ax.set_xlabel("target height m")
-        ax.set_ylabel("|h_g - h_m| m")
-        ax.set_title(
-            "Laribi 2017 Table 1: dotted measured, dashed eq 6 (simulated), solid exact",
-            fontsize="small",
-        )
-        ax.legend(fontsize="small", title="range")
-        return arts
+        Each panel has Laribi 2017's measured error, its eq 6 and radarloc's exact height
+        (both simulated, signed means as the paper prints them, drawn by magnitude), with
+        one legend for all outside the panels. ``ax``: one axes per height, one axes (its
+        figure takes the panels in its place), or None for a new figure. Returns
+        ``{"axes": [...], "lines": {name: [Line2D per panel]}}``.
+        """
+        import matplotlib.pyplot as plt
+
+        k = len(self.heights)
+        if ax is None:
+            fig, axes = plt.subplots(1, k, figsize=(2.4 * k + 1.6, 3.4), sharey=True,
+                                     squeeze=False)  # fmt: skip
+            axes = list(axes[0])
+        elif np.ndim(ax) == 0:  # one axes: its figure takes the panels in its place
+            fig = ax.figure
+            fig.delaxes(ax)
+            fig.set_size_inches(2.4 * k + 1.6, 3.4)
+            axes = list(np.atleast_1d(fig.subplots(1, k, sharey=True)))
+        else:
+            axes = list(np.ravel(ax))
+            if len(axes) != k:
+                from ..errors import ValidationError
+
+                raise ValidationError(f"ax: give {k} axes, one per height, got {len(axes)}")
+        styles = (("Laribi 2017 measured", self.measured, "ks:", {}),
+                  ("eq 6, simulated", self.paper_method, "--^", {"color": "C1"}),
+                  ("exact, simulated", self.exact_method, "-o", {"color": "C0"}))  # fmt: skip
+        lines = {name: [] for name, *_ in styles}
+        for j, a in enumerate(axes):
+            for name, values, fmt, kw in styles:
+                y = np.abs(values[:, j]) * 1e3
+                lines[name].append(a.plot(self.ranges, y, fmt, ms=4, label=name, **kw)[0])
+            a.set_yscale("log")
+            a.set_title(f"target at {self.heights[j]:g} m", fontsize="small")
+            a.set_xlabel("range (m)")
+        axes[0].set_ylabel("|mean of h_g - h| (mm)")
+        axes[-1].legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.04, 1.0))
+        axes[0].figure.suptitle("Laribi 2017 Table 1", fontsize="small")
+        return {"axes": axes, "lines": lines}
 
 
 def laribi_table1(

@@ -156,10 +156,11 @@ class Fig7Result:
             p = r.reported()
             arts.append(ax.plot(*p.T, marks[i % 5], mfc="none", ms=6 + 2 * i, label=n)[0])
         arts.append(ax.plot(*ANTENNAS.T, "k^", label="antennas")[0])
-        ax.set_xlabel("x m")
-        ax.set_ylabel("y m")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_aspect("equal", adjustable="datalim")
         ax.set_title("Rabe 2009 Fig 7 by simulation: reported targets", fontsize="small")
-        ax.legend(fontsize="x-small")
+        ax.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.02, 1.0))
         return arts
 
 

@@ -81,26 +81,51 @@ class Curves:
         return "\n".join(lines)
 
     def plot(self, ax=None):
-        """Draw the curves (matplotlib); returns the lines."""
+        """Draw the curves (matplotlib); returns the lines.
+
+        Lengths on a log axis are drawn in millimetres; every curve has its own marker and
+        line width (thicker underneath), so curves that coincide stay visible; the legend
+        sits outside the axes.
+        """
         if ax is None:
             import matplotlib.pyplot as plt
 
-            ax = plt.figure().add_subplot()
+            ax = plt.figure(figsize=(8, 4.5)).add_subplot()
+        (ylab, yunit), (xlab, xunit) = _split_unit(self.ylabel), _split_unit(self.xlabel)
+        scale = 1.0
+        if yunit == "m" and self.log_y:
+            scale, yunit = 1e3, "mm"
         lines, colours = [], {}
-        for n, v in self.curves.items():
+        marks = "osD^vPX<>"
+        for i, (n, v) in enumerate(self.curves.items()):
             head, _, kind = n.rpartition(" ")
+            style = {"lw": max(2.6 - 0.45 * i, 0.8), "ms": max(8.0 - 0.8 * i, 3.0),
+                     "mfc": "none", "zorder": 2 + i}  # fmt: skip
             if kind in _KIND_STYLE:  # "<curve> 000|crb|sim": one colour, a style per kind
                 c = colours.setdefault(head, f"C{len(colours)}")
-                lines.append(ax.plot(self.x, v, _KIND_STYLE[kind], color=c, ms=4, label=n)[0])
+                mark = marks[len(colours) % len(marks)] if kind == "sim" else ""
+                fmt = _KIND_STYLE[kind] + mark
+                lines.append(ax.plot(self.x, v * scale, fmt, color=c, label=n, **style)[0])
             else:
-                lines.append(ax.plot(self.x, v, label=n)[0])
+                lines.append(ax.plot(self.x, v * scale, "-" + marks[i % len(marks)], label=n,
+                                     color=f"C{i % 10}", **style)[0])  # fmt: skip
         if self.log_y:
             ax.set_yscale("log")
-        ax.set_xlabel(self.xlabel)
-        ax.set_ylabel(self.ylabel)
+        ax.set_xlabel(f"{xlab} ({xunit})" if xunit else xlab)
+        ax.set_ylabel(f"{ylab} ({yunit})" if yunit else ylab)
         ax.set_title(self.name, fontsize="small")
-        ax.legend(fontsize="x-small", ncol=2 if len(lines) > 6 else 1)
+        ax.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.02, 1.0))
         return lines
+
+
+#: Units the reproductions' axis labels end with ("RMSE m").
+_UNITS = ("m", "GHz", "lambda_c", "lambda_c^2", "mm", "dB")
+
+
+def _split_unit(label: str) -> tuple[str, str | None]:
+    """``'RMSE m'`` -> ``('RMSE', 'm')``; a label without a unit word stays whole."""
+    head, _, unit = label.rpartition(" ")
+    return (head, unit) if head and unit in _UNITS else (label, None)
 
 
 _KIND_STYLE = {"000": ":", "crb": "-", "sim": "o"}
