@@ -201,12 +201,13 @@ def test_rmse_of_angle_and_velocity_within_1_5_of_the_bound():
     assert ratio(er, sr) < 1.5
 
 
-def test_two_objects_at_one_range_ten_degrees_apart():
+@pytest.mark.parametrize("method", ["esprit", "matrix_pencil", "relax"])
+def test_two_objects_at_one_range_ten_degrees_apart(method):
     g = np.random.default_rng(5)
     for _ in range(6):
         r, a0 = g.uniform(3, 18), g.uniform(-30, 20)
         objs = [_object(g, r=r, az_deg=a, v=0.0) for a in (a0, a0 + 10)]
-        det = detect_mimo(_data(objs, 20.0, g), angle="esprit")
+        det = detect_mimo(_data(objs, 20.0, g), angle=method)
         assert len(det) == 2
         want = np.sort([np.rad2deg(np.arcsin(_truth(p, v)[1])) for p, v, _ in objs])
         got = np.sort(np.rad2deg(np.arcsin(det.u)))
@@ -480,3 +481,60 @@ def test_scenario_names_a_board_and_moving_targets(tmp_path):
     p.write_text("\n".join(body) + "\n")
     with pytest.raises(ScenarioError, match="a target moves"):
         load_scenario(p)
+
+
+# --- elevation (a 2-D virtual array) ----------------------------------------------------
+
+
+def test_elevation_on_the_aop_array_at_the_bound_and_fused_with_multipath(tmp_path):
+    from radarloc.array import board
+    from radarloc.io import read_dca1000, read_ti_config, write_dca1000
+    from radarloc.pipeline import Pipeline
+
+    b = board("IWR6843AOP")
+    lam, hs = O.C / O.F0, 0.8
+    tx, rx = b.positions(lam, origin=(0, 0, hs))
+    pos = np.vstack([tx, rx])
+    sign = np.tile(b.rx_sign, 3)  # two receivers' feeds turned by 180 degrees
+    virt = (tx[:, None] + rx[None]).reshape(-1, 3)
+    centre = virt.mean(axis=0) / 2
+    g = np.random.default_rng(21)
+    e = []
+    for _ in range(30):  # free space: azimuth and elevation against their bounds
+        az, el, r = np.deg2rad(g.uniform(-40, 40)), np.deg2rad(g.uniform(-20, 20)), g.uniform(4, 15)
+        d = np.array([np.sin(az) * np.cos(el), np.cos(az) * np.cos(el), np.sin(el)])
+        x, _ = O.beats([(centre + r * d, 1.5 * d, 1.0)], tx, rx, snr_db=0.0, rng=g)
+        data = FMCWData(x * sign[None, :, None, None], W, PAIRS, pos, chirp_interval=INTERVAL,
+                        chirp_offset=OFFSET, channel_gain=sign)  # fmt: skip
+        det = detect_mimo(data)
+        e.append((det.u[0] - d[0], det.w[0] - d[2], det.u_std[0], det.w_std[0]))
+    e = np.array(e)
+    for k in (0, 1):
+        assert np.sqrt(np.mean(e[:, k] ** 2)) < 1.5 * np.sqrt(np.mean(e[:, k + 2] ** 2))
+    # over the ground: the direct echo's elevation fused with the multipath height
+    for _ in range(4):
+        r, az, h = g.uniform(4, 12), np.deg2rad(g.uniform(-30, 30)), g.uniform(0.2, 2.2)
+        p0 = np.array([r * np.sin(az), r * np.cos(az), h])
+        x, _ = O.beats([(p0, np.zeros(3), 1.0)], tx, rx, snr_db=20.0, rng=g, rho=-0.6)
+        data = FMCWData(x * sign[None, :, None, None], W, PAIRS, pos, chirp_interval=INTERVAL,
+                        chirp_offset=OFFSET, channel_gain=sign)  # fmt: skip
+        objs = Pipeline(sensor_height=hs).run(data)
+        real = objs.reported()
+        assert len(real) == 1 and real.source[0] == "height:exact+elevation"
+        assert abs(real.positions[0, 2] - h) <= 3 * np.sqrt(real.covariance[0, 2, 2])
+        assert abs(real.positions[0, 2] - h) < 0.05
+    # the reader turns the board's feeds back (its rx_sign) as part of the calibration
+    cfg = tmp_path / "p.cfg"
+    cfg.write_text(
+        "channelCfg 15 7 0\nadcCfg 2 1\nadcbufCfg -1 0 0 1 1\n"
+        "profileCfg 0 77 7 0 53 0 0 60 1 256 10000 0 0 30\n"
+        "chirpCfg 0 0 0 0 0 0 0 1\nchirpCfg 1 1 0 0 0 0 0 2\nchirpCfg 2 2 0 0 0 0 0 4\n"
+        "frameCfg 0 2 4 0 40 1 0\n"
+    )
+    small = FMCWData(np.zeros((1, 12, 4, 256), complex) + 1, FMCW(
+        carrier=O.F0, bandwidth=O.SLOPE * O.N / O.FS, chirp_duration=O.N / O.FS,
+        samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=4), PAIRS, POS)  # fmt: skip
+    write_dca1000(tmp_path / "c.bin", small, n_tx=3, device="xwr68xx")
+    read = read_dca1000(tmp_path / "c.bin", config=read_ti_config(cfg), board="IWR6843AOP",
+                        device="xwr68xx")  # fmt: skip
+    np.testing.assert_array_equal(read.channel_gain, sign)

@@ -15,7 +15,8 @@ import numpy as np
 from .constants import C
 from .data import FMCWData
 
-__all__ = ["detections", "chirp_weights", "azimuths", "plan", "moving", "mover_height"]
+__all__ = ["detections", "chirp_weights", "azimuths", "elevations", "plan", "moving",
+           "mover_height", "beamformed_height"]  # fmt: skip
 
 
 def detections(data: FMCWData, frame: int, members):
@@ -48,29 +49,20 @@ def chirp_weights(det, data: FMCWData, chirps: int) -> np.ndarray | None:
     return w / w.mean()
 
 
-def azimuths(data: FMCWData, frame: int, lost, members, sensor, res, weights=None) -> tuple:
-    """Direction cosines ``u_x``, their sigmas and the phase centre's x offset (metres).
+def _direct_amplitudes(data: FMCWData, frame: int, lost, chans, res, weights):
+    """Each object's direct-echo amplitude on channels ``chans``, the ground paths apart.
 
-    From the radar's virtual row (:mod:`radarloc.array.angle`), on each channel's chirp
-    average (``weights`` over the chirps: :func:`chirp_weights`).
-
-    NaN for a radar without a horizontal row of two or more distinct virtual elements, for
-    objects without a direct echo, and where a grating lobe makes the direction ambiguous.
+    Every echo of every object (direct, mixed, ground-bounced) is fitted jointly on each
+    channel's chirp average (``weights`` over the chirps: :func:`chirp_weights`); returns
+    the direct echoes' amplitudes (T, C), calibrated, the noise variance of one, and which
+    objects have a direct echo.
     """
-    from .array.angle import azimuth, azimuth_row, echo_amplitudes
+    from .array.angle import echo_amplitudes
 
+    w = data.waveform
     t = len(res.direct)
-    nan = (np.full(t, np.nan), np.full(t, np.nan), 0.0)
-    if len(members) < 2 or t == 0:
-        return nan
-    pos, pairs, w = data.positions, data.pairs, data.waveform
-    virtual = pos[pairs[members, 0]] + pos[pairs[members, 1]] - 2 * sensor
-    on_row = azimuth_row(virtual)
-    row, virtual = members[on_row], virtual[on_row]
-    if len(row) < 2 or np.ptp(virtual[:, 0]) <= 0:
-        return nan
-    x = data.samples[frame, row]  # (C, chirps, N)
-    keep = np.ones(x.shape[:2] + (1,)) if lost is None else (~lost[row][..., None]).astype(float)
+    x = data.samples[frame, chans]  # (C, chirps, N)
+    keep = np.ones(x.shape[:2] + (1,)) if lost is None else (~lost[chans][..., None]).astype(float)
     if weights is not None:  # over the kept chirps of the channel the heights came from
         taper = np.zeros(x.shape[1])
         taper[np.nonzero(keep[0, :, 0])[0][: len(weights)]] = weights
@@ -83,19 +75,74 @@ def azimuths(data: FMCWData, frame: int, lost, members, sensor, res, weights=Non
     ok = np.isfinite(res.direct)
     ab = np.where(ok, res.direct, 0.0)
     acb = np.where(ok & np.isfinite(res.indirect), res.indirect, ab)
-    # every echo of every object: the direct path's amplitude apart from the ground bounces
     beat = w.beat_frequency(np.concatenate([ab, (ab + acb) / 2, acb]))
     amps, factor = echo_amplitudes(x, beat, w.sample_rate)
     amps, noise_var = amps[:t], var * float(factor[:t].max())
     if data.channel_gain is not None:  # the channels' calibration
-        amps = amps * data.channel_gain[row]
-    wavelength = C / (w.carrier + w.slope * n / (2 * w.sample_rate))  # mid-sampling
-    az = azimuth(amps, virtual[:, 0], wavelength, noise_var)
+        amps = amps * data.channel_gain[chans]
+    return amps, noise_var, ok
+
+
+def _wavelength(w) -> float:
+    return C / (w.carrier + w.slope * w.samples_per_chirp / (2 * w.sample_rate))  # mid-sampling
+
+
+def azimuths(data: FMCWData, frame: int, lost, members, sensor, res, weights=None) -> tuple:
+    """Direction cosines ``u_x``, their sigmas and the phase centre's x offset (metres).
+
+    From the radar's virtual row (:mod:`radarloc.array.angle`), on each channel's chirp
+    average (``weights`` over the chirps: :func:`chirp_weights`).
+
+    NaN for a radar without a horizontal row of two or more distinct virtual elements, for
+    objects without a direct echo, and where a grating lobe makes the direction ambiguous.
+    """
+    from .array.angle import azimuth, azimuth_row
+
+    t = len(res.direct)
+    nan = (np.full(t, np.nan), np.full(t, np.nan), 0.0)
+    if len(members) < 2 or t == 0:
+        return nan
+    pos, pairs = data.positions, data.pairs
+    virtual = pos[pairs[members, 0]] + pos[pairs[members, 1]] - 2 * sensor
+    on_row = azimuth_row(virtual)
+    row, virtual = members[on_row], virtual[on_row]
+    if len(row) < 2 or np.ptp(virtual[:, 0]) <= 0:
+        return nan
+    amps, noise_var, ok = _direct_amplitudes(data, frame, lost, row, res, weights)
+    az = azimuth(amps, virtual[:, 0], _wavelength(data.waveform), noise_var)
     bad = ~ok | az.ambiguous
     # the direction is seen from the virtual array's phase centre (half the mean of the
     # sums tx + rx), not from the channel that gave the heights
     centre = 0.5 * float(virtual[:, 0].mean())
     return np.where(bad, np.nan, az.u), np.where(bad, np.nan, az.u_std), centre
+
+
+def elevations(data: FMCWData, frame: int, lost, members, sensor, res, weights=None):
+    """Heights from the elevation of each object's direct echo, where the array has it.
+
+    On a virtual array with vertical aperture (IWR6843AOP) the direct echo's amplitudes on
+    every channel, fitted apart from the ground paths (which arrive from below), give its
+    direction cosines ``(u, w)`` (:func:`~radarloc.array.angle.direction_2d`): the height is
+    the phase centre's plus ``R w`` for the direct path's slant range ``R``. Returns
+    ``(z, z_std)`` (metres; NaN for an object without a direct echo or with a grating
+    lobe), or None for an array without elevation.
+    """
+    from .array.angle import direction_2d, has_elevation
+
+    t = len(res.direct)
+    if len(members) < 3 or t == 0:
+        return None
+    pos, pairs = data.positions, data.pairs
+    virtual = pos[pairs[members, 0]] + pos[pairs[members, 1]]
+    if not has_elevation(virtual) or np.ptp(virtual[:, 0]) <= 0:
+        return None
+    amps, noise_var, ok = _direct_amplitudes(data, frame, lost, members, res, weights)
+    d2 = direction_2d(amps, virtual[:, [0, 2]], _wavelength(data.waveform), noise_var)
+    centre_z = 0.5 * float(virtual[:, 2].mean())
+    bad = ~ok | d2.ambiguous
+    z = centre_z + res.direct * d2.w
+    z_std = res.direct * np.sqrt(d2.covariance[:, 1, 1])
+    return np.where(bad, np.nan, z), np.where(bad, np.nan, z_std)
 
 
 def plan(sensor, centre: float, res, u) -> tuple[np.ndarray, np.ndarray]:
@@ -228,46 +275,77 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
     )
 
 
-def mover_height(det, j: int, data: FMCWData, frame: int, members, finder, h_s: float):
+def mover_height(det, j: int, data: FMCWData, frame: int, members, finder, h_s: float,
+                 lost=None):  # fmt: skip
     """The height of a moving echo's object from ground multipath, or None.
 
-    The radar's virtual row is steered to the echo (its direction, its TDM slot phases and
-    the channels' calibration), its Doppler is taken out of every chirp so that it stands
-    still in the average, the chirps are tapered (what does not move at its speed leaks
-    80 dB down) and averaged, and ``finder`` (the pipeline's height finder) fits the
-    result. Returns ``(h, h_std, ground_distance, paths)`` of the fitted object within a
-    range cell of the echo (``paths``: its direct, mixed and ground-bounced ranges), None
-    where there is none or it is unresolved.
+    :func:`beamformed_height` at the echo's range, velocity and direction, the chirps
+    tapered (what does not move at its speed leaks 80 dB down). Returns ``(h, h_std,
+    ground_distance, paths)`` (``paths``: its direct, mixed and ground-bounced ranges).
+    """
+    u = det.u[j] if np.isfinite(det.u[j]) and not det.ambiguous[j] else np.nan
+    return beamformed_height(data, frame, members, finder, h_s, distance=det.range[j],
+                             velocity=det.velocity[j], u=u, taper=True, lost=lost)  # fmt: skip
+
+
+def beamformed_height(
+    data: FMCWData, frame: int, members, finder, h_s: float, *, distance: float,
+    velocity: float, u: float, taper: bool, lost=None,
+):  # fmt: skip
+    """The height of the object at ``distance`` (m) from the radar's beam steered to it.
+
+    The radar's level channels (transmitter and receiver at one height, as the multipath
+    model has them) on its virtual row are summed coherently towards the direction ``u``
+    (NaN: no steering), with the TDM slot phases, the object's Doppler (``velocity``, m/s)
+    and the channels' calibration taken out, so that it stands still in the chirp average
+    with the gain of all those channels; chirps any of them lost are left out, and
+    ``taper`` applies a Hann taper over the chirps (with movers in the frame). ``finder``
+    (the pipeline's height finder) fits the average. Returns ``(h, h_std,
+    ground_distance, paths)`` of the fitted object within a range cell of ``distance``
+    (``paths``: its direct, mixed and ground-bounced ranges, the Doppler shift taken out),
+    None where there is none, it is unresolved, or fewer than two channels are level.
     """
     from .array.angle import azimuth_row
     from .results import HeightStatus
 
     w = data.waveform
     members = np.asarray(members)
-    v = data.positions[data.pairs[members, 0]] + data.positions[data.pairs[members, 1]]
-    ch = members[azimuth_row(v)]
-    v = data.positions[data.pairs[ch, 0]] + data.positions[data.pairs[ch, 1]]
+    pt, pr = data.positions[data.pairs[members, 0]], data.positions[data.pairs[members, 1]]
+    ch = members[azimuth_row(pt + pr)]
+    pt, pr = data.positions[data.pairs[ch, 0]], data.positions[data.pairs[ch, 1]]
+    level = np.abs(pt[:, 2] - pr[:, 2]) < 1e-5
+    ch, v = ch[level], (pt + pr)[level]
+    if ch.size < 2:
+        return None
     n, m = w.samples_per_chirp, w.chirps_per_frame
-    f_range = w.slope * 2 * det.range[j] / C
+    f_range = w.slope * 2 * distance / C
     lam = C / (w.carrier + w.slope * (n - 1) / (2 * w.sample_rate) - f_range)
-    fd = 2 * det.velocity[j] / lam
+    fd = 2 * (velocity if np.isfinite(velocity) else 0.0) / lam
     steer = np.ones(ch.size, complex)
-    if np.isfinite(det.u[j]) and not det.ambiguous[j]:
-        steer = np.exp(2j * np.pi / lam * det.u[j] * (v[:, 0] - v[0, 0]))
-    steer = steer * np.exp(-2j * np.pi * fd * data.chirp_offset[ch])
+    if np.isfinite(u):
+        steer = np.exp(2j * np.pi / lam * u * (v[:, 0] - v[0, 0]))
+    if data.chirp_offset is not None:
+        steer = steer * np.exp(-2j * np.pi * fd * data.chirp_offset[ch])
     if data.channel_gain is not None:
         steer = steer * data.channel_gain[ch]
-    slow = np.exp(-2j * np.pi * fd * data.chirp_interval * np.arange(m))
+    dt = data.chirp_interval if data.chirp_interval is not None else 0.0
+    slow = np.exp(-2j * np.pi * fd * dt * np.arange(m))
     x = np.einsum("c,cmn->mn", steer / ch.size, data.samples[frame, ch]) * slow[:, None]
-    taper = np.hanning(m + 2)[1:-1]
-    res = finder(x * (taper / taper.mean())[:, None], w, sensor_height=h_s)
+    if lost is not None:
+        x = x[~lost[ch].any(axis=0)]
+    if x.shape[0] == 0:
+        return None
+    if taper and x.shape[0] >= 3:
+        t = np.hanning(x.shape[0] + 2)[1:-1]
+        x = x * (t / t.mean())[:, None]
+    res = finder(x, w, sensor_height=h_s)
     if not len(res.direct):
         return None
-    i = int(np.argmin(np.abs(res.direct - det.range[j])))
-    ok = abs(res.direct[i] - det.range[j]) <= w.range_resolution
+    i = int(np.argmin(np.abs(res.direct - distance)))
+    ok = abs(res.direct[i] - distance) <= w.range_resolution
     if not ok or res.status[i] == HeightStatus.UNRESOLVED or not np.isfinite(res.height[i]):
         return None
-    # the fit reads the beat as range: the mover's Doppler frequency is in it too
+    # the fit reads the beat as range: a mover's Doppler frequency is in it too
     shift = fd * C / (2 * w.slope)
     paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
     return float(res.height[i]), float(res.height_std[i]), float(res.ground_distance[i]), (

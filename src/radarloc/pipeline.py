@@ -484,7 +484,7 @@ class Pipeline:
         finder = height_finder if cfg.height == "exact" else paper_height_finder
         results, ys, hs, stds, unres = {}, [], [], [], []
         lost = _lost(data, frame)
-        xs, sxs, vels, extras = [], [], [], []
+        xs, sxs, vels, extras, srcs = [], [], [], [], []
         for p, tx, rx, sensor, h_s, members in self._radars(data.positions, data.pairs, lost):
             x = data.samples[frame, p]
             if lost is not None:  # chirps a recording lost are zeros, not measurements
@@ -497,7 +497,7 @@ class Pipeline:
             results[(tx, rx)] = res
             u, u_std, centre = fmcw.azimuths(data, frame, lost, members, sensor, res, weights)
             def height(j, members=members, h_s=h_s, det=det):
-                return fmcw.mover_height(det, j, data, frame, members, finder, h_s)
+                return fmcw.mover_height(det, j, data, frame, members, finder, h_s, lost)
 
             v, u, u_std, more = fmcw.moving(det, data, sensor, h_s, centre, res, u, u_std,
                                             height=height)  # fmt: skip
@@ -512,9 +512,16 @@ class Pipeline:
             xs.append(x)
             sxs.append(res.direct * u_std)
             ys.append(y)
-            hs.append(res.height)
-            stds.append(res.height_std)
-            unres.append(res.status == HeightStatus.UNRESOLVED)
+            h, h_std, bad = fuse_elevation(
+                res.height, res.height_std,
+                fmcw.elevations(data, frame, lost, members, sensor, res, weights),
+                h_s - sensor[2],
+            )  # fmt: skip
+            hs.append(h)
+            stds.append(h_std)
+            unres.append((res.status == HeightStatus.UNRESOLVED) | bad)
+            fused = np.isfinite(h) & (h_std != res.height_std)
+            srcs.append(np.where(fused, f"height:{cfg.height}+elevation", f"height:{cfg.height}"))
             vels.append(v)
             extras.append(more)
         k = sum(len(r) for r in results.values())
@@ -539,7 +546,7 @@ class Pipeline:
             label=frozen(np.where(unresolved, "ambiguous", "real").astype("<U9")),
             score=frozen(np.zeros(k)),
             traversable=frozen(labels),
-            source=frozen(np.full(k, f"height:{cfg.height}", "<U24")),
+            source=frozen(np.concatenate(srcs).astype("<U24") if k else np.zeros(0, "<U24")),
             details={"heights": results, "traversability": trav},
             velocity=v[0],
             velocity_std=v[1],
@@ -549,6 +556,31 @@ class Pipeline:
             return found
         out = ObjectList.concat(found, *extras)
         return dataclasses.replace(out, details=found.details | {"mimo": extras})
+
+
+def fuse_elevation(h, h_std, elevation, offset: float):
+    """Multipath heights fused with elevation heights where the array measures both.
+
+    ``h``, ``h_std`` are the multipath heights and sigmas; ``elevation`` is ``(z, z_std)``
+    of :func:`radarloc._fmcw.elevations` (None: no vertical aperture), in the positions'
+    frame; ``offset`` turns it into height above the
+    ground (the radar's stated height less its ``z``). Two estimates that agree (within 3
+    sigma of their difference) are averaged by their inverse variances; two that disagree
+    are neither trusted (``bad``: the object is unresolved). Returns ``(h, h_std, bad)``.
+    """
+    h, h_std = np.array(h, float), np.array(h_std, float)
+    bad = np.zeros(h.shape, bool)
+    if elevation is None:
+        return h, h_std, bad
+    z, z_std = elevation[0] + offset, elevation[1]
+    both = np.isfinite(h) & np.isfinite(h_std) & (h_std > 0) & np.isfinite(z) & (z_std > 0)
+    gap = np.abs(h - z)
+    bad = both & (gap > 3 * np.hypot(h_std, z_std))
+    ok = both & ~bad
+    wm, we = 1 / np.where(ok, h_std, 1.0) ** 2, 1 / np.where(ok, z_std, 1.0) ** 2
+    h = np.where(ok, (h * wm + z * we) / (wm + we), h)
+    h_std = np.where(ok, 1 / np.sqrt(wm + we), h_std)
+    return h, h_std, bad
 
 
 def _lost(data: SweepData | FMCWData, frame: int) -> np.ndarray | None:

@@ -18,7 +18,10 @@ import numpy as np
 from ..analysis.crlb import crb_direction
 from ..errors import ValidationError
 
-__all__ = ["AzimuthResult", "azimuth", "echo_amplitudes", "azimuth_row", "periodogram_peak"]
+__all__ = [
+    "AzimuthResult", "azimuth", "echo_amplitudes", "azimuth_row", "periodogram_peak",
+    "DirectionResult", "direction_2d", "has_elevation",
+]  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,3 +162,104 @@ def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: floa
     snr = np.abs(amps) ** 2 / max(noise_var, 1e-300)  # (K, C)
     u_std = np.sqrt(crb_direction(xs, snr, wavelength=wavelength))
     return AzimuthResult(u, u_std, ambiguous)
+
+
+@dataclass(frozen=True, eq=False)
+class DirectionResult:
+    """Direction cosines along ``x`` (azimuth) and ``z`` (elevation), one pair per echo.
+
+    Attributes
+    ----------
+    u, w : ndarray, shape (K,)
+        Direction cosines along the array's ``x`` and ``z``.
+    covariance : ndarray, shape (K, 2, 2)
+        Cramer-Rao covariance of ``(u, w)`` for one source at the measured SNR.
+    ambiguous : ndarray of bool, shape (K,)
+        A grating lobe reaches the peak's height within 1 dB.
+    """
+
+    u: np.ndarray
+    w: np.ndarray
+    covariance: np.ndarray
+    ambiguous: np.ndarray
+
+
+def has_elevation(virtual: np.ndarray, tol: float = 1e-6) -> bool:
+    """True when virtual positions (C, 3) span two or more heights (``z``), each row x-wide."""
+    z = np.round(np.asarray(virtual)[:, 2] / tol)
+    return np.unique(z).size >= 2
+
+
+def direction_2d(
+    amps: np.ndarray, positions: np.ndarray, wavelength: float, noise_var: float
+) -> DirectionResult:
+    """Azimuth and elevation direction cosines from the channels of a 2-D virtual array.
+
+    Parameters
+    ----------
+    amps : ndarray of complex, shape (K, C)
+        Channel amplitudes of each echo.
+    positions : ndarray, shape (C, 2)
+        Virtual ``(x, z)`` positions ``p_t + p_r`` of the channels, metres.
+    wavelength : float
+    noise_var : float
+        Noise variance of each amplitude.
+
+    Returns
+    -------
+    DirectionResult
+
+    Notes
+    -----
+    The beamformer ``|sum_c a_c exp(j k (u x_c + w z_c))|^2`` is scanned on a grid over the
+    unit disc (eight points a beamwidth each way), then refined by Newton steps on each
+    cosine in turn (:func:`periodogram_peak`) until neither moves (coordinate ascent: the
+    2-D maximum, the maximum-likelihood direction of one source). The bound inverts the
+    2 x 2 Fisher matrix ``2 k^2 sum_c snr_c (p_c - pbar)(p_c - pbar)^T``.
+    """
+    amps = np.atleast_2d(np.asarray(amps, complex))
+    pos = np.asarray(positions, float).reshape(-1, 2)
+    if amps.shape[-1] != pos.shape[0]:
+        raise ValidationError(f"{amps.shape[-1]} channel amplitudes for {pos.shape[0]} positions")
+    k_echo = amps.shape[0]
+    k = 2 * np.pi / wavelength
+    span = np.ptp(pos, axis=0)
+    if (span <= 0).any():
+        raise ValidationError(f"positions span {span.tolist()} m: a 2-D array needs both")
+    m = [int(np.clip(16 * s / wavelength, 32, 1024)) for s in span]
+    gu, gw = np.linspace(-1, 1, m[0]), np.linspace(-1, 1, m[1])
+    su = np.exp(1j * k * np.outer(gu, pos[:, 0]))  # (Mu, C)
+    sw = np.exp(1j * k * np.outer(gw, pos[:, 1]))  # (Mw, C)
+    power = np.abs(np.einsum("kc,uc,wc->kuw", amps, su, sw)) ** 2
+    inside = (gu[:, None] ** 2 + gw[None, :] ** 2) <= 1.0
+    power = np.where(inside[None], power, -1.0)
+    flat = power.reshape(k_echo, -1)
+    best = np.argmax(flat, axis=-1)
+    iu, iw = np.unravel_index(best, inside.shape)
+    u, w = gu[iu].copy(), gw[iw].copy()
+    du, dw = gu[1] - gu[0], gw[1] - gw[0]
+    for e in range(k_echo):
+        for _ in range(50):  # alternate: each cosine with the other's phases applied
+            u0, w0 = u[e], w[e]
+            yu = amps[e : e + 1] * np.exp(1j * k * w[e] * pos[:, 1])
+            u[e] = -wavelength * periodogram_peak(yu, pos[:, 0], -u[e] / wavelength,
+                                                   du / wavelength)  # fmt: skip
+            yw = amps[e : e + 1] * np.exp(1j * k * u[e] * pos[:, 0])
+            w[e] = -wavelength * periodogram_peak(yw, pos[:, 1], -w[e] / wavelength,
+                                                   dw / wavelength)  # fmt: skip
+            if max(abs(u[e] - u0), abs(w[e] - w0)) < 1e-10:
+                break
+    # a second lobe within 1 dB, two beamwidths or more away: grating lobes
+    far = ((gu[:, None, None] - u) ** 2 / (wavelength / span[0]) ** 2
+           + (gw[None, :, None] - w) ** 2 / (wavelength / span[1]) ** 2) > 4  # (Mu, Mw, K)
+    second = np.max(np.where(np.moveaxis(far, -1, 0), power, 0.0).reshape(k_echo, -1), axis=-1)
+    ambiguous = second > 10 ** (-0.1) * flat[np.arange(k_echo), best]
+    snr = np.abs(amps) ** 2 / max(noise_var, 1e-300)  # (K, C)
+    cov = np.full((k_echo, 2, 2), np.nan)
+    for e in range(k_echo):
+        q = snr[e]
+        c = pos - (q[:, None] * pos).sum(axis=0) / max(q.sum(), 1e-300)
+        fim = 2 * k**2 * (q[:, None, None] * c[:, :, None] * c[:, None, :]).sum(axis=0)
+        if np.linalg.cond(fim) < 1e12:
+            cov[e] = np.linalg.inv(fim)
+    return DirectionResult(np.clip(u, -1, 1), np.clip(w, -1, 1), cov, ambiguous)

@@ -28,14 +28,21 @@ from ..constants import C
 from ..data import FMCWData
 from ..errors import ValidationError
 from ..results import short_repr
-from ..spectral import cfar_2d, esprit, peaks_2d
-from .angle import azimuth, azimuth_row, periodogram_peak
+from ..spectral import cfar_2d, esprit, matrix_pencil, peaks_2d, relax
+from .angle import azimuth, azimuth_row, direction_2d, has_elevation, periodogram_peak
 from .doppler import RangeDopplerMap, range_doppler, tdm_compensate, velocity_axis
 
 __all__ = ["MIMODetections", "detect_mimo", "ANGLE_METHODS"]
 
-#: Direction estimators over the virtual row.
-ANGLE_METHODS = ("fft", "esprit")
+#: Direction estimators over the virtual row: the beamformer, and the super-resolution
+#: estimators of radarloc.spectral on a uniform row's snapshot (undamped tones: forward-
+#: backward averaging where the estimator has it).
+_SUPER = {
+    "esprit": lambda z, k: esprit(z, k, forward_backward=True),
+    "matrix_pencil": lambda z, k: matrix_pencil(z, k, forward_backward=True),
+    "relax": lambda z, k: relax(z, k),
+}
+ANGLE_METHODS = ("fft", *_SUPER)
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,6 +74,12 @@ class MIMODetections:
         The frame's map and its CFAR threshold, for plots (``details``).
     threshold : ndarray, shape (D, R)
         The CFAR threshold on ``map.power``.
+    w, w_std : ndarray, shape (K,)
+        Direction cosine along ``z`` (elevation) and its sigma, where the virtual array has
+        vertical aperture (IWR6843AOP); NaN otherwise. There ``u`` comes from the whole
+        array too (:func:`~radarloc.array.angle.direction_2d`). A cell that also holds an
+        object's ground paths (which arrive from below the ground) biases ``w``: the
+        pipeline fits the paths apart before it uses an elevation.
     """
 
     range: np.ndarray
@@ -81,6 +94,8 @@ class MIMODetections:
     amplitudes: np.ndarray
     map: object
     threshold: np.ndarray
+    w: np.ndarray | None = None
+    w_std: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.range.shape[0])
@@ -116,7 +131,7 @@ def detect_mimo(
     guard: int | tuple[int, int] | None = None,
     train: int | tuple[int, int] | None = None,
     pfa: float = 1e-6,
-    angle: Literal["fft", "esprit"] = "fft",
+    angle: Literal["fft", "esprit", "matrix_pencil", "relax"] = "fft",
     max_detections: int = 64,
 ) -> MIMODetections:
     """Range, radial velocity and direction of every echo CFAR finds in one frame.
@@ -138,9 +153,10 @@ def detect_mimo(
         The 2-D CFAR (:func:`radarloc.spectral.cfar_2d`); by default guard 2 and training
         4 Doppler cells (fewer where the frame has fewer than 13 chirps), guard 2 and
         training 8 range cells.
-    angle : {'fft', 'esprit'}
-        Conventional beamforming over the virtual row, or ESPRIT (order by MDL) on a uniform
-        row, one detection per direction found.
+    angle : {'fft', 'esprit', 'matrix_pencil', 'relax'}
+        Conventional beamforming over the virtual row, or a super-resolution estimator of
+        :mod:`radarloc.spectral` (order by MDL, forward-backward averaging for ESPRIT and the
+        matrix pencil) on a uniform row, one detection per direction found.
     max_detections : int
         The strongest peaks kept.
 
@@ -209,6 +225,7 @@ def detect_mimo(
     virtual = pos[pairs[:, 0]] + pos[pairs[:, 1]]
     row = azimuth_row(virtual)
     xs = virtual[row, 0]
+    elevation = has_elevation(virtual) and np.ptp(virtual[:, 0]) > 0
     out = []
     t_m, t_n = np.arange(m), np.arange(n)
     for d, r in peaks:
@@ -245,10 +262,18 @@ def detect_mimo(
             v, v_std = np.nan, np.nan
         noise_amp = var / (m * n)
         snr_db = 10 * np.log10(max(snr_sample * m * n, 1e-300))
-        for u, u_std, amb in _directions(amps[row], xs, lam_e, noise_amp, angle):
-            out.append((rng_m, rng_std, v, v_std, u, u_std, snr_db, d, r, amb, amps))
+        if elevation:  # a 2-D array: azimuth and elevation together, from every channel
+            d2 = direction_2d(amps[None], virtual[:, [0, 2]], lam_e, noise_amp)
+            su, sw = np.sqrt(np.diag(d2.covariance[0]))
+            found = [(float(d2.u[0]), float(su), bool(d2.ambiguous[0]), float(d2.w[0]),
+                      float(sw))]  # fmt: skip
+        else:
+            found = [(*t, np.nan, np.nan) for t in _directions(amps[row], xs, lam_e,
+                                                                noise_amp, angle)]  # fmt: skip
+        for u, u_std, amb, el, el_std in found:
+            out.append((rng_m, rng_std, v, v_std, u, u_std, snr_db, d, r, amb, amps, el, el_std))
     k = len(out)
-    cols = list(zip(*out, strict=True)) if k else [()] * 11
+    cols = list(zip(*out, strict=True)) if k else [()] * 13
 
     def col(i, dtype=float):
         return np.asarray(cols[i], dtype) if k else np.zeros(0, dtype)
@@ -259,7 +284,7 @@ def detect_mimo(
         cell=np.column_stack([col(7, int), col(8, int)]) if k else np.zeros((0, 2), int),
         ambiguous=col(9, bool),
         amplitudes=np.asarray(cols[10], complex) if k else np.zeros((0, ch.size), complex),
-        map=rd, threshold=res.threshold,
+        map=rd, threshold=res.threshold, w=col(11), w_std=col(12),
     )  # fmt: skip
 
 
@@ -286,12 +311,12 @@ def _directions(z: np.ndarray, xs: np.ndarray, lam: float, noise_amp: float, ang
     """``(u, u_std, ambiguous)`` of each direction in a row's amplitudes ``z`` (C,)."""
     if xs.size < 2 or np.ptp(xs) <= 0:
         return [(np.nan, np.nan, False)]
-    step = _uniform_step(xs) if angle == "esprit" else None
+    step = _uniform_step(xs) if angle != "fft" else None
     if step is not None and xs.size >= 4:
         order = np.argsort(xs)
         zz = z[order]
         kmax = max(1, xs.size // 3)
-        res = esprit(zz, order="mdl") if kmax > 1 else esprit(zz, 1)
+        res = _SUPER[angle](zz, "mdl" if kmax > 1 else 1)
         f = res.frequencies[res.valid][:kmax]
         amps = res.amplitudes[res.valid][:kmax]
         # a component 20 dB under the strongest is the array's model error (near field,

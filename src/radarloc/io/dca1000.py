@@ -141,6 +141,9 @@ class DCA1000Capture:
     packets : bool
         True for a file of UDP packet records.
     first_frame : int
+    rx_sign : ndarray or None
+        The board's receiver feed signs for the capture's receivers (None: all +1); the
+        frames read carry them in ``channel_gain``.
     report : tuple of str
         What the reader found: packets lost, reordered or duplicated, a dropped partial
         frame, clipping, a doubtful I/Q order.
@@ -150,6 +153,7 @@ class DCA1000Capture:
                  packet_bytes, partial, config) -> None:  # fmt: skip
         self.path = Path(path)
         self.config = config
+        self.rx_sign = None  # receivers' feed signs of the board (open_dca1000 sets them)
         self.waveform = waveform
         self.tx_positions, self.rx_positions = tx, rx
         self.device = device
@@ -284,6 +288,9 @@ class DCA1000Capture:
             interval, offset = n_tx * period, pairs[:, 0] * period
             gain = np.asarray(self.config.channel_gain) if self.config.channel_gain else None
             bias = self.config.range_bias
+        if self.rx_sign is not None:  # the board's turned feeds, as part of the calibration
+            flip = np.tile(self.rx_sign, n_tx)
+            gain = flip if gain is None else gain * flip
         return FMCWData(
             x, self.waveform, pairs, pos, lost=lost, chirp_interval=interval,
             chirp_offset=offset, channel_gain=gain, range_bias=bias,
@@ -417,11 +424,30 @@ def open_dca1000(
                         waveform.wavelength, origin)  # fmt: skip
     if tx.shape[0] == 0 or rx.shape[0] == 0:
         raise ValidationError("tx_positions and rx_positions need at least one antenna each")
-    return DCA1000Capture(
+    cap = DCA1000Capture(
         path, waveform=waveform, tx=tx, rx=rx, device=device, adc_bits=adc_bits,
         iq_swap=iq_swap, packets=packets, packet_bytes=packet_bytes, partial=partial,
         config=config,
     )  # fmt: skip
+    cap.rx_sign = _rx_sign(board, config, rx.shape[0])
+    return cap
+
+
+def _rx_sign(board, config, n_rx: int) -> np.ndarray | None:
+    """The board's receiver feed signs for the capture's receivers, None where all are +1.
+
+    A receiver whose feed is turned by 180 degrees (IWR6843AOP: RX2, RX4) sees every echo
+    with the opposite sign: angles need it undone.
+    """
+    from ..array import Board
+    from ..array import board as get_board
+
+    if board is None:
+        return None
+    b = board if isinstance(board, Board) else get_board(board)
+    pick = list(config.rx) if config is not None else list(range(n_rx))
+    sign = np.asarray(b.rx_sign, float)[pick]
+    return None if (sign == 1).all() else sign
 
 
 def read_dca1000(
