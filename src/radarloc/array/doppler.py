@@ -14,9 +14,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.fft
 
+from .._signal import as_samples
+from .._validation import as_int
 from ..errors import ValidationError
-from ..spectral import range_profile
+from ..spectral import window as spectral_window
 
 __all__ = ["RangeDopplerMap", "range_doppler", "velocity_axis", "tdm_compensate"]
 
@@ -84,22 +87,30 @@ def range_doppler(
     Returns
     -------
     ndarray of complex, shape (..., n_doppler, n_range)
-        Doppler axis centred (``fftshift``): zero velocity at bin ``n_doppler // 2``; each FFT
-        scaled by its window's sum, so a tone's peak is its amplitude. A real beat keeps
-        the positive range bins only (``n_range // 2``).
+        Doppler axis centred (``fftshift``): zero velocity at bin ``n_doppler // 2``; each
+        axis scaled by its window's sum (as :func:`radarloc.spectral.range_profile` does),
+        so a tone's peak is its amplitude. A real beat keeps the positive range bins only
+        (``n_range // 2``); single-precision samples give a single-precision map.
     """
-    xs = np.asarray(x)
+    xs = as_samples(x, min_samples=1, keep_single=True)
     if xs.ndim < 2:
         raise ValidationError(f"x must have chirps and samples last, got shape {xs.shape}")
     if not isinstance(remove_static, bool):
         raise ValidationError(f"remove_static={remove_static!r} must be True or False")
+    m, n = xs.shape[-2:]
+    n_r = n if n_range is None else as_int("n_range", n_range, n)
+    n_d = m if n_doppler is None else as_int("n_doppler", n_doppler, m)
     if remove_static:
         xs = xs - xs.mean(axis=-2, keepdims=True)
-    spec = range_profile(xs, window=window, n_fft=n_range)  # (..., M, R)
+    # both windows at once, each scaled by its sum (range_profile's scaling), one 2-D FFT
+    w2 = np.outer(spectral_window(doppler_window, m) / spectral_window(doppler_window, m).sum(),
+                  spectral_window(window, n) / spectral_window(window, n).sum())
+    if xs.dtype in (np.float32, np.complex64):
+        w2 = w2.astype(np.float32)
+    spec = scipy.fft.fft2(xs * w2, s=(n_d, n_r), axes=(-2, -1))
     if not np.iscomplexobj(xs):
-        spec = spec[..., : spec.shape[-1] // 2]
-    dop = range_profile(spec, window=doppler_window, n_fft=n_doppler, axis=-2)
-    return np.fft.fftshift(dop, axes=-2)
+        spec = spec[..., : n_r // 2]
+    return np.fft.fftshift(spec, axes=-2)
 
 
 def tdm_compensate(amplitudes: object, doppler: object, offsets: object) -> np.ndarray:

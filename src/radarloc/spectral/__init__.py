@@ -44,6 +44,7 @@ from .peaks import (
     find_peaks,
     parabolic_interpolation,
     range_profile,
+    window,
 )
 from .prony import prony
 from .ranging import RangeResult, beat_ranges, sweep_delays
@@ -60,6 +61,7 @@ __all__ = [
     "estimate_order",
     "CRITERIA",
     "range_profile",
+    "window",
     "find_peaks",
     "parabolic_interpolation",
     "cfar",

@@ -30,15 +30,19 @@ def _pad(p: np.ndarray, half: tuple[int, int], circular: tuple[bool, bool]) -> n
     return p
 
 
-def _box_sum(p: np.ndarray, h: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
+def _summed_area(p: np.ndarray) -> np.ndarray:
+    """The summed-area table of the last two axes, with a leading row and column of zeros."""
+    c = np.cumsum(np.cumsum(p, axis=-2), axis=-1)
+    return np.pad(c, [(0, 0)] * (p.ndim - 2) + [(1, 0), (1, 0)])
+
+
+def _box_sum(c: np.ndarray, h: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
     """Sum over the ``(2 h0 + 1) x (2 h1 + 1)`` box around each cell of a padded array.
 
-    ``p`` is padded by at least ``h`` on both sides of the last two axes; ``shape`` is the
-    unpadded one.
+    ``c`` is the padded array's :func:`_summed_area` (padded by at least ``h`` on both
+    sides of the last two axes); ``shape`` is the unpadded one.
     """
-    c = np.cumsum(np.cumsum(p, axis=-2), axis=-1)
-    c = np.pad(c, [(0, 0)] * (p.ndim - 2) + [(1, 0), (1, 0)])
-    oy, ox = (p.shape[-2] - shape[0]) // 2, (p.shape[-1] - shape[1]) // 2
+    oy, ox = (c.shape[-2] - 1 - shape[0]) // 2, (c.shape[-1] - 1 - shape[1]) // 2
     y0, x0 = oy - h[0], ox - h[1]
     y1, x1 = y0 + 2 * h[0] + 1, x0 + 2 * h[1] + 1
     d, r = shape
@@ -107,7 +111,8 @@ def cfar_2d(
     alpha = cfar_factor(pfa, n_train, method=method, rank=rank)
     padded = _pad(p, outer, circular)
     if method == "ca":
-        total = _box_sum(padded, outer, (d, r)) - _box_sum(padded, g, (d, r))
+        table = _summed_area(padded)
+        total = _box_sum(table, outer, (d, r)) - _box_sum(table, g, (d, r))
         noise = np.maximum(total, 0.0) / n_train
     else:
         box = (2 * outer[0] + 1, 2 * outer[1] + 1)
@@ -152,13 +157,15 @@ def peaks_2d(
         padded[0], padded[-1] = -np.inf, -np.inf
     if not circular[1]:
         padded[:, 0], padded[:, -1] = -np.inf, -np.inf
-    d, r = p.shape
-    top = np.ones(p.shape, bool)
+    cand = np.argwhere(det)  # only the detections are compared with their neighbours
+    i, j = cand[:, 0], cand[:, 1]
+    value = p[i, j]
+    top = np.ones(len(cand), bool)
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
             if dy or dx:
-                nb = padded[1 + dy : 1 + dy + d, 1 + dx : 1 + dx + r]
+                nb = padded[1 + dy + i, 1 + dx + j]
                 # ties go to the first cell in scan order, so a flat top gives one peak
-                top &= (p > nb) | ((p == nb) & ((dy > 0) | ((dy == 0) & (dx > 0))))
-    idx = np.argwhere(top & det)
+                top &= (value > nb) | ((value == nb) & ((dy > 0) | ((dy == 0) & (dx > 0))))
+    idx = cand[top]
     return idx[np.argsort(-p[idx[:, 0], idx[:, 1]], kind="stable")]

@@ -20,6 +20,7 @@ from ._common import as_samples
 
 __all__ = [
     "range_profile",
+    "window",
     "find_peaks",
     "parabolic_interpolation",
     "cfar",
@@ -41,6 +42,15 @@ def _cached_window(name: object, n: int) -> np.ndarray:
     w = scipy.signal.get_window(name, n, fftbins=True)
     w.setflags(write=False)
     return w
+
+
+def window(name: object, n: int) -> np.ndarray:
+    """The ``n``-point window :func:`range_profile` applies (periodic, read-only).
+
+    ``name`` is anything :func:`scipy.signal.get_window` takes ('hann', ('kaiser', 8.0));
+    a ValidationError names it otherwise.
+    """
+    return _window(name, as_int("n", n, 1))
 
 
 def _window(name: object, n: int) -> np.ndarray:
