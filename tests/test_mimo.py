@@ -297,7 +297,8 @@ def test_pipeline_gives_height_velocity_and_ghost_images(tmp_path):
     back, _ = read_results_json(tmp_path / "r.json")
     np.testing.assert_allclose(back.velocity, objs.velocity, rtol=1e-12)
     head = objects_csv(objs).splitlines()[0].split(",")
-    assert head[-2:] == ["velocity_m_s", "sigma_velocity_m_s"]
+    assert head[-3:] == ["velocity_m_s", "sigma_velocity_m_s", "snr_db"]
+    assert np.isfinite(objs.snr_db[objs.label == "real"]).all()
 
 
 # --- calibration ------------------------------------------------------------------------

@@ -172,12 +172,12 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
 
     Returns
     -------
-    ``((velocity, sigma), u, u_std, extra)``: ``extra`` None or a dict of the
+    ``((velocity, sigma, snr_db), u, u_std, extra)``: ``extra`` None or a dict of the
     :class:`~radarloc.pipeline.ObjectList` fields of the echoes that are objects of their own
     or images.
     """
     t = len(res.direct)
-    none = np.full((2, t), np.nan)
+    none = np.full((3, t), np.nan)  # velocity, its sigma, SNR (dB)
     u, u_std = np.array(u, float), np.array(u_std, float)
     if det is None:
         return none, u, u_std, None
@@ -206,8 +206,8 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
         # a path to the antennas' image below the ground is smaller by (ACB - AB) / AB
         rel = (res.indirect[i] - res.direct[i]) / res.direct[i]
         rel = rel if np.isfinite(rel) else spread(det.range[near])
-        none[:, i] = det.velocity[near], np.hypot(det.velocity_std[near],
-                                                  det.velocity[near] * rel)  # fmt: skip
+        none[:, i] = (det.velocity[near], np.hypot(det.velocity_std[near],
+                      det.velocity[near] * rel), det.snr_db[near])  # fmt: skip
         # the echo's direction, its sigma widened for the ground paths that share its cell,
         # for a mover (half a Doppler bin or more: it smears in the chirp average, whose
         # sigma does not say so) or where the chirp average's is worse or missing
@@ -272,6 +272,7 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
         details={"detections": det},
         velocity=det.velocity[idx],
         velocity_std=np.hypot(det.velocity_std[idx], det.velocity[idx] * spread(det.range[idx])),
+        snr_db=det.snr_db[idx],
     )
 
 

@@ -152,6 +152,9 @@ class ObjectList:
     velocity, velocity_std : ndarray, shape (K,)
         Radial velocity (m/s, positive receding) and its sigma; NaN where not measured
         (default: none measured).
+    snr_db : ndarray, shape (K,)
+        SNR of the object's echo after integration over samples, chirps and channels (dB);
+        NaN where not measured.
     """
 
     positions: np.ndarray
@@ -163,10 +166,11 @@ class ObjectList:
     details: dict = field(default_factory=dict)
     velocity: np.ndarray | None = None
     velocity_std: np.ndarray | None = None
+    snr_db: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         k = np.shape(self.positions)[0]
-        for name in ("velocity", "velocity_std"):
+        for name in ("velocity", "velocity_std", "snr_db"):
             v = getattr(self, name)
             v = np.full(k, np.nan) if v is None else np.asarray(v, float).reshape(-1)
             if v.shape != (k,):
@@ -250,6 +254,7 @@ class ObjectList:
                 "source": self.source,
                 "velocity_m_s": self.velocity,
                 "sigma_velocity_m_s": self.velocity_std,
+                "snr_db": self.snr_db,
             }
         )
 
@@ -277,6 +282,7 @@ class ObjectList:
             details={i: o.details for i, o in enumerate(lists)},
             velocity=np.concatenate([o.velocity for o in lists]),
             velocity_std=np.concatenate([o.velocity_std for o in lists]),
+            snr_db=np.concatenate([o.snr_db for o in lists]),
         )
 
     def reported(self) -> ObjectList:
@@ -292,6 +298,7 @@ class ObjectList:
             self.details,
             self.velocity[keep],
             self.velocity_std[keep],
+            self.snr_db[keep],
         )
 
 
@@ -539,7 +546,7 @@ class Pipeline:
         # an object the data cannot separate from its neighbours has no height to act on:
         # whatever its sigma says, a car does not drive under it on that estimate
         labels[unresolved] = "unknown"
-        v = np.concatenate(vels, axis=1) if vels else np.zeros((2, 0))
+        v = np.concatenate(vels, axis=1) if vels else np.zeros((3, 0))
         found = ObjectList(
             positions=frozen(pos),
             covariance=frozen(cov),
@@ -550,6 +557,7 @@ class Pipeline:
             details={"heights": results, "traversability": trav},
             velocity=v[0],
             velocity_std=v[1],
+            snr_db=v[2],
         )
         extras = [e for e in extras if e is not None]
         if not extras:

@@ -44,6 +44,15 @@ class AssociationResult:
     def __len__(self) -> int:
         return int(self.positions.shape[0])
 
+    def plot(self, sensors=None, *, ax=None, **options):
+        """:func:`radarloc.plotting.plot_association` of these points (matplotlib needed).
+
+        ``sensors`` (S, 2): the antennas, drawn as triangles (none without them).
+        """
+        from ..plotting import plot_association
+
+        return plot_association(self, sensors, ax=ax, **options)
+
     @property
     def real(self) -> np.ndarray:
         """Positions labelled real, shape (R, 2)."""

@@ -187,6 +187,7 @@ OBJECT_FIELDS = {
     "sigma_x_m": ("m", "standard deviation of the cross-range"),
     "velocity_m_s": ("m s-1", "radial velocity, positive receding"),
     "sigma_velocity_m_s": ("m s-1", "standard deviation of the radial velocity"),
+    "snr_db": ("dB", "SNR of the echo after integration"),
 }
 
 

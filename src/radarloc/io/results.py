@@ -88,6 +88,7 @@ def _objects(objs: ObjectList) -> list[dict]:
                 "source": str(objs.source[i]),
                 "velocity_m_s": _num(objs.velocity[i]),
                 "sigma_velocity_m_s": _num(objs.velocity_std[i]),
+                "snr_db": _num(objs.snr_db[i]),
             }
         )
     return out
@@ -168,7 +169,7 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
     n = len(objs)
     pos, cov = np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan)
     label, trav, src, score = [], [], [], np.zeros(n)
-    vel, vstd = np.full(n, np.nan), np.full(n, np.nan)
+    vel, vstd, snr = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
     for i, o in enumerate(objs):
         if not isinstance(o, dict):
             raise ValidationError(f"{p}: objects[{i}] must be an object")
@@ -207,6 +208,7 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
         # optional: a file without the radial velocity has none measured
         vel[i] = num(i, "velocity_m_s", o.get("velocity_m_s"))
         vstd[i] = num(i, "sigma_velocity_m_s", o.get("sigma_velocity_m_s"))
+        snr[i] = num(i, "snr_db", o.get("snr_db"))
     objects = ObjectList(
         positions=pos,
         covariance=cov,
@@ -216,6 +218,7 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
         source=np.array(src, "<U24") if src else np.zeros(0, "<U24"),
         velocity=vel,
         velocity_std=vstd,
+        snr_db=snr,
     )
     return objects, meta
 
@@ -229,13 +232,13 @@ def objects_csv(objects: ObjectList) -> str:
     """One row per object, as CSV text.
 
     Columns ``x_m, y_m, z_m, sigma_z_m, label, score, traversable, source, sigma_x_m,
-    velocity_m_s, sigma_velocity_m_s``; metres and metres per second, empty where not
+    velocity_m_s, sigma_velocity_m_s, snr_db``; metres and metres per second, empty where not
     measured; lines end with ``\\n``.
     """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["x_m", "y_m", "z_m", "sigma_z_m", "label", "score", "traversable", "source",
-                "sigma_x_m", "velocity_m_s", "sigma_velocity_m_s"])  # fmt: skip
+                "sigma_x_m", "velocity_m_s", "sigma_velocity_m_s", "snr_db"])  # fmt: skip
     for i in range(len(objects)):
         x, y, z = objects.positions[i]
         sz = (
@@ -252,6 +255,7 @@ def objects_csv(objects: ObjectList) -> str:
                 _cell(np.sqrt(objects.covariance[i, 0, 0])),
                 _cell(objects.velocity[i]),
                 _cell(objects.velocity_std[i]),
+                "" if not np.isfinite(objects.snr_db[i]) else f"{objects.snr_db[i]:.2f}",
             ]
         )
     return buf.getvalue()

@@ -59,8 +59,10 @@ def plot_range_profile(samples, waveform, *, estimate=None, window="hann", n_fft
     return {"profile": line, "estimates": marks}
 
 
-def plot_association(result, sensors, *, truth=None, covariance=False, ax=None):
+def plot_association(result, sensors=None, *, truth=None, covariance=False, ax=None):
     """Sensors, associated points (real / ambiguous / ghost) and the truth, in the plane.
+
+    ``sensors`` (S, 2) are drawn as triangles where given; the legend sits outside the axes.
 
     ``covariance=True`` adds the 2-sigma covariance ellipse of every real point.
 
@@ -71,8 +73,10 @@ def plot_association(result, sensors, *, truth=None, covariance=False, ax=None):
         "truth": ... or None, "covariance": [Line2D, ...]}``.
     """
     ax = _axes(ax)
-    s = np.asarray(sensors, float)
-    out = {"sensors": ax.scatter(s[:, 0], s[:, 1], marker="^", c="k", label="sensors")}
+    out = {"sensors": None}
+    if sensors is not None:
+        s = np.asarray(sensors, float)
+        out["sensors"] = ax.scatter(s[:, 0], s[:, 1], marker="^", c="k", label="sensors")
     styles = {"real": ("s", "C3"), "ambiguous": ("D", "C1"), "ghost": ("x", "C2")}
     for lab, (mk, col) in styles.items():
         p = result.positions[result.label == lab]
@@ -90,7 +94,7 @@ def plot_association(result, sensors, *, truth=None, covariance=False, ax=None):
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(loc="best", fontsize="small")
+    _legend_outside(ax)
     return out
 
 
