@@ -118,3 +118,12 @@ def test_tof_json_and_objects_html(capsys):
                       np.zeros(1), np.array(["obstacle"]), np.array(["<height>"]))  # fmt: skip
     page = objs._repr_html_()
     assert page.count("<tr>") == 2 and "&lt;height&gt;" in page and "5.000" in page
+
+
+def test_every_table_command_prints_json(capsys):
+    assert main(["demo", "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["rows"] and {"target", "method", "error_m"} <= set(doc["rows"][0])
+    assert main(["reproduce", "shishanov-table1", "--format", "json", "-q"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["reproduction"] == "shishanov-table1" and doc["rows"][0]["truth_m"] > 0

@@ -139,6 +139,18 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from ..demo import DEMO_SENSORS, trilateration_demo
 
     rows = trilateration_demo(rng=args.seed, bandwidth=args.bandwidth_ghz * 1e9)
+    if args.format == "json":
+        import json
+
+        def num(v):
+            return None if v != v else float(v)
+
+        print(json.dumps({"sensors_m": [float(x) for x in DEMO_SENSORS],
+                          "bandwidth_hz": args.bandwidth_ghz * 1e9, "rows": [
+            {"target": r.target, "truth_m": [float(v) for v in r.truth], "method": r.method,
+             "estimate_m": [num(v) for v in r.estimate], "error_m": num(r.error),
+             "predicted_rmse_m": num(r.predicted_rmse)} for r in rows]}, indent=1))  # fmt: skip
+        return 0
     print(
         "radarloc demo: three transceivers at x = "
         + ", ".join(f"{x:+.2f}" for x in DEMO_SENSORS)
@@ -311,6 +323,8 @@ def _parser() -> argparse.ArgumentParser:
         default=4.0,
         help="effective bandwidth in GHz",
     )
+    d.add_argument("--format", choices=("table", "json"), default="table",
+                   help="what to print: the table (lengths in m and mm) or JSON (metres)")
     d.set_defaults(func=_cmd_demo)
 
     run = command(
@@ -556,6 +570,8 @@ def _parser() -> argparse.ArgumentParser:
         help="per-sample SNR in dB (laribi-table1: direct echo at 5 m, default from the radar "
         "equation, 22.7 dB; simulated stack figures: per frequency point, default 30)",
     )
+    r.add_argument("--format", choices=("table", "json"), default="table",
+                   help="what to print: the paper's table beside ours, or its rows as JSON")
     r.add_argument("--quiet", "-q", **quiet)
     r.set_defaults(func=cmd_reproduce)
 

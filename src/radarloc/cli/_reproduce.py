@@ -93,15 +93,23 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             if len(names) > 1:
                 _status(args, f"[{k + 1}/{len(names)}] {name} ...")
             res = run_reproduction(name, args, progress)
-            every = max(1, res.x.size // 12) if hasattr(res, "x") else None
-            print(res.format(every=every) if every else res.format())
+            if getattr(args, "format", "table") == "json":
+                print(_json(name, res))
+            else:
+                every = max(1, res.x.size // 12) if hasattr(res, "x") else None
+                print(res.format(every=every) if every else res.format())
             if folder is not None:
                 csv = folder.write(f"{name}.csv", res.csv())
                 _WRITTEN.append(str(csv))
                 if not no_plot:
                     png = folder.write(f"{name}.png", png_bytes(lambda ax, r=res: r.plot(ax=ax)))
                     _WRITTEN.append(str(png))
-                print(f"wrote {csv}" + ("" if no_plot else f" and {png}"))
+                wrote = f"wrote {csv}" + ("" if no_plot else f" and {png}")
+                # stdout holds the JSON alone with --format json
+                if getattr(args, "format", "table") == "json":
+                    _status(args, wrote)
+                else:
+                    print(wrote)
             if len(names) > 1:
                 print()
                 took = time.perf_counter() - t0
@@ -114,3 +122,21 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if len(names) > 1:
         _status(args, f"all {len(names)} reproductions in {time.perf_counter() - t_all:.0f} s")
     return 0
+
+
+def _json(name: str, res) -> str:
+    """A reproduction as JSON: its CSV table as records (numbers as numbers)."""
+    import csv
+    import io
+    import json
+
+    def cell(v: str):
+        try:
+            f = float(v)
+        except ValueError:
+            return v
+        return f if f == f else None  # NaN: null
+
+    rows = list(csv.DictReader(io.StringIO(res.csv())))
+    return json.dumps({"reproduction": name, "rows": [{k: cell(v) for k, v in r.items()}
+                                                      for r in rows]}, indent=1)  # fmt: skip
