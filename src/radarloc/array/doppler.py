@@ -100,11 +100,17 @@ def range_doppler(
     m, n = xs.shape[-2:]
     n_r = n if n_range is None else as_int("n_range", n_range, n)
     n_d = m if n_doppler is None else as_int("n_doppler", n_doppler, m)
+    return _map(xs, window, doppler_window, n_r, n_d, remove_static)
+
+
+def _map(xs: np.ndarray, window, doppler_window, n_r: int, n_d: int, remove_static: bool):
+    """:func:`range_doppler` of checked, finite samples (``FMCWData``'s are)."""
+    m, n = xs.shape[-2:]
     if remove_static:
         xs = xs - xs.mean(axis=-2, keepdims=True)
     # both windows at once, each scaled by its sum (range_profile's scaling), one 2-D FFT
-    w2 = np.outer(spectral_window(doppler_window, m) / spectral_window(doppler_window, m).sum(),
-                  spectral_window(window, n) / spectral_window(window, n).sum())
+    wd, wr = spectral_window(doppler_window, m), spectral_window(window, n)
+    w2 = np.outer(wd / wd.sum(), wr / wr.sum())
     if xs.dtype in (np.float32, np.complex64):
         w2 = w2.astype(np.float32)
     spec = scipy.fft.fft2(xs * w2, s=(n_d, n_r), axes=(-2, -1))

@@ -30,7 +30,7 @@ from ..errors import ValidationError
 from ..results import short_repr
 from ..spectral import cfar_2d, esprit, matrix_pencil, peaks_2d, relax
 from .angle import azimuth, azimuth_row, direction_2d, has_elevation, periodogram_peak
-from .doppler import RangeDopplerMap, range_doppler, tdm_compensate, velocity_axis
+from .doppler import RangeDopplerMap, _map, tdm_compensate, velocity_axis
 
 __all__ = ["MIMODetections", "detect_mimo", "ANGLE_METHODS"]
 
@@ -193,8 +193,10 @@ def detect_mimo(
     # the map finds echoes and where to start their estimates, which use the samples
     # themselves: single precision is enough for it (its noise is 80 dB over rounding)
     single = x.astype(np.complex64 if np.iscomplexobj(x) else np.float32)
-    cube = range_doppler(single, window=window, doppler_window=doppler_window,
-                         remove_static=remove_static)  # fmt: skip
+    if not isinstance(remove_static, bool):
+        raise ValidationError(f"remove_static={remove_static!r} must be True or False")
+    # FMCWData's samples are checked (finite, numeric): the map is made without again
+    cube = _map(single, window, doppler_window, n, m, remove_static)
     power = (cube.real**2 + cube.imag**2).sum(axis=0, dtype=float)
     d_bins, r_bins = power.shape
     f_mid = w.carrier + w.slope * (n - 1) / (2 * w.sample_rate)  # at the mean sample
