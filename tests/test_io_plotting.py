@@ -246,3 +246,38 @@ def test_reproduction_figures_read_as_the_issue_asks():
     assert [a.get_title() for a in out["axes"]] == ["target at 0.29 m", "target at 1.2 m"]
     assert sum(a.get_legend() is not None for a in out["axes"]) == 1
     plt.close("all")
+
+
+def test_core_results_plot_by_delegating():
+    from radarloc.geometry import MeasurementModel, circle_hyperbola, multilaterate
+    from radarloc.multipath import height_finder
+    from radarloc.simulation import GroundPlane
+    from radarloc.spectral import relax
+
+    n = np.arange(128)
+    x = np.exp(2j * np.pi * 0.1 * n) + 0.5 * np.exp(2j * np.pi * 0.23 * n)
+    res = relax(x, 2)
+    out = res.plot(x)
+    ax = out["stems"].markerline.axes
+    assert len(out["stems"].markerline.get_xdata()) == 2 and out["periodogram"] is not None
+    assert ax.get_ylabel() == "amplitude (dB)" and "cycles per sample" in ax.get_xlabel()
+    # heights on their range profile
+    w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
+             sample_rate=4e6, chirps_per_frame=4)  # fmt: skip
+    scene = Scene([Sensor((0, 0, 0.56))], Scatterers.point((0, 6.0, 2.4), rcs=10.0),
+                  ground=GroundPlane(coefficient=-0.5))  # fmt: skip
+    data = fmcw_beat(scene, w, snr_db=25.0, rng=1)
+    found = height_finder(data.samples[:, 0], w, sensor_height=0.56)
+    drawn = found.plot(data.samples[0, 0].mean(axis=0), w)
+    assert drawn
+    # trilateration candidates and a least-squares fix with its ellipse
+    r = np.hypot(0.1 - np.array([0.0, -0.2, 0.2]), 5.0)
+    tri = circle_hyperbola(r[0], r[1] - r[2], sensors=(0.0, -0.2, 0.2))
+    out = tri.plot(sensors=[[-0.2, 0.0], [0.0, 0.0], [0.2, 0.0]])
+    assert out["points"].get_offsets().shape[0] >= 1 and out["sensors"] is not None
+    s = np.array([[-0.2, 0.0], [0.0, 0.0], [0.2, 0.0]])
+    model = MeasurementModel.monostatic(s)
+    fix = multilaterate(model.predict([0.1, 5.0]) + 1e-3, model, sigma=1e-3)
+    out = fix.plot(sensors=s)
+    assert len(out["ellipses"]) == 1 and out["points"].axes.get_aspect() == 1.0
+    plt.close("all")

@@ -25,12 +25,31 @@ LAYERS = [
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 
 
+def _delegates(tree: ast.AST) -> set[int]:
+    """Import nodes inside ``.plot()`` delegates (functions named ``plot`` or ``_plot_*``).
+
+    A result's ``.plot()`` only delegates to radarloc.plotting, importing it when a figure
+    is drawn (DESIGN.md): that lazy import is the one upward import the layers allow.
+    """
+    out = set()
+    for fn in ast.walk(tree):
+        if isinstance(fn, ast.FunctionDef) and (fn.name == "plot" or fn.name.startswith("_plot")):
+            out |= {id(n) for n in ast.walk(fn) if isinstance(n, ast.ImportFrom)
+                    and (n.module or "").split(".")[-1] == "plotting"}  # fmt: skip
+    return out
+
+
 def _imports(path: pathlib.Path) -> set[str]:
-    """Top-level radarloc names a module imports (module level and inside functions)."""
+    """Top-level radarloc names a module imports (module level and inside functions).
+
+    ``.plot()`` delegates' imports of radarloc.plotting are left out (:func:`_delegates`).
+    """
     pkg = list(path.relative_to(ROOT).parent.parts)
     out = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if not isinstance(node, ast.ImportFrom):
+    tree = ast.parse(path.read_text())
+    lazy = _delegates(tree)
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.ImportFrom) or id(node) in lazy:
             continue
         if node.level == 0:
             if node.module and node.module.startswith("radarloc."):
@@ -60,4 +79,26 @@ def test_imports_only_go_down():
                 continue
             if RANK[tgt] >= RANK[src] and not (src, tgt) == ("__init__", "errors"):
                 bad.append(f"{path.relative_to(ROOT)} imports {tgt}")
+    assert not bad, bad
+
+
+def test_plot_delegates_only_delegate():
+    # where the layers let a .plot() import radarloc.plotting, the function only delegates:
+    # its docstring, the import, one return of a plotting call
+    bad = []
+    for path in ROOT.rglob("*.py"):
+        top = path.relative_to(ROOT).parts[0].removesuffix(".py")
+        if RANK.get(top, 0) >= RANK["plotting"]:
+            continue  # at or above plotting: an ordinary import
+        tree = ast.parse(path.read_text())
+        lazy = _delegates(tree)
+        for fn in ast.walk(tree):
+            if not isinstance(fn, ast.FunctionDef):
+                continue
+            if not any(id(n) in lazy for n in ast.walk(fn)):
+                continue
+            body = [n for n in fn.body
+                    if not (isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant))]
+            if len(body) != 2 or not isinstance(body[1], ast.Return):
+                bad.append(f"{path.relative_to(ROOT)}:{fn.lineno} {fn.name}")
     assert not bad, bad

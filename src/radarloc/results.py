@@ -289,3 +289,32 @@ TrilaterationResult.__repr__ = short_repr  # type: ignore[method-assign]
 MultilaterationResult.__repr__ = short_repr  # type: ignore[method-assign]
 SpectralResult.__repr__ = short_repr  # type: ignore[method-assign]
 HeightResult.__repr__ = short_repr  # type: ignore[method-assign]
+
+
+def _plot_points(self, sensors=None, *, ax=None, **options):
+    """:func:`radarloc.plotting.plot_points` of these points (matplotlib needed)."""
+    from .plotting import plot_points
+
+    return plot_points(self, sensors=sensors, ax=ax, **options)
+
+
+def _plot_spectrum(self, samples=None, *, ax=None, **options):
+    """:func:`radarloc.plotting.plot_spectrum` of these components (matplotlib needed)."""
+    from .plotting import plot_spectrum
+
+    return plot_spectrum(self, samples=samples, ax=ax, **options)
+
+
+def _plot_heights(self, samples, waveform, *, ax=None):
+    """:func:`radarloc.plotting.plot_height_finder` of these heights on ``samples``."""
+    from .plotting import plot_height_finder
+
+    return plot_height_finder(samples, waveform, self, ax=ax)
+
+
+# the results delegate their figures to radarloc.plotting, imported only when one is drawn
+IntersectionResult.plot = _plot_points  # type: ignore[attr-defined]
+TrilaterationResult.plot = _plot_points  # type: ignore[attr-defined]
+MultilaterationResult.plot = _plot_points  # type: ignore[attr-defined]
+SpectralResult.plot = _plot_spectrum  # type: ignore[attr-defined]
+HeightResult.plot = _plot_heights  # type: ignore[attr-defined]

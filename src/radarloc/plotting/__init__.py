@@ -15,6 +15,8 @@ __all__ = [
     "plot_covariance",
     "plot_height_finder",
     "plot_range_doppler",
+    "plot_spectrum",
+    "plot_points",
 ]
 
 
@@ -345,3 +347,86 @@ def plot_range_doppler(detections, *, ax=None, db_range=60.0):
     ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=2, borderaxespad=0.0,
               fontsize="small")  # fmt: skip
     return {"image": img, "colorbar": cb, "cfar": cfar, "estimates": est}
+
+
+def plot_spectrum(result, *, samples=None, window="hann", ax=None):
+    """A spectral estimator's components as stems (dB), over the samples' periodogram.
+
+    Parameters
+    ----------
+    result : SpectralResult
+        Every frame's valid components are drawn (frequency in the unit of its ``fs``).
+    samples : array_like, shape (..., N), optional
+        The samples it was estimated from: their windowed periodogram, frames averaged.
+
+    Returns
+    -------
+    dict
+        ``{"stems": StemContainer, "periodogram": Line2D or None}``.
+    """
+    from ..spectral import range_profile
+
+    ax = _axes(ax)
+    f = np.asarray(result.frequencies, float)[np.asarray(result.valid, bool)]
+    a = np.abs(np.asarray(result.amplitudes))[np.asarray(result.valid, bool)]
+    out = {"periodogram": None}
+    if samples is not None:
+        x = np.asarray(samples)
+        x = x.reshape(-1, x.shape[-1])
+        m = 4 * x.shape[-1]
+        spec = np.mean(np.abs(range_profile(x, window=window, n_fft=m)), axis=0)
+        fr = np.arange(m) / m * result.fs
+        if result.real:
+            fr, spec = fr[: m // 2], 2 * spec[: m // 2]
+        out["periodogram"] = ax.plot(fr, 20 * np.log10(np.maximum(spec, 1e-300)), color="0.6",
+                                     lw=0.8, label=f"periodogram ({window})")[0]  # fmt: skip
+    level = 20 * np.log10(np.maximum(a * (2 if result.real else 1), 1e-300))
+    base = float(level.min() - 20) if level.size else -100.0
+    out["stems"] = ax.stem(f, level, bottom=base, linefmt="C3-", markerfmt="C3o",
+                           basefmt=" ", label=f"{result.method} components")  # fmt: skip
+    ax.set_xlabel("frequency" + (" (Hz)" if result.fs != 1.0 else " (cycles per sample)"))
+    ax.set_ylabel("amplitude (dB)")
+    _legend_outside(ax)
+    return out
+
+
+def plot_points(result, *, sensors=None, n_sigma=1.0, ax=None):
+    """Trilateration or intersection candidates, or a least-squares fix with its ellipse.
+
+    Parameters
+    ----------
+    result : TrilaterationResult, IntersectionResult or MultilaterationResult
+        Every batch element's valid points (2-D); a fix's covariance as an ellipse.
+    sensors : array_like, shape (S, 2), optional
+
+    Returns
+    -------
+    dict
+        ``{"points": PathCollection, "ellipses": [Line2D, ...], "sensors": ... or None}``.
+    """
+    ax = _axes(ax)
+    out = {"sensors": None, "ellipses": []}
+    if hasattr(result, "position"):  # a least-squares fix
+        p = np.asarray(result.position, float).reshape(-1, np.shape(result.position)[-1])[:, :2]
+        c = np.asarray(result.covariance, float).reshape(-1, *np.shape(result.covariance)[-2:])
+        out["points"] = ax.scatter(p[:, 0], p[:, 1], marker="s", c="C3", label="fix")
+        if n_sigma > 0:
+            out["ellipses"] = plot_covariance(p, c[:, :2, :2], n_sigma=n_sigma, ax=ax,
+                                              color="C3")  # fmt: skip
+            if out["ellipses"]:
+                out["ellipses"][0].set_label(f"{n_sigma:g} sigma")
+    else:
+        pts = np.asarray(result.points, float)
+        ok = np.asarray(result.valid, bool)
+        p = pts[ok].reshape(-1, 2)
+        name = getattr(result, "method", "intersection")
+        out["points"] = ax.scatter(p[:, 0], p[:, 1], marker="o", facecolors="none",
+                                   edgecolors="C0", label=f"{name} candidates")  # fmt: skip
+    if sensors is not None:
+        sp = np.asarray(sensors, float).reshape(-1, 2)
+        out["sensors"] = ax.scatter(sp[:, 0], sp[:, 1], marker="^", c="k", label="sensors")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    _legend_outside(ax)
+    return out
