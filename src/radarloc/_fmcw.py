@@ -83,10 +83,6 @@ def _direct_amplitudes(data: FMCWData, frame: int, lost, chans, res, weights):
     return amps, noise_var, ok
 
 
-def _wavelength(w) -> float:
-    return C / (w.carrier + w.slope * w.samples_per_chirp / (2 * w.sample_rate))  # mid-sampling
-
-
 def azimuths(data: FMCWData, frame: int, lost, members, sensor, res, weights=None) -> tuple:
     """Direction cosines ``u_x``, their sigmas and the phase centre's x offset (metres).
 
@@ -109,7 +105,7 @@ def azimuths(data: FMCWData, frame: int, lost, members, sensor, res, weights=Non
     if len(row) < 2 or np.ptp(virtual[:, 0]) <= 0:
         return nan
     amps, noise_var, ok = _direct_amplitudes(data, frame, lost, row, res, weights)
-    az = azimuth(amps, virtual[:, 0], _wavelength(data.waveform), noise_var)
+    az = azimuth(amps, virtual[:, 0], data.waveform.phase_wavelength(), noise_var)
     bad = ~ok | az.ambiguous
     # the direction is seen from the virtual array's phase centre (half the mean of the
     # sums tx + rx), not from the channel that gave the heights
@@ -137,7 +133,7 @@ def elevations(data: FMCWData, frame: int, lost, members, sensor, res, weights=N
     if not has_elevation(virtual) or np.ptp(virtual[:, 0]) <= 0:
         return None
     amps, noise_var, ok = _direct_amplitudes(data, frame, lost, members, res, weights)
-    d2 = direction_2d(amps, virtual[:, [0, 2]], _wavelength(data.waveform), noise_var)
+    d2 = direction_2d(amps, virtual[:, [0, 2]], data.waveform.phase_wavelength(), noise_var)
     centre_z = 0.5 * float(virtual[:, 2].mean())
     bad = ~ok | d2.ambiguous
     z = centre_z + res.direct * d2.w
@@ -318,9 +314,8 @@ def beamformed_height(
     ch, v = ch[level], (pt + pr)[level]
     if ch.size < 2:
         return None
-    n, m = w.samples_per_chirp, w.chirps_per_frame
-    f_range = w.slope * 2 * distance / C
-    lam = C / (w.carrier + w.slope * (n - 1) / (2 * w.sample_rate) - f_range)
+    m = w.chirps_per_frame
+    lam = w.phase_wavelength(distance)
     fd = 2 * (velocity if np.isfinite(velocity) else 0.0) / lam
     steer = np.ones(ch.size, complex)
     if np.isfinite(u):

@@ -89,6 +89,18 @@ class FMCW:
         """Wavelength at the centre of the sweep, metres."""
         return C / (self.carrier + 0.5 * self.bandwidth)
 
+    def phase_wavelength(self, distance: float = 0.0) -> float:
+        """Wavelength the beat's phases turn with for an echo at one-way ``distance`` (m).
+
+        A change of delay ``d tau`` turns the phase of sample ``t`` by
+        ``2 pi (f0 + S t - S tau) d tau``: averaged over the samples, the carrier at the
+        mean sample less the echo's beat. Angles across an array and Doppler across chirps
+        are measured in this wavelength (the residual video phase included).
+        """
+        n = self.samples_per_chirp
+        f_mean = self.carrier + self.slope * (n - 1) / (2 * self.sample_rate)
+        return C / (f_mean - float(self.beat_frequency(distance)))
+
     @property
     def sampled_bandwidth(self) -> float:
         """Bandwidth swept while the ADC samples, Hz (what sets the resolution)."""

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import C
 from ..data import FMCWData
 from ..errors import ValidationError
 from ..results import short_repr
@@ -111,9 +110,7 @@ def calibrate_channels(
             raise ValidationError(f"frames must be FMCWData, got {type(data).__name__}")
         raw = dataclasses.replace(data, channel_gain=None, range_bias=0.0)
         if steer is None:
-            w = data.waveform
-            n = w.samples_per_chirp
-            k = 2 * np.pi * (w.carrier + w.slope * (n - 1) / (2 * w.sample_rate)) / C
+            k = 2 * np.pi / data.waveform.phase_wavelength()
             pt, pr = data.positions[data.pairs[:, 0]], data.positions[data.pairs[:, 1]]
             # the reflector where it is (not in the far field): its two-way path to each
             # channel, from the array's phase centre at target_range in the direction u

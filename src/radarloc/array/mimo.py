@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-import scipy.signal
 import scipy.special
 
 from ..analysis.crlb import crb_direction, crb_frequency, crb_velocity
@@ -29,6 +28,7 @@ from ..data import FMCWData
 from ..errors import ValidationError
 from ..results import short_repr
 from ..spectral import cfar_2d, esprit, matrix_pencil, peaks_2d, relax
+from ..spectral import window as spectral_window
 from .angle import azimuth, azimuth_row, direction_2d, has_elevation, periodogram_peak
 from .doppler import RangeDopplerMap, _map, tdm_compensate, velocity_axis
 
@@ -115,7 +115,7 @@ def _enbw(window: object, n: int) -> float:
 
     In units of the noise power of an unwindowed, ``1 / n``-normalised cell.
     """
-    w = scipy.signal.get_window(window, n, fftbins=True)
+    w = spectral_window(window, n)
     return float(n * np.sum(w**2) / np.sum(w) ** 2)
 
 
@@ -199,8 +199,7 @@ def detect_mimo(
     cube = _map(single, window, doppler_window, n, m, remove_static)
     power = (cube.real**2 + cube.imag**2).sum(axis=0, dtype=float)
     d_bins, r_bins = power.shape
-    f_mid = w.carrier + w.slope * (n - 1) / (2 * w.sample_rate)  # at the mean sample
-    lam = C / f_mid
+    lam = w.phase_wavelength()
     dt = data.chirp_interval
     offsets = np.zeros(ch.size) if dt is None else data.chirp_offset[ch]
     vel_axis = (np.full(d_bins, np.nan) if dt is None
@@ -250,9 +249,8 @@ def detect_mimo(
         # the beat carries the Doppler frequency too (range-Doppler coupling)
         f_range = fb * w.sample_rate - fd_hz
         rng_m = float(w.range_from_beat(f_range)) - data.range_bias
-        # a delay change moves the phase of the cell by (f0 + S t - S tau) per second of
-        # delay: the carrier at mid-sampling less the beat (the residual video phase)
-        lam_e = C / (f_mid - f_range)
+        # phases turn with the carrier at the mean sample less the beat (FMCW docs)
+        lam_e = w.phase_wavelength(float(w.range_from_beat(f_range)))
         rng_std = float(np.sqrt(crb_frequency(n, snr_sample * m, fs=w.sample_rate))) * C / (
             2 * w.slope
         )

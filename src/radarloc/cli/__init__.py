@@ -296,6 +296,31 @@ class _RawHelp(_Help, argparse.RawDescriptionHelpFormatter):
     """:class:`_Help`, with the description kept as written (a list)."""
 
 
+def capture_options(p: argparse.ArgumentParser) -> None:
+    """The options that say how a DCA1000 capture is read (``run`` and ``calibrate``)."""
+    p.add_argument(
+        "--board", default=None, type=str.upper, choices=BOARD_NAMES, metavar="NAME",
+        help=f"evaluation board, for its antenna positions: {', '.join(BOARD_NAMES)}",
+    )  # fmt: skip
+    p.add_argument(
+        "--layout", default=None, metavar="FILE.toml",
+        help="antenna layout of a board not in --board's list (docs/io.md)",
+    )  # fmt: skip
+    p.add_argument(
+        "--device", default=None, choices=DCA1000_DEVICE_NAMES,
+        help="DCA1000 lane layout of the capture's device (default: from the configuration, "
+        "else xwr18xx)",
+    )  # fmt: skip
+    p.add_argument(
+        "--adc-bits", type=int, default=None, choices=(12, 14, 16),
+        help="ADC bits (default: from the configuration, else 16)",
+    )  # fmt: skip
+    p.add_argument(
+        "--packet-bytes", type=opt.bounded_int(2, 65536), default=1456, metavar="N",
+        help="payload bytes of each UDP packet in a packet capture (the DCA1000's)",
+    )  # fmt: skip
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="radarloc",
@@ -353,14 +378,7 @@ def _parser() -> argparse.ArgumentParser:
         "an mmWave Studio .mmwave.json (repeat to add the capture's .setup.json). Every frame "
         "is processed, needing no scenario: objects.jsonl, objects.csv, summary.json",
     )  # fmt: skip
-    run.add_argument(
-        "--board", default=None, type=str.upper, choices=BOARD_NAMES, metavar="NAME",
-        help=f"evaluation board, for its antenna positions: {', '.join(BOARD_NAMES)}",
-    )  # fmt: skip
-    run.add_argument(
-        "--layout", default=None, metavar="FILE.toml",
-        help="antenna layout of a board not in --board's list (docs/io.md)",
-    )  # fmt: skip
+    capture_options(run)
     run.add_argument(
         "--sensor-height", type=opt.bounded_float(0.0, 100.0, unit="m", lo_open=True),
         default=None, metavar="M",
@@ -382,19 +400,6 @@ def _parser() -> argparse.ArgumentParser:
         "--netcdf", action="store_true",
         help="also write objects.nc (xarray / NetCDF-4, CF units) with --radar-config",
     )
-    run.add_argument(
-        "--device", default=None, choices=DCA1000_DEVICE_NAMES,
-        help="DCA1000 lane layout of the capture's device (default: from the configuration, "
-        "else xwr18xx)",
-    )  # fmt: skip
-    run.add_argument(
-        "--adc-bits", type=int, default=None, choices=(12, 14, 16),
-        help="ADC bits (default: from the configuration, else 16)",
-    )  # fmt: skip
-    run.add_argument(
-        "--packet-bytes", type=opt.bounded_int(2, 65536), default=1456, metavar="N",
-        help="payload bytes of each UDP packet in a packet capture (the DCA1000's)",
-    )  # fmt: skip
     run.add_argument(
         "--allow-external-data",
         action="store_true",
@@ -436,11 +441,7 @@ def _parser() -> argparse.ArgumentParser:
         "--radar-config", action="append", required=True, metavar="FILE",
         help="the radar's TI configuration (.cfg, or .mmwave.json [+ .setup.json])",
     )  # fmt: skip
-    cal.add_argument(
-        "--board", default=None, type=str.upper, choices=BOARD_NAMES, metavar="NAME",
-        help=f"evaluation board, for its antenna positions: {', '.join(BOARD_NAMES)}",
-    )  # fmt: skip
-    cal.add_argument("--layout", default=None, metavar="FILE.toml", help="antenna layout file")
+    capture_options(cal)
     cal.add_argument(
         "--target-range", required=True, metavar="M",
         type=opt.bounded_float(0.0, 1e4, unit="m", lo_open=True),
@@ -460,12 +461,6 @@ def _parser() -> argparse.ArgumentParser:
         "--frames", type=opt.frame_range, default=None, metavar="START:STOP",
         help="frames to use (0-based, STOP excluded)",
     )  # fmt: skip
-    cal.add_argument("--device", default=None, choices=DCA1000_DEVICE_NAMES,
-                     help="DCA1000 lane layout (default: from the configuration)")  # fmt: skip
-    cal.add_argument("--adc-bits", type=int, default=None, choices=(12, 14, 16),
-                     help="ADC bits (default: from the configuration)")  # fmt: skip
-    cal.add_argument("--packet-bytes", type=opt.bounded_int(2, 65536), default=1456,
-                     metavar="N", help="payload bytes of each UDP packet in a packet capture")
     cal.add_argument("--format", choices=("table", "json"), default="table",
                      help="what to print on stdout")  # fmt: skip
     cal.add_argument("--out", default=None, metavar="FILE.json", help="also write the JSON here")
