@@ -737,3 +737,29 @@ def test_no_kernel_runs_as_python_when_the_kernels_are_on():
     finally:
         sys.setprofile(None)
     assert not seen, f"kernels run as Python: {sorted(seen)}"
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_periodogram_peak_kernel_equals_numpy_path(monkeypatch):
+    from radarloc.array.angle import periodogram_peak
+
+    g = np.random.default_rng(8)
+    t = np.arange(256)
+    f_true = g.uniform(-0.45, 0.45, 9)
+    y = np.exp(2j * np.pi * f_true[:, None, None] * t) * g.uniform(0.5, 2, (9, 4, 1))
+    y = y + 0.1 * (g.standard_normal(y.shape) + 1j * g.standard_normal(y.shape))
+    y[0] = 0.0  # no peak at all: both stay where they start
+    start = f_true + g.uniform(-0.4, 0.4, 9) / 256
+    out = []
+    for on in (True, False):
+        monkeypatch.setattr(_accel, "enabled", on)
+        out.append(periodogram_peak(y, t, start, 0.5 / 256))
+        # one member without a batch: a float, the same as the batch's
+        out.append(periodogram_peak(y[3], t, float(start[3]), 0.5 / 256))
+    fast, fast1, slow, slow1 = out
+    assert isinstance(fast1, float) and isinstance(slow1, float)
+    np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-9 / 256)
+    assert abs(fast1 - fast[3]) <= 1e-12 and abs(slow1 - slow[3]) <= 1e-12
+    assert fast[0] == start[0] and slow[0] == start[0]
+    # the peak each starts on: within a small fraction of a bin of the tone
+    assert np.max(np.abs(slow[1:] - f_true[1:])) < 0.05 / 256

@@ -65,6 +65,7 @@ KERNEL_MODULES = (
     "multipath/_grid_kernel.py",
     "spectral/_relax_kernel.py",
     "spectral/_relax_tones.py",
+    "array/_peak_kernel.py",
 )
 
 _PACKAGE = Path(__file__).resolve().parent

@@ -88,6 +88,22 @@ def check_relax() -> None:
             raise AssertionError(f"relax order {order}: frequencies differ by {df:.2e}")
 
 
+def check_periodogram_peak() -> None:
+    """Newton steps on periodogram peaks (the MIMO refinement), a batch of rows."""
+    from .array.angle import periodogram_peak
+
+    g = np.random.default_rng(4)
+    f_true = g.uniform(-0.4, 0.4, 6)
+    t = np.arange(64)
+    y = np.exp(2j * np.pi * f_true[:, None, None] * t) * g.uniform(0.5, 2, (6, 3, 1))
+    y = y + 0.05 * (g.standard_normal(y.shape) + 1j * g.standard_normal(y.shape))
+    start = f_true + g.uniform(-0.3, 0.3, 6) / 64
+    fast, slow = _both(lambda: periodogram_peak(y, t, start, 0.5 / 64))
+    df = float(np.max(np.abs(fast - slow)))
+    if not df <= 1e-9 / 64:
+        raise AssertionError(f"periodogram_peak: frequencies differ by {df:.2e} cycles")
+
+
 def check_multilaterate() -> None:
     """The compiled Levenberg-Marquardt of ``multilaterate`` (2-D and 3-D)."""
     from .geometry import MeasurementModel, multilaterate
@@ -142,6 +158,7 @@ CHECKS = {
     "tall_svd": check_tall_svd,
     "multilaterate": check_multilaterate,
     "relax": check_relax,
+    "periodogram_peak": check_periodogram_peak,
     "pipeline": check_pipeline,
 }
 

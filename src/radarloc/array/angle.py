@@ -15,8 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import _accel
 from ..analysis.crlb import crb_direction
 from ..errors import ValidationError
+from . import _peak_kernel as _k
 
 __all__ = [
     "AzimuthResult", "azimuth", "echo_amplitudes", "azimuth_row", "periodogram_peak",
@@ -46,39 +48,52 @@ class AzimuthResult:
 
 
 def periodogram_peak(
-    y: np.ndarray, t: np.ndarray, f0: float, step: float, iters: int = 6
-) -> float:
+    y: np.ndarray, t: np.ndarray, f0: object, step: float, iters: int = 6
+) -> float | np.ndarray:
     """The frequency nearest ``f0`` maximising ``sum_c |sum_n y[c, n] exp(-2j pi f t_n)|^2``.
 
     Newton steps from ``f0`` (half a ``step`` uphill where the objective is not concave),
     each at most ``step`` and taken only where the objective rises, so the estimate stays on
     the peak it starts on: the maximum-likelihood frequency
-    of one tone with a free complex amplitude per row of ``y`` (C, N), sampled at ``t``
-    (N,), in the reciprocal unit of ``t``.
+    of one tone with a free complex amplitude per row of ``y`` (..., C, N), sampled at ``t``
+    (N,), in the reciprocal unit of ``t``. Leading axes of ``y`` and ``f0`` are a batch
+    (broadcast against each other), each member stepped on its own: an array of that shape
+    is returned, a float for one ``y`` (C, N) and a scalar ``f0``.
     """
+    y = np.asarray(y)
     w = 2 * np.pi * np.asarray(t, float)
-
+    f0 = np.asarray(f0, float)
+    batch = np.broadcast_shapes(y.shape[:-2], f0.shape)
+    yb = np.broadcast_to(y, batch + y.shape[-2:]).reshape(-1, *y.shape[-2:])  # (K, C, N)
+    f = np.broadcast_to(f0, batch).reshape(-1).copy()
+    if _accel.available():
+        _k._newton_peaks(np.ascontiguousarray(yb, np.complex128), w, f, float(step), int(iters))
+        return float(f[0]) if not batch else f.reshape(batch)
     basis = np.stack([np.ones_like(w), -1j * w, -(w**2)], axis=-1)  # d/df of exp(-j w f)
 
-    def parts(f: float) -> tuple[float, float, float]:
-        x0, x1, x2 = (y @ (basis * np.exp(-1j * w * f)[:, None])).T
-        j = float(np.sum(np.abs(x0) ** 2))
-        g = 2 * float(np.real(np.sum(np.conj(x0) * x1)))
-        h = 2 * float(np.real(np.sum(np.abs(x1) ** 2 + np.conj(x0) * x2)))
+    def parts(f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        x = (yb * np.exp(-1j * np.outer(f, w))[:, None, :]) @ basis  # (K, C, 3)
+        x0, x1, x2 = x[..., 0], x[..., 1], x[..., 2]
+        j = np.sum(x0.real**2 + x0.imag**2, axis=-1)
+        g = 2 * np.sum(np.real(np.conj(x0) * x1), axis=-1)
+        h = 2 * np.sum(x1.real**2 + x1.imag**2 + np.real(np.conj(x0) * x2), axis=-1)
         return j, g, h
 
-    f = float(f0)
     j, g, h = parts(f)
+    active = np.ones(f.size, bool)
     for _ in range(iters):
         # off the peak's concave cap, a plain step uphill
-        df = float(np.clip(-g / h, -step, step)) if h < 0 else float(np.sign(g)) * step / 2
+        cap = h < 0
+        df = np.where(cap, np.clip(-g / np.where(cap, h, -1.0), -step, step),
+                      np.sign(g) * step / 2)  # fmt: skip
         j1, g1, h1 = parts(f + df)
-        if j1 < j:
+        up = active & (j1 >= j)
+        f, j, g, h = (np.where(up, a, b) for a, b in ((f + df, f), (j1, j), (g1, g), (h1, h)))
+        # (a step far below any bound at a radar's SNR ends it too)
+        active = up & (np.abs(df) > 1e-7 * step)
+        if not active.any():
             break
-        f, j, g, h = f + df, j1, g1, h1
-        if abs(df) <= 1e-7 * step:  # far below any bound at a radar's SNR
-            break
-    return f
+    return float(f[0]) if not batch else f.reshape(batch)
 
 
 def echo_amplitudes(x: np.ndarray, beat: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
@@ -151,9 +166,8 @@ def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: floa
     u = np.clip(grid[inner] + np.clip(shift, -0.5, 0.5) * du, -1.0, 1.0)
     # the parabola is biased by a fraction of a grid cell; the beamformer's own maximum is
     # the maximum-likelihood direction of one source: Newton steps on it in f = -u / lambda
-    for e in range(k_echo):
-        f = periodogram_peak(amps[e : e + 1], xs, -u[e] / wavelength, du / wavelength)
-        u[e] = np.clip(-f * wavelength, -1.0, 1.0)
+    f = periodogram_peak(amps[:, None, :], xs, -u / wavelength, du / wavelength)
+    u = np.clip(-f * wavelength, -1.0, 1.0)
     # a second lobe within 1 dB, a beamwidth or more away: grating lobes
     width = wavelength / (2 * span)
     far = np.abs(grid[None, :] - u[:, None]) > 2 * width

@@ -103,20 +103,28 @@ def range_doppler(
     return _map(xs, window, doppler_window, n_r, n_d, remove_static)
 
 
-def _map(xs: np.ndarray, window, doppler_window, n_r: int, n_d: int, remove_static: bool):
-    """:func:`range_doppler` of checked, finite samples (``FMCWData``'s are)."""
+def _map(xs: np.ndarray, window, doppler_window, n_r: int, n_d: int, remove_static: bool,
+         single: bool = False):  # fmt: skip
+    """:func:`range_doppler` of checked, finite samples (``FMCWData``'s are).
+
+    ``single``: the map in single precision whatever the samples' (else single precision
+    samples give a single precision map).
+    """
     m, n = xs.shape[-2:]
     if remove_static:
         xs = xs - xs.mean(axis=-2, keepdims=True)
-    # both windows at once, each scaled by its sum (range_profile's scaling), one 2-D FFT
+    # both windows at once, each scaled by its sum (range_profile's scaling), one 2-D FFT;
+    # the Doppler axis centred (fftshift's roll by n_d // 2) by modulating the chirps with
+    # exp(2j pi m (n_d // 2) / n_d), +-1 for an even n_d
     wd, wr = spectral_window(doppler_window, m), spectral_window(window, n)
-    w2 = np.outer(wd / wd.sum(), wr / wr.sum())
-    if xs.dtype in (np.float32, np.complex64):
-        w2 = w2.astype(np.float32)
-    spec = scipy.fft.fft2(xs * w2, s=(n_d, n_r), axes=(-2, -1))
-    if not np.iscomplexobj(xs):
-        spec = spec[..., : n_r // 2]
-    return np.fft.fftshift(spec, axes=-2)
+    k = np.arange(m)
+    turn = (1.0 - 2.0 * (k % 2)) if n_d % 2 == 0 else np.exp(2j * np.pi * k * (n_d // 2) / n_d)
+    w2 = np.outer(turn * wd / wd.sum(), wr / wr.sum())
+    low = single or xs.dtype in (np.float32, np.complex64)
+    out = np.empty(xs.shape, np.complex64 if low else np.complex128)
+    np.multiply(xs, w2, out=out, casting="same_kind")  # the rounding to single: here, once
+    spec = scipy.fft.fft2(out, s=(n_d, n_r), axes=(-2, -1), overwrite_x=True)
+    return spec[..., : n_r // 2] if not np.iscomplexobj(xs) else spec
 
 
 def tdm_compensate(amplitudes: object, doppler: object, offsets: object) -> np.ndarray:

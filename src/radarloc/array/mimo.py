@@ -110,6 +110,10 @@ class MIMODetections:
 MIMODetections.__repr__ = short_repr  # type: ignore[method-assign]
 
 
+#: Cells of a map's median noise estimate at least (:func:`detect_mimo`).
+MEDIAN_CELLS = 1024
+
+
 def _enbw(window: object, n: int) -> float:
     """``n sum w^2 / (sum w)^2``, a window-normalised FFT cell's noise power.
 
@@ -190,13 +194,12 @@ def detect_mimo(
     x = data.samples[frame] if everyone else data.samples[frame, ch]  # a view when it can
     if not np.iscomplexobj(x):
         x = x.astype(float)
-    # the map finds echoes and where to start their estimates, which use the samples
-    # themselves: single precision is enough for it (its noise is 80 dB over rounding)
-    single = x.astype(np.complex64 if np.iscomplexobj(x) else np.float32)
     if not isinstance(remove_static, bool):
         raise ValidationError(f"remove_static={remove_static!r} must be True or False")
-    # FMCWData's samples are checked (finite, numeric): the map is made without again
-    cube = _map(single, window, doppler_window, n, m, remove_static)
+    # FMCWData's samples are checked (finite, numeric): the map is made without again. It
+    # finds echoes and where to start their estimates, which use the samples themselves:
+    # single precision is enough for it (its noise is 80 dB over rounding)
+    cube = _map(x, window, doppler_window, n, m, remove_static, single=True)
     power = (cube.real**2 + cube.imag**2).sum(axis=0, dtype=float)
     d_bins, r_bins = power.shape
     lam = w.phase_wavelength()
@@ -215,7 +218,10 @@ def detect_mimo(
     peaks = peaks_2d(power, res.detections)[:max_detections]
     # a cell's noise power per channel from the map's median cell (echoes barely move it):
     # the sum of P channels' exponential noise powers has the Gamma(P) distribution
-    med = float(np.median(power)) / float(scipy.special.gammaincinv(ch.size, 0.5))
+    # (every other cell each way of a large map: the median of thousands of cells is within
+    # about 1 % of the whole map's)
+    cells = power[::2, ::2] if power.size >= 4 * MEDIAN_CELLS else power
+    med = float(np.median(cells)) / float(scipy.special.gammaincinv(ch.size, 0.5))
     noise = np.full(ch.size, med)
     rd = RangeDopplerMap(cube, power, w.range_axis()[:r_bins], vel_axis, noise)
     # per-sample noise variance of the channels (the map's cells are window-normalised)
@@ -227,51 +233,67 @@ def detect_mimo(
     row = azimuth_row(virtual)
     xs = virtual[row, 0]
     elevation = has_elevation(virtual) and np.ptp(virtual[:, 0]) > 0
-    out = []
     t_m, t_n = np.arange(m), np.arange(n)
-    for d, r in peaks:
-        # start at the windowed map's peak, a parabola through the log power each way
-        fd_c = (d + _vertex(power[:, r], d, True) - d_bins // 2) / d_bins  # cycles/chirp
-        fb_c = (r + _vertex(power[d], r, False)) / n
-        # slow time at the FFT beat, fast time at the refined Doppler (separable for one echo)
-        y_slow = x @ np.exp(-2j * np.pi * fb_c * t_n)
-        fd = periodogram_peak(y_slow, t_m, fd_c, 0.5 / m)
-        y_fast = np.exp(-2j * np.pi * fd * t_m) @ x  # (C, N)
-        fb = periodogram_peak(y_fast, t_n, fb_c, 0.5 / n)
-        e = np.exp(-2j * np.pi * fb * t_n)
-        amps = (y_fast @ e) / (m * n)  # (C,) least-squares amplitudes of one echo
-        fd_hz = fd / dt if dt is not None else 0.0
-        amps = tdm_compensate(amps, fd_hz, offsets)
-        if data.channel_gain is not None:  # the calibration (TI's compRangeBiasAndRxChanPhase)
-            amps = amps * data.channel_gain[ch]
-        power_c = np.abs(amps) ** 2
-        snr_sample = float(power_c.sum()) / max(var, 1e-300)  # all channels, per sample
-        # the beat carries the Doppler frequency too (range-Doppler coupling)
-        f_range = fb * w.sample_rate - fd_hz
-        rng_m = float(w.range_from_beat(f_range)) - data.range_bias
-        # phases turn with the carrier at the mean sample less the beat (FMCW docs)
-        lam_e = w.phase_wavelength(float(w.range_from_beat(f_range)))
-        rng_std = float(np.sqrt(crb_frequency(n, snr_sample * m, fs=w.sample_rate))) * C / (
-            2 * w.slope
-        )
-        if dt is not None and m >= 2:
-            v = lam_e / 2 * fd_hz
-            v_std = float(np.sqrt(crb_velocity(m, snr_sample * n, wavelength=lam_e,
-                                               chirp_interval=dt)))  # fmt: skip
-        else:
-            v, v_std = np.nan, np.nan
-        noise_amp = var / (m * n)
-        snr_db = 10 * np.log10(max(snr_sample * m * n, 1e-300))
-        if elevation:  # a 2-D array: azimuth and elevation together, from every channel
-            d2 = direction_2d(amps[None], virtual[:, [0, 2]], lam_e, noise_amp)
+    k_p = len(peaks)
+    dd = np.array([p[0] for p in peaks], int)
+    rr = np.array([p[1] for p in peaks], int)
+    # start at the windowed map's peak, a parabola through the log power each way
+    fd_c = np.array([(d + _vertex(power[:, r], d, True) - d_bins // 2) / d_bins
+                     for d, r in peaks])  # cycles/chirp  # fmt: skip
+    fb_c = np.array([(r + _vertex(power[d], r, False)) / n for d, r in peaks])
+    # slow time at the FFT beat, fast time at the refined Doppler (separable for one echo);
+    # every peak at once: one product over the samples, then over the chirps
+    y_slow = np.moveaxis((x.reshape(-1, n) @ np.exp(-2j * np.pi * np.outer(t_n, fb_c)))
+                         .reshape(ch.size, m, k_p), -1, 0)  # (K, C, M)  # fmt: skip
+    fd = periodogram_peak(y_slow, t_m, fd_c, 0.5 / m)
+    y_fast = np.moveaxis(np.exp(-2j * np.pi * np.outer(fd, t_m)) @ x, 1, 0)  # (K, C, N)
+    fb = periodogram_peak(y_fast, t_n, fb_c, 0.5 / n)
+    e = np.exp(-2j * np.pi * np.outer(fb, t_n))  # (K, N)
+    amps = np.einsum("kcn,kn->kc", y_fast, e) / (m * n)  # least-squares amplitudes, one echo
+    fd_hz = fd / dt if dt is not None else np.zeros(k_p)
+    amps = tdm_compensate(amps, fd_hz, offsets)
+    if data.channel_gain is not None:  # the calibration (TI's compRangeBiasAndRxChanPhase)
+        amps = amps * data.channel_gain[ch]
+    snr_sample = (np.abs(amps) ** 2).sum(axis=-1) / max(var, 1e-300)  # all channels, a sample
+    # the beat carries the Doppler frequency too (range-Doppler coupling)
+    r_beat = w.range_from_beat(fb * w.sample_rate - fd_hz) if k_p else np.zeros(0)
+    rng_m = r_beat - data.range_bias
+    # phases turn with the carrier at the mean sample less the beat (FMCW docs)
+    lam_e = np.array([w.phase_wavelength(float(r)) for r in r_beat])
+    rng_std = np.sqrt(crb_frequency(n, snr_sample * m, fs=w.sample_rate)) * C / (2 * w.slope)
+    if dt is not None and m >= 2:
+        vel = lam_e / 2 * fd_hz
+        # the bound scales with the wavelength squared: one evaluation, each its own
+        vel_std = lam_e * np.sqrt(crb_velocity(m, snr_sample * n, wavelength=1.0,
+                                               chirp_interval=dt))  # fmt: skip
+    else:
+        vel, vel_std = np.full(k_p, np.nan), np.full(k_p, np.nan)
+    noise_amp = var / (m * n)
+    snr_db = 10 * np.log10(np.maximum(snr_sample * m * n, 1e-300))
+    if elevation:  # a 2-D array: azimuth and elevation together, from every channel
+        found = []
+        for i in range(k_p):
+            d2 = direction_2d(amps[i : i + 1], virtual[:, [0, 2]], lam_e[i], noise_amp)
             su, sw = np.sqrt(np.diag(d2.covariance[0]))
-            found = [(float(d2.u[0]), float(su), bool(d2.ambiguous[0]), float(d2.w[0]),
-                      float(sw))]  # fmt: skip
-        else:
-            found = [(*t, np.nan, np.nan) for t in _directions(amps[row], xs, lam_e,
-                                                                noise_amp, angle)]  # fmt: skip
-        for u, u_std, amb, el, el_std in found:
-            out.append((rng_m, rng_std, v, v_std, u, u_std, snr_db, d, r, amb, amps, el, el_std))
+            found.append([(float(d2.u[0]), float(su), bool(d2.ambiguous[0]), float(d2.w[0]),
+                           float(sw))])  # fmt: skip
+    elif angle == "fft" or _uniform_step(xs) is None:
+        # the beamformer's maximum is a spatial frequency (cycles a metre): one scan of
+        # every peak at the mean wavelength, each direction cosine at its own
+        lam0 = float(lam_e.mean()) if k_p else lam
+        az = azimuth(amps[:, row], xs, lam0, noise_amp)
+        scale = lam_e / lam0
+        found = [[(float(np.clip(az.u[i] * scale[i], -1, 1)), float(az.u_std[i] * scale[i]),
+                   bool(az.ambiguous[i]), np.nan, np.nan)] for i in range(k_p)]  # fmt: skip
+    else:
+        found = [[(*t, np.nan, np.nan) for t in _directions(amps[i, row], xs, lam_e[i],
+                                                             noise_amp, angle)]
+                 for i in range(k_p)]  # fmt: skip
+    out = []
+    for i in range(k_p):
+        for u, u_std, amb, el, el_std in found[i]:
+            out.append((rng_m[i], rng_std[i], vel[i], vel_std[i], u, u_std, snr_db[i], dd[i],
+                        rr[i], amb, amps[i], el, el_std))  # fmt: skip
     k = len(out)
     cols = list(zip(*out, strict=True)) if k else [()] * 13
 

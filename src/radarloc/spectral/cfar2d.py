@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
+import scipy.ndimage
 
 from .._validation import as_float, as_int
 from ..errors import ValidationError
@@ -30,24 +31,15 @@ def _pad(p: np.ndarray, half: tuple[int, int], circular: tuple[bool, bool]) -> n
     return p
 
 
-def _summed_area(p: np.ndarray) -> np.ndarray:
-    """The summed-area table of the last two axes, with a leading row and column of zeros."""
-    c = np.cumsum(np.cumsum(p, axis=-2), axis=-1)
-    return np.pad(c, [(0, 0)] * (p.ndim - 2) + [(1, 0), (1, 0)])
+def _box_sum(p: np.ndarray, h: tuple[int, int], circular: tuple[bool, bool]) -> np.ndarray:
+    """Sum over the ``(2 h0 + 1) x (2 h1 + 1)`` box around each cell of the last two axes.
 
-
-def _box_sum(c: np.ndarray, h: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
-    """Sum over the ``(2 h0 + 1) x (2 h1 + 1)`` box around each cell of a padded array.
-
-    ``c`` is the padded array's :func:`_summed_area` (padded by at least ``h`` on both
-    sides of the last two axes); ``shape`` is the unpadded one.
+    Periodic where ``circular``, reflected otherwise (:func:`_pad`'s edges: ndimage's
+    ``mirror``); running sums along each axis in turn (``scipy.ndimage.uniform_filter``).
     """
-    oy, ox = (c.shape[-2] - 1 - shape[0]) // 2, (c.shape[-1] - 1 - shape[1]) // 2
-    y0, x0 = oy - h[0], ox - h[1]
-    y1, x1 = y0 + 2 * h[0] + 1, x0 + 2 * h[1] + 1
-    d, r = shape
-    return (c[..., y1 : y1 + d, x1 : x1 + r] - c[..., y0 : y0 + d, x1 : x1 + r]
-            - c[..., y1 : y1 + d, x0 : x0 + r] + c[..., y0 : y0 + d, x0 : x0 + r])  # fmt: skip
+    size = [1] * (p.ndim - 2) + [2 * h[0] + 1, 2 * h[1] + 1]
+    mode = ["nearest"] * (p.ndim - 2) + ["wrap" if c else "mirror" for c in circular]
+    return scipy.ndimage.uniform_filter(p, size=size, mode=mode) * float(size[-2] * size[-1])
 
 
 def cfar_2d(
@@ -89,7 +81,7 @@ def cfar_2d(
     The factor is that of :func:`radarloc.spectral.cfar_factor` for the number of training
     cells, exact for independent exponential cells; windowed FFTs correlate neighbouring
     cells, so keep the guard at least the main lobe's half-width. A sum over the training
-    region is two box sums of a summed-area table (cost independent of the window).
+    region is two box sums, running sums along each axis (cost independent of the window).
     """
     p = as_float("power", power, nonnegative=True)
     if p.ndim < 2:
@@ -109,12 +101,11 @@ def cfar_2d(
             )
     n_train = (2 * outer[0] + 1) * (2 * outer[1] + 1) - (2 * g[0] + 1) * (2 * g[1] + 1)
     alpha = cfar_factor(pfa, n_train, method=method, rank=rank)
-    padded = _pad(p, outer, circular)
     if method == "ca":
-        table = _summed_area(padded)
-        total = _box_sum(table, outer, (d, r)) - _box_sum(table, g, (d, r))
+        total = _box_sum(p, outer, circular) - _box_sum(p, g, circular)
         noise = np.maximum(total, 0.0) / n_train
     else:
+        padded = _pad(p, outer, circular)
         box = (2 * outer[0] + 1, 2 * outer[1] + 1)
         check_bytes("OS-CFAR training windows", p.size * box[0] * box[1] * 8,
                     "use method='ca' or fewer training cells")  # fmt: skip
