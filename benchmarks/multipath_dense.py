@@ -1,19 +1,24 @@
 """Study: objects close in range through ``height_finder`` (docs/multipath.md).
 
 Frames come from ``tests/fmcw_oracle.py``, a generator written from the physics without
-radarloc. Two objects ``--gap`` apart in ground range (3-10 m, heights 0.1-2.5 m, the
-second 0-6 dB weaker), or one object with ``--one``, at ``--snr`` dB per sample. Prints the
-fraction of frames where every object is found (status ok, within 0.15 m in range and
-0.1 m in height; and within max(0.1 m, 3 sigma)), the outputs more than 5 sigma from the
-nearest truth, the unresolved outputs and the time a frame. Usage::
+radarloc. Two objects ``--gap`` apart in range (the radar's: their direct echoes, the first
+at 3-10 m; heights 0.1-2.5 m, the second 0-6 dB weaker; ``--ground-gap``: apart in ground
+distance instead, where a tall and a low object's direct echoes can coincide), or one
+object with ``--one``, at ``--snr`` dB per sample. Prints the fraction of frames where every
+object is found as one of its own (an output with status ok within 0.15 m in ground
+distance), found with its height (and within 0.1 m of it; and within max(0.1 m, 3 sigma)),
+the outputs more than 5 sigma from the nearest truth, the unresolved outputs and the time a
+frame. Usage::
 
     python benchmarks/multipath_dense.py --gap 0.3 --trials 500 --seed 2026
+    python benchmarks/multipath_dense.py --ground-gap --gap 0.3 --trials 500 --seed 2026
     python benchmarks/multipath_dense.py --one --snr 10 --trials 200 --seed 2026
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import sys
 import time
@@ -30,9 +35,18 @@ from radarloc.results import HeightStatus  # noqa: E402
 from radarloc.waveform import FMCW  # noqa: E402
 
 
+def as_own(gd, truth_d, tol=0.15) -> bool:
+    """Every true object has an output of its own within ``tol`` in ground distance."""
+    return any(
+        all(abs(gd[p[k]] - d) < tol for k, d in enumerate(truth_d))
+        for p in itertools.permutations(range(gd.size), len(truth_d))
+    )
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--gap", type=float, default=0.3, help="range gap, metres")
+    ap.add_argument("--ground-gap", action="store_true", help="the gap in ground distance")
     ap.add_argument("--one", action="store_true", help="one object a frame")
     ap.add_argument("--snr", type=float, default=20.0, help="dB per sample")
     ap.add_argument("--trials", type=int, default=200)
@@ -42,7 +56,7 @@ def main(argv=None) -> None:
     w = FMCW(carrier=oracle.F0, bandwidth=oracle.BANDWIDTH, chirp_duration=oracle.CHIRP,
              samples_per_chirp=oracle.N, sample_rate=oracle.FS)  # fmt: skip
     rng = np.random.default_rng(a.seed)
-    found = found3 = bad = outputs = unresolved = 0
+    two = found = found3 = bad = outputs = unresolved = 0
     warnings.simplefilter("ignore")  # (the kernels' not-built notice)
     elapsed = 0.0
     for i in range(a.trials):
@@ -50,10 +64,15 @@ def main(argv=None) -> None:
             d, h = rng.uniform(2, 12), rng.uniform(0.1, 2.5)
             truth, objects = np.array([[d, h]]), [(d, h, 1.0)]
         else:
-            d, h1, h2 = rng.uniform(3, 10), rng.uniform(0.1, 2.5), rng.uniform(0.1, 2.5)
+            r, h1, h2 = rng.uniform(3, 10), rng.uniform(0.1, 2.5), rng.uniform(0.1, 2.5)
             a2 = 10 ** (-rng.uniform(0, 6) / 20)
-            truth = np.array([[d, h1], [d + a.gap, h2]])
-            objects = [(d, h1, 1.0), (d + a.gap, h2, a2)]
+            if a.ground_gap:
+                d1, d2 = r, r + a.gap
+            else:  # direct echoes r and r + gap
+                d1 = np.sqrt(r**2 - (h1 - oracle.HS) ** 2)
+                d2 = np.sqrt((r + a.gap) ** 2 - (h2 - oracle.HS) ** 2)
+            truth = np.array([[d1, h1], [d2, h2]])
+            objects = [(d1, h1, 1.0), (d2, h2, a2)]
         x = oracle.beat(objects, a.snr, rng)
         t0 = time.perf_counter()
         r = height_finder(x, w, sensor_height=oracle.HS)
@@ -64,6 +83,7 @@ def main(argv=None) -> None:
         hit = [(n & (e < 0.1) & ok).any() for n, e in zip(near, err, strict=True)]
         hit3 = [(n & (e < np.maximum(0.1, 3 * r.height_std)) & ok).any()
                 for n, e in zip(near, err, strict=True)]  # fmt: skip
+        two += as_own(r.ground_distance[ok], truth[:, 0])
         found += all(hit)
         found3 += all(hit3)
         unresolved += int((r.status == HeightStatus.UNRESOLVED).sum())
@@ -80,9 +100,10 @@ def main(argv=None) -> None:
                 for k in range(len(r))
             )
             print(f"{i}: truth {np.round(truth, 2).tolist()} -> {got}")
-    what = "one object" if a.one else f"gap {a.gap} m"
+    what = "one object" if a.one else f"{'ground ' if a.ground_gap else ''}gap {a.gap} m"
     print(
-        f"{what}, {a.snr:g} dB, {a.trials} trials, seed {a.seed}: found {found / a.trials:.3f}, "
+        f"{what}, {a.snr:g} dB, {a.trials} trials, seed {a.seed}: found as "
+        f"{'one' if a.one else 'two'} {two / a.trials:.3f}, with height {found / a.trials:.3f}, "
         f"within 3 sigma {found3 / a.trials:.3f}, bad {bad}/{outputs} "
         f"({bad / max(outputs, 1):.4f}), unresolved {unresolved}, "
         f"{1e3 * elapsed / a.trials:.1f} ms a frame"

@@ -51,6 +51,8 @@ def test_two_close_objects_are_found_or_said_to_be_unresolved(gap, found_min):
         hits = [((np.abs(res.ground_distance - d) < 0.15) & (np.abs(res.height - h) < 0.1)
                  & ok).any() for d, h in truth]  # fmt: skip
         found += all(hits)
+        # a height is vouched for only where the echoes fit a point above the ground
+        assert np.isfinite(res.ground_distance[ok]).all(), res
         z = z_scores(res, truth)
         outputs += z.size
         bad += int((z > 5).sum())
@@ -64,6 +66,32 @@ def test_two_close_objects_are_found_or_said_to_be_unresolved(gap, found_min):
                 assert not (lab[near] == "drive_under").all(), (truth, res.height)
     assert found >= found_min * trials
     assert bad <= 0.02 * outputs
+
+
+def test_blended_peaks_far_from_their_echoes_are_still_taken_apart():
+    # two objects whose six echoes make two peaks, each a cell or more from the echoes
+    # under it (direct echoes 6.673 m and 6.973 m): the search's first starts miss both
+    rng = np.random.default_rng(3)
+    objects = [(6.6725, 0.531, 1.0), (6.9534, 1.076, 0.83)]
+    for _ in range(4):
+        x = oracle.beat(objects, 20.0, rng)
+        res = height_finder(x, RADAR, sensor_height=oracle.HS)
+        for d, h, _a in objects:
+            hit = ((np.abs(res.ground_distance - d) < 0.15) & (np.abs(res.height - h) < 0.1)
+                   & (res.status == HeightStatus.OK))  # fmt: skip
+            assert hit.any(), (res.ground_distance, res.height, res.reason())
+
+
+def test_echoes_another_object_can_explain_widen_the_sigma():
+    # a low object whose direct echo lies on a tall one's mixed echo: its echoes fit as
+    # well one role along (the direct on the tall one's mixed, a spread twice as large);
+    # whichever the fit picks, the sigma must cover the truth
+    rng = np.random.default_rng(4)
+    truth = np.array([[9.3215, 1.996], [9.6215, 0.560]])
+    for _ in range(4):
+        x = oracle.beat([(9.3215, 1.996, 1.0), (9.6215, 0.560, 0.76)], 20.0, rng)
+        res = height_finder(x, RADAR, sensor_height=oracle.HS)
+        assert (z_scores(res, truth) <= 5).all(), (res.height, res.height_std)
 
 
 def test_an_obstacle_beside_a_beam_is_not_hidden_by_it():

@@ -206,9 +206,9 @@ class HeightStatus(enum.IntEnum):
     #: The fit put the indirect echo on the direct one: the height is unresolved (0 +- std).
     MERGED = 2
     #: The data do not settle how many objects are here (fits with different numbers of
-    #: objects explain them about as well), or the fit leaves echoes near this target
-    #: unexplained: the height is not vouched for (``height_std`` is infinite) and a car
-    #: may not pass on it.
+    #: objects explain them about as well), the fit leaves echoes near this target
+    #: unexplained, or the fitted echoes fit no point above flat ground: the height is
+    #: not vouched for (``height_std`` is infinite) and a car may not pass on it.
     UNRESOLVED = 3
 
 

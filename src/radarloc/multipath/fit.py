@@ -38,6 +38,27 @@ from .model import covariance, fit, vp_eval
 __all__ = ["fit_multipath", "height_finder", "detect_targets"]
 
 
+#: Targets whose spread is this many cells or more have amplitudes firm enough for
+#: :func:`_credible_mix`.
+FIRM_CELLS = 2.0
+
+
+def _credible_mix(a: list, floor: float) -> bool:
+    """Echo amplitudes (direct, mixed, double) one point over flat ground can return.
+
+    Two rays give ``|a_mid|^2 = 4 |a_direct| |a_double|`` with one antenna pattern; where
+    the transmit and receive patterns differ the mixed echo is stronger (by
+    ``((r + 1/r) / 2)^2``, ``r^2`` the ratio of the two legs' pattern products), so a factor
+    10 in power is allowed: a pattern ratio of about 15 dB. And the double echo is no more
+    than ten times the direct one (``|beta| <= 1``; the same allowance for patterns). Each
+    amplitude may be ``floor`` larger (its noise). A strong mixed echo without its double
+    or its direct one is a target placed on the echoes of others: the search ranks such
+    fits after the rest (:func:`_rank`), where they still count as rivals.
+    """
+    a0, a1, a2 = (abs(v) for v in a)
+    return a1 * a1 <= 10 * 4 * (a0 + floor) * (a2 + floor) and a2 <= 10 * (a0 + floor)
+
+
 def _plausible(a: object, a_ref: float) -> bool:
     """Two-ray sanity of one target's (direct, mixed, double) amplitudes.
 
@@ -150,7 +171,7 @@ def _noise_variance(xs: np.ndarray, real: bool) -> float:
 class _Fit:
     """One joint fit of ``t_n`` targets and what the order selection needs of it."""
 
-    def __init__(self, w, x_fit, start, t_n, spread, real, a_ref):
+    def __init__(self, w, x_fit, start, t_n, spread, real, a_ref, hs, floor):
         theta, amps, resid, jac = fit(w, x_fit, start, t_n, spread, real)
         alist = amps.tolist()
         if not all(_plausible(alist[3 * t : 3 * t + 3], a_ref) for t in range(t_n)):
@@ -165,6 +186,16 @@ class _Fit:
         # amplitude parameter (2 * (2 * 3/2 + 6 * 1/2) = 12 ln N a target)
         n = x_fit.shape[0]
         self.mdl = n_real * math.log(max(self.cost, 1e-300) / n_real) + 12.0 * t_n * math.log(n)
+        # every target's echoes those of a point above flat ground (|h - h_s| <= AB: a
+        # mixed echo taken for a double one can fit about as well at twice the true spread,
+        # past what the geometry allows), and none a mixed echo its direct and double ones
+        # cannot have made (:func:`_credible_mix`)
+        r1, dr = theta[:t_n], theta[t_n:]
+        physical = np.isfinite(_ground_distance(r1, _exact_height(r1, r1 + dr, hs), hs))
+        self.credible = bool(physical.all()) and all(
+            _credible_mix(alist[3 * t : 3 * t + 3], floor)
+            for t in range(t_n) if dr[t] >= FIRM_CELLS * w.range_resolution
+        )
 
     def starts(self) -> tuple[np.ndarray, np.ndarray]:
         return self.theta[: self.t_n].copy(), self.theta[self.t_n :].copy()
@@ -230,13 +261,15 @@ AMBIGUITY_MDL = 10.0
 class _Problem:
     """The data and settings every fit of one call shares."""
 
-    def __init__(self, w, xs, x_fit, spread, real, a_ref, noise, r_min, thr):
+    def __init__(self, w, xs, x_fit, spread, real, a_ref, noise, r_min, thr, hs):
         self.w, self.xs, self.x_fit, self.spread, self.real = w, xs, x_fit, spread, real
-        self.a_ref, self.noise, self.r_min, self.thr = a_ref, noise, r_min, thr
+        self.a_ref, self.noise, self.r_min, self.thr, self.hs = a_ref, noise, r_min, thr, hs
+        # the standard deviation of a fitted echo amplitude in noise alone
+        self.floor = math.sqrt(2.0 * noise / x_fit.shape[0])
 
     def fit(self, r1, dr) -> _Fit:
         return _Fit(self.w, self.x_fit, np.concatenate((r1, dr)), r1.size, self.spread,
-                    self.real, self.a_ref)  # fmt: skip
+                    self.real, self.a_ref, self.hs, self.floor)  # fmt: skip
 
     def start(self, guess, r1, dr, only) -> _Fit:
         """Start targets ``only`` from ``guess``, fit, then polish by block coordinates.
@@ -288,7 +321,7 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list)
         for start in _echo_starts(pb, r1[keep], dr[keep], sorted(cands), k) if k <= 2 else ():
             f = pb.fit(start[: start.size // 2], start[start.size // 2 :])
             tried.append((f.mdl, f, m_k))
-    tried.sort(key=lambda e: e[0])
+    tried.sort(key=_rank)
     # backward elimination: the best hypothesis less each of its targets, polished. A
     # search that missed the optimum of k targets often fits k + 1 instead, one of them
     # taking up what the misplaced others leave; dropping it lets the rest settle
@@ -300,24 +333,49 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list)
             rest = [u for u in range(f0.t_n) if u != t]
             f = pb.start(r1b[rest], r1b[rest], drb[rest], ())
             tried.append((f.mdl, f, [m0[u] for u in rest]))
-        tried.sort(key=lambda e: e[0])
-    # echo roles: a target's mixed echo (half its spread) taken for its double one, or the
-    # reverse, is a local optimum of its own; the best with each spread halved or doubled
+        tried.sort(key=_rank)
+    # echo roles: a target's mixed echo (half its spread) taken for its double one or its
+    # direct one, or the reverse, is a local optimum of its own; the best with each
+    # target's echoes moved one role: the spread halved or doubled, its direct echo where
+    # its mixed one was (the double kept) or its mixed one where its direct one was
     f0, m0 = tried[0][1], tried[0][2]
     r1b, drb = f0.starts()
     for t in (t for t in range(f0.t_n) if m0[t] == gi):
-        for factor in (0.5, 2.0):
-            dr_t = drb.copy()
-            dr_t[t] = min(dr_t[t] * factor, pb.spread)
-            f = pb.start(r1b, r1b.copy(), dr_t, ())
+        a, d = r1b[t], drb[t]
+        for ab_t, dr_t in ((a, 0.5 * d), (a, 2.0 * d), (a + 0.5 * d, 0.5 * d), (a - d, 2.0 * d)):
+            r1_t, dr_all = r1b.copy(), drb.copy()
+            r1_t[t], dr_all[t] = ab_t, min(dr_t, pb.spread)
+            f = pb.start(r1_t, r1_t.copy(), dr_all, ())
             tried.append((f.mdl, f, m0))
-    tried.sort(key=lambda e: e[0])
+    tried.sort(key=_rank)
+    if pb.misfit(tried[0][1]):
+        # nothing tried explains the data: the group's peaks are blends of echoes further
+        # from them than a cell; echo placements half a cell apart, up to two cells below
+        for k in range(1, min(2, len(cands)) + 1):
+            m_k = [members[t] for t in keep] + [gi] * k
+            for start in _echo_starts(pb, r1[keep], dr[keep], sorted(cands), k, WIDE_CELLS):
+                f = pb.fit(start[: start.size // 2], start[start.size // 2 :])
+                tried.append((f.mdl, f, m_k))
+        tried.sort(key=_rank)
     mdl0, f0, m0 = tried[0]
+    # an impossible pattern that fits about as well, or better, still says the echoes'
+    # attribution is in doubt (another credible one may fit as well, unfound): a rival
     rivals = [e for e in tried[1:] if e[0] < mdl0 + AMBIGUITY_MDL]
     return f0, m0, rivals
 
 
-def _echo_starts(pb: _Problem, r1k, drk, peaks: list, k: int) -> list:
+#: Offsets (cells) of the direct echo from a peak that :func:`_echo_starts` places.
+NEAR_CELLS = (-1.0, 0.0, 1.0)
+#: The same where nothing else explains the data (:func:`_search_group`).
+WIDE_CELLS = (-2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0)
+
+
+def _rank(entry) -> tuple:
+    """Sort key of a tried hypothesis ``(mdl, fit, members)``: credible ones first, by MDL."""
+    return (not entry[1].credible, entry[0])
+
+
+def _echo_starts(pb: _Problem, r1k, drk, peaks: list, k: int, offsets=NEAR_CELLS) -> list:
     """Starts of ``k`` targets that place their echoes on the group's peaks.
 
     Each target's three echoes lie at ``AB``, ``AB + dr/2`` and ``AB + dr``, so the nearest
@@ -330,8 +388,8 @@ def _echo_starts(pb: _Problem, r1k, drk, peaks: list, k: int) -> list:
     p = [float(v) for v in peaks]
     lim = np.nextafter(1.5 * pb.spread, 0)
     cell = pb.w.range_resolution
-    # a peak is often several echoes blended: its position is each one's within a cell
-    near = sorted({round(q + d, 9) for q in p for d in (-cell, 0.0, cell)})
+    # a peak is often several echoes blended: each lies within a cell or so of it (offsets)
+    near = sorted({round(q + d * cell, 9) for q in p for d in offsets})
 
     def spreads(ab):
         out = {0.0, cell, 2 * cell}
@@ -436,7 +494,7 @@ def _fit_targets(
         for g in guess.tolist():
             near = [gr for gr in found if any(abs(r - g) <= 1e-9 for r, _ in gr)]
             groups.append(near[0] if near else [(g, 1.0)])
-    pb = _Problem(w, xs, x_fit, spread, real, a_ref, noise, r_min, thr)
+    pb = _Problem(w, xs, x_fit, spread, real, a_ref, noise, r_min, thr, hs)
     best = pb.fit(*_initial(xs, w, guess, spread, a_ref))
     members = list(range(guess.size))  # the group each target came from (-1: the residual)
     widen = np.zeros(best.t_n)  # extra height sigma: the rivals' disagreement, metres
@@ -451,6 +509,10 @@ def _fit_targets(
                 # others' attribution of the echoes is in doubt too, so all get the largest
                 mine = np.array([m == gi for m in members])
                 widen[mine] = _disagreement(best, members, gi, rivals, hs).max()
+        # each searched target's other placements of its echoes against the others' fits:
+        # the search's rivals are the optima it reached, not every one the data allow
+        for t in range(best.t_n):
+            widen[t] = max(widen[t], _echo_doubt(pb, best, t))
     widen[widen <= SAME_HEIGHT] = 0.0  # (rivals that are the same solution do not count)
     # rivals with the same objects at other heights widen the sigma; rivals that disagree on
     # how many objects there are (infinite disagreement) leave them unresolved
@@ -469,6 +531,39 @@ def _fit_targets(
     widen = np.sqrt(widen**2 + prof**2)
     return _result(best.theta, best.resid, best.amps, best.jac, hs, unit, unresolved, widen,
                    n=n, real=real)  # fmt: skip
+
+
+#: Grid optima of one target :func:`_echo_doubt` weighs.
+DOUBT_STARTS = 8
+
+
+def _echo_doubt(pb: _Problem, f: _Fit, t: int) -> float:
+    """How far target ``t``'s height moves among placements of its echoes that fit as well.
+
+    The grid of :func:`grid_init` over ``(AB, ACB - AB)`` (from a spread below the
+    target's double echo to 1.5 cells above it) on the data less the other targets'
+    projection; its plausible, physical optima whose cost lies within
+    :data:`AMBIGUITY_MDL` noise powers of the best (the MDL's likelihood ratio) are
+    interpretations the data allow, and the largest height difference among them is
+    returned (metres; 0 where only one fits).
+    """
+    r1, dr = f.starts()
+    others = [k for k in range(f.t_n) if k != t]
+    y = pb.xs
+    if others:
+        theta = np.concatenate((r1[others], dr[others]))[None, :]
+        y = vp_eval(pb.w, pb.xs, theta, len(others), False, False)[2][0]
+    starts, cost, amps = grid_init(y, pb.w, r1[t] + dr[t], pb.spread, n_start=DOUBT_STARTS)
+    h_all = _exact_height(starts[:, 0], starts[:, 0] + starts[:, 1], pb.hs)
+    ok = [i for i in range(cost.size)
+          if _plausible(amps[i], pb.a_ref)
+          and np.isfinite(_ground_distance(starts[i, 0], h_all[i], pb.hs))]  # fmt: skip
+    if not ok:
+        return 0.0
+    c0 = min(float(cost[i]) for i in ok)
+    h = [float(h_all[i]) for i in ok if cost[i] <= c0 + AMBIGUITY_MDL * pb.noise]
+    h0 = float(_exact_height(r1[t], r1[t] + dr[t], pb.hs))
+    return max(abs(v - h0) for v in h)
 
 
 #: Targets whose echoes lie within this many cells get the cost-profile sigma too.
@@ -517,6 +612,11 @@ def _result(theta, resid, amps, jac, hs, unit, unresolved, widen, *, n=0, real=F
     cov = covariance(jac, s2)
     acb = r1 + dr
     h = _exact_height(r1, acb, hs)
+    gd = _ground_distance(r1, h, hs)
+    # echoes no point above flat ground returns (|h - h_s| > AB: no real ground distance)
+    # fit the data only as a model with no geometry: no height is vouched for
+    unresolved = unresolved | ~np.isfinite(gd)
+    widen = np.where(np.isfinite(gd), widen, np.inf)
     # height_gradient's (g_AB, g_ACB) = (-AB, ACB) / (2 h_s); (AB, ACB) = (r1, r1 + dr):
     # d h / d(r1, dr) = (g_AB + g_ACB, g_ACB); target t's block of cov is rows and columns
     # t and t_n + t (theta has 2 t_n): diagonals of cov, all targets at once
@@ -538,7 +638,7 @@ def _result(theta, resid, amps, jac, hs, unit, unresolved, widen, *, n=0, real=F
         indirect=frozen(acb[order]),
         height=frozen(h[order]),
         height_std=frozen(h_std[order]),
-        ground_distance=frozen(_ground_distance(r1, h, hs)[order]),
+        ground_distance=frozen(gd[order]),
         amplitudes=frozen((amps.reshape(t_n, 3) * unit)[order]),
         status=frozen(status.astype(np.int64)[order]),
         method="exact",
