@@ -121,8 +121,8 @@ def _map(xs: np.ndarray, window, doppler_window, n_r: int, n_d: int, remove_stat
     turn = (1.0 - 2.0 * (k % 2)) if n_d % 2 == 0 else np.exp(2j * np.pi * k * (n_d // 2) / n_d)
     w2 = np.outer(turn * wd / wd.sum(), wr / wr.sum())
     low = single or xs.dtype in (np.float32, np.complex64)
-    out = np.empty(xs.shape, np.complex64 if low else np.complex128)
-    np.multiply(xs, w2, out=out, casting="same_kind")  # the rounding to single: here, once
+    out = xs.astype(np.complex64 if low else np.complex128)  # a copy, rounded once
+    out *= w2.astype(out.dtype if np.iscomplexobj(w2) else out.real.dtype)
     spec = scipy.fft.fft2(out, s=(n_d, n_r), axes=(-2, -1), overwrite_x=True)
     return spec[..., : n_r // 2] if not np.iscomplexobj(xs) else spec
 
