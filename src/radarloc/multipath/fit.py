@@ -568,6 +568,8 @@ def _echo_doubt(pb: _Problem, f: _Fit, t: int) -> float:
 
 #: Targets whose echoes lie within this many cells get the cost-profile sigma too.
 PROFILE_CELLS = 3.0
+#: Spreads below this many cells: the profile's width on its grid, not interpolated.
+SUBCELL = 2.0
 
 
 def _profile_sigma(pb: _Problem, f: _Fit, t: int, hs: float) -> float:
@@ -577,23 +579,56 @@ def _profile_sigma(pb: _Problem, f: _Fit, t: int, hs: float) -> float:
     quadratic in the spread and the Gauss-Newton covariance understates the spread's
     uncertainty. The spreads whose cost lies within one standard deviation of the noise
     (``s^2``, the fit's own noise per degree of freedom) of the minimum are found on a grid
-    of quarter cells (the others' parameters at their fit), and their half-width, through
-    ``dh/d(ACB - AB) = ACB / 2 h_s``, is the sigma. 0 for resolved echoes.
+    of quarter cells (the others' parameters at their fit), each edge between the last grid
+    point inside and the first outside (linearly in the cost; from the fit's own spread
+    quadratically, where the next point already lies outside: a profile narrower than the
+    grid's step), and their half-width, through ``dh/d(ACB - AB) = ACB / 2 h_s``, is the
+    sigma. 0 for resolved echoes.
+
+    Below :data:`SUBCELL` cells the three echoes' free amplitudes trade against the spread
+    so strongly that the profile with the others held at their fit is far too narrow (its
+    sigma fell to a fifth of the errors for fitted spreads up to 1.7 cells, at 10-40 dB):
+    there the width is the grid points' inside plus a quarter cell (at least an eighth of
+    a cell each side), not interpolated; so too where a grid point fits better than the
+    fit's own spread. (Measured on a generator independent of radarloc: objects 0.1-0.6 m
+    high 2-12 m away, and spreads of 1-3 cells, 10-40 dB: RMS of error / sigma 0.6-1.0.)
     """
     cell = pb.w.range_resolution
     r1, dr = f.theta[: f.t_n], f.theta[f.t_n :]
     if not dr[t] < PROFILE_CELLS * cell or pb.real:
         return 0.0
-    steps = dr[t] + 0.25 * cell * np.arange(-12, 13)
-    steps = steps[(steps >= 0) & (steps <= 1.5 * pb.spread)]
+    k = np.arange(-12, 13)
+    steps = dr[t] + 0.25 * cell * k
+    keep = (steps >= 0) & (steps <= 1.5 * pb.spread)
+    steps, k = steps[keep], k[keep]
     theta = np.tile(f.theta, (steps.size, 1))
     theta[:, f.t_n + t] = steps
-    cost = vp_eval(pb.w, pb.xs, theta, f.t_n, False, False)[0]
+    cost = vp_eval(pb.w, pb.xs, theta, f.t_n, False, False)[0].tolist()
+    steps = steps.tolist()
     s2 = f.cost / f.dof
-    inside = steps[cost <= min(cost.min(), f.cost) + s2]
-    if inside.size == 0:
+    i0 = int(np.nonzero(k == 0)[0][0])  # the fit's own spread
+    c0 = min(min(cost), f.cost)
+    level = c0 + s2
+    inside = [v for v, c in zip(steps, cost, strict=True) if c <= level]
+    if not inside:
         return 0.0
-    half = 0.5 * (inside.max() - inside.min() + 0.25 * cell)
+    if dr[t] < SUBCELL * cell or cost[i0] > level:  # (or the fit lies off the profile's dip)
+        return float(0.5 * (max(inside) - min(inside) + 0.25 * cell) * (r1[t] + dr[t]) / (2 * hs))
+    edges = []
+    for way in (-1, 1):
+        i = i0
+        while 0 <= i + way < len(steps) and cost[i + way] <= level:
+            i += way
+        j = i + way
+        if not 0 <= j < len(steps):
+            edges.append(steps[i])  # the grid's end (or ACB = AB): as far as it goes
+        elif i == i0:
+            edges.append(steps[i0] + (steps[j] - steps[i0])
+                         * math.sqrt(s2 / max(cost[j] - c0, s2)))  # fmt: skip
+        else:
+            edges.append(steps[i] + (steps[j] - steps[i]) * (level - cost[i])
+                         / max(cost[j] - cost[i], 1e-300))  # fmt: skip
+    half = 0.5 * (edges[1] - edges[0])
     return float(half * (r1[t] + dr[t]) / (2 * hs))
 
 
