@@ -145,3 +145,27 @@ def test_unresolved_heights_are_ambiguous_and_of_unknown_traversability(monkeypa
     objs = Pipeline().run(data)
     assert objs.label.tolist() == ["ambiguous", "real"]
     assert objs.traversable.tolist() == ["unknown", "drive_under"]
+
+
+@pytest.mark.parametrize("snr, cells", [(30.0, (2.1, 2.9)), (10.0, (0.5, 1.9))])
+def test_close_echoes_get_a_sigma_that_matches_their_errors(snr, cells):
+    # one object whose echoes lie within three cells: its sigma comes from the cost's
+    # profile along the spread; over 40 objects the errors divided by it have an RMS near
+    # one (0.3-1.5: the Gauss-Newton sigma adds to it), none beyond 5, and from two cells
+    # up it falls with the noise (the grid's width gave 0.0056 m a metre of range)
+    rng = np.random.default_rng(int(snr))
+    z, ratio = [], []
+    for _ in range(40):
+        d, c = rng.uniform(3, 12), rng.uniform(*cells)
+        h = c * RADAR.range_resolution * d / (2 * oracle.HS)
+        res = height_finder(oracle.beat([(d, h, 1.0)], snr, rng), RADAR, sensor_height=oracle.HS)
+        k = int(np.argmin(np.abs(res.ground_distance - d)))
+        if res.status[k] != HeightStatus.OK:  # (merged echoes at 10 dB: no height given)
+            continue
+        z.append((res.height[k] - h) / res.height_std[k])
+        ratio.append(res.height_std[k] / (0.0056 * d))
+    z = np.array(z)
+    assert z.size >= 30
+    assert 0.3 <= np.sqrt(np.mean(z**2)) <= 1.5 and np.abs(z).max() <= 5, z
+    if cells[0] >= 2:
+        assert np.median(ratio) < 0.3, ratio
