@@ -301,6 +301,31 @@ def test_pipeline_gives_height_velocity_and_ghost_images(tmp_path):
     assert np.isfinite(objs.snr_db[objs.label == "real"]).all()
 
 
+def test_a_beamformed_height_aligns_the_channels_sample_by_sample():
+    # the level channels summed towards a static object: each channel's echo arrives
+    # u (v - v_0) / c early, a tenth of a cell across the row at 30 degrees, and one phase a
+    # channel left the summed echo smeared (1.8 mm off with a 0.1 mm sigma in the fifth
+    # scene); aligned per sample, the height is as good as its sigma says
+    from radarloc import _fmcw
+    from radarloc.multipath import height_finder
+
+    hs = 0.56
+    tx, rx = O.single_row(height=hs)
+    g = np.random.default_rng(3)
+    for _ in range(8):
+        r, h, az = g.uniform(4, 15), g.uniform(0.2, 2.5), np.deg2rad(g.uniform(-30, 30))
+        p = np.array([r * np.sin(az), r * np.cos(az), h])
+        x, _ = O.beats([(p, (0, 0, 0), 1.0)], tx, rx, snr_db=20.0, rng=g, rho=-0.7)
+        d = FMCWData(x, W, PAIRS, np.vstack([tx, rx]), chirp_interval=INTERVAL,
+                     chirp_offset=OFFSET)  # fmt: skip
+        out = _fmcw.beamformed_height(d, 0, np.arange(12), height_finder, hs,
+                                      distance=float(np.hypot(r, h - hs)), velocity=0.0,
+                                      u=float(p[0] / np.hypot(r, h - hs)), taper=False)  # fmt: skip
+        assert out is not None
+        err = abs(out[0] - h)
+        assert err < 0.005 and err <= 5 * out[1], (r, h, out[:2])
+
+
 # --- calibration ------------------------------------------------------------------------
 
 #: Channel errors of a hypothetical radar: gains 0.7-1.3, phases anywhere.

@@ -317,16 +317,23 @@ def beamformed_height(
     m = w.chirps_per_frame
     lam = w.phase_wavelength(distance)
     fd = 2 * (velocity if np.isfinite(velocity) else 0.0) / lam
-    steer = np.ones(ch.size, complex)
+    steer = np.ones((ch.size, 1), complex)
     if np.isfinite(u):
-        steer = np.exp(2j * np.pi / lam * u * (v[:, 0] - v[0, 0]))
+        # each channel's echo arrives u (v - v_0) / c early, so its phase turns with the
+        # sweep's frequency at each sample, f_0 + S (t - tau) (FMCW.phase_wavelength's, not
+        # averaged): aligned sample by sample (a true time delay), the channels' echoes
+        # add at one range; one phase a channel would leave them a fraction of a cell
+        # apart across the row, smeared in the sum
+        t = np.arange(w.samples_per_chirp) / w.sample_rate
+        f_t = w.carrier + w.slope * t - float(w.beat_frequency(distance))
+        steer = np.exp(2j * np.pi * np.outer(u * (v[:, 0] - v[0, 0]) / C, f_t))
     if data.chirp_offset is not None:
-        steer = steer * np.exp(-2j * np.pi * fd * data.chirp_offset[ch])
+        steer = steer * np.exp(-2j * np.pi * fd * data.chirp_offset[ch])[:, None]
     if data.channel_gain is not None:
-        steer = steer * data.channel_gain[ch]
+        steer = steer * data.channel_gain[ch][:, None]
     dt = data.chirp_interval if data.chirp_interval is not None else 0.0
     slow = np.exp(-2j * np.pi * fd * dt * np.arange(m))
-    x = np.einsum("c,cmn->mn", steer / ch.size, data.samples[frame, ch]) * slow[:, None]
+    x = np.einsum("cn,cmn->mn", steer / ch.size, data.samples[frame, ch]) * slow[:, None]
     if lost is not None:
         x = x[~lost[ch].any(axis=0)]
     if x.shape[0] == 0:
