@@ -180,6 +180,25 @@ def test_known_scenes_range_velocity_azimuth_within_the_bars():
         assert not det.ambiguous[0]
 
 
+def test_velocities_beyond_the_unambiguous_interval_are_unfolded_by_the_tdm_phases():
+    # lambda / 4T is 5.4 m/s here; three transmitters taking turns settle which alias of
+    # the Doppler frequency fits the channels' phases, up to three times as far either way:
+    # the velocity, the range (its Doppler coupling) and the direction come out right
+    g = np.random.default_rng(17)
+    v_max = O.LAMBDA / (4 * INTERVAL)
+    for speed in (1.6 * v_max, -2.3 * v_max, 2.8 * v_max, 0.4 * v_max):
+        az, r = np.deg2rad(g.uniform(-40, 40)), g.uniform(4, 15)
+        p0 = CENTRE + r * np.array([np.sin(az), np.cos(az), 0.0])
+        vel = speed * (p0 - CENTRE) / np.linalg.norm(p0 - CENTRE)
+        det = detect_mimo(_data([(p0, vel, 1.0)], 20.0, g))
+        assert len(det) == 1
+        rt, u, v = _truth(p0, vel)
+        assert abs(det.velocity[0] - v) < 0.1 * BIN_V, (speed, det.velocity[0], v)
+        assert abs(det.range[0] - rt) < 0.02
+        assert abs(np.rad2deg(np.arcsin(det.u[0]) - np.arcsin(u))) < 1.0
+        assert not det.ambiguous[0]
+
+
 def test_rmse_of_angle_and_velocity_within_1_5_of_the_bound():
     # at -10 dB per sample (43 dB after integration) the bound is well above the near-field
     # departure of a 21 mm array from a far-field row (below 1e-5 in u beyond 5 m)

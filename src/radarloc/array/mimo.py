@@ -57,6 +57,8 @@ class MIMODetections:
         Doppler frequency taken out of the beat.
     velocity, velocity_std : ndarray, shape (K,)
         Radial velocity (m/s, positive receding) and its sigma; NaN without a chirp interval.
+        Unfolded by the TDM slots' phases up to ``n lambda / 4T`` either way (``n`` the
+        transmitters taking turns, ``T`` the chirp interval of one channel).
     u, u_std : ndarray, shape (K,)
         Direction cosine along the virtual row (``sin`` of the azimuth in the horizontal
         plane) seen from the row's phase centre (half the mean of the sums ``p_t + p_r``),
@@ -66,7 +68,9 @@ class MIMODetections:
     cell : ndarray of int, shape (K, 2)
         ``(doppler_bin, range_bin)`` of the map the echo was detected in.
     ambiguous : ndarray of bool, shape (K,)
-        The direction has a grating lobe within 1 dB.
+        The direction has a grating lobe within 1 dB, or the channels' TDM phases do not
+        settle which alias of the Doppler frequency is the echo's (velocity and direction
+        not vouched for).
     amplitudes : ndarray of complex, shape (K, P)
         Channel amplitudes of each echo, TDM slot phases removed and the data's
         ``channel_gain`` applied (ranges have its ``range_bias`` taken off).
@@ -250,10 +254,13 @@ def detect_mimo(
     fb = periodogram_peak(y_fast, t_n, fb_c, 0.5 / n)
     e = np.exp(-2j * np.pi * np.outer(fb, t_n))  # (K, N)
     amps = np.einsum("kcn,kn->kc", y_fast, e) / (m * n)  # least-squares amplitudes, one echo
-    fd_hz = fd / dt if dt is not None else np.zeros(k_p)
-    amps = tdm_compensate(amps, fd_hz, offsets)
     if data.channel_gain is not None:  # the calibration (TI's compRangeBiasAndRxChanPhase)
         amps = amps * data.channel_gain[ch]
+    fold, doubt = np.zeros(k_p), np.zeros(k_p, bool)
+    if dt is not None and k_p and xs.size >= 2 and np.ptp(offsets[row]) > 0:
+        fold, doubt = _doppler_folds(amps[:, row], offsets[row] / dt, fd, xs, lam, var / (m * n))
+    fd_hz = (fd + fold) / dt if dt is not None else np.zeros(k_p)
+    amps = tdm_compensate(amps, fd_hz, offsets)
     snr_sample = (np.abs(amps) ** 2).sum(axis=-1) / max(var, 1e-300)  # all channels, a sample
     # the beat carries the Doppler frequency too (range-Doppler coupling)
     r_beat = w.range_from_beat(fb * w.sample_rate - fd_hz) if k_p else np.zeros(0)
@@ -293,7 +300,7 @@ def detect_mimo(
     for i in range(k_p):
         for u, u_std, amb, el, el_std in found[i]:
             out.append((rng_m[i], rng_std[i], vel[i], vel_std[i], u, u_std, snr_db[i], dd[i],
-                        rr[i], amb, amps[i], el, el_std))  # fmt: skip
+                        rr[i], amb or bool(doubt[i]), amps[i], el, el_std))  # fmt: skip
     k = len(out)
     cols = list(zip(*out, strict=True)) if k else [()] * 13
 
@@ -308,6 +315,42 @@ def detect_mimo(
         amplitudes=np.asarray(cols[10], complex) if k else np.zeros((0, ch.size), complex),
         map=rd, threshold=res.threshold, w=col(11), w_std=col(12),
     )  # fmt: skip
+
+
+#: A Doppler alias fits the channels' TDM phases better than every other by this many
+#: noise powers of an amplitude, or the fold is in doubt (the MDL's 10: a likelihood
+#: ratio of about 150).
+FOLD_MARGIN = 10.0
+
+
+def _doppler_folds(z: np.ndarray, slot: np.ndarray, fd: np.ndarray, xs: np.ndarray, lam: float,
+                   noise_amp: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Which alias of each echo's Doppler frequency its channels' TDM phases fit.
+
+    The chirps of one channel measure the Doppler frequency ``fd`` (cycles a loop, (K,))
+    only modulo one; each channel also fires ``slot`` (C,) of a loop later, so an alias
+    ``fd + k`` turns the channels by ``exp(-2j pi (fd + k) slot)``, and only the true one
+    leaves the row's amplitudes ``z`` (K, C) a plane wave. Of the ``n`` aliases in
+    ``[-n / 2, n / 2)`` (``n`` the distinct slots: the velocities ``n`` times as far either
+    way), the one whose compensated amplitudes give the largest beamformer peak over the
+    row ``xs`` is taken. Returns ``(k, doubt)``: ``doubt`` where the best exceeds the next
+    by less than :data:`FOLD_MARGIN` noise powers (``noise_amp`` that of one amplitude).
+    """
+    n_slots = np.unique(np.round(np.asarray(slot) * 1e6)).size
+    span = float(xs.max() - xs.min())
+    grid = np.linspace(-1.0, 1.0, int(np.clip(16 * span / lam, 64, 8192)))
+    steer = np.exp(2j * np.pi / lam * np.outer(grid, xs))  # (G, C)
+    fold, doubt = np.zeros(len(fd)), np.zeros(len(fd), bool)
+    for i, f in enumerate(np.asarray(fd, float).tolist()):
+        ks = [k for k in range(-n_slots, n_slots + 1) if -n_slots / 2 <= f + k < n_slots / 2]
+        a = z[i] * np.exp(-2j * np.pi * np.outer(f + np.array(ks, float), slot))  # (Q, C)
+        peak = np.max(np.abs(a @ steer.T) ** 2, axis=-1)  # (Q,)
+        order = np.argsort(-peak)
+        fold[i] = ks[order[0]]
+        if len(ks) > 1:  # the unexplained energy's drop, in noise powers of one amplitude
+            gain = (peak[order[0]] - peak[order[1]]) / xs.size / max(noise_amp, 1e-300)
+            doubt[i] = gain < FOLD_MARGIN
+    return fold, doubt
 
 
 def _vertex(y: np.ndarray, i: int, circular: bool) -> float:
