@@ -68,7 +68,13 @@ def periodogram_peak(
     f = np.broadcast_to(f0, batch).reshape(-1).copy()
     if _accel.available():
         _k._newton_peaks(np.ascontiguousarray(yb, np.complex128), w, f, float(step), int(iters))
-        return float(f[0]) if not batch else f.reshape(batch)
+    else:
+        _newton_numpy(yb, w, f, step, iters)
+    return float(f[0]) if not batch else f.reshape(batch)
+
+
+def _newton_numpy(yb: np.ndarray, w: np.ndarray, out: np.ndarray, step: float, iters: int):
+    """:func:`periodogram_peak`'s steps on ``yb`` (K, C, N) from ``out`` (K,), in place."""
     basis = np.stack([np.ones_like(w), -1j * w, -(w**2)], axis=-1)  # d/df of exp(-j w f)
 
     def parts(f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -79,6 +85,7 @@ def periodogram_peak(
         h = 2 * np.sum(x1.real**2 + x1.imag**2 + np.real(np.conj(x0) * x2), axis=-1)
         return j, g, h
 
+    f = out
     j, g, h = parts(f)
     active = np.ones(f.size, bool)
     for _ in range(iters):
@@ -93,7 +100,7 @@ def periodogram_peak(
         active = up & (np.abs(df) > 1e-7 * step)
         if not active.any():
             break
-    return float(f[0]) if not batch else f.reshape(batch)
+    out[:] = f
 
 
 def echo_amplitudes(x: np.ndarray, beat: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
@@ -115,6 +122,17 @@ def azimuth_row(virtual: np.ndarray, tol: float = 1e-6) -> np.ndarray:
     z = np.round(np.asarray(virtual)[:, 2] / tol) * tol
     vals, counts = np.unique(z, return_counts=True)
     return np.nonzero(z == vals[np.argmax(counts)])[0]
+
+
+def _scan_grid(xs: np.ndarray, wavelength: float) -> tuple[np.ndarray, np.ndarray]:
+    """Direction cosines ``u`` (M,) to scan a row at ``xs`` (C,) with, and their steering (M, C).
+
+    Eight points a beamwidth (``lambda / span``), 64 to 8192 of them over [-1, 1];
+    ``steer[m, c] = exp(j k u_m x_c)`` undoes an echo's phases from ``u_m``.
+    """
+    span = float(xs.max() - xs.min())
+    grid = np.linspace(-1.0, 1.0, int(np.clip(16 * span / wavelength, 64, 8192)))
+    return grid, np.exp(2j * np.pi / wavelength * np.outer(grid, xs))
 
 
 def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: float) -> AzimuthResult:
@@ -152,10 +170,8 @@ def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: floa
     span = xs.max() - xs.min() if xs.size else 0.0
     if xs.size < 2 or span <= 0:
         return AzimuthResult(nan, nan, np.zeros(k_echo, bool))
-    k = 2 * np.pi / wavelength
-    m = int(np.clip(16 * span / wavelength, 64, 8192))  # 8 points a beamwidth (lambda / span)
-    grid = np.linspace(-1.0, 1.0, m)
-    steer = np.exp(1j * k * np.outer(grid, xs))  # (M, C)
+    grid, steer = _scan_grid(xs, wavelength)
+    m = grid.size
     power = np.abs(amps @ steer.T) ** 2  # (K, M)
     i = np.argmax(power, axis=-1)
     inner = np.clip(i, 1, m - 2)

@@ -29,7 +29,7 @@ from ..errors import ValidationError
 from ..results import short_repr
 from ..spectral import cfar_2d, esprit, matrix_pencil, peaks_2d, relax
 from ..spectral import window as spectral_window
-from .angle import azimuth, azimuth_row, direction_2d, has_elevation, periodogram_peak
+from .angle import _scan_grid, azimuth, azimuth_row, direction_2d, has_elevation, periodogram_peak
 from .doppler import RangeDopplerMap, _map, tdm_compensate, velocity_axis
 
 __all__ = ["MIMODetections", "detect_mimo", "ANGLE_METHODS"]
@@ -337,9 +337,7 @@ def _doppler_folds(z: np.ndarray, slot: np.ndarray, fd: np.ndarray, xs: np.ndarr
     by less than :data:`FOLD_MARGIN` noise powers (``noise_amp`` that of one amplitude).
     """
     n_slots = np.unique(np.round(np.asarray(slot) * 1e6)).size
-    span = float(xs.max() - xs.min())
-    grid = np.linspace(-1.0, 1.0, int(np.clip(16 * span / lam, 64, 8192)))
-    steer = np.exp(2j * np.pi / lam * np.outer(grid, xs))  # (G, C)
+    steer = _scan_grid(xs, lam)[1]  # (G, C)
     fold, doubt = np.zeros(len(fd)), np.zeros(len(fd), bool)
     for i, f in enumerate(np.asarray(fd, float).tolist()):
         ks = [k for k in range(-n_slots, n_slots + 1) if -n_slots / 2 <= f + k < n_slots / 2]

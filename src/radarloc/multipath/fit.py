@@ -59,6 +59,11 @@ def _credible_mix(a: list, floor: float) -> bool:
     return a1 * a1 <= 10 * 4 * (a0 + floor) * (a2 + floor) and a2 <= 10 * (a0 + floor)
 
 
+def _physical(ab: np.ndarray, dr: np.ndarray, hs: float) -> np.ndarray:
+    """Echoes ``(AB, AB + dr)`` a point above flat ground returns: a real ground distance."""
+    return np.isfinite(_ground_distance(ab, _exact_height(ab, ab + dr, hs), hs))
+
+
 def _plausible(a: object, a_ref: float) -> bool:
     """Two-ray sanity of one target's (direct, mixed, double) amplitudes.
 
@@ -191,8 +196,7 @@ class _Fit:
         # past what the geometry allows), and none a mixed echo its direct and double ones
         # cannot have made (:func:`_credible_mix`)
         r1, dr = theta[:t_n], theta[t_n:]
-        physical = np.isfinite(_ground_distance(r1, _exact_height(r1, r1 + dr, hs), hs))
-        self.credible = bool(physical.all()) and all(
+        self.credible = bool(_physical(r1, dr, hs).all()) and all(
             _credible_mix(alist[3 * t : 3 * t + 3], floor)
             for t in range(t_n) if dr[t] >= FIRM_CELLS * w.range_resolution
         )
@@ -318,9 +322,8 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list)
             f = pb.start(g, g.copy(), np.concatenate((dr[keep], np.zeros(k))),
                          range(len(keep), len(keep) + k))  # fmt: skip
             tried.append((f.mdl, f, m_k))
-        for start in _echo_starts(pb, r1[keep], dr[keep], sorted(cands), k) if k <= 2 else ():
-            f = pb.fit(start[: start.size // 2], start[start.size // 2 :])
-            tried.append((f.mdl, f, m_k))
+        if k <= 2:
+            tried += _echo_fits(pb, r1[keep], dr[keep], sorted(cands), k, m_k, NEAR_CELLS)
     tried.sort(key=_rank)
     # backward elimination: the best hypothesis less each of its targets, polished. A
     # search that missed the optimum of k targets often fits k + 1 instead, one of them
@@ -353,9 +356,7 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list)
         # from them than a cell; echo placements half a cell apart, up to two cells below
         for k in range(1, min(2, len(cands)) + 1):
             m_k = [members[t] for t in keep] + [gi] * k
-            for start in _echo_starts(pb, r1[keep], dr[keep], sorted(cands), k, WIDE_CELLS):
-                f = pb.fit(start[: start.size // 2], start[start.size // 2 :])
-                tried.append((f.mdl, f, m_k))
+            tried += _echo_fits(pb, r1[keep], dr[keep], sorted(cands), k, m_k, WIDE_CELLS)
         tried.sort(key=_rank)
     mdl0, f0, m0 = tried[0]
     # an impossible pattern that fits about as well, or better, still says the echoes'
@@ -373,6 +374,15 @@ WIDE_CELLS = (-2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0)
 def _rank(entry) -> tuple:
     """Sort key of a tried hypothesis ``(mdl, fit, members)``: credible ones first, by MDL."""
     return (not entry[1].credible, entry[0])
+
+
+def _echo_fits(pb: _Problem, r1k, drk, peaks: list, k: int, members: list, offsets) -> list:
+    """The hypotheses ``(mdl, fit, members)`` refined from :func:`_echo_starts`."""
+    out = []
+    for start in _echo_starts(pb, r1k, drk, peaks, k, offsets):
+        f = pb.fit(start[: start.size // 2], start[start.size // 2 :])
+        out.append((f.mdl, f, members))
+    return out
 
 
 def _echo_starts(pb: _Problem, r1k, drk, peaks: list, k: int, offsets=NEAR_CELLS) -> list:
@@ -555,9 +565,8 @@ def _echo_doubt(pb: _Problem, f: _Fit, t: int) -> float:
         y = vp_eval(pb.w, pb.xs, theta, len(others), False, False)[2][0]
     starts, cost, amps = grid_init(y, pb.w, r1[t] + dr[t], pb.spread, n_start=DOUBT_STARTS)
     h_all = _exact_height(starts[:, 0], starts[:, 0] + starts[:, 1], pb.hs)
-    ok = [i for i in range(cost.size)
-          if _plausible(amps[i], pb.a_ref)
-          and np.isfinite(_ground_distance(starts[i, 0], h_all[i], pb.hs))]  # fmt: skip
+    real = _physical(starts[:, 0], starts[:, 1], pb.hs)
+    ok = [i for i in range(cost.size) if real[i] and _plausible(amps[i], pb.a_ref)]
     if not ok:
         return 0.0
     c0 = min(float(cost[i]) for i in ok)
@@ -613,7 +622,20 @@ def _profile_sigma(pb: _Problem, f: _Fit, t: int, hs: float) -> float:
     if not inside:
         return 0.0
     if dr[t] < SUBCELL * cell or cost[i0] > level:  # (or the fit lies off the profile's dip)
-        return float(0.5 * (max(inside) - min(inside) + 0.25 * cell) * (r1[t] + dr[t]) / (2 * hs))
+        half = 0.5 * (max(inside) - min(inside) + 0.25 * cell)
+    else:
+        half = _interpolated_half(steps, cost, i0, c0, s2)
+    return float(half * (r1[t] + dr[t]) / (2 * hs))
+
+
+def _interpolated_half(steps: list, cost: list, i0: int, c0: float, s2: float) -> float:
+    """Half the width of the grid profile's dip below ``c0 + s2`` about point ``i0``.
+
+    Each edge between the last point inside and the first outside, linearly in the cost;
+    quadratically from ``i0`` where its neighbour already lies outside; the grid's end where
+    the dip reaches it.
+    """
+    level = c0 + s2
     edges = []
     for way in (-1, 1):
         i = i0
@@ -628,8 +650,7 @@ def _profile_sigma(pb: _Problem, f: _Fit, t: int, hs: float) -> float:
         else:
             edges.append(steps[i] + (steps[j] - steps[i]) * (level - cost[i])
                          / max(cost[j] - cost[i], 1e-300))  # fmt: skip
-    half = 0.5 * (edges[1] - edges[0])
-    return float(half * (r1[t] + dr[t]) / (2 * hs))
+    return 0.5 * (edges[1] - edges[0])
 
 
 def _result(theta, resid, amps, jac, hs, unit, unresolved, widen, *, n=0, real=False):
