@@ -763,3 +763,56 @@ def test_periodogram_peak_kernel_equals_numpy_path(monkeypatch):
     assert fast[0] == start[0] and slow[0] == start[0]
     # the peak each starts on: within a small fraction of a bin of the tone
     assert np.max(np.abs(slow[1:] - f_true[1:])) < 0.05 / 256
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_cfar_kernels_equal_numpy_paths(monkeypatch):
+    """2-D CA-CFAR box sums and the 3 x 3 peak test: kernels against the numpy paths.
+
+    Maps of exponential noise with echoes up to 90 dB over it and plateaus (ties), every
+    combination of periodic and mirrored edges. The training sums are running sums either
+    way: equal to rounding of the largest cell (``1e-12`` of it); detections and peaks the
+    same cells.
+    """
+    from radarloc.spectral import cfar_2d, peaks_2d
+
+    g = np.random.default_rng(21)
+    for trial in range(24):
+        d, r = int(g.integers(13, 70)), int(g.integers(21, 300))
+        p = g.exponential(size=(d, r))
+        for _ in range(5):
+            p[g.integers(d), g.integers(r)] = 10 ** g.uniform(1, 9)
+        if trial % 3 == 0:
+            p[:3, :5] = 2.0  # a flat top: one peak, the first in scan order
+            p[-1, -1] = p[-1, 0] = 3.0  # equal neighbours across a periodic edge
+        circ = (bool(trial % 2), bool(trial // 2 % 2))
+        out = []
+        for on in (True, False):
+            monkeypatch.setattr(_accel, "enabled", on)
+            res = cfar_2d(p, guard=(2, 2), train=(4, 8), circular=circ)
+            out.append((res.noise, res.detections,
+                        peaks_2d(p, res.detections | (p > 1.9), circular=circ)))  # fmt: skip
+        (n1, d1, k1), (n2, d2, k2) = out
+        assert np.all(np.abs(n1 - n2) <= 1e-12 * p.max()), trial
+        assert np.array_equal(d1, d2) and np.array_equal(k1, k2), trial
+        # the numpy path's peaks, checked cell by cell from their definition
+        for i, j in k2:
+            nb = [p[(i + a) % d if circ[0] else i + a, (j + b) % r if circ[1] else j + b]
+                  for a in (-1, 0, 1) for b in (-1, 0, 1) if (a or b)
+                  and (circ[0] or 0 <= i + a < d) and (circ[1] or 0 <= j + b < r)]  # fmt: skip
+            assert p[i, j] >= max(nb)
+
+
+@pytest.mark.skipif(not _accel.available(), reason="numba not installed")
+def test_channel_power_kernel_equals_numpy_path(monkeypatch):
+    from radarloc.array.mimo import _channel_power
+
+    g = np.random.default_rng(5)
+    cube = (g.standard_normal((12, 16, 40)) + 1j * g.standard_normal((12, 16, 40))) * 1e3
+    for c in (cube.astype(np.complex64), cube):
+        out = []
+        for on in (True, False):
+            monkeypatch.setattr(_accel, "enabled", on)
+            out.append(_channel_power(c))
+        np.testing.assert_allclose(out[0], out[1], rtol=1e-6 if c.dtype == np.complex64 else 1e-13)
+        assert out[0].dtype == np.float64

@@ -66,6 +66,7 @@ KERNEL_MODULES = (
     "spectral/_relax_kernel.py",
     "spectral/_relax_tones.py",
     "array/_peak_kernel.py",
+    "spectral/_cfar_kernel.py",
 )
 
 _PACKAGE = Path(__file__).resolve().parent

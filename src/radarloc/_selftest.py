@@ -104,6 +104,29 @@ def check_periodogram_peak() -> None:
         raise AssertionError(f"periodogram_peak: frequencies differ by {df:.2e} cycles")
 
 
+def check_cfar_map() -> None:
+    """A MIMO frame's map: the channels' power, CA-CFAR training sums, the peak test."""
+    from .array.mimo import _channel_power
+    from .spectral import cfar_2d, peaks_2d
+
+    g = np.random.default_rng(6)
+    cube = g.standard_normal((4, 32, 64)) + 1j * g.standard_normal((4, 32, 64))
+    cube = cube.astype(np.complex64)
+    cube[:, 5, 9] += 300.0
+    cube[:, :2, 30:33] = 3.0  # a plateau: ties
+    fast, slow = _both(lambda: _channel_power(cube))
+    if not np.allclose(fast, slow, rtol=1e-6):
+        raise AssertionError("channel power differs from the numpy path's")
+    for circ in ((True, False), (False, True)):
+        (n1, d1, k1), (n2, d2, k2) = _both(lambda c=circ: (
+            (r := cfar_2d(slow, guard=(2, 2), train=(4, 8), circular=c)).noise,
+            r.detections, peaks_2d(slow, r.detections | (slow > 8.0), circular=c)))  # fmt: skip
+        if not np.all(np.abs(n1 - n2) <= 1e-12 * slow.max()):
+            raise AssertionError(f"cfar_2d {circ}: training sums differ")
+        if not (np.array_equal(d1, d2) and np.array_equal(k1, k2)):
+            raise AssertionError(f"cfar_2d {circ}: detections or peaks differ")
+
+
 def check_multilaterate() -> None:
     """The compiled Levenberg-Marquardt of ``multilaterate`` (2-D and 3-D)."""
     from .geometry import MeasurementModel, multilaterate
@@ -159,6 +182,7 @@ CHECKS = {
     "multilaterate": check_multilaterate,
     "relax": check_relax,
     "periodogram_peak": check_periodogram_peak,
+    "cfar_map": check_cfar_map,
     "pipeline": check_pipeline,
 }
 

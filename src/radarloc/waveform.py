@@ -89,17 +89,19 @@ class FMCW:
         """Wavelength at the centre of the sweep, metres."""
         return C / (self.carrier + 0.5 * self.bandwidth)
 
-    def phase_wavelength(self, distance: float = 0.0) -> float:
+    def phase_wavelength(self, distance: object = 0.0) -> float | np.ndarray:
         """Wavelength the beat's phases turn with for an echo at one-way ``distance`` (m).
 
         A change of delay ``d tau`` turns the phase of sample ``t`` by
         ``2 pi (f0 + S t - S tau) d tau``: averaged over the samples, the carrier at the
         mean sample less the echo's beat. Angles across an array and Doppler across chirps
-        are measured in this wavelength (the residual video phase included).
+        are measured in this wavelength (the residual video phase included). A float for
+        a scalar ``distance``, an array of its shape otherwise.
         """
         n = self.samples_per_chirp
         f_mean = self.carrier + self.slope * (n - 1) / (2 * self.sample_rate)
-        return C / (f_mean - float(self.beat_frequency(distance)))
+        lam = C / (f_mean - self.beat_frequency(distance))
+        return float(lam) if np.ndim(lam) == 0 else lam
 
     @property
     def sampled_bandwidth(self) -> float:

@@ -196,5 +196,4 @@ def crb_direction(positions: object, snr: object, *, wavelength: float) -> np.nd
     total = q.sum(axis=-1)
     vbar = (q * v).sum(axis=-1) / np.where(total > 0, total, 1.0)
     info = 2 * (2 * np.pi / lam) ** 2 * (q * (v - vbar[..., None]) ** 2).sum(axis=-1)
-    with np.errstate(divide="ignore"):
-        return np.where(info > 0, 1.0 / np.where(info > 0, info, 1.0), np.inf)
+    return np.divide(1.0, info, out=np.full(np.shape(info), np.inf), where=info > 0)

@@ -1,8 +1,10 @@
-"""Compiled Newton steps on a periodogram's peak, every member of a batch in one call.
+"""Compiled steps of one MIMO frame: the channels' summed power, Newton steps on peaks.
 
-The kernel of :func:`radarloc.array.angle.periodogram_peak`; its numpy path is that
-function's own (tested equal, ``tests/test_accel.py``). The frames' echoes are few and
-small, so numpy's cost is the calls themselves: here each member's steps run in one loop.
+The kernels of :func:`radarloc.array.angle.periodogram_peak` and of the non-coherent sum
+of :func:`radarloc.array.detect_mimo`; their numpy paths are those functions' own (tested
+equal, ``tests/test_accel.py``). The frames' echoes are few and small, so numpy's cost is
+the calls themselves: here each member's steps run in one loop; the power is one pass
+over the map instead of four temporaries of its size.
 """
 
 from __future__ import annotations
@@ -60,3 +62,17 @@ def _newton_peaks(y, w, f, step, iters):  # pragma: no cover
             if not abs(df) > 1e-7 * step:
                 break
         f[k] = fk
+
+
+@_accel.kernel(reassoc=True)
+def _channel_power(cube):  # pragma: no cover
+    """``sum_p |cube[p, d, r]|^2`` (P, D, R) -> (D, R), each term in double precision."""
+    p_n, d_n, r_n = cube.shape
+    out = np.zeros((d_n, r_n))
+    for p in range(p_n):
+        for d in range(d_n):
+            for r in range(r_n):
+                v = cube[p, d, r]
+                re, im = np.float64(v.real), np.float64(v.imag)
+                out[d, r] += re * re + im * im
+    return out

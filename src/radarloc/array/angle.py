@@ -11,6 +11,7 @@ beamformer ``|sum_c y_c exp(+j k v_c u)|^2`` peaks at ``u = u_x``, the direction
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,9 +64,12 @@ def periodogram_peak(
     y = np.asarray(y)
     w = 2 * np.pi * np.asarray(t, float)
     f0 = np.asarray(f0, float)
-    batch = np.broadcast_shapes(y.shape[:-2], f0.shape)
-    yb = np.broadcast_to(y, batch + y.shape[-2:]).reshape(-1, *y.shape[-2:])  # (K, C, N)
-    f = np.broadcast_to(f0, batch).reshape(-1).copy()
+    batch = y.shape[:-2]
+    if f0.shape != batch:
+        batch = np.broadcast_shapes(batch, f0.shape)
+        y, f0 = np.broadcast_to(y, batch + y.shape[-2:]), np.broadcast_to(f0, batch)
+    yb = y.reshape(-1, *y.shape[-2:])  # (K, C, N)
+    f = f0.reshape(-1).copy()
     if _accel.available():
         _k._newton_peaks(np.ascontiguousarray(yb, np.complex128), w, f, float(step), int(iters))
     else:
@@ -128,11 +132,21 @@ def _scan_grid(xs: np.ndarray, wavelength: float) -> tuple[np.ndarray, np.ndarra
     """Direction cosines ``u`` (M,) to scan a row at ``xs`` (C,) with, and their steering (M, C).
 
     Eight points a beamwidth (``lambda / span``), 64 to 8192 of them over [-1, 1];
-    ``steer[m, c] = exp(j k u_m x_c)`` undoes an echo's phases from ``u_m``.
+    ``steer[m, c] = exp(j k u_m x_c)`` undoes an echo's phases from ``u_m``. Read-only:
+    one radar's row is scanned frame after frame with the same grid.
     """
-    span = float(xs.max() - xs.min())
+    return _grid_of(tuple(np.asarray(xs, float).tolist()), float(wavelength))
+
+
+@functools.lru_cache(maxsize=32)
+def _grid_of(xs: tuple[float, ...], wavelength: float) -> tuple[np.ndarray, np.ndarray]:
+    x = np.array(xs)
+    span = float(x.max() - x.min())
     grid = np.linspace(-1.0, 1.0, int(np.clip(16 * span / wavelength, 64, 8192)))
-    return grid, np.exp(2j * np.pi / wavelength * np.outer(grid, xs))
+    steer = np.exp(2j * np.pi / wavelength * np.outer(grid, x))
+    grid.setflags(write=False)
+    steer.setflags(write=False)
+    return grid, steer
 
 
 def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: float) -> AzimuthResult:
@@ -174,7 +188,7 @@ def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: floa
     m = grid.size
     power = np.abs(amps @ steer.T) ** 2  # (K, M)
     i = np.argmax(power, axis=-1)
-    inner = np.clip(i, 1, m - 2)
+    inner = np.minimum(np.maximum(i, 1), m - 2)
     p0, p1, p2 = (power[np.arange(k_echo), inner + d] for d in (-1, 0, 1))
     denom = p0 - 2 * p1 + p2
     shift = np.where(denom < 0, 0.5 * (p0 - p2) / np.where(denom < 0, denom, -1.0), 0.0)

@@ -11,6 +11,7 @@ phase by ``2 pi f_D t_c``, which :func:`tdm_compensate` removes before angles ar
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,18 +114,33 @@ def _map(xs: np.ndarray, window, doppler_window, n_r: int, n_d: int, remove_stat
     m, n = xs.shape[-2:]
     if remove_static:
         xs = xs - xs.mean(axis=-2, keepdims=True)
-    # both windows at once, each scaled by its sum (range_profile's scaling), one 2-D FFT;
-    # the Doppler axis centred (fftshift's roll by n_d // 2) by modulating the chirps with
-    # exp(2j pi m (n_d // 2) / n_d), +-1 for an even n_d
+    low = single or xs.dtype in (np.float32, np.complex64)
+    out = xs.astype(np.complex64 if low else np.complex128)  # a copy, rounded once
+    try:
+        w2 = _weights(window, doppler_window, m, n, n_d, low)
+    except TypeError:  # an unhashable window spec (e.g. a list): not cached
+        w2 = _weights.__wrapped__(window, doppler_window, m, n, n_d, low)
+    out *= w2
+    spec = scipy.fft.fft2(out, s=(n_d, n_r), axes=(-2, -1), overwrite_x=True)
+    return spec[..., : n_r // 2] if not np.iscomplexobj(xs) else spec
+
+
+@functools.lru_cache(maxsize=16)
+def _weights(window, doppler_window, m: int, n: int, n_d: int, single: bool) -> np.ndarray:
+    """The map's weights of each chirp and sample (M, N), read-only.
+
+    Both windows at once, each scaled by its sum (range_profile's scaling), for one 2-D
+    FFT; the Doppler axis centred (fftshift's roll by ``n_d // 2``) by modulating the
+    chirps with ``exp(2j pi m (n_d // 2) / n_d)``, +-1 for an even ``n_d`` (real weights).
+    """
     wd, wr = spectral_window(doppler_window, m), spectral_window(window, n)
     k = np.arange(m)
     turn = (1.0 - 2.0 * (k % 2)) if n_d % 2 == 0 else np.exp(2j * np.pi * k * (n_d // 2) / n_d)
     w2 = np.outer(turn * wd / wd.sum(), wr / wr.sum())
-    low = single or xs.dtype in (np.float32, np.complex64)
-    out = xs.astype(np.complex64 if low else np.complex128)  # a copy, rounded once
-    out *= w2.astype(out.dtype if np.iscomplexobj(w2) else out.real.dtype)
-    spec = scipy.fft.fft2(out, s=(n_d, n_r), axes=(-2, -1), overwrite_x=True)
-    return spec[..., : n_r // 2] if not np.iscomplexobj(xs) else spec
+    if single:
+        w2 = w2.astype(np.complex64 if np.iscomplexobj(w2) else np.float32)
+    w2.setflags(write=False)
+    return w2
 
 
 def tdm_compensate(amplitudes: object, doppler: object, offsets: object) -> np.ndarray:

@@ -16,12 +16,14 @@ The steps a TI-board user knows, with estimates refined to the Cramer-Rao bound:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 import scipy.special
 
+from .. import _accel
 from ..analysis.crlb import crb_direction, crb_frequency, crb_velocity
 from ..constants import C
 from ..data import FMCWData
@@ -29,6 +31,7 @@ from ..errors import ValidationError
 from ..results import short_repr
 from ..spectral import cfar_2d, esprit, matrix_pencil, peaks_2d, relax
 from ..spectral import window as spectral_window
+from . import _peak_kernel as _k
 from .angle import _scan_grid, azimuth, azimuth_row, direction_2d, has_elevation, periodogram_peak
 from .doppler import RangeDopplerMap, _map, tdm_compensate, velocity_axis
 
@@ -114,6 +117,13 @@ class MIMODetections:
 MIMODetections.__repr__ = short_repr  # type: ignore[method-assign]
 
 
+def _channel_power(cube: np.ndarray) -> np.ndarray:
+    """The channels' summed power of a map (P, D, R) -> (D, R), double precision."""
+    if _accel.available():
+        return _k._channel_power(cube)
+    return (cube.real**2 + cube.imag**2).sum(axis=0, dtype=float)
+
+
 #: Cells of a map's median noise estimate at least (:func:`detect_mimo`).
 MEDIAN_CELLS = 1024
 
@@ -123,8 +133,44 @@ def _enbw(window: object, n: int) -> float:
 
     In units of the noise power of an unwindowed, ``1 / n``-normalised cell.
     """
+    try:
+        return _enbw_of(window, n)
+    except TypeError:  # an unhashable window spec (e.g. a list): not cached
+        return _enbw_of.__wrapped__(window, n)
+
+
+@functools.lru_cache(maxsize=32)
+def _enbw_of(window: object, n: int) -> float:
     w = spectral_window(window, n)
     return float(n * np.sum(w**2) / np.sum(w) ** 2)
+
+
+def _layout(positions: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+    """``(virtual (C, 3), the azimuth row's indices, elevation?)`` of a radar's channels.
+
+    ``virtual = p_t + p_r``; elevation where the array spans heights and is x-wide. The same
+    radar frame after frame: cached, read-only.
+    """
+    pos, pr = np.asarray(positions, float), np.asarray(pairs, np.int64)
+    return _layout_of(pos.tobytes(), pos.shape, pr.tobytes(), pr.shape)
+
+
+@functools.lru_cache(maxsize=16)
+def _layout_of(pos: bytes, pos_shape: tuple, pairs: bytes, pairs_shape: tuple):
+    p = np.frombuffer(pos).reshape(pos_shape)
+    pr = np.frombuffer(pairs, np.int64).reshape(pairs_shape)
+    virtual = p[pr[:, 0]] + p[pr[:, 1]]
+    row = azimuth_row(virtual)
+    elevation = has_elevation(virtual) and np.ptp(virtual[:, 0]) > 0
+    virtual.setflags(write=False)
+    row.setflags(write=False)
+    return virtual, row, bool(elevation)
+
+
+@functools.lru_cache(maxsize=64)
+def _gamma_median(p: int) -> float:
+    """The median of a sum of ``p`` unit exponential powers (the Gamma(p) distribution)."""
+    return float(scipy.special.gammaincinv(p, 0.5))
 
 
 def detect_mimo(
@@ -204,7 +250,7 @@ def detect_mimo(
     # finds echoes and where to start their estimates, which use the samples themselves:
     # single precision is enough for it (its noise is 80 dB over rounding)
     cube = _map(x, window, doppler_window, n, m, remove_static, single=True)
-    power = (cube.real**2 + cube.imag**2).sum(axis=0, dtype=float)
+    power = _channel_power(cube)
     d_bins, r_bins = power.shape
     lam = w.phase_wavelength()
     dt = data.chirp_interval
@@ -225,26 +271,21 @@ def detect_mimo(
     # (every other cell each way of a large map: the median of thousands of cells is within
     # about 1 % of the whole map's)
     cells = power[::2, ::2] if power.size >= 4 * MEDIAN_CELLS else power
-    med = float(np.median(cells)) / float(scipy.special.gammaincinv(ch.size, 0.5))
+    med = float(np.median(cells)) / _gamma_median(ch.size)
     noise = np.full(ch.size, med)
     rd = RangeDopplerMap(cube, power, w.range_axis()[:r_bins], vel_axis, noise)
     # per-sample noise variance of the channels (the map's cells are window-normalised)
     var = float(noise.mean()) * n * m / (_enbw(window, n) * _enbw(doppler_window, m))
     if remove_static:
         x = x - x.mean(axis=-2, keepdims=True)
-    pos, pairs = data.positions, data.pairs[ch]
-    virtual = pos[pairs[:, 0]] + pos[pairs[:, 1]]
-    row = azimuth_row(virtual)
+    virtual, row, elevation = _layout(data.positions, data.pairs[ch])
     xs = virtual[row, 0]
-    elevation = has_elevation(virtual) and np.ptp(virtual[:, 0]) > 0
     t_m, t_n = np.arange(m), np.arange(n)
     k_p = len(peaks)
-    dd = np.array([p[0] for p in peaks], int)
-    rr = np.array([p[1] for p in peaks], int)
+    dd, rr = peaks[:, 0].astype(int), peaks[:, 1].astype(int)
     # start at the windowed map's peak, a parabola through the log power each way
-    fd_c = np.array([(d + _vertex(power[:, r], d, True) - d_bins // 2) / d_bins
-                     for d, r in peaks])  # cycles/chirp  # fmt: skip
-    fb_c = np.array([(r + _vertex(power[d], r, False)) / n for d, r in peaks])
+    fd_c = (dd + _vertices(power, dd, rr, 0, True) - d_bins // 2) / d_bins  # cycles/chirp
+    fb_c = (rr + _vertices(power, dd, rr, 1, False)) / n
     # slow time at the FFT beat, fast time at the refined Doppler (separable for one echo);
     # every peak at once: one product over the samples, then over the chirps
     y_slow = np.moveaxis((x.reshape(-1, n) @ np.exp(-2j * np.pi * np.outer(t_n, fb_c)))
@@ -266,7 +307,7 @@ def detect_mimo(
     r_beat = w.range_from_beat(fb * w.sample_rate - fd_hz) if k_p else np.zeros(0)
     rng_m = r_beat - data.range_bias
     # phases turn with the carrier at the mean sample less the beat (FMCW docs)
-    lam_e = np.array([w.phase_wavelength(float(r)) for r in r_beat])
+    lam_e = np.asarray(w.phase_wavelength(np.maximum(r_beat, 0.0)), float).reshape(-1)
     rng_std = np.sqrt(crb_frequency(n, snr_sample * m, fs=w.sample_rate)) * C / (2 * w.slope)
     if dt is not None and m >= 2:
         vel = lam_e / 2 * fd_hz
@@ -286,10 +327,9 @@ def detect_mimo(
                            float(sw))])  # fmt: skip
     elif angle == "fft" or _uniform_step(xs) is None:
         # the beamformer's maximum is a spatial frequency (cycles a metre): one scan of
-        # every peak at the mean wavelength, each direction cosine at its own
-        lam0 = float(lam_e.mean()) if k_p else lam
-        az = azimuth(amps[:, row], xs, lam0, noise_amp)
-        scale = lam_e / lam0
+        # every peak at the radar's wavelength, each direction cosine at its own
+        az = azimuth(amps[:, row], xs, lam, noise_amp)
+        scale = lam_e / lam
         found = [[(float(np.clip(az.u[i] * scale[i], -1, 1)), float(az.u_std[i] * scale[i]),
                    bool(az.ambiguous[i]), np.nan, np.nan)] for i in range(k_p)]  # fmt: skip
     else:
@@ -336,7 +376,7 @@ def _doppler_folds(z: np.ndarray, slot: np.ndarray, fd: np.ndarray, xs: np.ndarr
     row ``xs`` is taken. Returns ``(k, doubt)``: ``doubt`` where the best exceeds the next
     by less than :data:`FOLD_MARGIN` noise powers (``noise_amp`` that of one amplitude).
     """
-    n_slots = np.unique(np.round(np.asarray(slot) * 1e6)).size
+    n_slots = len(set(np.round(np.asarray(slot) * 1e6).tolist()))
     steer = _scan_grid(xs, lam)[1]  # (G, C)
     fold, doubt = np.zeros(len(fd)), np.zeros(len(fd), bool)
     for i, f in enumerate(np.asarray(fd, float).tolist()):
@@ -351,14 +391,25 @@ def _doppler_folds(z: np.ndarray, slot: np.ndarray, fd: np.ndarray, xs: np.ndarr
     return fold, doubt
 
 
-def _vertex(y: np.ndarray, i: int, circular: bool) -> float:
-    """The offset (bins, within +-1/2) of a parabola's vertex through ``log y[i-1 : i+2]``."""
-    m = y.size
-    if not circular and not 0 < i < m - 1:
-        return 0.0
-    a, b, c = np.log(np.maximum([y[(i - 1) % m], y[i], y[(i + 1) % m]], 1e-300))
+def _vertices(power: np.ndarray, dd: np.ndarray, rr: np.ndarray, axis: int,
+              circular: bool) -> np.ndarray:  # fmt: skip
+    """Offsets (bins, within +-1/2) of parabolas' vertices through the log power each way.
+
+    At the cells ``(dd, rr)`` of ``power`` (D, R), along ``axis``; zero at an end of an
+    axis that does not wrap, and where the three cells are not concave.
+    """
+    n = power.shape[axis]
+    i = dd if axis == 0 else rr
+    inside = np.ones(i.size, bool) if circular else (i > 0) & (i < n - 1)
+
+    def log_at(step: int) -> np.ndarray:
+        j = (i + step) % n
+        return np.log(np.maximum(power[j, rr] if axis == 0 else power[dd, j], 1e-300))
+
+    a, b, c = log_at(-1), log_at(0), log_at(1)
     den = a - 2 * b + c
-    return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5)) if den < 0 else 0.0
+    ok = inside & (den < 0)
+    return np.where(ok, np.clip(0.5 * (a - c) / np.where(ok, den, -1.0), -0.5, 0.5), 0.0)
 
 
 def _uniform_step(xs: np.ndarray) -> float | None:

@@ -7,9 +7,11 @@ from typing import Literal
 import numpy as np
 import scipy.ndimage
 
+from .. import _accel
 from .._validation import as_float, as_int
 from ..errors import ValidationError
 from ..limits import check_bytes
+from . import _cfar_kernel as _k
 from .peaks import CFARResult, _rank, cfar_factor
 
 __all__ = ["cfar_2d", "peaks_2d"]
@@ -102,7 +104,10 @@ def cfar_2d(
     n_train = (2 * outer[0] + 1) * (2 * outer[1] + 1) - (2 * g[0] + 1) * (2 * g[1] + 1)
     alpha = cfar_factor(pfa, n_train, method=method, rank=rank)
     if method == "ca":
-        total = _box_sum(p, outer, circular) - _box_sum(p, g, circular)
+        if _accel.available() and p.ndim == 2:
+            total = _k._training_sums(np.ascontiguousarray(p), *outer, *g, *map(bool, circular))
+        else:
+            total = _box_sum(p, outer, circular) - _box_sum(p, g, circular)
         noise = np.maximum(total, 0.0) / n_train
     else:
         padded = _pad(p, outer, circular)
@@ -143,19 +148,25 @@ def peaks_2d(
         raise ValidationError(
             f"power and detections must be one (D, R) map each, got {p.shape} and {det.shape}"
         )
-    padded = _pad(p, (1, 1), circular)
-    if not circular[0]:  # reflected padding would copy a neighbour: compare with -inf
-        padded[0], padded[-1] = -np.inf, -np.inf
-    if not circular[1]:
-        padded[:, 0], padded[:, -1] = -np.inf, -np.inf
+    if _accel.available():
+        idx = np.argwhere(_k._local_peaks(np.ascontiguousarray(p), np.ascontiguousarray(det),
+                                          *map(bool, circular)))  # fmt: skip
+        return idx[np.argsort(-p[idx[:, 0], idx[:, 1]], kind="stable")]
     cand = np.argwhere(det)  # only the detections are compared with their neighbours
     i, j = cand[:, 0], cand[:, 1]
     value = p[i, j]
     top = np.ones(len(cand), bool)
+    d_n, r_n = p.shape
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
             if dy or dx:
-                nb = padded[1 + dy + i, 1 + dx + j]
+                ii, jj = i + dy, j + dx
+                # a neighbour across a periodic edge wraps round; across another there is none
+                inside = np.ones(len(cand), bool)
+                for k, n, wrap in ((ii, d_n, circular[0]), (jj, r_n, circular[1])):
+                    if not wrap:
+                        inside &= (k >= 0) & (k < n)
+                nb = np.where(inside, p[ii % d_n, jj % r_n], -np.inf)
                 # ties go to the first cell in scan order, so a flat top gives one peak
                 top &= (value > nb) | ((value == nb) & ((dy > 0) | ((dy == 0) & (dx > 0))))
     idx = cand[top]
