@@ -320,6 +320,43 @@ def test_pipeline_gives_height_velocity_and_ghost_images(tmp_path):
     assert np.isfinite(objs.snr_db[objs.label == "real"]).all()
 
 
+def test_an_object_in_one_channel_only_is_a_phantom_not_reported():
+    # the height finder reads one channel's chirp average (false alarms at 1e-4 a cell:
+    # at 0 dB a sample, a noise pair in one scene of 40 became an object 8.1 +- 0.37 m
+    # high); an echo in that channel only, not in the other eleven, is a phantom, and the
+    # same echo in every channel is an object
+    from radarloc.pipeline import Pipeline
+
+    hs = 0.56
+    tx, rx = O.single_row(height=hs)
+    pos = np.vstack([tx, rx])
+    g = np.random.default_rng(12)
+    still = ((-2.0, 11.0, 0.9), (0, 0, 0), 1.0)
+    x, _ = O.beats([still], tx, rx, snr_db=20.0, rng=g, rho=-0.7)
+    spur, _ = O.beats([((3.0, 7.0, 1.4), (0, 0, 0), 0.5)], tx, rx, snr_db=300.0, rho=-0.7)
+    for where in ("one", "all"):
+        y = x.copy()
+        y[0, 0 if where == "one" else slice(None)] += spur[0, 0 if where == "one" else slice(None)]
+        d = FMCWData(y, W, PAIRS, pos, chirp_interval=INTERVAL, chirp_offset=OFFSET)
+        objs = Pipeline(sensor_height=hs).run(d)
+        assert list(objs.details["heights"]) == [PAIRS[0]]  # the finder's channel
+        heights = np.char.startswith(objs.source.astype(str), "height")
+        # over the ground (an object without a direction has y the whole of it)
+        x_m, y_m = objs.positions[:, 0], objs.positions[:, 1]
+        ground = np.where(np.isfinite(x_m), np.hypot(x_m, y_m), y_m)
+        real, spurious = (int(np.argmin(np.where(heights, np.abs(ground - q), np.inf)))
+                          for q in (np.hypot(-2.0, 11.0), np.hypot(3.0, 7.0)))  # fmt: skip
+        assert objs.label[real] == "real" and abs(objs.positions[real, 2] - 0.9) < 0.05
+        assert abs(ground[spurious] - np.hypot(3.0, 7.0)) < 0.1
+        if where == "one":
+            assert objs.label[spurious] == "ghost"
+            assert objs.traversable[spurious] == "unknown"
+            assert len(objs.reported()) == len(objs) - (objs.label == "ghost").sum()
+        else:
+            assert objs.label[spurious] == "real"
+            assert abs(objs.positions[spurious, 2] - 1.4) < 0.05
+
+
 def test_a_beamformed_height_aligns_the_channels_sample_by_sample():
     # the level channels summed towards a static object: each channel's echo arrives
     # u (v - v_0) / c early, a tenth of a cell across the row at 30 degrees, and one phase a

@@ -11,12 +11,13 @@ images below the ground).
 from __future__ import annotations
 
 import numpy as np
+import scipy.special
 
 from .constants import C
 from .data import FMCWData
 
 __all__ = ["detections", "chirp_weights", "azimuths", "elevations", "plan", "moving",
-           "mover_height", "beamformed_height"]  # fmt: skip
+           "mover_height", "beamformed_height", "phantoms"]  # fmt: skip
 
 
 def detections(data: FMCWData, frame: int, members):
@@ -26,6 +27,60 @@ def detections(data: FMCWData, frame: int, members):
     if data.chirp_interval is None or data.waveform.chirps_per_frame < 2:
         return None
     return detect_mimo(data, frame=frame, channels=members)
+
+
+#: An object the height finder found in one channel is a phantom where the radar's other
+#: channels hold less at its paths' cells than their noise exceeds this often.
+PHANTOM_PFA = 1e-3
+
+#: Other channels a radar needs for that test (with fewer, their sum of a weak real echo
+#: is too close to their noise's).
+PHANTOM_CHANNELS = 4
+
+
+def phantoms(det, res, members, p: int) -> np.ndarray:
+    """The height finder's objects (fitted on channel ``p``) the radar's other channels lack.
+
+    The height finder reads one channel's chirp average at a false-alarm probability of
+    1e-4 a cell, which a profile of a few hundred cells exceeds in a few frames in a hundred
+    at low SNR: the noise then makes an object, a credible fit with a sigma of its own. A
+    real echo is in every channel. For each object the map's power of the other channels
+    (``det.map.cube``, ``members`` its channels) is taken at its direct, mixed and ground
+    paths' range bins and their neighbours, in the zero-Doppler row and its neighbours; where
+    even the largest is below what their summed noise (the Gamma(P - 1) distribution of P - 1
+    exponential powers) exceeds with probability :data:`PHANTOM_PFA`, the object is a
+    phantom. A real echo the height finder detects (9 dB or more over the noise of one
+    channel) gives the others about ``P - 1`` times that. Returns a bool mask; all False
+    without a map or with fewer than :data:`PHANTOM_CHANNELS` other channels.
+    """
+    t = len(res.direct)
+    out = np.zeros(t, bool)
+    members = np.asarray(members)
+    if det is None or not t:
+        return out
+    others = np.nonzero(members != p)[0]
+    if others.size < PHANTOM_CHANNELS or others.size == members.size:
+        return out
+    rd = det.map
+    cube = rd.cube
+    d_n, r_n = cube.shape[-2:]
+    rows = (np.arange(-1, 2) + d_n // 2) % d_n
+    step = float(rd.range[1] - rd.range[0]) if len(rd.range) > 1 else 1.0
+    level = float(np.sum(rd.noise[others])) / others.size * float(
+        scipy.special.gammaincinv(others.size, 1.0 - PHANTOM_PFA))
+    for i in range(t):
+        paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
+        paths = paths[np.isfinite(paths)]
+        if not paths.size:
+            continue
+        bins = np.unique((np.rint(paths / step).astype(int)[:, None] + np.arange(-1, 2)).ravel())
+        bins = bins[(bins >= 0) & (bins < r_n)]
+        if not bins.size:
+            continue
+        cells = cube[np.ix_(others, rows, bins)]
+        power = (cells.real.astype(float) ** 2 + cells.imag.astype(float) ** 2).sum(axis=0)
+        out[i] = power.max() < level
+    return out
 
 
 def _half_bin(data: FMCWData) -> float:

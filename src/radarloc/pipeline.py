@@ -489,7 +489,7 @@ class Pipeline:
     def _run_fmcw(self, data: FMCWData, frame: int) -> ObjectList:
         cfg = self.config
         finder = height_finder if cfg.height == "exact" else paper_height_finder
-        results, ys, hs, stds, unres = {}, [], [], [], []
+        results, ys, hs, stds, unres, phantom = {}, [], [], [], [], []
         lost = _lost(data, frame)
         xs, sxs, vels, extras, srcs = [], [], [], [], []
         for p, tx, rx, sensor, h_s, members in self._radars(data.positions, data.pairs, lost):
@@ -502,6 +502,7 @@ class Pipeline:
                 x = x * weights[:, None]
             res = finder(x, data.waveform, sensor_height=h_s)
             results[(tx, rx)] = res
+            phantom.append(fmcw.phantoms(det, res, members, p))
             u, u_std, centre = fmcw.azimuths(data, frame, lost, members, sensor, res, weights)
             def height(j, members=members, h_s=h_s, det=det):
                 return fmcw.mover_height(det, j, data, frame, members, finder, h_s, lost)
@@ -546,11 +547,15 @@ class Pipeline:
         # an object the data cannot separate from its neighbours has no height to act on:
         # whatever its sigma says, a car does not drive under it on that estimate
         labels[unresolved] = "unknown"
+        # an object in one channel's noise only (the radar's other channels lack it)
+        ghost = np.concatenate(phantom) if phantom else np.zeros(0, bool)
+        labels[ghost] = "unknown"
+        kind = np.where(ghost, "ghost", np.where(unresolved, "ambiguous", "real"))
         v = np.concatenate(vels, axis=1) if vels else np.zeros((3, 0))
         found = ObjectList(
             positions=frozen(pos),
             covariance=frozen(cov),
-            label=frozen(np.where(unresolved, "ambiguous", "real").astype("<U9")),
+            label=frozen(kind.astype("<U9")),
             score=frozen(np.zeros(k)),
             traversable=frozen(labels),
             source=frozen(np.concatenate(srcs).astype("<U24") if k else np.zeros(0, "<U24")),
