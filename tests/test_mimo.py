@@ -357,6 +357,32 @@ def test_an_object_in_one_channel_only_is_a_phantom_not_reported():
             assert abs(objs.positions[spurious, 2] - 1.4) < 0.05
 
 
+def test_static_heights_come_from_each_objects_beam():
+    # one level channel's chirp average gave heights 5.1 mm RMS (26 mm at worst) over 60
+    # such scenes at 20 dB a sample; the twelve channels summed towards each object give
+    # the gain of all of them (1.1 mm RMS, 4.5 mm at worst), within their sigmas: aligned
+    # on the row's middle (aligned on one end the ground paths shifted, up to 10 sigma)
+    from radarloc.pipeline import Pipeline
+
+    hs = 0.56
+    tx, rx = O.single_row(height=hs)
+    pos = np.vstack([tx, rx])
+    g = np.random.default_rng(3)
+    errors = []
+    for _ in range(12):
+        r, h, az = g.uniform(4, 15), g.uniform(0.2, 2.5), np.deg2rad(g.uniform(-30, 30))
+        still = ((r * np.sin(az), r * np.cos(az), h), (0, 0, 0), 1.0)
+        x, _ = O.beats([still], tx, rx, snr_db=20.0, rng=g, rho=-0.7)
+        d = FMCWData(x, W, PAIRS, pos, chirp_interval=INTERVAL, chirp_offset=OFFSET)
+        objs = Pipeline(sensor_height=hs).run(d)
+        i = np.nonzero((objs.source == "height:exact") & (objs.label == "real"))[0]
+        assert len(i) == 1
+        err, sigma = objs.positions[i[0], 2] - h, np.sqrt(objs.covariance[i[0], 2, 2])
+        assert abs(err) <= 5 * sigma, (r, h, err, sigma)
+        errors.append(err)
+    assert np.max(np.abs(errors)) < 0.005 and np.sqrt(np.mean(np.square(errors))) < 0.002
+
+
 def test_a_beamformed_height_aligns_the_channels_sample_by_sample():
     # the level channels summed towards a static object: each channel's echo arrives
     # u (v - v_0) / c early, a tenth of a cell across the row at 30 degrees, and one phase a

@@ -17,7 +17,7 @@ from .constants import C
 from .data import FMCWData
 
 __all__ = ["detections", "chirp_weights", "azimuths", "elevations", "plan", "moving",
-           "mover_height", "beamformed_height", "phantoms"]  # fmt: skip
+           "mover_height", "beamformed_height", "static_heights", "phantoms"]  # fmt: skip
 
 
 def detections(data: FMCWData, frame: int, members):
@@ -282,7 +282,7 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
         dx = r * det.u[j] if np.isfinite(det.u[j]) and not det.ambiguous[j] else np.nan
         found = height(j) if height is not None and abs(det.velocity[j]) >= half_bin else None
         if found is not None:
-            h, h_std, _, paths = found
+            h, h_std, _, paths, _ = found
             heights[j] = h_std
             # over the ground from the fitted direct path (the mover's Doppler out of its
             # beat) and the height: its sigma carries the height's through (h - h_s) / ground
@@ -353,9 +353,10 @@ def beamformed_height(
     with the gain of all those channels; chirps any of them lost are left out, and
     ``taper`` applies a Hann taper over the chirps (with movers in the frame). ``finder``
     (the pipeline's height finder) fits the average. Returns ``(h, h_std,
-    ground_distance, paths)`` of the fitted object within a range cell of ``distance``
-    (``paths``: its direct, mixed and ground-bounced ranges, the Doppler shift taken out),
-    None where there is none, it is unresolved, or fewer than two channels are level.
+    ground_distance, paths, amplitudes)`` of the fitted object within a range cell of
+    ``distance`` (``paths``: its direct, mixed and ground-bounced ranges, the Doppler shift
+    taken out, from the row's middle; ``amplitudes`` its echoes' in the beam, (3,)), None
+    where there is none, it is unresolved, or fewer than two channels are level.
     """
     from .array.angle import azimuth_row
     from .results import HeightStatus
@@ -374,14 +375,18 @@ def beamformed_height(
     fd = 2 * (velocity if np.isfinite(velocity) else 0.0) / lam
     steer = np.ones((ch.size, 1), complex)
     if np.isfinite(u):
-        # each channel's echo arrives u (v - v_0) / c early, so its phase turns with the
+        # each channel's echo arrives u (v - v_bar) / c early, so its phase turns with the
         # sweep's frequency at each sample, f_0 + S (t - tau) (FMCW.phase_wavelength's, not
         # averaged): aligned sample by sample (a true time delay), the channels' echoes
         # add at one range; one phase a channel would leave them a fraction of a cell
-        # apart across the row, smeared in the sum
+        # apart across the row, smeared in the sum. The ground paths arrive from a little
+        # further round (their direction cosine smaller by about 2 h h_s / R^2) and stay
+        # that much apart: aligned on the row's middle (v_bar the mean) they spread about
+        # their own range, where aligned on one end all of them would shift, the fitted
+        # height with them (up to 10 sigma at 20 dB a sample)
         t = np.arange(w.samples_per_chirp) / w.sample_rate
         f_t = w.carrier + w.slope * t - float(w.beat_frequency(distance))
-        steer = np.exp(2j * np.pi * np.outer(u * (v[:, 0] - v[0, 0]) / C, f_t))
+        steer = np.exp(2j * np.pi * np.outer(u * (v[:, 0] - v[:, 0].mean()) / C, f_t))
     if data.chirp_offset is not None:
         steer = steer * np.exp(-2j * np.pi * fd * data.chirp_offset[ch])[:, None]
     if data.channel_gain is not None:
@@ -406,5 +411,43 @@ def beamformed_height(
     # the fit reads the beat as range: a mover's Doppler frequency is in it too
     shift = fd * C / (2 * w.slope)
     paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
-    return float(res.height[i]), float(res.height_std[i]), float(res.ground_distance[i]), (
-        paths - shift)
+    return (float(res.height[i]), float(res.height_std[i]), float(res.ground_distance[i]),
+            paths - shift, res.amplitudes[i])  # fmt: skip
+
+
+def static_heights(data: FMCWData, frame: int, members, finder, h_s: float, res, velocity, u,
+                   *, taper: bool, lost=None):  # fmt: skip
+    """``res`` (the height finder's objects of one channel) with heights from their beams.
+
+    Each object with a direction ``u`` (finite) and a height is fitted again on the radar's
+    level channels summed towards it (:func:`beamformed_height` at its direct range and
+    radial ``velocity``, NaN: still): the gain of all those channels, a fraction of the one
+    channel's errors. Where that fit finds it, its height, sigma, ground distance, paths
+    and amplitudes are the beam's; elsewhere the one channel's stay. A radar with one level
+    channel keeps ``res``.
+    """
+    import dataclasses
+
+    from .results import HeightStatus
+
+    t = len(res.direct)
+    if not t or np.asarray(members).size < 2:
+        return res
+    names = ("direct", "indirect", "height", "height_std", "ground_distance", "amplitudes")
+    cols = {k: np.array(getattr(res, k)) for k in names}
+    changed = False
+    for i in range(t):
+        if (not np.isfinite(u[i]) or res.status[i] == HeightStatus.UNRESOLVED
+                or not np.isfinite(res.height[i])):  # fmt: skip
+            continue
+        out = beamformed_height(data, frame, members, finder, h_s, distance=float(res.direct[i]),
+                                velocity=float(velocity[i]), u=float(u[i]), taper=taper,
+                                lost=lost)  # fmt: skip
+        if out is None:
+            continue
+        h, h_std, ground, paths, amps = out
+        cols["height"][i], cols["height_std"][i], cols["ground_distance"][i] = h, h_std, ground
+        cols["direct"][i], cols["indirect"][i] = paths[0], paths[2]
+        cols["amplitudes"][i] = amps
+        changed = True
+    return dataclasses.replace(res, **cols) if changed else res
