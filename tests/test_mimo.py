@@ -268,6 +268,17 @@ def test_timing_is_checked():
         FMCWData(x, W, PAIRS, POS, chirp_interval=INTERVAL, chirp_offset=OFFSET + INTERVAL)
     with pytest.raises(ValidationError, match="angle='music'"):
         detect_mimo(FMCWData(x + 1, W, PAIRS, POS), angle="music")
+    # super-resolution needs a uniform row: not silently the beamformer instead
+    with pytest.raises(ValidationError, match="3 elements on its row"):
+        detect_mimo(FMCWData(x[:, :3] + 1, W, PAIRS[:3], POS), angle="esprit")
+    uneven = POS.copy()
+    uneven[4, 0] += 0.3e-3
+    with pytest.raises(ValidationError, match="no uniform row"):
+        detect_mimo(FMCWData(x + 1, W, PAIRS, uneven), angle="matrix_pencil")
+    tall = POS.copy()
+    tall[1, 2] += O.C / O.F0 / 2  # the middle transmitter half a wavelength up
+    with pytest.raises(ValidationError, match="vertical aperture"):
+        detect_mimo(FMCWData(x + 1, W, PAIRS, tall), angle="esprit")
 
 
 # --- one object list --------------------------------------------------------------------

@@ -210,7 +210,9 @@ def detect_mimo(
     angle : {'fft', 'esprit', 'matrix_pencil', 'relax'}
         Conventional beamforming over the virtual row, or a super-resolution estimator of
         :mod:`radarloc.spectral` (order by MDL, forward-backward averaging for ESPRIT and the
-        matrix pencil) on a uniform row, one detection per direction found.
+        matrix pencil) on a uniform row of 4 or more elements, one detection per direction
+        found (a ValidationError for an array without such a row, or with vertical
+        aperture, whose directions are the 2-D beamformer's).
     max_detections : int
         The strongest peaks kept.
 
@@ -280,6 +282,14 @@ def detect_mimo(
         x = x - x.mean(axis=-2, keepdims=True)
     virtual, row, elevation = _layout(data.positions, data.pairs[ch])
     xs = virtual[row, 0]
+    if angle != "fft" and (elevation or xs.size < 4 or _uniform_step(xs) is None):
+        why = ("has vertical aperture (its directions come from the 2-D beamformer)"
+               if elevation else f"has {xs.size} elements on its row" if xs.size < 4
+               else "has no uniform row")  # fmt: skip
+        raise ValidationError(
+            f"angle={angle!r} needs one uniform row of 4 or more virtual elements; this "
+            f"radar's array {why}: use angle='fft'"
+        )
     t_m, t_n = np.arange(m), np.arange(n)
     k_p = len(peaks)
     dd, rr = peaks[:, 0].astype(int), peaks[:, 1].astype(int)
@@ -325,7 +335,7 @@ def detect_mimo(
             su, sw = np.sqrt(np.diag(d2.covariance[0]))
             found.append([(float(d2.u[0]), float(su), bool(d2.ambiguous[0]), float(d2.w[0]),
                            float(sw))])  # fmt: skip
-    elif angle == "fft" or _uniform_step(xs) is None:
+    elif angle == "fft":
         # the beamformer's maximum is a spatial frequency (cycles a metre): one scan of
         # every peak at the radar's wavelength, each direction cosine at its own
         az = azimuth(amps[:, row], xs, lam, noise_amp)
