@@ -394,6 +394,40 @@ def test_static_heights_come_from_each_objects_beam():
     assert np.max(np.abs(errors)) < 0.005 and np.sqrt(np.mean(np.square(errors))) < 0.002
 
 
+def test_beam_heights_of_several_objects_refit_them_without_a_search(monkeypatch):
+    # each object's beam holds the others too, smeared across the row: detecting and
+    # searching there took seconds a frame for five objects; the beams' fits start every
+    # object at its one-channel fit, the far ones projected out, and the heights hold
+    import radarloc.multipath as mp
+    import radarloc.pipeline as pl
+
+    calls = []
+    finder = mp.height_finder
+
+    def counted(*a, **k):
+        calls.append(1)
+        return finder(*a, **k)
+
+    monkeypatch.setattr(pl, "height_finder", counted)
+    hs = 0.56
+    tx, rx = O.single_row(height=hs)
+    pos = np.vstack([tx, rx])
+    g = np.random.default_rng(8)
+    truth = [(r * np.sin(a), r * np.cos(a), h) for r, a, h in
+             zip((4.5, 7.5, 10.5, 14.0), np.deg2rad(g.uniform(-30, 30, 4)),
+                 g.uniform(0.3, 2.4, 4), strict=True)]  # fmt: skip
+    x, _ = O.beats([(p, (0, 0, 0), 1.0) for p in truth], tx, rx, snr_db=20.0, rng=g, rho=-0.7)
+    d = FMCWData(x, W, PAIRS, pos, chirp_interval=INTERVAL, chirp_offset=OFFSET)
+    objs = pl.Pipeline(sensor_height=hs).run(d)
+    assert len(calls) == 1  # the one channel's; the beams are refitted, not searched
+    i = np.nonzero((objs.source == "height:exact") & (objs.label == "real"))[0]
+    assert len(i) == 4
+    for p in truth:
+        k = i[np.argmin(np.hypot(*(objs.positions[i, :2] - p[:2]).T))]
+        err, sigma = objs.positions[k, 2] - p[2], np.sqrt(objs.covariance[k, 2, 2])
+        assert abs(err) < 0.01 and abs(err) <= 5 * sigma, (p, err, sigma)
+
+
 def test_a_beamformed_height_aligns_the_channels_sample_by_sample():
     # the level channels summed towards a static object: each channel's echo arrives
     # u (v - v_0) / c early, a tenth of a cell across the row at 30 degrees, and one phase a

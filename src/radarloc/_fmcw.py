@@ -340,53 +340,28 @@ def mover_height(det, j: int, data: FMCWData, frame: int, members, finder, h_s: 
                              velocity=det.velocity[j], u=u, taper=True, lost=lost)  # fmt: skip
 
 
-def beamformed_height(
-    data: FMCWData, frame: int, members, finder, h_s: float, *, distance: float,
-    velocity: float, u: float, taper: bool, lost=None,
-):  # fmt: skip
-    """The height of the object at ``distance`` (m) from the radar's beam steered to it.
+def beam_average(data: FMCWData, frame: int, members, *, distance: float, velocity: float,
+                 u: float, taper: bool, lost=None):  # fmt: skip
+    """The chirp average of the radar's beam steered to the object at ``distance`` (m).
 
     The radar's level channels (transmitter and receiver at one height, as the multipath
     model has them) on its virtual row are summed coherently towards the direction ``u``
     (NaN: no steering), with the TDM slot phases, the object's Doppler (``velocity``, m/s)
     and the channels' calibration taken out, so that it stands still in the chirp average
     with the gain of all those channels; chirps any of them lost are left out, and
-    ``taper`` applies a Hann taper over the chirps (with movers in the frame). ``finder``
-    (the pipeline's height finder) fits the average. Returns ``(h, h_std,
-    ground_distance, paths, amplitudes)`` of the fitted object within a range cell of
-    ``distance`` (``paths``: its direct, mixed and ground-bounced ranges, the Doppler shift
-    taken out, from the row's middle; ``amplitudes`` its echoes' in the beam, (3,)), None
-    where there is none, it is unresolved, or fewer than two channels are level.
+    ``taper`` applies a Hann taper over the chirps (with movers in the frame). Returns
+    ``(x, f_D)``: the beam's chirps (chirps, N), for the height finder to average, and the
+    Doppler frequency taken out (Hz); None where fewer than two channels are level or no
+    chirp is left.
     """
-    from .array.angle import azimuth_row
-    from .results import HeightStatus
-
     w = data.waveform
-    members = np.asarray(members)
-    pt, pr = data.positions[data.pairs[members, 0]], data.positions[data.pairs[members, 1]]
-    ch = members[azimuth_row(pt + pr)]
-    pt, pr = data.positions[data.pairs[ch, 0]], data.positions[data.pairs[ch, 1]]
-    level = np.abs(pt[:, 2] - pr[:, 2]) < 1e-5
-    ch, v = ch[level], (pt + pr)[level]
+    ch, v = _level_row(data, members)
     if ch.size < 2:
         return None
     m = w.chirps_per_frame
     lam = w.phase_wavelength(distance)
     fd = 2 * (velocity if np.isfinite(velocity) else 0.0) / lam
-    steer = np.ones((ch.size, 1), complex)
-    if np.isfinite(u):
-        # each channel's echo arrives u (v - v_bar) / c early, so its phase turns with the
-        # sweep's frequency at each sample, f_0 + S (t - tau) (FMCW.phase_wavelength's, not
-        # averaged): aligned sample by sample (a true time delay), the channels' echoes
-        # add at one range; one phase a channel would leave them a fraction of a cell
-        # apart across the row, smeared in the sum. The ground paths arrive from a little
-        # further round (their direction cosine smaller by about 2 h h_s / R^2) and stay
-        # that much apart: aligned on the row's middle (v_bar the mean) they spread about
-        # their own range, where aligned on one end all of them would shift, the fitted
-        # height with them (up to 10 sigma at 20 dB a sample)
-        t = np.arange(w.samples_per_chirp) / w.sample_rate
-        f_t = w.carrier + w.slope * t - float(w.beat_frequency(distance))
-        steer = np.exp(2j * np.pi * np.outer(u * (v[:, 0] - v[:, 0].mean()) / C, f_t))
+    steer = _steering(w, v, u, distance)
     if data.chirp_offset is not None:
         steer = steer * np.exp(-2j * np.pi * fd * data.chirp_offset[ch])[:, None]
     if data.channel_gain is not None:
@@ -401,6 +376,67 @@ def beamformed_height(
     if taper and x.shape[0] >= 3:
         t = np.hanning(x.shape[0] + 2)[1:-1]
         x = x * (t / t.mean())[:, None]
+    return x, fd
+
+
+def _level_row(data: FMCWData, members) -> tuple[np.ndarray, np.ndarray]:
+    """The level channels of the radar's virtual row and their positions ``p_t + p_r``.
+
+    Level: transmitter and receiver at one height, as the multipath model has them.
+    """
+    from .array.angle import azimuth_row
+
+    members = np.asarray(members)
+    pt, pr = data.positions[data.pairs[members, 0]], data.positions[data.pairs[members, 1]]
+    ch = members[azimuth_row(pt + pr)]
+    pt, pr = data.positions[data.pairs[ch, 0]], data.positions[data.pairs[ch, 1]]
+    level = np.abs(pt[:, 2] - pr[:, 2]) < 1e-5
+    return ch[level], (pt + pr)[level]
+
+
+def _steering(w, v: np.ndarray, u: float, distance: float) -> np.ndarray:
+    """Weights (C, N) that align the row's channels (virtual positions ``v``) on ``u``.
+
+    Ones where ``u`` is NaN (no steering).
+    """
+    steer = np.ones((v.shape[0], 1), complex)
+    if np.isfinite(u):
+        # each channel's echo arrives u (v - v_bar) / c early, so its phase turns with the
+        # sweep's frequency at each sample, f_0 + S (t - tau) (FMCW.phase_wavelength's, not
+        # averaged): aligned sample by sample (a true time delay), the channels' echoes
+        # add at one range; one phase a channel would leave them a fraction of a cell
+        # apart across the row, smeared in the sum. The ground paths arrive from a little
+        # further round (their direction cosine smaller by about 2 h h_s / R^2) and stay
+        # that much apart: aligned on the row's middle (v_bar the mean) they spread about
+        # their own range, where aligned on one end all of them would shift, the fitted
+        # height with them (up to 10 sigma at 20 dB a sample)
+        t = np.arange(w.samples_per_chirp) / w.sample_rate
+        f_t = w.carrier + w.slope * t - float(w.beat_frequency(distance))
+        steer = np.exp(2j * np.pi * np.outer(u * (v[:, 0] - v[:, 0].mean()) / C, f_t))
+    return steer
+
+
+def beamformed_height(
+    data: FMCWData, frame: int, members, finder, h_s: float, *, distance: float,
+    velocity: float, u: float, taper: bool, lost=None,
+):  # fmt: skip
+    """The height of the object at ``distance`` (m) from the radar's beam steered to it.
+
+    ``finder`` (the pipeline's height finder) fits :func:`beam_average`'s chirp average
+    (the arguments are its). Returns ``(h, h_std, ground_distance, paths, amplitudes)`` of
+    the fitted object within a range cell of ``distance`` (``paths``: its direct, mixed and
+    ground-bounced ranges, the Doppler shift taken out, from the row's middle;
+    ``amplitudes`` its echoes' in the beam, (3,)), None where there is none, it is
+    unresolved, or fewer than two channels are level.
+    """
+    from .results import HeightStatus
+
+    w = data.waveform
+    beam = beam_average(data, frame, members, distance=distance, velocity=velocity, u=u,
+                        taper=taper, lost=lost)  # fmt: skip
+    if beam is None:
+        return None
+    x, fd = beam
     res = finder(x, w, sensor_height=h_s)
     if not len(res.direct):
         return None
@@ -415,39 +451,86 @@ def beamformed_height(
             paths - shift, res.amplitudes[i])  # fmt: skip
 
 
-def static_heights(data: FMCWData, frame: int, members, finder, h_s: float, res, velocity, u,
-                   *, taper: bool, lost=None):  # fmt: skip
-    """``res`` (the height finder's objects of one channel) with heights from their beams.
+#: Objects whose paths lie within this many range cells (beyond the spread) of one being
+#: refitted on its beam are refitted with it; the others are held where their one-channel
+#: fit put them (their echoes barely move the object's).
+NEAR_CELLS = 4.0
 
-    Each object with a direction ``u`` (finite) and a height is fitted again on the radar's
-    level channels summed towards it (:func:`beamformed_height` at its direct range and
-    radial ``velocity``, NaN: still): the gain of all those channels, a fraction of the one
-    channel's errors. Where that fit finds it, its height, sigma, ground distance, paths
-    and amplitudes are the beam's; elsewhere the one channel's stay. A radar with one level
-    channel keeps ``res``.
+
+def static_heights(data: FMCWData, frame: int, members, h_s: float, res, velocity, u,
+                   *, taper: bool, lost=None, spread: float = 1.0):  # fmt: skip
+    """``res`` (the exact height finder's objects of one channel) with heights from beams.
+
+    Each still object (``velocity`` under half a Doppler bin, or NaN) with a direction
+    ``u`` (finite) and a resolved height is fitted again on the radar's level channels
+    summed towards it, each aligned sample by sample (:func:`_steering`): the gain of all
+    of them, a fraction of the one channel's errors. The beam holds the frame's other
+    objects too, smeared across the row (aligned for another direction), so nothing is
+    detected or searched there: the object and those within :data:`NEAR_CELLS` cells of
+    its paths are started at their one-channel fits and fitted jointly
+    (:func:`~radarloc.multipath.fit.refit_multipath`), the others' echoes projected out at
+    their fitted ranges. Where the beam's fit keeps the object within a range cell and
+    resolved, its height, ground distance, paths and amplitudes are the beam's, its sigma
+    the larger of the two fits' (the beam's weighs no rival hypotheses, the one channel's
+    search did); elsewhere the one channel's stay. A radar with one level channel, or a
+    real beat, keeps ``res``.
     """
     import dataclasses
 
+    from .multipath.fit import refit_multipath
+    from .multipath.model import vp_eval
     from .results import HeightStatus
 
+    w = data.waveform
     t = len(res.direct)
-    if not t or np.asarray(members).size < 2:
+    ch, v = _level_row(data, members)
+    if not t or ch.size < 2 or not w.complex_beat or data.chirp_interval is None:
         return res
+    # every channel's chirp average once (the still objects' Doppler is none)
+    x = data.samples[frame, ch]
+    keep = np.ones(x.shape[:2]) if lost is None else (~lost[ch]).astype(float)
+    if taper and x.shape[1] >= 3:
+        keep = keep * np.hanning(x.shape[1] + 2)[1:-1]
+    if not (keep.sum(axis=1) > 0).all():
+        return res
+    avg = np.einsum("cm,cmn->cn", keep / keep.sum(axis=1, keepdims=True), x)
+    if data.channel_gain is not None:
+        avg = avg * data.channel_gain[ch][:, None]
     names = ("direct", "indirect", "height", "height_std", "ground_distance", "amplitudes")
     cols = {k: np.array(getattr(res, k)) for k in names}
+    seeds = np.isfinite(res.direct) & np.isfinite(res.indirect)
+    still = ~(np.abs(np.asarray(velocity, float)) >= _half_bin(data))
+    reach = spread + NEAR_CELLS * w.range_resolution
     changed = False
     for i in range(t):
-        if (not np.isfinite(u[i]) or res.status[i] == HeightStatus.UNRESOLVED
-                or not np.isfinite(res.height[i])):  # fmt: skip
+        if (not np.isfinite(u[i]) or not still[i] or not seeds[i]
+                or not np.isfinite(res.height[i])
+                or res.status[i] == HeightStatus.UNRESOLVED):  # fmt: skip
             continue
-        out = beamformed_height(data, frame, members, finder, h_s, distance=float(res.direct[i]),
-                                velocity=float(velocity[i]), u=float(u[i]), taper=taper,
-                                lost=lost)  # fmt: skip
-        if out is None:
+        steer = _steering(w, v, float(u[i]), float(res.direct[i]))
+        beam = np.sum(steer * avg, axis=0) / ch.size
+        near = (seeds & (res.direct <= res.indirect[i] + reach)
+                & (res.indirect >= res.direct[i] - reach))  # fmt: skip
+        far = seeds & ~near
+        others = None
+        if far.any():
+            theta = np.concatenate((res.direct[far], res.indirect[far] - res.direct[far]))
+            beam = vp_eval(w, beam, theta[None, :], int(far.sum()), False, False)[2][0]
+            others = (res.direct[far], res.indirect[far])
+        fit = refit_multipath(beam, w, sensor_height=h_s, direct=res.direct[near],
+                              indirect=res.indirect[near], max_spread=spread,
+                              others=others)  # fmt: skip
+        if not len(fit.direct):
             continue
-        h, h_std, ground, paths, amps = out
-        cols["height"][i], cols["height_std"][i], cols["ground_distance"][i] = h, h_std, ground
-        cols["direct"][i], cols["indirect"][i] = paths[0], paths[2]
-        cols["amplitudes"][i] = amps
+        j = int(np.argmin(np.abs(fit.direct - res.direct[i])))
+        if (abs(fit.direct[j] - res.direct[i]) > w.range_resolution
+                or fit.status[j] == HeightStatus.UNRESOLVED or not np.isfinite(fit.height[j])
+                or not np.isfinite(fit.height_std[j])):  # fmt: skip
+            continue
+        cols["height"][i] = fit.height[j]
+        cols["height_std"][i] = max(float(fit.height_std[j]), float(res.height_std[i]))
+        cols["ground_distance"][i] = fit.ground_distance[j]
+        cols["direct"][i], cols["indirect"][i] = fit.direct[j], fit.indirect[j]
+        cols["amplitudes"][i] = fit.amplitudes[j]
         changed = True
     return dataclasses.replace(res, **cols) if changed else res

@@ -510,9 +510,10 @@ class Pipeline:
             v, u, u_std, more = fmcw.moving(det, data, sensor, h_s, centre, res, u, u_std,
                                             height=height)  # fmt: skip
             # each object's height again from the level channels summed towards it
-            res = fmcw.static_heights(data, frame, members, finder, h_s, res, v[0], u,
-                                      taper=weights is not None, lost=lost)  # fmt: skip
-            results[(tx, rx)] = res
+            if cfg.height == "exact":
+                res = fmcw.static_heights(data, frame, members, h_s, res, v[0], u,
+                                          taper=weights is not None, lost=lost)  # fmt: skip
+                results[(tx, rx)] = res
             if more is not None:  # movers with heights get their traversability too
                 z = more["positions"][:, 2]
                 known = np.isfinite(z) & (more["label"] == "real")

@@ -451,6 +451,116 @@ def _disagreement(f: _Fit, members: list, gi: int, rivals: list, hs: float) -> n
     return out
 
 
+def _problem(xs, w: FMCW, hs: float, spread: float, a_ref, r_min: float, thr):
+    """The fit's problem of validated samples ``xs`` (N,): ``(problem, unit, groups)``.
+
+    Fitted at a peak magnitude of 1 (ranges and heights are scale-invariant; powers of
+    samples near the float range's ends would overflow), amplitudes scaled back by
+    ``unit``; ``a_ref`` and ``thr`` as :func:`_fit_targets` (None: computed here, ``groups``
+    then the detector's peak groups on these samples, else empty).
+    """
+    n = xs.shape[0]
+    real = not w.complex_beat
+    xs, scale = unit_peak(xs[None, :])
+    xs, unit = xs[0], float(scale[0])
+    x_fit = xs.astype(np.float64 if real else np.complex128)
+    noise = _noise_variance(x_fit, real)
+    if real:
+        # grid search on the analytic signal (each real echo Re(A e) -> about the tone A e);
+        # the final fit uses the exact real model
+        spec = np.fft.fft(xs.astype(float))
+        spec[n // 2 + 1 :] = 0.0
+        spec[1 : (n + 1) // 2] *= 2.0
+        xs = np.fft.ifft(spec)
+    xs = xs.astype(np.complex128)
+    if a_ref is None:
+        a_ref = math.sqrt(float(hann_power(xs, 4 * n).max()))
+    found = []
+    if thr is None:  # the detector's, on the same samples
+        spec, ranges, _ = profile(x_fit, w, r_min)
+        thr = threshold(spec, DETECT_PFA, DETECT_DYN_DB)
+        found = peak_groups(spec, ranges, thr, spread) if thr is not None else []
+        thr = np.inf if thr is None else thr
+    return _Problem(w, xs, x_fit, spread, real, a_ref, noise, r_min, thr, hs), unit, found
+
+
+def _finish(pb: _Problem, best: _Fit, widen: np.ndarray, unit: float,
+            others: tuple | None = None) -> HeightResult:  # fmt: skip
+    """The targets of the fit ``best``, their height sigmas widened by ``widen`` (metres).
+
+    ``others``: ``(AB, ACB)`` of objects held out of the fit (their echoes projected out of
+    the samples); what the fit cannot explain at their paths is theirs.
+    """
+    widen = widen.copy()
+    widen[widen <= SAME_HEIGHT] = 0.0  # (rivals that are the same solution do not count)
+    # rivals with the same objects at other heights widen the sigma; rivals that disagree on
+    # how many objects there are (infinite disagreement) leave them unresolved
+    unresolved = widen == np.inf
+    w, spread, hs = pb.w, pb.spread, pb.hs
+    if pb.misfit(best):  # what the model cannot explain: the targets whose echoes it overlaps
+        at = _residual_peak(best.resid, w, pb.r_min, pb.thr)
+        r1, dr = best.starts()
+        near = np.ones(best.t_n, bool)
+        if at is not None and ((r1 - spread <= at) & (at <= r1 + dr + spread)).any():
+            near = (r1 - spread <= at) & (at <= r1 + dr + spread)
+        elif at is not None and others is not None and (
+            (others[0] - spread <= at) & (at <= others[1] + spread)
+        ).any():
+            near = np.zeros(best.t_n, bool)
+        unresolved |= near
+        widen = np.where(near, np.inf, widen)  # no height the model vouches for
+    # merged echoes: the Gauss-Newton sigma of a nearly singular fit is too small; the
+    # cost's own profile along the spread says how far the height can move
+    prof = np.array([_profile_sigma(pb, best, t, hs) for t in range(best.t_n)])
+    widen = np.sqrt(widen**2 + prof**2)
+    return _result(best.theta, best.resid, best.amps, best.jac, hs, unit, unresolved, widen,
+                   n=pb.x_fit.shape[0], real=pb.real)  # fmt: skip
+
+
+def refit_multipath(samples: object, waveform: FMCW, *, sensor_height: float, direct: object,
+                    indirect: object, max_spread: float = 1.0,
+                    others: tuple | None = None) -> HeightResult:  # fmt: skip
+    """The exact fit of known targets, started at their echoes: nothing detected or searched.
+
+    For samples that hold the targets another fit found (:func:`height_finder` on one
+    channel) with more gain, such as a MIMO radar's level channels summed towards one of
+    them: every target is started on the grid near its ``direct`` range ``AB`` (the others
+    at theirs, ground paths ``ACB``; metres, (T,)) and all are fitted jointly, their
+    sigmas the fit's with the cost's profile along each spread; a target near what the fit
+    cannot explain is ``unresolved``. The number of
+    targets and which echoes are whose are the starts': rival hypotheses the first fit
+    weighed are not weighed again. ``others``, ``(AB, ACB)`` arrays of objects whose echoes
+    were projected out of ``samples``: a misfit at their paths leaves the targets resolved.
+    """
+    w = waveform
+    if not isinstance(w, FMCW):
+        raise ValidationError(f"waveform must be an FMCW, got {type(w).__name__}")
+    x = integrate_frames(samples)
+    if x.ndim != 1 or x.shape[-1] != w.samples_per_chirp:
+        raise ValidationError(
+            f"samples must integrate to one chirp of {w.samples_per_chirp}, got {x.shape}"
+        )
+    check_kind(x, w)
+    if not np.isfinite(x).all():
+        raise ValidationError("the frame average of samples must be finite")
+    hs = float(as_float("sensor_height", sensor_height, positive=True))
+    spread = float(as_float("max_spread", max_spread, positive=True))
+    r1 = np.asarray(as_float("direct", direct, positive=True), float).reshape(-1)
+    r2 = np.asarray(as_float("indirect", indirect, positive=True), float).reshape(-1)
+    if r1.shape != r2.shape or not (r2 >= r1).all():
+        raise ValidationError("indirect must hold one path >= its direct range per target")
+    if r1.size == 0:
+        return _result(np.zeros(0), np.zeros(0), np.zeros((0, 3), complex), None, hs, 1.0,
+                       np.zeros(0, bool), np.zeros(0))  # fmt: skip
+    pb, unit, _ = _problem(x, w, hs, spread, None, DETECT_MIN_RANGE, None)
+    # each target started afresh on the grid near its direct range, against the others'
+    # fits (the first fit's optimum may be a basin the better data leave), then polished
+    best = pb.start(r1.copy(), r1.copy(), np.minimum(r2 - r1, spread), None)
+    if others is not None:
+        others = tuple(np.asarray(o, float).reshape(-1) for o in others)
+    return _finish(pb, best, np.zeros(best.t_n), unit, others)
+
+
 def _fit_targets(
     xs: np.ndarray, w: FMCW, hs: float, guess: np.ndarray, spread: float, a_ref: float | None,
     *, r_min: float = 0.0, thr: float | None = None, groups: list | None = None,
@@ -472,39 +582,18 @@ def _fit_targets(
     ``unresolved`` (sigma infinite), as are targets near what the final fit cannot explain
     (no height is vouched for).
     """
-    n = xs.shape[0]
-    real = not w.complex_beat
-    # fitted at a peak magnitude of 1 (ranges and heights are scale-invariant; powers of
-    # samples near the float range's ends would overflow), amplitudes scaled back
-    xs, scale = unit_peak(xs[None, :])
-    xs, unit = xs[0], float(scale[0])
-    x_fit = xs.astype(np.float64 if real else np.complex128)
-    noise = _noise_variance(x_fit, real)
-    if real:
-        # grid search on the analytic signal (each real echo Re(A e) -> about the tone A e);
-        # the final fit uses the exact real model
-        spec = np.fft.fft(xs.astype(float))
-        spec[n // 2 + 1 :] = 0.0
-        spec[1 : (n + 1) // 2] *= 2.0
-        xs = np.fft.ifft(spec)
-    xs = xs.astype(np.complex128)
     if guess.size == 0:
-        return _result(np.zeros(0), np.zeros(0), np.zeros((0, 3), complex), None, hs, unit,
+        return _result(np.zeros(0), np.zeros(0), np.zeros((0, 3), complex), None, hs, 1.0,
                        np.zeros(0, bool), np.zeros(0))  # fmt: skip
-    if a_ref is None:
-        a_ref = math.sqrt(float(hann_power(xs, 4 * n).max()))
-    if thr is None or groups is None:  # fit_multipath: the detector's, on the same samples
-        spec, ranges, _ = profile(x_fit, w, r_min)
-        thr = threshold(spec, DETECT_PFA, DETECT_DYN_DB)
-        found = peak_groups(spec, ranges, thr, spread) if thr is not None else []
-        thr = np.inf if thr is None else thr
+    pb, unit, found = _problem(xs, w, hs, spread, a_ref, r_min, None if groups is None else thr)
+    if groups is None:  # fit_multipath: the detector's groups, on the same samples
         # each guess with the detected group of its peak (a guess nothing was found at:
         # a group of itself)
         groups = []
         for g in guess.tolist():
             near = [gr for gr in found if any(abs(r - g) <= 1e-9 for r, _ in gr)]
             groups.append(near[0] if near else [(g, 1.0)])
-    pb = _Problem(w, xs, x_fit, spread, real, a_ref, noise, r_min, thr, hs)
+    xs, a_ref = pb.xs, pb.a_ref
     best = pb.fit(*_initial(xs, w, guess, spread, a_ref))
     members = list(range(guess.size))  # the group each target came from (-1: the residual)
     widen = np.zeros(best.t_n)  # extra height sigma: the rivals' disagreement, metres
@@ -523,24 +612,7 @@ def _fit_targets(
         # the search's rivals are the optima it reached, not every one the data allow
         for t in range(best.t_n):
             widen[t] = max(widen[t], _echo_doubt(pb, best, t))
-    widen[widen <= SAME_HEIGHT] = 0.0  # (rivals that are the same solution do not count)
-    # rivals with the same objects at other heights widen the sigma; rivals that disagree on
-    # how many objects there are (infinite disagreement) leave them unresolved
-    unresolved = widen == np.inf
-    if pb.misfit(best):  # what the model cannot explain: the targets whose echoes it overlaps
-        at = _residual_peak(best.resid, w, r_min, thr)
-        r1, dr = best.starts()
-        near = np.ones(best.t_n, bool)
-        if at is not None and ((r1 - spread <= at) & (at <= r1 + dr + spread)).any():
-            near = (r1 - spread <= at) & (at <= r1 + dr + spread)
-        unresolved |= near
-        widen = np.where(near, np.inf, widen)  # no height the model vouches for
-    # merged echoes: the Gauss-Newton sigma of a nearly singular fit is too small; the
-    # cost's own profile along the spread says how far the height can move
-    prof = np.array([_profile_sigma(pb, best, t, hs) for t in range(best.t_n)])
-    widen = np.sqrt(widen**2 + prof**2)
-    return _result(best.theta, best.resid, best.amps, best.jac, hs, unit, unresolved, widen,
-                   n=n, real=real)  # fmt: skip
+    return _finish(pb, best, widen, unit)
 
 
 #: Grid optima of one target :func:`_echo_doubt` weighs.
