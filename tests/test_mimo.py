@@ -368,7 +368,8 @@ def test_an_object_in_one_channel_only_is_a_phantom_not_reported():
             assert abs(objs.positions[spurious, 2] - 1.4) < 0.05
 
 
-def test_static_heights_come_from_each_objects_beam():
+@pytest.mark.parametrize("timing", [True, False])
+def test_static_heights_come_from_each_objects_beam(timing):
     # one level channel's chirp average gave heights 5.1 mm RMS (26 mm at worst) over 60
     # such scenes at 20 dB a sample; the twelve channels summed towards each object give
     # the gain of all of them (1.1 mm RMS, 4.5 mm at worst), within their sigmas: aligned
@@ -384,7 +385,8 @@ def test_static_heights_come_from_each_objects_beam():
         r, h, az = g.uniform(4, 15), g.uniform(0.2, 2.5), np.deg2rad(g.uniform(-30, 30))
         still = ((r * np.sin(az), r * np.cos(az), h), (0, 0, 0), 1.0)
         x, _ = O.beats([still], tx, rx, snr_db=20.0, rng=g, rho=-0.7)
-        d = FMCWData(x, W, PAIRS, pos, chirp_interval=INTERVAL, chirp_offset=OFFSET)
+        d = (FMCWData(x, W, PAIRS, pos, chirp_interval=INTERVAL, chirp_offset=OFFSET)
+             if timing else FMCWData(x, W, PAIRS, pos))  # (without it: no velocities)  # fmt: skip
         objs = Pipeline(sensor_height=hs).run(d)
         i = np.nonzero((objs.source == "height:exact") & (objs.label == "real"))[0]
         assert len(i) == 1

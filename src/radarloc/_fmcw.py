@@ -484,7 +484,7 @@ def static_heights(data: FMCWData, frame: int, members, h_s: float, res, velocit
     w = data.waveform
     t = len(res.direct)
     ch, v = _level_row(data, members)
-    if not t or ch.size < 2 or not w.complex_beat or data.chirp_interval is None:
+    if not t or ch.size < 2 or not w.complex_beat:
         return res
     # every channel's chirp average once (the still objects' Doppler is none)
     x = data.samples[frame, ch]
@@ -499,7 +499,8 @@ def static_heights(data: FMCWData, frame: int, members, h_s: float, res, velocit
     names = ("direct", "indirect", "height", "height_std", "ground_distance", "amplitudes")
     cols = {k: np.array(getattr(res, k)) for k in names}
     seeds = np.isfinite(res.direct) & np.isfinite(res.indirect)
-    still = ~(np.abs(np.asarray(velocity, float)) >= _half_bin(data))
+    speed = np.abs(np.asarray(velocity, float))  # NaN: none measured (no chirp timing)
+    still = ~(speed >= _half_bin(data)) if data.chirp_interval is not None else np.ones(t, bool)
     reach = spread + NEAR_CELLS * w.range_resolution
     changed = False
     for i in range(t):
