@@ -282,7 +282,7 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
         dx = r * det.u[j] if np.isfinite(det.u[j]) and not det.ambiguous[j] else np.nan
         found = height(j) if height is not None and abs(det.velocity[j]) >= half_bin else None
         if found is not None:
-            h, h_std, _, paths, _ = found
+            h, h_std, _, paths = found
             heights[j] = h_std
             # over the ground from the fitted direct path (the mover's Doppler out of its
             # beat) and the height: its sigma carries the height's through (h - h_s) / ground
@@ -423,11 +423,10 @@ def beamformed_height(
     """The height of the object at ``distance`` (m) from the radar's beam steered to it.
 
     ``finder`` (the pipeline's height finder) fits :func:`beam_average`'s chirp average
-    (the arguments are its). Returns ``(h, h_std, ground_distance, paths, amplitudes)`` of
-    the fitted object within a range cell of ``distance`` (``paths``: its direct, mixed and
-    ground-bounced ranges, the Doppler shift taken out, from the row's middle;
-    ``amplitudes`` its echoes' in the beam, (3,)), None where there is none, it is
-    unresolved, or fewer than two channels are level.
+    (the arguments are its). Returns ``(h, h_std, ground_distance, paths)`` of the fitted
+    object within a range cell of ``distance`` (``paths``: its direct, mixed and
+    ground-bounced ranges, the Doppler shift taken out, from the row's middle), None where
+    there is none, it is unresolved, or fewer than two channels are level.
     """
     from .results import HeightStatus
 
@@ -448,7 +447,7 @@ def beamformed_height(
     shift = fd * C / (2 * w.slope)
     paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
     return (float(res.height[i]), float(res.height_std[i]), float(res.ground_distance[i]),
-            paths - shift, res.amplitudes[i])  # fmt: skip
+            paths - shift)  # fmt: skip
 
 
 #: Objects whose paths lie within this many range cells (beyond the spread) of one being

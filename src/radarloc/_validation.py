@@ -24,6 +24,7 @@ __all__ = [
     "broadcast_shape",
     "check_positive",
     "frozen",
+    "cached_call",
 ]
 
 
@@ -215,3 +216,14 @@ def quiet_fp(fn):
 
     return wrapper
 
+
+
+def cached_call(fn, *args):
+    """``fn(*args)`` through its ``functools.lru_cache``, uncached if an argument is not hashable.
+
+    (A window given as a list, say.)
+    """
+    try:
+        return fn(*args)
+    except TypeError:
+        return fn.__wrapped__(*args)

@@ -18,7 +18,7 @@ import numpy as np
 import scipy.fft
 
 from .._signal import as_samples
-from .._validation import as_int
+from .._validation import as_int, cached_call
 from ..errors import ValidationError
 from ..spectral import window as spectral_window
 
@@ -116,11 +116,7 @@ def _map(xs: np.ndarray, window, doppler_window, n_r: int, n_d: int, remove_stat
         xs = xs - xs.mean(axis=-2, keepdims=True)
     low = single or xs.dtype in (np.float32, np.complex64)
     out = xs.astype(np.complex64 if low else np.complex128)  # a copy, rounded once
-    try:
-        w2 = _weights(window, doppler_window, m, n, n_d, low)
-    except TypeError:  # an unhashable window spec (e.g. a list): not cached
-        w2 = _weights.__wrapped__(window, doppler_window, m, n, n_d, low)
-    out *= w2
+    out *= cached_call(_weights, window, doppler_window, m, n, n_d, low)
     spec = scipy.fft.fft2(out, s=(n_d, n_r), axes=(-2, -1), overwrite_x=True)
     return spec[..., : n_r // 2] if not np.iscomplexobj(xs) else spec
 

@@ -24,6 +24,7 @@ import numpy as np
 import scipy.special
 
 from .. import _accel
+from .._validation import cached_call
 from ..analysis.crlb import crb_direction, crb_frequency, crb_velocity
 from ..constants import C
 from ..data import FMCWData
@@ -133,10 +134,7 @@ def _enbw(window: object, n: int) -> float:
 
     In units of the noise power of an unwindowed, ``1 / n``-normalised cell.
     """
-    try:
-        return _enbw_of(window, n)
-    except TypeError:  # an unhashable window spec (e.g. a list): not cached
-        return _enbw_of.__wrapped__(window, n)
+    return cached_call(_enbw_of, window, n)
 
 
 @functools.lru_cache(maxsize=32)
@@ -432,32 +430,33 @@ def _uniform_step(xs: np.ndarray) -> float | None:
 
 
 def _directions(z: np.ndarray, xs: np.ndarray, lam: float, noise_amp: float, angle: str):
-    """``(u, u_std, ambiguous)`` of each direction in a row's amplitudes ``z`` (C,)."""
-    if xs.size < 2 or np.ptp(xs) <= 0:
-        return [(np.nan, np.nan, False)]
-    step = _uniform_step(xs) if angle != "fft" else None
-    if step is not None and xs.size >= 4:
-        order = np.argsort(xs)
-        zz = z[order]
-        kmax = max(1, xs.size // 3)
-        res = _SUPER[angle](zz, "mdl" if kmax > 1 else 1)
-        f = res.frequencies[res.valid][:kmax]
-        amps = res.amplitudes[res.valid][:kmax]
-        # a component 20 dB under the strongest is the array's model error (near field,
-        # element gains), not an echo: sidelobes of a uniform row are at -13 dB
-        keep = np.abs(amps) >= 0.1 * np.abs(amps).max() if amps.size else amps.astype(bool)
-        f, amps = f[keep], amps[keep]
-        if f.size:
-            # element c at x_c: phase -k x_c u, so the tone over the sorted row is
-            # f = -step u / lambda cycles per element
-            f = (f + 0.5) % 1.0 - 0.5
-            u = -f * lam / step
-            ok = np.abs(u) <= 1
-            out = []
-            for ui, ai in zip(u[ok], amps[ok], strict=True):
-                var = crb_direction(xs, np.abs(ai) ** 2 / max(noise_amp, 1e-300), wavelength=lam)
-                out.append((float(ui), float(np.sqrt(var)), bool(step > lam / 2 * (1 + 1e-6))))
-            if out:
-                return out
+    """``(u, u_std, ambiguous)`` of each direction in a row's amplitudes ``z`` (C,).
+
+    By the super-resolution estimator ``angle`` on the uniform row ``xs`` (4 or more
+    elements: :func:`detect_mimo` checks); the beamformer's one direction where it finds
+    none.
+    """
+    step = _uniform_step(xs)
+    order = np.argsort(xs)
+    kmax = max(1, xs.size // 3)
+    res = _SUPER[angle](z[order], "mdl" if kmax > 1 else 1)
+    f = res.frequencies[res.valid][:kmax]
+    amps = res.amplitudes[res.valid][:kmax]
+    # a component 20 dB under the strongest is the array's model error (near field,
+    # element gains), not an echo: sidelobes of a uniform row are at -13 dB
+    keep = np.abs(amps) >= 0.1 * np.abs(amps).max() if amps.size else amps.astype(bool)
+    f, amps = f[keep], amps[keep]
+    if f.size:
+        # element c at x_c: phase -k x_c u, so the tone over the sorted row is
+        # f = -step u / lambda cycles per element
+        f = (f + 0.5) % 1.0 - 0.5
+        u = -f * lam / step
+        ok = np.abs(u) <= 1
+        out = []
+        for ui, ai in zip(u[ok], amps[ok], strict=True):
+            var = crb_direction(xs, np.abs(ai) ** 2 / max(noise_amp, 1e-300), wavelength=lam)
+            out.append((float(ui), float(np.sqrt(var)), bool(step > lam / 2 * (1 + 1e-6))))
+        if out:
+            return out
     az = azimuth(z[None, :], xs, lam, noise_amp)
     return [(float(az.u[0]), float(az.u_std[0]), bool(az.ambiguous[0]))]

@@ -517,6 +517,27 @@ def _finish(pb: _Problem, best: _Fit, widen: np.ndarray, unit: float,
                    n=pb.x_fit.shape[0], real=pb.real)  # fmt: skip
 
 
+def _checked(samples, w, sensor_height, max_spread) -> tuple[np.ndarray, float, float]:
+    """The checked frame average (N,) of ``samples``, the sensor height and the spread."""
+    if not isinstance(w, FMCW):
+        raise ValidationError(f"waveform must be an FMCW, got {type(w).__name__}")
+    x = integrate_frames(samples)
+    if x.shape[-1] != w.samples_per_chirp:
+        raise ValidationError(
+            f"samples have {x.shape[-1]} per chirp; the waveform has {w.samples_per_chirp}"
+        )
+    check_kind(x, w)
+    if not np.isfinite(x).all():  # finite samples whose average overflows
+        raise ValidationError("the frame average of samples must be finite")
+    hs = float(as_float("sensor_height", sensor_height, positive=True))
+    return x, hs, float(as_float("max_spread", max_spread, positive=True))
+
+
+def _no_targets(hs: float) -> HeightResult:
+    return _result(np.zeros(0), np.zeros(0), np.zeros((0, 3), complex), None, hs, 1.0,
+                   np.zeros(0, bool), np.zeros(0))  # fmt: skip
+
+
 def refit_multipath(samples: object, waveform: FMCW, *, sensor_height: float, direct: object,
                     indirect: object, max_spread: float = 1.0,
                     others: tuple | None = None) -> HeightResult:  # fmt: skip
@@ -533,25 +554,13 @@ def refit_multipath(samples: object, waveform: FMCW, *, sensor_height: float, di
     were projected out of ``samples``: a misfit at their paths leaves the targets resolved.
     """
     w = waveform
-    if not isinstance(w, FMCW):
-        raise ValidationError(f"waveform must be an FMCW, got {type(w).__name__}")
-    x = integrate_frames(samples)
-    if x.ndim != 1 or x.shape[-1] != w.samples_per_chirp:
-        raise ValidationError(
-            f"samples must integrate to one chirp of {w.samples_per_chirp}, got {x.shape}"
-        )
-    check_kind(x, w)
-    if not np.isfinite(x).all():
-        raise ValidationError("the frame average of samples must be finite")
-    hs = float(as_float("sensor_height", sensor_height, positive=True))
-    spread = float(as_float("max_spread", max_spread, positive=True))
+    x, hs, spread = _checked(samples, w, sensor_height, max_spread)
     r1 = np.asarray(as_float("direct", direct, positive=True), float).reshape(-1)
     r2 = np.asarray(as_float("indirect", indirect, positive=True), float).reshape(-1)
     if r1.shape != r2.shape or not (r2 >= r1).all():
         raise ValidationError("indirect must hold one path >= its direct range per target")
     if r1.size == 0:
-        return _result(np.zeros(0), np.zeros(0), np.zeros((0, 3), complex), None, hs, 1.0,
-                       np.zeros(0, bool), np.zeros(0))  # fmt: skip
+        return _no_targets(hs)
     pb, unit, _ = _problem(x, w, hs, spread, None, DETECT_MIN_RANGE, None)
     # each target started afresh on the grid near its direct range, against the others'
     # fits (the first fit's optimum may be a basin the better data leave), then polished
@@ -583,8 +592,7 @@ def _fit_targets(
     (no height is vouched for).
     """
     if guess.size == 0:
-        return _result(np.zeros(0), np.zeros(0), np.zeros((0, 3), complex), None, hs, 1.0,
-                       np.zeros(0, bool), np.zeros(0))  # fmt: skip
+        return _no_targets(hs)
     pb, unit, found = _problem(xs, w, hs, spread, a_ref, r_min, None if groups is None else thr)
     if groups is None:  # fit_multipath: the detector's groups, on the same samples
         # each guess with the detected group of its peak (a guess nothing was found at:
@@ -815,18 +823,7 @@ def height_finder(
     True
     """
     w = waveform
-    if not isinstance(w, FMCW):
-        raise ValidationError(f"waveform must be an FMCW, got {type(w).__name__}")
-    x = integrate_frames(samples)
-    if x.shape[-1] != w.samples_per_chirp:
-        raise ValidationError(
-            f"samples have {x.shape[-1]} per chirp; the waveform has {w.samples_per_chirp}"
-        )
-    check_kind(x, w)
-    if not np.isfinite(x).all():  # finite samples whose average overflows
-        raise ValidationError("the frame average of samples must be finite")
-    hs = float(as_float("sensor_height", sensor_height, positive=True))
-    spread = float(as_float("max_spread", max_spread, positive=True))
+    x, hs, spread = _checked(samples, w, sensor_height, max_spread)
     q = float(as_float("pfa", pfa))
     if not 0 < q < 1:
         raise ValidationError(f"pfa={pfa!r} must lie in (0, 1)")

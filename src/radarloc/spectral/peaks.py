@@ -14,7 +14,7 @@ import scipy.fft
 import scipy.optimize
 import scipy.signal
 
-from .._validation import as_float, as_int, is_int
+from .._validation import as_float, as_int, cached_call, is_int
 from ..errors import ValidationError
 from ._common import as_samples
 
@@ -55,10 +55,7 @@ def window(name: object, n: int) -> np.ndarray:
 
 def _window(name: object, n: int) -> np.ndarray:
     try:
-        try:
-            return _cached_window(name, n)
-        except TypeError:  # an unhashable window spec (e.g. a list): not cached
-            return scipy.signal.get_window(name, n, fftbins=True)
+        return cached_call(_cached_window, name, n)
     except (ValueError, TypeError) as exc:
         raise ValidationError(
             f"window={name!r} is not a window scipy.signal.get_window knows "
