@@ -104,6 +104,21 @@ def chirp_weights(det, data: FMCWData, chirps: int) -> np.ndarray | None:
     return w / w.mean()
 
 
+def _chirp_averages(data: FMCWData, frame: int, chans, lost, weights) -> np.ndarray:
+    """Each channel's chirp average (C, N) over the chirps it kept.
+
+    ``weights`` (:func:`chirp_weights`, None: the plain mean) fall on the kept chirps of the
+    first channel, as they did on those of the channel the heights came from.
+    """
+    x = data.samples[frame, chans]  # (C, chirps, N)
+    keep = np.ones(x.shape[:2]) if lost is None else (~lost[chans]).astype(float)
+    if weights is not None:
+        taper = np.zeros(x.shape[1])
+        taper[np.nonzero(keep[0])[0][: len(weights)]] = weights
+        keep = keep * taper[None, :]
+    return np.einsum("cm,cmn->cn", keep / np.maximum(keep.sum(axis=1, keepdims=True), 1e-300), x)
+
+
 def _direct_amplitudes(data: FMCWData, frame: int, lost, chans, res, weights):
     """Each object's direct-echo amplitude on channels ``chans``, the ground paths apart.
 
@@ -116,14 +131,7 @@ def _direct_amplitudes(data: FMCWData, frame: int, lost, chans, res, weights):
 
     w = data.waveform
     t = len(res.direct)
-    x = data.samples[frame, chans]  # (C, chirps, N)
-    keep = np.ones(x.shape[:2] + (1,)) if lost is None else (~lost[chans][..., None]).astype(float)
-    if weights is not None:  # over the kept chirps of the channel the heights came from
-        taper = np.zeros(x.shape[1])
-        taper[np.nonzero(keep[0, :, 0])[0][: len(weights)]] = weights
-        keep = keep * taper[None, :, None]
-    # chirp averages over the chirps each channel kept
-    x = (x * keep).sum(axis=1) / np.maximum(keep.sum(axis=1), 1e-300)
+    x = _chirp_averages(data, frame, chans, lost, weights)
     n = w.samples_per_chirp
     cells = np.abs(np.fft.fft(x[0])) ** 2
     var = float(np.median(cells) / np.log(2.0)) / n  # per chirp-averaged sample
@@ -457,13 +465,14 @@ NEAR_CELLS = 4.0
 
 
 def static_heights(data: FMCWData, frame: int, members, h_s: float, res, velocity, u,
-                   *, taper: bool, lost=None, spread: float = 1.0):  # fmt: skip
+                   *, weights=None, lost=None, spread: float = 1.0):  # fmt: skip
     """``res`` (the exact height finder's objects of one channel) with heights from beams.
 
     Each still object (``velocity`` under half a Doppler bin, or NaN) with a direction
     ``u`` (finite) and a resolved height is fitted again on the radar's level channels
-    summed towards it, each aligned sample by sample (:func:`_steering`): the gain of all
-    of them, a fraction of the one channel's errors. The beam holds the frame's other
+    summed towards it (chirp averages weighted by ``weights``, :func:`chirp_weights`), each
+    aligned sample by sample (:func:`_steering`): the gain of all of them, a fraction of
+    the one channel's errors. The beam holds the frame's other
     objects too, smeared across the row (aligned for another direction), so nothing is
     detected or searched there: the object and those within :data:`NEAR_CELLS` cells of
     its paths are started at their one-channel fits and fitted jointly
@@ -485,14 +494,11 @@ def static_heights(data: FMCWData, frame: int, members, h_s: float, res, velocit
     ch, v = _level_row(data, members)
     if not t or ch.size < 2 or not w.complex_beat:
         return res
-    # every channel's chirp average once (the still objects' Doppler is none)
-    x = data.samples[frame, ch]
-    keep = np.ones(x.shape[:2]) if lost is None else (~lost[ch]).astype(float)
-    if taper and x.shape[1] >= 3:
-        keep = keep * np.hanning(x.shape[1] + 2)[1:-1]
-    if not (keep.sum(axis=1) > 0).all():
-        return res
-    avg = np.einsum("cm,cmn->cn", keep / keep.sum(axis=1, keepdims=True), x)
+    if lost is not None and lost[ch].all(axis=1).any():
+        return res  # a channel without a chirp in this frame
+    # every channel's chirp average once (the still objects' Doppler is none), tapered as
+    # the one channel's (``weights``: chirp_weights)
+    avg = _chirp_averages(data, frame, ch, lost, weights)
     if data.channel_gain is not None:
         avg = avg * data.channel_gain[ch][:, None]
     names = ("direct", "indirect", "height", "height_std", "ground_distance", "amplitudes")

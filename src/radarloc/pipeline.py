@@ -512,7 +512,7 @@ class Pipeline:
             # each object's height again from the level channels summed towards it
             if cfg.height == "exact":
                 res = fmcw.static_heights(data, frame, members, h_s, res, v[0], u,
-                                          taper=weights is not None, lost=lost)  # fmt: skip
+                                          weights=weights, lost=lost)  # fmt: skip
                 results[(tx, rx)] = res
             if more is not None:  # movers with heights get their traversability too
                 z = more["positions"][:, 2]
