@@ -298,7 +298,9 @@ def detect_mimo(
     # every peak at once: one product over the samples, then over the chirps
     y_slow = np.moveaxis((x.reshape(-1, n) @ np.exp(-2j * np.pi * np.outer(t_n, fb_c)))
                          .reshape(ch.size, m, k_p), -1, 0)  # (K, C, M)  # fmt: skip
-    fd = periodogram_peak(y_slow, t_m, fd_c, 0.5 / m)
+    # cycles a loop are known modulo 1 (whole turns between loops are not seen): the one in
+    # [-0.5, 0.5), which the beat's range-Doppler coupling below takes (folds are TDM's)
+    fd = (periodogram_peak(y_slow, t_m, fd_c, 0.5 / m) + 0.5) % 1.0 - 0.5
     y_fast = np.moveaxis(np.exp(-2j * np.pi * np.outer(fd, t_m)) @ x, 1, 0)  # (K, C, N)
     fb = periodogram_peak(y_fast, t_n, fb_c, 0.5 / n)
     e = np.exp(-2j * np.pi * np.outer(fb, t_n))  # (K, N)
@@ -306,7 +308,9 @@ def detect_mimo(
     if data.channel_gain is not None:  # the calibration (TI's compRangeBiasAndRxChanPhase)
         amps = amps * data.channel_gain[ch]
     fold, doubt = np.zeros(k_p), np.zeros(k_p, bool)
-    if dt is not None and k_p and xs.size >= 2 and np.ptp(offsets[row]) > 0:
+    # (antennas all at one place, as a capture read without a board puts them, say nothing
+    # of the folds: the channels' phases are then the array's, unknown, not the Doppler's)
+    if dt is not None and k_p and xs.size >= 2 and np.ptp(offsets[row]) > 0 and np.ptp(xs) > 0:
         fold, doubt = _doppler_folds(amps[:, row], offsets[row] / dt, fd, xs, lam, var / (m * n))
     fd_hz = (fd + fold) / dt if dt is not None else np.zeros(k_p)
     amps = tdm_compensate(amps, fd_hz, offsets)

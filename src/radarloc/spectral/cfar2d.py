@@ -148,6 +148,10 @@ def peaks_2d(
         raise ValidationError(
             f"power and detections must be one (D, R) map each, got {p.shape} and {det.shape}"
         )
+    # wrapped round, an axis of one cell makes a cell its own neighbour, and one of two cells
+    # gives it the same neighbour on both sides (which the tie rule cannot order): such an
+    # axis is read as open
+    circular = (bool(circular[0]) and p.shape[0] > 2, bool(circular[1]) and p.shape[1] > 2)
     if _accel.available():
         idx = np.argwhere(_k._local_peaks(np.ascontiguousarray(p), np.ascontiguousarray(det),
                                           *map(bool, circular)))  # fmt: skip
