@@ -119,8 +119,10 @@ def test_bad_captures_name_the_problem(tmp_path):
         read_dca1000(p, adc_bits=10, **kw)
     with pytest.raises(ValidationError, match="first_frame=3"):
         read_dca1000(p, partial="drop", first_frame=3, **kw)
-    with pytest.raises(ValidationError, match="must be even"):
-        read_dca1000(p, waveform=_wave(n=3), tx_positions=TX1, rx_positions=RX2)
+    # complex pairs run through the stream: an odd count a chirp pairs across chirps, an odd
+    # count a frame cannot be
+    with pytest.raises(ValidationError, match="3 complex samples a frame .* must hold an even"):
+        read_dca1000(p, waveform=_wave(n=3), tx_positions=TX1, rx_positions=[[0, 0, 0]])
     with pytest.raises(ValidationError, match="4 receive lanes"):
         read_dca1000(p, waveform=_wave(), tx_positions=TX1, rx_positions=[[0, 0, 0]] * 5,
                      device="xwr14xx")

@@ -559,8 +559,9 @@ def test_calibration_lines_are_checked(tmp_path):
     )
     p = tmp_path / "p.cfg"
     for line, match in (
-        ("compRangeBiasAndRxChanPhase 0.0 1 0 1 0", "has 2 channel factors; the capture has "
-         "2 chirps a loop x 4 receivers = 8"),
+        ("compRangeBiasAndRxChanPhase 0.0 1 0 1 0", r"has 2 channel factors; expected TI's "
+         r"table .*covering TX3\) or one per virtual channel of the capture \(2 chirps a loop "
+         "x 4 receivers = 8"),
         ("compRangeBiasAndRxChanPhase 0.0 1 0 1", "has 4 values"),
         ("compRangeBiasAndRxChanPhase 0.0" + " 2 0" * 8, r"must lie in \[-1, 1\]"),
         ("compRangeBiasAndRxChanPhase 500" + " 1 0" * 8, "outside"),

@@ -133,9 +133,10 @@ def test_sdk_profile_every_capture_field(tmp_path):
     [
         (("adcCfg 2 1", "adcCfg 2 0"), r"p.cfg:\d+: complex=True contradicts complex=False"),
         (("chirpCfg 1 1 0 0 0 0 0 4", "chirpCfg 1 1 0 0 0 0 0 2"), "TX2, which .* not enable"),
-        (("chirpCfg 1 1 0 0 0 0 0 4", "chirpCfg 1 1 0 0 0 0 0 6"), "one transmitter per chirp"),
+        (("chirpCfg 1 1 0 0 0 0 0 4", "chirpCfg 1 1 0 0 0 0 0 5"),
+         r"p.cfg:10: txEnableMask=5: a chirp transmits on one transmitter \(TDM\)"),
         (("chirpCfg 1 1 0 0 0 0 0 4\n", ""), "chirp 1 of the frame has no chirpCfg"),
-        (("profileCfg 0 77 7 6 60", "profileCfg 0 77 7 40 60"), "after rampEndTime 60 us"),
+        (("profileCfg 0 77 7 6 60", "profileCfg 0 77 7 6 20"), "longer than the ramp"),
         (("profileCfg 0 77 7 6 60 0 0 60 1 64 2000 0 0 30", "profileCfg 0 77 7 6 60 0 0 60"),
          r"p.cfg:8: profileCfg has 8 values; expected 14"),
         (("adcCfg 2 1", "adcCfg 2 x1"), r"p.cfg:6: adcCfg adcOutputFmt='x1' is not a number"),
@@ -433,7 +434,7 @@ def test_layout_file_equals_the_board_table(tmp_path):
         (("profileCfg 0 77", "profileCfg 0 1e308"), r"p.cfg:8: carrier"),
         (("0 60 1 64 2000", "0 60 1 64 0"), "p.cfg:8"),
         (("channelCfg 15 5 0", "channelCfg -1 5 0"), "rxChannelEn=-1"),
-        (("channelCfg 15 5 0", "channelCfg 15 5.5 0"), "txChannelEn"),
+        (("channelCfg 15 5 0", "channelCfg 15 4.5 0"), "TX1, which .* not enable"),  # atoi: 4
         (("frameCfg 0 1 3", "frameCfg 0 100000 3"), "chirp 2 of the frame has no chirpCfg"),
     ],
 )
@@ -449,3 +450,126 @@ def test_extreme_config_values_are_one_line_errors(tmp_path, capsys, edit, match
                  "--sensor-height", "0.5", "--out", str(tmp_path / "o")])  # fmt: skip
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and err[0].startswith("radarloc: error: ")
+
+
+# -- what real recorders and boards add ---------------------------------------------------
+
+
+def test_runs_of_exact_zeros_are_lost_chirps(tmp_path):
+    # a UDP recorder that assumes another packet size leaves a frame's tail as zeros
+    x = _signal(3, 2, 4, 3, 64)
+    raw = bytearray(_encode(x, "non-interleaved", swap=True))
+    frame = len(raw) // 3
+    cut = 1000  # bytes of frame 1's end never written
+    raw[2 * frame - cut : 2 * frame] = bytes(cut)
+    # a real capture's own zeros (a value now and then, runs under 16 values) are samples
+    raw[10:14] = bytes(4)
+    (tmp_path / "c.bin").write_bytes(bytes(raw))
+    cap = open_dca1000(tmp_path / "c.bin", config=_cfg(tmp_path))
+    d = cap.read()
+    assert d.lost is not None and not d.lost[0].any() and not d.lost[2].any()
+    # frame 1's last 500 values: the last loop's TX3 chirp of RX2-RX4 (64 complex samples =
+    # 128 values each) and RX1's last 116 values of that chirp
+    want = np.zeros((8, 3), bool)
+    want[4:, 2] = True
+    np.testing.assert_array_equal(d.lost[1], want)
+    assert any("frame 1 holds 500 values in runs" in r for r in cap.report)
+
+
+def test_boards_must_fit_the_profile(tmp_path):
+    cfg = _cfg(tmp_path)  # xwr18xx-style: TX1 and TX3, non-interleaved
+    with pytest.raises(ValidationError, match="IWR1642BOOST has 2 tx antennas; tx \\[2\\]"):
+        open_dca1000(tmp_path / "x.bin", config=cfg, board="IWR1642BOOST")
+    inter = PROFILE.format(swap=1, loops=3).replace("adcbufCfg -1 0 1 1 1", "adcbufCfg 0 1 0 1")
+    cfg14 = _cfg(tmp_path, text=inter, name="p14.cfg")
+    with pytest.raises(ValidationError, match="IWR1843BOOST .*non-interleaved lanes; a "
+                       "profile with the interleaved layout"):
+        open_dca1000(tmp_path / "x.bin", config=cfg14, board="IWR1843BOOST")
+    x = _signal(1, 2, 4, 3, 64)
+    (tmp_path / "c.bin").write_bytes(_encode(x, "interleaved", swap=True))  # SampleSwap 1
+    d = read_dca1000(tmp_path / "c.bin", config=cfg14, board="IWR1443BOOST")
+    lam = d.waveform.wavelength
+    np.testing.assert_allclose(d.positions[:2, 0], [0.0, -2 * lam])  # TX1, TX3: 2 lambda
+
+
+def test_a_profiles_sign_table_is_not_applied_twice(tmp_path):
+    from pathlib import Path
+
+    data = Path(__file__).parent / "data" / "ti_profiles"
+    x = _signal(1, 3, 4, 32, 256)
+    (tmp_path / "c.bin").write_bytes(_encode(x, "non-interleaved", swap=True))
+    # TI's out-of-box AOP profile writes the turned feeds (RX2, RX4) into its factors
+    aop = read_ti_config(data / "rospkg-ethz-asl_6843AOP_shortRange_30fps.cfg")
+    d = read_dca1000(tmp_path / "c.bin", config=aop, board="IWR6843AOP")
+    np.testing.assert_array_equal(d.channel_gain, np.tile([1, -1, 1, -1], 3))
+    # the people-tracking profile's factors are all 1 (its antPhaseRot holds the signs)
+    pt = read_ti_config(data / "toolbox_AOP_6m_default.cfg")
+    w = pt.waveform
+    y = _signal(1, 3, 4, w.chirps_per_frame, w.samples_per_chirp)
+    (tmp_path / "p.bin").write_bytes(_encode(y, "non-interleaved", swap=True))
+    d = read_dca1000(tmp_path / "p.bin", config=pt, board="IWR6843AOP")
+    np.testing.assert_array_equal(d.channel_gain, np.tile(board("IWR6843AOP").rx_sign, 3))
+
+
+def test_calibration_line_is_tis_table(tmp_path):
+    from radarloc.array import ChannelCalibration
+
+    g = np.exp(1j * np.linspace(0, 2, 8)) * np.linspace(1, 0.5, 8)
+    cal = ChannelCalibration(0.031, g, np.zeros(8), 5, 30.0)
+    line = cal.ti_command(tx=(0, 2), rx=(0, 1, 2, 3), device_tx=3)
+    assert len(line.split()) == 2 + 2 * 12  # the command, the bias, 12 pairs
+    cfg = _cfg(tmp_path, text=PROFILE.format(swap=1, loops=3) + line + "\n")
+    c = read_ti_config(cfg)
+    np.testing.assert_allclose(c.channel_gain, g, atol=1e-5)  # printed to 5 decimals
+    assert c.channel_factors[4:8] == (1 + 0j,) * 4  # TX2 not used: 1
+    with pytest.raises(ValidationError, match="2 x 4 channels of a device with 2 TX"):
+        cal.ti_command(tx=(0, 2), rx=(0, 1, 2, 3), device_tx=2)
+
+
+def test_cli_counts_the_commands_it_ignores(tmp_path, capsys):
+    from radarloc.cli import main
+
+    x = _signal(2, 2, 4, 3, 64)
+    (tmp_path / "c.bin").write_bytes(_encode(x, "non-interleaved", swap=True))
+    cfg = _cfg(tmp_path)
+    args = ["run", "--data", str(tmp_path / "c.bin"), "--radar-config", str(cfg),
+            "--sensor-height", "0.5"]  # fmt: skip
+    assert main([*args, "--out", str(tmp_path / "o1")]) == 0
+    err = capsys.readouterr().err
+    assert "3 commands that do not change the capture ignored; --verbose lists them" in err
+    assert "guiMonitor" not in err
+    assert main([*args, "--out", str(tmp_path / "o2"), "--verbose"]) == 0
+    err = capsys.readouterr().err
+    assert "guiMonitor ignored" in err and "--verbose lists them" not in err
+
+
+def test_a_recording_started_inside_a_loop_is_found_and_realigned(tmp_path):
+    import tdm_oracle as O
+    from radarloc.array import detect_mimo
+    from test_ti_profiles import _pack
+
+    text = (
+        "channelCfg 15 7 0\nadcCfg 2 1\nadcbufCfg -1 0 1 1 1\n"
+        "profileCfg 0 77 30 0 30 0 0 60 1 256 10000 0 0 30\n"
+        "chirpCfg 0 0 0 0 0 0 0 1\nchirpCfg 1 1 0 0 0 0 0 4\nchirpCfg 2 2 0 0 0 0 0 2\n"
+        "frameCfg 0 2 64 0 40 1 0\n"
+    )
+    cfg = read_ti_config(_cfg(tmp_path, text=text))
+    tx, rx = board("IWR1843BOOST").positions(O.LAMBDA, tx=cfg.chirp_tx, rx=cfg.rx)
+    az = np.deg2rad(30.0)
+    x, _ = O.beats([((8 * np.sin(az), 8 * np.cos(az), 0.0), (0, 0, 0), 1.0)], tx, rx,
+                   snr_db=30.0, rng=5, frames=3)  # fmt: skip
+    x = np.moveaxis((800 * x).reshape(3, 3, 4, O.LOOPS, O.N), 3, 1)  # (f, loops, tx, rx, n)
+    stream = _pack(x, interleaved=False, swap=True)
+    chirp = 4 * O.N * 2 * 2  # bytes of one chirp of all four receivers
+    (tmp_path / "c.bin").write_bytes(stream[chirp:])  # the recording starts at chirp 1
+    with pytest.warns(RadarlocWarning, match="TX slots rotated by 1 .*first_chirp=2"):
+        open_dca1000(tmp_path / "c.bin", config=cfg, board="IWR1843BOOST",
+                     partial="drop").read(0, 1)  # fmt: skip
+    cap = open_dca1000(tmp_path / "c.bin", config=cfg, board="IWR1843BOOST", partial="drop",
+                       first_chirp=2)  # fmt: skip
+    d = cap.read(0, 1)  # no warning: the slots are the profile's
+    assert len(cap) == 2 and not any("rotated" in r for r in cap.report)
+    det = detect_mimo(d)
+    j = int(np.argmax(det.snr_db))
+    assert abs(abs(det.u[j]) - np.sin(az)) < 0.01 and abs(det.range[j] - 8.0) < 0.05

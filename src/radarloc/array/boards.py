@@ -12,7 +12,7 @@ TI's tables from them up to that constant. Angles depend on ``tx + rx`` alone; m
 heights depend on each antenna's own height, so where that matters and the board is not one
 of these, give a layout file.
 
-Boards not listed (AWR2944EVM among them) need a layout file: see
+Boards not listed (AWR2944EVM and AWR1843AOP among them) need a layout file: see
 :func:`radarloc.io.load_layout`.
 """
 
@@ -100,6 +100,20 @@ _ISK_SOURCE = (
     "a wavelength in elevation, TX1-TX3 two wavelengths, RX half a wavelength apart"
 )
 
+_XWR14_SOURCE = (
+    "TI mmWave SDK 2.x xwr14xx mmw demo (MmwDemo_parseProfileAndChirpConfig): TX1 and TX3 "
+    "form the azimuth row (numTxAntAzim), TX2 the elevation row (validProfileHasElevation); "
+    "the antenna board is the one AWR1843BOOST took over: TX1-TX3 two wavelengths apart in "
+    "azimuth, TX2 one wavelength from TX1 and half a wavelength higher, RX half a "
+    "wavelength apart; OpenRadar's IWR1443 frames (TX1, TX3 x RX1-4) as one 8-element row"
+)
+_XWR16_SOURCE = (
+    "TI mmWave SDK xwr16xx mmw demo: two transmitters, both in azimuth, 8 virtual antennas "
+    "in one row (numVirtualAntAzim = 2 x 4); TX1-TX2 two wavelengths apart, RX half a "
+    "wavelength apart (virtual order TX1 RX1-4 then TX2 RX1-4, as the xwr package's "
+    "AWR1642Boost array reads it)"
+)
+
 #: The boards radarloc knows, by upper-case name.
 BOARDS: dict[str, Board] = {
     b.name: b
@@ -114,6 +128,16 @@ BOARDS: dict[str, Board] = {
         _board("IWR1843BOOST", "xwr18xx", [[0, 0], [-2, 1], [-4, 0]],
                [[0, 0], [-1, 0], [-2, 0], [-3, 0]], [1, 1, 1, 1],
                "as AWR1843BOOST (the same antenna board)"),
+        _board("IWR1443BOOST", "xwr14xx", [[0, 0], [-2, 1], [-4, 0]],
+               [[0, 0], [-1, 0], [-2, 0], [-3, 0]], [1, 1, 1, 1], _XWR14_SOURCE),
+        _board("AWR1443BOOST", "xwr14xx", [[0, 0], [-2, 1], [-4, 0]],
+               [[0, 0], [-1, 0], [-2, 0], [-3, 0]], [1, 1, 1, 1],
+               "as IWR1443BOOST (the same antenna board)"),
+        _board("IWR1642BOOST", "xwr16xx", [[0, 0], [-4, 0]],
+               [[0, 0], [-1, 0], [-2, 0], [-3, 0]], [1, 1, 1, 1], _XWR16_SOURCE),
+        _board("AWR1642BOOST", "xwr16xx", [[0, 0], [-4, 0]],
+               [[0, 0], [-1, 0], [-2, 0], [-3, 0]], [1, 1, 1, 1],
+               "as IWR1642BOOST (the same antenna board)"),
         _board("IWR6843AOP", "xwr68xx", [[0, 0], [-2, -2], [0, -2]],
                [[-1, -1], [-1, 0], [0, -1], [0, 0]], [1, -1, 1, -1],
                "TI mmWave industrial toolbox, 3D people tracking, IWR6843AOP configuration: "

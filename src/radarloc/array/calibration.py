@@ -49,9 +49,36 @@ class ChannelCalibration:
     frames: int
     snr_db: float
 
-    def ti_command(self) -> str:
-        """The mmWave SDK profile line that applies this calibration."""
-        parts = " ".join(f"{g.real:.5f} {g.imag:.5f}" for g in self.gain)
+    def ti_command(
+        self, *, tx: tuple[int, ...] | None = None, rx: tuple[int, ...] | None = None,
+        device_tx: int = 3,
+    ) -> str:
+        """The mmWave SDK profile line that applies this calibration.
+
+        Parameters
+        ----------
+        tx, rx : tuple of int, optional
+            The transmitter of each TDM slot and the receivers (0-based), in the channels'
+            order (``TIConfig.chirp_tx`` and ``TIConfig.rx``). With them the line is TI's
+            table: a factor for every pair ``tx * 4 + rx`` of a device with ``device_tx``
+            transmitters and 4 receivers (pairs not measured get 1), which the SDK's CLI
+            requires; without them, one factor per channel in the channels' order (read
+            back by :func:`radarloc.io.read_ti_config`, refused by TI's firmware).
+        device_tx : int
+            Transmitters of the device (2 on xwr16xx, 3 on xwr14xx/18xx/68xx).
+        """  # fmt: skip
+        gain = list(self.gain)
+        if tx is not None and rx is not None:
+            if len(tx) * len(rx) != len(gain) or max(tx) >= device_tx or max(rx) >= 4:
+                raise ValidationError(
+                    f"tx={tx}, rx={rx}: {len(tx)} x {len(rx)} channels of a device with "
+                    f"{device_tx} TX x 4 RX, but the calibration has {len(gain)} channels"
+                )
+            table = [1.0 + 0j] * (device_tx * 4)
+            for k, (t, r) in reversed(list(enumerate((t, r) for t in tx for r in rx))):
+                table[t * 4 + r] = gain[k]  # a transmitter used twice keeps its first slot's
+            gain = table
+        parts = " ".join(f"{g.real:.5f} {g.imag:.5f}" for g in gain)
         return f"compRangeBiasAndRxChanPhase {self.range_bias:.5f} {parts}"
 
 

@@ -28,7 +28,8 @@ ESTIMATOR_NAMES = ("fft", "relax", "matrix_pencil", "esprit", "prony")
 #: DCA1000 lane layouts (radarloc.io.DCA1000_DEVICES; a test keeps them equal).
 DCA1000_DEVICE_NAMES = ("xwr12xx", "xwr14xx", "xwr16xx", "xwr18xx", "xwr68xx")
 #: Evaluation boards (radarloc.array.BOARDS; a test keeps them equal).
-BOARD_NAMES = ("AWR1843BOOST", "IWR1843BOOST", "IWR6843AOP", "IWR6843ISK")
+BOARD_NAMES = ("AWR1443BOOST", "AWR1642BOOST", "AWR1843BOOST", "IWR1443BOOST", "IWR1642BOOST",
+               "IWR1843BOOST", "IWR6843AOP", "IWR6843ISK")
 
 #: Files written by the current command, for the message after an interruption.
 _WRITTEN: list[str] = []
@@ -319,6 +320,11 @@ def capture_options(p: argparse.ArgumentParser) -> None:
         "--packet-bytes", type=opt.bounded_int(2, 65536), default=1456, metavar="N",
         help="payload bytes of each UDP packet in a packet capture (the DCA1000's)",
     )  # fmt: skip
+    p.add_argument(
+        "--first-chirp", type=opt.bounded_int(0, 2**31), default=0, metavar="K",
+        help="chirps to skip at the start of the capture, for a recording that starts inside "
+        "a chirp loop (the reader says when the TX slots look rotated)",
+    )  # fmt: skip
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -426,6 +432,10 @@ def _parser() -> argparse.ArgumentParser:
         help="what to print on stdout; the files are written either way",
     )  # fmt: skip
     run.add_argument("--quiet", "-q", **quiet)
+    run.add_argument(
+        "--verbose", "-v", action="store_true",
+        help="list every profile command that does not change the capture (one line each)",
+    )  # fmt: skip
     run.set_defaults(func=_cmd_run)
 
     cal = command(

@@ -34,6 +34,7 @@ def _options(args: argparse.Namespace, config) -> dict:
         "origin": (0.0, 0.0, float(args.sensor_height)),
         "packet_bytes": args.packet_bytes,
         "partial": "drop" if args.drop_partial else "error",
+        "first_chirp": args.first_chirp,
     }
     if args.device is not None:
         opts["device"] = args.device
@@ -58,6 +59,7 @@ def _identity(args: argparse.Namespace, data, start: int, stop) -> dict:
         "adc_bits": args.adc_bits,
         "packet_bytes": args.packet_bytes,
         "drop_partial": bool(args.drop_partial),
+        "first_chirp": args.first_chirp,
     }
 
 
@@ -84,6 +86,19 @@ def _captures(data) -> list:
             "--radar-config needs --data CAPTURE.bin (a DCA1000 capture) or a folder of them"
         )
     return [p]
+
+
+def _print_notes(notes, *, verbose: bool) -> None:
+    """The profile's notes on stderr: what matters one line each, the ignored commands counted."""
+    from ..io.ti_config import IGNORED_NOTE as _IGNORED
+
+    ignored = [n for n in notes if n.endswith(_IGNORED)]
+    for note in notes:
+        if verbose or not note.endswith(_IGNORED):
+            print(f"radarloc: note: {note}", file=sys.stderr)
+    if ignored and not verbose:
+        print(f"radarloc: note: {len(ignored)} commands that do not change the capture "
+              "ignored; --verbose lists them", file=sys.stderr)  # fmt: skip
 
 
 def _num(v, fmt: str = ".6f") -> str:
@@ -168,8 +183,8 @@ def cmd_record(args: argparse.Namespace) -> int:
     files = _captures(args.data)
     folder = Path(args.data).is_dir()
     config = read_ti_config(*args.radar_config)
-    for note in config.notes if not args.quiet else ():
-        print(f"radarloc: note: {note}", file=sys.stderr)
+    if not args.quiet:
+        _print_notes(config.notes, verbose=getattr(args, "verbose", False))
     options = _options(args, config)
     caps = [open_dca1000(f, **options) for f in files]
     start, stop_arg = args.frames if args.frames is not None else (0, None)
@@ -290,6 +305,19 @@ def _range_doppler_png(args, out, cap, frame: int) -> None:
     _WRITTEN.append(str(out.path / "range_doppler.png"))
 
 
+def _family(args: argparse.Namespace, config) -> str:
+    """The device family of a run: --device, the configuration's, the board's, the layout's."""
+    from ..array import BOARDS
+
+    if args.device is not None:
+        return args.device
+    if config.device is not None:
+        return config.device
+    if args.board is not None and str(args.board).strip().upper() in BOARDS:
+        return BOARDS[str(args.board).strip().upper()].device
+    return "xwr14xx" if config.interleaved else "xwr18xx"
+
+
 def cmd_calibrate(args: argparse.Namespace) -> int:
     """Channel factors and range bias from a capture of a corner reflector at a known place."""
     import json
@@ -299,6 +327,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from ..errors import ValidationError
     from ..io import open_dca1000, read_ti_config
     from ..io.results import atomic_write
+    from ..io.ti_config import DEVICE_TX
 
     files = _captures(args.data)
     if len(files) != 1:
@@ -327,7 +356,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
              "phase_std_deg": math.degrees(s)}
             for (t, r), g, s in zip(pairs, cal.gain.tolist(), cal.phase_std.tolist(), strict=True)
         ],
-        "ti_command": cal.ti_command(),
+        "ti_command": cal.ti_command(tx=config.chirp_tx, rx=config.rx,
+                                     device_tx=DEVICE_TX[_family(args, config)]),
     }  # fmt: skip
     if args.format == "json":
         print(json.dumps(doc, indent=2))
@@ -339,7 +369,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             print(f"{c['tx']:>3} {c['rx']:>3} {c['gain_db']:>8.2f} {c['phase_deg']:>10.2f} "
                   f"{c['phase_std_deg']:>11.2f}")  # fmt: skip
         print("add to the profile (.cfg):")
-        print(cal.ti_command())
+        print(doc["ti_command"])
     if args.out is not None:
         atomic_write(args.out, json.dumps(doc, indent=2) + "\n")
     return 0

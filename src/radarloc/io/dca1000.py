@@ -35,10 +35,12 @@ from pathlib import Path
 import numpy as np
 
 from .._validation import as_int, as_positions
+from ..array.bpm import decode_bpm
 from ..data import FMCWData
 from ..errors import RadarlocWarning, ValidationError
 from ..limits import check_bytes
 from ..waveform import FMCW
+from . import _dca1000_checks as checks
 from . import _dca1000_packets as packets_
 from .results import atomic_write_bytes
 from .ti_config import TIConfig, read_ti_config
@@ -61,12 +63,6 @@ DCA1000_DEVICES = {
     "xwr14xx": "interleaved",
 }
 _LANES = 4  # interleaved devices always stream four lanes
-#: Fraction of values at the ADC's limits above which a capture is called clipped.
-CLIPPED_FRACTION = 1e-3
-#: Energy ratio far half / near half of the range axis above which I/Q order is doubted.
-MIRROR_RATIO = 4.0
-
-
 def _layout(device: str) -> str:
     if device not in DCA1000_DEVICES:
         raise ValidationError(f"device={device!r}; expected one of {sorted(DCA1000_DEVICES)}")
@@ -79,10 +75,12 @@ def _check_config(waveform: FMCW, n_tx: int, n_rx: int, device: str) -> str:
     lay = _layout(device)
     if lay == "interleaved" and n_rx > _LANES:
         raise ValidationError(f"{device} has {_LANES} receive lanes; got {n_rx} receivers")
-    if lay == "non-interleaved" and waveform.complex_beat and waveform.samples_per_chirp % 2:
+    per = waveform.chirps_per_frame * n_tx * n_rx * waveform.samples_per_chirp
+    if lay == "non-interleaved" and waveform.complex_beat and per % 2:
         raise ValidationError(
-            f"samples_per_chirp={waveform.samples_per_chirp}: complex {device} captures pack "
-            "samples in pairs (I0 I1 Q0 Q1), so it must be even"
+            f"{per} complex samples a frame ({waveform.chirps_per_frame} loops x {n_tx} tx x "
+            f"{n_rx} rx x {waveform.samples_per_chirp}): {device} captures pack samples in "
+            "pairs (I0 I1 Q0 Q1), so a frame must hold an even number"
         )
     return lay
 
@@ -101,8 +99,10 @@ def _decode(v: np.ndarray, w: FMCW, n_tx: int, n_rx: int, lay: str, swap: bool) 
     i, q = (1, 0) if swap else (0, 1)
     if lay == "non-interleaved":
         if w.complex_beat:
-            g = v.reshape(-1, loops, n_tx, n_rx, n // 2, 2, 2)
-            x = (g[..., i, :] + 1j * g[..., q, :]).reshape(-1, loops, n_tx, n_rx, n)
+            # pairs of samples run on through the stream (SWRA581's reader takes the file's
+            # values four at a time), so an odd sample count pairs across chirps
+            g = v.reshape(-1, 2, 2)
+            x = (g[:, i, :] + 1j * g[:, q, :]).reshape(-1, loops, n_tx, n_rx, n)
         else:
             x = v.reshape(-1, loops, n_tx, n_rx, n)
     else:
@@ -150,7 +150,7 @@ class DCA1000Capture:
     """
 
     def __init__(self, path, *, waveform, tx, rx, device, adc_bits, iq_swap, packets,
-                 packet_bytes, partial, config) -> None:  # fmt: skip
+                 packet_bytes, partial, config, first_chirp=0) -> None:  # fmt: skip
         self.path = Path(path)
         self.config = config
         self.rx_sign = None  # receivers' feed signs of the board (open_dca1000 sets them)
@@ -194,11 +194,17 @@ class DCA1000Capture:
             begin, end = 0, size
             if size % 2:
                 raise ValidationError(f"{p}: {size} bytes is not a whole number of int16 values")
-        self.first_frame = begin // fb
-        head_partial = begin % fb != 0
+        # a recording that starts inside a loop: frames start first_chirp chirps in
+        lanes = n_rx if self._lay == "non-interleaved" else _LANES
+        self._shift = first_chirp * lanes * waveform.samples_per_chirp * (
+            2 if waveform.complex_beat else 1) * 2
+        if self._shift >= end - begin:
+            raise ValidationError(f"first_chirp={first_chirp}: {p} holds fewer chirps")
+        self.first_frame = (begin - self._shift) // fb if begin > self._shift else 0
+        head_partial = begin > self._shift and (begin - self._shift) % fb != 0
         if head_partial:
             self.first_frame += 1
-        full, rest = divmod(end - self.first_frame * fb, fb)
+        full, rest = divmod(end - self._shift - self.first_frame * fb, fb)
         if rest and partial == "error":
             raise ValidationError(
                 f"{p}: {(end - begin) // 2} int16 values are {full} whole frames and "
@@ -218,6 +224,7 @@ class DCA1000Capture:
         self._n = int(full)
         self.report: tuple[str, ...] = tuple(report)
         self._checked = False
+        self._zeros_said = False
 
     def __len__(self) -> int:
         return self._n
@@ -234,7 +241,7 @@ class DCA1000Capture:
     def _raw(self, k: int, count: int) -> tuple[np.ndarray, np.ndarray | None]:
         """Values of frames ``first_frame + k ..`` and a lost-value mask (None if none)."""
         fb = self.frame_bytes
-        a = (self.first_frame + k) * fb
+        a = self._shift + (self.first_frame + k) * fb
         if self._index is None:
             v = self._mm[a : a + count * fb].view("<i2")  # read by offset, not mapped
             return v, None
@@ -270,22 +277,34 @@ class DCA1000Capture:
             ext, self.waveform, self.tx_positions.shape[0], self.rx_positions.shape[0],
             self._lay, self.iq_swap,
         )  # fmt: skip
+        n_tx, n_rx = self.tx_positions.shape[0], self.rx_positions.shape[0]
+        zeros = checks.zero_runs(v)
+        if zeros is not None:  # a recorder's cut packets: zeros where samples were
+            mask = zeros if mask is None else mask | zeros
+            if not self._zeros_said:
+                self._zeros_said = True
+                self.report += (checks.zeros_note(self.path, start, zeros.reshape(count, -1)),)
         lost = None
         if mask is not None:
-            m = _decode(mask.astype(np.float64), self.waveform, self.tx_positions.shape[0],
-                        self.rx_positions.shape[0], self._lay, False)  # fmt: skip
+            m = _decode(mask.astype(np.float64), self.waveform, n_tx, n_rx, self._lay, False)
             lost = np.abs(m).max(axis=-1) > 0
         if not self._checked:
             self._checked = True
-            self._inspect(ext, x, lost)
-        n_tx, n_rx = self.tx_positions.shape[0], self.rx_positions.shape[0]
+            notes = checks.first_frame_notes(self, ext, x, lost)
+            for note in notes:
+                warnings.warn(note, RadarlocWarning, stacklevel=2)
+            self.report += tuple(notes)
+        cfg = self.config
+        if cfg is not None and cfg.bpm is not None:  # two transmitters a chirp, coded
+            x, lost = decode_bpm(x, pair=cfg.bpm, receivers=n_rx, slots=n_tx, lost=lost)
         pairs = np.array([(t, n_tx + r) for t in range(n_tx) for r in range(n_rx)], np.int64)
         pos = np.vstack([self.tx_positions, self.rx_positions])
         interval = offset = gain = None
         bias = 0.0
-        if self.config is not None:  # TDM: chirp t of a loop starts t chirp periods in
-            period = self.config.chirp_period
-            interval, offset = n_tx * period, pairs[:, 0] * period
+        if cfg is not None:  # TDM: slot t of a loop starts t chirp periods in (BPM: its pair's)
+            period = cfg.chirp_period
+            interval = n_tx * period
+            offset = np.asarray(cfg.chirp_slot, np.int64)[pairs[:, 0]] * period
             gain = np.asarray(self.config.channel_gain) if self.config.channel_gain else None
             bias = self.config.range_bias
         if self.rx_sign is not None:  # the board's turned feeds, as part of the calibration
@@ -301,37 +320,6 @@ class DCA1000Capture:
         stop = self._n if stop is None else min(stop, self._n)
         for k in range(start, stop):
             yield self.read(k, k + 1)
-
-    def _inspect(self, ext: np.ndarray, x: np.ndarray, lost) -> None:
-        """Warn of what the first frame read says about the capture: clipping, mirrored I/Q.
-
-        ``ext``: the frame's sign-extended ADC values; ``x`` its samples.
-        """
-        notes = []
-        top = (1 << (self.adc_bits - 1)) - 1
-        clipped = np.count_nonzero((ext >= top) | (ext <= -top - 1)) / max(ext.size, 1)
-        if clipped > CLIPPED_FRACTION:
-            notes.append(
-                f"{self.path}: {clipped:.1%} of the values are at the {self.adc_bits}-bit "
-                "ADC's limits: the receiver saturates (lower the RX gain), or adc_bits is "
-                "wrong for this capture"
-            )
-        if self.waveform.complex_beat and self.waveform.samples_per_chirp >= 16:
-            xs = x[0] if lost is None else np.where(lost[0][..., None], 0, x[0])
-            spec = (np.abs(np.fft.fft(xs - xs.mean(axis=-1, keepdims=True))) ** 2).sum((0, 1))
-            n = spec.size
-            near, far = spec[1 : n // 2].sum(), spec[n // 2 + 1 :].sum()
-            if far > MIRROR_RATIO * max(near, 1e-300):
-                notes.append(
-                    f"{self.path}: {far / max(near, 1e-300):.1f}x more energy in the far half "
-                    "of the range axis than in the near half: a mirrored spectrum, as when I "
-                    f"and Q are read in the wrong order (now {'Q' if self.iq_swap else 'I'} "
-                    "first; adcbufCfg SampleSwap / iq_swap)"
-                )
-        for note in notes:
-            warnings.warn(note, RadarlocWarning, stacklevel=3)
-        self.report = self.report + tuple(notes)
-
 
 def _positions(config, board, tx_positions, rx_positions, n_tx, n_rx, wavelength, origin):
     from ..array import Board
@@ -372,6 +360,7 @@ def open_dca1000(
     packets: bool | str = "auto",
     packet_bytes: int = packets_.DEFAULT_PAYLOAD,
     partial: str = "error",
+    first_chirp: int = 0,
 ) -> DCA1000Capture:
     """Open a DCA1000 capture for reading frame by frame (see :func:`read_dca1000`)."""
     if config is not None and not isinstance(config, TIConfig):
@@ -420,6 +409,8 @@ def open_dca1000(
     if packets not in ("auto", True, False):
         raise ValidationError(f"packets={packets!r}; expected 'auto', True or False")
     packet_bytes = as_int("packet_bytes", packet_bytes, 2)
+    first_chirp = as_int("first_chirp", first_chirp, 0)
+    _check_board(board, config, device)
     tx, rx = _positions(config, board, tx_positions, rx_positions, n_tx, n_rx,
                         waveform.wavelength, origin)  # fmt: skip
     if tx.shape[0] == 0 or rx.shape[0] == 0:
@@ -427,17 +418,40 @@ def open_dca1000(
     cap = DCA1000Capture(
         path, waveform=waveform, tx=tx, rx=rx, device=device, adc_bits=adc_bits,
         iq_swap=iq_swap, packets=packets, packet_bytes=packet_bytes, partial=partial,
-        config=config,
+        config=config, first_chirp=first_chirp,
     )  # fmt: skip
     cap.rx_sign = _rx_sign(board, config, rx.shape[0])
     return cap
+
+
+def _check_board(board, config, device: str) -> None:
+    """A board of another device family than the capture's is an error, not a guess."""
+    from ..array import BOARDS, Board
+    from ..array import board as get_board
+
+    if board is None:
+        return
+    b = board if isinstance(board, Board) else get_board(board)
+    if BOARDS.get(b.name) is not b:
+        return  # a layout file's device is a default unless it says one
+    fam = config.device if config is not None and config.device is not None else None
+    if fam is not None and fam != b.device:
+        raise ValidationError(f"board {b.name} is an {b.device} board; the capture's is {fam}")
+    if DCA1000_DEVICES[b.device] != DCA1000_DEVICES[device]:
+        what = "a profile" if config is not None else "a capture"
+        raise ValidationError(
+            f"board {b.name} ({b.device}) streams {DCA1000_DEVICES[b.device]} lanes; "
+            f"{what} with the {DCA1000_DEVICES[device]} layout ({device}) cannot come from it"
+        )
 
 
 def _rx_sign(board, config, n_rx: int) -> np.ndarray | None:
     """The board's receiver feed signs for the capture's receivers, None where all are +1.
 
     A receiver whose feed is turned by 180 degrees (IWR6843AOP: RX2, RX4) sees every echo
-    with the opposite sign: angles need it undone.
+    with the opposite sign: angles need it undone. A profile whose
+    ``compRangeBiasAndRxChanPhase`` is not all ones (a measured calibration, or TI's
+    out-of-box AOP profiles, which write the feeds' signs there) already undoes it.
     """
     from ..array import Board
     from ..array import board as get_board
@@ -445,6 +459,10 @@ def _rx_sign(board, config, n_rx: int) -> np.ndarray | None:
     if board is None:
         return None
     b = board if isinstance(board, Board) else get_board(board)
+    if config is not None and any(g != 1 for g in config.channel_factors):
+        # a measured calibration (TI's measureRangeBiasAndRxChanPhase, radarloc calibrate)
+        # or a profile's own sign table already holds the turned feeds: not turned twice
+        return None
     pick = list(config.rx) if config is not None else list(range(n_rx))
     sign = np.asarray(b.rx_sign, float)[pick]
     return None if (sign == 1).all() else sign
@@ -496,6 +514,10 @@ def read_dca1000(
     partial : {'error', 'drop'}
         What to do with a trailing incomplete frame (a capture stopped mid-frame): raise
         (default) or drop it (reported in the capture's ``report``).
+    first_chirp : int
+        Chirps (each with all its receivers) to skip at the start of the recording, for one
+        whose first frame does not start at chirp 0 of a loop (the reader warns where the
+        channels look rotated among the transmitters); a whole frame's worth skips frames.
     first_frame, max_frames : int
         Read only frames ``first_frame .. first_frame + max_frames - 1`` (only those are read).
 
@@ -548,10 +570,10 @@ def write_dca1000(
     if any(np.abs(q).max(initial=0) > 32767.5 for q in parts):
         raise ValidationError("samples exceed the int16 range of ADC counts; scale them first")
     if lay == "non-interleaved":
-        if w.complex_beat:
-            g = np.empty((*x.shape[:-1], n // 2, 4))
-            g[..., :2] = x.real.reshape(*x.shape[:-1], n // 2, 2)
-            g[..., 2:] = x.imag.reshape(*x.shape[:-1], n // 2, 2)
+        if w.complex_beat:  # pairs of samples through the frame's stream (odd n pairs across)
+            g = np.empty((frames, x[0].size // 2, 4))
+            g[..., :2] = x.real.reshape(frames, -1, 2)
+            g[..., 2:] = x.imag.reshape(frames, -1, 2)
         else:
             g = x
     else:

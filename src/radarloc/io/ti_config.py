@@ -58,6 +58,7 @@ _CFG_ARGS = {
     "frameCfg": ("chirpStartIdx", "chirpEndIdx", "numLoops", "numFrames",
                  "framePeriodicity", "triggerSelect", "frameTriggerDelay"),
     "lvdsStreamCfg": ("subFrameIdx", "enableHeader", "dataFmt", "enableSW"),
+    "bpmCfg": ("subFrameIdx", "enabled", "chirp0Idx", "chirp1Idx"),
 }  # fmt: skip
 #: Arguments that are counts, indices, masks or codes: integers.
 _INTEGER_ARGS = {
@@ -65,10 +66,15 @@ _INTEGER_ARGS = {
     *(f"adcCfg {n}" for n in _CFG_ARGS["adcCfg"]),
     *(f"adcbufCfg {n}" for n in _CFG_ARGS["adcbufCfg"]),
     *(f"lvdsStreamCfg {n}" for n in _CFG_ARGS["lvdsStreamCfg"]),
+    *(f"bpmCfg {n}" for n in _CFG_ARGS["bpmCfg"]),
     "dfeDataOutputMode modeType", "profileCfg profileId", "profileCfg numAdcSamples",
+    "profileCfg digOutSampleRate", "profileCfg txOutPower", "profileCfg txPhaseShifter",
+    "profileCfg hpfCornerFreq1", "profileCfg hpfCornerFreq2", "profileCfg rxGain",
     "chirpCfg startIdx", "chirpCfg endIdx", "chirpCfg profileId", "chirpCfg txEnableMask",
     "frameCfg chirpStartIdx", "frameCfg chirpEndIdx", "frameCfg numLoops", "frameCfg numFrames",
 }  # fmt: skip
+#: How a note says that a command plays no part in the capture (the CLI counts these).
+IGNORED_NOTE = "ignored (does not change the capture)"
 #: Commands that change nothing in the capture and are not worth a note.
 _QUIET = {"sensorStop", "flushCfg", "sensorStart"}
 
@@ -87,7 +93,16 @@ class TIConfig:
     rx, tx : tuple of int
         Enabled receivers and transmitters (0-based: RX1 is 0).
     chirp_tx : tuple of int
-        Transmitter of each chirp of one loop, in time order (time-division MIMO).
+        Transmitter of each chirp slot of one loop, in time order (time-division MIMO); a
+        BPM pair's two slots hold its two transmitters (the lower first) once decoded.
+    chirp_mask : tuple of int
+        ``txEnableMask`` of each chirp of one loop, as transmitted.
+    chirp_slot : tuple of int
+        The slot each slot's timing refers to: its own for a TDM chirp, the pair's first
+        for both transmitters of a BPM pair (decoded on the first chirp's time).
+    bpm : tuple of int or None
+        Slots of the BPM-coded chirp pair (``bpmCfg``): the first TXa+ TXb+, the second
+        TXa+ TXb-; None without BPM.
     frames : int
         Frames the radar was told to record (0: until stopped).
     frame_period, idle_time, adc_start_time, ramp_end_time : float
@@ -113,6 +128,8 @@ class TIConfig:
     channel_gain : tuple of complex
         Each virtual channel's calibration factor, in the capture's channel order (TDM
         slot-major); empty without ``compRangeBiasAndRxChanPhase``.
+    channel_factors : tuple of complex
+        The factors as the profile lists them (TI's table: ``tx * 4 + rx`` of the device).
     """
 
     waveform: FMCW
@@ -134,6 +151,17 @@ class TIConfig:
     notes: tuple[str, ...] = ()
     range_bias: float = 0.0
     channel_gain: tuple[complex, ...] = ()
+    chirp_mask: tuple[int, ...] = ()
+    chirp_slot: tuple[int, ...] = ()
+    bpm: tuple[int, int] | None = None
+    channel_factors: tuple[complex, ...] = ()
+
+    def __post_init__(self) -> None:
+        # a TDM configuration made by hand: each chirp its transmitter's, at its own time
+        if not self.chirp_mask:
+            object.__setattr__(self, "chirp_mask", tuple(1 << t for t in self.chirp_tx))
+        if not self.chirp_slot:
+            object.__setattr__(self, "chirp_slot", tuple(range(len(self.chirp_tx))))
 
     @property
     def chirp_period(self) -> float:
@@ -148,10 +176,12 @@ class TIConfig:
     def __repr__(self) -> str:
         w = self.waveform
         kind = "complex" if w.complex_beat else "real"
+        bpm = f" (BPM slots {self.bpm[0]}, {self.bpm[1]})" if self.bpm else ""
         return (
             f"TIConfig({w.carrier / 1e9:g} GHz, slope {w.slope / 1e12:g} MHz/us, "
             f"{w.samples_per_chirp} {kind} samples at {w.sample_rate / 1e6:g} Msps, "
-            f"{w.chirps_per_frame} loops x TX{[t + 1 for t in self.chirp_tx]}, "
+            f"{w.chirps_per_frame} loops x TX{[t + 1 for t in self.chirp_tx]}"
+            f"{bpm}, "
             f"RX{[r + 1 for r in self.rx]}, {self.frames or 'unlimited'} frames every "
             f"{self.frame_period * 1e3:g} ms, {self.adc_bits}-bit"
             f"{', Q first' if self.iq_swap else ''}, {self.layout}"
@@ -207,15 +237,41 @@ class _Fields:
         return self.values[key]
 
 
-def _number(tok: str, where: str, name: str, *, integer: bool = False) -> float:
-    try:
-        v = float(int(tok, 0)) if tok.lower().startswith("0x") else float(tok)
-    except ValueError:
-        raise ValidationError(f"{where}: {name}={tok!r} is not a number") from None
+#: The longest prefix C's ``atoi`` / ``atof`` convert (TI's CLI parses every number so).
+_ATOI = re.compile(r"[+-]?\d+")
+_ATOF = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+
+
+def _number(
+    tok: str, where: str, name: str, *, integer: bool = False, notes: list[str] | None = None
+) -> float:
+    """A profile's number read as the mmWave SDK's CLI reads it.
+
+    The SDK's CLI converts each argument with C's ``atoi`` (counts, indices, masks, codes)
+    or ``atof`` (times, frequencies, slopes): the longest numeric prefix counts and the rest
+    of the token is dropped, so ``4a`` is 4 and ``7.5`` as a count is 7. radarloc does the
+    same and says so in a note naming the line. A token with no numeric prefix (which C
+    reads as 0) is refused rather than read as 0; so is a non-finite value. ``0x..`` tokens
+    are read as hexadecimal integers.
+    """
+    if tok.lower().startswith("0x"):
+        try:
+            return float(int(tok, 0))
+        except ValueError:
+            raise ValidationError(f"{where}: {name}={tok!r} is not a number") from None
+    if tok.lstrip("+-").lower().startswith(("nan", "inf")):
+        raise ValidationError(f"{where}: {name}={tok!r} must be finite")
+    m = (_ATOI if integer else _ATOF).match(tok)
+    if m is None:
+        raise ValidationError(f"{where}: {name}={tok!r} is not a number")
+    v = float(int(m.group())) if integer else float(m.group())
     if not math.isfinite(v):
         raise ValidationError(f"{where}: {name}={tok!r} must be finite")
-    if integer and v != int(v):
-        raise ValidationError(f"{where}: {name}={tok!r} must be an integer")
+    if m.end() != len(tok):
+        if notes is None:
+            raise ValidationError(f"{where}: {name}={tok!r} is not a number")
+        c = "atoi" if integer else "atof"
+        notes.append(f"{where}: {name}={tok!r} read as {v:g}, as TI's CLI reads it ({c})")
     return v
 
 
@@ -233,7 +289,7 @@ def _parse_cfg(text: str, path: Path, f: _Fields) -> None:
             _calibration(args, where, f)
             continue
         if cmd not in _CFG_ARGS:
-            f.notes.append(f"{where}: {cmd} ignored (does not change the capture)")
+            f.notes.append(f"{where}: {cmd} {IGNORED_NOTE}")
             continue
         names = _CFG_ARGS[cmd]
         if cmd == "adcbufCfg" and len(args) == 4:  # SDK 1.x (xWR14xx): no subframe index
@@ -244,7 +300,8 @@ def _parse_cfg(text: str, path: Path, f: _Fields) -> None:
                 f"({' '.join(names)})"
             )
         vals = zip(names, args[: len(names)], strict=True)
-        v = {n: _number(t, where, f"{cmd} {n}", integer=f"{cmd} {n}" in _INTEGER_ARGS)
+        v = {n: _number(t, where, f"{cmd} {n}", integer=f"{cmd} {n}" in _INTEGER_ARGS,
+                        notes=f.notes)
              for n, t in vals}  # fmt: skip
         if cmd == "dfeDataOutputMode":
             if v["modeType"] != 1:
@@ -293,6 +350,11 @@ def _parse_cfg(text: str, path: Path, f: _Fields) -> None:
             f.set("loops", int(v["numLoops"]), where)
             f.set("frames", int(v["numFrames"]), where)
             f.set("frame_period", v["framePeriodicity"] * 1e-3, where)
+        elif cmd == "bpmCfg":
+            if v["enabled"] not in (0, 1):
+                raise ValidationError(f"{where}: bpmCfg enabled={args[1]}: expected 0 or 1")
+            if v["enabled"] == 1:
+                f.set("bpm", (int(v["chirp0Idx"]), int(v["chirp1Idx"])), where)
         elif cmd == "lvdsStreamCfg":
             f.set("lvds_header", v["enableHeader"] == 1, where)
             if v["dataFmt"] == 0:
@@ -303,9 +365,9 @@ def _parse_cfg(text: str, path: Path, f: _Fields) -> None:
 def _calibration(args: list[str], where: str, f: _Fields) -> None:
     """``compRangeBiasAndRxChanPhase rangeBias Re00 Im00 Re01 Im01 ...`` (mmWave SDK).
 
-    The range bias in metres, then one complex factor per virtual channel (transmitter-
-    major: TX slot 0 with every receiver, then slot 1, ...), each part in [-1, 1] (the
-    SDK's Q15 fractions).
+    The range bias in metres, then complex factors, each part in [-1, 1] (the SDK's Q15
+    fractions). Which factor belongs to which channel is decided once the chirps are known
+    (:func:`_channel_factors`).
     """
     if len(args) < 3 or len(args) % 2 != 1:
         raise ValidationError(
@@ -313,7 +375,7 @@ def _calibration(args: list[str], where: str, f: _Fields) -> None:
             "bias and a (real, imaginary) pair per virtual channel"
         )
     name = "compRangeBiasAndRxChanPhase value"
-    v = [_number(t, where, f"{name} {i + 1}") for i, t in enumerate(args)]
+    v = [_number(t, where, f"{name} {i + 1}", notes=f.notes) for i, t in enumerate(args)]
     if abs(v[0]) > 100.0:
         raise ValidationError(f"{where}: rangeBias={args[0]} m is outside +-100 m")
     parts = np.asarray(v[1:])
@@ -324,7 +386,7 @@ def _calibration(args: list[str], where: str, f: _Fields) -> None:
         k = int(np.argmax(gain == 0))
         raise ValidationError(f"{where}: the factor of virtual channel {k} is 0")
     f.set("range_bias", float(v[0]), where)
-    f.set("channel_gain", tuple(complex(g) for g in gain), where)
+    f.set("channel_factors", tuple(complex(g) for g in gain), where)
 
 
 def _profiles(profiles: dict[int, tuple], f: _Fields) -> None:
@@ -565,7 +627,7 @@ def _build(f: _Fields, sources: tuple[str, ...]) -> TIConfig:
     end, at_f = get("chirp_end", "frameCfg")
     if end < start:
         raise ValidationError(f"{at_f}: chirpEndIdx={end} < chirpStartIdx={start}")
-    chirp_tx = []
+    masks, wheres = [], []
     for k in range(start, end + 1):
         hits = [c for c in f.chirps if c[0] <= k <= c[1]]
         if not hits:
@@ -573,17 +635,16 @@ def _build(f: _Fields, sources: tuple[str, ...]) -> TIConfig:
         if len(hits) > 1:
             raise ValidationError(f"{hits[1][4]}: chirp {k} is configured twice")
         mask, where = hits[0][3], hits[0][4]
-        bits = _bits(mask)
-        if len(bits) != 1:
+        off = [b for b in _bits(mask) if b not in tx]
+        if off:
             raise ValidationError(
-                f"{where}: txEnableMask={mask}: one transmitter per chirp (TDM) is supported, "
-                "not simultaneous transmission (BPM, beamforming) or none"
+                f"{where}: the chirp transmits on TX{off[0] + 1}, which {at_tx} does not enable"
             )
-        if bits[0] not in tx:
-            raise ValidationError(
-                f"{where}: the chirp transmits on TX{bits[0] + 1}, which {at_tx} does not enable"
-            )
-        chirp_tx.append(bits[0])
+        masks.append(mask)
+        wheres.append(where)
+    bpm = _bpm_pair(f, start, end, masks, wheres)
+    bpm = None if bpm is None else (bpm[0] - start, bpm[1] - start)
+    chirp_tx, chirp_slot = _virtual_slots(masks, bpm)
     complex_beat, _ = get("complex", "adcCfg / adcbufCfg (real or complex ADC)")
     n, at_p = get("samples", "profileCfg")
     fs = get("sample_rate", "profileCfg")[0]
@@ -599,10 +660,19 @@ def _build(f: _Fields, sources: tuple[str, ...]) -> TIConfig:
             f"{at_p}: adcStartTime {adc_start * 1e6:g} us and {n} samples: expected an ADC "
             f"start within the ramp and 1 to {COUNTS['samples_per_chirp']} samples"
         )
-    if adc_start + n / fs > ramp * (1 + 1e-9):
+    if n / fs > ramp * (1 + 1e-9):
         raise ValidationError(
-            f"{at_p}: {n} samples at {fs / 1e3:g} ksps from adcStartTime {adc_start * 1e6:g} us "
-            f"end at {(adc_start + n / fs) * 1e6:g} us, after rampEndTime {ramp * 1e6:g} us"
+            f"{at_p}: {n} samples at {fs / 1e3:g} ksps last {n / fs * 1e6:g} us, longer than "
+            f"the ramp (rampEndTime {ramp * 1e6:g} us)"
+        )
+    if adc_start + n / fs > ramp * (1 + 1e-9):
+        # TI ships such profiles (the level-sensing demo's): the last samples are taken as
+        # the synthesizer returns to the start frequency; read, and say so
+        late = (adc_start + n / fs - ramp) * 1e6
+        f.notes.append(
+            f"{at_p}: {n} samples at {fs / 1e3:g} ksps from adcStartTime "
+            f"{adc_start * 1e6:g} us end at {(adc_start + n / fs) * 1e6:g} us, {late:.3g} us "
+            f"after rampEndTime {ramp * 1e6:g} us: the last samples are not on the ramp"
         )
     if "frame_adc_values" in f.values:
         v, w = f.values["frame_adc_values"]
@@ -643,18 +713,16 @@ def _build(f: _Fields, sources: tuple[str, ...]) -> TIConfig:
             )
         interleaved = DCA1000_DEVICES[device] == "interleaved"
     frames, _ = get("frames", "frameCfg")
-    gain, at_g = f.values.get("channel_gain", ((), ""))
-    if gain and len(gain) != len(chirp_tx) * len(rx):
-        raise ValidationError(
-            f"{at_g}: compRangeBiasAndRxChanPhase has {len(gain)} channel factors; the "
-            f"capture has {len(chirp_tx)} chirps a loop x {len(rx)} receivers = "
-            f"{len(chirp_tx) * len(rx)} virtual channels"
-        )
+    factors, at_g = f.values.get("channel_factors", ((), ""))
+    gain = _channel_factors(factors, at_g, chirp_tx, rx, device, f.notes) if factors else ()
     return TIConfig(
         waveform=waveform,
         rx=rx,
         tx=tx,
         chirp_tx=tuple(chirp_tx),
+        chirp_mask=tuple(masks),
+        chirp_slot=tuple(chirp_slot),
+        bpm=bpm,
         frames=int(frames),
         frame_period=float(get("frame_period", "frameCfg")[0]),
         idle_time=float(get("idle_time", "profileCfg")[0]),
@@ -670,4 +738,104 @@ def _build(f: _Fields, sources: tuple[str, ...]) -> TIConfig:
         notes=tuple(f.notes),
         range_bias=float(f.values.get("range_bias", (0.0, ""))[0]),
         channel_gain=tuple(gain),
+        channel_factors=tuple(factors),
+    )
+
+
+#: Transmitters of each device family: the SDK's ``SYS_COMMON_NUM_TX_ANTENNAS``.
+DEVICE_TX = {"xwr12xx": 3, "xwr14xx": 3, "xwr16xx": 2, "xwr18xx": 3, "xwr68xx": 3}
+#: Receivers of every family (``SYS_COMMON_NUM_RX_CHANNEL``).
+DEVICE_RX = 4
+
+
+def _bpm_pair(f: _Fields, start: int, end: int, masks: list, wheres: list):
+    """The ``bpmCfg`` chirp pair (absolute chirp indices), checked, or None.
+
+    Chirps with two transmitters are read only as the pair ``bpmCfg`` codes (TI's binary
+    phase modulation: the first chirp TXa+ TXb+, the second TXa+ TXb-); any other chirp
+    transmits on one.
+    """
+    bpm, at_b = f.values.get("bpm", (None, ""))
+    if bpm is not None:
+        c0, c1 = bpm
+        if c0 == c1 or not (start <= c0 <= end and start <= c1 <= end):
+            raise ValidationError(
+                f"{at_b}: bpmCfg chirps {c0} and {c1} must be two chirps of the frame "
+                f"({start}..{end})"
+            )
+        m0, m1 = masks[c0 - start], masks[c1 - start]
+        if m0 != m1 or len(_bits(m0)) != 2:
+            raise ValidationError(
+                f"{at_b}: bpmCfg codes chirps {c0} and {c1}, whose txEnableMask are {m0} and "
+                f"{m1}; BPM needs both chirps on the same two transmitters"
+            )
+    pair = () if bpm is None else (bpm[0] - start, bpm[1] - start)
+    for k, (mask, where) in enumerate(zip(masks, wheres, strict=True)):
+        if k in pair:
+            continue
+        if len(_bits(mask)) != 1:
+            why = "a chirp pair that bpmCfg codes" if bpm is None else "the bpmCfg pair"
+            raise ValidationError(
+                f"{where}: txEnableMask={mask}: a chirp transmits on one transmitter (TDM) or "
+                f"is one of {why} (BPM); simultaneous transmission without the code "
+                "(beamforming), or none, is not read"
+            )
+    return bpm
+
+
+def _virtual_slots(masks: list, pair: tuple[int, int] | None) -> tuple[list, list]:
+    """Each chirp slot's transmitter once decoded, and the slot its timing refers to.
+
+    A TDM chirp is its transmitter's, at its own time. A BPM pair ``(c0, c1)`` (slots of the
+    loop) decodes into its lower transmitter in slot ``c0`` and its higher in slot ``c1``,
+    both at the time of ``c0`` (the decoder aligns the second chirp on the first).
+    """
+    tx = [_bits(m)[0] for m in masks]
+    slot = list(range(len(masks)))
+    if pair is not None:
+        c0, c1 = pair
+        tx[c1] = _bits(masks[c1])[1]
+        slot[c1] = c0
+    return tx, slot
+
+
+def _channel_factors(
+    factors: tuple, where: str, chirp_tx: list, rx: tuple, device: str | None, notes: list
+) -> tuple[complex, ...]:
+    """Each virtual channel's factor (slot-major, as the capture's channels) from the line.
+
+    TI's CLI takes a fixed count of factors, ``SYS_COMMON_NUM_TX_ANTENNAS x
+    SYS_COMMON_NUM_RX_CHANNEL`` (12 on xwr14xx/18xx/68xx, 8 on xwr16xx), whatever
+    ``channelCfg`` enables, one for each physical pair ``tx * 4 + rx``; the demo gives its
+    virtual channel (slot ``t``, ``r``-th enabled receiver) the factor
+    ``rxChPhaseComp[txAntOrder[t] * SYS_COMMON_NUM_RX_CHANNEL + rxAntOrder[r]]``, where
+    ``txAntOrder`` are the chirps' transmitters in time order and ``rxAntOrder`` the
+    enabled receivers (mmWave SDK 2.x, xwr14xx mmw demo, ``MmwDemo_parseProfileAndChirpConfig``,
+    "Copy the Rx channel compensation coefficients from common area to data path
+    structure"). A line with one factor per virtual channel that is not such a table (what
+    radarloc's own ``calibrate`` wrote before it wrote TI's table) is read slot-major.
+    """
+    n, p = len(factors), len(chirp_tx) * len(rx)
+    dev_tx = DEVICE_TX.get(device) if device is not None else None
+    full = n % DEVICE_RX == 0 and (n // DEVICE_RX == dev_tx if dev_tx else n // DEVICE_RX in (2, 3))
+    if full and max(chirp_tx) < n // DEVICE_RX:
+        if n != p or any(t != k for k, t in enumerate(chirp_tx)) or rx != tuple(range(len(rx))):
+            notes.append(
+                f"{where}: compRangeBiasAndRxChanPhase read as TI's SDK reads it: {n} factors "
+                f"of TX1-TX{n // DEVICE_RX} x RX1-RX4, those of the enabled pairs used"
+            )
+        return tuple(factors[t * DEVICE_RX + r] for t in chirp_tx for r in rx)
+    if n == p:
+        notes.append(
+            f"{where}: compRangeBiasAndRxChanPhase has one factor per virtual channel; read "
+            "in the capture's channel order (TI's firmware takes a factor for every TX x RX "
+            "pair of the device)"
+        )
+        return tuple(factors)
+    fam = f"{device} has {dev_tx} TX x 4 RX = {dev_tx * DEVICE_RX}" if dev_tx else (
+        "8 (2 TX x 4 RX, xwr16xx) or 12 (3 TX x 4 RX)")
+    raise ValidationError(
+        f"{where}: compRangeBiasAndRxChanPhase has {n} channel factors; expected TI's table "
+        f"({fam}, covering TX{max(chirp_tx) + 1}) or one per virtual channel of the capture "
+        f"({len(chirp_tx)} chirps a loop x {len(rx)} receivers = {p})"
     )
