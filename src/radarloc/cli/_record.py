@@ -157,6 +157,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     ``--out``); on Dask every capture's frames share the workers.
     """
     import contextlib
+    import os
     from pathlib import Path
 
     from .. import __version__
@@ -186,9 +187,13 @@ def cmd_record(args: argparse.Namespace) -> int:
     if not args.quiet:
         _print_notes(config.notes, verbose=getattr(args, "verbose", False))
     options = _options(args, config)
-    caps = [open_dca1000(f, **options) for f in files]
+    # each capture, or each sub-frame of each capture of an advanced frame, is one run
+    subs = list(range(len(config.subframes))) if config.subframes else [None]
+    units = [(f, k) for f in files for k in subs]
+    more = [{} if k is None else {"subframe": k} for _, k in units]
+    caps = [open_dca1000(f, **options, **m) for (f, _), m in zip(units, more, strict=True)]
     start, stop_arg = args.frames if args.frames is not None else (0, None)
-    for f, cap in zip(files, caps, strict=True):
+    for (f, _), cap in zip(units, caps, strict=True):
         if start >= len(cap):
             raise ValidationError(f"--frames {start}:{stop_arg}: {f} holds {len(cap)} frames")
     scheduler = "inprocess"
@@ -198,17 +203,19 @@ def cmd_record(args: argparse.Namespace) -> int:
     pipe_cfg = PipelineConfig(sensor_height=float(args.sensor_height))
     with contextlib.ExitStack() as stack:
         top = None
-        if folder:
+        if folder or len(subs) > 1:
             run = {"command": "run", "data_folder": str(Path(args.data).resolve()),
-                   "captures": [file_identity(f) for f in files], "frames": [start, stop_arg]}
+                   "captures": [file_identity(f) for f in files], "frames": [start, stop_arg],
+                   "subframes": len(subs) if subs != [None] else None}  # fmt: skip
             top = stack.enter_context(
                 OutputFolder(args.out, run=run, files=("summary.json",), force=args.force)
             )  # fmt: skip
         jobs, outs = [], []
-        for f, cap in zip(files, caps, strict=True):
+        for (f, k), cap, m in zip(units, caps, more, strict=True):
             stop = len(cap) if stop_arg is None else min(stop_arg, len(cap))
-            ident = _identity(args, f, start, stop)
+            ident = _identity(args, f, start, stop) | ({} if k is None else {"subframe": k})
             where = Path(args.out) / f.stem if folder else Path(args.out)
+            where = where if k is None else where / f"subframe{k}"
             out = stack.enter_context(
                 OutputFolder(where, run=ident, files=_FILES + ("objects.nc",) * args.netcdf
                              + ("range_doppler.png",), force=args.force)  # fmt: skip
@@ -221,7 +228,7 @@ def cmd_record(args: argparse.Namespace) -> int:
             _status(args, f"radarloc run: {cap!r}, frames {start}..{stop - 1}")
             for line in cap.report:
                 _status(args, f"radarloc: note: {line}")
-            jobs.append((f, journal, stop))
+            jobs.append((f, journal, stop, m))
             outs.append(out)
         bar = _progress_bar(args, "frames", unit="frames", every=5.0)
         results = process_captures(
@@ -229,7 +236,7 @@ def cmd_record(args: argparse.Namespace) -> int:
             progress=bar,
         )  # fmt: skip
         docs = []
-        for (f, journal, stop), out, res in zip(jobs, outs, results, strict=True):
+        for (f, journal, stop, m), out, res, cap in zip(jobs, outs, results, caps, strict=True):
             summary = _csv_and_summary(out, journal)
             if args.netcdf:
                 from ..io.recording import objects_dataset
@@ -244,9 +251,10 @@ def cmd_record(args: argparse.Namespace) -> int:
             doc = {
                 "radarloc": __version__,
                 "data": str(f),
+                "subframe": m.get("subframe"),
                 "radar_config": [str(p) for p in args.radar_config],
                 "capture": res["capture"],
-                "config": repr(config),
+                "config": repr(cap.config),
                 "frames": [start, stop],
                 "frames_processed_now": res["frames"],
                 "frames_resumed": res["resumed"],
@@ -257,12 +265,13 @@ def cmd_record(args: argparse.Namespace) -> int:
             }
             out.write("summary.json", json.dumps(doc, indent=1) + "\n")
             _WRITTEN.extend(str(out.path / n) for n in _FILES)
-            _range_doppler_png(args, out, caps[files.index(f)], start)
+            _range_doppler_png(args, out, cap, start)
             _WRITTEN.append(str(out.commit()))
             docs.append(doc)
             s = summary
+            what = f if "subframe" not in m else f"{f} sub-frame {m['subframe']}"
             print(
-                f"radarloc run: {f}: {s['frames']} frames ({res['frames']} now, "
+                f"radarloc run: {what}: {s['frames']} frames ({res['frames']} now, "
                 f"{res['resumed']} resumed, {rate:.1f} frames/s), {s['objects']} objects "
                 f"({', '.join(f'{k} {v}' for k, v in s['traversable'].items()) or 'none'}); "
                 f"{s['frames_with_lost_chirps']} frames with lost chirps"
@@ -274,8 +283,9 @@ def cmd_record(args: argparse.Namespace) -> int:
             now = sum(r["frames"] for r in results)
             top.write("summary.json", json.dumps({
                 "radarloc": __version__, "data_folder": str(args.data),
-                "captures": [{"data": d["data"], "folder": Path(d["data"]).stem,
-                              "summary": d["summary"]} for d in docs],
+                "captures": [{"data": d["data"], "subframe": d["subframe"],
+                              "folder": os.path.relpath(o.path, top.path),
+                              "summary": d["summary"]} for d, o in zip(docs, outs, strict=True)],
                 "total": total, "seconds": round(seconds, 3),
                 "frames_per_second": round(now / seconds, 2) if seconds > 0 else None,
             }, indent=1) + "\n")  # fmt: skip

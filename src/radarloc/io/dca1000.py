@@ -150,7 +150,7 @@ class DCA1000Capture:
     """
 
     def __init__(self, path, *, waveform, tx, rx, device, adc_bits, iq_swap, packets,
-                 packet_bytes, partial, config, first_chirp=0) -> None:  # fmt: skip
+                 packet_bytes, partial, config, first_chirp=0, block=None) -> None:  # fmt: skip
         self.path = Path(path)
         self.config = config
         self.rx_sign = None  # receivers' feed signs of the board (open_dca1000 sets them)
@@ -162,6 +162,9 @@ class DCA1000Capture:
         n_tx, n_rx = tx.shape[0], rx.shape[0]
         self._lay = _check_config(waveform, n_tx, n_rx, device)
         self._per = dca1000_frame_values(waveform, n_tx=n_tx, n_rx=n_rx, device=device)
+        # a sub-frame of an advanced frame: its values lie `off` values into each frame of
+        # `stride` values (the sub-frames follow each other, each with its own chirps)
+        self._off, self._stride = (0, self._per) if block is None else block
         self._what = (
             f"{n_tx} tx x {n_rx} rx, {waveform.chirps_per_frame} loops, "
             f"{waveform.samples_per_chirp} {'complex' if waveform.complex_beat else 'real'} "
@@ -178,7 +181,7 @@ class DCA1000Capture:
         if packets == "auto":
             packets = packets_.looks_like_packets(self._mm, packet_bytes)
         self.packets = bool(packets)
-        fb = 2 * self._per  # bytes a frame
+        fb = 2 * self._stride  # bytes a frame
         if self.packets:
             idx = packets_.index_packets(self._mm, p, packet_bytes)
             self._index = idx
@@ -209,7 +212,7 @@ class DCA1000Capture:
             raise ValidationError(
                 f"{p}: {(end - begin) // 2} int16 values are {full} whole frames and "
                 f"{rest // 2} values over; a frame of this configuration ({self._what}) is "
-                f"{self._per} values. A truncated capture or a different chirp configuration? "
+                f"{self._stride} values. A truncated capture or a different chirp configuration? "
                 "(partial='drop', radarloc run --drop-partial, keeps the whole frames)"
             )
         if rest:
@@ -218,7 +221,7 @@ class DCA1000Capture:
             report.append(f"{p}: the capture piece starts inside a frame; that frame skipped")
         if full <= 0:
             raise ValidationError(
-                f"{p}: shorter than one frame ({(end - begin) // 2} of {self._per} values; "
+                f"{p}: shorter than one frame ({(end - begin) // 2} of {self._stride} values; "
                 f"{self._what})"
             )
         self._n = int(full)
@@ -235,8 +238,8 @@ class DCA1000Capture:
 
     @property
     def frame_bytes(self) -> int:
-        """Bytes one frame occupies in the stream."""
-        return 2 * self._per
+        """Bytes one frame occupies in the stream (every sub-frame's)."""
+        return 2 * self._stride
 
     def _raw(self, k: int, count: int) -> tuple[np.ndarray, np.ndarray | None]:
         """Values of frames ``first_frame + k ..`` and a lost-value mask (None if none)."""
@@ -244,14 +247,20 @@ class DCA1000Capture:
         a = self._shift + (self.first_frame + k) * fb
         if self._index is None:
             v = self._mm[a : a + count * fb].view("<i2")  # read by offset, not mapped
-            return v, None
+            return self._block(v), None
         b, holes = self._index.read(self._mm, a, a + count * fb)
         if not holes:
-            return b.view("<i2"), None
-        mask = np.zeros(count * self._per, bool)
+            return self._block(b.view("<i2")), None
+        mask = np.zeros(count * self._stride, bool)
         for h0, h1 in holes:
             mask[(h0 - a) // 2 : (h1 - a + 1) // 2] = True
-        return b.view("<i2"), mask
+        return self._block(b.view("<i2")), self._block(mask)
+
+    def _block(self, v: np.ndarray) -> np.ndarray:
+        """The sub-frame's values of whole frames' values (all of them in frame mode)."""
+        if self._per == self._stride:
+            return v
+        return v.reshape(-1, self._stride)[:, self._off : self._off + self._per].reshape(-1)
 
     def read(self, start: int = 0, stop: int | None = None) -> FMCWData:
         """Frames ``start .. stop - 1`` (0 is :attr:`first_frame`) as one `FMCWData`.
@@ -361,10 +370,18 @@ def open_dca1000(
     packet_bytes: int = packets_.DEFAULT_PAYLOAD,
     partial: str = "error",
     first_chirp: int = 0,
+    subframe: int | None = None,
 ) -> DCA1000Capture:
     """Open a DCA1000 capture for reading frame by frame (see :func:`read_dca1000`)."""
     if config is not None and not isinstance(config, TIConfig):
         config = read_ti_config(config)
+    block = None
+    if config is not None and (config.subframes or subframe is not None):
+        config, block = _subframe(config, subframe, device)
+        if first_chirp:
+            raise ValidationError("first_chirp= is not read with sub-frames (their chirps differ)")
+    elif subframe is not None:
+        raise ValidationError("subframe= needs the configuration of an advanced frame")
     if config is not None:
         if waveform is not None:
             raise ValidationError("give config or waveform, not both")
@@ -418,10 +435,32 @@ def open_dca1000(
     cap = DCA1000Capture(
         path, waveform=waveform, tx=tx, rx=rx, device=device, adc_bits=adc_bits,
         iq_swap=iq_swap, packets=packets, packet_bytes=packet_bytes, partial=partial,
-        config=config, first_chirp=first_chirp,
+        config=config, first_chirp=first_chirp, block=block,
     )  # fmt: skip
     cap.rx_sign = _rx_sign(board, config, rx.shape[0])
     return cap
+
+
+def _subframe(config: TIConfig, k, device) -> tuple[TIConfig, tuple[int, int]]:
+    """Sub-frame ``k``'s configuration and its place ``(offset, frame)`` in each frame's values."""
+    subs = config.subframes
+    if not subs:
+        raise ValidationError("subframe= needs the configuration of an advanced frame")
+    if k is None:
+        raise ValidationError(
+            f"{config.sources[0]}: an advanced frame of {len(subs)} sub-frames, each with its "
+            f"own chirps: read one at a time (subframe=0..{len(subs) - 1}; radarloc run "
+            "processes each)"
+        )
+    k = as_int("subframe", k, 0)
+    if k >= len(subs):
+        raise ValidationError(f"subframe={k}, but the advanced frame has {len(subs)} sub-frames")
+    sizes = []
+    for c in subs:
+        fam = device or c.device or ("xwr14xx" if c.interleaved else "xwr18xx")
+        sizes.append(dca1000_frame_values(c.waveform, n_tx=len(c.chirp_tx), n_rx=len(c.rx),
+                                          device=fam))  # fmt: skip
+    return subs[k], (sum(sizes[:k]), sum(sizes))
 
 
 def _check_board(board, config, device: str) -> None:
@@ -514,6 +553,10 @@ def read_dca1000(
     partial : {'error', 'drop'}
         What to do with a trailing incomplete frame (a capture stopped mid-frame): raise
         (default) or drop it (reported in the capture's ``report``).
+    subframe : int, optional
+        With an advanced-frame configuration (``dfeDataOutputMode 3``): the sub-frame to
+        read (each has its own profile, chirps and loops; the frames read are its part of
+        every frame). Required there.
     first_chirp : int
         Chirps (each with all its receivers) to skip at the start of the recording, for one
         whose first frame does not start at chirp 0 of a loop (the reader warns where the

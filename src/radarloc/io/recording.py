@@ -35,14 +35,18 @@ CHUNK_FRAMES = 32
 _OPEN: dict = {}
 
 
-def frame_record(frame: int, time_s: float, objs, lost_chirps: int) -> dict:
-    """One journal line: frame index, time, chirps lost, the objects (as in results.json)."""
-    return {
-        "frame": int(frame),
-        "time_s": round(float(time_s), 9),
-        "lost_chirps": int(lost_chirps),
-        "objects": _objects(objs),
-    }
+def frame_record(
+    frame: int, time_s: float, objs, lost_chirps: int, subframe: int | None = None
+) -> dict:
+    """One journal line: frame index, time, chirps lost, the objects (as in results.json).
+
+    ``subframe``: the sub-frame of an advanced frame the objects are from (None: frame mode).
+    """
+    rec = {"frame": int(frame), "time_s": round(float(time_s), 9), "lost_chirps": int(lost_chirps)}
+    if subframe is not None:
+        rec["subframe"] = int(subframe)
+    rec["objects"] = _objects(objs)
+    return rec
 
 
 def process_frames(
@@ -70,12 +74,14 @@ def process_frames(
         cap = _open(path, options)
         pipe = Pipeline(config)
         period = cap.config.frame_period if cap.config is not None else 0.0
+        begin = cap.config.subframe_start if cap.config is not None else 0.0
+        sub = cap.config.subframe if cap.config is not None else None
         out = []
         for k in range(start, stop):
             d = cap.read(k, k + 1)
             objs = pipe.run(d)
             lost = 0 if d.lost is None else int(d.lost.sum())
-            out.append(frame_record(k, (cap.first_frame + k) * period, objs, lost))
+            out.append(frame_record(k, (cap.first_frame + k) * period + begin, objs, lost, sub))
     _accel.enabled = was
     return out
 
@@ -287,16 +293,19 @@ def process_captures(
 ) -> list[dict]:
     """:func:`process_capture` for several captures ``(path, journal, stop)`` at once.
 
-    On Dask every capture's chunks share the cluster (a folder of captures keeps all workers
-    busy); each journal still receives its frames in order. Returns one dict per capture.
+    A job may carry a fourth item, options of its own over ``options`` (a sub-frame of an
+    advanced frame: ``{"subframe": k}``). On Dask every capture's chunks share the cluster
+    (a folder of captures keeps all workers busy); each journal still receives its frames
+    in order. Returns one dict per capture.
     """
     from .. import _accel
 
     config = PipelineConfig() if config is None else config
     kernels = _accel.available()
+    jobs = [(*job[:3], {**options, **(job[3] if len(job) > 3 else {})}) for job in jobs]
     caps, chunks = [], []
-    for j, (path, journal, stop) in enumerate(jobs):
-        cap = open_dca1000(path, **options)
+    for j, (path, journal, stop, opts) in enumerate(jobs):
+        cap = open_dca1000(path, **opts)
         stop = len(cap) if stop is None else min(stop, len(cap))
         last = min(journal.next, len(cap) - 1)
         cap.read(last, last + 1)  # the capture's warnings, said here
@@ -316,7 +325,7 @@ def process_captures(
 
     if scheduler == "inprocess" or len(chunks) <= 1:
         for j, a, b in chunks:
-            emit(j, process_frames(str(jobs[j][0]), options, config, a, b, kernels))
+            emit(j, process_frames(str(jobs[j][0]), jobs[j][3], config, a, b, kernels))
     else:
         from distributed import as_completed
 
@@ -325,14 +334,14 @@ def process_captures(
         client, cluster = dask_client(scheduler, workers, len(chunks))
         try:
             futs = {
-                client.submit(process_frames, str(jobs[j][0]), options, config, a, b, kernels,
+                client.submit(process_frames, str(jobs[j][0]), jobs[j][3], config, a, b, kernels,
                               pure=False): (j, a)
                 for j, a, b in chunks
             }  # fmt: skip
             waiting: dict[tuple, list] = {}
             for fut in as_completed(futs):
                 waiting[futs[fut]] = fut.result()
-                for j, (_, journal, _) in enumerate(jobs):  # in frame order, as they finish
+                for j, (_, journal, _, _) in enumerate(jobs):  # in frame order, as they finish
                     while (j, journal.next) in waiting:
                         emit(j, waiting.pop((j, journal.next)))
         finally:
@@ -341,7 +350,7 @@ def process_captures(
                 cluster.close()
     out = []
     seconds = time.perf_counter() - t0
-    for j, (_, journal, _) in enumerate(jobs):
+    for j, (_, journal, _, _) in enumerate(jobs):
         journal.flush()
         out.append({
             "frames": done[j],
