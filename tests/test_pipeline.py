@@ -91,3 +91,16 @@ def test_objects_csv_lines_end_with_newline_only():
     _, radar = builtin_pipelines()
     text = objects_csv(radar.run(builtin_scene(rng=0).fmcw_data))
     assert "\r" not in text and text.endswith("\n") and len(text.splitlines()) == 3
+
+
+def test_no_heights_needs_the_chirps_timing():
+    from radarloc.data import FMCWData
+    from radarloc.waveform import FMCW
+
+    w = FMCW(carrier=77e9, bandwidth=1e9, chirp_duration=40e-6, samples_per_chirp=64,
+             sample_rate=2e6, chirps_per_frame=8)  # fmt: skip
+    g = np.random.default_rng(0)
+    x = g.standard_normal((1, 1, 8, 64)) + 1j * g.standard_normal((1, 1, 8, 64))
+    d = FMCWData(x, w, np.array([[0, 0]]), np.zeros((1, 3)))
+    with pytest.raises(ValidationError, match="height='none' lists the MIMO detections"):
+        Pipeline(height="none").run(d)

@@ -89,24 +89,55 @@ def test_dask_workers_give_the_serial_result(capture, tmp_path):
 @pytest.mark.parametrize(
     "extra, match",
     [
-        ((), None),
         (("--frames", "30:40"), "holds 20 frames"),
         (("--frames", "5:2"), "START < STOP"),
         (("--workers", "2", "--scheduler", "tcp://127.0.0.1:1"), "not both"),
     ],
 )
 def test_bad_record_options(capture, tmp_path, capsys, extra, match):
-    if match is None:  # no --sensor-height
-        code = main(["run", "--data", str(capture / "cap.bin"), "--radar-config",
-                     str(capture / "p.cfg"), "--out", str(tmp_path / "o")])  # fmt: skip
-        match = "--sensor-height M"
-    else:
-        try:
-            code = _run(capture, tmp_path / "o", *extra)
-        except SystemExit as exc:  # argparse refuses it
-            code = exc.code
+    try:
+        code = _run(capture, tmp_path / "o", *extra)
+    except SystemExit as exc:  # argparse refuses it
+        code = exc.code
     assert code == 2
     assert match in capsys.readouterr().err
+
+
+def test_without_a_sensor_height_every_detection_is_listed(tmp_path, capsys):
+    import tdm_oracle as O
+    from radarloc.array import board
+    from test_ti_profiles import _pack
+
+    (tmp_path / "p.cfg").write_text(
+        "channelCfg 15 7 0\nadcCfg 2 1\nadcbufCfg -1 0 1 1 1\n"
+        "profileCfg 0 77 30 0 30 0 0 60 1 256 10000 0 0 30\n"
+        "chirpCfg 0 0 0 0 0 0 0 1\nchirpCfg 1 1 0 0 0 0 0 4\nchirpCfg 2 2 0 0 0 0 0 2\n"
+        "frameCfg 0 2 64 0 40 1 0\n"
+    )
+    tx, rx = board("IWR1843BOOST").positions(O.LAMBDA, tx=(0, 2, 1))
+    az, r0 = np.deg2rad(20.0), 6.0
+    still = (r0 * np.sin(az), r0 * np.cos(az), 0.8)  # 0.8 m above the radar
+    mover = ((-2.0, 9.0, 0.0), (0.0, -3.0, 0.0), 0.7)
+    x, _ = O.beats([(still, (0, 0, 0), 1.0), mover], tx, rx, snr_db=25.0, rng=2, frames=2)
+    x = np.moveaxis((600 * x).reshape(2, 3, 4, O.LOOPS, O.N), 3, 1)
+    (tmp_path / "c.bin").write_bytes(_pack(x, interleaved=False, swap=True))
+    out = tmp_path / "o"
+    assert main(["run", "--data", str(tmp_path / "c.bin"), "--radar-config",
+                 str(tmp_path / "p.cfg"), "--board", "IWR1843BOOST", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("no --sensor-height") == 1
+    recs = [json.loads(line) for line in (out / "objects.jsonl").read_text().splitlines()]
+    for r in recs:
+        objs = r["objects"]
+        assert {o["source"] for o in objs} == {"mimo"}
+        assert {o["traversable"] for o in objs} == {"unknown"}
+        rng = [np.sqrt(o["x_m"] ** 2 + o["y_m"] ** 2 + o["z_m"] ** 2) for o in objs]
+        j = int(np.argmin(np.abs(np.array(rng) - np.linalg.norm(still))))
+        o = objs[j]
+        assert abs(rng[j] - np.linalg.norm(still)) < 0.01 and abs(o["x_m"] - still[0]) < 0.05
+        assert abs(o["z_m"] - still[2]) < 0.1  # from TX2's half-wavelength rise
+        assert abs(o["y_m"] - still[1]) < 0.1
+        assert any(abs(p["velocity_m_s"] + 3.0 * 9 / np.hypot(2, 9)) < 0.1 for p in objs)
 
 
 def test_folder_of_captures_serial_and_on_dask(capture, tmp_path):

@@ -17,7 +17,8 @@ from .constants import C
 from .data import FMCWData
 
 __all__ = ["detections", "chirp_weights", "azimuths", "elevations", "plan", "moving",
-           "mover_height", "beamformed_height", "static_heights", "phantoms"]  # fmt: skip
+           "mover_height", "beamformed_height", "static_heights", "phantoms",
+           "direction_objects"]  # fmt: skip
 
 
 def detections(data: FMCWData, frame: int, members):
@@ -540,3 +541,46 @@ def static_heights(data: FMCWData, frame: int, members, h_s: float, res, velocit
         cols["amplitudes"][i] = fit.amplitudes[j]
         changed = True
     return dataclasses.replace(res, **cols) if changed else res
+
+
+def direction_objects(det, data: FMCWData, sensor, members) -> dict:
+    """Every MIMO detection as an object, without heights (``height='none'``).
+
+    ``det`` are a radar's detections (:func:`detections` of its channels ``members``),
+    ``sensor`` its position. Each
+    echo's slant range ``R``, direction cosines ``u`` (along the row) and ``w`` (up, where
+    the array has vertical aperture) from the virtual array's phase centre give ``x = R u``
+    and ``z = R w`` (NaN where not measured or ambiguous); ``y`` is the distance over the
+    ground that is left, ``sqrt(R^2 - x^2 - z^2)``. Where the array has no elevation that
+    is the distance of an object at the radar's own height, its sigma unknown (NaN); the
+    radar cannot say more without a height finder. Returns the fields of an
+    :class:`~radarloc.pipeline.ObjectList`, labels ``'real'``, traversability unknown.
+    """
+    pos, pairs = data.positions, data.pairs
+    chans = np.asarray(members)
+    virtual = pos[pairs[chans, 0]] + pos[pairs[chans, 1]]
+    centre = 0.5 * virtual.mean(axis=0) - np.asarray(sensor, float)
+    k = len(det.range)
+    r = np.asarray(det.range, float)
+    u = np.where(np.isfinite(det.u) & ~det.ambiguous, det.u, np.nan)
+    w = np.full(k, np.nan) if det.w is None else np.where(~det.ambiguous, det.w, np.nan)
+    x = sensor[0] + centre[0] + r * u
+    z = sensor[2] + centre[2] + r * w
+    flat = r**2 - np.nan_to_num(r * u) ** 2 - np.nan_to_num(r * w) ** 2
+    y = sensor[1] + np.sqrt(np.maximum(flat, 0.0))
+    cov = np.full((k, 3, 3), np.nan)
+    cov[:, 0, 0] = (r * det.u_std) ** 2
+    if det.w_std is not None:
+        cov[:, 2, 2] = (r * det.w_std) ** 2
+    cov[:, 1, 1] = np.where(np.isfinite(w), det.range_std**2, np.nan)
+    return {
+        "positions": np.column_stack([x, y, z]),
+        "covariance": cov,
+        "label": np.full(k, "real", "<U9"),
+        "score": np.zeros(k),
+        "traversable": np.full(k, "unknown", "<U11"),
+        "source": np.full(k, "mimo", "<U24"),
+        "velocity": det.velocity,
+        "velocity_std": det.velocity_std,
+        "snr_db": det.snr_db,
+    }

@@ -49,7 +49,7 @@ ASSOCIATION_METHODS: dict[str, Callable] = {"global": _assoc_global, "triangles"
 
 
 #: Height methods for FMCW data: the exact model fit, or Laribi 2017 eq 6.
-HEIGHT_METHODS = ("exact", "paper")
+HEIGHT_METHODS = ("exact", "paper", "none")
 #: Largest fixed model order a pipeline asks of an estimator.
 MAX_ORDER = 1000
 
@@ -85,7 +85,11 @@ class PipelineConfig:
     gate : float
         Association gate in sigmas.
     height : str
-        ``'exact'`` (model fit) or ``'paper'`` (Laribi 2017 eq 6) for FMCW data.
+        ``'exact'`` (model fit) or ``'paper'`` (Laribi 2017 eq 6) for FMCW data; ``'none'``
+        finds no heights (a radar whose height above the ground is not known): every MIMO
+        detection is an object with its range, direction and radial velocity, ``z`` from
+        elevation where the array has it (from the radar's own ``z``), traversability
+        unknown (:func:`radarloc._fmcw.direction_objects`).
     sensor_height : float, optional
         Height of an FMCW sensor above the ground, metres; default its z coordinate.
     ground_clearance, vehicle_height : float
@@ -440,6 +444,20 @@ class Pipeline:
             details={"detections": det, "association": res},
         )
 
+    def _directions_only(self, data: FMCWData, frame: int) -> ObjectList:
+        """``height='none'``: each radar's MIMO detections as objects, no heights."""
+        parts = []
+        for _, _, _, sensor, _, members in self._radars(data.positions, data.pairs,
+                                                        _lost(data, frame)):  # fmt: skip
+            det = fmcw.detections(data, frame, members)
+            if det is None:
+                raise _no_timing()
+            parts.append(ObjectList(**fmcw.direction_objects(det, data, sensor, members)))
+        if not parts:  # no (quasi-)monostatic channel to find a radar by
+            return ObjectList(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros(0, "<U9"),
+                              np.zeros(0), np.zeros(0, "<U11"), np.zeros(0, "<U24"))
+        return ObjectList.concat(*parts) if len(parts) > 1 else parts[0]
+
     def _labels(self, height: np.ndarray, height_std: np.ndarray):
         """:func:`~radarloc.multipath.traversability` with the config's limits (checked)."""
         cfg = self.config
@@ -488,6 +506,8 @@ class Pipeline:
 
     def _run_fmcw(self, data: FMCWData, frame: int) -> ObjectList:
         cfg = self.config
+        if cfg.height == "none":
+            return self._directions_only(data, frame)
         finder = height_finder if cfg.height == "exact" else paper_height_finder
         results, ys, hs, stds, unres, phantom = {}, [], [], [], [], []
         lost = _lost(data, frame)
@@ -574,6 +594,13 @@ class Pipeline:
             return found
         out = ObjectList.concat(found, *extras)
         return dataclasses.replace(out, details=found.details | {"mimo": extras})
+
+
+def _no_timing() -> ValidationError:
+    return ValidationError(
+        "height='none' lists the MIMO detections, which need the chirps' timing "
+        "(FMCWData.chirp_interval) and two or more chirps a frame"
+    )
 
 
 def fuse_elevation(h, h_std, elevation, offset: float):

@@ -388,7 +388,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--sensor-height", type=opt.bounded_float(0.0, 100.0, unit="m", lo_open=True),
         default=None, metavar="M",
-        help="mounting height of the radar above the ground, metres (multipath height needs it)",
+        help="mounting height of the radar above the ground, metres: multipath heights need "
+        "it; without it a capture's detections are listed with range, direction and velocity",
     )  # fmt: skip
     run.add_argument(
         "--frames", type=opt.frame_range, default=None, metavar="START:STOP",

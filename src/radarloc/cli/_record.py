@@ -31,7 +31,7 @@ def _options(args: argparse.Namespace, config) -> dict:
     opts = {
         "config": config,
         "board": board,
-        "origin": (0.0, 0.0, float(args.sensor_height)),
+        "origin": (0.0, 0.0, float(args.sensor_height or 0.0)),
         "packet_bytes": args.packet_bytes,
         "partial": "drop" if args.drop_partial else "error",
         "first_chirp": args.first_chirp,
@@ -171,11 +171,6 @@ def cmd_record(args: argparse.Namespace) -> int:
         raise ValidationError("--radar-config needs --data CAPTURE.bin or a folder of them")
     if args.scenario is not None:
         raise ValidationError("--radar-config replaces the scenario; give one or the other")
-    if args.sensor_height is None:
-        raise ValidationError(
-            "--sensor-height M: the radar's mounting height above the ground is needed for "
-            "multipath heights (the configuration does not hold it)"
-        )
     if args.workers is not None and args.scheduler is not None:
         raise ValidationError("give --workers (an embedded cluster) or --scheduler, not both")
     if args.netcdf:
@@ -200,7 +195,13 @@ def cmd_record(args: argparse.Namespace) -> int:
     if args.scheduler is not None or (args.workers or 1) > 1:
         _require("distributed", "sweep", "--workers and --scheduler")
         scheduler = args.scheduler or "local"
-    pipe_cfg = PipelineConfig(sensor_height=float(args.sensor_height))
+    if args.sensor_height is None:  # ranges, directions and velocities; no heights
+        pipe_cfg = PipelineConfig(height="none")
+        _status(args, "radarloc: note: no --sensor-height: every detection is listed with its "
+                "range, direction and radial velocity, z from elevation (from the radar) where "
+                "the array has it; multipath heights need the radar's height above the ground")
+    else:
+        pipe_cfg = PipelineConfig(sensor_height=float(args.sensor_height))
     with contextlib.ExitStack() as stack:
         top = None
         if folder or len(subs) > 1:
