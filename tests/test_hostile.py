@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from radarloc.errors import ValidationError
+
 ROOT = Path(__file__).resolve().parents[1]
 PARKING = (ROOT / "examples" / "parking.toml").read_text()
 STEPPED = """schema = 1
@@ -239,7 +241,22 @@ def _data_cases(tmp: Path) -> list:
         p = tmp / f"{name}.h5"
         _h5(p, make)
         cases.append((name, ["run", "--data", str(p)], words))
+    p = tmp / "h5-zero-channels.h5"
+    _h5_zero_channels(p)
+    cases.append(("h5-zero-channels", ["run", "--data", str(p)], ["pairs", "channel"]))
     return cases
+
+
+def _h5_zero_channels(path: Path) -> None:
+    """An HDF5 capture with no channel: samples (1, 0, 16, 256), pairs (0, 2)."""
+    h5py = pytest.importorskip("h5py")
+    fields = _fmcw_fields(np.zeros((1, 0, 16, 256), complex), pairs=np.zeros((0, 2), int))
+    with h5py.File(path, "w") as f:
+        for k, v in fields.items():
+            if k in ("pairs", "positions", "samples"):
+                f[k] = v
+            else:
+                f.attrs[k] = v
 
 
 def _noise(z):
@@ -320,6 +337,7 @@ DATA_NAMES = [
     "npz-bool", "npz-constant", "npz-zero", "npz-nan", "npz-zero-frames", "npz-carrier-neg",
     "npz-samples-str", "npz-positions-huge", "npy-as-npz", "npz-15TiB-header", "npz-bomb",
     "h5-external-link", "h5-external-raw", "h5-virtual", "h5-sparse-512GiB",
+    "h5-zero-channels",
 ]  # fmt: skip
 
 
@@ -337,3 +355,75 @@ def test_labels_cannot_inject_terminal_escapes(tmp_path, capsys):
     assert main(["run", str(p), "--out", str(tmp_path / "o"), "-q"]) == 0
     out = capsys.readouterr().out
     assert "\x1b" not in out and "curb\\x1b[2J\\x1b[31m edge" in out
+
+
+def test_endless_and_overflowing_inputs_are_one_line_refusals(tmp_path, capsys):
+    from radarloc.cli import main
+
+    # an endless device as the scenario or the profile: refused before a byte is read
+    for argv, words in (
+        (["validate", "/dev/zero"], ["/dev/zero", "not a regular file"]),
+        (["run", "--data", str(tmp_path / "c.bin"), "--radar-config", "/dev/zero",
+          "--out", str(tmp_path / "o")], ["/dev/zero", "not a regular file"]),
+    ):  # fmt: skip
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and all(w in err[0] for w in words), err
+    # S-parameters no network has: named, not an overflow in the transform
+    p = tmp_path / "big.s1p"
+    p.write_text("# GHz S RI R 50\n" + "".join(f"{f} 1e308 1e308\n" for f in (1, 2, 3, 4)))
+    assert main(["tof", str(p)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "big.s1p" in err[0] and "|S| <= " in err[0], err
+
+
+def test_heights_outside_the_physical_ranges_are_refused():
+    from radarloc.multipath import height_finder, paper_height_finder
+    from radarloc.waveform import FMCW
+
+    w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
+             sample_rate=4e6, chirps_per_frame=16)  # fmt: skip
+    x = _noise(np.zeros((16, 256), complex))
+    for finder in (height_finder, paper_height_finder):
+        for bad in (1e300, -1.0, np.inf):
+            with pytest.raises(ValidationError, match="sensor_height"):
+                finder(x, w, sensor_height=bad)
+
+
+MEMORY_CHILD = textwrap.dedent(
+    """
+    import resource, sys
+    import numpy as np
+    resource.setrlimit(resource.RLIMIT_AS, (8 * 2**30, 8 * 2**30))
+    from radarloc.errors import ValidationError
+    from radarloc.association import associate, two_antenna_model
+    from radarloc.geometry import MeasurementModel, multilaterate
+    from radarloc.spectral import esprit
+    g = np.random.default_rng(0)
+    s = np.array([[-0.2, 0.0], [0.2, 0.0]])
+    cases = {
+        "multilaterate": lambda: multilaterate(np.abs(g.normal(5, 0.1, (10**7, 2))),
+                                               MeasurementModel.monostatic(s), sigma=1e-3),
+        "esprit": lambda: esprit(np.exp(2j * np.pi * 0.1 * np.arange(20000)), order=1),
+        "associate": lambda: associate([np.sort(g.uniform(1, 50, 3000)) for _ in range(3)],
+                                       two_antenna_model(np.array([[-0.5, 0], [0.5, 0]])),
+                                       sigma=0.003),
+    }
+    for name, call in cases.items():
+        try:
+            call()
+            print(name, "ran")
+        except ValidationError as exc:
+            print(name, "refused:", str(exc).splitlines()[0])
+    """
+)
+
+
+def test_api_requests_are_weighed_against_the_address_space_left():
+    # under an 8 GB address-space limit the planned memory is refused before it is
+    # allocated (the limit is at most half of what the process may still map)
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "RADARLOC_NUMBA": "off"}
+    env.pop("RADARLOC_MAX_MEMORY", None)
+    out = subprocess.run([sys.executable, "-c", MEMORY_CHILD], env=env, capture_output=True,
+                         text=True, timeout=600, check=True).stdout.splitlines()  # fmt: skip
+    assert len(out) == 3 and all("refused:" in line and "would need" in line for line in out), out

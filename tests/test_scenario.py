@@ -74,10 +74,20 @@ def test_file_level_errors(tmp_path, capsys):
     bad.write_bytes(b"\xff\xfe garbage")
     with pytest.raises(ScenarioError, match="not UTF-8"):
         load_scenario(bad)
-    with pytest.raises(ScenarioError, match="cannot read"):
+    with pytest.raises(ScenarioError, match="no such scenario file"):
         load_scenario(tmp_path / "missing.toml")
     assert main(["validate", str(tmp_path / "missing.toml")]) == 2
-    assert "cannot read" in capsys.readouterr().err
+    assert "no such scenario file" in capsys.readouterr().err
+    # an endless device, a folder, a file too large: refused before reading them
+    for p, match in (("/dev/zero", "not a regular file"), (tmp_path, "a folder, not a scenario"),
+                     (tmp_path / "huge.toml", r"\d+ bytes is not a scenario file")):  # fmt: skip
+        if p == tmp_path / "huge.toml":
+            with open(p, "wb") as fh:
+                fh.truncate(5 * 2**20)  # sparse: no disk used
+        with pytest.raises(ScenarioError, match=match):
+            load_scenario(p)
+        assert main(["validate", str(p)]) == 2
+        assert len(capsys.readouterr().err.strip().splitlines()) == 1
 
 
 def test_huge_integers_are_rejected_not_crashed(tmp_path):

@@ -155,7 +155,7 @@ def test_sdk_profile_errors_name_the_line(tmp_path, edit, match):
 
 
 def test_hostile_config_files(tmp_path):
-    with pytest.raises(ValidationError, match="no such configuration file"):
+    with pytest.raises(ValidationError, match="no such radar configuration file"):
         read_ti_config(tmp_path / "none.cfg")
     big = tmp_path / "big.cfg"
     big.write_bytes(b"% " + b"x" * (5 * 2**20))

@@ -52,6 +52,8 @@ def _pairs(pairs: object, n_sensors: int) -> np.ndarray:
     pr = np.asarray(pairs)
     if pr.ndim != 2 or pr.shape[-1] != 2 or pr.dtype.kind not in "iu":
         raise ValidationError(f"pairs must be integer (P, 2) indices, got {pairs!r}")
+    if pr.shape[0] == 0:
+        raise ValidationError("pairs is empty: the data need at least one channel (tx, rx)")
     if (pr < 0).any() or (pr >= n_sensors).any():
         raise ValidationError(f"pairs {pr.tolist()} index sensors outside 0..{n_sensors - 1}")
     return frozen(pr.astype(np.int64))
@@ -237,6 +239,14 @@ class SweepData:
             raise ValidationError(
                 f"s must be complex with shape (frames, P, {self.sweep.points}), "
                 f"got {x.dtype} {x.shape}"
+            )
+        low, high, _ = RANGES["s_parameter"]
+        big = np.abs(x) > high
+        if big.any():
+            at = np.argwhere(big)[0].tolist()
+            raise ValidationError(
+                f"s must be S-parameters, |S| <= {high:g} (120 dB of gain); s{at} = "
+                f"{complex(x[tuple(at)])!r}"
             )
         pos = _positions(self.positions)
         pr = _pairs(self.pairs, pos.shape[0])

@@ -8,8 +8,10 @@ value, never a traceback from deep inside numpy or a machine out of memory.
 
 The memory limit is ``RADARLOC_MAX_MEMORY`` (bytes, or a number with ``KiB``, ``MiB``,
 ``GiB``, ``TiB``, ``KB``, ``MB``, ``GB``, ``TB``), by default half of the machine's physical
-memory, at most 8 GiB. It bounds single requests (a simulation's samples, an array read from
-a file, an estimator's working matrices), not the whole process.
+memory, at most 8 GiB, and at most half of what the process may still map where it runs
+under an address-space or data limit (``ulimit -v``, ``ulimit -d``, a container's
+``RLIMIT_AS``). It bounds single requests (a simulation's samples, an array read from a
+file, an estimator's working matrices), not the whole process.
 """
 
 from __future__ import annotations
@@ -42,6 +44,9 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "permittivity_imag": (-1e4, 1e4, ""),
     "reflection": (-1.0, 1.0, ""),
     "beamwidth_deg": (1e-3, 360.0, "deg"),
+    # |S| of a measured network: a passive one returns at most 1, an amplifier's gain is
+    # below 120 dB; beyond that a value is a file's error, and its transforms overflow
+    "s_parameter": (0.0, 1e6, ""),
 }
 
 #: Counts (integers) with their largest accepted value.
@@ -102,7 +107,31 @@ def memory_limit() -> int:
         phys = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
         phys = 16 * 2**30
-    return int(min(phys // 2, 8 * 2**30))
+    return int(min(phys // 2, 8 * 2**30, _mappable() // 2))
+
+
+def _mappable() -> float:
+    """Bytes the process may still map under its RLIMIT_AS / RLIMIT_DATA (inf: no limit)."""
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not POSIX
+        return math.inf
+    left = math.inf
+    status = None
+    for which, field in ((resource.RLIMIT_AS, "VmSize"), (resource.RLIMIT_DATA, "VmData")):
+        soft = resource.getrlimit(which)[0]
+        if soft == resource.RLIM_INFINITY or soft < 0:
+            continue
+        if status is None:
+            try:
+                with open("/proc/self/status", encoding="ascii", errors="replace") as fh:
+                    status = fh.read()
+            except OSError:  # pragma: no cover - no procfs: the limit alone
+                status = ""
+        m = re.search(rf"^{field}:\s+(\d+) kB", status, re.MULTILINE)
+        used = int(m.group(1)) * 1024 if m else 0
+        left = min(left, max(soft - used, 0))
+    return left
 
 
 def format_bytes(n: float) -> str:

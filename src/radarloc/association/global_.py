@@ -31,6 +31,11 @@ from .result import AssociationResult, make_result
 __all__ = ["associate"]
 
 
+#: Cells of the (chosen, hypotheses, channels) comparison made at once for the ambiguity
+#: labels (a few tens of MB of booleans however many hypotheses).
+RIVAL_CELLS = 2**25
+
+
 def _empty(m: int) -> AssociationResult:
     """The result with no points, for ``m`` channels."""
     return make_result(
@@ -303,10 +308,13 @@ def associate(
     label = np.where(chosen, "real", "ghost").astype("<U9")
     # ambiguous: a rival hypothesis shares a detection and scores nearly as well (all the
     # chosen ones at once: (C, H) rivals; the chosen themselves are not rivals)
-    picked = np.nonzero(chosen)[0]
-    share = ((used[None, :, :] == used[picked, None, :]) & (used >= 0)[None]).any(axis=2)
-    rival = share & ~chosen[None, :] & (score[None, :] >= score[picked, None] - 1.0)
-    label[picked[rival.any(axis=1)]] = "ambiguous"
+    picked, valid = np.nonzero(chosen)[0], used >= 0
+    step = max(1, RIVAL_CELLS // max(used.size, 1))  # (C, H, M) a chunk of C at a time
+    for i in range(0, picked.size, step):
+        pk = picked[i : i + step]
+        share = ((used[None, :, :] == used[pk, None, :]) & valid[None]).any(axis=2)
+        rival = share & ~chosen[None, :] & (score[None, :] >= score[pk, None] - 1.0)
+        label[pk[rival.any(axis=1)]] = "ambiguous"
     return make_result(pos, cov, label, score, used, "global")
 
 

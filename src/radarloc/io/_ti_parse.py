@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ValidationError
+from ._read import read_small
 
 #: Largest configuration file read (a profile is a few kB; anything bigger is not one).
 MAX_CONFIG_BYTES = 4 * 2**20
@@ -84,19 +85,12 @@ def bits(mask: int) -> tuple[int, ...]:
 
 
 def read_text(path: Path) -> str:
-    if not path.is_file():
-        raise ValidationError(f"{path}: no such configuration file")
-    size = path.stat().st_size
-    if size > MAX_CONFIG_BYTES:
-        raise ValidationError(
-            f"{path}: {size} bytes is not a radar configuration (at most {MAX_CONFIG_BYTES})"
-        )
+    """A configuration file's text (a regular file of at most :data:`MAX_CONFIG_BYTES`)."""
+    raw = read_small(path, "radar configuration", limit=MAX_CONFIG_BYTES)
     try:
-        return path.read_bytes().decode("utf-8-sig")
+        return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise ValidationError(f"{path}: not text ({exc.reason} at byte {exc.start})") from None
-    except OSError as exc:
-        raise ValidationError(f"{path}: cannot read ({exc.strerror})") from None
 
 
 class Fields:

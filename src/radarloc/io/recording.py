@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import stat
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -20,6 +21,7 @@ from pathlib import Path
 from .. import __version__
 from ..errors import ValidationError
 from ..pipeline import Pipeline, PipelineConfig
+from ._read import read_small
 from .dca1000 import open_dca1000
 from .results import _objects
 
@@ -233,8 +235,8 @@ def file_identity(path: str | os.PathLike) -> dict:
     p = Path(path).resolve()
     st = p.stat()
     ident = {"path": str(p), "bytes": st.st_size, "mtime_ns": st.st_mtime_ns}
-    if st.st_size <= 2**20:
-        ident["sha256"] = hashlib.sha256(p.read_bytes()).hexdigest()
+    if stat.S_ISREG(st.st_mode) and st.st_size <= 2**20:
+        ident["sha256"] = hashlib.sha256(read_small(p, "input", limit=2**20)).hexdigest()
     return ident
 
 

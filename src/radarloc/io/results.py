@@ -14,6 +14,10 @@ import numpy as np
 
 from .. import __version__
 from ..pipeline import ObjectList
+from ._read import read_small
+
+#: Largest results JSON read back (a frame of thousands of objects is a few MB).
+MAX_RESULTS_BYTES = 64 * 2**20
 
 __all__ = [
     "RESULTS_SCHEMA_VERSION",
@@ -130,12 +134,9 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
     def no_constant(name):  # JSON has no Infinity or NaN; Python's parser accepts them
         raise ValueError(f"{name} is not JSON (radarloc writes null for a missing number)")
 
+    raw = read_small(p, "results", limit=MAX_RESULTS_BYTES)
     try:
-        doc = json.loads(p.read_bytes().decode("utf-8"), parse_constant=no_constant)
-    except FileNotFoundError:
-        raise ValidationError(f"{p}: no such file") from None
-    except OSError as exc:
-        raise ValidationError(f"{p}: cannot read it ({exc.strerror})") from None
+        doc = json.loads(raw.decode("utf-8"), parse_constant=no_constant)
     except (UnicodeDecodeError, ValueError) as exc:
         raise ValidationError(f"{p}: not a JSON results file ({exc})") from None
     except RecursionError:

@@ -46,6 +46,7 @@ from ..simulation import (
     pedestrian,
 )
 from ..waveform import FMCW, SteppedFrequency
+from ._read import read_small
 
 __all__ = [
     "Scenario",
@@ -499,10 +500,7 @@ def load_scenario(path: str | Path) -> Scenario:
 def read_toml(path: str | Path, what: str) -> dict:
     """Read a TOML file; any failure is a `ScenarioError` naming the file (and line)."""
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read the {what} file ({exc.strerror})") from None
+    raw = read_small(p, what, error=ScenarioError)
     try:
         return tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:

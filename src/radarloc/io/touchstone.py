@@ -68,7 +68,10 @@ def read_touchstone(path: str | Path, *, positions: object = None) -> SweepData:
     pairs = np.array([(j, i) for i in range(ports) for j in range(ports)], np.int64)
     s = np.stack([net.s[:, i, j] for j, i in pairs], axis=0)[None]
     sweep = SteppedFrequency(start=float(f[0]), stop=float(f[-1]), points=int(f.size))
-    return SweepData(s.astype(np.complex128), sweep, pairs, pos)
+    try:
+        return SweepData(s.astype(np.complex128), sweep, pairs, pos)
+    except ValidationError as exc:
+        raise ValidationError(f"{p}: {exc}") from None
 
 
 def write_touchstone(path: str | Path, data: SweepData) -> Path:

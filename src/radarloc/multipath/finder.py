@@ -12,7 +12,7 @@ import numpy as np
 import scipy.signal
 
 from .._signal import as_samples
-from .._validation import as_float, frozen
+from .._validation import as_float, as_height, frozen
 from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
 from ..spectral import adaptive_threshold, range_profile, relax
@@ -185,7 +185,7 @@ def paper_height_finder(
         none); a target with no later peak has status ``no_indirect`` and NaN height.
     """
     w = _check_waveform(waveform)
-    hs = float(as_float("sensor_height", sensor_height, positive=True))
+    hs = float(as_height("sensor_height", sensor_height))
     scale = ECHO_SCALE.get(echo)
     if scale is None:
         raise ValidationError(f"echo={echo!r} must be 'mixed' or 'double'")

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from .._signal import unit_peak
-from .._validation import as_float, frozen
+from .._validation import as_float, as_height, frozen
 from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
 from ..waveform import FMCW
@@ -132,7 +132,7 @@ def fit_multipath(
     w = waveform
     if not isinstance(w, FMCW):
         raise ValidationError(f"waveform must be an FMCW, got {type(w).__name__}")
-    hs = float(as_float("sensor_height", sensor_height, positive=True))
+    hs = float(as_height("sensor_height", sensor_height))
     guess = as_float("direct_guess", direct_guess, nonnegative=True).reshape(-1)
     spread = float(as_float("max_spread", max_spread, positive=True))
     xs = np.asarray(x)
@@ -529,7 +529,7 @@ def _checked(samples, w, sensor_height, max_spread) -> tuple[np.ndarray, float, 
     check_kind(x, w)
     if not np.isfinite(x).all():  # finite samples whose average overflows
         raise ValidationError("the frame average of samples must be finite")
-    hs = float(as_float("sensor_height", sensor_height, positive=True))
+    hs = float(as_height("sensor_height", sensor_height))
     return x, hs, float(as_float("max_spread", max_spread, positive=True))
 
 

@@ -13,7 +13,7 @@ from typing import Literal
 
 import numpy as np
 
-from .._validation import as_float, broadcast
+from .._validation import as_float, as_height, broadcast
 from ..errors import ValidationError
 
 __all__ = [
@@ -62,7 +62,7 @@ def echo_ranges(
     """
     d = as_float("ground_distance", ground_distance, positive=True)
     ht = as_float("target_height", target_height, nonnegative=True)
-    hs = as_float("sensor_height", sensor_height, positive=True)
+    hs = as_height("sensor_height", sensor_height)
     d, ht, hs = broadcast(ground_distance=d, target_height=ht, sensor_height=hs)
     ab = np.hypot(d, ht - hs)  # Laribi 2017 eq 1
     acb = np.hypot(d, ht + hs)  # Laribi 2017 eq 3
@@ -105,7 +105,7 @@ def exact_height(direct: object, indirect: object, sensor_height: object) -> np.
     """
     ab = as_float("direct", direct, allow_nan=True)
     acb = as_float("indirect", indirect, allow_nan=True)
-    hs = as_float("sensor_height", sensor_height, positive=True)
+    hs = as_height("sensor_height", sensor_height)
     return _exact_height(ab, acb, hs)
 
 
@@ -122,7 +122,7 @@ def paper_height(direct: object, indirect: object, sensor_height: object) -> np.
     """
     ab = as_float("direct", direct, allow_nan=True)
     acb = as_float("indirect", indirect, allow_nan=True)
-    hs = as_float("sensor_height", sensor_height, positive=True)
+    hs = as_height("sensor_height", sensor_height)
     return (acb - ab) * ab / (2.0 * hs)
 
 
@@ -130,7 +130,7 @@ def ground_distance(direct: object, target_height: object, sensor_height: object
     """``d = sqrt(AB^2 - (h_t - h_s)^2)`` (Laribi 2017 eq 1 solved for d), metres, or NaN."""
     ab = as_float("direct", direct, allow_nan=True)
     ht = as_float("target_height", target_height, allow_nan=True)
-    hs = as_float("sensor_height", sensor_height, positive=True)
+    hs = as_height("sensor_height", sensor_height)
     return _ground_distance(ab, ht, hs)
 
 
@@ -144,7 +144,7 @@ def height_gradient(direct: object, indirect: object, sensor_height: object) -> 
     """``(dh/dAB, dh/dACB)`` of :func:`exact_height`, shape (..., 2)."""
     ab = as_float("direct", direct, allow_nan=True)
     acb = as_float("indirect", indirect, allow_nan=True)
-    hs = as_float("sensor_height", sensor_height, positive=True)
+    hs = as_height("sensor_height", sensor_height)
     return _height_gradient(ab, acb, hs)
 
 
