@@ -154,21 +154,6 @@ def as_positions(name: str, value: object, *, dims: Sequence[int] = (2, 3)) -> n
     return arr
 
 
-def as_height(name: str, value: object) -> np.ndarray:
-    """A height above the ground (metres): positive and within the physical range of lengths.
-
-    Scalars or arrays (batched geometry); :data:`radarloc.limits.RANGES` ``'length'`` bounds
-    it, so that arithmetic on it cannot overflow or lose every digit of a range beside it.
-    """
-    from .limits import RANGES
-
-    h = as_float(name, value, positive=True)
-    high = RANGES["length"][1]
-    if h.size and not float(h.max()) <= high:
-        raise ValidationError(f"{name}={_describe(value)} must be at most {high:g} m")
-    return h
-
-
 def is_int(value: object) -> bool:
     """True for Python or numpy integers (not bool)."""
     return isinstance(value, (int, np.integer)) and not isinstance(value, bool)

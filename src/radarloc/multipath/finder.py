@@ -12,12 +12,12 @@ import numpy as np
 import scipy.signal
 
 from .._signal import as_samples
-from .._validation import as_float, as_height, frozen
+from .._validation import as_float, frozen
 from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
 from ..spectral import adaptive_threshold, range_profile, relax
 from ..waveform import FMCW
-from .geometry import ECHO_SCALE, Echo, ground_distance, paper_height
+from .geometry import ECHO_SCALE, Echo, as_height, ground_distance, paper_height
 
 __all__ = [
     "integrate_frames",

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from .._signal import unit_peak
-from .._validation import as_float, as_height, frozen
+from .._validation import as_float, frozen
 from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
 from ..waveform import FMCW
@@ -31,7 +31,7 @@ from .detect import (
     threshold,
 )
 from .finder import integrate_frames
-from .geometry import _exact_height, _ground_distance
+from .geometry import _exact_height, _ground_distance, as_height
 from .grid import grid_init
 from .model import covariance, fit, vp_eval
 

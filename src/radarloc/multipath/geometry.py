@@ -13,8 +13,9 @@ from typing import Literal
 
 import numpy as np
 
-from .._validation import as_float, as_height, broadcast
+from .._validation import as_float, broadcast
 from ..errors import ValidationError
+from ..limits import RANGES
 
 __all__ = [
     "Echo",
@@ -33,6 +34,19 @@ Echo = Literal["mixed", "double"]
 
 #: Factor from the observed range offset of that echo to ``dr = ACB - AB`` (Laribi 2017 eq 4).
 ECHO_SCALE: dict[str, float] = {"mixed": 2.0, "double": 1.0}
+
+
+def as_height(name: str, value: object) -> np.ndarray:
+    """A height above the ground (metres): positive and within the physical range of lengths.
+
+    Scalars or arrays (batched geometry); :data:`radarloc.limits.RANGES` ``'length'`` bounds
+    it, so that arithmetic on it cannot overflow or lose every digit of a range beside it.
+    """
+    h = as_float(name, value, positive=True)
+    high = RANGES["length"][1]
+    if h.size and not float(h.max()) <= high:
+        raise ValidationError(f"{name}={float(h.max()):g} m must be at most {high:g} m")
+    return h
 
 
 def _echo(echo: object) -> float:
