@@ -24,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import references  # noqa: E402
 from recording import case_recording  # noqa: E402
+from vna import case_vna  # noqa: E402
 
 from radarloc import _accel  # noqa: E402
 from radarloc.analysis import crb_tones  # noqa: E402
@@ -645,6 +646,7 @@ def main(argv=None) -> int:
     case_cli(3 if q else 5, rows)
     case_sweep(4 if q else 1200, rows)  # ~20 s of work: a cluster start is ~2.4 s a run
     case_recording(rows, frames=40 if q else 1000)
+    case_vna(rows, sizes=(250, 1601) if q else (250, 1601, 10001, 20001), repeat=3 if q else 5)
     head = (
         f"{'case':<46} {'ours':>11} {'reference':>11} {'ratio':>7}  "
         f"{'ours acc':>9} {'ref acc':>9}  accuracy"

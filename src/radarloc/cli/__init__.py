@@ -211,7 +211,8 @@ def _cmd_tof(args: argparse.Namespace) -> int:
         dist = one_way(e.delays, reflection=tx == rx)
         for k in np.argsort(e.delays):
             flag = str(e.flags[k])
-            if flag != "echo" and not args.all:
+            if flag not in ("echo", "time-domain") and not args.all:  # (every reflection
+                # the look sees is listed: from the model, or from the look where no model fits)
                 dropped[flag] = dropped.get(flag, 0) + 1
                 continue
             rows.append(

@@ -31,7 +31,21 @@ ECHO_FLAGS = {
     "unphysical": "larger than a passive device returns (|a| > 1): a fit of model mismatch",
     "window-edge": "in the last tenth of the unambiguous delay window: a mirror image "
                    "(a negative delay or one beyond the window), not an echo",
+    "dispersion": "a weak shoulder of a stronger echo within a resolution cell, which one "
+                  "dispersive, lossy echo explains (the line's dispersion, not a "
+                  "discontinuity)",
+    "time-domain": "a peak of the windowed impulse response, where the echo model fits no "
+                   "physical echo (a lossy or dispersive line): its delay to a tenth of a "
+                   "resolution cell",
 }  # fmt: skip
+#: The model is fitted on at most about this many points: a sweep of more is decimated
+#: (every k-th point) after the time-domain look shows where its echoes end, so that the
+#: cost of the fit does not grow with the sweep (the delay window stays twice the echoes').
+FIT_POINTS = 256
+#: Resolution cells beyond the last echo that the decimated window keeps.
+GATE_CELLS = 20
+#: False-alarm probability of a delay cell of the time-domain look.
+LOOK_PFA = 1e-6
 #: Tolerance on the passivity bound |a| <= 1 (calibration error of a measurement).
 PASSIVE_TOLERANCE = 0.02
 #: Echoes closer than this many resolution cells (1 / bandwidth) are one echo's shape to an
@@ -93,19 +107,41 @@ def _dispersion_free(s: np.ndarray, sweep: SteppedFrequency, cutoff: float):
     return out, SteppedFrequency(grid[0], grid[-1], f.size)
 
 
-def _noise_floor(s: np.ndarray) -> float:
-    """Noise per point from the delay profile: the median cell of a Blackman-Harris IFFT.
+def _look(s: np.ndarray) -> tuple[float, np.ndarray]:
+    """The time-domain look: noise per point and the delay profile's cells above it.
 
-    Most cells of a measured delay profile hold noise (echoes occupy a few); the median
-    of exponential cells is ``ln 2`` times their mean, and the window scales white noise
-    by ``sum w^2 / (sum w)^2``.
+    The profile is a Blackman-Harris windowed IFFT (what a VNA's time-domain option shows):
+    most cells hold noise (echoes occupy a few), the median of exponential cells is ``ln 2``
+    times their mean, and the window scales white noise by ``sum w^2 / (sum w)^2``. Returns
+    the noise's standard deviation per frequency point and a mask of the profile's cells
+    (delay ``k / (N step)``) above what noise reaches with :data:`LOOK_PFA` a cell.
     """
     import scipy.signal
 
     w = scipy.signal.windows.blackmanharris(s.size, sym=False)
     cells = np.abs(np.fft.ifft(s * w) * s.size / w.sum()) ** 2
-    var = np.median(cells) / np.log(2.0) * w.sum() ** 2 / (w**2).sum()
-    return float(np.sqrt(var))
+    mean = np.median(cells) / np.log(2.0)
+    var = mean * w.sum() ** 2 / (w**2).sum()
+    return float(np.sqrt(var)), cells > mean * np.log(s.size / LOOK_PFA)
+
+
+def _noise_floor(s: np.ndarray) -> float:
+    """Noise per point from the delay profile (:func:`_look`)."""
+    return _look(s)[0]
+
+
+def _decimation(above: np.ndarray, n: int, cells_per_window: float) -> int:
+    """Every how many points the model may take: the window kept twice the echoes' span.
+
+    ``above``: the look's cells above the noise (N of them over the delay window);
+    ``cells_per_window``: resolution cells (``1 / bandwidth``) in the window (about N).
+    """
+    hits = np.flatnonzero(above[: int(0.9 * above.size)])
+    if n <= FIT_POINTS or not hits.size:
+        return 1
+    last = (hits[-1] + 1) / above.size  # fraction of the window the echoes reach
+    span = 2 * last + 2 * GATE_CELLS / cells_per_window  # with the negative-delay side
+    return max(1, min(int(0.45 / span), n // FIT_POINTS))
 
 
 def sweep_echoes(
@@ -165,7 +201,15 @@ def sweep_echoes(
     sw = sweep
     if cutoff is not None:
         x, sw = _dispersion_free(x, sweep, float(cutoff))
-    noise = _noise_floor(x)
+    noise, above = _look(x)
+    full = x
+    # the model on every k-th point only, where the time-domain look shows the echoes end
+    # early in the delay window: a VNA's thousands of points are mostly delays with nothing
+    dec = _decimation(above, x.size, sw.bandwidth / sw.step)
+    if dec > 1:
+        m = (x.size - 1) // dec + 1
+        x = x[::dec]
+        sw = SteppedFrequency(sw.start, sw.start + (m - 1) * dec * sw.step, m)
     r = sweep_delays(x, sw, method=method, order=order)
     k = int(r.valid.sum())
     cell = 1.0 / sw.bandwidth  # the Rayleigh resolution in delay
@@ -182,21 +226,34 @@ def sweep_echoes(
             r = sweep_delays(x, sw, method=method, order=k)
     ok = r.valid
     tau, amp = r.delays[ok], r.amplitudes[ok]
+    damp = np.asarray(r.spectral.damping, float).reshape(-1)[ok.reshape(-1)]
     idx = np.argsort(-np.abs(amp), kind="stable")
-    tau, amp = tau[idx], amp[idx]
+    tau, amp, damp = tau[idx], amp[idx], damp[idx]
+    flags = np.full(tau.size, "echo", dtype="<U15")
+    tau, amp, shoulder, misfit = _dispersive_clusters(x, sw, tau, amp, damp, noise)
     mag = np.abs(amp)
     rel = 20 * np.log10(np.maximum(mag, 1e-300) / max(mag.max(initial=0.0), 1e-300))
-    flags = np.full(tau.size, "echo", dtype="<U15")
     window = 1.0 / sw.step
     # an echo of amplitude a over N points stands |a|^2 N / sigma^2 above the noise: below
     # ln(N / pfa) it is as likely noise (pfa 1e-6 across the delay cells)
-    det = np.sqrt(noise**2 / x.size * np.log(x.size / 1e-6))
+    # (the model's own misfit, where larger than the noise, hides echoes as noise does: a
+    # dispersive line's is a few times the noise of a VNA)
+    det = np.sqrt(max(noise, misfit) ** 2 / x.size * np.log(x.size / 1e-6))
     flags[mag < det] = "below-noise"
     if threshold_db is not None:
         flags[(flags == "echo") & (rel < -float(threshold_db))] = "below-threshold"
     if passive:
         flags[mag > 1 + PASSIVE_TOLERANCE] = "unphysical"
     flags[tau > 0.9 * window] = "window-edge"
+    flags[shoulder] = "dispersion"
+    if not (flags == "echo").any() and above.any():
+        # the model fits no physical echo where the look sees one: a lossy or dispersive
+        # line's reflection is there all the same, and is reported from the look itself
+        t2, a2 = _profile_peaks(full, sweep if cutoff is None else sw, above)
+        tau, amp = np.concatenate([tau, t2]), np.concatenate([amp, a2])
+        top = max(np.abs(amp).max(initial=0.0), 1e-300)
+        rel = 20 * np.log10(np.maximum(np.abs(amp), 1e-300) / top)
+        flags = np.concatenate([flags, np.full(t2.size, "time-domain", dtype=flags.dtype)])
     return EchoList(
         delays=frozen(tau),
         amplitudes=frozen(amp),
@@ -206,6 +263,85 @@ def sweep_echoes(
         order=k,
         cutoff=None if cutoff is None else float(cutoff),
     )
+
+
+#: A weaker echo within this many resolution cells of a stronger one, and this many dB
+#: below it, may be the stronger one's dispersion (tested: :func:`_dispersive_clusters`).
+SHOULDER_CELLS = 1.5
+SHOULDER_DB = 15.0
+
+
+def _dispersive_clusters(x, sweep, tau, amp, damp, noise):
+    """Strong echoes with weak shoulders that one dispersive echo explains, as one echo.
+
+    ``tau``, ``amp``, ``damp`` (Np/Hz) are the exponential model's echoes, strongest first.
+    For each echo with weaker ones within :data:`SHOULDER_CELLS` resolution cells and
+    :data:`SHOULDER_DB` below it, the data less every other echo is fitted with one
+    dispersive echo (:func:`radarloc.spectral.dispersive.fit_dispersive`); where its misfit
+    is no worse than the cluster's (or within three times the noise), the echo takes the
+    dispersive fit's delay (the group delay at the band's centre) and amplitude, and the
+    shoulders are flagged. Returns ``(tau, amp, shoulder, misfit)``, ``misfit`` the
+    root-mean-square misfit per point of the echoes as they stand.
+    """
+    from .dispersive import fit_dispersive
+
+    f = sweep.frequencies
+    terms = amp[:, None] * np.exp(-2j * np.pi * np.outer(tau, f) - np.outer(damp, f - f[0]))
+    full = np.sqrt(np.mean(np.abs(x - terms.sum(axis=0)) ** 2))
+    tau, amp = tau.copy(), amp.copy()
+    shoulder = np.zeros(tau.size, bool)
+    cell, weak = 1.0 / sweep.bandwidth, 10 ** (-SHOULDER_DB / 20)
+    for i in range(tau.size):
+        if shoulder[i]:
+            continue
+        near = (np.abs(tau - tau[i]) < SHOULDER_CELLS * cell) & (np.abs(amp) < weak * abs(amp[i]))
+        near &= ~shoulder
+        near[i] = False
+        if not near.any():
+            continue
+        rest = np.ones(tau.size, bool)
+        rest[i] = False
+        rest &= ~near
+        d = fit_dispersive(x - terms[rest].sum(axis=0), f, float(tau[i]))
+        if d.residual <= max(1.05 * full, 3 * noise) and abs(d.delay - tau[i]) < cell:
+            tau[i], shoulder = d.delay, shoulder | near
+            # the magnitude where it is largest in the band (the model's phase is already
+            # referred to 0 Hz: its linear term is 2 pi f tau)
+            top = abs(d.amplitude) * np.exp(abs(d.loss) * sweep.bandwidth / 2)
+            amp[i] = top * np.exp(1j * np.angle(d.amplitude))
+            full = max(full, d.residual)  # the misfit of the model as it now stands
+    return tau, amp, shoulder, float(full)
+
+
+#: Zero-padding of the time-domain look's peaks (their delays between its cells).
+PAD = 8
+#: Peaks of the look reported where the model fits none.
+MAX_PEAKS = 3
+
+
+def _profile_peaks(s: np.ndarray, sweep: SteppedFrequency, above: np.ndarray):
+    """Delays and amplitudes of the look's strongest peaks (``above``: its cells over noise).
+
+    The Blackman-Harris windowed IFFT, zero-padded :data:`PAD` times; each peak's delay by
+    a parabola through its log power and two neighbours, its amplitude the window-normalised
+    peak (an echo's magnitude over the band); the phase referred to 0 Hz as the model's.
+    """
+    import scipy.signal
+
+    n = s.size
+    w = scipy.signal.windows.blackmanharris(n, sym=False)
+    prof = np.fft.ifft(s * w, PAD * n) * PAD * n / w.sum()
+    p = np.abs(prof) ** 2
+    cand = np.flatnonzero(np.repeat(above, PAD)[: p.size])
+    cand = cand[(cand > 0) & (cand < int(0.9 * p.size))]
+    peaks = cand[(p[cand] >= p[cand - 1]) & (p[cand] > p[(cand + 1) % p.size])]
+    peaks = peaks[np.argsort(-p[peaks])][:MAX_PEAKS]
+    lo, mid, hi = (np.log(np.maximum(p[(peaks + d) % p.size], 1e-300)) for d in (-1, 0, 1))
+    den = lo - 2 * mid + hi
+    off = np.where(den < 0, 0.5 * (lo - hi) / np.where(den < 0, den, -1.0), 0.0)
+    tau = (peaks + off) / (PAD * n * sweep.step)
+    amp = prof[peaks] * np.exp(2j * np.pi * sweep.start * tau)
+    return tau, amp
 
 
 def one_way(delay: np.ndarray, reflection: bool) -> np.ndarray:
