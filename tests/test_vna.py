@@ -91,3 +91,26 @@ def test_tof_on_a_10001_point_file_against_scikit_rf(tmp_path, capsys):
     early = (t >= 0) & (t < t.max() / 2)  # the positive delays before the mirror half
     peak = t[early][np.argmax(np.abs(y[early]))]
     assert abs(ours - tau) < 1e-12 and abs(peak - ours) < 30e-12, (ours, peak, tau)
+
+
+@pytest.mark.parametrize("length", [0.1, 0.2])
+def test_through_lines_transmission_is_one_echo_at_its_one_way_delay(length, tmp_path):
+    # a matched through line's S21 = exp(-gamma l): one echo at the one-way group delay,
+    # from a two-port file read as a VNA writes it (S21 = S12, S11 = S22 = noise)
+    n = 10001
+    f = np.linspace(F0, F1, n)
+    eps_eff, alpha = V.microstrip()
+    s21 = np.exp(-(alpha(f) + 2j * np.pi * f * np.sqrt(eps_eff(f)) / V.C) * length)
+    g = np.random.default_rng(3)
+    noise = [1e-3 * (g.standard_normal(n) + 1j * g.standard_normal(n)) for _ in range(4)]
+    p = tmp_path / "through.s2p"
+    lines = ["! through line", "# GHz S RI R 50"]
+    for k in range(n):
+        v = [noise[0][k], s21[k] + noise[1][k], s21[k] + noise[2][k], noise[3][k]]
+        lines.append(f"{f[k] / 1e9:.9f} " + " ".join(f"{x.real:.9e} {x.imag:.9e}" for x in v))
+    p.write_text("\n".join(lines) + "\n")
+    d = read_touchstone(p)
+    e = sweep_echoes(d.s[0, 1], d.sweep)  # S21 (pairs are (tx, rx): 0 -> 1)
+    tau = V.line_s11(f, length / 2, noise=0.0)[1]  # a round trip of l/2: the one-way l
+    echo = e.flags == "echo"
+    assert echo.sum() == 1 and abs(e.delays[echo][0] - tau) < 2e-12, (e.delays, e.flags)

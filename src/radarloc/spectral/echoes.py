@@ -166,7 +166,7 @@ def sweep_echoes(
         echoes lie within a quarter of a resolution cell (``1 / bandwidth``) of each other
         (the shape of one echo the model does not match, fitted as a cluster) or, with
         ``passive``, an echo is larger than a passive device can return. A fixed order is
-        fitted as given, its echoes flagged.
+        fitted as given, its echoes flagged (no dispersive refit either).
     cutoff : float, optional
         Cut-off frequency (Hz) of the waveguide the measurement was made in: the sweep is
         resampled on ``sqrt(f^2 - fc^2)``, where a waveguide's phase ``2 beta l`` is
@@ -179,6 +179,19 @@ def sweep_echoes(
     Returns
     -------
     EchoList
+
+    Notes
+    -----
+    The time-domain look (a Blackman-Harris delay profile) comes first: the noise per
+    point, the cells above it, and where the echoes end. A sweep whose echoes end early in
+    the window ``1 / df`` is fitted on every k-th point (about :data:`FIT_POINTS`), the
+    window kept at least four times the echoes' span, so the cost does not grow with the
+    points. With an order criterion, a strong echo and weaker ones within
+    :data:`SHOULDER_CELLS` resolution cells are refitted as one lossy, dispersive echo
+    (:func:`radarloc.spectral.dispersive.fit_dispersive`) where that fits as well (or within
+    three times the noise): the echo then has the group delay at the band's centre and the
+    others are flagged ``'dispersion'``. Where no echo of the model is left as ``'echo'``
+    but the look sees one, the look's peaks are added, flagged ``'time-domain'``.
 
     Raises
     ------
@@ -230,7 +243,10 @@ def sweep_echoes(
     idx = np.argsort(-np.abs(amp), kind="stable")
     tau, amp, damp = tau[idx], amp[idx], damp[idx]
     flags = np.full(tau.size, "echo", dtype="<U15")
-    tau, amp, shoulder, misfit = _dispersive_clusters(x, sw, tau, amp, damp, noise)
+    if isinstance(order, str):  # (a fixed order is fitted as asked)
+        tau, amp, shoulder, misfit = _dispersive_clusters(x, sw, tau, amp, damp, noise)
+    else:
+        shoulder, misfit = np.zeros(tau.size, bool), 0.0
     mag = np.abs(amp)
     rel = 20 * np.log10(np.maximum(mag, 1e-300) / max(mag.max(initial=0.0), 1e-300))
     window = 1.0 / sw.step
@@ -265,18 +281,18 @@ def sweep_echoes(
     )
 
 
-#: A weaker echo within this many resolution cells of a stronger one, and this many dB
-#: below it, may be the stronger one's dispersion (tested: :func:`_dispersive_clusters`).
-SHOULDER_CELLS = 1.5
-SHOULDER_DB = 15.0
+#: Weaker echoes within this many resolution cells of a stronger one may be its dispersion
+#: (tested: :func:`_dispersive_clusters`; a dispersive line's cluster spreads with its
+#: length, a separate echo is refused by the misfit).
+SHOULDER_CELLS = 3.0
 
 
 def _dispersive_clusters(x, sweep, tau, amp, damp, noise):
     """Strong echoes with weak shoulders that one dispersive echo explains, as one echo.
 
     ``tau``, ``amp``, ``damp`` (Np/Hz) are the exponential model's echoes, strongest first.
-    For each echo with weaker ones within :data:`SHOULDER_CELLS` resolution cells and
-    :data:`SHOULDER_DB` below it, the data less every other echo is fitted with one
+    For each echo with weaker ones within :data:`SHOULDER_CELLS` resolution cells, the
+    data less every other echo is fitted with one
     dispersive echo (:func:`radarloc.spectral.dispersive.fit_dispersive`); where its misfit
     is no worse than the cluster's (or within three times the noise), the echo takes the
     dispersive fit's delay (the group delay at the band's centre) and amplitude, and the
@@ -290,11 +306,11 @@ def _dispersive_clusters(x, sweep, tau, amp, damp, noise):
     full = np.sqrt(np.mean(np.abs(x - terms.sum(axis=0)) ** 2))
     tau, amp = tau.copy(), amp.copy()
     shoulder = np.zeros(tau.size, bool)
-    cell, weak = 1.0 / sweep.bandwidth, 10 ** (-SHOULDER_DB / 20)
+    cell = 1.0 / sweep.bandwidth
     for i in range(tau.size):
         if shoulder[i]:
             continue
-        near = (np.abs(tau - tau[i]) < SHOULDER_CELLS * cell) & (np.abs(amp) < weak * abs(amp[i]))
+        near = (np.abs(tau - tau[i]) < SHOULDER_CELLS * cell) & (np.abs(amp) <= abs(amp[i]))
         near &= ~shoulder
         near[i] = False
         if not near.any():
