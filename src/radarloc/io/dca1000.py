@@ -34,16 +34,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validation import as_int, as_positions
+from .._validation import as_int
 from ..array.bpm import decode_bpm
 from ..data import FMCWData
 from ..errors import RadarlocWarning, ValidationError
 from ..limits import check_bytes
 from ..waveform import FMCW
+from . import _dca1000_antennas as antennas
 from . import _dca1000_checks as checks
 from . import _dca1000_packets as packets_
 from .results import atomic_write_bytes
-from .ti_config import TIConfig, read_ti_config
+from .ti_config import DCA1000_DEVICES, TIConfig, read_ti_config
 
 __all__ = [
     "DCA1000_DEVICES",
@@ -54,14 +55,6 @@ __all__ = [
     "dca1000_frame_values",
 ]
 
-#: Device family -> lane layout.
-DCA1000_DEVICES = {
-    "xwr16xx": "non-interleaved",
-    "xwr18xx": "non-interleaved",
-    "xwr68xx": "non-interleaved",
-    "xwr12xx": "interleaved",
-    "xwr14xx": "interleaved",
-}
 _LANES = 4  # interleaved devices always stream four lanes
 def _layout(device: str) -> str:
     if device not in DCA1000_DEVICES:
@@ -330,30 +323,6 @@ class DCA1000Capture:
         for k in range(start, stop):
             yield self.read(k, k + 1)
 
-def _positions(config, board, tx_positions, rx_positions, n_tx, n_rx, wavelength, origin):
-    from ..array import Board
-    from ..array import board as get_board
-
-    if tx_positions is not None or rx_positions is not None:
-        if tx_positions is None or rx_positions is None:
-            raise ValidationError("give both tx_positions and rx_positions, or a board")
-        tx = as_positions("tx_positions", tx_positions, dims=(3,)).reshape(-1, 3)
-        rx = as_positions("rx_positions", rx_positions, dims=(3,)).reshape(-1, 3)
-        if config is not None and (tx.shape[0], rx.shape[0]) != (n_tx, n_rx):
-            raise ValidationError(
-                f"{tx.shape[0]} tx and {rx.shape[0]} rx positions, but the configuration has "
-                f"{n_tx} chirps a loop and {n_rx} receivers"
-            )
-        return tx, rx
-    o = np.asarray(origin, float).reshape(3)
-    if board is None:  # the aperture (millimetres) is below what a range or height resolves
-        return np.tile(o, (n_tx, 1)), np.tile(o, (n_rx, 1))
-    b = board if isinstance(board, Board) else get_board(board)
-    if config is not None:
-        return b.positions(wavelength, tx=config.chirp_tx, rx=config.rx, origin=o)
-    return b.positions(wavelength, tx=tuple(range(n_tx)), rx=tuple(range(n_rx)), origin=o)
-
-
 def open_dca1000(
     path: str | os.PathLike,
     *,
@@ -427,8 +396,8 @@ def open_dca1000(
         raise ValidationError(f"packets={packets!r}; expected 'auto', True or False")
     packet_bytes = as_int("packet_bytes", packet_bytes, 2)
     first_chirp = as_int("first_chirp", first_chirp, 0)
-    _check_board(board, config, device)
-    tx, rx = _positions(config, board, tx_positions, rx_positions, n_tx, n_rx,
+    antennas.check_board(board, config, device)
+    tx, rx = antennas.positions(config, board, tx_positions, rx_positions, n_tx, n_rx,
                         waveform.wavelength, origin)  # fmt: skip
     if tx.shape[0] == 0 or rx.shape[0] == 0:
         raise ValidationError("tx_positions and rx_positions need at least one antenna each")
@@ -437,7 +406,7 @@ def open_dca1000(
         iq_swap=iq_swap, packets=packets, packet_bytes=packet_bytes, partial=partial,
         config=config, first_chirp=first_chirp, block=block,
     )  # fmt: skip
-    cap.rx_sign = _rx_sign(board, config, rx.shape[0])
+    cap.rx_sign = antennas.rx_sign(board, config, rx.shape[0])
     return cap
 
 
@@ -461,50 +430,6 @@ def _subframe(config: TIConfig, k, device) -> tuple[TIConfig, tuple[int, int]]:
         sizes.append(dca1000_frame_values(c.waveform, n_tx=len(c.chirp_tx), n_rx=len(c.rx),
                                           device=fam))  # fmt: skip
     return subs[k], (sum(sizes[:k]), sum(sizes))
-
-
-def _check_board(board, config, device: str) -> None:
-    """A board of another device family than the capture's is an error, not a guess."""
-    from ..array import BOARDS, Board
-    from ..array import board as get_board
-
-    if board is None:
-        return
-    b = board if isinstance(board, Board) else get_board(board)
-    if BOARDS.get(b.name) is not b:
-        return  # a layout file's device is a default unless it says one
-    fam = config.device if config is not None and config.device is not None else None
-    if fam is not None and fam != b.device:
-        raise ValidationError(f"board {b.name} is an {b.device} board; the capture's is {fam}")
-    if DCA1000_DEVICES[b.device] != DCA1000_DEVICES[device]:
-        what = "a profile" if config is not None else "a capture"
-        raise ValidationError(
-            f"board {b.name} ({b.device}) streams {DCA1000_DEVICES[b.device]} lanes; "
-            f"{what} with the {DCA1000_DEVICES[device]} layout ({device}) cannot come from it"
-        )
-
-
-def _rx_sign(board, config, n_rx: int) -> np.ndarray | None:
-    """The board's receiver feed signs for the capture's receivers, None where all are +1.
-
-    A receiver whose feed is turned by 180 degrees (IWR6843AOP: RX2, RX4) sees every echo
-    with the opposite sign: angles need it undone. A profile whose
-    ``compRangeBiasAndRxChanPhase`` is not all ones (a measured calibration, or TI's
-    out-of-box AOP profiles, which write the feeds' signs there) already undoes it.
-    """
-    from ..array import Board
-    from ..array import board as get_board
-
-    if board is None:
-        return None
-    b = board if isinstance(board, Board) else get_board(board)
-    if config is not None and any(g != 1 for g in config.channel_factors):
-        # a measured calibration (TI's measureRangeBiasAndRxChanPhase, radarloc calibrate)
-        # or a profile's own sign table already holds the turned feeds: not turned twice
-        return None
-    pick = list(config.rx) if config is not None else list(range(n_rx))
-    sign = np.asarray(b.rx_sign, float)[pick]
-    return None if (sign == 1).all() else sign
 
 
 def read_dca1000(

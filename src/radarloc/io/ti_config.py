@@ -31,6 +31,7 @@ from pathlib import Path
 from ..errors import ValidationError
 from ..limits import COUNTS, check_range
 from ..waveform import FMCW
+from ._ti_chirps import DEVICE_TX, bpm_pair, channel_factors, virtual_slots
 from ._ti_parse import (
     ADC_BITS,
     IGNORED_NOTE,
@@ -45,8 +46,21 @@ from ._ti_parse import (
     read_text,
 )
 
-__all__ = ["TIConfig", "read_ti_config", "device_family", "IGNORED_NOTE", "MAX_CONFIG_BYTES"]
+__all__ = [
+    "TIConfig", "read_ti_config", "device_family", "IGNORED_NOTE", "MAX_CONFIG_BYTES",
+    "DCA1000_DEVICES", "DEVICE_TX",
+]  # fmt: skip
 del ADC_BITS  # the parsers' own
+
+#: Device family -> the DCA1000 lane layout its captures have (SWRA581): the profile's to
+#: say, the capture reader's to follow.
+DCA1000_DEVICES = {
+    "xwr16xx": "non-interleaved",
+    "xwr18xx": "non-interleaved",
+    "xwr68xx": "non-interleaved",
+    "xwr12xx": "interleaved",
+    "xwr14xx": "interleaved",
+}
 
 @dataclass(frozen=True)
 class TIConfig:
@@ -315,6 +329,66 @@ def _build(f: Fields, sources: tuple[str, ...]) -> TIConfig:
     return dataclasses.replace(subframes[0], subframes=subframes)
 
 
+def _waveform(f: Fields, prof: dict, at_p: str, loops, complex_beat: bool, what: str,
+              notes: list) -> FMCW:
+    """The sampled sweep of a profile's values (SI), checked; a note where samples run late.
+
+    ``loops``: (chirp loops a frame, where given); ``what``: the command that gave them.
+    """
+    n, fs = prof["samples"], prof["sample_rate"]
+    adc_start, ramp = prof["adc_start"], prof["ramp_end"]
+    for name, value, kind in (("digOutSampleRate", fs, "sample_rate"),
+                              ("rampEndTime", ramp, "chirp_duration")):  # fmt: skip
+        try:
+            check_range(name, value, kind)
+        except ValidationError as exc:
+            raise ValidationError(f"{at_p}: {exc} (in SI units)") from None
+    if not (0 <= adc_start < ramp and 1 <= n <= COUNTS["samples_per_chirp"]):
+        raise ValidationError(
+            f"{at_p}: adcStartTime {adc_start * 1e6:g} us and {n} samples: expected an ADC "
+            f"start within the ramp and 1 to {COUNTS['samples_per_chirp']} samples"
+        )
+    if n / fs > ramp * (1 + 1e-9):
+        raise ValidationError(
+            f"{at_p}: {n} samples at {fs / 1e3:g} ksps last {n / fs * 1e6:g} us, longer than "
+            f"the ramp (rampEndTime {ramp * 1e6:g} us)"
+        )
+    if adc_start + n / fs > ramp * (1 + 1e-9):
+        # TI ships such profiles (the level-sensing demo's): the last samples are taken as
+        # the synthesizer returns to the start frequency; read, and say so
+        late = (adc_start + n / fs - ramp) * 1e6
+        notes.append(
+            f"{at_p}: {n} samples at {fs / 1e3:g} ksps from adcStartTime "
+            f"{adc_start * 1e6:g} us end at {(adc_start + n / fs) * 1e6:g} us, {late:.3g} us "
+            f"after rampEndTime {ramp * 1e6:g} us: the last samples are not on the ramp"
+        )
+    if "frame_adc_values" in f.values:
+        v, w = f.values["frame_adc_values"]
+        if v != n * (2 if complex_beat else 1):
+            raise ValidationError(f"{w}: numAdcSamples={v} but the profile has {n} samples")
+    loops, at_l = loops
+    if not 1 <= loops <= COUNTS["chirps_per_frame"]:
+        raise ValidationError(
+            f"{at_l}: {what} numLoops={loops} is outside 1 to {COUNTS['chirps_per_frame']}"
+        )
+    slope = prof["slope"]
+    try:
+        waveform = FMCW(
+            # the beat's first sample is adcStartTime into the ramp: its frequency there is
+            # the carrier of the sampled sweep
+            carrier=prof["start_freq"] + slope * adc_start,
+            bandwidth=slope * ramp,
+            chirp_duration=ramp,
+            samples_per_chirp=n,
+            sample_rate=fs,
+            chirps_per_frame=loops,
+            complex_beat=bool(complex_beat),
+        )
+    except ValidationError as exc:
+        raise ValidationError(f"{at_p}: {exc}") from None
+    return waveform
+
+
 #: Sub-frames of an advanced frame (the mmWave front end's limit).
 MAX_SUBFRAMES = 4
 
@@ -383,70 +457,19 @@ def _build_one(f: Fields, sources: tuple[str, ...], sub: int, frame: dict, notes
     pid = pids.pop()
     prof, at_p = profile_values(f, pid)
     bpm, at_b = _sub_value(f, "bpm", sub, None)
-    bpm = _bpm_pair(bpm, at_b, start, end, masks, wheres)
-    chirp_tx, chirp_slot = _virtual_slots(masks, bpm)
+    bpm = bpm_pair(bpm, at_b, start, end, masks, wheres)
+    chirp_tx, chirp_slot = virtual_slots(masks, bpm)
     complex_beat, _ = _sub_value(f, "complex", sub, None)
     if complex_beat is None:
         get("complex", "adcCfg / adcbufCfg (real or complex ADC)")
-    n, fs = prof["samples"], prof["sample_rate"]
+    waveform = _waveform(f, prof, at_p, frame["loops"], bool(complex_beat),
+                         "subFrameCfg" if sub >= 0 else "frameCfg", notes)  # fmt: skip
     adc_start, ramp = prof["adc_start"], prof["ramp_end"]
-    for name, value, kind in (("digOutSampleRate", fs, "sample_rate"),
-                              ("rampEndTime", ramp, "chirp_duration")):  # fmt: skip
-        try:
-            check_range(name, value, kind)
-        except ValidationError as exc:
-            raise ValidationError(f"{at_p}: {exc} (in SI units)") from None
-    if not (0 <= adc_start < ramp and 1 <= n <= COUNTS["samples_per_chirp"]):
-        raise ValidationError(
-            f"{at_p}: adcStartTime {adc_start * 1e6:g} us and {n} samples: expected an ADC "
-            f"start within the ramp and 1 to {COUNTS['samples_per_chirp']} samples"
-        )
-    if n / fs > ramp * (1 + 1e-9):
-        raise ValidationError(
-            f"{at_p}: {n} samples at {fs / 1e3:g} ksps last {n / fs * 1e6:g} us, longer than "
-            f"the ramp (rampEndTime {ramp * 1e6:g} us)"
-        )
-    if adc_start + n / fs > ramp * (1 + 1e-9):
-        # TI ships such profiles (the level-sensing demo's): the last samples are taken as
-        # the synthesizer returns to the start frequency; read, and say so
-        late = (adc_start + n / fs - ramp) * 1e6
-        notes.append(
-            f"{at_p}: {n} samples at {fs / 1e3:g} ksps from adcStartTime "
-            f"{adc_start * 1e6:g} us end at {(adc_start + n / fs) * 1e6:g} us, {late:.3g} us "
-            f"after rampEndTime {ramp * 1e6:g} us: the last samples are not on the ramp"
-        )
-    if "frame_adc_values" in f.values:
-        v, w = f.values["frame_adc_values"]
-        if v != n * (2 if complex_beat else 1):
-            raise ValidationError(f"{w}: numAdcSamples={v} but the profile has {n} samples")
-    loops, at_l = frame["loops"]
-    if not 1 <= loops <= COUNTS["chirps_per_frame"]:
-        what = "subFrameCfg" if sub >= 0 else "frameCfg"
-        raise ValidationError(
-            f"{at_l}: {what} numLoops={loops} is outside 1 to {COUNTS['chirps_per_frame']}"
-        )
-    slope = prof["slope"]
-    try:
-        waveform = FMCW(
-            # the beat's first sample is adcStartTime into the ramp: its frequency there is
-            # the carrier of the sampled sweep
-            carrier=prof["start_freq"] + slope * adc_start,
-            bandwidth=slope * ramp,
-            chirp_duration=ramp,
-            samples_per_chirp=n,
-            sample_rate=fs,
-            chirps_per_frame=loops,
-            complex_beat=bool(complex_beat),
-        )
-    except ValidationError as exc:
-        raise ValidationError(f"{at_p}: {exc}") from None
     interleaved, at_i = _sub_value(f, "interleaved", sub, False)
     interleaved = bool(interleaved)
     lanes = f.values.get("lanes", (None, ""))[0]
     device = f.values.get("device", (None, ""))[0]
     if device is not None:
-        from .dca1000 import DCA1000_DEVICES
-
         if device not in DCA1000_DEVICES:
             raise ValidationError(f"{src}: device {device} is not one the DCA1000 reader knows")
         if (DCA1000_DEVICES[device] == "interleaved") != interleaved and at_i:
@@ -457,7 +480,7 @@ def _build_one(f: Fields, sources: tuple[str, ...], sub: int, frame: dict, notes
         interleaved = DCA1000_DEVICES[device] == "interleaved"
     frames, _ = get("frames", "frameCfg")
     factors, at_g = f.values.get("channel_factors", ((), ""))
-    gain = _channel_factors(factors, at_g, chirp_tx, rx, device, notes) if factors else ()
+    gain = channel_factors(factors, at_g, chirp_tx, rx, device, notes) if factors else ()
     config = TIConfig(
         waveform=waveform,
         rx=rx,
@@ -484,101 +507,3 @@ def _build_one(f: Fields, sources: tuple[str, ...], sub: int, frame: dict, notes
         channel_factors=tuple(factors),
     )
     return config, pid
-
-
-#: Transmitters of each device family: the SDK's ``SYS_COMMON_NUM_TX_ANTENNAS``.
-DEVICE_TX = {"xwr12xx": 3, "xwr14xx": 3, "xwr16xx": 2, "xwr18xx": 3, "xwr68xx": 3}
-#: Receivers of every family (``SYS_COMMON_NUM_RX_CHANNEL``).
-DEVICE_RX = 4
-
-
-def _bpm_pair(bpm, at_b: str, start: int, end: int, masks: list, wheres: list):
-    """The ``bpmCfg`` chirp pair as slots of the loop, checked, or None.
-
-    Chirps with two transmitters are read only as the pair ``bpmCfg`` codes (TI's binary
-    phase modulation: the first chirp TXa+ TXb+, the second TXa+ TXb-); any other chirp
-    transmits on one.
-    """
-    if bpm is not None:
-        c0, c1 = bpm
-        if c0 == c1 or not (start <= c0 <= end and start <= c1 <= end):
-            raise ValidationError(
-                f"{at_b}: bpmCfg chirps {c0} and {c1} must be two chirps of the frame "
-                f"({start}..{end})"
-            )
-        m0, m1 = masks[c0 - start], masks[c1 - start]
-        if m0 != m1 or len(bits(m0)) != 2:
-            raise ValidationError(
-                f"{at_b}: bpmCfg codes chirps {c0} and {c1}, whose txEnableMask are {m0} and "
-                f"{m1}; BPM needs both chirps on the same two transmitters"
-            )
-    pair = () if bpm is None else (bpm[0] - start, bpm[1] - start)
-    for k, (mask, where) in enumerate(zip(masks, wheres, strict=True)):
-        if k in pair:
-            continue
-        if len(bits(mask)) != 1:
-            why = "a chirp pair that bpmCfg codes" if bpm is None else "the bpmCfg pair"
-            raise ValidationError(
-                f"{where}: txEnableMask={mask}: a chirp transmits on one transmitter (TDM) or "
-                f"is one of {why} (BPM); simultaneous transmission without the code "
-                "(beamforming), or none, is not read"
-            )
-    return None if bpm is None else pair
-
-
-def _virtual_slots(masks: list, pair: tuple[int, int] | None) -> tuple[list, list]:
-    """Each chirp slot's transmitter once decoded, and the slot its timing refers to.
-
-    A TDM chirp is its transmitter's, at its own time. A BPM pair ``(c0, c1)`` (slots of the
-    loop) decodes into its lower transmitter in slot ``c0`` and its higher in slot ``c1``,
-    both at the time of ``c0`` (the decoder aligns the second chirp on the first).
-    """
-    tx = [bits(m)[0] for m in masks]
-    slot = list(range(len(masks)))
-    if pair is not None:
-        c0, c1 = pair
-        tx[c1] = bits(masks[c1])[1]
-        slot[c1] = c0
-    return tx, slot
-
-
-def _channel_factors(
-    factors: tuple, where: str, chirp_tx: list, rx: tuple, device: str | None, notes: list
-) -> tuple[complex, ...]:
-    """Each virtual channel's factor (slot-major, as the capture's channels) from the line.
-
-    TI's CLI takes a fixed count of factors, ``SYS_COMMON_NUM_TX_ANTENNAS x
-    SYS_COMMON_NUM_RX_CHANNEL`` (12 on xwr14xx/18xx/68xx, 8 on xwr16xx), whatever
-    ``channelCfg`` enables, one for each physical pair ``tx * 4 + rx``; the demo gives its
-    virtual channel (slot ``t``, ``r``-th enabled receiver) the factor
-    ``rxChPhaseComp[txAntOrder[t] * SYS_COMMON_NUM_RX_CHANNEL + rxAntOrder[r]]``, where
-    ``txAntOrder`` are the chirps' transmitters in time order and ``rxAntOrder`` the
-    enabled receivers (mmWave SDK 2.x, xwr14xx mmw demo, ``MmwDemo_parseProfileAndChirpConfig``,
-    "Copy the Rx channel compensation coefficients from common area to data path
-    structure"). A line with one factor per virtual channel that is not such a table (what
-    radarloc's own ``calibrate`` wrote before it wrote TI's table) is read slot-major.
-    """
-    n, p = len(factors), len(chirp_tx) * len(rx)
-    dev_tx = DEVICE_TX.get(device) if device is not None else None
-    full = n % DEVICE_RX == 0 and (n // DEVICE_RX == dev_tx if dev_tx else n // DEVICE_RX in (2, 3))
-    if full and max(chirp_tx) < n // DEVICE_RX:
-        if n != p or any(t != k for k, t in enumerate(chirp_tx)) or rx != tuple(range(len(rx))):
-            notes.append(
-                f"{where}: compRangeBiasAndRxChanPhase read as TI's SDK reads it: {n} factors "
-                f"of TX1-TX{n // DEVICE_RX} x RX1-RX4, those of the enabled pairs used"
-            )
-        return tuple(factors[t * DEVICE_RX + r] for t in chirp_tx for r in rx)
-    if n == p:
-        notes.append(
-            f"{where}: compRangeBiasAndRxChanPhase has one factor per virtual channel; read "
-            "in the capture's channel order (TI's firmware takes a factor for every TX x RX "
-            "pair of the device)"
-        )
-        return tuple(factors)
-    fam = f"{device} has {dev_tx} TX x 4 RX = {dev_tx * DEVICE_RX}" if dev_tx else (
-        "8 (2 TX x 4 RX, xwr16xx) or 12 (3 TX x 4 RX)")
-    raise ValidationError(
-        f"{where}: compRangeBiasAndRxChanPhase has {n} channel factors; expected TI's table "
-        f"({fam}, covering TX{max(chirp_tx) + 1}) or one per virtual channel of the capture "
-        f"({len(chirp_tx)} chirps a loop x {len(rx)} receivers = {p})"
-    )

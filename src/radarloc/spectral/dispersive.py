@@ -3,8 +3,9 @@
 A reflection seen through a microstrip or coaxial line is not ``a exp(-2j pi f tau)``: its
 effective permittivity rises with frequency (dispersion: the group delay drifts across the
 band) and its loss grows (skin effect, dielectric). A sum of exponentials imitates such an
-echo with a cluster: the echo and a weak shoulder a fraction of a resolution cell away. The
-model here gives the echo those freedoms, a phase and a log-amplitude smooth in frequency,
+echo with a cluster: the echo and weaker parts a fraction of a resolution cell or more away.
+The model here gives the echo those freedoms, a phase and a log-amplitude smooth in
+frequency,
 
 .. math::
 

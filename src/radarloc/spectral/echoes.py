@@ -31,7 +31,7 @@ ECHO_FLAGS = {
     "unphysical": "larger than a passive device returns (|a| > 1): a fit of model mismatch",
     "window-edge": "in the last tenth of the unambiguous delay window: a mirror image "
                    "(a negative delay or one beyond the window), not an echo",
-    "dispersion": "a weak shoulder of a stronger echo within a resolution cell, which one "
+    "dispersion": "part of a stronger echo a few resolution cells wide, which one "
                   "dispersive, lossy echo explains (the line's dispersion, not a "
                   "discontinuity)",
     "time-domain": "a peak of the windowed impulse response, where the echo model fits no "
@@ -288,7 +288,7 @@ SHOULDER_CELLS = 3.0
 
 
 def _dispersive_clusters(x, sweep, tau, amp, damp, noise):
-    """Strong echoes with weak shoulders that one dispersive echo explains, as one echo.
+    """Strong echoes with weaker parts that one dispersive echo explains, as one echo.
 
     ``tau``, ``amp``, ``damp`` (Np/Hz) are the exponential model's echoes, strongest first.
     For each echo with weaker ones within :data:`SHOULDER_CELLS` resolution cells, the
