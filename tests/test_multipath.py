@@ -296,3 +296,30 @@ def test_table1_reproduction_bars():
     assert paper[-1, -1] > 0.1  # 2 m, 1.44 m
     assert paper[-1, -1] > paper[0, -1] and paper[-1, -1] > paper[-1, 0]
     assert "radarloc exact" in res.format()
+
+
+def test_a_lone_echo_has_its_range_and_no_height():
+    # one echo and no ground paths (free space, or a scene that is not flat ground): the
+    # beats from tests/tdm_oracle.py's geometry, not radarloc.simulation. The three-echo
+    # model would call it a mixed path, a few millimetres to centimetres off, with a height
+    # of tens of centimetres and status ok; the data show no ground path: no height
+    import tdm_oracle as O
+
+    w = FMCW(carrier=O.F0, bandwidth=O.SLOPE * O.N / O.FS, chirp_duration=O.N / O.FS,
+             samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)  # fmt: skip
+    ant = np.array([[0.0, 0.0, 1.0]])
+    g = np.random.default_rng(5)
+    for r, snr in ((3.0, 20.0), (6.0, 40.0), (10.0, 0.0), (14.0, 20.0)):
+        x, _ = O.beats([((0, r, 1.0), (0, 0, 0), 1.0)], ant, ant, snr_db=snr, rng=g)
+        res = height_finder(x[0, 0], w, sensor_height=1.0)
+        assert len(res.direct) == 1
+        assert abs(res.direct[0] - r) < 0.01 * w.range_resolution
+        assert np.isnan(res.height[0]) and res.height_std[0] == np.inf
+        assert res.status[0] == HeightStatus.NO_INDIRECT
+        assert res.ground_distance[0] == res.direct[0]  # the slant range, said so
+        trav = traversability(res.height, res.height_std, ground_clearance=0.15, vehicle_height=2.0)
+        assert trav.label[0] == "unknown"
+    # with its ground paths (reflection -0.7), the same echo has its height
+    x, _ = O.beats([((0, 6.0, 1.3), (0, 0, 0), 1.0)], ant, ant, snr_db=20.0, rng=g, rho=-0.7)
+    res = height_finder(x[0, 0], w, sensor_height=1.0)
+    assert res.status[0] == HeightStatus.OK and abs(res.height[0] - 1.3) < 0.02

@@ -121,7 +121,11 @@ def test_run_reports_each_subframes_objects(tmp_path, capsys):
         recs = [json.loads(line) for line in text.splitlines()]
         assert [r["frame"] for r in recs] == [0, 1] and {r["subframe"] for r in recs} == {k}
         assert recs[1]["time_s"] == pytest.approx(0.075 + 0.025 * k)
-        ranges = [np.hypot(o["x_m"] or 0.0, o["y_m"]) for r in recs for o in r["objects"]]
-        assert ranges and min(abs(np.array(ranges) - 2.0)) < 0.5
+        objs = [o for r in recs for o in r["objects"] if o["label"] == "real"]
+        ranges = np.array([np.hypot(o["x_m"] or 0.0, o["y_m"]) for o in objs])
+        # one echo and no ground paths: at its range, no height, nothing to drive over
+        near = objs[int(np.argmin(abs(ranges - 2.0)))]
+        assert abs(np.hypot(near["x_m"] or 0.0, near["y_m"]) - 2.0) < 0.05
+        assert near["z_m"] is None and near["traversable"] == "unknown"
     top = json.loads((out / "summary.json").read_text())
     assert [c["folder"] for c in top["captures"]] == ["subframe0", "subframe1"]

@@ -513,8 +513,65 @@ def _finish(pb: _Problem, best: _Fit, widen: np.ndarray, unit: float,
     # cost's own profile along the spread says how far the height can move
     prof = np.array([_profile_sigma(pb, best, t, hs) for t in range(best.t_n)])
     widen = np.sqrt(widen**2 + prof**2)
-    return _result(best.theta, best.resid, best.amps, best.jac, hs, unit, unresolved, widen,
-                   n=pb.x_fit.shape[0], real=pb.real)  # fmt: skip
+    res = _result(best.theta, best.resid, best.amps, best.jac, hs, unit, unresolved, widen,
+                  n=pb.x_fit.shape[0], real=pb.real)  # fmt: skip
+    return _without_ground_paths(pb, best, res, unit)
+
+
+#: A target's ground paths are there when modelling it as one echo leaves this much more
+#: misfit than its three, in units of the noise variance per real degree of freedom. A
+#: lone echo (no ground paths) gives a chi-square of about five degrees of freedom, at most
+#: about 15 over thousands of trials; ground paths as weak as the direct echo's noise floor
+#: give thousands.
+GROUND_EVIDENCE = 30.0
+
+
+def _one_echo(pb: _Problem, best: _Fit, t: int) -> tuple[float, float, complex]:
+    """Target ``t`` as one echo (its three paths at one range), the others as fitted.
+
+    Returns ``(cost, range, amplitude)``: a search of the range over the target's paths
+    and a cell and a half beyond, zoomed five times (to about 1e-5 of a cell).
+    """
+    t_n, cell = best.t_n, pb.w.range_resolution
+    lo = best.theta[t] - 1.5 * cell
+    hi = best.theta[t] + max(best.theta[t_n + t], 0.0) + 1.5 * cell
+    for _ in range(5):
+        grid = np.linspace(lo, hi, 41)
+        th = np.repeat(best.theta[None, :], grid.size, axis=0)
+        th[:, t], th[:, t_n + t] = grid, 0.0
+        cost, amps = vp_eval(pb.w, pb.x_fit, th, t_n, pb.real, False)[:2]
+        k = int(np.argmin(cost))
+        step = grid[1] - grid[0]
+        lo, hi = grid[k] - 2 * step, grid[k] + 2 * step
+    return float(cost[k]), float(grid[k]), complex(amps[k, 3 * t : 3 * t + 3].sum())
+
+
+def _without_ground_paths(pb: _Problem, best: _Fit, res: HeightResult, unit: float):
+    """``res`` with no height for the targets whose ground paths the data do not show.
+
+    A height needs the mixed and double echoes: where one echo explains a target's data
+    within :data:`GROUND_EVIDENCE` of its three, the target is that one echo, at its
+    range (``direct`` = ``indirect``, ``ground_distance`` its slant range), height NaN,
+    sigma infinite, status ``NO_INDIRECT``: no multipath height made from nothing.
+    """
+    lone = []
+    for t in range(best.t_n):
+        cost, r, a = _one_echo(pb, best, t)
+        if (cost - best.cost) / max(pb.noise, 1e-300) < GROUND_EVIDENCE:
+            lone.append((best.theta[t], r, a))
+    if not lone:
+        return res
+    d, ind = np.array(res.direct), np.array(res.indirect)
+    h, h_std, gd = np.array(res.height), np.array(res.height_std), np.array(res.ground_distance)
+    amps, status = np.array(res.amplitudes), np.array(res.status)
+    for r1, r, a in lone:
+        i = int(np.argmin(np.abs(d - r1)))  # the result is sorted by range: find it
+        d[i] = ind[i] = gd[i] = r
+        h[i], h_std[i], status[i] = np.nan, np.inf, int(HeightStatus.NO_INDIRECT)
+        amps[i] = (a * unit, 0.0, 0.0)
+    order = np.argsort(d, kind="stable")
+    return HeightResult(*(frozen(v[order]) for v in (d, ind, h, h_std, gd, amps, status)),
+                        method=res.method)  # fmt: skip
 
 
 def _checked(samples, w, sensor_height, max_spread) -> tuple[np.ndarray, float, float]:
