@@ -21,13 +21,28 @@ __all__ = ["detections", "chirp_weights", "azimuths", "elevations", "plan", "mov
            "direction_objects"]  # fmt: skip
 
 
+#: Range cells next to zero beat (and, for a complex beat, its wrap-around at the far end of
+#: the range axis) hold the ADC's DC and the board's own leakage: no detection there is an
+#: object (TI's firmware removes it with calibDcRangeSig).
+LEAKAGE_CELLS = 2
+
+
 def detections(data: FMCWData, frame: int, members):
-    """:func:`~radarloc.array.mimo.detect_mimo` of a radar's channels, or None without timing."""
+    """:func:`~radarloc.array.mimo.detect_mimo` of a radar's channels, or None without timing.
+
+    Detections within :data:`LEAKAGE_CELLS` range cells of zero beat are left out.
+    """
     from .array.mimo import detect_mimo
 
     if data.chirp_interval is None or data.waveform.chirps_per_frame < 2:
         return None
-    return detect_mimo(data, frame=frame, channels=members)
+    det = detect_mimo(data, frame=frame, channels=members)
+    cells = det.map.power.shape[-1]
+    b = det.cell[:, 1]
+    keep = b >= LEAKAGE_CELLS
+    if data.waveform.complex_beat:
+        keep &= b < cells - LEAKAGE_CELLS
+    return det if keep.all() else det.take(keep)
 
 
 #: An object the height finder found in one channel is a phantom where the radar's other

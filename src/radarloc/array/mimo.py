@@ -16,6 +16,7 @@ The steps a TI-board user knows, with estimates refined to the Cramer-Rao bound:
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from typing import Literal
@@ -107,6 +108,13 @@ class MIMODetections:
 
     def __len__(self) -> int:
         return int(self.range.shape[0])
+
+    def take(self, keep: np.ndarray) -> MIMODetections:
+        """The detections ``keep`` selects (a boolean mask or indices); the map unchanged."""
+        idx = np.arange(len(self))[np.asarray(keep)]
+        per = {f.name: getattr(self, f.name)[idx] for f in dataclasses.fields(self)
+               if f.name not in ("map", "threshold") and getattr(self, f.name) is not None}
+        return dataclasses.replace(self, **per)  # fmt: skip
 
     def plot(self, ax=None, **options):
         """:func:`radarloc.plotting.plot_range_doppler` of this frame (matplotlib needed)."""
