@@ -326,8 +326,10 @@ def test_pipeline_gives_height_velocity_and_ghost_images(tmp_path):
     write_results_json(tmp_path / "r.json", objs, meta={})
     back, _ = read_results_json(tmp_path / "r.json")
     np.testing.assert_allclose(back.velocity, objs.velocity, rtol=1e-12)
+    np.testing.assert_allclose(back.slant_range, objs.slant_range, rtol=1e-12)
     head = objects_csv(objs).splitlines()[0].split(",")
-    assert head[-3:] == ["velocity_m_s", "sigma_velocity_m_s", "snr_db"]
+    assert head[-4:] == ["velocity_m_s", "sigma_velocity_m_s", "snr_db", "range_m"]
+    assert np.isfinite(objs.slant_range).all()  # every FMCW object has its slant range
     assert np.isfinite(objs.snr_db[objs.label == "real"]).all()
 
 

@@ -137,6 +137,7 @@ def test_without_a_sensor_height_every_detection_is_listed(tmp_path, capsys):
         assert abs(rng[j] - np.linalg.norm(still)) < 0.01 and abs(o["x_m"] - still[0]) < 0.05
         assert abs(o["z_m"] - still[2]) < 0.1  # from TX2's half-wavelength rise
         assert abs(o["y_m"] - still[1]) < 0.1
+        assert abs(o["range_m"] - np.linalg.norm(still)) < 0.01
         assert any(abs(p["velocity_m_s"] + 3.0 * 9 / np.hypot(2, 9)) < 0.1 for p in objs)
 
 

@@ -127,5 +127,8 @@ def test_run_reports_each_subframes_objects(tmp_path, capsys):
         near = objs[int(np.argmin(abs(ranges - 2.0)))]
         assert abs(np.hypot(near["x_m"] or 0.0, near["y_m"]) - 2.0) < 0.05
         assert near["z_m"] is None and near["traversable"] == "unknown"
+        assert abs(near["range_m"] - 2.0) < 0.01  # every object carries its slant range
+        head = (out / f"subframe{k}" / "objects.csv").read_text().splitlines()[0]
+        assert head.endswith(",snr_db,range_m")
     top = json.loads((out / "summary.json").read_text())
     assert [c["folder"] for c in top["captures"]] == ["subframe0", "subframe1"]

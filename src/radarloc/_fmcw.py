@@ -348,6 +348,7 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
         velocity=det.velocity[idx],
         velocity_std=np.hypot(det.velocity_std[idx], det.velocity[idx] * spread(det.range[idx])),
         snr_db=det.snr_db[idx],
+        slant_range=det.range[idx],
     )
 
 
@@ -598,4 +599,5 @@ def direction_objects(det, data: FMCWData, sensor, members) -> dict:
         "velocity": det.velocity,
         "velocity_std": det.velocity_std,
         "snr_db": det.snr_db,
+        "slant_range": det.range,
     }

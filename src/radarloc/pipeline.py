@@ -159,6 +159,10 @@ class ObjectList:
     snr_db : ndarray, shape (K,)
         SNR of the object's echo after integration over samples, chirps and channels (dB);
         NaN where not measured.
+    slant_range : ndarray, shape (K,)
+        Metres from the radar to the object along its echo's path (a radar's own
+        measurement; ``y`` is its distance over the ground, which needs the height); NaN
+        where a stage does not give one (trilateration's objects: their positions).
     """
 
     positions: np.ndarray
@@ -171,10 +175,11 @@ class ObjectList:
     velocity: np.ndarray | None = None
     velocity_std: np.ndarray | None = None
     snr_db: np.ndarray | None = None
+    slant_range: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         k = np.shape(self.positions)[0]
-        for name in ("velocity", "velocity_std", "snr_db"):
+        for name in ("velocity", "velocity_std", "snr_db", "slant_range"):
             v = getattr(self, name)
             v = np.full(k, np.nan) if v is None else np.asarray(v, float).reshape(-1)
             if v.shape != (k,):
@@ -259,6 +264,7 @@ class ObjectList:
                 "velocity_m_s": self.velocity,
                 "sigma_velocity_m_s": self.velocity_std,
                 "snr_db": self.snr_db,
+                "range_m": self.slant_range,
             }
         )
 
@@ -287,6 +293,7 @@ class ObjectList:
             velocity=np.concatenate([o.velocity for o in lists]),
             velocity_std=np.concatenate([o.velocity_std for o in lists]),
             snr_db=np.concatenate([o.snr_db for o in lists]),
+            slant_range=np.concatenate([o.slant_range for o in lists]),
         )
 
     def reported(self) -> ObjectList:
@@ -303,6 +310,7 @@ class ObjectList:
             self.velocity[keep],
             self.velocity_std[keep],
             self.snr_db[keep],
+            self.slant_range[keep],
         )
 
 
@@ -588,6 +596,7 @@ class Pipeline:
             velocity=v[0],
             velocity_std=v[1],
             snr_db=v[2],
+            slant_range=np.concatenate([r.direct for r in results.values()]) if k else None,
         )
         extras = [e for e in extras if e is not None]
         if not extras:

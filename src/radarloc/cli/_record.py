@@ -15,7 +15,7 @@ __all__ = ["cmd_record", "cmd_calibrate"]
 _FILES = ("objects.jsonl", "objects.csv", "summary.json")
 _CSV_HEAD = ["frame", "time_s", "x_m", "y_m", "z_m", "sigma_z_m", "label", "score",
              "traversable", "source", "sigma_x_m", "velocity_m_s",
-             "sigma_velocity_m_s", "snr_db"]  # fmt: skip
+             "sigma_velocity_m_s", "snr_db", "range_m"]  # fmt: skip
 
 
 def _options(args: argparse.Namespace, config) -> dict:
@@ -115,7 +115,7 @@ def _csv_rows(rec: dict):
             o["label"], _num(o["score"], ".6g"), o["traversable"], o["source"],
             _num(None if cx is None else max(cx, 0.0) ** 0.5),
             _num(o.get("velocity_m_s")), _num(o.get("sigma_velocity_m_s")),
-            _num(o.get("snr_db"), ".2f"),
+            _num(o.get("snr_db"), ".2f"), _num(o.get("range_m")),
         ]  # fmt: skip
 
 

@@ -195,6 +195,7 @@ OBJECT_FIELDS = {
     "sigma_x_m": ("m", "standard deviation of the cross-range"),
     "velocity_m_s": ("m s-1", "radial velocity, positive receding"),
     "sigma_velocity_m_s": ("m s-1", "standard deviation of the radial velocity"),
+    "range_m": ("m", "slant range from the radar along the echo's path"),
     "snr_db": ("dB", "SNR of the echo after integration"),
 }
 

@@ -93,6 +93,7 @@ def _objects(objs: ObjectList) -> list[dict]:
                 "velocity_m_s": _num(objs.velocity[i]),
                 "sigma_velocity_m_s": _num(objs.velocity_std[i]),
                 "snr_db": _num(objs.snr_db[i]),
+                "range_m": _num(objs.slant_range[i]),
             }
         )
     return out
@@ -170,7 +171,7 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
     n = len(objs)
     pos, cov = np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan)
     label, trav, src, score = [], [], [], np.zeros(n)
-    vel, vstd, snr = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    vel, vstd, snr, slant = (np.full(n, np.nan) for _ in range(4))
     for i, o in enumerate(objs):
         if not isinstance(o, dict):
             raise ValidationError(f"{p}: objects[{i}] must be an object")
@@ -210,6 +211,7 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
         vel[i] = num(i, "velocity_m_s", o.get("velocity_m_s"))
         vstd[i] = num(i, "sigma_velocity_m_s", o.get("sigma_velocity_m_s"))
         snr[i] = num(i, "snr_db", o.get("snr_db"))
+        slant[i] = num(i, "range_m", o.get("range_m"))
     objects = ObjectList(
         positions=pos,
         covariance=cov,
@@ -220,6 +222,7 @@ def read_results_json(path: str | os.PathLike) -> tuple[ObjectList, dict]:
         velocity=vel,
         velocity_std=vstd,
         snr_db=snr,
+        slant_range=slant,
     )
     return objects, meta
 
@@ -233,13 +236,14 @@ def objects_csv(objects: ObjectList) -> str:
     """One row per object, as CSV text.
 
     Columns ``x_m, y_m, z_m, sigma_z_m, label, score, traversable, source, sigma_x_m,
-    velocity_m_s, sigma_velocity_m_s, snr_db``; metres and metres per second, empty where not
-    measured; lines end with ``\\n``.
+    velocity_m_s, sigma_velocity_m_s, snr_db, range_m`` (the slant range); metres and metres
+    per second, empty where not measured; lines end with ``\\n``.
     """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["x_m", "y_m", "z_m", "sigma_z_m", "label", "score", "traversable", "source",
-                "sigma_x_m", "velocity_m_s", "sigma_velocity_m_s", "snr_db"])  # fmt: skip
+                "sigma_x_m", "velocity_m_s", "sigma_velocity_m_s", "snr_db",
+                "range_m"])  # fmt: skip
     for i in range(len(objects)):
         x, y, z = objects.positions[i]
         sz = (
@@ -257,6 +261,7 @@ def objects_csv(objects: ObjectList) -> str:
                 _cell(objects.velocity[i]),
                 _cell(objects.velocity_std[i]),
                 "" if not np.isfinite(objects.snr_db[i]) else f"{objects.snr_db[i]:.2f}",
+                _cell(objects.slant_range[i]),
             ]
         )
     return buf.getvalue()
