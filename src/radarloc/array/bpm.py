@@ -76,8 +76,8 @@ def decode_bpm(
             "receivers, loops, samples)"
         )
     loops = x.shape[-2]
-    s0 = x[..., c0 * receivers : (c0 + 1) * receivers, :, :]
-    s1 = x[..., c1 * receivers : (c1 + 1) * receivers, :, :]
+    a, b = (slice(c * receivers, (c + 1) * receivers) for c in (c0, c1))  # the two slots
+    s0, s1 = x[..., a, :, :], x[..., b, :, :]
     # move the second chirp onto the first chirp's time: a delay of (c1 - c0) / slots loops
     k = np.fft.fftfreq(loops, 1.0 / loops)  # signed Doppler bins
     turn = np.exp(-2j * np.pi * k * (c1 - c0) / (loops * slots))
@@ -85,14 +85,10 @@ def decode_bpm(
     if np.isrealobj(x):  # a real ADC's chirps stay real (the delay of a real sequence)
         s1 = s1.real
     out = np.array(x, dtype=np.result_type(x.dtype, s1.dtype), copy=True)
-    out[..., c0 * receivers : (c0 + 1) * receivers, :, :] = (s0 + s1) / 2
-    out[..., c1 * receivers : (c1 + 1) * receivers, :, :] = (s0 - s1) / 2
+    out[..., a, :, :] = (s0 + s1) / 2
+    out[..., b, :, :] = (s0 - s1) / 2
     if lost is None:
         return out, None
     lost = np.array(lost, dtype=bool, copy=True)
-    both = lost[..., c0 * receivers : (c0 + 1) * receivers, :] | lost[
-        ..., c1 * receivers : (c1 + 1) * receivers, :
-    ]
-    lost[..., c0 * receivers : (c0 + 1) * receivers, :] = both
-    lost[..., c1 * receivers : (c1 + 1) * receivers, :] = both
+    lost[..., a, :] = lost[..., b, :] = lost[..., a, :] | lost[..., b, :]
     return out, lost

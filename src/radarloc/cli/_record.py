@@ -322,11 +322,9 @@ def _family(args: argparse.Namespace, config) -> str:
 
     if args.device is not None:
         return args.device
-    if config.device is not None:
-        return config.device
-    if args.board is not None and str(args.board).strip().upper() in BOARDS:
-        return BOARDS[str(args.board).strip().upper()].device
-    return "xwr14xx" if config.interleaved else "xwr18xx"
+    if config.device is None and args.board is not None and args.board in BOARDS:
+        return BOARDS[args.board].device  # (--board is upper-cased by the parser)
+    return config.family
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:

@@ -361,8 +361,7 @@ def open_dca1000(
                 f"{config.sources[0]}: lvdsStreamCfg enables the HSI header in the LVDS "
                 "stream; radarloc reads captures without it (enableHeader 0)"
             )
-        family = "xwr14xx" if config.interleaved else "xwr18xx"
-        dev = config.device or family
+        dev = config.family
         if device is not None and DCA1000_DEVICES.get(device) != DCA1000_DEVICES[dev]:
             raise ValidationError(
                 f"device={device!r} has the {_layout(device)} lane layout, but the "
@@ -426,7 +425,7 @@ def _subframe(config: TIConfig, k, device) -> tuple[TIConfig, tuple[int, int]]:
         raise ValidationError(f"subframe={k}, but the advanced frame has {len(subs)} sub-frames")
     sizes = []
     for c in subs:
-        fam = device or c.device or ("xwr14xx" if c.interleaved else "xwr18xx")
+        fam = device or c.family
         sizes.append(dca1000_frame_values(c.waveform, n_tx=len(c.chirp_tx), n_rx=len(c.rx),
                                           device=fam))  # fmt: skip
     return subs[k], (sum(sizes[:k]), sum(sizes))

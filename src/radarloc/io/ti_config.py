@@ -165,6 +165,11 @@ class TIConfig:
         return self.idle_time + self.ramp_end_time
 
     @property
+    def family(self) -> str:
+        """The device family a file names, else its lane layout's (xwr14xx or xwr18xx)."""
+        return self.device or ("xwr14xx" if self.interleaved else "xwr18xx")
+
+    @property
     def layout(self) -> str:
         """The DCA1000 lane layout: ``'interleaved'`` or ``'non-interleaved'``."""
         return "interleaved" if self.interleaved else "non-interleaved"

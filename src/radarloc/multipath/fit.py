@@ -554,18 +554,19 @@ def _without_ground_paths(pb: _Problem, best: _Fit, res: HeightResult, unit: flo
     range (``direct`` = ``indirect``, ``ground_distance`` its slant range), height NaN,
     sigma infinite, status ``NO_INDIRECT``: no multipath height made from nothing.
     """
+    # target t of the fit is row rank[t] of the result (sorted by direct range, as _result)
+    rank = np.argsort(np.argsort(best.theta[: best.t_n], kind="stable"))
     lone = []
     for t in range(best.t_n):
         cost, r, a = _one_echo(pb, best, t)
         if (cost - best.cost) / max(pb.noise, 1e-300) < GROUND_EVIDENCE:
-            lone.append((best.theta[t], r, a))
+            lone.append((int(rank[t]), r, a))
     if not lone:
         return res
     d, ind = np.array(res.direct), np.array(res.indirect)
     h, h_std, gd = np.array(res.height), np.array(res.height_std), np.array(res.ground_distance)
     amps, status = np.array(res.amplitudes), np.array(res.status)
-    for r1, r, a in lone:
-        i = int(np.argmin(np.abs(d - r1)))  # the result is sorted by range: find it
+    for i, r, a in lone:
         d[i] = ind[i] = gd[i] = r
         h[i], h_std[i], status[i] = np.nan, np.inf, int(HeightStatus.NO_INDIRECT)
         amps[i] = (a * unit, 0.0, 0.0)

@@ -19,6 +19,7 @@ from ..errors import ValidationError
 from ..results import short_repr
 from ..waveform import SteppedFrequency
 from ._common import as_samples
+from .peaks import parabolic_interpolation
 from .ranging import sweep_delays
 
 __all__ = ["EchoList", "sweep_echoes", "ECHO_FLAGS"]
@@ -123,11 +124,6 @@ def _look(s: np.ndarray) -> tuple[float, np.ndarray]:
     mean = np.median(cells) / np.log(2.0)
     var = mean * w.sum() ** 2 / (w**2).sum()
     return float(np.sqrt(var)), cells > mean * np.log(s.size / LOOK_PFA)
-
-
-def _noise_floor(s: np.ndarray) -> float:
-    """Noise per point from the delay profile (:func:`_look`)."""
-    return _look(s)[0]
 
 
 def _decimation(above: np.ndarray, n: int, cells_per_window: float) -> int:
@@ -339,8 +335,9 @@ def _profile_peaks(s: np.ndarray, sweep: SteppedFrequency, above: np.ndarray):
     """Delays and amplitudes of the look's strongest peaks (``above``: its cells over noise).
 
     The Blackman-Harris windowed IFFT, zero-padded :data:`PAD` times; each peak's delay by
-    a parabola through its log power and two neighbours, its amplitude the window-normalised
-    peak (an echo's magnitude over the band); the phase referred to 0 Hz as the model's.
+    a parabola through its log magnitude and two neighbours (``parabolic_interpolation``),
+    its amplitude the window-normalised peak (an echo's magnitude over the band); the phase
+    referred to 0 Hz as the model's.
     """
     import scipy.signal
 
@@ -352,10 +349,8 @@ def _profile_peaks(s: np.ndarray, sweep: SteppedFrequency, above: np.ndarray):
     cand = cand[(cand > 0) & (cand < int(0.9 * p.size))]
     peaks = cand[(p[cand] >= p[cand - 1]) & (p[cand] > p[(cand + 1) % p.size])]
     peaks = peaks[np.argsort(-p[peaks])][:MAX_PEAKS]
-    lo, mid, hi = (np.log(np.maximum(p[(peaks + d) % p.size], 1e-300)) for d in (-1, 0, 1))
-    den = lo - 2 * mid + hi
-    off = np.where(den < 0, 0.5 * (lo - hi) / np.where(den < 0, den, -1.0), 0.0)
-    tau = (peaks + off) / (PAD * n * sweep.step)
+    pos, _ = parabolic_interpolation(np.abs(prof), peaks, log=True)
+    tau = pos / (PAD * n * sweep.step)
     amp = prof[peaks] * np.exp(2j * np.pi * sweep.start * tau)
     return tau, amp
 
