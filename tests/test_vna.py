@@ -114,3 +114,28 @@ def test_through_lines_transmission_is_one_echo_at_its_one_way_delay(length, tmp
     tau = V.line_s11(f, length / 2, noise=0.0)[1]  # a round trip of l/2: the one-way l
     echo = e.flags == "echo"
     assert echo.sum() == 1 and abs(e.delays[echo][0] - tau) < 2e-12, (e.delays, e.flags)
+
+
+def test_tof_says_how_far_it_is_when_it_takes_over_a_second(tmp_path, capsys, monkeypatch):
+    import time
+
+    import radarloc.spectral as spectral
+    from radarloc.cli import main
+
+    f, s, _ = _sweep(401)
+    p = tmp_path / "line.s2p"  # a two-port file: four S-parameters
+    lines = ["# GHz S RI R 50"] + [
+        f"{a / 1e9:.9f} " + " ".join(f"{v.real:.9e} {v.imag:.9e}" for v in (b, b, b, b))
+        for a, b in zip(f, s, strict=True)
+    ]
+    p.write_text("\n".join(lines) + "\n")
+    real = spectral.sweep_echoes
+
+    def slow(*a, **k):  # a many-port file's worth of work
+        time.sleep(0.4)
+        return real(*a, **k)
+
+    monkeypatch.setattr(spectral, "sweep_echoes", slow)
+    assert main(["tof", str(p)]) == 0
+    err = capsys.readouterr().err
+    assert "radarloc tof: " in err and "4/4 S-parameters" in err

@@ -12,6 +12,7 @@ import argparse
 import importlib.util
 import sys
 import textwrap
+import time
 from collections.abc import Sequence
 
 from .. import __version__
@@ -205,9 +206,14 @@ def _cmd_tof(args: argparse.Namespace) -> int:
         + (f", waveguide cut-off {args.waveguide_cutoff_ghz:g} GHz" if cutoff else "")
     )
     rows, dropped, echoes = [], {}, []
+    # a progress line once the S-parameters take over a second (a many-port file)
+    bar = _progress_bar(args, "radarloc tof", unit="S-parameters", every=5.0)
+    t0 = time.perf_counter()
     for p, (tx, rx) in enumerate(data.pairs):
         e = sweep_echoes(data.s[0, p], data.sweep, method=args.method, order=args.order,
                          cutoff=cutoff, threshold_db=args.threshold_db)  # fmt: skip
+        if len(data.pairs) > 1 and time.perf_counter() - t0 > 1.0:
+            bar(p + 1, len(data.pairs), time.perf_counter() - t0)
         dist = one_way(e.delays, reflection=tx == rx)
         for k in np.argsort(e.delays):
             flag = str(e.flags[k])
