@@ -23,6 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import references  # noqa: E402
+from real_frames import case_real_frames  # noqa: E402
 from recording import case_recording  # noqa: E402
 from vna import case_vna  # noqa: E402
 
@@ -642,6 +643,7 @@ def main(argv=None) -> int:
     case_association([10, 25] if q else [10, 25, 50, 100, 200], rows)
     case_pipeline(5 if q else 101, rows)  # ~2.5 s: medians of 9 moved by 2x with the machine
     case_mimo(5 if q else 51, rows, frames=20 if q else 200)
+    case_real_frames(rows, interleaved_times, frames=20 if q else 1000, repeat=3 if q else 7)
     case_memory(rows, frames=100 if q else 1000)
     case_cli(3 if q else 5, rows)
     case_sweep(4 if q else 1200, rows)  # ~20 s of work: a cluster start is ~2.4 s a run

@@ -13,6 +13,7 @@ import numpy as np
 C = 299792458.0
 #: An AWR1843-like profile: 77 GHz, 60 MHz/us, 256 complex samples at 10 Msps, 64 loops.
 F0, SLOPE, FS, N, LOOPS, TC = 77e9, 60e12, 10e6, 256, 64, 60e-6
+PROFILE = (F0, SLOPE, FS, N, LOOPS, TC)
 #: The wavelength at the middle of the sampled sweep.
 LAMBDA = C / (F0 + SLOPE * N / (2 * FS))
 
@@ -29,12 +30,15 @@ def single_row(n_tx=3, n_rx=4, height=0.0):
     return z(tx), z(rx)
 
 
-def beats(objects, tx, rx, *, snr_db=20.0, rng=None, rho=None, frames=1):
+def beats(objects, tx, rx, *, snr_db=20.0, rng=None, rho=None, frames=1, profile=None):
     """Samples (frames, T R, LOOPS, N), channels transmitter-major, and the noise sigma.
 
     ``objects`` = [((x, y, z), (vx, vy, vz), amplitude), ...]; ``snr_db`` is the per-sample
-    SNR of an echo of amplitude 1; ``rho`` the ground's reflection (None: no ground).
+    SNR of an echo of amplitude 1; ``rho`` the ground's reflection (None: no ground);
+    ``profile`` ``(F0, SLOPE, FS, N, LOOPS, TC)`` of another radar (F0 the frequency at
+    the first sample; default this module's). ``snr_db=None``: no noise.
     """
+    F0, SLOPE, FS, N, LOOPS, TC = profile if profile is not None else PROFILE
     g = np.random.default_rng(rng)
     n_tx = len(tx)
     t = np.arange(N) / FS
@@ -54,6 +58,8 @@ def beats(objects, tx, rx, *, snr_db=20.0, rng=None, rho=None, frames=1):
                     tau = (np.linalg.norm(p - src, axis=-1) + np.linalg.norm(p - dst, axis=-1)) / C
                     ph = F0 * tau + SLOPE * tau * t - 0.5 * SLOPE * tau**2
                     x[i * len(rx) + j] += a * gain * np.exp(2j * np.pi * ph)
+    if snr_db is None:
+        return np.repeat(x[None], frames, axis=0), 0.0
     sigma = 10 ** (-snr_db / 20)
     shape = (frames,) + x.shape
     noise = sigma / np.sqrt(2) * (g.standard_normal(shape) + 1j * g.standard_normal(shape))

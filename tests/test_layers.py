@@ -8,8 +8,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "src" / "radarloc"
 #: Top-level modules and subpackages by layer; imports may only go to a lower layer.
 LAYERS = [
     {"errors", "constants", "__init__"},
-    {"limits", "_validation", "_signal", "_accel", "results"},
-    {"waveform", "_linalg_kernel"},
+    {"limits", "_validation", "_signal", "_accel"},
+    {"waveform", "_linalg_kernel", "results"},
     {"data", "geometry"},
     {"spectral", "analysis", "simulation"},
     # below the results whose .plot() delegates to it (matplotlib is imported lazily there)

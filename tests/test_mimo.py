@@ -220,6 +220,20 @@ def test_rmse_of_angle_and_velocity_within_1_5_of_the_bound():
     assert ratio(er, sr) < 1.5
 
 
+def test_a_strong_echos_sidelobes_are_not_detections():
+    # Hann sidelobes are 31 dB down and fall: an echo 110 dB over the noise after
+    # integration has sidelobes far above it, yet sampled on the FFT's cells they fall
+    # monotonically away from the peak, with no local maximum for a detection (and the
+    # CFAR's training cells near the peak hold the main lobe): one detection an echo
+    g = np.random.default_rng(4)
+    objs = [_object(g, r=8.0, az_deg=14.0, v=1.1), _object(g, r=5.1, az_deg=-10.0, v=0.0)]
+    objs[1] = (objs[1][0], objs[1][1], 0.01)  # 40 dB weaker
+    for snr in (20.0, 60.0):
+        det = detect_mimo(_data(objs, snr, 1))
+        assert len(det) == 2, (snr, det.range, det.velocity, det.snr_db)
+        assert det.snr_db.max() > snr + 50  # (the strong echo, integrated: 12 x 64 x 256)
+
+
 @pytest.mark.parametrize("method", ["esprit", "matrix_pencil", "relax"])
 def test_two_objects_at_one_range_ten_degrees_apart(method):
     g = np.random.default_rng(5)

@@ -10,14 +10,16 @@ images below the ground).
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import scipy.special
 
 from .constants import C
 from .data import FMCWData
 
-__all__ = ["detections", "chirp_weights", "azimuths", "elevations", "plan", "moving",
-           "mover_height", "beamformed_height", "static_heights", "phantoms",
+__all__ = ["detections", "in_view", "same_object", "chirp_weights", "azimuths", "elevations",
+           "plan", "moving", "mover_height", "beamformed_height", "static_heights", "phantoms",
            "direction_objects"]  # fmt: skip
 
 
@@ -43,6 +45,21 @@ def detections(data: FMCWData, frame: int, members):
     if data.waveform.complex_beat:
         keep &= b < cells - LEAKAGE_CELLS
     return det if keep.all() else det.take(keep)
+
+
+def in_view(res, data: FMCWData) -> np.ndarray:
+    """Which of the height finder's objects ``res`` lie where the radar sees (bool (T,)).
+
+    Not within :data:`LEAKAGE_CELLS` range cells of zero beat, nor, for a complex beat,
+    of the range axis' far end (where the leakage's negative beat wraps to) or past it: a
+    fit of tones places echoes anywhere, the sampled beat does not tell ranges past it.
+    """
+    w = data.waveform
+    edge = LEAKAGE_CELLS * w.range_resolution
+    ok = np.asarray(res.direct) >= edge
+    if w.complex_beat:
+        ok &= np.asarray(res.direct) < w.max_range - edge
+    return ok
 
 
 #: An object the height finder found in one channel is a phantom where the radar's other
@@ -97,6 +114,29 @@ def phantoms(det, res, members, p: int) -> np.ndarray:
         power = (cells.real.astype(float) ** 2 + cells.imag.astype(float) ** 2).sum(axis=0)
         out[i] = power.max() < level
     return out
+
+
+def same_object(det, j: int, cand: np.ndarray, data: FMCWData, rel: float) -> np.ndarray:
+    """Which detections ``cand`` (indices) move and lie as detection ``j`` does.
+
+    An object's ground-bounced paths close at its radial velocity less a fraction ``rel``
+    of it (their extra length over the range) and arrive from its direction (their
+    direction cosine smaller by about as much): an echo whose velocity or direction differs
+    by more than three sigmas of the difference, that fraction and one Doppler bin (two
+    direction-cosine sigmas' floor where a sigma is missing) is another object's. Returns
+    a bool mask over ``cand``; directions are compared only where both are measured and
+    unambiguous.
+    """
+    cand = np.asarray(cand, int)
+    v0, s0 = det.velocity[j], det.velocity_std[j]
+    dv = np.abs(det.velocity[cand] - v0)
+    tol_v = 3 * np.hypot(det.velocity_std[cand], s0) + abs(v0) * rel + 2 * _half_bin(data)
+    ok = ~(dv > np.nan_to_num(tol_v, nan=np.inf))
+    u0, su0 = det.u[j], det.u_std[j]
+    both = np.isfinite(det.u[cand]) & np.isfinite(u0) & ~det.ambiguous[cand] & ~det.ambiguous[j]
+    du = np.abs(det.u[cand] - u0)
+    tol_u = 3 * np.hypot(det.u_std[cand], su0) + abs(u0) * rel
+    return ok & ~(both & (du > np.nan_to_num(tol_u, nan=np.inf)))
 
 
 def _half_bin(data: FMCWData) -> float:
@@ -237,25 +277,29 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
     ``det`` are the radar's detections (:func:`detections`; None: no velocities);
     ``height(j)``, where given, the height of a moving echo's object (:func:`mover_height`).
     Echoes within a
-    range cell of an object's direct, mixed or ground-bounced path are that object's: the
-    one nearest its direct path gives its velocity, the others are its image below the
-    ground (``'ghost'``, ``z = -h``). Any other echo is an object of its own (``source
-    'mimo'``, ``z`` unknown: moving objects smear in the chirp average that heights are
-    found in); ``h_s`` is the radar's height above the ground. An object without a direction
-    ``u`` from the chirp average (``u_std`` its sigma; the direct echo fitted apart from the
-    ground paths there) takes its echo's, with the ground paths' spread in its sigma.
+    range cell of an object's direct, mixed or ground-bounced path, moving and lying as the
+    one nearest its direct path does (:func:`same_object`), are that object's: that one
+    gives its velocity, the others are its image below the ground (``'ghost'``, ``z =
+    -h``). Any other echo is an object of its own (``source 'mimo'``, ``z`` unknown unless
+    ``height`` finds one: moving objects smear in the chirp average that heights are found
+    in; ``y`` then the slant range less ``x``, the object at the radar's height); ``h_s`` is
+    the radar's height above the ground. An object without a direction ``u`` from the chirp
+    average (``u_std`` its sigma; the direct echo fitted apart from the ground paths there)
+    takes its echo's, with the ground paths' spread in its sigma.
 
     Returns
     -------
-    ``((velocity, sigma, snr_db), u, u_std, extra)``: ``extra`` None or a dict of the
-    :class:`~radarloc.pipeline.ObjectList` fields of the echoes that are objects of their own
-    or images.
+    ``((velocity, sigma, snr_db), u, u_std, extra, borrowed)``: ``extra`` None or a dict of
+    the :class:`~radarloc.pipeline.ObjectList` fields of the echoes that are objects of
+    their own or images; ``borrowed`` (T,) marks the objects whose height rests on another
+    object's echo (one that moves or lies otherwise on its ground paths, which no object of
+    ``res`` explains): the radar cannot tell their ground paths.
     """
     t = len(res.direct)
     none = np.full((3, t), np.nan)  # velocity, its sigma, SNR (dB)
     u, u_std = np.array(u, float), np.array(u_std, float)
     if det is None:
-        return none, u, u_std, None
+        return none, u, u_std, None, np.zeros(t, bool)
     cell = data.waveform.range_resolution
     half_bin = _half_bin(data)
 
@@ -266,6 +310,7 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
         return 2 * 3.0 * h_s / np.maximum(r, cell) ** 2
 
     used = np.zeros(len(det), bool)
+    foreign = {}  # object -> echoes of other objects on its ground paths
     rows, ghosts = [], []
     for i in range(t):
         paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
@@ -273,10 +318,14 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
         mine = np.nonzero(~used & (np.nanmin(gap, axis=1, initial=np.inf) <= cell))[0]
         if not mine.size:
             continue
-        used[mine] = True
         # every path of an object has its velocity: the echo nearest its direct path gives
-        # it; echoes of its other paths are its image below the ground
+        # it; echoes of its other paths are its image below the ground, and an image moves
+        # and lies as its object does: an echo that does not is an object of its own
         near = mine[np.argmin(np.nan_to_num(gap[mine, 0], nan=np.inf))]
+        mine = mine[same_object(det, near, mine, data, spread(det.range[near]))]
+        used[mine] = True
+        if np.isfinite(res.height[i]):  # echoes on its ground paths that are not its own
+            foreign[i] = np.nonzero(~used & (np.nanmin(gap[:, 1:], axis=1) <= cell))[0]
         # the ground paths in the echo's cell close at other rates: the radial velocity of
         # a path to the antennas' image below the ground is smaller by (ACB - AB) / AB
         rel = (res.indirect[i] - res.direct[i]) / res.direct[i]
@@ -291,12 +340,20 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
         if not det.ambiguous[near] and (moves or not su >= u_std[i]):  # NaN: none measured
             u[i], u_std[i] = det.u[near], su
         ghosts += [(i, j) for j in mine if j != near or not gap[j, 0] <= cell]
+    # a height whose ground paths lie on an echo that moves or lies otherwise, and that no
+    # other object the height finder fitted explains, rests on another object's echo
+    borrowed = np.zeros(t, bool)
+    for i, js in foreign.items():
+        for j in js:
+            gaps = np.abs(np.column_stack([res.direct, (res.direct + res.indirect) / 2,
+                                           res.indirect]) - det.range[j])  # fmt: skip
+            gaps[i] = np.inf
+            borrowed[i] |= not (np.nanmin(gaps, initial=np.inf) <= cell)
     xs, ys = plan(sensor, centre, res, u)
-    ghosts = [(xs[i], ys[i], -res.height[i], j) for i, j in ghosts]
+    ghosts = [(xs[i], ys[i], np.nan if borrowed[i] else -res.height[i], j) for i, j in ghosts]
     # an echo of no object: a mover's height from its own Doppler-compensated average
-    # (``height``), else none: its range over the ground is then that of a height anywhere
-    # from the ground to 3 m, the midpoint with half the spread as its sigma
-    dz = max(h_s, 3.0 - h_s)
+    # (``height``), else none: ``y`` is then what is left of its slant range past ``x``
+    # (the object at the radar's own height), ``z`` unknown
     heights = {}
     for j in np.argsort(-det.snr_db):
         if used[j]:
@@ -316,16 +373,15 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
                          abs(h - h_s) / max(ground, cell) * h_std))  # fmt: skip
             near = (np.abs(det.range[:, None] - paths[1:]) <= cell).any(axis=1)
             img = np.nonzero(~used & near)[0]  # its images below the ground
+            img = img[same_object(det, j, img, data, spread(r))]
             used[img] = True
             rows += [(sensor[0] + centre + dx, y, -h, i, "ghost", 0.0) for i in img]
             continue
-        flat = max(r**2 - np.nan_to_num(dx) ** 2, 0.0)
-        hi, lo = np.sqrt(flat), np.sqrt(max(flat - dz**2, 0.0))
-        rows.append((sensor[0] + centre + dx, sensor[1] + (hi + lo) / 2, np.nan, j, "real",
-                     (hi - lo) / 2))  # fmt: skip
+        flat = np.sqrt(max(r**2 - np.nan_to_num(dx) ** 2, 0.0))
+        rows.append((sensor[0] + centre + dx, sensor[1] + flat, np.nan, j, "real", 0.0))
     rows += [(x, y, z, j, "ghost", 0.0) for x, y, z, j in ghosts]
     if not rows:
-        return none, u, u_std, None
+        return none, u, u_std, None, borrowed
     k = len(rows)
     idx = np.array([r[3] for r in rows], int)
     pos = np.array([r[:3] for r in rows], float)
@@ -336,7 +392,7 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
     for n, r in enumerate(rows):
         if r[4] == "real" and r[3] in heights:
             cov[n, 2, 2] = heights[r[3]] ** 2
-    return none, u, u_std, dict(
+    extra = dict(
         positions=pos,
         covariance=cov,
         label=np.array([r[4] for r in rows], "<U9"),
@@ -350,6 +406,7 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
         snr_db=det.snr_db[idx],
         slant_range=det.range[idx],
     )
+    return none, u, u_std, extra, borrowed
 
 
 def mover_height(det, j: int, data: FMCWData, frame: int, members, finder, h_s: float,
@@ -373,7 +430,8 @@ def beam_average(data: FMCWData, frame: int, members, *, distance: float, veloci
     model has them) on its virtual row are summed coherently towards the direction ``u``
     (NaN: no steering), with the TDM slot phases, the object's Doppler (``velocity``, m/s)
     and the channels' calibration taken out, so that it stands still in the chirp average
-    with the gain of all those channels; chirps any of them lost are left out, and
+    with the gain of all those channels, its range walk over the frame taken out too;
+    chirps any of them lost are left out, and
     ``taper`` applies a Hann taper over the chirps (with movers in the frame). Returns
     ``(x, f_D)``: the beam's chirps (chirps, N), for the height finder to average, and the
     Doppler frequency taken out (Hz); None where fewer than two channels are level or no
@@ -394,6 +452,14 @@ def beam_average(data: FMCWData, frame: int, members, *, distance: float, veloci
     dt = data.chirp_interval if data.chirp_interval is not None else 0.0
     slow = np.exp(-2j * np.pi * fd * dt * np.arange(m))
     x = np.einsum("cn,cmn->mn", steer / ch.size, data.samples[frame, ch]) * slow[:, None]
+    if np.isfinite(velocity) and velocity != 0.0:
+        # over the frame the object moves v M T: its beat moves with it (2 S v t / c at
+        # chirp time t), a tone smeared over the frame that the height finder would read
+        # as echoes a fraction of a cell apart (a height from nothing). Each chirp's beat
+        # is moved back to the frame's middle
+        t_m = dt * (np.arange(m) - (m - 1) / 2)
+        t_n = np.arange(w.samples_per_chirp) / w.sample_rate
+        x = x * np.exp(-2j * np.pi * (2 * w.slope * velocity / C) * np.outer(t_m, t_n))
     if lost is not None:
         x = x[~lost[ch].any(axis=0)]
     if x.shape[0] == 0:
@@ -482,7 +548,8 @@ NEAR_CELLS = 4.0
 
 
 def static_heights(data: FMCWData, frame: int, members, h_s: float, res, velocity, u,
-                   *, weights=None, lost=None, spread: float = 1.0):  # fmt: skip
+                   *, weights=None, lost=None, spread: float = 1.0,
+                   deadline: float | None = None):  # fmt: skip
     """``res`` (the exact height finder's objects of one channel) with heights from beams.
 
     Each still object (``velocity`` under half a Doppler bin, or NaN) with a direction
@@ -498,7 +565,8 @@ def static_heights(data: FMCWData, frame: int, members, h_s: float, res, velocit
     resolved, its height, ground distance, paths and amplitudes are the beam's, its sigma
     the larger of the two fits' (the beam's weighs no rival hypotheses, the one channel's
     search did); elsewhere the one channel's stay. A radar with one level channel, or a
-    real beat, keeps ``res``.
+    real beat, keeps ``res``; so do the objects not reached by ``deadline`` (a
+    :func:`time.perf_counter` time; None: none).
     """
     import dataclasses
 
@@ -526,6 +594,8 @@ def static_heights(data: FMCWData, frame: int, members, h_s: float, res, velocit
     reach = spread + NEAR_CELLS * w.range_resolution
     changed = False
     for i in range(t):
+        if deadline is not None and time.perf_counter() > deadline:
+            break
         if (not np.isfinite(u[i]) or not still[i] or not seeds[i]
                 or not np.isfinite(res.height[i])
                 or res.status[i] == HeightStatus.UNRESOLVED):  # fmt: skip

@@ -13,6 +13,7 @@ ESTIMATORS`), the association method (:data:`ASSOCIATION_METHODS`) and the heigh
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
@@ -99,6 +100,14 @@ class PipelineConfig:
         treated as monostatic at their midpoint (a radar chip's separate tx/rx antennas, a
         few millimetres apart; the path error is ``d^2 / 8 R``). Channels of one radar
         (midpoints within it of each other) give one height list, from the first channel.
+    frame_budget : float, optional
+        Seconds an FMCW frame's height search may take (None: no limit). The search runs
+        nearest echoes first; what the budget leaves unsearched keeps its first fit as
+        ``'ambiguous'`` (height status ``unresolved``: no height vouched for,
+        traversability unknown), movers without a height of their own, and the frame's
+        ``details['out_of_budget']`` says so. The detections, ranges, directions and
+        velocities are always complete; the frame may run past the budget by the search of
+        one group of echoes.
     """
 
     estimator: str = "esprit"
@@ -111,6 +120,7 @@ class PipelineConfig:
     ground_clearance: float = 0.15
     vehicle_height: float = 2.0
     colocated: float = 0.05
+    frame_budget: float | None = None
 
     def __post_init__(self) -> None:
         for name, table in (
@@ -130,6 +140,11 @@ class PipelineConfig:
         if self.sensor_height is not None:
             check_positive("sensor_height", self.sensor_height)
             check_range("sensor_height", self.sensor_height, "length")
+        if self.frame_budget is not None:
+            b = check_positive("frame_budget", self.frame_budget)
+            if not b <= 3600.0:
+                raise ValidationError(f"frame_budget={b!r} s; expected at most 3600 s (an hour)")
+            object.__setattr__(self, "frame_budget", b)
 
 
 @dataclass(frozen=True, eq=False)
@@ -370,6 +385,9 @@ class Pipeline:
     def run(self, data: SweepData | FMCWData, *, frame: int = 0) -> ObjectList:
         """Process one frame of ``data`` (the first by default).
 
+        BLAS runs on one thread meanwhile (a frame is many small products, which more
+        threads slow down on a busy machine): to use more cores, run frames side by side.
+
         Raises
         ------
         ValidationError
@@ -385,9 +403,10 @@ class Pipeline:
         if not (is_int(frame) and 0 <= frame < x.shape[0]):
             raise ValidationError(f"frame={frame!r}; the data hold frames 0..{x.shape[0] - 1}")
         _check_signal(x[frame], data.pairs, _lost(data, frame))
-        if isinstance(data, SweepData):
-            return self._run_sweep(data, int(frame))
-        return self._run_fmcw(data, int(frame))
+        with _one_blas_thread():
+            if isinstance(data, SweepData):
+                return self._run_sweep(data, int(frame))
+            return self._run_fmcw(data, int(frame))
 
     def run_frames(
         self, data: SweepData | FMCWData | Iterable[SweepData | FMCWData]
@@ -516,7 +535,16 @@ class Pipeline:
         cfg = self.config
         if cfg.height == "none":
             return self._directions_only(data, frame)
-        finder = height_finder if cfg.height == "exact" else paper_height_finder
+        deadline = None if cfg.frame_budget is None else time.perf_counter() + cfg.frame_budget
+
+        def finder(x, w, *, sensor_height):
+            if cfg.height != "exact":
+                return paper_height_finder(x, w, sensor_height=sensor_height)
+            if deadline is None:
+                return height_finder(x, w, sensor_height=sensor_height)
+            left = max(deadline - time.perf_counter(), 0.0)
+            return height_finder(x, w, sensor_height=sensor_height, budget=left)
+
         results, ys, hs, stds, unres, phantom = {}, [], [], [], [], []
         lost = _lost(data, frame)
         xs, sxs, vels, extras, srcs = [], [], [], [], []
@@ -529,18 +557,26 @@ class Pipeline:
             if weights is not None:  # the height finder averages the chirps: tapered
                 x = x * weights[:, None]
             res = finder(x, data.waveform, sensor_height=h_s)
+            seen = fmcw.in_view(res, data)
+            res = res if seen.all() else res.take(seen)
             results[(tx, rx)] = res
             phantom.append(fmcw.phantoms(det, res, members, p))
             u, u_std, centre = fmcw.azimuths(data, frame, lost, members, sensor, res, weights)
             def height(j, members=members, h_s=h_s, det=det):
+                if deadline is not None and time.perf_counter() > deadline:
+                    return None  # the budget ran out: the mover's height is not searched
                 return fmcw.mover_height(det, j, data, frame, members, finder, h_s, lost)
 
-            v, u, u_std, more = fmcw.moving(det, data, sensor, h_s, centre, res, u, u_std,
-                                            height=height)  # fmt: skip
+            v, u, u_std, more, borrowed = fmcw.moving(det, data, sensor, h_s, centre, res, u,
+                                                      u_std, height=height)  # fmt: skip
+            if borrowed.any():  # no height the radar can tell: the object's echo alone
+                res = res.lone_echoes(borrowed)
+                results[(tx, rx)] = res
             # each object's height again from the level channels summed towards it
             if cfg.height == "exact":
                 res = fmcw.static_heights(data, frame, members, h_s, res, v[0], u,
-                                          weights=weights, lost=lost)  # fmt: skip
+                                          weights=weights, lost=lost,
+                                          deadline=deadline)  # fmt: skip
                 results[(tx, rx)] = res
             if more is not None:  # movers with heights get their traversability too
                 z = more["positions"][:, 2]
@@ -592,7 +628,8 @@ class Pipeline:
             score=frozen(np.zeros(k)),
             traversable=frozen(labels),
             source=frozen(np.concatenate(srcs).astype("<U24") if k else np.zeros(0, "<U24")),
-            details={"heights": results, "traversability": trav},
+            details={"heights": results, "traversability": trav,
+                     "out_of_budget": deadline is not None and time.perf_counter() > deadline},
             velocity=v[0],
             velocity_std=v[1],
             snr_db=v[2],
@@ -635,6 +672,22 @@ def fuse_elevation(h, h_std, elevation, offset: float):
     h = np.where(ok, (h * wm + z * we) / (wm + we), h)
     h_std = np.where(ok, 1 / np.sqrt(wm + we), h_std)
     return h, h_std, bad
+
+
+_BLAS = []  # the threadpoolctl controller, made once the BLAS libraries are loaded
+
+
+def _one_blas_thread():
+    """A context running BLAS on one thread (a frame's work is many small products).
+
+    Two BLAS threads on a busy two-core machine stall a frame's small FFT / GEMM chain by
+    ten times; parallel work goes across frames instead (:mod:`radarloc.io.recording`).
+    """
+    if not _BLAS:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS.append(ThreadpoolController())
+    return _BLAS[0].limit(limits=1, user_api="blas")
 
 
 def _lost(data: SweepData | FMCWData, frame: int) -> np.ndarray | None:

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._validation import frozen
+
 __all__ = [
     "IntersectStatus",
     "IntersectionResult",
@@ -253,6 +255,33 @@ class HeightResult:
         """Status as lower-case strings, shape (T,)."""
         names = np.array([s.name.lower() for s in HeightStatus])
         return names[self.status]
+
+    def take(self, keep: np.ndarray) -> HeightResult:
+        """The targets ``keep`` selects (a boolean mask or indices), in their order."""
+        idx = np.arange(len(self))[np.asarray(keep)]
+        cols = (self.direct, self.indirect, self.height, self.height_std,
+                self.ground_distance, self.amplitudes, self.status)  # fmt: skip
+        return HeightResult(*(frozen(v[idx]) for v in cols), method=self.method)
+
+    def lone_echoes(self, lone: np.ndarray, direct=None, amplitude=None) -> HeightResult:
+        """The targets ``lone`` (bool mask) as single echoes: no ground paths, no height.
+
+        Each is its direct echo alone (at ``direct``, (T,), where given: a one-echo fit's
+        range, else the fitted one; ``amplitude`` likewise): ``indirect`` and
+        ``ground_distance`` its range, height NaN, sigma infinite, status ``NO_INDIRECT``.
+        Rows are sorted by direct range again.
+        """
+        lone = np.asarray(lone, bool)
+        d = np.where(lone, self.direct if direct is None else direct, self.direct)
+        amps = np.array(self.amplitudes)
+        if amplitude is not None:
+            amps[lone, 0] = np.asarray(amplitude)[lone]
+        amps[lone, 1:] = 0.0
+        cols = (d, np.where(lone, d, self.indirect), np.where(lone, np.nan, self.height),
+                np.where(lone, np.inf, self.height_std), np.where(lone, d, self.ground_distance),
+                amps, np.where(lone, int(HeightStatus.NO_INDIRECT), self.status))  # fmt: skip
+        order = np.argsort(d, kind="stable")
+        return HeightResult(*(frozen(np.asarray(v)[order]) for v in cols), method=self.method)
 
 
 def short_repr(obj: object) -> str:

@@ -399,6 +399,12 @@ def _parser() -> argparse.ArgumentParser:
         "it; without it a capture's detections are listed with range, direction and velocity",
     )  # fmt: skip
     run.add_argument(
+        "--frame-budget-ms", type=opt.frame_budget, default=None, metavar="MS",
+        help="time a capture's frame may spend on heights: ms, 'frame' (the profile's frame "
+        "period) or 'off' (no limit, the default: the same numbers on any machine); what a "
+        "budget leaves unsearched is reported ambiguous, with no height",
+    )  # fmt: skip
+    run.add_argument(
         "--frames", type=opt.frame_range, default=None, metavar="START:STOP",
         help="frames to process (0-based, STOP excluded; either may be left out)",
     )  # fmt: skip

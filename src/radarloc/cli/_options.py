@@ -52,6 +52,20 @@ def bounded_float(lo: float, hi: float, *, unit: str = "", lo_open: bool = False
     return parse
 
 
+def frame_budget(text: str) -> float | str | None:
+    """``--frame-budget-ms``: milliseconds in (0, 3600000], ``frame`` or ``off`` (None)."""
+    low = text.strip().lower()
+    if low in ("frame", "off"):
+        return None if low == "off" else "frame"
+    try:
+        return bounded_float(0.0, 3.6e6, unit="ms", lo_open=True)(low)
+    except argparse.ArgumentTypeError as e:
+        raise argparse.ArgumentTypeError(f"{e}, 'frame' or 'off'") from None
+
+
+frame_budget.__name__ = "budget"
+
+
 seed = bounded_int(0, SEED_MAX, "a seed")
 seed.__name__ = "seed"
 

@@ -54,6 +54,7 @@ def _identity(args: argparse.Namespace, data, start: int, stop) -> dict:
         "board": args.board,
         "layout": None if args.layout is None else file_identity(args.layout),
         "sensor_height_m": args.sensor_height,
+        "frame_budget_ms": args.frame_budget_ms,
         "frames": [start, stop],
         "device": args.device,
         "adc_bits": args.adc_bits,
@@ -201,7 +202,11 @@ def cmd_record(args: argparse.Namespace) -> int:
                 "range, direction and radial velocity, z from elevation (from the radar) where "
                 "the array has it; multipath heights need the radar's height above the ground")
     else:
-        pipe_cfg = PipelineConfig(sensor_height=float(args.sensor_height))
+        budget = args.frame_budget_ms  # None: no limit (results independent of the machine)
+        if budget == "frame":  # an answer at the frame rate
+            budget = config.frame_period * 1e3 if config.frame_period > 0 else None
+        pipe_cfg = PipelineConfig(sensor_height=float(args.sensor_height),
+                                  frame_budget=None if budget is None else budget * 1e-3)
     with contextlib.ExitStack() as stack:
         top = None
         if folder or len(subs) > 1:
@@ -277,6 +282,11 @@ def cmd_record(args: argparse.Namespace) -> int:
                 f"({', '.join(f'{k} {v}' for k, v in s['traversable'].items()) or 'none'}); "
                 f"{s['frames_with_lost_chirps']} frames with lost chirps"
             )
+            period = cap.config.frame_period if cap.config is not None else 0.0
+            if pipe_cfg.frame_budget is None and period > 0 and res["frames"] and rate < 1 / period:
+                _status(args, f"radarloc: note: {rate:.1f} frames/s against the radar's "
+                        f"{1 / period:.1f}: --frame-budget-ms frame keeps each frame to its "
+                        "period (heights it leaves unsearched are reported ambiguous)")
         if top is not None:
             total = {k: sum(d["summary"][k] for d in docs)
                      for k in ("frames", "objects", "frames_with_lost_chirps")}  # fmt: skip

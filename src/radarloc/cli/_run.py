@@ -117,6 +117,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                        ("--frames", args.frames),
                        ("--workers", args.workers), ("--scheduler", args.scheduler),
                        ("--sensor-height", args.sensor_height),
+                       ("--frame-budget-ms", args.frame_budget_ms),
                        ("--netcdf", args.netcdf or None)):  # fmt: skip
         if value is not None:
             from ..errors import ValidationError

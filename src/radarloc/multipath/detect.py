@@ -86,7 +86,9 @@ def profile(xs: np.ndarray, w: FMCW, min_range: float) -> tuple[np.ndarray, np.n
     """The detector's profile of validated samples already scaled to a unit peak.
 
     Returns the Hann power profile (4x zero padded; non-negative beats only for a real
-    beat) with the bins nearer than ``min_range`` zeroed, its ranges, and ``a_ref``, the
+    beat) with the bins nearer than ``min_range`` zeroed (for a complex beat also those
+    within ``min_range`` of the range axis' far end: the negative beats just below zero,
+    where the DC's and the leakage's skirts wrap to), its ranges, and ``a_ref``, the
     strongest magnitude of the whole profile (what the fit compares amplitudes with).
     """
     m = 4 * xs.shape[-1]
@@ -96,6 +98,8 @@ def profile(xs: np.ndarray, w: FMCW, min_range: float) -> tuple[np.ndarray, np.n
     if not w.complex_beat:
         spec = spec[: m // 2 + 1]
     spec[ranges < min_range] = 0.0
+    if w.complex_beat:
+        spec[ranges > w.max_range - min_range] = 0.0
     return spec, ranges, a_ref
 
 

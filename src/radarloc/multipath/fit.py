@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 
 import numpy as np
 
@@ -302,12 +303,15 @@ class _Problem:
         return f.cost > MISFIT_RATIO * self.noise * f.dof
 
 
-def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list):
+def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list,
+                  deadline: float | None = None):  # fmt: skip
     """Every set of up to :data:`SEARCH_TARGETS` targets started from a group's peaks.
 
     The other groups' targets stay (refitted jointly), first and in their order. Returns
-    ``(fit, members, rivals)``: the best hypothesis by MDL and the others within
-    :data:`AMBIGUITY_MDL` of it.
+    ``(fit, members, rivals, complete)``: the best hypothesis by MDL, the others within
+    :data:`AMBIGUITY_MDL` of it, and whether every stage ran before ``deadline`` (a
+    :func:`time.perf_counter` time; None: none): a search cut short has not weighed the
+    hypotheses that might rival its best.
     """
     r1, dr = best.starts()
     keep = [t for t in range(best.t_n) if members[t] != gi]
@@ -318,19 +322,24 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list)
     for k in range(1, min(SEARCH_TARGETS, len(cands)) + 1):
         m_k = [members[t] for t in keep] + [gi] * k
         for combo in itertools.combinations(cands, k):
+            if tried and _late(deadline):
+                break
             g = np.concatenate((r1[keep], combo))
             f = pb.start(g, g.copy(), np.concatenate((dr[keep], np.zeros(k))),
                          range(len(keep), len(keep) + k))  # fmt: skip
             tried.append((f.mdl, f, m_k))
-        if k <= 2:
-            tried += _echo_fits(pb, r1[keep], dr[keep], sorted(cands), k, m_k, NEAR_CELLS)
+        if k <= 2 and not _late(deadline):
+            tried += _echo_fits(pb, r1[keep], dr[keep], sorted(cands), k, m_k, NEAR_CELLS,
+                                deadline)  # fmt: skip
     tried.sort(key=_rank)
+    if _late(deadline):
+        return tried[0][1], tried[0][2], [], False
     # backward elimination: the best hypothesis less each of its targets, polished. A
     # search that missed the optimum of k targets often fits k + 1 instead, one of them
     # taking up what the misplaced others leave; dropping it lets the rest settle
     f0, m0 = tried[0][1], tried[0][2]
     mine = [t for t in range(f0.t_n) if m0[t] == gi]
-    if len(mine) > 1:
+    if len(mine) > 1 and not _late(deadline):
         r1b, drb = f0.starts()
         for t in mine:
             rest = [u for u in range(f0.t_n) if u != t]
@@ -343,7 +352,7 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list)
     # its mixed one was (the double kept) or its mixed one where its direct one was
     f0, m0 = tried[0][1], tried[0][2]
     r1b, drb = f0.starts()
-    for t in (t for t in range(f0.t_n) if m0[t] == gi):
+    for t in (t for t in range(f0.t_n) if m0[t] == gi and not _late(deadline)):
         a, d = r1b[t], drb[t]
         for ab_t, dr_t in ((a, 0.5 * d), (a, 2.0 * d), (a + 0.5 * d, 0.5 * d), (a - d, 2.0 * d)):
             r1_t, dr_all = r1b.copy(), drb.copy()
@@ -351,18 +360,19 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list)
             f = pb.start(r1_t, r1_t.copy(), dr_all, ())
             tried.append((f.mdl, f, m0))
     tried.sort(key=_rank)
-    if pb.misfit(tried[0][1]):
+    if pb.misfit(tried[0][1]) and not _late(deadline):
         # nothing tried explains the data: the group's peaks are blends of echoes further
         # from them than a cell; echo placements half a cell apart, up to two cells below
         for k in range(1, min(2, len(cands)) + 1):
             m_k = [members[t] for t in keep] + [gi] * k
-            tried += _echo_fits(pb, r1[keep], dr[keep], sorted(cands), k, m_k, WIDE_CELLS)
+            tried += _echo_fits(pb, r1[keep], dr[keep], sorted(cands), k, m_k, WIDE_CELLS,
+                                deadline)  # fmt: skip
         tried.sort(key=_rank)
     mdl0, f0, m0 = tried[0]
     # an impossible pattern that fits about as well, or better, still says the echoes'
     # attribution is in doubt (another credible one may fit as well, unfound): a rival
     rivals = [e for e in tried[1:] if e[0] < mdl0 + AMBIGUITY_MDL]
-    return f0, m0, rivals
+    return f0, m0, rivals, not _late(deadline)
 
 
 #: Offsets (cells) of the direct echo from a peak that :func:`_echo_starts` places.
@@ -376,10 +386,13 @@ def _rank(entry) -> tuple:
     return (not entry[1].credible, entry[0])
 
 
-def _echo_fits(pb: _Problem, r1k, drk, peaks: list, k: int, members: list, offsets) -> list:
+def _echo_fits(pb: _Problem, r1k, drk, peaks: list, k: int, members: list, offsets,
+               deadline: float | None = None) -> list:  # fmt: skip
     """The hypotheses ``(mdl, fit, members)`` refined from :func:`_echo_starts`."""
     out = []
     for start in _echo_starts(pb, r1k, drk, peaks, k, offsets):
+        if _late(deadline):
+            break
         f = pb.fit(start[: start.size // 2], start[start.size // 2 :])
         out.append((f.mdl, f, members))
     return out
@@ -485,11 +498,13 @@ def _problem(xs, w: FMCW, hs: float, spread: float, a_ref, r_min: float, thr):
 
 
 def _finish(pb: _Problem, best: _Fit, widen: np.ndarray, unit: float,
-            others: tuple | None = None) -> HeightResult:  # fmt: skip
+            others: tuple | None = None, deadline: float | None = None,
+            ) -> HeightResult:  # fmt: skip
     """The targets of the fit ``best``, their height sigmas widened by ``widen`` (metres).
 
     ``others``: ``(AB, ACB)`` of objects held out of the fit (their echoes projected out of
-    the samples); what the fit cannot explain at their paths is theirs.
+    the samples); what the fit cannot explain at their paths is theirs. Past ``deadline``
+    the unresolved targets are not checked for ground paths (no height is vouched for).
     """
     widen = widen.copy()
     widen[widen <= SAME_HEIGHT] = 0.0  # (rivals that are the same solution do not count)
@@ -515,7 +530,8 @@ def _finish(pb: _Problem, best: _Fit, widen: np.ndarray, unit: float,
     widen = np.sqrt(widen**2 + prof**2)
     res = _result(best.theta, best.resid, best.amps, best.jac, hs, unit, unresolved, widen,
                   n=pb.x_fit.shape[0], real=pb.real)  # fmt: skip
-    return _without_ground_paths(pb, best, res, unit)
+    skip = unresolved if _late(deadline) else None
+    return _without_ground_paths(pb, best, res, unit, skip)
 
 
 #: A target's ground paths are there when modelling it as one echo leaves this much more
@@ -546,7 +562,8 @@ def _one_echo(pb: _Problem, best: _Fit, t: int) -> tuple[float, float, complex]:
     return float(cost[k]), float(grid[k]), complex(amps[k, 3 * t : 3 * t + 3].sum())
 
 
-def _without_ground_paths(pb: _Problem, best: _Fit, res: HeightResult, unit: float):
+def _without_ground_paths(pb: _Problem, best: _Fit, res: HeightResult, unit: float,
+                          skip: np.ndarray | None = None):  # fmt: skip
     """``res`` with no height for the targets whose ground paths the data do not show.
 
     A height needs the mixed and double echoes: where one echo explains a target's data
@@ -558,21 +575,18 @@ def _without_ground_paths(pb: _Problem, best: _Fit, res: HeightResult, unit: flo
     rank = np.argsort(np.argsort(best.theta[: best.t_n], kind="stable"))
     lone = []
     for t in range(best.t_n):
+        if skip is not None and skip[t]:  # (fit order: targets not checked)
+            continue
         cost, r, a = _one_echo(pb, best, t)
         if (cost - best.cost) / max(pb.noise, 1e-300) < GROUND_EVIDENCE:
             lone.append((int(rank[t]), r, a))
     if not lone:
         return res
-    d, ind = np.array(res.direct), np.array(res.indirect)
-    h, h_std, gd = np.array(res.height), np.array(res.height_std), np.array(res.ground_distance)
-    amps, status = np.array(res.amplitudes), np.array(res.status)
+    mask = np.zeros(len(res), bool)
+    d, amp = np.array(res.direct), np.zeros(len(res), complex)
     for i, r, a in lone:
-        d[i] = ind[i] = gd[i] = r
-        h[i], h_std[i], status[i] = np.nan, np.inf, int(HeightStatus.NO_INDIRECT)
-        amps[i] = (a * unit, 0.0, 0.0)
-    order = np.argsort(d, kind="stable")
-    return HeightResult(*(frozen(v[order]) for v in (d, ind, h, h_std, gd, amps, status)),
-                        method=res.method)  # fmt: skip
+        mask[i], d[i], amp[i] = True, r, a * unit
+    return res.lone_echoes(mask, direct=d, amplitude=amp)
 
 
 def _checked(samples, w, sensor_height, max_spread) -> tuple[np.ndarray, float, float]:
@@ -631,6 +645,7 @@ def refit_multipath(samples: object, waveform: FMCW, *, sensor_height: float, di
 def _fit_targets(
     xs: np.ndarray, w: FMCW, hs: float, guess: np.ndarray, spread: float, a_ref: float | None,
     *, r_min: float = 0.0, thr: float | None = None, groups: list | None = None,
+    deadline: float | None = None,
 ) -> HeightResult:  # fmt: skip
     """:func:`fit_multipath` of validated arguments, with the number of targets chosen.
 
@@ -665,8 +680,12 @@ def _fit_targets(
     widen = np.zeros(best.t_n)  # extra height sigma: the rivals' disagreement, metres
     if pb.misfit(best):
         for gi, peaks in enumerate(groups):
+            if _late(deadline):  # the budget ran out: the group's fit is not vouched for
+                widen[np.array([m == gi for m in members], bool)] = np.inf
+                continue
             kept = [t for t in range(best.t_n) if members[t] != gi]
-            best, members, rivals = _search_group(pb, best, members, gi, peaks)
+            best, members, rivals, complete = _search_group(pb, best, members, gi, peaks,
+                                                            deadline)  # fmt: skip
             # the other groups' targets come first, in their order (see _search_group)
             widen = np.concatenate((widen[kept], np.zeros(best.t_n - len(kept))))
             if rivals:
@@ -674,11 +693,18 @@ def _fit_targets(
                 # others' attribution of the echoes is in doubt too, so all get the largest
                 mine = np.array([m == gi for m in members])
                 widen[mine] = _disagreement(best, members, gi, rivals, hs).max()
+            if not complete:  # a search cut short vouches for no height of the group
+                widen[np.array([m == gi for m in members], bool)] = np.inf
         # each searched target's other placements of its echoes against the others' fits:
         # the search's rivals are the optima it reached, not every one the data allow
         for t in range(best.t_n):
-            widen[t] = max(widen[t], _echo_doubt(pb, best, t))
-    return _finish(pb, best, widen, unit)
+            widen[t] = np.inf if _late(deadline) else max(widen[t], _echo_doubt(pb, best, t))
+    return _finish(pb, best, widen, unit, deadline=deadline)
+
+
+def _late(deadline: float | None) -> bool:
+    """Whether ``deadline`` (a :func:`time.perf_counter` time; None: none) has passed."""
+    return deadline is not None and time.perf_counter() > deadline
 
 
 #: Grid optima of one target :func:`_echo_doubt` weighs.
@@ -847,6 +873,7 @@ def height_finder(
     min_range: float = 0.4,
     pfa: float = 1e-4,
     max_spread: float = 1.0,
+    budget: float | None = None,
 ) -> HeightResult:
     """Find targets and their heights: detect, fit three-echo patterns, exact geometry.
 
@@ -859,6 +886,11 @@ def height_finder(
         ``h_s`` above the ground, metres (see :func:`calibrate_sensor_height`).
     min_range, pfa, max_spread
         As :func:`detect_targets` and :func:`fit_multipath`.
+    budget : float, optional
+        Seconds the search may take (None: no limit). Groups of echoes, nearest first,
+        are searched while it lasts; the targets of a group whose search or doubt check
+        did not start in time keep their first fit as ``unresolved`` (no height vouched
+        for). The work already started finishes, so a call may run past it by one group.
 
     Returns
     -------
@@ -888,7 +920,10 @@ def height_finder(
     # detect_targets, then fit_multipath: their checks made here once, the profile's peak
     # passed on (a complex beat's fit compares amplitudes with the same profile)
     r_min = float(as_float("min_range", min_range, nonnegative=True))
+    deadline = None
+    if budget is not None:
+        deadline = time.perf_counter() + float(as_float("budget", budget, nonnegative=True))
     guess, a_ref, thr, groups = detect(x, w, r_min, q, spread, DETECT_DYN_DB,
                                        with_threshold=True)  # fmt: skip
     return _fit_targets(x, w, hs, guess, spread, a_ref if w.complex_beat else None,
-                        r_min=r_min, thr=thr, groups=groups)  # fmt: skip
+                        r_min=r_min, thr=thr, groups=groups, deadline=deadline)  # fmt: skip
