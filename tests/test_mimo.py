@@ -220,6 +220,21 @@ def test_rmse_of_angle_and_velocity_within_1_5_of_the_bound():
     assert ratio(er, sr) < 1.5
 
 
+def test_two_scatterers_in_one_beam_widen_the_direction_sigma():
+    # two points 10 degrees apart in one range-Doppler cell (the 12-element row's beam is
+    # ~10 degrees): the beamformer's direction is their blend, not one point's, so its
+    # sigma is the half beamwidth, not the one-source bound; one point keeps the bound
+    width = O.LAMBDA / (2 * np.ptp((TX[:, None, 0] + RX[None, :, 0]).ravel()))
+    g = np.random.default_rng(5)
+    one = [_object(g, r=9.0, az_deg=10.0, v=0.0)]
+    two = one + [(np.array([9 * np.sin(np.radians(20.0)), 9 * np.cos(np.radians(20.0)), 0]),
+                  np.zeros(3), 0.9 * np.exp(1j))]  # fmt: skip
+    d1, d2 = detect_mimo(_data(one, 10.0, 2)), detect_mimo(_data(two, 10.0, 2))
+    assert len(d1) == 1 and len(d2) == 1
+    assert d1.u_std[0] < 0.1 * width
+    assert d2.u_std[0] >= width
+
+
 def test_a_strong_echos_sidelobes_are_not_detections():
     # Hann sidelobes are 31 dB down and fall: an echo 110 dB over the noise after
     # integration has sidelobes far above it, yet sampled on the FFT's cells they fall

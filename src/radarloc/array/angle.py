@@ -37,7 +37,9 @@ class AzimuthResult:
         ``u_x`` in [-1, 1] (NaN where the array cannot tell: a single element).
     u_std : ndarray, shape (K,)
         Cramer-Rao standard deviation of ``u`` for one source in white noise at the
-        measured SNR.
+        measured SNR; half the beamwidth where the channels are not one plane wave
+        (several scatterers in the echo's cell: their directions within a beam are not
+        told apart; :data:`COHERENT`).
     ambiguous : ndarray of bool, shape (K,)
         A grating lobe (an element spacing over half a wavelength) reaches the peak's
         height within 1 dB: the direction is not unique.
@@ -149,6 +151,14 @@ def _grid_of(xs: tuple[float, ...], wavelength: float) -> tuple[np.ndarray, np.n
     return grid, steer
 
 
+#: Channels that keep less than this share of their power on one plane wave hold more than
+#: one scatterer (real arrays' calibration errors of a few degrees keep 0.95-0.99 of it on
+#: a point echo; OpenRadar's room frame: people 0.96-0.99, furniture cells 0.57-0.75).
+COHERENT = 0.9
+#: ... and the power off the plane wave must exceed what noise leaves there this rarely.
+COHERENT_PFA = 1e-3
+
+
 def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: float) -> AzimuthResult:
     """Direction cosines of echoes from their channel amplitudes on one row of elements.
 
@@ -205,7 +215,24 @@ def azimuth(amps: np.ndarray, xs: np.ndarray, wavelength: float, noise_var: floa
     ambiguous = second > 10 ** (-0.1) * power[np.arange(k_echo), i]
     snr = np.abs(amps) ** 2 / max(noise_var, 1e-300)  # (K, C)
     u_std = np.sqrt(crb_direction(xs, snr, wavelength=wavelength))
+    # the bound is one point's: channels that are not one plane wave (beyond their noise
+    # and the array's calibration) hold several scatterers, whose directions a beam does
+    # not tell apart
+    s = np.exp(-2j * np.pi * np.outer(u, xs) / wavelength)
+    total = np.sum(np.abs(amps) ** 2, axis=-1)
+    on = np.abs(np.sum(np.conj(s) * amps, axis=-1)) ** 2 / xs.size
+    off = 2 * (total - on) / max(noise_var, 1e-300)  # chi-square, 2 (C - 1) dof, in noise
+    spread = (on < COHERENT * total) & (off > _chi2_level(2 * (xs.size - 1)))
+    u_std = np.where(spread, np.maximum(u_std, width), u_std)
     return AzimuthResult(u, u_std, ambiguous)
+
+
+@functools.lru_cache(maxsize=64)
+def _chi2_level(dof: int) -> float:
+    """What a chi-square of ``dof`` degrees of freedom exceeds with :data:`COHERENT_PFA`."""
+    import scipy.special
+
+    return 2.0 * float(scipy.special.gammainccinv(dof / 2, COHERENT_PFA))
 
 
 @dataclass(frozen=True, eq=False)
