@@ -290,7 +290,7 @@ def moving(det, data: FMCWData, sensor, h_s: float, centre: float, res, u, u_std
     Returns
     -------
     ``((velocity, sigma, snr_db), u, u_std, extra, borrowed)``: ``extra`` None or a dict of
-    the :class:`~radarloc.pipeline.ObjectList` fields of the echoes that are objects of
+    the :class:`~radarloc.results.ObjectList` fields of the echoes that are objects of
     their own or images; ``borrowed`` (T,) marks the objects whose height rests on another
     object's echo (one that moves or lies otherwise on its ground paths, which no object of
     ``res`` explains): the radar cannot tell their ground paths.
@@ -640,7 +640,7 @@ def direction_objects(det, data: FMCWData, sensor, members) -> dict:
     ground that is left, ``sqrt(R^2 - x^2 - z^2)``. Where the array has no elevation that
     is the distance of an object at the radar's own height, its sigma unknown (NaN); the
     radar cannot say more without a height finder. Returns the fields of an
-    :class:`~radarloc.pipeline.ObjectList`, labels ``'real'``, traversability unknown.
+    :class:`~radarloc.results.ObjectList`, labels ``'real'``, traversability unknown.
     """
     pos, pairs = data.positions, data.pairs
     chans = np.asarray(members)

@@ -6,11 +6,12 @@ Every array on a result is a read-only copy, so a result can be shared and cache
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._validation import frozen
+from .errors import ValidationError
 
 __all__ = [
     "IntersectStatus",
@@ -20,6 +21,7 @@ __all__ = [
     "SpectralResult",
     "HeightStatus",
     "HeightResult",
+    "ObjectList",
 ]
 
 
@@ -339,6 +341,188 @@ def _plot_heights(self, samples, waveform, *, ax=None):
     from .plotting import plot_height_finder
 
     return plot_height_finder(samples, waveform, self, ax=ax)
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectList:
+    """Objects found in one frame.
+
+    Attributes
+    ----------
+    positions : ndarray, shape (K, 3)
+        ``(x, y, z)`` in metres: cross-range, range and height (NaN where a stage does not
+        measure it, e.g. ``x`` for a single FMCW sensor, ``z`` for planar association).
+    covariance : ndarray, shape (K, 3, 3)
+        m^2, NaN where unknown.
+    label : ndarray of str, shape (K,)
+        ``'real'``, ``'ghost'`` or ``'ambiguous'``.
+    score : ndarray, shape (K,)
+    traversable : ndarray of str, shape (K,)
+        ``'drive_over'``, ``'drive_under'``, ``'obstacle'`` or ``'unknown'`` (heights are
+        above the ground when the sensors' z is measured from the ground).
+    source : ndarray of str, shape (K,)
+        Which stage produced each object (``'association:global'``, ``'height:exact'``).
+    details : dict
+        The stages' own result objects.
+    velocity, velocity_std : ndarray, shape (K,)
+        Radial velocity (m/s, positive receding) and its sigma; NaN where not measured
+        (default: none measured).
+    snr_db : ndarray, shape (K,)
+        SNR of the object's echo after integration over samples, chirps and channels (dB);
+        NaN where not measured.
+    slant_range : ndarray, shape (K,)
+        Metres from the radar to the object along its echo's path (a radar's own
+        measurement; ``y`` is its distance over the ground, which needs the height); NaN
+        where a stage does not give one (trilateration's objects: their positions).
+    """
+
+    positions: np.ndarray
+    covariance: np.ndarray
+    label: np.ndarray
+    score: np.ndarray
+    traversable: np.ndarray
+    source: np.ndarray
+    details: dict = field(default_factory=dict)
+    velocity: np.ndarray | None = None
+    velocity_std: np.ndarray | None = None
+    snr_db: np.ndarray | None = None
+    slant_range: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        k = np.shape(self.positions)[0]
+        for name in ("velocity", "velocity_std", "snr_db", "slant_range"):
+            v = getattr(self, name)
+            v = np.full(k, np.nan) if v is None else np.asarray(v, float).reshape(-1)
+            if v.shape != (k,):
+                raise ValidationError(f"{name} must have {k} values, got {v.shape}")
+            object.__setattr__(self, name, frozen(v))
+
+    def __repr__(self) -> str:
+        return "\n".join(self._rows(limit=10))
+
+    def _rows(self, limit: int | None = None) -> list[str]:
+        """A table: position (m), sigmas (mm), radial velocity, label, traversability, source."""
+        k = len(self)
+        rows = [
+            f"ObjectList: {k} object{'s' * (k != 1)} (x cross-range, y range, z height)",
+            f"{'#':>3} {'x m':>8} {'y m':>8} {'z m':>8} {'sx mm':>7} {'sz mm':>7} "
+            f"{'v m/s':>7}  {'label':<9} {'traversable':<11} source",
+        ]
+
+        def num(v: float, fmt: str, w: int) -> str:
+            return format(v, fmt).rjust(w) if np.isfinite(v) else "-".rjust(w)
+
+        for i in range(k if limit is None else min(k, limit)):
+            x, y, z = self.positions[i]
+            sx, sz = (np.sqrt(self.covariance[i, j, j]) * 1e3 for j in (0, 2))
+            rows.append(
+                f"{i:>3} {num(x, '.3f', 8)} {num(y, '.3f', 8)} {num(z, '.3f', 8)} "
+                f"{num(sx, '.1f', 7)} {num(sz, '.1f', 7)} {num(self.velocity[i], '.3f', 7)}  "
+                f"{self.label[i]:<9} "
+                f"{self.traversable[i]:<11} {self.source[i]}"
+            )
+        if limit is not None and k > limit:
+            rows.append(f"... {k - limit} more")
+        return rows
+
+    def _repr_html_(self) -> str:
+        """The table of ``repr`` as HTML, for notebooks (at most 50 rows)."""
+        import html
+
+        k = len(self)
+        head = ["#", "x (m)", "y (m)", "z (m)", "σx (mm)", "σy (mm)", "σz (mm)", "v (m/s)",
+                "label", "traversable", "source"]  # fmt: skip
+
+        def num(v: float, fmt: str) -> str:
+            return format(v, fmt) if np.isfinite(v) else "–"
+
+        rows = []
+        for i in range(min(k, 50)):
+            sd = np.sqrt(np.abs(np.diag(self.covariance[i]))) * 1e3
+            cells = [str(i), *(num(v, ".3f") for v in self.positions[i]),
+                     *(num(v, ".1f") for v in sd), num(self.velocity[i], ".3f"),
+                     *(html.escape(str(a[i])) for a in (self.label, self.traversable,
+                                                        self.source))]  # fmt: skip
+            rows.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+        more = f"<p>... {k - 50} more</p>" if k > 50 else ""
+        return (
+            f"<p><b>ObjectList</b>: {k} object{'s' * (k != 1)} (x cross-range, y range, "
+            "z height)</p><table><thead><tr>" + "".join(f"<th>{h}</th>" for h in head)
+            + "</tr></thead><tbody>" + "".join(rows) + "</tbody></table>" + more
+        )
+
+    def to_dataframe(self):
+        """The objects as a ``pandas.DataFrame`` (one row each; metres, m^2), pandas needed."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ValidationError(
+                "ObjectList.to_dataframe needs pandas (pip install pandas)"
+            ) from None
+        var = np.einsum("kii->ki", self.covariance) if len(self) else np.zeros((0, 3))
+        return pd.DataFrame(
+            {
+                "x_m": self.positions[:, 0],
+                "y_m": self.positions[:, 1],
+                "z_m": self.positions[:, 2],
+                "sigma_x_m": np.sqrt(var[:, 0]),
+                "sigma_y_m": np.sqrt(var[:, 1]),
+                "sigma_z_m": np.sqrt(var[:, 2]),
+                "label": self.label,
+                "score": self.score,
+                "traversable": self.traversable,
+                "source": self.source,
+                "velocity_m_s": self.velocity,
+                "sigma_velocity_m_s": self.velocity_std,
+                "snr_db": self.snr_db,
+                "range_m": self.slant_range,
+            }
+        )
+
+    def __len__(self) -> int:
+        return int(self.positions.shape[0])
+
+    def plot(self, ax=None, **options):
+        """:func:`radarloc.plotting.plot_objects` of this list (matplotlib needed)."""
+        from .plotting import plot_objects
+
+        return plot_objects(self, ax=ax, **options)
+
+    @classmethod
+    def concat(cls, *lists: ObjectList) -> ObjectList:
+        """One list of the objects of several (e.g. two sensor systems); details by index."""
+        if not lists:
+            raise ValidationError("concat needs at least one ObjectList")
+        return cls(
+            positions=np.concatenate([o.positions for o in lists]),
+            covariance=np.concatenate([o.covariance for o in lists]),
+            label=np.concatenate([o.label for o in lists]),
+            score=np.concatenate([o.score for o in lists]),
+            traversable=np.concatenate([o.traversable for o in lists]),
+            source=np.concatenate([o.source for o in lists]),
+            details={i: o.details for i, o in enumerate(lists)},
+            velocity=np.concatenate([o.velocity for o in lists]),
+            velocity_std=np.concatenate([o.velocity_std for o in lists]),
+            snr_db=np.concatenate([o.snr_db for o in lists]),
+            slant_range=np.concatenate([o.slant_range for o in lists]),
+        )
+
+    def reported(self) -> ObjectList:
+        """Only the objects not labelled ghost."""
+        keep = self.label != "ghost"
+        return ObjectList(
+            self.positions[keep],
+            self.covariance[keep],
+            self.label[keep],
+            self.score[keep],
+            self.traversable[keep],
+            self.source[keep],
+            self.details,
+            self.velocity[keep],
+            self.velocity_std[keep],
+            self.snr_db[keep],
+            self.slant_range[keep],
+        )
 
 
 # the results delegate their figures to radarloc.plotting, imported only when one is drawn
