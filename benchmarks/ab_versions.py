@@ -38,7 +38,7 @@ def extract(commit: str, dest: pathlib.Path) -> None:
     data = subprocess.run(
         ["git", "archive", "--format=tar", commit, "src/radarloc"],
         cwd=ROOT, check=True, capture_output=True,
-    ).stdout  # fmt: skip
+    ).stdout
     with tarfile.open(fileobj=io.BytesIO(data)) as tar:
         tar.extractall(dest, filter="data")
     (dest / "src" / "radarloc").rename(dest / "radarloc_ref")

@@ -54,7 +54,7 @@ def main(argv=None) -> None:
     ap.add_argument("--show", action="store_true", help="print every frame that misses")
     a = ap.parse_args(argv)
     w = FMCW(carrier=oracle.F0, bandwidth=oracle.BANDWIDTH, chirp_duration=oracle.CHIRP,
-             samples_per_chirp=oracle.N, sample_rate=oracle.FS)  # fmt: skip
+             samples_per_chirp=oracle.N, sample_rate=oracle.FS)
     rng = np.random.default_rng(a.seed)
     two = found = found3 = bad = outputs = unresolved = 0
     warnings.simplefilter("ignore")  # (the kernels' not-built notice)
@@ -82,14 +82,14 @@ def main(argv=None) -> None:
         err = [np.abs(r.height - hh) for hh in truth[:, 1]]
         hit = [(n & (e < 0.1) & ok).any() for n, e in zip(near, err, strict=True)]
         hit3 = [(n & (e < np.maximum(0.1, 3 * r.height_std)) & ok).any()
-                for n, e in zip(near, err, strict=True)]  # fmt: skip
+                for n, e in zip(near, err, strict=True)]
         two += as_own(r.ground_distance[ok], truth[:, 0])
         found += all(hit)
         found3 += all(hit3)
         unresolved += int((r.status == HeightStatus.UNRESOLVED).sum())
         for k in range(len(r)):
             j = np.argmin(np.abs(truth[:, 0] - r.ground_distance[k])
-                          + np.abs(truth[:, 1] - r.height[k]))  # fmt: skip
+                          + np.abs(truth[:, 1] - r.height[k]))
             e, s = abs(r.height[k] - truth[j, 1]), r.height_std[k]
             outputs += 1
             bad += bool(e > 5 * s) if s > 0 else bool(e > 0)

@@ -29,7 +29,7 @@ TESTS = Path(__file__).resolve().parents[1] / "tests"
 def _skip_row(rows: list, why: str) -> None:
     rows.append(dict(case=f"real frames: skipped ({why})", ours_s=float("nan"),
                      ref_s=float("nan"), unit="s/frame", ours_acc=float("nan"),
-                     ref_acc=float("nan"), acc="-", reference="-"))  # fmt: skip
+                     ref_acc=float("nan"), acc="-", reference="-"))
 
 
 def _row(rows, case, ours, ref, note, acc=float("nan"), acc_name="detections"):
@@ -38,7 +38,7 @@ def _row(rows, case, ours, ref, note, acc=float("nan"), acc_name="detections"):
                      reference="TI-style numpy chain of the same frame (Hann range + Doppler "
                      "FFT, CA-CFAR, angle FFT)",
                      note=f"worst {max(ours) * 1e3:.1f} ms ({max(ours) / np.median(ref):.0f}x "
-                     f"the chain's median); {note}"))  # fmt: skip
+                     f"the chain's median); {note}"))
 
 
 def case_real_frames(rows: list, timer, *, frames: int = 1000, repeat: int = 7) -> None:
@@ -62,7 +62,7 @@ def case_real_frames(rows: list, timer, *, frames: int = 1000, repeat: int = 7) 
     plain = Pipeline(height="none")
     chain = lambda d: (lambda: references.mimo_frame_reference(d.samples[0]))  # noqa: E731
     t = timer([chain(room), lambda: detect_mimo(room), lambda: plain.run(room),
-               lambda: full.run(room), lambda: cut.run(room)], repeat)  # fmt: skip
+               lambda: full.run(room), lambda: cut.run(room)], repeat)
     n_det = len(detect_mimo(room))
     o_full, o_cut = full.run(room), cut.run(room)
     what = f"{n_det} detections; {len(o_full)} objects ({len(o_cut)} under the budget)"
@@ -70,7 +70,7 @@ def case_real_frames(rows: list, timer, *, frames: int = 1000, repeat: int = 7) 
     _row(rows, "real room frame: Pipeline(height='none')", t[2], t[0], what, n_det)
     _row(rows, "real room frame: Pipeline, no budget", t[3], t[0], what, n_det)
     _row(rows, f"real room frame: Pipeline, {period * 1e3:.0f} ms budget", t[4], t[0], what,
-         n_det)  # fmt: skip
+         n_det)
 
     # a crowded frame: 40 point echoes more, anywhere in range, angle and velocity
     g = np.random.default_rng(40)
@@ -78,7 +78,7 @@ def case_real_frames(rows: list, timer, *, frames: int = 1000, repeat: int = 7) 
     noise = np.sqrt(np.median(np.abs(np.fft.fft(x[0, :, 0, 0], axis=-1)) ** 2) / 128)
     for _ in range(40):
         x = x + T._echo(room, g.uniform(0.6, 5.6), g.uniform(-50, 50), g.uniform(-3, 3),
-                        noise * 10 ** g.uniform(-1, 0.3))  # fmt: skip
+                        noise * 10 ** g.uniform(-1, 0.3))
     with tempfile.TemporaryDirectory() as tmp:
         crowd = T._capture(x, Path(tmp))
     t = timer([chain(crowd), lambda: cut.run(crowd)], max(3, repeat // 2))
@@ -88,7 +88,7 @@ def case_real_frames(rows: list, timer, *, frames: int = 1000, repeat: int = 7) 
     n_det = len(detect_mimo(crowd))
     _row(rows, f"crowded real frame (+40 echoes): Pipeline, {period * 1e3:.0f} ms budget",
          t[1], t[0], f"{n_det} detections; {len(o)} objects; no budget: one frame "
-         f"{t_full[0]:.2f} s", n_det)  # fmt: skip
+         f"{t_full[0]:.2f} s", n_det)
 
     # a capture: every frame the real one with fresh noise and a walker moving through
     sigma = noise / np.sqrt(2)
@@ -98,10 +98,10 @@ def case_real_frames(rows: list, timer, *, frames: int = 1000, repeat: int = 7) 
         walker = T._echo(room, 1.0 + 4.0 * k / max(frames - 1, 1), 20.0, 1.0, noise)
         walker = walker[0].transpose(1, 2, 0, 3).reshape(base.shape)
         s = base + walker + sigma * (g.standard_normal(base.shape)
-                                     + 1j * g.standard_normal(base.shape))  # fmt: skip
+                                     + 1j * g.standard_normal(base.shape))
         d = FMCWData(s[None], room.waveform, room.pairs, room.positions,
                      chirp_interval=room.chirp_interval, chirp_offset=room.chirp_offset,
-                     channel_gain=room.channel_gain)  # fmt: skip
+                     channel_gain=room.channel_gain)
         t0 = time.perf_counter()
         cut.run(d)
         times.append(time.perf_counter() - t0)
@@ -113,4 +113,4 @@ def case_real_frames(rows: list, timer, *, frames: int = 1000, repeat: int = 7) 
         ref_acc=float("nan"), acc="99th percentile (s)", reference="the capture's median frame",
         note=f"worst {max(times) / med:.2f}x the median; frames over 3x: "
              f"{int(np.sum(np.array(times) > 3 * med))}",
-    ))  # fmt: skip
+    ))

@@ -43,7 +43,7 @@ def write_capture(path: Path, frames: int, seed: int) -> None:
     from radarloc.waveform import FMCW
 
     w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
-             sample_rate=4e6, chirps_per_frame=16)  # fmt: skip
+             sample_rate=4e6, chirps_per_frame=16)
     targets = Scatterers.point((0.0, 3.0, 0.15), rcs=1.0, label="curb") + Scatterers.point(
         (0.0, 6.0, 2.4), rcs=10.0, label="ceiling beam"
     )
@@ -64,7 +64,7 @@ def write_capture(path: Path, frames: int, seed: int) -> None:
 def _run(data: Path, cfg: Path, out: Path, *extra: str) -> tuple[float, float]:
     """Wall time and peak RSS (MiB) of one ``radarloc run`` in a fresh process."""
     argv = ["run", "--data", str(data), "--radar-config", str(cfg), "--sensor-height", "0.56",
-            "--out", str(out), "-q", *extra]  # fmt: skip
+            "--out", str(out), "-q", *extra]
     code = HWM + (
         "import time\nt = time.perf_counter()\nfrom radarloc.cli import main\n"
         f"rc = main({argv!r})\nprint(time.perf_counter() - t, hwm(), rc)\n"
@@ -101,7 +101,7 @@ def case_recording(rows: list, frames: int = 1000, captures: int = 4) -> None:
             f"frames/s once started; peak RSS {rss_all:.0f} MiB against "
             f"{rss_part:.0f} MiB for {part} frames (one frame read at a time); "
             f"objects {summary['traversable']}; capture written in {made:.1f} s",
-        ))  # fmt: skip
+        ))
         fleet = tmp / "fleet"
         fleet.mkdir()
         per = max(frames // 2, 1)  # enough work a capture for the workers to pay their start
@@ -120,4 +120,4 @@ def case_recording(rows: list, frames: int = 1000, captures: int = 4) -> None:
             acc="-", reference="the same folder in one process",
             note=f"{captures * per} frames: {t1:.1f} s serial, {t2:.1f} s on 2 Dask workers "
             f"(cluster start included); results {'identical' if same else 'DIFFERENT'}",
-        ))  # fmt: skip
+        ))

@@ -277,7 +277,7 @@ def spectrum_music(x: np.ndarray, k: int, order: int = 20, nfft: int = 4096) -> 
 
 
 def mimo_frame_reference(x: np.ndarray, *, guard: int = 2, train: int = 8, pfa: float = 1e-6,
-                         n_angle: int = 64):  # fmt: skip
+                         n_angle: int = 64):
     """One TDM-MIMO frame as the open-source TI toolchains process it: (P, M, N) -> peaks.
 
     Hann range FFT, Hann Doppler FFT (centred), non-coherent sum over channels, CA-CFAR

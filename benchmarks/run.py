@@ -197,7 +197,7 @@ def case_subspace(frames, rows):
         unit="s/frame", ours_acc=rmse_ratio(ours.frequencies, f, a, n, s2),
         ref_acc=rmse_ratio(ref, f, a, n, s2), acc="RMSE/sqrt(CRB)",
         reference="forward-backward covariance (M = N/2), numpy eigh, LS shift invariance",
-    ))  # fmt: skip
+    ))
     notes = []
     for size, p in ((128, 2), (256, 2), (256, 8), (384, 2), (1601, 4)):
         # ESPRIT's own matrix: forward-backward windows of p tones at 20 dB
@@ -212,7 +212,7 @@ def case_subspace(frames, rows):
         )
         pick = "full" if check_svd_size("bench", 1, *h.shape, p) else "truncated"
         notes.append(f"N={size} K={p}: full {t_full * 1e3:.1f} ms, truncated "
-                     f"{t_trunc * 1e3:.1f} ms -> {pick}")  # fmt: skip
+                     f"{t_trunc * 1e3:.1f} ms -> {pick}")
     rows[-1]["note"] = "SVD choice (one frame): " + "; ".join(notes)
 
 
@@ -297,17 +297,17 @@ def case_mimo(repeat, rows, frames=200):
     from radarloc.waveform import FMCW
 
     w = FMCW(carrier=O.F0, bandwidth=O.SLOPE * O.N / O.FS, chirp_duration=O.N / O.FS,
-             samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)  # fmt: skip
+             samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)
     tx, rx = O.single_row()
     pairs = [(i, 3 + j) for i in range(3) for j in range(4)]
     objs = [((2.0, 8.0, 0.0), (0.5, 1.0, 0.0), 1.0), ((-3.0, 12.0, 0.0), (0.0, -1.0, 0.0), 0.5)]
     x, _ = O.beats(objs, tx, rx, snr_db=10.0, rng=9)
     d = FMCWData(x, w, pairs, np.vstack([tx, rx]), chirp_interval=3 * O.TC,
-                 chirp_offset=np.repeat(np.arange(3), 4) * O.TC)  # fmt: skip
+                 chirp_offset=np.repeat(np.arange(3), 4) * O.TC)
     centre = (tx[:, None, 0] + rx[None, :, 0]).mean() / 2
     want = np.sort([np.degrees(np.arcsin((p[0] + v[0] * O.mid_time(3) - centre)
                     / np.linalg.norm(np.add(p, np.multiply(v, O.mid_time(3))) - [centre, 0, 0])))
-                    for p, v, _ in objs])  # fmt: skip
+                    for p, v, _ in objs])
     frame = d.samples[0]
     t_ours, t_ref = interleaved_medians(
         [lambda: detect_mimo(d), lambda: references.mimo_frame_reference(frame)], repeat
@@ -332,7 +332,7 @@ def case_mimo(repeat, rows, frames=200):
         reference="Hann range + Doppler FFT, CA-CFAR on range rows, 64-point angle FFT",
         note=f"ours {len(det)} detections, reference {len(ref)}; traced peak memory "
              f"{peaks[0]:.1f} MiB in frame 1, {peaks[1]:.1f} MiB in frame {frames}",
-    ))  # fmt: skip
+    ))
 
 
 HWM = (

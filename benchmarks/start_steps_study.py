@@ -31,7 +31,7 @@ def frames(
     count: int, seed: int, min_sep: float, snr: tuple[float, float], most: int, real: bool
 ):
     w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
-             sample_rate=4e6, chirps_per_frame=16, complex_beat=not real)  # fmt: skip
+             sample_rate=4e6, chirps_per_frame=16, complex_beat=not real)
     g = np.random.default_rng(seed)
     out = []
     for _ in range(count):
@@ -79,7 +79,7 @@ def main(argv=None) -> int:
             )
             print(f"cap {cap}: {dt * 1e3:.2f} ms a frame; {err.size} targets, median |dh| "
                   f"{np.median(err):.4f} m, p90 {np.quantile(err, 0.9):.4f} m, "
-                  f"> 0.1 m: {int(np.sum(err > 0.1))}")  # fmt: skip
+                  f"> 0.1 m: {int(np.sum(err > 0.1))}")
     finally:
         _grid._START_STEPS = saved
     base = heights[caps[0]]
@@ -94,7 +94,7 @@ def main(argv=None) -> int:
             better += e1 < e0 - 1e-3
             worse += e1 > e0 + 1e-3
         print(f"cap {cap} vs {caps[0]}: {changed} of {len(data)} frames changed "
-              f"(closer to the truth {better}, farther {worse})")  # fmt: skip
+              f"(closer to the truth {better}, farther {worse})")
     return 0
 
 

@@ -43,7 +43,7 @@ def case_vna(rows: list, sizes=(250, 1601, 10001, 20001), repeat: int = 5) -> No
 
         def theirs(net=net, n=n):
             return net.extrapolate_to_dc(kind="linear").impulse_response(window="hamming",
-                                                                         pad=8 * n)  # fmt: skip
+                                                                         pad=8 * n)
 
         e = ours()
         t_ours, t_ref = _median(ours, repeat), _median(theirs, repeat)
@@ -60,7 +60,7 @@ def case_vna(rows: list, sizes=(250, 1601, 10001, 20001), repeat: int = 5) -> No
             reference="scikit-rf extrapolate_to_dc + impulse_response (hamming, 8x pad)",
             note=f"{echo.size} echo(es) listed; {len(e.flags)} fitted; group delay "
             f"{tau * 1e12:.1f} ps",
-        ))  # fmt: skip
+        ))
     if 250 in ours_t and 10001 in ours_t:
         rows.append(dict(
             case="vna: 10,001 points against 250 (time ratio)",
@@ -68,4 +68,4 @@ def case_vna(rows: list, sizes=(250, 1601, 10001, 20001), repeat: int = 5) -> No
             ours_acc=float("nan"), ref_acc=float("nan"), acc="-",
             reference="60 x the 250-point sweep's time (the bar)",
             note=f"10,001 points take {ours_t[10001] / ours_t[250]:.1f}x the 250-point time",
-        ))  # fmt: skip
+        ))

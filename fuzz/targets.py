@@ -104,7 +104,7 @@ _STRUCTURAL = st.one_of(
                      -(2**63), 1e308, -1e308, 1e-300, float("nan"), float("inf")]),
     st.integers(10**6, 10**12),  # sizes that would exhaust memory before any check
     toml_values,
-)  # fmt: skip
+)
 
 
 def _leaves(doc, path=()):
@@ -239,9 +239,9 @@ def _hostile_h5(data, path: Path) -> None:
         "waveform_chirp_duration": 64e-6, "waveform_samples_per_chirp": 16,
         "waveform_sample_rate": 16 / 64e-6, "waveform_chirps_per_frame": 2,
         "waveform_complex_beat": True,
-    }  # fmt: skip
+    }
     kind = data.draw(st.sampled_from(["external_link", "soft_loop", "external_raw", "virtual",
-                                      "huge", "strings", "attr_array", "group"]))  # fmt: skip
+                                      "huge", "strings", "attr_array", "group"]))
     with h5py.File(path, "w") as f:
         for k, v in fields.items():
             f.attrs[k] = v
@@ -254,7 +254,7 @@ def _hostile_h5(data, path: Path) -> None:
             f["samples"] = h5py.SoftLink("/samples")
         elif kind == "external_raw":
             f.create_dataset("samples", shape=shape, dtype="<c16",
-                             external=[("/etc/hostname", 0, h5py.h5f.UNLIMITED)])  # fmt: skip
+                             external=[("/etc/hostname", 0, h5py.h5f.UNLIMITED)])
         elif kind == "virtual":
             lay = h5py.VirtualLayout(shape=shape, dtype="<c16")
             lay[:] = h5py.VirtualSource("missing.h5", "samples", shape=shape)

@@ -53,7 +53,7 @@ def beats(objects, tx, rx, *, snr_db=20.0, rng=None, rho=None, frames=1, profile
                 ways = [(pt, pr, 1.0)]
                 if rho is not None:
                     ways += [(pt * mirror, pr, rho), (pt, pr * mirror, rho),
-                             (pt * mirror, pr * mirror, rho**2)]  # fmt: skip
+                             (pt * mirror, pr * mirror, rho**2)]
                 for src, dst, gain in ways:
                     tau = (np.linalg.norm(p - src, axis=-1) + np.linalg.norm(p - dst, axis=-1)) / C
                     ph = F0 * tau + SLOPE * tau * t - 0.5 * SLOPE * tau**2

@@ -318,7 +318,7 @@ def test_closed_form_kernels_bit_identical_on_arbitrary_floats(monkeypatch):
     pairs = st.integers(1, 30).flatmap(
         lambda n: st.tuples(hnp.arrays(np.float64, n, elements=floats),
                             hnp.arrays(np.float64, n, elements=floats))
-    )  # fmt: skip
+    )
     layouts = {
         "two_circles": [(0.0, 0.2), (-1e-3, 5.0)],
         "circle_hyperbola": [(0.0, -0.2, 0.2), (0.3, 1e-3, 2.0)],
@@ -635,7 +635,7 @@ def test_functions_cached_by_different_processes_keep_their_own_symbols(tmp_path
         out = subprocess.run(
             [sys.executable, "-c", _CALLER, *names], env={**env, "BUMP": str(bump)},
             capture_output=True, text=True, timeout=300, cwd=tmp_path,
-        )  # fmt: skip
+        )
         assert out.returncode == 0, out.stderr
         return out.stdout.split()
 
@@ -791,7 +791,7 @@ def test_cfar_kernels_equal_numpy_paths(monkeypatch):
             monkeypatch.setattr(_accel, "enabled", on)
             res = cfar_2d(p, guard=(2, 2), train=(4, 8), circular=circ)
             out.append((res.noise, res.detections,
-                        peaks_2d(p, res.detections | (p > 1.9), circular=circ)))  # fmt: skip
+                        peaks_2d(p, res.detections | (p > 1.9), circular=circ)))
         (n1, d1, k1), (n2, d2, k2) = out
         assert np.all(np.abs(n1 - n2) <= 1e-12 * p.max()), trial
         assert np.array_equal(d1, d2) and np.array_equal(k1, k2), trial
@@ -799,7 +799,7 @@ def test_cfar_kernels_equal_numpy_paths(monkeypatch):
         for i, j in k2:
             nb = [p[(i + a) % d if circ[0] else i + a, (j + b) % r if circ[1] else j + b]
                   for a in (-1, 0, 1) for b in (-1, 0, 1) if (a or b)
-                  and (circ[0] or 0 <= i + a < d) and (circ[1] or 0 <= j + b < r)]  # fmt: skip
+                  and (circ[0] or 0 <= i + a < d) and (circ[1] or 0 <= j + b < r)]
             assert p[i, j] >= max(nb)
 
 

@@ -106,7 +106,7 @@ def test_associate_options(kw, says):
 
 
 W = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
-         sample_rate=4e6)  # fmt: skip
+         sample_rate=4e6)
 
 
 def _beat():

@@ -22,7 +22,7 @@ HS = 0.56
 def _capture(objects, rng, snr_db=25.0, rho=-0.7, tx_used=(0, 2)):
     """FMCWData of an AWR1843BOOST (by default TX1, TX3: the azimuth row) at HS over ground."""
     w = FMCW(carrier=F0, bandwidth=B, chirp_duration=T, samples_per_chirp=N, sample_rate=FS,
-             chirps_per_frame=LOOPS)  # fmt: skip
+             chirps_per_frame=LOOPS)
     lam = C / (F0 + B * (N / FS) / T / 2)
     tx, rx = board("AWR1843BOOST").positions(lam, tx=tx_used, origin=(0.0, 0.0, HS))
     slope, t = B / T, np.arange(N) / FS

@@ -48,7 +48,7 @@ def _profile(tmp_path, *, bpm: bool, third: bool = False, name="p.cfg"):
     if third:
         chirps.append("chirpCfg 2 2 0 0 0 0 0 4")
     text = PROFILE.format(tx_mask=7 if third else 3, chirps="\n".join(chirps),
-                          last=len(chirps) - 1, bpm="bpmCfg -1 1 0 1" if bpm else "")  # fmt: skip
+                          last=len(chirps) - 1, bpm="bpmCfg -1 1 0 1" if bpm else "")
     p = tmp_path / name
     p.write_text(text)
     return read_ti_config(p)
@@ -95,7 +95,7 @@ def _captures(tmp_path, targets, noise, rng, frames=2):
     (tmp_path / "bpm.bin").write_bytes(_pack(noisy(bpm), interleaved=False, swap=True))
     board = "IWR1642BOOST"  # TX_X and RX_X are its antennas
     return (read_dca1000(tmp_path / "tdm.bin", config=tdm_cfg, board=board),
-            read_dca1000(tmp_path / "bpm.bin", config=bpm_cfg, board=board), at0)  # fmt: skip
+            read_dca1000(tmp_path / "bpm.bin", config=bpm_cfg, board=board), at0)
 
 
 def test_bpm_profiles_are_read_as_coded_pairs(tmp_path):

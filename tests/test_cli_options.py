@@ -169,7 +169,7 @@ def test_run_without_matplotlib_writes_all_but_the_figure(tmp_path):
     assert "pip install 'radarloc[plot]'" in out.stderr
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [
         "manifest.json", "objects.csv", "results.json"
-    ]  # fmt: skip
+    ]
 
 
 def test_commands_without_their_extra_name_it(tmp_path):
@@ -199,7 +199,7 @@ def test_ctrl_c_stops_a_sweep_quietly_and_says_what_is_stored(tmp_path):
         [*cmd, "sweep", str(spec), "--out", str(tmp_path / "sw"), "--workers", "2"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )  # fmt: skip
+    )
     deadline = time.monotonic() + 120
     tasks = tmp_path / "sw" / "tasks"
     while time.monotonic() < deadline and len(list(tasks.glob("*.npz"))) < 20:

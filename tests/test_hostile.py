@@ -134,7 +134,7 @@ def _fmcw_fields(samples, **over):
         "waveform_bandwidth": 3e9, "waveform_chirp_duration": 64e-6,
         "waveform_samples_per_chirp": samples.shape[-1], "waveform_sample_rate": 4e6,
         "waveform_chirps_per_frame": samples.shape[-2], "waveform_complex_beat": True,
-    }  # fmt: skip
+    }
     f.update(over)
     return f
 
@@ -186,7 +186,7 @@ def _external_link(f, h5py):
 
 def _external_raw(f, h5py):
     f.create_dataset("samples", shape=(1, 1, 16, 256), dtype="<c16",
-                     external=[("/etc/passwd", 0, h5py.h5f.UNLIMITED)])  # fmt: skip
+                     external=[("/etc/passwd", 0, h5py.h5f.UNLIMITED)])
 
 
 def _virtual(f, h5py):
@@ -308,7 +308,7 @@ def outcomes(tmp_path_factory):
     subprocess.run(
         [sys.executable, "-c", CHILD, str(tmp / "cases.json"), str(tmp / "out.json")],
         env=env, check=True, timeout=1800, cwd=tmp,
-    )  # fmt: skip
+    )
     res = {name: (code, out, err) for name, code, out, err in json.loads(
         (tmp / "out.json").read_text())}
     words = {name: w for name, _, w in SCENARIOS} | {name: w for name, _, w in data}
@@ -338,7 +338,7 @@ DATA_NAMES = [
     "npz-samples-str", "npz-positions-huge", "npy-as-npz", "npz-15TiB-header", "npz-bomb",
     "h5-external-link", "h5-external-raw", "h5-virtual", "h5-sparse-512GiB",
     "h5-zero-channels",
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize("name", DATA_NAMES)
@@ -365,7 +365,7 @@ def test_endless_and_overflowing_inputs_are_one_line_refusals(tmp_path, capsys):
         (["validate", "/dev/zero"], ["/dev/zero", "not a regular file"]),
         (["run", "--data", str(tmp_path / "c.bin"), "--radar-config", "/dev/zero",
           "--out", str(tmp_path / "o")], ["/dev/zero", "not a regular file"]),
-    ):  # fmt: skip
+    ):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and all(w in err[0] for w in words), err
@@ -382,7 +382,7 @@ def test_heights_outside_the_physical_ranges_are_refused():
     from radarloc.waveform import FMCW
 
     w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
-             sample_rate=4e6, chirps_per_frame=16)  # fmt: skip
+             sample_rate=4e6, chirps_per_frame=16)
     x = _noise(np.zeros((16, 256), complex))
     for finder in (height_finder, paper_height_finder):
         for bad in (1e300, -1.0, np.inf):
@@ -425,5 +425,5 @@ def test_api_requests_are_weighed_against_the_address_space_left():
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "RADARLOC_NUMBA": "off"}
     env.pop("RADARLOC_MAX_MEMORY", None)
     out = subprocess.run([sys.executable, "-c", MEMORY_CHILD], env=env, capture_output=True,
-                         text=True, timeout=600, check=True).stdout.splitlines()  # fmt: skip
+                         text=True, timeout=600, check=True).stdout.splitlines()
     assert len(out) == 3 and all("refused:" in line and "would need" in line for line in out), out

@@ -150,7 +150,7 @@ def test_geometry_covariance_and_height_finder_plots(tmp_path):
 
 def _inside(inner, outer):
     return (inner.x0 >= outer.x0 - 1 and inner.y0 >= outer.y0 - 1 and inner.x1 <= outer.x1 + 1
-            and inner.y1 <= outer.y1 + 1)  # fmt: skip
+            and inner.y1 <= outer.y1 + 1)
 
 
 def _legend_clear_of_data(fig, ax, points):
@@ -160,7 +160,7 @@ def _legend_clear_of_data(fig, ax, points):
     assert _inside(leg, fig.bbox), (leg, fig.bbox)
     disp = ax.transData.transform(np.asarray(points, float))
     over = (disp[:, 0] >= leg.x0) & (disp[:, 0] <= leg.x1) & (disp[:, 1] >= leg.y0) & (
-        disp[:, 1] <= leg.y1)  # fmt: skip
+        disp[:, 1] <= leg.y1)
     assert not over.any()
 
 
@@ -172,14 +172,14 @@ def test_objects_figure_has_what_a_reader_needs():
     cov[:, 1, 1], cov[:, 2, 2], cov[:, 0, 0] = 0.01**2, 0.05**2, 0.02**2
     objs = ObjectList(pos, cov, np.array(["real", "real", "ambiguous", "ghost"]), np.zeros(4),
                       np.array(["drive_over", "drive_under", "unknown", "unknown"]),
-                      np.full(4, "height:exact"), velocity=[0.0, 0.0, -1.5, 0.0])  # fmt: skip
+                      np.full(4, "height:exact"), velocity=[0.0, 0.0, -1.5, 0.0])
     fig = plt.figure(figsize=(7.5, 4.5))
     ax = fig.add_subplot()
     out = objs.plot(ax=ax, sensors=[[0, 0, 0.56]], ground_clearance=0.18, vehicle_height=2.1)
     assert ax.get_xlabel() == "range y (m)" and ax.get_ylabel() == "height z (m)"
     assert len(out["ellipses"]) == 3 and out["ghosts"] is not None
     assert [ln.get_label() for ln in out["lines"]] == ["ground", "ground clearance",
-                                                      "vehicle height"]  # fmt: skip
+                                                      "vehicle height"]
     assert len(out["texts"]) == 4 and out["texts"][3].get_text() == "3 ghost"
     fig.tight_layout()
     _legend_clear_of_data(fig, ax, pos[:, [1, 2]])
@@ -202,7 +202,7 @@ def test_range_doppler_figure():
     from radarloc.data import FMCWData
 
     w = FMCW(carrier=O.F0, bandwidth=O.SLOPE * O.N / O.FS, chirp_duration=O.N / O.FS,
-             samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)  # fmt: skip
+             samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)
     tx, rx = O.single_row()
     x, _ = O.beats([((1.0, 6.0, 0.0), (0.0, 2.0, 0.0), 1.0)], tx, rx, snr_db=10.0, rng=1)
     d = FMCWData(x, w, [(i, 3 + j) for i in range(3) for j in range(4)], np.vstack([tx, rx]),
@@ -263,9 +263,9 @@ def test_core_results_plot_by_delegating():
     assert ax.get_ylabel() == "amplitude (dB)" and "cycles per sample" in ax.get_xlabel()
     # heights on their range profile
     w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
-             sample_rate=4e6, chirps_per_frame=4)  # fmt: skip
+             sample_rate=4e6, chirps_per_frame=4)
     scene = Scene([Sensor((0, 0, 0.56))], Scatterers.point((0, 6.0, 2.4), rcs=10.0),
-                  ground=GroundPlane(coefficient=-0.5))  # fmt: skip
+                  ground=GroundPlane(coefficient=-0.5))
     data = fmcw_beat(scene, w, snr_db=25.0, rng=1)
     found = height_finder(data.samples[:, 0], w, sensor_height=0.56)
     drawn = found.plot(data.samples[0, 0].mean(axis=0), w)

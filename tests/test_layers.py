@@ -15,7 +15,7 @@ LAYERS = [
     # below the results whose .plot() delegates to it (matplotlib is imported lazily there)
     {"plotting"},
     {"multipath", "association", "array"},
-    {"_fmcw"},
+    {"fmcw"},
     {"pipeline"},
     {"scenario", "demo", "sweep", "reproduce"},
     {"io", "_selftest"},
@@ -35,7 +35,7 @@ def _delegates(tree: ast.AST) -> set[int]:
     for fn in ast.walk(tree):
         if isinstance(fn, ast.FunctionDef) and (fn.name == "plot" or fn.name.startswith("_plot")):
             out |= {id(n) for n in ast.walk(fn) if isinstance(n, ast.ImportFrom)
-                    and (n.module or "").split(".")[-1] == "plotting"}  # fmt: skip
+                    and (n.module or "").split(".")[-1] == "plotting"}
     return out
 
 
@@ -66,7 +66,7 @@ def _imports(path: pathlib.Path) -> set[str]:
 
 def test_every_module_is_in_a_layer():
     names = {p.relative_to(ROOT).parts[0].removesuffix(".py") for p in ROOT.glob("*")
-             if p.suffix == ".py" or (p.is_dir() and (p / "__init__.py").exists())}  # fmt: skip
+             if p.suffix == ".py" or (p.is_dir() and (p / "__init__.py").exists())}
     assert names <= set(RANK), sorted(names - set(RANK))
 
 

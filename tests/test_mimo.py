@@ -18,7 +18,7 @@ from radarloc.spectral import cfar_2d, cfar_factor, peaks_2d
 from radarloc.waveform import FMCW
 
 W = FMCW(carrier=O.F0, bandwidth=O.SLOPE * O.N / O.FS, chirp_duration=O.N / O.FS,
-         samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)  # fmt: skip
+         samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)
 TX, RX = O.single_row()
 PAIRS = [(i, 3 + j) for i in range(3) for j in range(4)]
 POS = np.vstack([TX, RX])
@@ -228,7 +228,7 @@ def test_two_scatterers_in_one_beam_widen_the_direction_sigma():
     g = np.random.default_rng(5)
     one = [_object(g, r=9.0, az_deg=10.0, v=0.0)]
     two = one + [(np.array([9 * np.sin(np.radians(20.0)), 9 * np.cos(np.radians(20.0)), 0]),
-                  np.zeros(3), 0.9 * np.exp(1j))]  # fmt: skip
+                  np.zeros(3), 0.9 * np.exp(1j))]
     d1, d2 = detect_mimo(_data(one, 10.0, 2)), detect_mimo(_data(two, 10.0, 2))
     assert len(d1) == 1 and len(d2) == 1
     assert d1.u_std[0] < 0.1 * width
@@ -387,7 +387,7 @@ def test_an_object_in_one_channel_only_is_a_phantom_not_reported():
         x_m, y_m = objs.positions[:, 0], objs.positions[:, 1]
         ground = np.where(np.isfinite(x_m), np.hypot(x_m, y_m), y_m)
         real, spurious = (int(np.argmin(np.where(heights, np.abs(ground - q), np.inf)))
-                          for q in (np.hypot(-2.0, 11.0), np.hypot(3.0, 7.0)))  # fmt: skip
+                          for q in (np.hypot(-2.0, 11.0), np.hypot(3.0, 7.0)))
         assert objs.label[real] == "real" and abs(objs.positions[real, 2] - 0.9) < 0.05
         assert abs(ground[spurious] - np.hypot(3.0, 7.0)) < 0.1
         if where == "one":
@@ -417,7 +417,7 @@ def test_static_heights_come_from_each_objects_beam(timing):
         still = ((r * np.sin(az), r * np.cos(az), h), (0, 0, 0), 1.0)
         x, _ = O.beats([still], tx, rx, snr_db=20.0, rng=g, rho=-0.7)
         d = (FMCWData(x, W, PAIRS, pos, chirp_interval=INTERVAL, chirp_offset=OFFSET)
-             if timing else FMCWData(x, W, PAIRS, pos))  # (without it: no velocities)  # fmt: skip
+             if timing else FMCWData(x, W, PAIRS, pos))  # (without it: no velocities)
         objs = Pipeline(sensor_height=hs).run(d)
         i = np.nonzero((objs.source == "height:exact") & (objs.label == "real"))[0]
         assert len(i) == 1
@@ -448,7 +448,7 @@ def test_beam_heights_of_several_objects_refit_them_without_a_search(monkeypatch
     g = np.random.default_rng(8)
     truth = [(r * np.sin(a), r * np.cos(a), h) for r, a, h in
              zip((4.5, 7.5, 10.5, 14.0), np.deg2rad(g.uniform(-30, 30, 4)),
-                 g.uniform(0.3, 2.4, 4), strict=True)]  # fmt: skip
+                 g.uniform(0.3, 2.4, 4), strict=True)]
     x, _ = O.beats([(p, (0, 0, 0), 1.0) for p in truth], tx, rx, snr_db=20.0, rng=g, rho=-0.7)
     d = FMCWData(x, W, PAIRS, pos, chirp_interval=INTERVAL, chirp_offset=OFFSET)
     objs = pl.Pipeline(sensor_height=hs).run(d)
@@ -466,7 +466,7 @@ def test_a_beamformed_height_aligns_the_channels_sample_by_sample():
     # u (v - v_0) / c early, a tenth of a cell across the row at 30 degrees, and one phase a
     # channel left the summed echo smeared (1.8 mm off with a 0.1 mm sigma in the fifth
     # scene); aligned per sample, the height is as good as its sigma says
-    from radarloc import _fmcw
+    from radarloc.fmcw import RadarFrame, beamformed_height
     from radarloc.multipath import height_finder
 
     hs = 0.56
@@ -477,10 +477,10 @@ def test_a_beamformed_height_aligns_the_channels_sample_by_sample():
         p = np.array([r * np.sin(az), r * np.cos(az), h])
         x, _ = O.beats([(p, (0, 0, 0), 1.0)], tx, rx, snr_db=20.0, rng=g, rho=-0.7)
         d = FMCWData(x, W, PAIRS, np.vstack([tx, rx]), chirp_interval=INTERVAL,
-                     chirp_offset=OFFSET)  # fmt: skip
-        out = _fmcw.beamformed_height(d, 0, np.arange(12), height_finder, hs,
-                                      distance=float(np.hypot(r, h - hs)), velocity=0.0,
-                                      u=float(p[0] / np.hypot(r, h - hs)), taper=False)  # fmt: skip
+                     chirp_offset=OFFSET)
+        fr = RadarFrame.of(d, 0, 0, np.arange(12), (tx[0] + rx[0]) / 2, hs, None)
+        out = beamformed_height(fr, height_finder, distance=float(np.hypot(r, h - hs)),
+                                velocity=0.0, u=float(p[0] / np.hypot(r, h - hs)), taper=False)
         assert out is not None
         err = abs(out[0] - h)
         assert err < 0.005 and err <= 5 * out[1], (r, h, out[:2])
@@ -509,9 +509,9 @@ def test_calibration_from_a_reflector_restores_the_angle_and_range():
     def capture(obj, frames):
         p0, v, a = obj
         x, _ = O.beats([(p0 + bias * p0 / np.linalg.norm(p0), v, a)], TX, RX, snr_db=10.0,
-                       rng=g, frames=frames)  # fmt: skip
+                       rng=g, frames=frames)
         return FMCWData(x * _ERR[None, :, None, None], W, PAIRS, POS, chirp_interval=INTERVAL,
-                        chirp_offset=OFFSET)  # fmt: skip
+                        chirp_offset=OFFSET)
 
     cal = calibrate_channels(capture(_object_at(5.0, 0.0), 4), target_range=5.0)
     assert cal.frames == 4 and cal.range_bias == pytest.approx(bias, abs=1e-3)
@@ -565,7 +565,7 @@ def test_radarloc_calibrate_writes_the_line_the_profile_takes(tmp_path, capsys):
     out = tmp_path / "cal.json"
     assert main(["calibrate", "--data", str(tmp_path / "reflector.bin"), "--radar-config",
                  str(cfg), "--layout", str(layout), "--target-range", "5", "--out",
-                 str(out)]) == 0  # fmt: skip
+                 str(out)]) == 0
     printed = capsys.readouterr().out
     line = printed.strip().splitlines()[-1]
     assert line.startswith("compRangeBiasAndRxChanPhase") and "range bias" in printed
@@ -692,7 +692,7 @@ def test_elevation_on_the_aop_array_at_the_bound_and_fused_with_multipath(tmp_pa
         d = np.array([np.sin(az) * np.cos(el), np.cos(az) * np.cos(el), np.sin(el)])
         x, _ = O.beats([(centre + r * d, 1.5 * d, 1.0)], tx, rx, snr_db=0.0, rng=g)
         data = FMCWData(x * sign[None, :, None, None], W, PAIRS, pos, chirp_interval=INTERVAL,
-                        chirp_offset=OFFSET, channel_gain=sign)  # fmt: skip
+                        chirp_offset=OFFSET, channel_gain=sign)
         det = detect_mimo(data)
         e.append((det.u[0] - d[0], det.w[0] - d[2], det.u_std[0], det.w_std[0]))
     e = np.array(e)
@@ -704,7 +704,7 @@ def test_elevation_on_the_aop_array_at_the_bound_and_fused_with_multipath(tmp_pa
         p0 = np.array([r * np.sin(az), r * np.cos(az), h])
         x, _ = O.beats([(p0, np.zeros(3), 1.0)], tx, rx, snr_db=20.0, rng=g, rho=-0.6)
         data = FMCWData(x * sign[None, :, None, None], W, PAIRS, pos, chirp_interval=INTERVAL,
-                        chirp_offset=OFFSET, channel_gain=sign)  # fmt: skip
+                        chirp_offset=OFFSET, channel_gain=sign)
         objs = Pipeline(sensor_height=hs).run(data)
         real = objs.reported()
         assert len(real) == 1 and real.source[0] == "height:exact+elevation"
@@ -720,8 +720,8 @@ def test_elevation_on_the_aop_array_at_the_bound_and_fused_with_multipath(tmp_pa
     )
     small = FMCWData(np.zeros((1, 12, 4, 256), complex) + 1, FMCW(
         carrier=O.F0, bandwidth=O.SLOPE * O.N / O.FS, chirp_duration=O.N / O.FS,
-        samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=4), PAIRS, POS)  # fmt: skip
+        samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=4), PAIRS, POS)
     write_dca1000(tmp_path / "c.bin", small, n_tx=3, device="xwr68xx")
     read = read_dca1000(tmp_path / "c.bin", config=read_ti_config(cfg), board="IWR6843AOP",
-                        device="xwr68xx")  # fmt: skip
+                        device="xwr68xx")
     np.testing.assert_array_equal(read.channel_gain, sign)

@@ -306,7 +306,7 @@ def test_a_lone_echo_has_its_range_and_no_height():
     import tdm_oracle as O
 
     w = FMCW(carrier=O.F0, bandwidth=O.SLOPE * O.N / O.FS, chirp_duration=O.N / O.FS,
-             samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)  # fmt: skip
+             samples_per_chirp=O.N, sample_rate=O.FS, chirps_per_frame=O.LOOPS)
     ant = np.array([[0.0, 0.0, 1.0]])
     g = np.random.default_rng(5)
     for r, snr in ((3.0, 20.0), (6.0, 40.0), (10.0, 0.0), (14.0, 20.0)):

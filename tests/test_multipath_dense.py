@@ -17,7 +17,7 @@ from radarloc.results import HeightResult, HeightStatus
 from radarloc.waveform import FMCW
 
 RADAR = FMCW(carrier=oracle.F0, bandwidth=oracle.BANDWIDTH, chirp_duration=oracle.CHIRP,
-             samples_per_chirp=oracle.N, sample_rate=oracle.FS)  # fmt: skip
+             samples_per_chirp=oracle.N, sample_rate=oracle.FS)
 
 
 def two_objects(gap, trials, seed):
@@ -35,7 +35,7 @@ def z_scores(res, truth):
     out = []
     for k in range(len(res)):
         j = np.argmin(np.abs(truth[:, 0] - res.ground_distance[k])
-                      + np.abs(truth[:, 1] - res.height[k]))  # fmt: skip
+                      + np.abs(truth[:, 1] - res.height[k]))
         err = abs(res.height[k] - truth[j, 1])
         out.append(err / res.height_std[k] if res.height_std[k] > 0 else np.inf * (err > 0))
     return np.array(out)
@@ -49,7 +49,7 @@ def test_two_close_objects_are_found_or_said_to_be_unresolved(gap, found_min):
         res = height_finder(x, RADAR, sensor_height=oracle.HS)
         ok = res.status == HeightStatus.OK
         hits = [((np.abs(res.ground_distance - d) < 0.15) & (np.abs(res.height - h) < 0.1)
-                 & ok).any() for d, h in truth]  # fmt: skip
+                 & ok).any() for d, h in truth]
         found += all(hits)
         # a height is vouched for only where the echoes fit a point above the ground
         assert np.isfinite(res.ground_distance[ok]).all(), res
@@ -78,7 +78,7 @@ def test_blended_peaks_far_from_their_echoes_are_still_taken_apart():
         res = height_finder(x, RADAR, sensor_height=oracle.HS)
         for d, h, _a in objects:
             hit = ((np.abs(res.ground_distance - d) < 0.15) & (np.abs(res.height - h) < 0.1)
-                   & (res.status == HeightStatus.OK))  # fmt: skip
+                   & (res.status == HeightStatus.OK))
             assert hit.any(), (res.ground_distance, res.height, res.reason())
 
 
@@ -114,7 +114,7 @@ def test_one_object_is_one_object_at_low_snr():
     for _ in range(40):
         d, h = rng.uniform(2, 12), rng.uniform(0.1, 2.5)
         res = height_finder(oracle.beat([(d, h, 1.0)], 10.0, rng), RADAR,
-                            sensor_height=oracle.HS)  # fmt: skip
+                            sensor_height=oracle.HS)
         near = np.abs(res.ground_distance - d) < 1.0
         extra += int(near.sum()) - 1
         bad += int((z_scores(res, np.array([[d, h]]))[near] > 5).sum())
@@ -132,7 +132,7 @@ def test_unresolved_heights_are_ambiguous_and_of_unknown_traversability(monkeypa
             height_std=np.array([0.01, 0.01]), amplitudes=np.ones((n, 3), complex),
             status=np.array([HeightStatus.UNRESOLVED, HeightStatus.OK]),
             method="stub",
-        )  # fmt: skip
+        )
 
     monkeypatch.setattr(pipeline, "height_finder", finder)
     x = oracle.beat([(6.0, 3.0, 1.0)], 20.0, np.random.default_rng(0))

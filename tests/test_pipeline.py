@@ -98,7 +98,7 @@ def test_no_heights_needs_the_chirps_timing():
     from radarloc.waveform import FMCW
 
     w = FMCW(carrier=77e9, bandwidth=1e9, chirp_duration=40e-6, samples_per_chirp=64,
-             sample_rate=2e6, chirps_per_frame=8)  # fmt: skip
+             sample_rate=2e6, chirps_per_frame=8)
     g = np.random.default_rng(0)
     x = g.standard_normal((1, 1, 8, 64)) + 1j * g.standard_normal((1, 1, 8, 64))
     d = FMCWData(x, w, np.array([[0, 0]]), np.zeros((1, 3)))

@@ -51,7 +51,7 @@ def _capture(x: np.ndarray, where: Path):
     """``x`` (frames, loops, tx, rx, samples) packed as a DCA1000 capture and read back."""
     (where / "p.cfg").write_text(PROFILE)
     (where / "c.bin").write_bytes(_pack(np.rint(x.real) + 1j * np.rint(x.imag), interleaved=True,
-                                        swap=True))  # fmt: skip
+                                        swap=True))
     cfg = read_ti_config(where / "p.cfg")
     return read_dca1000(where / "c.bin", config=cfg, board="IWR1443BOOST", origin=(0, 0, 1.0))
 

@@ -24,7 +24,7 @@ def capture(tmp_path_factory):
 def _run(capture, out, *extra):
     return main(["run", "--data", str(capture / "cap.bin"), "--radar-config",
                  str(capture / "p.cfg"), "--board", "iwr1843boost", "--sensor-height", "0.5",
-                 "--out", str(out), "-q", *extra])  # fmt: skip
+                 "--out", str(out), "-q", *extra])
 
 
 def test_every_frame_to_jsonl_csv_and_summary(capture, tmp_path, capsys):
@@ -149,7 +149,7 @@ def test_folder_of_captures_serial_and_on_dask(capture, tmp_path):
         (folder / f"{name}.bin").write_bytes(_encode(x, "non-interleaved", swap=True))
     (folder / "notes.txt").write_text("not a capture")
     args = ["run", "--data", str(folder), "--radar-config", str(capture / "p.cfg"),
-            "--sensor-height", "0.5", "-q"]  # fmt: skip
+            "--sensor-height", "0.5", "-q"]
     assert main([*args, "--out", str(tmp_path / "serial")]) == 0
     top = json.loads((tmp_path / "serial" / "summary.json").read_text())
     assert [c["folder"] for c in top["captures"]] == ["a", "b"]
@@ -158,7 +158,7 @@ def test_folder_of_captures_serial_and_on_dask(capture, tmp_path):
         alone = tmp_path / f"alone-{name}"
         assert main(["run", "--data", str(folder / f"{name}.bin"), "--radar-config",
                      str(capture / "p.cfg"), "--sensor-height", "0.5", "-q", "--out",
-                     str(alone)]) == 0  # fmt: skip
+                     str(alone)]) == 0
         got = (tmp_path / "serial" / name / "objects.jsonl").read_bytes()
         assert got == (alone / "objects.jsonl").read_bytes()
         assert outdir.verify(tmp_path / "serial" / name) == []
@@ -189,6 +189,6 @@ def test_netcdf_objects_with_units(capture, tmp_path):
 def test_progress_names_frames_a_second(capture, tmp_path, capsys):
     code = main(["run", "--data", str(capture / "cap.bin"), "--radar-config",
                  str(capture / "p.cfg"), "--sensor-height", "0.5",
-                 "--out", str(tmp_path / "o")])  # fmt: skip
+                 "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code == 0 and "20/20 frames" in err and "frames/s" in err and "s left" in err

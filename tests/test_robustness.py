@@ -104,7 +104,7 @@ def test_estimates_are_scale_invariant_to_the_ends_of_the_float_range(monkeypatc
         np.testing.assert_allclose(r.frequencies, ref.frequencies, atol=1e-12)
         np.testing.assert_allclose(r.amplitudes / c, ref.amplitudes, rtol=1e-9)
     w = FMCW(carrier=77e9, bandwidth=3e9, chirp_duration=64e-6, samples_per_chirp=256,
-             sample_rate=4e6)  # fmt: skip
+             sample_rate=4e6)
     scene = Scene([Sensor((0, 0, 0.56))], Scatterers.point((0, 4.0, 0.9)), ground=GroundPlane())
     s = fmcw_beat(scene, w, frames=4, snr_db=25.0, rng=0).samples[:, 0]
     base = height_finder(s, w, sensor_height=0.56)
@@ -160,7 +160,7 @@ def test_as_float_fast_paths_decide_as_the_general_checks():
             values.append(g.choice(specials, size=size))
     for v in values:
         for flags in ({}, {"positive": True}, {"nonnegative": True}, {"allow_nan": True},
-                      {"allow_nan": True, "positive": True}):  # fmt: skip
+                      {"allow_nan": True, "positive": True}):
             arr = np.asarray(v).astype(np.float64)
             general = {k: flags.get(k, False) for k in ("nonnegative", "positive", "allow_nan")}
             try:

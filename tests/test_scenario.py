@@ -80,7 +80,7 @@ def test_file_level_errors(tmp_path, capsys):
     assert "no such scenario file" in capsys.readouterr().err
     # an endless device, a folder, a file too large: refused before reading them
     for p, match in (("/dev/zero", "not a regular file"), (tmp_path, "a folder, not a scenario"),
-                     (tmp_path / "huge.toml", r"\d+ bytes is not a scenario file")):  # fmt: skip
+                     (tmp_path / "huge.toml", r"\d+ bytes is not a scenario file")):
         if p == tmp_path / "huge.toml":
             with open(p, "wb") as fh:
                 fh.truncate(5 * 2**20)  # sparse: no disk used

@@ -66,10 +66,10 @@ def test_objects_jsonl_lines(tmp_path, capsys):
     tx, rx = O.single_row(height=0.5)
     x, _ = O.beats([_object_at(6.0, 10.0)], tx, rx, snr_db=20.0, rng=1, frames=2, rho=-0.5)
     write_dca1000(tmp_path / "c.bin", FMCWData(np.round(x * 300), W, PAIRS, np.vstack([tx, rx])),
-                  n_tx=3)  # fmt: skip
+                  n_tx=3)
     assert main(["run", "--data", str(tmp_path / "c.bin"), "--radar-config",
                  str(tmp_path / "p.cfg"), "--sensor-height", "0.5", "--out",
-                 str(tmp_path / "o"), "-q"]) == 0  # fmt: skip
+                 str(tmp_path / "o"), "-q"]) == 0
     capsys.readouterr()
     v = _validator("objects")
     lines = (tmp_path / "o" / "objects.jsonl").read_text().splitlines()
@@ -115,7 +115,7 @@ def test_tof_json_and_objects_html(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["echoes"][0]["s"] == "S11" and doc["echoes"][0]["delay_s"] > 0
     objs = ObjectList(np.array([[0.0, 5.0, 1.0]]), np.zeros((1, 3, 3)), np.array(["real"]),
-                      np.zeros(1), np.array(["obstacle"]), np.array(["<height>"]))  # fmt: skip
+                      np.zeros(1), np.array(["obstacle"]), np.array(["<height>"]))
     page = objs._repr_html_()
     assert page.count("<tr>") == 2 and "&lt;height&gt;" in page and "5.000" in page
 

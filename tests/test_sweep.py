@@ -130,7 +130,7 @@ def _boom_study():
         return {"v": rng.standard_normal(n)}
 
     return register_study(Study("boom-test", {"x": 0}, trial, {"mean_v": ("mean", "v")},
-                                doc="test study"))  # fmt: skip
+                                doc="test study"))
 
 
 def test_failing_tasks_are_reported_and_the_rest_completes(tmp_path, capsys):
@@ -147,7 +147,7 @@ def test_failing_tasks_are_reported_and_the_rest_completes(tmp_path, capsys):
         toml = tmp_path / "s.toml"
         toml.write_text('schema = 1\nstudy = "boom-test"\ntrials = 2\n[grid]\nx = [0, 1]\n')
         assert main(["sweep", str(toml), "--out", str(tmp_path / "o"), "-q", "--retries",
-                     "0"]) == 1  # fmt: skip
+                     "0"]) == 1
         assert "failed: point 1" in capsys.readouterr().err
     finally:
         STUDIES.pop("boom-test")
@@ -167,7 +167,7 @@ def test_bad_values_are_refused_before_any_task_runs(tmp_path, capsys):
         "spacing_m = [0.1]\n": "tasks is over the limit",
         'schema = 1\nstudy = "trilateration"\ntrials = 1000000000000\nchunk_trials = 1\n'
         "[grid]\nspacing_m = [0.1]\n": "tasks is over the limit",
-    }  # fmt: skip
+    }
     for i, (text, msg) in enumerate(cases.items()):
         f = tmp_path / f"v{i}.toml"
         f.write_text(text)
@@ -203,7 +203,7 @@ def test_reordered_grid_keys_reuse_tasks_at_the_right_points(tmp_path):
 
 def test_task_files_that_are_not_what_they_claim_are_computed_again(tmp_path):
     spec = SweepSpec("trilateration", grid={"spacing_m": [0.1, 0.2]}, trials=200, seed=2,
-                     chunk_trials=100)  # fmt: skip
+                     chunk_trials=100)
     ref = run_sweep(spec, scheduler="inprocess")
     with SweepStore(tmp_path / "st", spec) as st:
         run_sweep(spec, store=st, scheduler="inprocess")
@@ -235,7 +235,7 @@ def test_two_sweeps_into_one_store_refuse_the_second(tmp_path):
             f"SweepStore({str(tmp_path / 'st')!r}, s)\n"
         )
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             timeout=120)  # fmt: skip
+                             timeout=120)
         assert out.returncode == 1 and "in use by another radarloc sweep (pid" in out.stderr
     SweepStore(tmp_path / "st", spec).close()  # free again
 
@@ -243,12 +243,12 @@ def test_two_sweeps_into_one_store_refuse_the_second(tmp_path):
 def test_concurrent_sweep_commands_one_runs_one_refuses(tmp_path):
     toml = tmp_path / "c.toml"
     toml.write_text('schema = 1\nstudy = "association"\ntrials = 40\nchunk_trials = 1\n'
-                    "[grid]\nscatterers = [4]\n")  # fmt: skip
+                    "[grid]\nscatterers = [4]\n")
     cmd = [sys.executable, "-m", "radarloc", "sweep", str(toml), "--out", str(tmp_path / "o"),
-           "-q", "--scheduler", "inprocess"]  # fmt: skip
+           "-q", "--scheduler", "inprocess"]
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     procs = [subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True) for _ in range(3)]  # fmt: skip
+                              text=True) for _ in range(3)]
     outs = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
     for p in procs:
         p.stdout.close()
@@ -374,7 +374,7 @@ def test_height_study_smoke():
 @pytest.mark.filterwarnings("default")
 def test_datasets_carry_cf_units_and_the_cli_shows_them(tmp_path, capsys):
     spec = SweepSpec("trilateration", grid={"method": ["two_circles"], "spacing_m": [0.1, 0.3]},
-                     trials=300, seed=1)  # fmt: skip
+                     trials=300, seed=1)
     ds = run_sweep(spec, scheduler="inprocess")
     for k in (*ds.data_vars, "spacing_m"):
         assert ds[k].attrs["units"] and ds[k].attrs["long_name"], k
@@ -385,14 +385,14 @@ def test_datasets_carry_cf_units_and_the_cli_shows_them(tmp_path, capsys):
     toml.write_text('schema = 1\nstudy = "trilateration"\ntrials = 300\nseed = 1\n[grid]\n'
                     'method = ["two_circles", "two_hyperbolas"]\nspacing_m = [0.1, 0.3]\n')
     assert main(["sweep", str(toml), "--out", str(tmp_path / "o"), "--scheduler", "inprocess",
-                 "-q", "--plot"]) == 0  # fmt: skip
+                 "-q", "--plot"]) == 0
     table = capsys.readouterr().out
     assert "rmse (m)" in table and "failed (1)" in table and "0 failed" in table
     assert (tmp_path / "o" / "sweep.png").stat().st_size > 1000
     assert main(["sweep", str(toml), "--out", str(tmp_path / "o"), "--scheduler", "inprocess",
-                 "-q", "--format", "json"]) == 0  # fmt: skip
+                 "-q", "--format", "json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["units"]["rmse"] == "m" and len(doc["points"]) == 4 and doc["failures"] == 0
     assert main(["sweep", str(toml), "--out", str(tmp_path / "o"), "--scheduler", "inprocess",
-                 "-q", "--plot", "--metric", "nope"]) == 2  # fmt: skip
+                 "-q", "--plot", "--metric", "nope"]) == 2
     assert "--metric nope" in capsys.readouterr().err

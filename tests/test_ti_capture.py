@@ -202,7 +202,7 @@ def _studio_json(swap=0, lanes="0x3", tx="0x5", bits=2):
                 "rlDevLaneEnable_t": {"laneEn": lanes},
             },
         }],
-    }  # fmt: skip
+    }
 
 
 def test_mmwave_studio_json_and_setup(tmp_path):
@@ -212,10 +212,10 @@ def test_mmwave_studio_json_and_setup(tmp_path):
     setup.write_text(json.dumps({
         "configUsed": "C:\\elsewhere\\cap.mmwave.json", "mmWaveDevice": "awr1843",
         "DCA1000Config": {"lvdsMode": 2, "dataLoggingMode": "raw"},
-    }))  # fmt: skip
+    }))
     c = read_ti_config(mm, setup)
     assert (c.chirp_tx, c.rx, c.frames, c.lanes, c.device) == ((0, 2), (0, 1, 2, 3), 8, 2,
-                                                               "xwr18xx")  # fmt: skip
+                                                               "xwr18xx")
     assert not c.iq_swap and c.waveform.samples_per_chirp == 64
     assert any("configUsed not opened" in n for n in c.notes)
     # the same radar as the .cfg (with I first)
@@ -291,7 +291,7 @@ def test_agrees_with_openradar(tmp_path):
 @pytest.mark.parametrize("swap", [False, True])
 def test_four_lane_interleaved_capture_by_hand(tmp_path, complex_, swap):
     text = PROFILE.format(swap=int(swap), loops=2).replace(f"adcbufCfg -1 0 {int(swap)} 1 1",
-                        f"adcbufCfg -1 {0 if complex_ else 1} {int(swap)} 0 1")  # fmt: skip
+                        f"adcbufCfg -1 {0 if complex_ else 1} {int(swap)} 0 1")
     text = text.replace("adcCfg 2 1", "adcCfg 2 1" if complex_ else "adcCfg 2 0")
     text = text.replace("channelCfg 15 5 0", "channelCfg 7 5 0")  # three receivers
     cfg = read_ti_config(_cfg(tmp_path, text=text))
@@ -448,7 +448,7 @@ def test_extreme_config_values_are_one_line_errors(tmp_path, capsys, edit, match
         read_ti_config(cfg)
     (tmp_path / "c.bin").write_bytes(bytes(64))
     code = main(["run", "--data", str(tmp_path / "c.bin"), "--radar-config", str(cfg),
-                 "--sensor-height", "0.5", "--out", str(tmp_path / "o")])  # fmt: skip
+                 "--sensor-height", "0.5", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and err[0].startswith("radarloc: error: ")
 
@@ -534,7 +534,7 @@ def test_cli_counts_the_commands_it_ignores(tmp_path, capsys):
     (tmp_path / "c.bin").write_bytes(_encode(x, "non-interleaved", swap=True))
     cfg = _cfg(tmp_path)
     args = ["run", "--data", str(tmp_path / "c.bin"), "--radar-config", str(cfg),
-            "--sensor-height", "0.5"]  # fmt: skip
+            "--sensor-height", "0.5"]
     assert main([*args, "--out", str(tmp_path / "o1")]) == 0
     err = capsys.readouterr().err
     assert "3 commands that do not change the capture ignored; --verbose lists them" in err
@@ -559,16 +559,16 @@ def test_a_recording_started_inside_a_loop_is_found_and_realigned(tmp_path):
     tx, rx = board("IWR1843BOOST").positions(O.LAMBDA, tx=cfg.chirp_tx, rx=cfg.rx)
     az = np.deg2rad(30.0)
     x, _ = O.beats([((8 * np.sin(az), 8 * np.cos(az), 0.0), (0, 0, 0), 1.0)], tx, rx,
-                   snr_db=30.0, rng=5, frames=3)  # fmt: skip
+                   snr_db=30.0, rng=5, frames=3)
     x = np.moveaxis((800 * x).reshape(3, 3, 4, O.LOOPS, O.N), 3, 1)  # (f, loops, tx, rx, n)
     stream = _pack(x, interleaved=False, swap=True)
     chirp = 4 * O.N * 2 * 2  # bytes of one chirp of all four receivers
     (tmp_path / "c.bin").write_bytes(stream[chirp:])  # the recording starts at chirp 1
     with pytest.warns(RadarlocWarning, match="TX slots rotated by 1 .*first_chirp=2"):
         open_dca1000(tmp_path / "c.bin", config=cfg, board="IWR1843BOOST",
-                     partial="drop").read(0, 1)  # fmt: skip
+                     partial="drop").read(0, 1)
     cap = open_dca1000(tmp_path / "c.bin", config=cfg, board="IWR1843BOOST", partial="drop",
-                       first_chirp=2)  # fmt: skip
+                       first_chirp=2)
     d = cap.read(0, 1)  # no warning: the slots are the profile's
     assert len(cap) == 2 and not any("rotated" in r for r in cap.report)
     det = detect_mimo(d)

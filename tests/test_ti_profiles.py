@@ -79,10 +79,10 @@ def test_each_real_profile_reads_and_its_capture_finds_the_echo(tmp_path, path):
     frames = 2
     cap = tmp_path / "adc_data.bin"
     cap.write_bytes(_pack(_echo(config, frames, r0, rng), interleaved=config.interleaved,
-                          swap=config.iq_swap))  # fmt: skip
+                          swap=config.iq_swap))
     data = read_dca1000(cap, config=config)
     assert data.samples.shape == (frames, len(config.chirp_tx) * len(config.rx),
-                                  w.chirps_per_frame, w.samples_per_chirp)  # fmt: skip
+                                  w.chirps_per_frame, w.samples_per_chirp)
     assert data.lost is None
     for f in range(frames):
         det = detect_mimo(data, frame=f)
@@ -122,7 +122,7 @@ def test_numbers_read_as_tis_cli_reads_them(tmp_path):
     from radarloc.errors import ValidationError
 
     for bad, match in (("60.75 x30", "idleTime='x30' is not a number"),
-                       ("60.75 nan", "idleTime='nan' must be finite")):  # fmt: skip
+                       ("60.75 nan", "idleTime='nan' must be finite")):
         p.write_text(text.replace("60.75 30.0x", bad))
         with pytest.raises(ValidationError, match=match):
             read_ti_config(p)

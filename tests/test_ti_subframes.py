@@ -115,7 +115,7 @@ def test_run_reports_each_subframes_objects(tmp_path, capsys):
     cap = _capture(tmp_path, config, 2.0, frames=2)
     out = tmp_path / "out"
     assert main(["run", "--data", str(cap), "--radar-config", str(tmp_path / "srr.cfg"),
-                 "--sensor-height", "0.5", "--out", str(out), "--quiet"]) == 0  # fmt: skip
+                 "--sensor-height", "0.5", "--out", str(out), "--quiet"]) == 0
     for k in (0, 1):
         text = (out / f"subframe{k}" / "objects.jsonl").read_text()
         recs = [json.loads(line) for line in text.splitlines()]

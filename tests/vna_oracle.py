@@ -24,7 +24,7 @@ def microstrip(eps_r=6.15, h=0.635e-3, tan_d=0.0027, sigma=5.8e7):
     if wh > 2:
         b = 377 * np.pi / (2 * z0 * np.sqrt(eps_r))
         wh = 2 / np.pi * (b - 1 - np.log(2 * b - 1) + (eps_r - 1) / (2 * eps_r)
-                          * (np.log(b - 1) + 0.39 - 0.61 / eps_r))  # fmt: skip
+                          * (np.log(b - 1) + 0.39 - 0.61 / eps_r))
     e0 = (eps_r + 1) / 2 + (eps_r - 1) / 2 / np.sqrt(1 + 12 / wh)  # Pozar eq 3.195
     w = wh * h
     fp = z0 / (2 * MU0 * h)

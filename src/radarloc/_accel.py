@@ -388,7 +388,7 @@ def status() -> dict:
         off = m == "off"
         why = "RADARLOC_NUMBA=off" if off else "numba is not installed"
         return {"mode": m, "numba": None, "cpu": None, "cache": None,
-                "state": "off" if off else "no numba", "reason": why}  # fmt: skip
+                "state": "off" if off else "no numba", "reason": why}
     v = _read_verdict()
     return {
         "mode": m,
@@ -431,7 +431,7 @@ def build(*, progress=None, timeout: float = 1800.0) -> dict:
         with subprocess.Popen(
             [sys.executable, *_SELFTEST],
             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-        ) as proc:  # fmt: skip
+        ) as proc:
             try:
                 for line in proc.stdout:
                     line = line.rstrip("\n")

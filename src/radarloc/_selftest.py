@@ -120,7 +120,7 @@ def check_cfar_map() -> None:
     for circ in ((True, False), (False, True)):
         (n1, d1, k1), (n2, d2, k2) = _both(lambda c=circ: (
             (r := cfar_2d(slow, guard=(2, 2), train=(4, 8), circular=c)).noise,
-            r.detections, peaks_2d(slow, r.detections | (slow > 8.0), circular=c)))  # fmt: skip
+            r.detections, peaks_2d(slow, r.detections | (slow > 8.0), circular=c)))
         if not np.all(np.abs(n1 - n2) <= 1e-12 * slow.max()):
             raise AssertionError(f"cfar_2d {circ}: training sums differ")
         if not (np.array_equal(d1, d2) and np.array_equal(k1, k2)):

@@ -121,7 +121,7 @@ def as_float(
 def _check_values(
     name: str, value: object, arr: np.ndarray, nonnegative: bool, positive: bool,
     allow_nan: bool, allow_inf: bool = False,
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """:func:`as_float`'s checks of a float64 array in general (NaN and infinities too)."""
     nan = np.isnan(arr)
     if (np.isneginf(arr) if allow_inf else np.isinf(arr)).any():

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _fmcw as fmcw
+from . import fmcw
 from ._validation import check_positive, frozen, is_int
 from .association import associate, triangle_search
 from .constants import C
@@ -29,7 +29,7 @@ from .geometry import MeasurementModel
 from .limits import check_range
 from .multipath import height_finder, paper_height_finder
 from .multipath.traversability import CONFIDENCE, check_limits, label_traversability
-from .results import HeightStatus, ObjectList
+from .results import ObjectList
 from .spectral import ESTIMATORS, sweep_delays
 
 __all__ = ["PipelineConfig", "ObjectList", "Pipeline", "run_pipeline", "ASSOCIATION_METHODS"]
@@ -90,7 +90,7 @@ class PipelineConfig:
         finds no heights (a radar whose height above the ground is not known): every MIMO
         detection is an object with its range, direction and radial velocity, ``z`` from
         elevation where the array has it (from the radar's own ``z``), traversability
-        unknown (:func:`radarloc._fmcw.direction_objects`).
+        unknown (:func:`radarloc.fmcw.direction_objects`).
     sensor_height : float, optional
         Height of an FMCW sensor above the ground, metres; default its z coordinate.
     ground_clearance, vehicle_height : float
@@ -292,12 +292,12 @@ class Pipeline:
     def _directions_only(self, data: FMCWData, frame: int) -> ObjectList:
         """``height='none'``: each radar's MIMO detections as objects, no heights."""
         parts = []
-        for _, _, _, sensor, _, members in self._radars(data.positions, data.pairs,
-                                                        _lost(data, frame)):  # fmt: skip
-            det = fmcw.detections(data, frame, members)
-            if det is None:
+        lost = _lost(data, frame)
+        for p, _, _, sensor, h_s, members in self._radars(data.positions, data.pairs, lost):
+            fr = fmcw.RadarFrame.of(data, frame, p, members, sensor, h_s, lost)
+            if fr.det is None:
                 raise _no_timing()
-            parts.append(ObjectList(**fmcw.direction_objects(det, data, sensor, members)))
+            parts.append(ObjectList(**fmcw.direction_objects(fr)))
         if not parts:  # no (quasi-)monostatic channel to find a radar by
             return ObjectList(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros(0, "<U9"),
                               np.zeros(0), np.zeros(0, "<U11"), np.zeros(0, "<U24"))
@@ -363,71 +363,41 @@ class Pipeline:
             left = max(deadline - time.perf_counter(), 0.0)
             return height_finder(x, w, sensor_height=sensor_height, budget=left)
 
-        results, ys, hs, stds, unres, phantom = {}, [], [], [], [], []
         lost = _lost(data, frame)
-        xs, sxs, vels, extras, srcs = [], [], [], [], []
+        results, parts, extras = {}, [], []
         for p, tx, rx, sensor, h_s, members in self._radars(data.positions, data.pairs, lost):
-            x = data.samples[frame, p]
-            if lost is not None:  # chirps a recording lost are zeros, not measurements
-                x = x[~lost[p]]
-            det = fmcw.detections(data, frame, members)
-            weights = fmcw.chirp_weights(det, data, x.shape[0])
-            if weights is not None:  # the height finder averages the chirps: tapered
-                x = x * weights[:, None]
-            res = finder(x, data.waveform, sensor_height=h_s)
-            seen = fmcw.in_view(res, data)
-            res = res if seen.all() else res.take(seen)
+            fr = fmcw.RadarFrame.of(data, frame, p, members, sensor, h_s, lost)
+            found, more, res = fmcw.radar_objects(fr, finder, method=cfg.height,
+                                                  labels=self._labels, deadline=deadline)
             results[(tx, rx)] = res
-            phantom.append(fmcw.phantoms(det, res, members, p))
-            u, u_std, centre = fmcw.azimuths(data, frame, lost, members, sensor, res, weights)
-            def height(j, members=members, h_s=h_s, det=det):
-                if deadline is not None and time.perf_counter() > deadline:
-                    return None  # the budget ran out: the mover's height is not searched
-                return fmcw.mover_height(det, j, data, frame, members, finder, h_s, lost)
-
-            v, u, u_std, more, borrowed = fmcw.moving(det, data, sensor, h_s, centre, res, u,
-                                                      u_std, height=height)  # fmt: skip
-            if borrowed.any():  # no height the radar can tell: the object's echo alone
-                res = res.lone_echoes(borrowed)
-                results[(tx, rx)] = res
-            # each object's height again from the level channels summed towards it
-            if cfg.height == "exact":
-                res = fmcw.static_heights(data, frame, members, h_s, res, v[0], u,
-                                          weights=weights, lost=lost,
-                                          deadline=deadline)  # fmt: skip
-                results[(tx, rx)] = res
-            if more is not None:  # movers with heights get their traversability too
-                z = more["positions"][:, 2]
-                known = np.isfinite(z) & (more["label"] == "real")
-                if known.any():
-                    more["traversable"][known] = self._labels(
-                        z[known], np.sqrt(more["covariance"][known, 2, 2])).label
-                more = ObjectList(**more)
-            x, y = fmcw.plan(sensor, centre, res, u)
-            xs.append(x)
-            sxs.append(res.direct * u_std)
-            ys.append(y)
-            h, h_std, bad = fuse_elevation(
-                res.height, res.height_std,
-                fmcw.elevations(data, frame, lost, members, sensor, res, weights),
-                h_s - sensor[2],
-            )  # fmt: skip
-            hs.append(h)
-            stds.append(h_std)
-            unres.append((res.status == HeightStatus.UNRESOLVED) | bad)
-            fused = np.isfinite(h) & (h_std != res.height_std)
-            srcs.append(np.where(fused, f"height:{cfg.height}+elevation", f"height:{cfg.height}"))
-            vels.append(v)
+            parts.append(found)
             extras.append(more)
+        found = self._height_objects(parts, results)
+        found.details["out_of_budget"] = deadline is not None and time.perf_counter() > deadline
+        extras = [e for e in extras if e is not None]
+        if not extras:
+            return found
+        out = ObjectList.concat(found, *extras)
+        return dataclasses.replace(out, details=found.details | {"mimo": extras})
+
+    def _height_objects(self, parts: list, results: dict) -> ObjectList:
+        """The radars' height-finder objects (:func:`~radarloc.fmcw.radar_objects`'s), labelled.
+
+        An object the data cannot separate from its neighbours (unresolved) or a phantom of
+        one channel's noise has no height to act on; phantoms are labelled ``'ghost'``.
+        """
         k = sum(len(r) for r in results.values())
+
+        def cat(key, dtype=float):
+            return np.concatenate([q[key] for q in parts]) if parts else np.zeros(0, dtype)
+
         pos = np.full((k, 3), np.nan)  # a single radar does not measure cross-range
-        hstd = np.concatenate(stds) if stds else np.zeros(0)
-        unresolved = np.concatenate(unres) if unres else np.zeros(0, bool)
+        hstd = cat("h_std")
+        unresolved = cat("unresolved", bool)
         cov = np.full((k, 3, 3), np.nan)
         if k:
-            pos[:, 0], pos[:, 1] = np.concatenate(xs), np.concatenate(ys)
-            pos[:, 2] = np.concatenate(hs)
-            cov[:, 0, 0] = np.concatenate(sxs) ** 2
+            pos[:, 0], pos[:, 1], pos[:, 2] = cat("x"), cat("y"), cat("h")
+            cov[:, 0, 0] = cat("sx") ** 2
         cov[:, 2, 2] = hstd**2
         trav = self._labels(pos[:, 2], hstd) if k else None
         labels = trav.label.copy() if k else np.zeros(0, "<U11")
@@ -435,29 +405,23 @@ class Pipeline:
         # whatever its sigma says, a car does not drive under it on that estimate
         labels[unresolved] = "unknown"
         # an object in one channel's noise only (the radar's other channels lack it)
-        ghost = np.concatenate(phantom) if phantom else np.zeros(0, bool)
+        ghost = cat("phantom", bool)
         labels[ghost] = "unknown"
         kind = np.where(ghost, "ghost", np.where(unresolved, "ambiguous", "real"))
-        v = np.concatenate(vels, axis=1) if vels else np.zeros((3, 0))
-        found = ObjectList(
+        v = np.concatenate([q["velocity"] for q in parts], axis=1) if parts else np.zeros((3, 0))
+        return ObjectList(
             positions=frozen(pos),
             covariance=frozen(cov),
             label=frozen(kind.astype("<U9")),
             score=frozen(np.zeros(k)),
             traversable=frozen(labels),
-            source=frozen(np.concatenate(srcs).astype("<U24") if k else np.zeros(0, "<U24")),
-            details={"heights": results, "traversability": trav,
-                     "out_of_budget": deadline is not None and time.perf_counter() > deadline},
+            source=frozen(cat("source").astype("<U24") if k else np.zeros(0, "<U24")),
+            details={"heights": results, "traversability": trav},
             velocity=v[0],
             velocity_std=v[1],
             snr_db=v[2],
             slant_range=np.concatenate([r.direct for r in results.values()]) if k else None,
         )
-        extras = [e for e in extras if e is not None]
-        if not extras:
-            return found
-        out = ObjectList.concat(found, *extras)
-        return dataclasses.replace(out, details=found.details | {"mimo": extras})
 
 
 def _no_timing() -> ValidationError:
@@ -465,31 +429,6 @@ def _no_timing() -> ValidationError:
         "height='none' lists the MIMO detections, which need the chirps' timing "
         "(FMCWData.chirp_interval) and two or more chirps a frame"
     )
-
-
-def fuse_elevation(h, h_std, elevation, offset: float):
-    """Multipath heights fused with elevation heights where the array measures both.
-
-    ``h``, ``h_std`` are the multipath heights and sigmas; ``elevation`` is ``(z, z_std)``
-    of :func:`radarloc._fmcw.elevations` (None: no vertical aperture), in the positions'
-    frame; ``offset`` turns it into height above the
-    ground (the radar's stated height less its ``z``). Two estimates that agree (within 3
-    sigma of their difference) are averaged by their inverse variances; two that disagree
-    are neither trusted (``bad``: the object is unresolved). Returns ``(h, h_std, bad)``.
-    """
-    h, h_std = np.array(h, float), np.array(h_std, float)
-    bad = np.zeros(h.shape, bool)
-    if elevation is None:
-        return h, h_std, bad
-    z, z_std = elevation[0] + offset, elevation[1]
-    both = np.isfinite(h) & np.isfinite(h_std) & (h_std > 0) & np.isfinite(z) & (z_std > 0)
-    gap = np.abs(h - z)
-    bad = both & (gap > 3 * np.hypot(h_std, z_std))
-    ok = both & ~bad
-    wm, we = 1 / np.where(ok, h_std, 1.0) ** 2, 1 / np.where(ok, z_std, 1.0) ** 2
-    h = np.where(ok, (h * wm + z * we) / (wm + we), h)
-    h_std = np.where(ok, 1 / np.sqrt(wm + we), h_std)
-    return h, h_std, bad
 
 
 _BLAS = []  # the threadpoolctl controller, made once the BLAS libraries are loaded

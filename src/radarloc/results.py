@@ -262,7 +262,7 @@ class HeightResult:
         """The targets ``keep`` selects (a boolean mask or indices), in their order."""
         idx = np.arange(len(self))[np.asarray(keep)]
         cols = (self.direct, self.indirect, self.height, self.height_std,
-                self.ground_distance, self.amplitudes, self.status)  # fmt: skip
+                self.ground_distance, self.amplitudes, self.status)
         return HeightResult(*(frozen(v[idx]) for v in cols), method=self.method)
 
     def lone_echoes(self, lone: np.ndarray, direct=None, amplitude=None) -> HeightResult:
@@ -281,7 +281,7 @@ class HeightResult:
         amps[lone, 1:] = 0.0
         cols = (d, np.where(lone, d, self.indirect), np.where(lone, np.nan, self.height),
                 np.where(lone, np.inf, self.height_std), np.where(lone, d, self.ground_distance),
-                amps, np.where(lone, int(HeightStatus.NO_INDIRECT), self.status))  # fmt: skip
+                amps, np.where(lone, int(HeightStatus.NO_INDIRECT), self.status))
         order = np.argsort(d, kind="stable")
         return HeightResult(*(frozen(np.asarray(v)[order]) for v in cols), method=self.method)
 
@@ -431,7 +431,7 @@ class ObjectList:
 
         k = len(self)
         head = ["#", "x (m)", "y (m)", "z (m)", "σx (mm)", "σy (mm)", "σz (mm)", "v (m/s)",
-                "label", "traversable", "source"]  # fmt: skip
+                "label", "traversable", "source"]
 
         def num(v: float, fmt: str) -> str:
             return format(v, fmt) if np.isfinite(v) else "–"
@@ -442,7 +442,7 @@ class ObjectList:
             cells = [str(i), *(num(v, ".3f") for v in self.positions[i]),
                      *(num(v, ".1f") for v in sd), num(self.velocity[i], ".3f"),
                      *(html.escape(str(a[i])) for a in (self.label, self.traversable,
-                                                        self.source))]  # fmt: skip
+                                                        self.source))]
             rows.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
         more = f"<p>... {k - 50} more</p>" if k > 50 else ""
         return (

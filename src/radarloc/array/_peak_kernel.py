@@ -35,7 +35,7 @@ def _parts(y, w, f, e):  # pragma: no cover
         j += x0.real * x0.real + x0.imag * x0.imag
         g += 2.0 * (x0.real * x1.real + x0.imag * x1.imag)
         h += 2.0 * (x1.real * x1.real + x1.imag * x1.imag + x0.real * x2.real
-                    + x0.imag * x2.imag)  # fmt: skip
+                    + x0.imag * x2.imag)
     return j, g, h
 
 

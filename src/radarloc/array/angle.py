@@ -24,7 +24,7 @@ from . import _peak_kernel as _k
 __all__ = [
     "AzimuthResult", "azimuth", "echo_amplitudes", "azimuth_row", "periodogram_peak",
     "DirectionResult", "direction_2d", "has_elevation",
-]  # fmt: skip
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,7 +98,7 @@ def _newton_numpy(yb: np.ndarray, w: np.ndarray, out: np.ndarray, step: float, i
         # off the peak's concave cap, a plain step uphill
         cap = h < 0
         df = np.where(cap, np.clip(-g / np.where(cap, h, -1.0), -step, step),
-                      np.sign(g) * step / 2)  # fmt: skip
+                      np.sign(g) * step / 2)
         j1, g1, h1 = parts(f + df)
         up = active & (j1 >= j)
         f, j, g, h = (np.where(up, a, b) for a, b in ((f + df, f), (j1, j), (g1, g), (h1, h)))
@@ -314,10 +314,10 @@ def direction_2d(
             u0, w0 = u[e], w[e]
             yu = amps[e : e + 1] * np.exp(1j * k * w[e] * pos[:, 1])
             u[e] = -wavelength * periodogram_peak(yu, pos[:, 0], -u[e] / wavelength,
-                                                   du / wavelength)  # fmt: skip
+                                                   du / wavelength)
             yw = amps[e : e + 1] * np.exp(1j * k * u[e] * pos[:, 0])
             w[e] = -wavelength * periodogram_peak(yw, pos[:, 1], -w[e] / wavelength,
-                                                   dw / wavelength)  # fmt: skip
+                                                   dw / wavelength)
             if max(abs(u[e] - u0), abs(w[e] - w0)) < 1e-10:
                 break
     # a second lobe within 1 dB, two beamwidths or more away: grating lobes

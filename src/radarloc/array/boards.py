@@ -65,7 +65,7 @@ class Board:
 
         ``tx`` and ``rx`` are 0-based antenna indices (a TDM chirp order may repeat one);
         ``origin`` is where TX1's phase centre sits (e.g. ``(0, 0, mounting height)``).
-        """  # fmt: skip
+        """
         if not (np.isfinite(wavelength) and 1e-4 <= wavelength <= 0.3):
             raise ValidationError(f"wavelength={wavelength!r} m is not a radar's (0.1 mm-30 cm)")
         o = np.asarray(origin, float).reshape(3)
@@ -90,7 +90,7 @@ def _board(name, device, tx, rx, rx_sign, source) -> Board:
     return Board(
         name, device, frozen(np.asarray(tx, float)), frozen(np.asarray(rx, float)),
         frozen(np.asarray(rx_sign, float)), source,
-    )  # fmt: skip
+    )
 
 
 _ISK_SOURCE = (
@@ -145,7 +145,7 @@ BOARDS: dict[str, Board] = {
                "-2 -3 -2 -3 -2, antPhaseRot 1 -1 1 -1 1 -1 1 -1 1 -1 1 -1 (the split of these "
                "sums into transmitters and receivers is this table's: TI does not give it)"),
     )
-}  # fmt: skip
+}
 
 
 def board(name: object) -> Board:

@@ -66,7 +66,7 @@ class ChannelCalibration:
             back by :func:`radarloc.io.read_ti_config`, refused by TI's firmware).
         device_tx : int
             Transmitters of the device (2 on xwr16xx, 3 on xwr14xx/18xx/68xx).
-        """  # fmt: skip
+        """
         gain = list(self.gain)
         if tx is not None and rx is not None:
             if len(tx) * len(rx) != len(gain) or max(tx) >= device_tx or max(rx) >= 4:

@@ -105,7 +105,7 @@ def range_doppler(
 
 
 def _map(xs: np.ndarray, window, doppler_window, n_r: int, n_d: int, remove_static: bool,
-         single: bool = False):  # fmt: skip
+         single: bool = False):
     """:func:`range_doppler` of checked, finite samples (``FMCWData``'s are).
 
     ``single``: the map in single precision whatever the samples' (else single precision

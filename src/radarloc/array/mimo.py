@@ -114,7 +114,7 @@ class MIMODetections:
         idx = np.arange(len(self))[np.asarray(keep)]
         per = {f.name: getattr(self, f.name)[idx] for f in dataclasses.fields(self)
                if f.name not in ("map", "threshold") and getattr(self, f.name) is not None}
-        return dataclasses.replace(self, **per)  # fmt: skip
+        return dataclasses.replace(self, **per)
 
     def plot(self, ax=None, **options):
         """:func:`radarloc.plotting.plot_range_doppler` of this frame (matplotlib needed)."""
@@ -264,7 +264,7 @@ def detect_mimo(
     dt = data.chirp_interval
     offsets = np.zeros(ch.size) if dt is None else data.chirp_offset[ch]
     vel_axis = (np.full(d_bins, np.nan) if dt is None
-                else velocity_axis(d_bins, wavelength=lam, chirp_interval=dt))  # fmt: skip
+                else velocity_axis(d_bins, wavelength=lam, chirp_interval=dt))
 
     if guard is None and train is None:  # (2, 2) and (4, 8), shrunk to fit a short frame
         h = (min(6, (d_bins - 1) // 2), min(10, (r_bins - 1) // 2))
@@ -291,7 +291,7 @@ def detect_mimo(
     if angle != "fft" and (elevation or xs.size < 4 or _uniform_step(xs) is None):
         why = ("has vertical aperture (its directions come from the 2-D beamformer)"
                if elevation else f"has {xs.size} elements on its row" if xs.size < 4
-               else "has no uniform row")  # fmt: skip
+               else "has no uniform row")
         raise ValidationError(
             f"angle={angle!r} needs one uniform row of 4 or more virtual elements; this "
             f"radar's array {why}: use angle='fft'"
@@ -305,7 +305,7 @@ def detect_mimo(
     # slow time at the FFT beat, fast time at the refined Doppler (separable for one echo);
     # every peak at once: one product over the samples, then over the chirps
     y_slow = np.moveaxis((x.reshape(-1, n) @ np.exp(-2j * np.pi * np.outer(t_n, fb_c)))
-                         .reshape(ch.size, m, k_p), -1, 0)  # (K, C, M)  # fmt: skip
+                         .reshape(ch.size, m, k_p), -1, 0)  # (K, C, M)
     # cycles a loop are known modulo 1 (whole turns between loops are not seen): the one in
     # [-0.5, 0.5), which the beat's range-Doppler coupling below takes (folds are TDM's)
     fd = (periodogram_peak(y_slow, t_m, fd_c, 0.5 / m) + 0.5) % 1.0 - 0.5
@@ -333,7 +333,7 @@ def detect_mimo(
         vel = lam_e / 2 * fd_hz
         # the bound scales with the wavelength squared: one evaluation, each its own
         vel_std = lam_e * np.sqrt(crb_velocity(m, snr_sample * n, wavelength=1.0,
-                                               chirp_interval=dt))  # fmt: skip
+                                               chirp_interval=dt))
     else:
         vel, vel_std = np.full(k_p, np.nan), np.full(k_p, np.nan)
     noise_amp = var / (m * n)
@@ -344,23 +344,23 @@ def detect_mimo(
             d2 = direction_2d(amps[i : i + 1], virtual[:, [0, 2]], lam_e[i], noise_amp)
             su, sw = np.sqrt(np.diag(d2.covariance[0]))
             found.append([(float(d2.u[0]), float(su), bool(d2.ambiguous[0]), float(d2.w[0]),
-                           float(sw))])  # fmt: skip
+                           float(sw))])
     elif angle == "fft":
         # the beamformer's maximum is a spatial frequency (cycles a metre): one scan of
         # every peak at the radar's wavelength, each direction cosine at its own
         az = azimuth(amps[:, row], xs, lam, noise_amp)
         scale = lam_e / lam
         found = [[(float(np.clip(az.u[i] * scale[i], -1, 1)), float(az.u_std[i] * scale[i]),
-                   bool(az.ambiguous[i]), np.nan, np.nan)] for i in range(k_p)]  # fmt: skip
+                   bool(az.ambiguous[i]), np.nan, np.nan)] for i in range(k_p)]
     else:
         found = [[(*t, np.nan, np.nan) for t in _directions(amps[i, row], xs, lam_e[i],
                                                              noise_amp, angle)]
-                 for i in range(k_p)]  # fmt: skip
+                 for i in range(k_p)]
     out = []
     for i in range(k_p):
         for u, u_std, amb, el, el_std in found[i]:
             out.append((rng_m[i], rng_std[i], vel[i], vel_std[i], u, u_std, snr_db[i], dd[i],
-                        rr[i], amb or bool(doubt[i]), amps[i], el, el_std))  # fmt: skip
+                        rr[i], amb or bool(doubt[i]), amps[i], el, el_std))
     k = len(out)
     cols = list(zip(*out, strict=True)) if k else [()] * 13
 
@@ -374,7 +374,7 @@ def detect_mimo(
         ambiguous=col(9, bool),
         amplitudes=np.asarray(cols[10], complex) if k else np.zeros((0, ch.size), complex),
         map=rd, threshold=res.threshold, w=col(11), w_std=col(12),
-    )  # fmt: skip
+    )
 
 
 #: A Doppler alias fits the channels' TDM phases better than every other by this many
@@ -384,7 +384,7 @@ FOLD_MARGIN = 10.0
 
 
 def _doppler_folds(z: np.ndarray, slot: np.ndarray, fd: np.ndarray, xs: np.ndarray, lam: float,
-                   noise_amp: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+                   noise_amp: float) -> tuple[np.ndarray, np.ndarray]:
     """Which alias of each echo's Doppler frequency its channels' TDM phases fit.
 
     The chirps of one channel measure the Doppler frequency ``fd`` (cycles a loop, (K,))
@@ -412,7 +412,7 @@ def _doppler_folds(z: np.ndarray, slot: np.ndarray, fd: np.ndarray, xs: np.ndarr
 
 
 def _vertices(power: np.ndarray, dd: np.ndarray, rr: np.ndarray, axis: int,
-              circular: bool) -> np.ndarray:  # fmt: skip
+              circular: bool) -> np.ndarray:
     """Offsets (bins, within +-1/2) of parabolas' vertices through the log power each way.
 
     At the cells ``(dd, rr)`` of ``power`` (D, R), along ``axis``; zero at an end of an

@@ -71,7 +71,7 @@ def slot_rotation(
     SlotRotation or None
         None where the array cannot tell (fewer than two slots, antennas all at one place,
         or two slots with one transmitter).
-    """  # fmt: skip
+    """
     x = np.asarray(samples)
     s, r = tx.shape[0], rx.shape[0]
     if x.ndim != 3 or x.shape[0] != s * r:

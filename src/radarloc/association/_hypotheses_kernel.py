@@ -193,5 +193,5 @@ def hypotheses(
         np.ascontiguousarray(anchors, float), np.ascontiguousarray(weights, float),
         np.ascontiguousarray(gate_w, float), np.ascontiguousarray(sig, float), int(need),
         bool(front), int(base), used, start, lengths, sigmas,
-    )  # fmt: skip
+    )
     return used[:h], start[:h], lengths[:h], sigmas[:h]

@@ -278,7 +278,7 @@ def associate(
     check_bytes(
         f"associate with {[d.size for d in det]} detections a channel", n_cand * m * 8 * 16,
         "fewer detections a channel (a range window, a higher threshold)",
-    )  # fmt: skip
+    )
     circles = _circle_row(model, a), _circle_row(model, b)
     gate_w = np.array([g * sig[r] * 2.0 for r in range(m)])  # gates' half-widths, metres
     hyp = None
@@ -294,7 +294,7 @@ def associate(
     position, _, converged, _, residuals, covariance = solve_positions(
         np.asarray(lengths, float), model, np.asarray(sigmas, float), None,
         np.array(start, dtype=float), MAX_ITER, XTOL,
-    )  # fmt: skip
+    )
     z = np.where(used >= 0, residuals / sig, 0.0)
     chi2 = (z**2).sum(axis=1)
     dof = np.maximum((used >= 0).sum(axis=1) - 2, 1)

@@ -131,10 +131,10 @@ def _kernel_note(args: argparse.Namespace) -> None:
     st = _accel.status()
     if st["state"] == "not built":
         _status(args, "radarloc: note: compiled kernels not built for this machine yet: numpy "
-                "paths (same results, slower); `radarloc compile` builds them once")  # fmt: skip
+                "paths (same results, slower); `radarloc compile` builds them once")
     elif st["state"] != "ok":
         _status(args, f"radarloc: note: compiled kernels {st['state']} here ({st['reason']}): "
-                "numpy paths used")  # fmt: skip
+                "numpy paths used")
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -151,7 +151,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
                           "bandwidth_hz": args.bandwidth_ghz * 1e9, "rows": [
             {"target": r.target, "truth_m": [float(v) for v in r.truth], "method": r.method,
              "estimate_m": [num(v) for v in r.estimate], "error_m": num(r.error),
-             "predicted_rmse_m": num(r.predicted_rmse)} for r in rows]}, indent=1))  # fmt: skip
+             "predicted_rmse_m": num(r.predicted_rmse)} for r in rows]}, indent=1))
         return 0
     print(
         "radarloc demo: three transceivers at x = "
@@ -211,7 +211,7 @@ def _cmd_tof(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     for p, (tx, rx) in enumerate(data.pairs):
         e = sweep_echoes(data.s[0, p], data.sweep, method=args.method, order=args.order,
-                         cutoff=cutoff, threshold_db=args.threshold_db)  # fmt: skip
+                         cutoff=cutoff, threshold_db=args.threshold_db)
         if len(data.pairs) > 1 and time.perf_counter() - t0 > 1.0:
             bar(p + 1, len(data.pairs), time.perf_counter() - t0)
         dist = one_way(e.delays, reflection=tx == rx)
@@ -227,13 +227,13 @@ def _cmd_tof(args: argparse.Namespace) -> int:
             )
             echoes.append({"s": f"S{rx + 1}{tx + 1}", "delay_s": float(e.delays[k]),
                            "one_way_m": float(dist[k]), "amplitude": float(abs(e.amplitudes[k])),
-                           "relative_db": float(e.relative_db[k]), "flag": flag})  # fmt: skip
+                           "relative_db": float(e.relative_db[k]), "flag": flag})
     if args.format == "json":
         import json
 
         print(json.dumps({"file": str(args.file), "method": args.method, "order": args.order,
                           "waveguide_cutoff_hz": cutoff, "echoes": echoes,
-                          "not_listed": dropped}, indent=1))  # fmt: skip
+                          "not_listed": dropped}, indent=1))
         return 0
     print(head)  # after the estimation: an error leaves no half-printed table
     print(f"{'S':>4} {'delay ps':>11} {'one-way m':>11} {'|a|':>10} {'dB':>8}  flag")
@@ -309,29 +309,29 @@ def capture_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--board", default=None, type=str.upper, choices=BOARD_NAMES, metavar="NAME",
         help=f"evaluation board, for its antenna positions: {', '.join(BOARD_NAMES)}",
-    )  # fmt: skip
+    )
     p.add_argument(
         "--layout", default=None, metavar="FILE.toml",
         help="antenna layout of a board not in --board's list (docs/io.md)",
-    )  # fmt: skip
+    )
     p.add_argument(
         "--device", default=None, choices=DCA1000_DEVICE_NAMES,
         help="DCA1000 lane layout of the capture's device (default: from the configuration, "
         "else xwr18xx)",
-    )  # fmt: skip
+    )
     p.add_argument(
         "--adc-bits", type=int, default=None, choices=(12, 14, 16),
         help="ADC bits (default: from the configuration, else 16)",
-    )  # fmt: skip
+    )
     p.add_argument(
         "--packet-bytes", type=opt.bounded_int(2, 65536), default=1456, metavar="N",
         help="payload bytes of each UDP packet in a packet capture (the DCA1000's)",
-    )  # fmt: skip
+    )
     p.add_argument(
         "--first-chirp", type=opt.bounded_int(0, 2**31), default=0, metavar="K",
         help="chirps to skip at the start of the capture, for a recording that starts inside "
         "a chirp loop (the reader says when the TX slots look rotated)",
-    )  # fmt: skip
+    )
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -377,7 +377,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "scenario", nargs="?", default=None,
         help="scenario TOML (docs/scenario.md); omit for the built-in scene",
-    )  # fmt: skip
+    )
     run.add_argument(
         "--data",
         default=None,
@@ -390,32 +390,32 @@ def _parser() -> argparse.ArgumentParser:
         help="the radar's TI configuration for a .bin capture: an mmWave SDK profile .cfg or "
         "an mmWave Studio .mmwave.json (repeat to add the capture's .setup.json). Every frame "
         "is processed, needing no scenario: objects.jsonl, objects.csv, summary.json",
-    )  # fmt: skip
+    )
     capture_options(run)
     run.add_argument(
         "--sensor-height", type=opt.bounded_float(0.0, 100.0, unit="m", lo_open=True),
         default=None, metavar="M",
         help="mounting height of the radar above the ground, metres: multipath heights need "
         "it; without it a capture's detections are listed with range, direction and velocity",
-    )  # fmt: skip
+    )
     run.add_argument(
         "--frame-budget-ms", type=opt.frame_budget, default=None, metavar="MS",
         help="time a capture's frame may spend on heights: ms, 'frame' (the profile's frame "
         "period) or 'off' (no limit, the default: the same numbers on any machine); what a "
         "budget leaves unsearched is reported ambiguous, with no height",
-    )  # fmt: skip
+    )
     run.add_argument(
         "--frames", type=opt.frame_range, default=None, metavar="START:STOP",
         help="frames to process (0-based, STOP excluded; either may be left out)",
-    )  # fmt: skip
+    )
     run.add_argument(
         "--workers", type=opt.bounded_int(1, 1024), default=None,
         help="process frames on an embedded Dask LocalCluster of this many workers",
-    )  # fmt: skip
+    )
     run.add_argument(
         "--scheduler", default=None, metavar="ADDRESS",
         help="process frames on an existing Dask scheduler, tcp://HOST:PORT",
-    )  # fmt: skip
+    )
     run.add_argument(
         "--netcdf", action="store_true",
         help="also write objects.nc (xarray / NetCDF-4, CF units) with --radar-config",
@@ -435,21 +435,21 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--force", action="store_true",
         help="overwrite an output folder that holds another run's results",
-    )  # fmt: skip
+    )
     run.add_argument(
         "--seed", default=None,
         **{**seed, "help": "seed of the noise (0 to 2^63 - 1); overrides a scenario's "
            "[simulation] seed; the built-in scene's default is 0"},
-    )  # fmt: skip
+    )
     run.add_argument(
         "--format", choices=("table", "json", "csv"), default="table",
         help="what to print on stdout; the files are written either way",
-    )  # fmt: skip
+    )
     run.add_argument("--quiet", "-q", **quiet)
     run.add_argument(
         "--verbose", "-v", action="store_true",
         help="list every profile command that does not change the capture (one line each)",
-    )  # fmt: skip
+    )
     run.set_defaults(func=_cmd_run)
 
     cal = command(
@@ -464,29 +464,29 @@ def _parser() -> argparse.ArgumentParser:
     cal.add_argument(
         "--radar-config", action="append", required=True, metavar="FILE",
         help="the radar's TI configuration (.cfg, or .mmwave.json [+ .setup.json])",
-    )  # fmt: skip
+    )
     capture_options(cal)
     cal.add_argument(
         "--target-range", required=True, metavar="M",
         type=opt.bounded_float(0.0, 1e4, unit="m", lo_open=True),
         help="the reflector's range from the radar, metres",
-    )  # fmt: skip
+    )
     cal.add_argument(
         "--target-angle", default=0.0, metavar="DEG",
         type=opt.bounded_float(-90.0, 90.0, unit="deg"),
         help="the reflector's azimuth, degrees (0: boresight)",
-    )  # fmt: skip
+    )
     cal.add_argument(
         "--search", default=0.5, metavar="M",
         type=opt.bounded_float(0.0, 100.0, unit="m", lo_open=True),
         help="the reflector is the strongest echo within this many metres of --target-range",
-    )  # fmt: skip
+    )
     cal.add_argument(
         "--frames", type=opt.frame_range, default=None, metavar="START:STOP",
         help="frames to use (0-based, STOP excluded)",
-    )  # fmt: skip
+    )
     cal.add_argument("--format", choices=("table", "json"), default="table",
-                     help="what to print on stdout")  # fmt: skip
+                     help="what to print on stdout")
     cal.add_argument("--out", default=None, metavar="FILE.json", help="also write the JSON here")
     cal.set_defaults(func=_cmd_calibrate)
 
@@ -501,20 +501,20 @@ def _parser() -> argparse.ArgumentParser:
         default=None, metavar="GHZ",
         help="the measurement is in a waveguide of this cut-off (WR-10: 59.01): its dispersion "
         "is removed, delays are free-space equivalents",
-    )  # fmt: skip
+    )
     tof.add_argument(
         "--threshold-db", type=opt.bounded_float(0.0, 400.0, unit="dB", lo_open=True),
         default=None, metavar="DB", help="list only echoes within DB of the strongest",
-    )  # fmt: skip
+    )
     tof.add_argument(
         "--format", choices=("table", "json"), default="table",
         help="what to print: the table, or JSON (delays in s, distances in m)",
-    )  # fmt: skip
+    )
     tof.add_argument(
         "--all", action="store_true",
         help="also list the echoes flagged below-noise, below-threshold, unphysical or "
         "window-edge",
-    )  # fmt: skip
+    )
     tof.set_defaults(func=_cmd_tof)
 
     sw = command(
@@ -535,7 +535,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument(
         "--workers", type=opt.bounded_int(1, 1024), default=None,
         help="LocalCluster workers (default: the machine's cores)",
-    )  # fmt: skip
+    )
     sw.add_argument(
         "--retries", type=opt.bounded_int(0, 100), default=2, help="retries of a failing task"
     )
@@ -543,13 +543,13 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument(
         "--format", choices=("table", "json"), default="table",
         help="what to print: the table (units in the headers) or JSON",
-    )  # fmt: skip
+    )
     sw.add_argument(
         "--plot", action="store_true",
         help="also write sweep.png: --metric against the grid's numeric parameter",
-    )  # fmt: skip
+    )
     sw.add_argument("--metric", default=None,
-                    help="the metric --plot draws (default: the study's first)")  # fmt: skip
+                    help="the metric --plot draws (default: the study's first)")
     sw.add_argument("--quiet", "-q", **quiet)
     sw.set_defaults(func=_cmd_sweep)
 
@@ -571,7 +571,7 @@ def _parser() -> argparse.ArgumentParser:
         raw=True,
     )
     r.add_argument("name", choices=[*REPRODUCTIONS, "all"], metavar="NAME",
-                   help="a reproduction (listed above) or all")  # fmt: skip
+                   help="a reproduction (listed above) or all")
     r.add_argument(
         "--estimates",
         type=opt.bounded_int(1, 1_000_000),

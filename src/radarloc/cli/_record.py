@@ -15,7 +15,7 @@ __all__ = ["cmd_record", "cmd_calibrate"]
 _FILES = ("objects.jsonl", "objects.csv", "summary.json")
 _CSV_HEAD = ["frame", "time_s", "x_m", "y_m", "z_m", "sigma_z_m", "label", "score",
              "traversable", "source", "sigma_x_m", "velocity_m_s",
-             "sigma_velocity_m_s", "snr_db", "range_m"]  # fmt: skip
+             "sigma_velocity_m_s", "snr_db", "range_m"]
 
 
 def _options(args: argparse.Namespace, config) -> dict:
@@ -99,7 +99,7 @@ def _print_notes(notes, *, verbose: bool) -> None:
             print(f"radarloc: note: {note}", file=sys.stderr)
     if ignored and not verbose:
         print(f"radarloc: note: {len(ignored)} commands that do not change the capture "
-              "ignored; --verbose lists them", file=sys.stderr)  # fmt: skip
+              "ignored; --verbose lists them", file=sys.stderr)
 
 
 def _num(v, fmt: str = ".6f") -> str:
@@ -117,7 +117,7 @@ def _csv_rows(rec: dict):
             _num(None if cx is None else max(cx, 0.0) ** 0.5),
             _num(o.get("velocity_m_s")), _num(o.get("sigma_velocity_m_s")),
             _num(o.get("snr_db"), ".2f"), _num(o.get("range_m")),
-        ]  # fmt: skip
+        ]
 
 
 def _csv_and_summary(out, journal) -> dict:
@@ -212,10 +212,10 @@ def cmd_record(args: argparse.Namespace) -> int:
         if folder or len(subs) > 1:
             run = {"command": "run", "data_folder": str(Path(args.data).resolve()),
                    "captures": [file_identity(f) for f in files], "frames": [start, stop_arg],
-                   "subframes": len(subs) if subs != [None] else None}  # fmt: skip
+                   "subframes": len(subs) if subs != [None] else None}
             top = stack.enter_context(
                 OutputFolder(args.out, run=run, files=("summary.json",), force=args.force)
-            )  # fmt: skip
+            )
         jobs, outs = [], []
         for (f, k), cap, m in zip(units, caps, more, strict=True):
             stop = len(cap) if stop_arg is None else min(stop_arg, len(cap))
@@ -224,7 +224,7 @@ def cmd_record(args: argparse.Namespace) -> int:
             where = where if k is None else where / f"subframe{k}"
             out = stack.enter_context(
                 OutputFolder(where, run=ident, files=_FILES + ("objects.nc",) * args.netcdf
-                             + ("range_doppler.png",), force=args.force)  # fmt: skip
+                             + ("range_doppler.png",), force=args.force)
             )
             journal = FrameJournal(out.path, ident, first=start)
             stack.callback(journal.close)
@@ -240,7 +240,7 @@ def cmd_record(args: argparse.Namespace) -> int:
         results = process_captures(
             jobs, options=options, config=pipe_cfg, scheduler=scheduler, workers=args.workers,
             progress=bar,
-        )  # fmt: skip
+        )
         docs = []
         for (f, journal, stop, m), out, res, cap in zip(jobs, outs, results, caps, strict=True):
             summary = _csv_and_summary(out, journal)
@@ -289,7 +289,7 @@ def cmd_record(args: argparse.Namespace) -> int:
                         "period (heights it leaves unsearched are reported ambiguous)")
         if top is not None:
             total = {k: sum(d["summary"][k] for d in docs)
-                     for k in ("frames", "objects", "frames_with_lost_chirps")}  # fmt: skip
+                     for k in ("frames", "objects", "frames_with_lost_chirps")}
             seconds = results[0]["seconds"] if results else 0.0
             now = sum(r["frames"] for r in results)
             top.write("summary.json", json.dumps({
@@ -299,7 +299,7 @@ def cmd_record(args: argparse.Namespace) -> int:
                               "summary": d["summary"]} for d, o in zip(docs, outs, strict=True)],
                 "total": total, "seconds": round(seconds, 3),
                 "frames_per_second": round(now / seconds, 2) if seconds > 0 else None,
-            }, indent=1) + "\n")  # fmt: skip
+            }, indent=1) + "\n")
             _WRITTEN.append(str(top.path / "summary.json"))
             _WRITTEN.append(str(top.commit()))
     _status(args, f"wrote {', '.join(_WRITTEN)}")
@@ -361,9 +361,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     cal = calibrate_channels(
         cap.frames(start, stop), target_range=args.target_range,
         target_u=math.sin(math.radians(args.target_angle)), search=args.search,
-    )  # fmt: skip
+    )
     pairs = [(config.chirp_tx[t] + 1, config.rx[r] + 1) for t in range(len(config.chirp_tx))
-             for r in range(len(config.rx))]  # fmt: skip
+             for r in range(len(config.rx))]
     doc = {
         "range_bias_m": cal.range_bias,
         "frames": cal.frames,
@@ -377,16 +377,16 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         ],
         "ti_command": cal.ti_command(tx=config.chirp_tx, rx=config.rx,
                                      device_tx=DEVICE_TX[_family(args, config)]),
-    }  # fmt: skip
+    }
     if args.format == "json":
         print(json.dumps(doc, indent=2))
     else:
         print(f"reflector in {cal.frames} frames, SNR {cal.snr_db:.1f} dB; range bias "
-              f"{cal.range_bias * 1e3:+.1f} mm")  # fmt: skip
+              f"{cal.range_bias * 1e3:+.1f} mm")
         print(f"{'TX':>3} {'RX':>3} {'gain dB':>8} {'phase deg':>10} {'spread deg':>11}")
         for c in doc["channels"]:
             print(f"{c['tx']:>3} {c['rx']:>3} {c['gain_db']:>8.2f} {c['phase_deg']:>10.2f} "
-                  f"{c['phase_std_deg']:>11.2f}")  # fmt: skip
+                  f"{c['phase_std_deg']:>11.2f}")
         print("add to the profile (.cfg):")
         print(doc["ti_command"])
     if args.out is not None:

@@ -139,4 +139,4 @@ def _json(name: str, res) -> str:
 
     rows = list(csv.DictReader(io.StringIO(res.csv())))
     return json.dumps({"reproduction": name, "rows": [{k: cell(v) for k, v in r.items()}
-                                                      for r in rows]}, indent=1)  # fmt: skip
+                                                      for r in rows]}, indent=1)

@@ -118,7 +118,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                        ("--workers", args.workers), ("--scheduler", args.scheduler),
                        ("--sensor-height", args.sensor_height),
                        ("--frame-budget-ms", args.frame_budget_ms),
-                       ("--netcdf", args.netcdf or None)):  # fmt: skip
+                       ("--netcdf", args.netcdf or None)):
         if value is not None:
             from ..errors import ValidationError
 
@@ -251,5 +251,5 @@ def _draw(ax, objects, truth, sensors) -> None:
     cfg = PipelineConfig()  # the vehicle's limits the labels were made with
     plot_objects(objects, truth=truth, sensors=sensors, ax=ax,
                  ground_clearance=float(cfg.ground_clearance),
-                 vehicle_height=float(cfg.vehicle_height))  # fmt: skip
+                 vehicle_height=float(cfg.vehicle_height))
     ax.set_title("radarloc run: objects (colour = traversability) and truth (+)")

@@ -96,11 +96,11 @@ def _run(args, spec, scheduler, out, store) -> int:
                         for k, v in r.items()} for r in rows],
             "tasks_computed": int(ds.attrs["tasks_computed"]),
             "tasks_reused": int(ds.attrs["tasks_reused"]), "failures": len(fails),
-        }, indent=1, default=float))  # fmt: skip
+        }, indent=1, default=float))
     else:
         # every column headed with its units, as the dataset's attributes give them
         df = df.rename(columns={k: f"{k} ({ds[k].attrs['units']})" for k in df.columns
-                                if ds[k].attrs.get("units")})  # fmt: skip
+                                if ds[k].attrs.get("units")})
         with __import__("pandas").option_context("display.width", 200, "display.max_rows", 60):
             print(df.to_string(float_format=lambda v: f"{v:.4g}"))
         print(

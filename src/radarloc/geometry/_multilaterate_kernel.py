@@ -198,5 +198,5 @@ def lm_positions(
         np.ascontiguousarray(z, float), np.ascontiguousarray(sd, float), p,
         np.ascontiguousarray(anchors, float), np.ascontiguousarray(weights, float),
         int(max_iter), float(xtol), cost, conv, n_iter, resid, cov,
-    )  # fmt: skip
+    )
     return p, cost, conv, n_iter, resid, cov

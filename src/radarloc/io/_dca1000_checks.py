@@ -97,7 +97,7 @@ def _rotated(cap, x: np.ndarray, lost) -> list[str]:
         flip = np.tile(cap.rx_sign, cap.tx_positions.shape[0])
         gain = flip if gain is None else gain * flip
     rot = slot_rotation(x[0], cap.tx_positions, cap.rx_positions, cap.waveform.wavelength,
-                        gain=gain)  # fmt: skip
+                        gain=gain)
     if rot is None or rot.best == 0:
         return []
     c0, cb = rot.coherence[0], rot.coherence[rot.best]

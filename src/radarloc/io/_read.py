@@ -25,7 +25,7 @@ def read_small(
 
     ``what`` names the kind of file in the messages (``'scenario'``, ``'radar
     configuration'``).
-    """  # fmt: skip
+    """
     p = Path(path)
     try:
         st = p.stat()

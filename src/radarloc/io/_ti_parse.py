@@ -47,7 +47,7 @@ _CFG_ARGS = {
     "subFrameCfg": ("subFrameNum", "forceProfileIdx", "chirpStartIdx", "numOfChirps",
                     "numLoops", "burstPeriodicity", "chirpStartIdxOffset", "numOfBurst",
                     "numOfBurstLoops", "subFramePeriodicity"),
-}  # fmt: skip
+}
 #: Arguments that are counts, indices, masks or codes: integers.
 _INTEGER_ARGS = {
     *(f"channelCfg {n}" for n in _CFG_ARGS["channelCfg"]),
@@ -65,7 +65,7 @@ _INTEGER_ARGS = {
     *(f"subFrameCfg {n}" for n in ("subFrameNum", "forceProfileIdx", "chirpStartIdx",
                                    "numOfChirps", "numLoops", "chirpStartIdxOffset",
                                    "numOfBurst", "numOfBurstLoops")),
-}  # fmt: skip
+}
 #: How a note says that a command plays no part in the capture (the CLI counts these).
 IGNORED_NOTE = "ignored (does not change the capture)"
 #: Commands that change nothing in the capture and are not worth a note.
@@ -188,7 +188,7 @@ def parse_cfg(text: str, path: Path, f: Fields) -> None:
         vals = zip(names, args[: len(names)], strict=True)
         v = {n: _number(t, where, f"{cmd} {n}", integer=f"{cmd} {n}" in _INTEGER_ARGS,
                         notes=f.notes)
-             for n, t in vals}  # fmt: skip
+             for n, t in vals}
         if cmd == "dfeDataOutputMode":
             if v["modeType"] not in (1, 3):
                 raise ValidationError(
@@ -236,7 +236,7 @@ def parse_cfg(text: str, path: Path, f: Fields) -> None:
                         "are not supported (every chirp must have the same waveform)"
                     )
             f.chirps.append((int(v["startIdx"]), int(v["endIdx"]), int(v["profileId"]),
-                             int(v["txEnableMask"]), where))  # fmt: skip
+                             int(v["txEnableMask"]), where))
         elif cmd == "frameCfg":
             f.set("chirp_start", int(v["chirpStartIdx"]), where)
             f.set("chirp_end", int(v["chirpEndIdx"]), where)
@@ -378,12 +378,12 @@ def parse_mmwave_json(doc: object, path: Path, f: Fields) -> None:
         w = f"{where}.rlChirps[{k}].rlChirpCfg_t"
         cc = _node(c, "rlChirpCfg_t", f"{where}.rlChirps[{k}]")
         for n in ("startFreqVar_MHz", "freqSlopeVar_KHz_usec", "idleTimeVar_usec",
-                  "adcStartTimeVar_usec"):  # fmt: skip
+                  "adcStartTimeVar_usec"):
             if n in cc and _num(cc, n, w) != 0:
                 raise ValidationError(f"{w}.{n}: per-chirp variations are not supported")
         f.chirps.append((_int(cc, "chirpStartIdx", w), _int(cc, "chirpEndIdx", w),
                          _int(cc, "profileId", w), _hex(cc.get("txEnable"), f"{w}.txEnable"),
-                         w))  # fmt: skip
+                         w))
     fr = _node(rf, "rlFrameCfg_t", where)
     w = f"{where}.rlFrameCfg_t"
     f.set("chirp_start", _int(fr, "chirpStartIdx", w), w)

@@ -143,7 +143,7 @@ class DCA1000Capture:
     """
 
     def __init__(self, path, *, waveform, tx, rx, device, adc_bits, iq_swap, packets,
-                 packet_bytes, partial, config, first_chirp=0, block=None) -> None:  # fmt: skip
+                 packet_bytes, partial, config, first_chirp=0, block=None) -> None:
         self.path = Path(path)
         self.config = config
         self.rx_sign = None  # receivers' feed signs of the board (open_dca1000 sets them)
@@ -272,13 +272,13 @@ class DCA1000Capture:
         check_bytes(
             f"{self.path}: {count} frames of {self._what}", count * per_frame,
             "read fewer frames at a time (first_frame/max_frames, or frames())",
-        )  # fmt: skip
+        )
         v, mask = self._raw(start, count)
         ext = _sign_extend(v, self.adc_bits)
         x = _decode(
             ext, self.waveform, self.tx_positions.shape[0], self.rx_positions.shape[0],
             self._lay, self.iq_swap,
-        )  # fmt: skip
+        )
         n_tx, n_rx = self.tx_positions.shape[0], self.rx_positions.shape[0]
         zeros = checks.zero_runs(v)
         if zeros is not None:  # a recorder's cut packets: zeros where samples were
@@ -315,7 +315,7 @@ class DCA1000Capture:
         return FMCWData(
             x, self.waveform, pairs, pos, lost=lost, chirp_interval=interval,
             chirp_offset=offset, channel_gain=gain, range_bias=bias,
-        )  # fmt: skip
+        )
 
     def frames(self, start: int = 0, stop: int | None = None) -> Iterator[FMCWData]:
         """Frames ``start .. stop - 1``, one `FMCWData` each, read as they are asked for."""
@@ -369,7 +369,7 @@ def open_dca1000(
             )
         device = device or dev
         for name, given, cfg in (("adc_bits", adc_bits, config.adc_bits),
-                                 ("iq_swap", iq_swap, config.iq_swap)):  # fmt: skip
+                                 ("iq_swap", iq_swap, config.iq_swap)):
             if given is not None and given != cfg:
                 raise ValidationError(f"{name}={given!r} contradicts the configuration's {cfg!r}")
         adc_bits, iq_swap = config.adc_bits, config.iq_swap
@@ -397,14 +397,14 @@ def open_dca1000(
     first_chirp = as_int("first_chirp", first_chirp, 0)
     antennas.check_board(board, config, device)
     tx, rx = antennas.positions(config, board, tx_positions, rx_positions, n_tx, n_rx,
-                        waveform.wavelength, origin)  # fmt: skip
+                        waveform.wavelength, origin)
     if tx.shape[0] == 0 or rx.shape[0] == 0:
         raise ValidationError("tx_positions and rx_positions need at least one antenna each")
     cap = DCA1000Capture(
         path, waveform=waveform, tx=tx, rx=rx, device=device, adc_bits=adc_bits,
         iq_swap=iq_swap, packets=packets, packet_bytes=packet_bytes, partial=partial,
         config=config, first_chirp=first_chirp, block=block,
-    )  # fmt: skip
+    )
     cap.rx_sign = antennas.rx_sign(board, config, rx.shape[0])
     return cap
 
@@ -427,7 +427,7 @@ def _subframe(config: TIConfig, k, device) -> tuple[TIConfig, tuple[int, int]]:
     for c in subs:
         fam = device or c.family
         sizes.append(dca1000_frame_values(c.waveform, n_tx=len(c.chirp_tx), n_rx=len(c.rx),
-                                          device=fam))  # fmt: skip
+                                          device=fam))
     return subs[k], (sum(sizes[:k]), sum(sizes))
 
 

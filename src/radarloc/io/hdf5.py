@@ -85,7 +85,7 @@ def load_hdf5(
                 check_bytes(f"{p}: attribute {k!r}", n)
                 if n > 2**20:
                     raise ValidationError(f"{p}: attribute {k!r} is {format_bytes(n)}; a "
-                                          "radarloc file's attributes are scalars")  # fmt: skip
+                                          "radarloc file's attributes are scalars")
                 d[k] = g.attrs[k]
             for k in ("pairs", "positions", "samples", "s"):  # the small ones first
                 if k in g or g.get(k, getlink=True) is not None:

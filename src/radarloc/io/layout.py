@@ -42,7 +42,7 @@ def _table(doc: dict, key: str, where: str, pairs: bool) -> np.ndarray:
         vals = e if pairs else [e]
         if ok:
             ok = all(isinstance(c, (int, float)) and not isinstance(c, bool)
-                     and math.isfinite(c) and abs(c) <= 1e4 for c in vals)  # fmt: skip
+                     and math.isfinite(c) and abs(c) <= 1e4 for c in vals)
         if not ok:
             want = "[x, z], finite numbers within 1e4" if pairs else "+1 or -1"
             raise ValidationError(f"{where}: {key}[{i}] = {e!r:.80}; expected {want}")

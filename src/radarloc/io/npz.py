@@ -168,7 +168,7 @@ def _scalars(zf: zipfile.ZipFile, shapes: dict, p: Path) -> dict:
         limit = 3 * 256**2 if k in _SMALL else 1
         if n > limit or (k not in _SMALL and len(shape) > 0):
             raise ValidationError(f"{p}: field {k!r} declares shape {tuple(shape)}; expected "
-                                  + ("a small table" if k in _SMALL else "a scalar"))  # fmt: skip
+                                  + ("a small table" if k in _SMALL else "a scalar"))
         d[k] = _read(zf, k)
     return d
 
@@ -183,7 +183,7 @@ def check_declared(fields: dict, key: str, shape, dtype, *, channels: int, where
     try:
         if str(fields.get("kind")) == "fmcw":
             expect = (None, channels, int(fields["waveform_chirps_per_frame"]),
-                      int(fields["waveform_samples_per_chirp"]))  # fmt: skip
+                      int(fields["waveform_samples_per_chirp"]))
         elif str(fields.get("kind")) == "sweep":
             expect = (None, channels, int(fields["sweep_points"]))
         else:

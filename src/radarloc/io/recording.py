@@ -28,7 +28,7 @@ from .results import _objects
 __all__ = [
     "FrameJournal", "process_capture", "process_captures", "frame_record", "CHUNK_FRAMES",
     "objects_dataset", "OBJECT_FIELDS",
-]  # fmt: skip
+]
 
 #: Frames one task processes (one Dask task): long enough to dwarf a task's overhead,
 #: short enough to spread a capture over the workers and to report progress often.
@@ -111,7 +111,7 @@ class FrameJournal:
     """
 
     def __init__(self, folder: Path, identity: dict, *, name: str = "objects.jsonl",
-                 first: int = 0) -> None:  # fmt: skip
+                 first: int = 0) -> None:
         self.path = Path(folder) / name
         self.partial = self.path.with_name(name + ".partial")
         self.sidecar = self.path.with_name(name + ".resume.json")
@@ -215,7 +215,7 @@ def objects_dataset(records):
             cz, cx = o["covariance_m2"][2][2], o["covariance_m2"][0][0]
             row = dict(o, frame=rec["frame"], time_s=rec["time_s"],
                        sigma_z_m=None if cz is None else max(cz, 0.0) ** 0.5,
-                       sigma_x_m=None if cx is None else max(cx, 0.0) ** 0.5)  # fmt: skip
+                       sigma_x_m=None if cx is None else max(cx, 0.0) ** 0.5)
             for k in cols:
                 cols[k].append(row.get(k))
     data = {}
@@ -282,7 +282,7 @@ def process_capture(
     return process_captures(
         [(path, journal, stop)], options=options, config=config, scheduler=scheduler,
         workers=workers, progress=progress,
-    )[0]  # fmt: skip
+    )[0]
 
 
 def process_captures(
@@ -340,7 +340,7 @@ def process_captures(
                 client.submit(process_frames, str(jobs[j][0]), jobs[j][3], config, a, b, kernels,
                               pure=False): (j, a)
                 for j, a, b in chunks
-            }  # fmt: skip
+            }
             waiting: dict[tuple, list] = {}
             for fut in as_completed(futs):
                 waiting[futs[fut]] = fut.result()
@@ -362,5 +362,5 @@ def process_captures(
             "capture": repr(caps[j]),
             "report": list(caps[j].report),
             "radarloc": __version__,
-        })  # fmt: skip
+        })
     return out

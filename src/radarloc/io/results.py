@@ -243,7 +243,7 @@ def objects_csv(objects: ObjectList) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["x_m", "y_m", "z_m", "sigma_z_m", "label", "score", "traversable", "source",
                 "sigma_x_m", "velocity_m_s", "sigma_velocity_m_s", "snr_db",
-                "range_m"])  # fmt: skip
+                "range_m"])
     for i in range(len(objects)):
         x, y, z = objects.positions[i]
         sz = (

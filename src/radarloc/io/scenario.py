@@ -202,7 +202,7 @@ def _waveform(t: object) -> FMCW | SteppedFrequency:
                 count="chirps_per_frame",
             ),
             complex_beat=_bool("waveform.complex_beat", t.get("complex_beat", True)),
-        )  # fmt: skip
+        )
     if kind == "stepped":
         _check_keys("waveform", t, {"kind", "start_hz", "stop_hz", "points"}, set())
         return _wrap(
@@ -280,7 +280,7 @@ def _target(i: int, t: dict) -> Scatterers:
     label = _str(f"{w}.label", t.get("label", f"{kind}{i}"))
     if kind == "point":
         _check_keys(w, t, {"kind", "position_m"},
-                    {"rcs_m2", "amplitude", "label", "velocity_m_s"})  # fmt: skip
+                    {"rcs_m2", "amplitude", "label", "velocity_m_s"})
         if "rcs_m2" in t and "amplitude" in t:
             raise ScenarioError(f"{w}: give rcs_m2 or amplitude, not both")
         return _wrap(
@@ -360,7 +360,7 @@ def _parse(doc: dict, source: str) -> Scenario:
     wf = _waveform(doc["waveform"])
     if ("sensor" in doc) == ("radar" in doc):
         raise ScenarioError("give [[sensor]] tables or one [radar] (a board's antennas), not "
-                            f"{'both' if 'radar' in doc else 'neither'}")  # fmt: skip
+                            f"{'both' if 'radar' in doc else 'neither'}")
     for key in ("sensor", "target"):
         if key not in doc:
             continue
@@ -398,7 +398,7 @@ def _parse(doc: dict, source: str) -> Scenario:
                     "ground.permittivity_imag", g.get("permittivity_imag", 0.0),
                     kind="permittivity_imag",
                 ),
-            )  # fmt: skip
+            )
             kw["polarisation"] = _str("ground.polarisation", g.get("polarisation", "h"), ("h", "v"))
         elif "coefficient" in g:
             kw["coefficient"] = _num("ground.coefficient", g["coefficient"], kind="reflection")
@@ -417,7 +417,7 @@ def _parse(doc: dict, source: str) -> Scenario:
             )
     sim = doc.get("simulation", {})
     _check_keys("simulation", sim, set(),
-                {"frames", "snr_db", "seed", "pairs", "chirp_interval_s"})  # fmt: skip
+                {"frames", "snr_db", "seed", "pairs", "chirp_interval_s"})
     if "chirp_interval_s" in sim:
         if timing is not None:
             raise ScenarioError("simulation.chirp_interval_s: the [radar] sets its own timing")
@@ -455,7 +455,7 @@ def _parse(doc: dict, source: str) -> Scenario:
     else:
         per, real = wf.samples_per_chirp * wf.chirps_per_frame, not wf.complex_beat
     _wrap("simulation", check_samples_size, f"simulation.frames = {frames}", frames, channels, per,
-          real)  # fmt: skip
+          real)
     pl = doc.get("pipeline", {})
     names = {
         "estimator": "estimator",

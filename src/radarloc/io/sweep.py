@@ -238,7 +238,7 @@ class SweepStore:
         """Store a finished task (atomic) with its key, trials, shape and checksum."""
         a = np.ascontiguousarray(stats, np.float64)
         meta = {"key": task.key, "n": task.n, "shape": list(a.shape),
-                "sha256": hashlib.sha256(a.tobytes()).hexdigest()}  # fmt: skip
+                "sha256": hashlib.sha256(a.tobytes()).hexdigest()}
         buf = io.BytesIO()
         np.savez(buf, stats=a, meta=np.array(json.dumps(meta)))
         atomic_write_bytes(self._file(task.key), buf.getvalue())

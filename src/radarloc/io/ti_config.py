@@ -49,7 +49,7 @@ from ._ti_parse import (
 __all__ = [
     "TIConfig", "read_ti_config", "device_family", "IGNORED_NOTE", "MAX_CONFIG_BYTES",
     "DCA1000_DEVICES", "DEVICE_TX",
-]  # fmt: skip
+]
 del ADC_BITS  # the parsers' own
 
 #: Device family -> the DCA1000 lane layout its captures have (SWRA581): the profile's to
@@ -287,7 +287,7 @@ def _build(f: Fields, sources: tuple[str, ...]) -> TIConfig:
         if end < start:
             raise ValidationError(f"{at_f}: chirpEndIdx={end} < chirpStartIdx={start}")
         frame = {"start": start, "end": end, "at": at_f, "loops": f.get("loops", "frameCfg", src),
-                 "period": f.get("frame_period", "frameCfg", src)[0]}  # fmt: skip
+                 "period": f.get("frame_period", "frameCfg", src)[0]}
         notes = list(f.notes)
         config, pid = _build_one(f, sources, -1, frame, notes)
         return dataclasses.replace(config, notes=tuple(notes + _unused_profiles(f, {pid})))
@@ -323,7 +323,7 @@ def _build(f: Fields, sources: tuple[str, ...]) -> TIConfig:
             raise ValidationError(f"{where}: subFrameCfg numOfChirps={n_chirps} must be >= 1")
         frame = {"start": first, "end": first + n_chirps - 1, "at": where,
                  "loops": (int(v["numLoops"]), where),
-                 "period": v["subFramePeriodicity"] * 1e-3}  # fmt: skip
+                 "period": v["subFramePeriodicity"] * 1e-3}
         c, pid = _build_one(f, sources, k, frame, list(notes))
         used.add(pid)
         configs.append(dataclasses.replace(c, subframe=k, subframe_start=start_time))
@@ -343,7 +343,7 @@ def _waveform(f: Fields, prof: dict, at_p: str, loops, complex_beat: bool, what:
     n, fs = prof["samples"], prof["sample_rate"]
     adc_start, ramp = prof["adc_start"], prof["ramp_end"]
     for name, value, kind in (("digOutSampleRate", fs, "sample_rate"),
-                              ("rampEndTime", ramp, "chirp_duration")):  # fmt: skip
+                              ("rampEndTime", ramp, "chirp_duration")):
         try:
             check_range(name, value, kind)
         except ValidationError as exc:
@@ -401,7 +401,7 @@ MAX_SUBFRAMES = 4
 def _unused_profiles(f: Fields, used: set) -> list[str]:
     """A note for each profile no chirp of the frame uses."""
     return [f"{where}: profile {pid} not used by any chirp of the frame"
-            for pid, (_, where) in f.profiles.items() if pid not in used]  # fmt: skip
+            for pid, (_, where) in f.profiles.items() if pid not in used]
 
 
 def _sub_value(f: Fields, key: str, sub: int, default: object):
@@ -468,7 +468,7 @@ def _build_one(f: Fields, sources: tuple[str, ...], sub: int, frame: dict, notes
     if complex_beat is None:
         get("complex", "adcCfg / adcbufCfg (real or complex ADC)")
     waveform = _waveform(f, prof, at_p, frame["loops"], bool(complex_beat),
-                         "subFrameCfg" if sub >= 0 else "frameCfg", notes)  # fmt: skip
+                         "subFrameCfg" if sub >= 0 else "frameCfg", notes)
     adc_start, ramp = prof["adc_start"], prof["ramp_end"]
     interleaved, at_i = _sub_value(f, "interleaved", sub, False)
     interleaved = bool(interleaved)

@@ -61,7 +61,7 @@ def _grid_compiled(win, off, ginv, gain, n_start, best_i, best_j):  # pragma: no
             wr[o0 : o0 + na], wi[o0 : o0 + na], wr[o1 : o1 + na], wi[o1 : o1 + na],
             wr[o2 : o2 + na], wi[o2 : o2 + na], pw[o0 : o0 + na], pw[o1 : o1 + na],
             pw[o2 : o2 + na], ginv[b], gain[b],
-        )  # fmt: skip
+        )
     found = 0
     vals = np.full(n_start, -np.inf)
     for b in range(nb):  # memory order; ties ranked in (a, b) order as the numpy path's

@@ -185,7 +185,7 @@ class _Problem:
 
     def fit(self, r1, dr) -> _Fit:
         return _Fit(self.w, self.x_fit, np.concatenate((r1, dr)), r1.size, self.spread,
-                    self.real, self.a_ref, self.hs, self.floor)  # fmt: skip
+                    self.real, self.a_ref, self.hs, self.floor)
 
     def start(self, guess, r1, dr, only) -> _Fit:
         """Start targets ``only`` from ``guess``, fit, then polish by block coordinates.
@@ -195,7 +195,7 @@ class _Problem:
         interleaved echoes make); rounds repeat while they lower the cost.
         """
         r1, dr = _initial(self.xs, self.w, guess, self.spread, self.a_ref, r1.copy(),
-                          dr.copy(), only)  # fmt: skip
+                          dr.copy(), only)
         f = self.fit(r1, dr)
         if f.t_n < 2:
             return f

@@ -39,7 +39,7 @@ AMBIGUITY_MDL = 10.0
 
 
 def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list,
-                  deadline: float | None = None):  # fmt: skip
+                  deadline: float | None = None):
     """Every set of up to :data:`SEARCH_TARGETS` targets started from a group's peaks.
 
     The other groups' targets stay (refitted jointly), first and in their order. Returns
@@ -61,11 +61,11 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list,
                 break
             g = np.concatenate((r1[keep], combo))
             f = pb.start(g, g.copy(), np.concatenate((dr[keep], np.zeros(k))),
-                         range(len(keep), len(keep) + k))  # fmt: skip
+                         range(len(keep), len(keep) + k))
             tried.append((f.mdl, f, m_k))
         if k <= 2 and not _late(deadline):
             tried += _echo_fits(pb, r1[keep], dr[keep], sorted(cands), k, m_k, NEAR_CELLS,
-                                deadline)  # fmt: skip
+                                deadline)
     tried.sort(key=_rank)
     if _late(deadline):
         return tried[0][1], tried[0][2], [], False
@@ -101,7 +101,7 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list,
         for k in range(1, min(2, len(cands)) + 1):
             m_k = [members[t] for t in keep] + [gi] * k
             tried += _echo_fits(pb, r1[keep], dr[keep], sorted(cands), k, m_k, WIDE_CELLS,
-                                deadline)  # fmt: skip
+                                deadline)
         tried.sort(key=_rank)
     mdl0, f0, m0 = tried[0]
     # an impossible pattern that fits about as well, or better, still says the echoes'
@@ -124,7 +124,7 @@ def _rank(entry) -> tuple:
 
 
 def _echo_fits(pb: _Problem, r1k, drk, peaks: list, k: int, members: list, offsets,
-               deadline: float | None = None) -> list:  # fmt: skip
+               deadline: float | None = None) -> list:
     """The hypotheses ``(mdl, fit, members)`` refined from :func:`_echo_starts`."""
     out = []
     for start in _echo_starts(pb, r1k, drk, peaks, k, offsets):

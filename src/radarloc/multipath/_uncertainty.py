@@ -76,7 +76,7 @@ def _one_echo(pb: _Problem, best: _Fit, t: int) -> tuple[float, float, complex]:
 
 
 def _without_ground_paths(pb: _Problem, best: _Fit, res: HeightResult, unit: float,
-                          skip: np.ndarray | None = None):  # fmt: skip
+                          skip: np.ndarray | None = None):
     """``res`` with no height for the targets whose ground paths the data do not show.
 
     A height needs the mixed and double echoes: where one echo explains a target's data
@@ -207,8 +207,8 @@ def _interpolated_half(steps: list, cost: list, i0: int, c0: float, s2: float) -
             edges.append(steps[i])  # the grid's end (or ACB = AB): as far as it goes
         elif i == i0:
             edges.append(steps[i0] + (steps[j] - steps[i0])
-                         * math.sqrt(s2 / max(cost[j] - c0, s2)))  # fmt: skip
+                         * math.sqrt(s2 / max(cost[j] - c0, s2)))
         else:
             edges.append(steps[i] + (steps[j] - steps[i]) * (level - cost[i])
-                         / max(cost[j] - cost[i], 1e-300))  # fmt: skip
+                         / max(cost[j] - cost[i], 1e-300))
     return 0.5 * (edges[1] - edges[0])

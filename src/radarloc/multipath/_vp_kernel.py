@@ -86,7 +86,7 @@ def _vp_workspace(n, t_n):  # pragma: no cover - numba
         np.empty(nc, np.complex128), np.empty(nc, np.complex128), np.empty(nc, np.complex128),
         np.empty(_SEED), np.empty(_SEED),  # z^j of one column
         np.eye(nc).astype(np.complex128), np.empty((nc, nc), np.complex128),  # I, R^-1
-    )  # fmt: skip
+    )
 
 
 @_accel.kernel
@@ -343,7 +343,7 @@ def _vp_lm_complex(
         ur, rank = _vp_point(
             th, 0, t_n, carrier, slope, fs, light, cost[s : s + 1], am, resid[s : s + 1],
             stack, ws,
-        )  # fmt: skip
+        )
         if max_iter > 0 or need_jac:
             _vp_jacobian(th, 0, t_n, carrier, slope, light, am, jc, ws, ur, rank)
         lam = 1e-3
@@ -365,7 +365,7 @@ def _vp_lm_complex(
                 moved = max(moved, abs(t_try[0, i] - theta[s, i]))
             ur, rank = _vp_point(
                 t_try, 0, t_n, carrier, slope, fs, light, c_try, a_try, r_try, s_try, ws
-            )  # fmt: skip
+            )
             ok = c_try[0] < cost[s]
             gain = cost[s] - c_try[0]
             pred = 0.0

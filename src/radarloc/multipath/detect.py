@@ -120,7 +120,7 @@ def threshold(spec: np.ndarray, pfa: float, dyn: float) -> float | None:
 def detect(
     xs: np.ndarray, w: FMCW, min_range: float, pfa: float, max_spread: float, dyn: float,
     *, with_threshold: bool = False,
-) -> tuple:  # fmt: skip
+) -> tuple:
     """:func:`detect_targets` of validated samples (1-D, finite); also ``a_ref``.
 
     ``a_ref`` is the strongest magnitude of the Hann profile of ``xs`` scaled to a peak

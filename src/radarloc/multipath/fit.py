@@ -120,7 +120,7 @@ def fit_multipath(
 
 def _finish(pb: _Problem, best: _Fit, widen: np.ndarray, unit: float,
             others: tuple | None = None, deadline: float | None = None,
-            ) -> HeightResult:  # fmt: skip
+            ) -> HeightResult:
     """The targets of the fit ``best``, their height sigmas widened by ``widen`` (metres).
 
     ``others``: ``(AB, ACB)`` of objects held out of the fit (their echoes projected out of
@@ -150,7 +150,7 @@ def _finish(pb: _Problem, best: _Fit, widen: np.ndarray, unit: float,
     prof = np.array([_profile_sigma(pb, best, t, hs) for t in range(best.t_n)])
     widen = np.sqrt(widen**2 + prof**2)
     res = _result(best.theta, best.resid, best.amps, best.jac, hs, unit, unresolved, widen,
-                  n=pb.x_fit.shape[0], real=pb.real)  # fmt: skip
+                  n=pb.x_fit.shape[0], real=pb.real)
     skip = unresolved if _late(deadline) else None
     return _without_ground_paths(pb, best, res, unit, skip)
 
@@ -173,12 +173,12 @@ def _checked(samples, w, sensor_height, max_spread) -> tuple[np.ndarray, float, 
 
 def _no_targets(hs: float) -> HeightResult:
     return _result(np.zeros(0), np.zeros(0), np.zeros((0, 3), complex), None, hs, 1.0,
-                   np.zeros(0, bool), np.zeros(0))  # fmt: skip
+                   np.zeros(0, bool), np.zeros(0))
 
 
 def refit_multipath(samples: object, waveform: FMCW, *, sensor_height: float, direct: object,
                     indirect: object, max_spread: float = 1.0,
-                    others: tuple | None = None) -> HeightResult:  # fmt: skip
+                    others: tuple | None = None) -> HeightResult:
     """The exact fit of known targets, started at their echoes: nothing detected or searched.
 
     For samples that hold the targets another fit found (:func:`height_finder` on one
@@ -212,7 +212,7 @@ def _fit_targets(
     xs: np.ndarray, w: FMCW, hs: float, guess: np.ndarray, spread: float, a_ref: float | None,
     *, r_min: float = 0.0, thr: float | None = None, groups: list | None = None,
     deadline: float | None = None,
-) -> HeightResult:  # fmt: skip
+) -> HeightResult:
     """:func:`fit_multipath` of validated arguments, with the number of targets chosen.
 
     ``a_ref`` is :func:`detect`'s (the same profile of the same scaled samples, for a
@@ -251,7 +251,7 @@ def _fit_targets(
                 continue
             kept = [t for t in range(best.t_n) if members[t] != gi]
             best, members, rivals, complete = _search_group(pb, best, members, gi, peaks,
-                                                            deadline)  # fmt: skip
+                                                            deadline)
             # the other groups' targets come first, in their order (see _search_group)
             widen = np.concatenate((widen[kept], np.zeros(best.t_n - len(kept))))
             if rivals:
@@ -275,7 +275,7 @@ def _result(theta, resid, amps, jac, hs, unit, unresolved, widen, *, n=0, real=F
         empty = frozen(np.zeros(0))
         return HeightResult(empty, empty, empty, empty, empty,
                             frozen(np.zeros((0, 3), complex)), frozen(np.zeros(0, np.int64)),
-                            "exact")  # fmt: skip
+                            "exact")
     r1, dr = theta[:t_n], theta[t_n : 2 * t_n]
     n_lin = 6 * t_n  # real linear parameters
     dof = max((n if real else 2 * n) - theta.size - n_lin, 1)
@@ -375,6 +375,6 @@ def height_finder(
     if budget is not None:
         deadline = time.perf_counter() + float(as_float("budget", budget, nonnegative=True))
     guess, a_ref, thr, groups = detect(x, w, r_min, q, spread, DETECT_DYN_DB,
-                                       with_threshold=True)  # fmt: skip
+                                       with_threshold=True)
     return _fit_targets(x, w, hs, guess, spread, a_ref if w.complex_beat else None,
-                        r_min=r_min, thr=thr, groups=groups, deadline=deadline)  # fmt: skip
+                        r_min=r_min, thr=thr, groups=groups, deadline=deadline)

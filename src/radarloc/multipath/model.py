@@ -74,7 +74,7 @@ def vp_eval(
             np.ascontiguousarray(x, np.complex128), np.ascontiguousarray(theta, float), t_n,
             float(w.carrier), float(w.slope), float(w.sample_rate), float(C),
             cost, amps, resid, stack, j_stack, bool(jac),
-        )  # fmt: skip
+        )
         return cost, amps, resid, stack, (j_stack if jac else None)
     e, de, alpha = _model_parts(w, theta, t_n, n, real)
     v = np.concatenate([e.real, -e.imag], axis=-1) if real else e
@@ -140,7 +140,7 @@ def vp_lm(
             np.asarray(lo, float), np.asarray(hi, float), int(max_iter),
             float(xtol * w.range_resolution), float(ftol), float(w.carrier), float(w.slope),
             float(w.sample_rate), float(C), bool(need_jac), theta, cost, amps, resid, jac,
-        )  # fmt: skip
+        )
         return theta, cost, amps, resid, (jac if need_jac else None)
     theta = np.clip(theta0, lo, hi).astype(float)
     cost, amps, resid, stack, jac = vp_eval(w, x, theta, t_n, real, True)

@@ -206,11 +206,11 @@ def _legend_outside(ax) -> None:
     handles, labels = ax.get_legend_handles_labels()
     if handles:
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
-                  fontsize="small")  # fmt: skip
+                  fontsize="small")
 
 
 def plot_objects(objects, *, truth=None, sensors=None, ground_clearance=None,
-                 vehicle_height=None, view="auto", n_sigma=1.0, labels=True, ax=None):  # fmt: skip
+                 vehicle_height=None, view="auto", n_sigma=1.0, labels=True, ax=None):
     """An object list: side view (range, height) or plan view (cross-range, range).
 
     Parameters
@@ -249,7 +249,7 @@ def plot_objects(objects, *, truth=None, sensors=None, ground_clearance=None,
     pos = np.asarray(objects.positions, float)
     side = view == "side" or (view == "auto" and np.isfinite(pos[:, 2]).any())
     (a, b), names = ((1, 2), ("range y (m)", "height z (m)")) if side else (
-        (0, 1), ("cross-range x (m)", "range y (m)"))  # fmt: skip
+        (0, 1), ("cross-range x (m)", "range y (m)"))
     keep = np.isfinite(pos[:, a]) & np.isfinite(pos[:, b])
     ghost = np.asarray(objects.label) == "ghost"
     real = keep & ~ghost
@@ -257,13 +257,13 @@ def plot_objects(objects, *, truth=None, sensors=None, ground_clearance=None,
     out = {"objects": ax.scatter(pos[real, a], pos[real, b], c=c, marker="s", zorder=3)}
     for name in dict.fromkeys(str(t) for t in objects.traversable[real]):  # legend entries
         ax.scatter([], [], c=_TRAV_COLOURS.get(name, "0.5"), marker="s",
-                   label=name.replace("_", " "))  # fmt: skip
+                   label=name.replace("_", " "))
     g = keep & ghost
     out["ghosts"] = (ax.scatter(pos[g, a], pos[g, b], facecolors="none", edgecolors="0.4",
-                                marker="s", label="ghost") if g.any() else None)  # fmt: skip
+                                marker="s", label="ghost") if g.any() else None)
     cov = np.asarray(objects.covariance, float)[:, [a, b]][:, :, [a, b]]
     out["ellipses"] = (plot_covariance(pos[real][:, [a, b]], cov[real], n_sigma=n_sigma, ax=ax,
-                                       color="0.3") if n_sigma > 0 else [])  # fmt: skip
+                                       color="0.3") if n_sigma > 0 else [])
     if out["ellipses"]:
         out["ellipses"][0].set_label(f"{n_sigma:g} sigma")
     out["texts"] = []
@@ -271,7 +271,7 @@ def plot_objects(objects, *, truth=None, sensors=None, ground_clearance=None,
         for i in np.nonzero(keep)[0]:
             out["texts"].append(ax.annotate(f"{i} {objects.label[i]}", (pos[i, a], pos[i, b]),
                                             xytext=(4, 4), textcoords="offset points",
-                                            fontsize="x-small"))  # fmt: skip
+                                            fontsize="x-small"))
     out["truth"] = None
     if truth is not None:
         t = np.asarray(truth, float).reshape(-1, 3)
@@ -283,7 +283,7 @@ def plot_objects(objects, *, truth=None, sensors=None, ground_clearance=None,
     out["lines"], out["velocity"] = [], None
     if side:
         levels = ((0.0, "-", "ground"), (ground_clearance, "--", "ground clearance"),
-                  (vehicle_height, ":", "vehicle height"))  # fmt: skip
+                  (vehicle_height, ":", "vehicle height"))
         for level, style, name in levels:
             if level is not None:
                 out["lines"].append(ax.axhline(level, color="k", ls=style, lw=0.8, label=name))
@@ -297,7 +297,7 @@ def plot_objects(objects, *, truth=None, sensors=None, ground_clearance=None,
             out["velocity"] = ax.quiver(pos[moving, 0], pos[moving, 1], d[:, 0] * v[moving],
                                         d[:, 1] * v[moving], angles="xy", scale_units="xy",
                                         scale=1.0, color="C1", width=0.004,
-                                        label="radial velocity (m/s = m)")  # fmt: skip
+                                        label="radial velocity (m/s = m)")
         ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel(names[0])
     ax.set_ylabel(names[1])
@@ -332,20 +332,20 @@ def plot_range_doppler(detections, *, ax=None, db_range=60.0):
     dv = dop[1] - dop[0] if dop.size > 1 else 1.0
     extent = (r[0] - dr / 2, r[-1] + dr / 2, dop[0] - dv / 2, dop[-1] + dv / 2)
     img = ax.imshow(p, origin="lower", aspect="auto", extent=extent, vmin=top - db_range,
-                    vmax=top, cmap="viridis", interpolation="nearest")  # fmt: skip
+                    vmax=top, cmap="viridis", interpolation="nearest")
     cb = ax.figure.colorbar(img, ax=ax, label="power (dB, channels summed)")
     hit = np.argwhere(rd.power > detections.threshold)
     cfar = ax.scatter(r[hit[:, 1]], dop[hit[:, 0]], s=8, marker=".", c="w", edgecolors="k",
-                      linewidths=0.3, label="above CFAR")  # fmt: skip
+                      linewidths=0.3, label="above CFAR")
     vel = np.asarray(detections.velocity, float)
     y = vel if np.isfinite(v).all() else detections.cell[:, 0] - v.size // 2
     est = ax.scatter(detections.range, y, marker="o", facecolors="none", edgecolors="C3", s=60,
-                     label="detections")  # fmt: skip
+                     label="detections")
     ax.set_xlabel("range (m)")
     ax.set_ylabel("radial velocity (m/s)" if np.isfinite(v).all() else "Doppler bin")
     # above the map (the map is data everywhere, the colour bar is on its right)
     ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=2, borderaxespad=0.0,
-              fontsize="small")  # fmt: skip
+              fontsize="small")
     return {"image": img, "colorbar": cb, "cfar": cfar, "estimates": est}
 
 
@@ -379,11 +379,11 @@ def plot_spectrum(result, *, samples=None, window="hann", ax=None):
         if result.real:
             fr, spec = fr[: m // 2], 2 * spec[: m // 2]
         out["periodogram"] = ax.plot(fr, 20 * np.log10(np.maximum(spec, 1e-300)), color="0.6",
-                                     lw=0.8, label=f"periodogram ({window})")[0]  # fmt: skip
+                                     lw=0.8, label=f"periodogram ({window})")[0]
     level = 20 * np.log10(np.maximum(a * (2 if result.real else 1), 1e-300))
     base = float(level.min() - 20) if level.size else -100.0
     out["stems"] = ax.stem(f, level, bottom=base, linefmt="C3-", markerfmt="C3o",
-                           basefmt=" ", label=f"{result.method} components")  # fmt: skip
+                           basefmt=" ", label=f"{result.method} components")
     ax.set_xlabel("frequency" + (" (Hz)" if result.fs != 1.0 else " (cycles per sample)"))
     ax.set_ylabel("amplitude (dB)")
     _legend_outside(ax)
@@ -412,7 +412,7 @@ def plot_points(result, *, sensors=None, n_sigma=1.0, ax=None):
         out["points"] = ax.scatter(p[:, 0], p[:, 1], marker="s", c="C3", label="fix")
         if n_sigma > 0:
             out["ellipses"] = plot_covariance(p, c[:, :2, :2], n_sigma=n_sigma, ax=ax,
-                                              color="C3")  # fmt: skip
+                                              color="C3")
             if out["ellipses"]:
                 out["ellipses"][0].set_label(f"{n_sigma:g} sigma")
     else:
@@ -421,7 +421,7 @@ def plot_points(result, *, sensors=None, n_sigma=1.0, ax=None):
         p = pts[ok].reshape(-1, 2)
         name = getattr(result, "method", "intersection")
         out["points"] = ax.scatter(p[:, 0], p[:, 1], marker="o", facecolors="none",
-                                   edgecolors="C0", label=f"{name} candidates")  # fmt: skip
+                                   edgecolors="C0", label=f"{name} candidates")
     if sensors is not None:
         sp = np.asarray(sensors, float).reshape(-1, 2)
         out["sensors"] = ax.scatter(sp[:, 0], sp[:, 1], marker="^", c="k", label="sensors")

@@ -191,7 +191,7 @@ class Table1Result:
         k = len(self.heights)
         if ax is None:
             fig, axes = plt.subplots(1, k, figsize=(2.4 * k + 1.6, 3.4), sharey=True,
-                                     squeeze=False)  # fmt: skip
+                                     squeeze=False)
             axes = list(axes[0])
         elif np.ndim(ax) == 0:  # one axes: its figure takes the panels in its place
             fig = ax.figure
@@ -206,7 +206,7 @@ class Table1Result:
                 raise ValidationError(f"ax: give {k} axes, one per height, got {len(axes)}")
         styles = (("Laribi 2017 measured", self.measured, "ks:", {}),
                   ("eq 6, simulated", self.paper_method, "--^", {"color": "C1"}),
-                  ("exact, simulated", self.exact_method, "-o", {"color": "C0"}))  # fmt: skip
+                  ("exact, simulated", self.exact_method, "-o", {"color": "C0"}))
         lines = {name: [] for name, *_ in styles}
         for j, a in enumerate(axes):
             for name, values, fmt, kw in styles:

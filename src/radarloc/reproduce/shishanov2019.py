@@ -100,7 +100,7 @@ class Curves:
         for i, (n, v) in enumerate(self.curves.items()):
             head, _, kind = n.rpartition(" ")
             style = {"lw": max(2.6 - 0.45 * i, 0.8), "ms": max(8.0 - 0.8 * i, 3.0),
-                     "mfc": "none", "zorder": 2 + i}  # fmt: skip
+                     "mfc": "none", "zorder": 2 + i}
             if kind in _KIND_STYLE:  # "<curve> 000|crb|sim": one colour, a style per kind
                 c = colours.setdefault(head, f"C{len(colours)}")
                 mark = marks[len(colours) % len(marks)] if kind == "sim" else ""
@@ -108,7 +108,7 @@ class Curves:
                 lines.append(ax.plot(self.x, v * scale, fmt, color=c, label=n, **style)[0])
             else:
                 lines.append(ax.plot(self.x, v * scale, "-" + marks[i % len(marks)], label=n,
-                                     color=f"C{i % 10}", **style)[0])  # fmt: skip
+                                     color=f"C{i % 10}", **style)[0])
         if self.log_y:
             ax.set_yscale("log")
         ax.set_xlabel(f"{xlab} ({xunit})" if xunit else xlab)

@@ -197,7 +197,7 @@ class Scatterers:
         if len(labels) != pos.shape[0]:
             raise ValidationError(f"{len(labels)} labels for {pos.shape[0]} scatterers")
         vel = np.zeros_like(pos) if self.velocities is None else np.asarray(
-            as_float("velocities", self.velocities), float)  # fmt: skip
+            as_float("velocities", self.velocities), float)
         vel = vel.reshape(-1, 3) if vel.size == pos.size else vel
         if vel.shape != pos.shape:
             raise ValidationError(f"velocities must be ({pos.shape[0]}, 3) m/s, got {vel.shape}")
@@ -217,7 +217,7 @@ class Scatterers:
     def at(self, time: float) -> Scatterers:
         """The points where they are ``time`` seconds on (the same amplitudes and labels)."""
         return Scatterers(self.positions + self.velocities * float(time), self.amplitudes,
-                          self.labels, self.velocities)  # fmt: skip
+                          self.labels, self.velocities)
 
     def __len__(self) -> int:
         return int(self.positions.shape[0])

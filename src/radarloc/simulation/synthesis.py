@@ -153,7 +153,7 @@ def fmcw_beat(
         # checked as the data check them, before any work
         FMCWData(np.zeros((1, p, waveform.chirps_per_frame, waveform.samples_per_chirp),
                           complex if not real else float), waveform, echoes.pairs,
-                 scene.positions, **timing)  # fmt: skip
+                 scene.positions, **timing)
     if scene.scatterers.moving:
         clean = _moving_beat(scene, waveform, echoes.pairs, float(chirp_interval), offsets)
         if real:
@@ -171,7 +171,7 @@ def fmcw_beat(
 
 
 def _moving_beat(scene: Scene, w: FMCW, pairs: np.ndarray, interval: float,
-                 offsets: np.ndarray) -> np.ndarray:  # fmt: skip
+                 offsets: np.ndarray) -> np.ndarray:
     """Complex beats (P, chirps, N) of a scene whose scatterers move (see fmcw_beat)."""
     import dataclasses
 

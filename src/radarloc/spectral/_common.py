@@ -272,7 +272,7 @@ def check_svd_size(what: str, b: int, r: int, c: int, p: int, *, n: int | None =
         f"{what} on {r + c - 1 if n is None else n} samples (a {r} x {c} data matrix)", need,
         "use fewer samples (decimate, or a window of the sweep), a smaller prediction order, "
         "rows or pencil, or method='relax' or 'fft' (O(N log N))",
-    )  # fmt: skip
+    )
     return full
 
 

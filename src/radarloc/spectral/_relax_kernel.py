@@ -600,5 +600,5 @@ def relax_frames(
         flat, yf, yn, tab_m, tab_n, orders.astype(np.int64), int(kmax), cfar is not None,
         float(alpha), int(guard), int(train), int(n_candidates), int(max_iter), float(tol),
         np.asarray(floor, float), freqs, amps, have, n_iter, converged, cost,
-    )  # fmt: skip
+    )
     return freqs, amps, have, n_iter, converged, cost

@@ -35,7 +35,7 @@ def _leftover(flat, freqs, amps, have, cost, rows):
     if rows.size == 0:
         return out
     fit = _component(np.where(have[rows], freqs[rows], 0.0),
-                     np.where(have[rows], amps[rows], 0.0), n, False)  # fmt: skip
+                     np.where(have[rows], amps[rows], 0.0), n, False)
     cells = np.abs(np.fft.fft(flat[rows] - fit, axis=-1)) ** 2
     noise = np.median(cells, axis=-1) / np.log(2.0)
     f = np.where(have[rows], np.mod(freqs[rows], 1.0), np.nan)
@@ -64,7 +64,7 @@ def subspace_starts(flat, freqs, amps, have, cost):
     span = fk[np.arange(b), np.maximum(k_row - 1, 0)] - fk[:, 0]
     gaps = np.concatenate([np.diff(fk, axis=-1), (1.0 - span)[:, None]], axis=-1)
     used = np.concatenate([k_row[:, None] > np.arange(1, have.shape[1])[None, :],
-                           np.ones((b, 1), bool)], axis=-1)  # fmt: skip
+                           np.ones((b, 1), bool)], axis=-1)
     gaps = np.where(used, gaps, np.inf)
     several = np.nonzero(k_row >= 2)[0]
     # two components on one tone (a tenth of a cell apart) mark a minimum RELAX's one-at-a-

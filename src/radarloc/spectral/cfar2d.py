@@ -113,7 +113,7 @@ def cfar_2d(
         padded = _pad(p, outer, circular)
         box = (2 * outer[0] + 1, 2 * outer[1] + 1)
         check_bytes("OS-CFAR training windows", p.size * box[0] * box[1] * 8,
-                    "use method='ca' or fewer training cells")  # fmt: skip
+                    "use method='ca' or fewer training cells")
         win = np.lib.stride_tricks.sliding_window_view(padded, box, axis=(-2, -1))
         keep = np.ones(box, bool)
         keep[t[0] : t[0] + 2 * g[0] + 1, t[1] : t[1] + 2 * g[1] + 1] = False
@@ -154,7 +154,7 @@ def peaks_2d(
     circular = (bool(circular[0]) and p.shape[0] > 2, bool(circular[1]) and p.shape[1] > 2)
     if _accel.available():
         idx = np.argwhere(_k._local_peaks(np.ascontiguousarray(p), np.ascontiguousarray(det),
-                                          *map(bool, circular)))  # fmt: skip
+                                          *map(bool, circular)))
         return idx[np.argsort(-p[idx[:, 0], idx[:, 1]], kind="stable")]
     cand = np.argwhere(det)  # only the detections are compared with their neighbours
     i, j = cand[:, 0], cand[:, 1]

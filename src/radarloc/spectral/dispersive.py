@@ -67,7 +67,7 @@ def fit_dispersive(s: np.ndarray, f: np.ndarray, delay: float, *, iterations: in
         # scaled to the band (a cycle of delay, of drift, a neper of loss over it), so that
         # the solver steps them alike
         return np.array([delay + q[0] / span, q[1] / span**2, q[2] / span**3, q[3] / span,
-                         q[4] / span**2])  # fmt: skip
+                         q[4] / span**2])
 
     def misfit(q):
         e = _model(f, fc, params(q))
@@ -76,7 +76,7 @@ def fit_dispersive(s: np.ndarray, f: np.ndarray, delay: float, *, iterations: in
         return np.concatenate([r.real, r.imag])
 
     sol = scipy.optimize.least_squares(misfit, np.zeros(5), method="lm", max_nfev=iterations * 6,
-                                       xtol=1e-12, ftol=1e-12)  # fmt: skip
+                                       xtol=1e-12, ftol=1e-12)
     p = params(sol.x)
     e = _model(f, fc, p)
     a = complex(np.vdot(e, s) / np.vdot(e, e))

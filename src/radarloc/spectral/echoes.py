@@ -38,7 +38,7 @@ ECHO_FLAGS = {
     "time-domain": "a peak of the windowed impulse response, where the echo model fits no "
                    "physical echo (a lossy or dispersive line): its delay to a tenth of a "
                    "resolution cell",
-}  # fmt: skip
+}
 #: The model is fitted on at most about this many points: a sweep of more is decimated
 #: (every k-th point) after the time-domain look shows where its echoes end, so that the
 #: cost of the fit does not grow with the sweep (the delay window stays twice the echoes').

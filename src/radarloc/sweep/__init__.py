@@ -45,7 +45,7 @@ from .studies import STUDIES, Study, register_study
 __all__ = [
     "SweepSpec", "Task", "run_sweep", "run_task", "STUDIES", "Study", "register_study",
     "dask_client",
-]  # fmt: skip
+]
 
 #: Default trials per task of each study: large enough to amortise Dask's ~1 ms a task,
 #: small enough that a sweep splits into many tasks to balance.
@@ -64,7 +64,7 @@ def _canonical(v):
 def task_identity(study: str, params: dict, seed: int, chunk_trials: int) -> str:
     """Hex name of a grid point's work: study, parameters, seed and chunking (no position)."""
     doc = {"study": study, "params": {k: _canonical(v) for k, v in params.items()},
-           "seed": seed, "chunk_trials": chunk_trials}  # fmt: skip
+           "seed": seed, "chunk_trials": chunk_trials}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
@@ -456,7 +456,7 @@ def _jsonable(v):
 
 #: UDUNITS of a parameter by the suffix of its name.
 _SUFFIX_UNITS = {"_m": "m", "_hz": "Hz", "_s": "s", "_db": "dB", "_deg": "degree",
-                 "_m2": "m2", "_m_s": "m s-1"}  # fmt: skip
+                 "_m2": "m2", "_m_s": "m s-1"}
 
 
 def param_units(name: str) -> str | None:
