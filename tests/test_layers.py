@@ -8,12 +8,13 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "src" / "radarloc"
 #: Top-level modules and subpackages by layer; imports may only go to a lower layer.
 LAYERS = [
     {"errors", "constants", "__init__"},
-    {"limits", "_validation", "_signal", "_accel"},
-    {"waveform", "_linalg_kernel", "results"},
+    {"limits", "_validation", "_accel"},
+    {"_signal", "waveform", "_linalg_kernel"},
+    # a leaf below every result whose .plot() delegates to it (matplotlib imported lazily)
+    {"plotting"},
+    {"results"},
     {"data", "geometry"},
     {"spectral", "analysis", "simulation"},
-    # below the results whose .plot() delegates to it (matplotlib is imported lazily there)
-    {"plotting"},
     {"multipath", "association", "array"},
     {"fmcw"},
     {"pipeline"},
@@ -25,31 +26,13 @@ LAYERS = [
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 
 
-def _delegates(tree: ast.AST) -> set[int]:
-    """Import nodes inside ``.plot()`` delegates (functions named ``plot`` or ``_plot_*``).
-
-    A result's ``.plot()`` only delegates to radarloc.plotting, importing it when a figure
-    is drawn (DESIGN.md): that lazy import is the one upward import the layers allow.
-    """
-    out = set()
-    for fn in ast.walk(tree):
-        if isinstance(fn, ast.FunctionDef) and (fn.name == "plot" or fn.name.startswith("_plot")):
-            out |= {id(n) for n in ast.walk(fn) if isinstance(n, ast.ImportFrom)
-                    and (n.module or "").split(".")[-1] == "plotting"}
-    return out
-
-
 def _imports(path: pathlib.Path) -> set[str]:
-    """Top-level radarloc names a module imports (module level and inside functions).
-
-    ``.plot()`` delegates' imports of radarloc.plotting are left out (:func:`_delegates`).
-    """
+    """Top-level radarloc names a module imports (module level and inside functions)."""
     pkg = list(path.relative_to(ROOT).parent.parts)
     out = set()
     tree = ast.parse(path.read_text())
-    lazy = _delegates(tree)
     for node in ast.walk(tree):
-        if not isinstance(node, ast.ImportFrom) or id(node) in lazy:
+        if not isinstance(node, ast.ImportFrom):
             continue
         if node.level == 0:
             if node.module and node.module.startswith("radarloc."):
@@ -83,22 +66,21 @@ def test_imports_only_go_down():
 
 
 def test_plot_delegates_only_delegate():
-    # where the layers let a .plot() import radarloc.plotting, the function only delegates:
-    # its docstring, the import, one return of a plotting call
+    # a result's .plot() imports radarloc.plotting when a figure is drawn (matplotlib is
+    # imported there) and only delegates: its docstring, the import, one return
     bad = []
     for path in ROOT.rglob("*.py"):
-        top = path.relative_to(ROOT).parts[0].removesuffix(".py")
-        if RANK.get(top, 0) >= RANK["plotting"]:
-            continue  # at or above plotting: an ordinary import
-        tree = ast.parse(path.read_text())
-        lazy = _delegates(tree)
-        for fn in ast.walk(tree):
-            if not isinstance(fn, ast.FunctionDef):
-                continue
-            if not any(id(n) in lazy for n in ast.walk(fn)):
+        if RANK.get(path.relative_to(ROOT).parts[0].removesuffix(".py"), 99) > RANK["pipeline"]:
+            continue  # above the numerical core: figures of their own
+        methods = [f for c in ast.walk(ast.parse(path.read_text())) if isinstance(c, ast.ClassDef)
+                   for f in c.body if isinstance(f, ast.FunctionDef)]
+        for fn in methods:
+            if fn.name != "plot":
                 continue
             body = [n for n in fn.body
                     if not (isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant))]
-            if len(body) != 2 or not isinstance(body[1], ast.Return):
+            if (len(body) != 2 or not isinstance(body[0], ast.ImportFrom)
+                    or (body[0].module or "").split(".")[-1] != "plotting"
+                    or not isinstance(body[1], ast.Return)):
                 bad.append(f"{path.relative_to(ROOT)}:{fn.lineno} {fn.name}")
     assert not bad, bad

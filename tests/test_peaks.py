@@ -14,7 +14,7 @@ from radarloc.spectral import (
     parabolic_interpolation,
     range_profile,
 )
-from radarloc.spectral.peaks import _window
+from radarloc._signal import _window
 
 
 def worst_bias(n, pad, window, log):

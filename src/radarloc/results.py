@@ -41,8 +41,18 @@ class IntersectStatus(enum.IntEnum):
     EMPTY_CONIC = 4
 
 
+class _PointsFigure:
+    """``.plot()`` of a result that holds points (the geometry's results)."""
+
+    def plot(self, sensors=None, *, ax=None, **options):
+        """:func:`radarloc.plotting.plot_points` of these points (matplotlib needed)."""
+        from .plotting import plot_points
+
+        return plot_points(self, sensors=sensors, ax=ax, **options)
+
+
 @dataclass(frozen=True, eq=False)
-class IntersectionResult:
+class IntersectionResult(_PointsFigure):
     """Intersection points of two conics.
 
     Attributes
@@ -72,7 +82,7 @@ class IntersectionResult:
 
 
 @dataclass(frozen=True, eq=False)
-class TrilaterationResult:
+class TrilaterationResult(_PointsFigure):
     """Candidate positions from a closed-form trilateration method (Shishanov 2019, Sect III).
 
     Attributes
@@ -104,7 +114,7 @@ class TrilaterationResult:
 
 
 @dataclass(frozen=True, eq=False)
-class MultilaterationResult:
+class MultilaterationResult(_PointsFigure):
     """Weighted least-squares position fix from :func:`radarloc.geometry.multilaterate`.
 
     Attributes
@@ -199,6 +209,12 @@ class SpectralResult:
         out = np.einsum("...k,...kn->...n", a, np.exp(z))
         return 2.0 * out.real if self.real else out
 
+    def plot(self, samples=None, *, ax=None, **options):
+        """:func:`radarloc.plotting.plot_spectrum` of these components (matplotlib needed)."""
+        from .plotting import plot_spectrum
+
+        return plot_spectrum(self, samples=samples, ax=ax, **options)
+
 
 class HeightStatus(enum.IntEnum):
     """Per-target outcome of the multipath height finders."""
@@ -285,6 +301,12 @@ class HeightResult:
         order = np.argsort(d, kind="stable")
         return HeightResult(*(frozen(np.asarray(v)[order]) for v in cols), method=self.method)
 
+    def plot(self, samples, waveform, *, ax=None):
+        """:func:`radarloc.plotting.plot_height_finder` of these heights on ``samples``."""
+        from .plotting import plot_height_finder
+
+        return plot_height_finder(samples, waveform, self, ax=ax)
+
 
 def short_repr(obj: object) -> str:
     """``Name(field=value, array=<complex128 (1, 8, 16, 256)>, ...)``: arrays by shape.
@@ -320,27 +342,6 @@ TrilaterationResult.__repr__ = short_repr  # type: ignore[method-assign]
 MultilaterationResult.__repr__ = short_repr  # type: ignore[method-assign]
 SpectralResult.__repr__ = short_repr  # type: ignore[method-assign]
 HeightResult.__repr__ = short_repr  # type: ignore[method-assign]
-
-
-def _plot_points(self, sensors=None, *, ax=None, **options):
-    """:func:`radarloc.plotting.plot_points` of these points (matplotlib needed)."""
-    from .plotting import plot_points
-
-    return plot_points(self, sensors=sensors, ax=ax, **options)
-
-
-def _plot_spectrum(self, samples=None, *, ax=None, **options):
-    """:func:`radarloc.plotting.plot_spectrum` of these components (matplotlib needed)."""
-    from .plotting import plot_spectrum
-
-    return plot_spectrum(self, samples=samples, ax=ax, **options)
-
-
-def _plot_heights(self, samples, waveform, *, ax=None):
-    """:func:`radarloc.plotting.plot_height_finder` of these heights on ``samples``."""
-    from .plotting import plot_height_finder
-
-    return plot_height_finder(samples, waveform, self, ax=ax)
 
 
 @dataclass(frozen=True, eq=False)
@@ -523,11 +524,3 @@ class ObjectList:
             self.snr_db[keep],
             self.slant_range[keep],
         )
-
-
-# the results delegate their figures to radarloc.plotting, imported only when one is drawn
-IntersectionResult.plot = _plot_points  # type: ignore[attr-defined]
-TrilaterationResult.plot = _plot_points  # type: ignore[attr-defined]
-MultilaterationResult.plot = _plot_points  # type: ignore[attr-defined]
-SpectralResult.plot = _plot_spectrum  # type: ignore[attr-defined]
-HeightResult.plot = _plot_heights  # type: ignore[attr-defined]

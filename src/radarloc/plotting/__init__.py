@@ -43,7 +43,7 @@ def plot_range_profile(samples, waveform, *, estimate=None, window="hann", n_fft
     dict
         ``{"profile": Line2D, "estimates": [Line2D, ...]}``.
     """
-    from ..spectral import range_profile
+    from .._signal import range_profile
 
     ax = _axes(ax)
     x = np.asarray(samples)
@@ -364,7 +364,7 @@ def plot_spectrum(result, *, samples=None, window="hann", ax=None):
     dict
         ``{"stems": StemContainer, "periodogram": Line2D or None}``.
     """
-    from ..spectral import range_profile
+    from .._signal import range_profile
 
     ax = _axes(ax)
     f = np.asarray(result.frequencies, float)[np.asarray(result.valid, bool)]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .relax import _component, _phasors, _polish
+from ._relax_polish import _component, _phasors, _polish
 
 __all__ = ["subspace_starts", "MAX_RESTART_SAMPLES"]
 

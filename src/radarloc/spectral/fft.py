@@ -7,6 +7,7 @@ from typing import Literal
 import numpy as np
 import scipy.fft
 
+from .._signal import _n_fft, _window
 from ..errors import ValidationError
 from ..results import SpectralResult
 from ._common import (
@@ -18,7 +19,7 @@ from ._common import (
     smooth_length,
 )
 from .order import resolve_orders
-from .peaks import _n_fft, _window, find_peaks, parabolic_interpolation
+from .peaks import find_peaks, parabolic_interpolation
 
 __all__ = ["fft_peaks"]
 

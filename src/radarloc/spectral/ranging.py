@@ -41,7 +41,7 @@ class RangeResult:
 
 
 def _run(x: np.ndarray, method: str, order: object, options: dict) -> SpectralResult:
-    from . import estimate
+    from .registry import estimate
 
     return estimate(x, method, order, **options)
 
