@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from radarloc import ValidationError
+from radarloc._signal import _window
 from radarloc.spectral import (
     adaptive_threshold,
     cfar,
@@ -14,7 +15,6 @@ from radarloc.spectral import (
     parabolic_interpolation,
     range_profile,
 )
-from radarloc._signal import _window
 
 
 def worst_bias(n, pad, window, log):
