@@ -109,7 +109,6 @@ def test_interrupt_turned_into_an_import_error_still_exits_130(monkeypatch, caps
         except KeyboardInterrupt as exc:
             raise ImportError("initialization failed") from exc
 
-    monkeypatch.setattr(cli, "_cmd_validate", boom)
     parser = cli._parser()
     monkeypatch.setattr(cli, "_parser", lambda: parser)
     for action in parser._subparsers._group_actions[0].choices.values():

@@ -84,3 +84,56 @@ def test_plot_delegates_only_delegate():
                     or not isinstance(body[1], ast.Return)):
                 bad.append(f"{path.relative_to(ROOT)}:{fn.lineno} {fn.name}")
     assert not bad, bad
+
+
+def _module_imports() -> dict[str, set[str]]:
+    """Every module's radarloc imports, module level and inside functions, by module name.
+
+    ``from . import x`` names the submodule ``x`` where it is one; anything else names the
+    module it comes from (a package: its ``__init__``).
+    """
+    graph = {}
+    for path in ROOT.rglob("*.py"):
+        parts = list(path.relative_to(ROOT.parent).with_suffix("").parts)
+        pkg = parts[:-1]  # the package a relative import starts from
+        name = ".".join(pkg if parts[-1] == "__init__" else parts)
+        edges = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            if node.level:
+                base = pkg[: len(pkg) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if not target.startswith("radarloc"):
+                continue
+            for a in node.names:
+                sub = pathlib.Path(ROOT.parent, *f"{target}.{a.name}".split("."))
+                is_mod = sub.with_suffix(".py").exists() or (sub / "__init__.py").exists()
+                edges.add(f"{target}.{a.name}" if is_mod else target)
+        graph[name] = edges - {name}
+    return graph
+
+
+def test_no_module_imports_one_that_imports_it_back():
+    # (a package's __init__ importing its submodules is the one direction allowed: a
+    # submodule does not import from its own package's __init__)
+    graph = _module_imports()
+    state, loops = {}, []
+
+    def visit(v, stack):
+        state[v] = 1
+        stack.append(v)
+        for w in sorted(graph.get(v, ())):
+            if state.get(w) == 1:
+                loops.append(stack[stack.index(w):] + [w])
+            elif w not in state:
+                visit(w, stack)
+        stack.pop()
+        state[v] = 2
+
+    for v in sorted(graph):
+        if v not in state:
+            visit(v, [])
+    assert not loops, loops

@@ -8,7 +8,7 @@ import csv
 import json
 import sys
 
-from . import _WRITTEN, _extra_missing, _progress_bar, _require, _status, png_bytes
+from ._common import _WRITTEN, _extra_missing, _progress_bar, _require, _status, png_bytes
 
 __all__ = ["cmd_record", "cmd_calibrate"]
 

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import textwrap
 import time
 
-__all__ = ["REPRODUCTIONS", "reproductions", "run_reproduction"]
+from . import _options as opt
+from ._common import QUIET, SEED
+
+__all__ = ["REPRODUCTIONS", "reproductions", "run_reproduction", "add_parser", "run"]
 
 #: Reproduction name -> what it shows (the parser's choices and help; nothing imported).
 REPRODUCTIONS = {
@@ -64,9 +68,49 @@ def reproductions() -> dict:
     }
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
+def add_parser(command) -> argparse.ArgumentParser:
+    """The ``reproduce`` command's options (``command(name, help, ...)`` makes its parser)."""
+    p = command(
+        "reproduce",
+        "reproduce a paper's table or figure by simulation (or all of them)",
+        textwrap.fill(
+            "Print a paper's result beside ours; --out writes NAME.csv and NAME.png (and a "
+            "manifest). 'all' runs every one and writes to --out (radarloc-reproduce if not "
+            "given).",
+            88,
+        )
+        + "\n\n"
+        + "\n".join(f"  {k}: {v}" for k, v in REPRODUCTIONS.items()),
+        raw=True,
+    )
+    p.add_argument("name", choices=[*REPRODUCTIONS, "all"], metavar="NAME",
+                   help="a reproduction (listed above) or all")
+    p.add_argument(
+        "--estimates",
+        type=opt.bounded_int(1, 1_000_000),
+        default=None,
+        help="Monte Carlo size: estimates per cell (laribi-table1, default 10), scenes per "
+        "size (rabe-fig8, default 20), sweeps per point (shishanov-fig9/10: 100, fig12: 20)",
+    )
+    p.add_argument("--seed", default=0, **SEED)
+    p.add_argument("--out", "--output", default=None, help="folder for NAME.csv + NAME.png")
+    p.add_argument("--force", action="store_true", help="overwrite another run's output folder")
+    p.add_argument(
+        "--snr-db",
+        type=opt.bounded_float(-50.0, 150.0, unit="dB"),
+        default=None,
+        help="per-sample SNR in dB (laribi-table1: direct echo at 5 m, default from the radar "
+        "equation, 22.7 dB; simulated stack figures: per frequency point, default 30)",
+    )
+    p.add_argument("--format", choices=("table", "json"), default="table",
+                   help="what to print: the paper's table beside ours, or its rows as JSON")
+    p.add_argument("--quiet", "-q", **QUIET)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
     """Print each reproduction; with ``--out`` write NAME.csv and NAME.png (a manifest last)."""
-    from . import _WRITTEN, _extra_missing, _progress_bar, _status, png_bytes
+    from ._common import _WRITTEN, _extra_missing, _progress_bar, _status, png_bytes
 
     names = list(REPRODUCTIONS) if args.name == "all" else [args.name]
     if args.name == "all" and args.out is None:

@@ -7,11 +7,111 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from . import _WRITTEN, _extra_missing, _require, _status, png_bytes
+from . import _options as opt
+from ._common import (
+    _WRITTEN,
+    QUIET,
+    SEED,
+    _extra_missing,
+    _require,
+    _status,
+    capture_options,
+    png_bytes,
+)
 
-__all__ = ["cmd_run"]
+__all__ = ["add_parser", "run"]
 
 _FILES = ("results.json", "objects.csv", "objects.png")
+
+
+def add_parser(command) -> argparse.ArgumentParser:
+    """The ``run`` command's options (``command(name, help, ...)`` makes its parser)."""
+    p = command(
+        "run",
+        "the main job: data -> labelled objects (built-in scene, a scenario or a file)",
+        "Locate objects: simulate the built-in scene (no arguments) or a scenario TOML, or "
+        "process recorded data (--data). Prints the objects beside the truth and writes "
+        "results.json, objects.csv, objects.png and manifest.json (written last: which run "
+        "made the folder, every file's checksum) to --out. Positions: x cross-range, y "
+        "range, z height, metres.",
+    )
+    p.add_argument(
+        "scenario", nargs="?", default=None,
+        help="scenario TOML (docs/scenario.md); omit for the built-in scene",
+    )
+    p.add_argument(
+        "--data",
+        default=None,
+        help="recorded data instead of a simulation: .npz / .h5 (radarloc layout) or a TI "
+        "DCA1000 .bin capture (with --radar-config, or a scenario giving its waveform and "
+        "tx/rx antennas)",
+    )
+    p.add_argument(
+        "--radar-config", action="append", default=None, metavar="FILE",
+        help="the radar's TI configuration for a .bin capture: an mmWave SDK profile .cfg or "
+        "an mmWave Studio .mmwave.json (repeat to add the capture's .setup.json). Every frame "
+        "is processed, needing no scenario: objects.jsonl, objects.csv, summary.json",
+    )
+    capture_options(p)
+    p.add_argument(
+        "--sensor-height", type=opt.bounded_float(0.0, 100.0, unit="m", lo_open=True),
+        default=None, metavar="M",
+        help="mounting height of the radar above the ground, metres: multipath heights need "
+        "it; without it a capture's detections are listed with range, direction and velocity",
+    )
+    p.add_argument(
+        "--frame-budget-ms", type=opt.frame_budget, default=None, metavar="MS",
+        help="time a capture's frame may spend on heights: ms, 'frame' (the profile's frame "
+        "period) or 'off' (no limit, the default: the same numbers on any machine); what a "
+        "budget leaves unsearched is reported ambiguous, with no height",
+    )
+    p.add_argument(
+        "--frames", type=opt.frame_range, default=None, metavar="START:STOP",
+        help="frames to process (0-based, STOP excluded; either may be left out)",
+    )
+    p.add_argument(
+        "--workers", type=opt.bounded_int(1, 1024), default=None,
+        help="process frames on an embedded Dask LocalCluster of this many workers",
+    )
+    p.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS",
+        help="process frames on an existing Dask scheduler, tcp://HOST:PORT",
+    )
+    p.add_argument(
+        "--netcdf", action="store_true",
+        help="also write objects.nc (xarray / NetCDF-4, CF units) with --radar-config",
+    )
+    p.add_argument(
+        "--allow-external-data",
+        action="store_true",
+        help="let an HDF5 file's samples come from other files (external links, external or "
+        "virtual storage); refused by default: radarloc reads only the file it is given",
+    )
+    p.add_argument(
+        "--drop-partial",
+        action="store_true",
+        help="drop a trailing incomplete frame of a DCA1000 capture instead of failing",
+    )
+    p.add_argument("--out", "--output", default="radarloc-out", help="output folder")
+    p.add_argument(
+        "--force", action="store_true",
+        help="overwrite an output folder that holds another run's results",
+    )
+    p.add_argument(
+        "--seed", default=None,
+        **{**SEED, "help": "seed of the noise (0 to 2^63 - 1); overrides a scenario's "
+           "[simulation] seed; the built-in scene's default is 0"},
+    )
+    p.add_argument(
+        "--format", choices=("table", "json", "csv"), default="table",
+        help="what to print on stdout; the files are written either way",
+    )
+    p.add_argument("--quiet", "-q", **QUIET)
+    p.add_argument(
+        "--verbose", "-v", action="store_true",
+        help="list every profile command that does not change the capture (one line each)",
+    )
+    return p
 
 
 def _table(title: str, objs, truth_labels, truth_pos) -> list[str]:
@@ -105,7 +205,7 @@ def _identity(args: argparse.Namespace) -> dict:
     return run
 
 
-def cmd_run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     """Locate the objects of the built-in scene, a scenario or a recording; write the files."""
     from ..io.outdir import OutputFolder
 
@@ -113,7 +213,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         from ._record import cmd_record
 
         return cmd_record(args)
-    for opt, value in (("--board", args.board), ("--layout", args.layout),
+    for flag, value in (("--board", args.board), ("--layout", args.layout),
                        ("--frames", args.frames),
                        ("--workers", args.workers), ("--scheduler", args.scheduler),
                        ("--sensor-height", args.sensor_height),
@@ -122,7 +222,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if value is not None:
             from ..errors import ValidationError
 
-            raise ValidationError(f"{opt} is for a capture read with --radar-config")
+            raise ValidationError(f"{flag} is for a capture read with --radar-config")
 
     sc = None
     if args.scenario is not None:

@@ -7,14 +7,52 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
+from . import _options as opt
+from ._common import _WRITTEN, QUIET, _extra_missing, _progress_bar, _require, _status
 
-from . import _WRITTEN, _extra_missing, _progress_bar, _require, _status
-
-__all__ = ["cmd_sweep"]
+__all__ = ["add_parser", "run"]
 
 
-def cmd_sweep(args: argparse.Namespace) -> int:
+def add_parser(command) -> argparse.ArgumentParser:
+    """The ``sweep`` command's options (``command(name, help, ...)`` makes its parser)."""
+    p = command(
+        "sweep",
+        "Monte Carlo parameter sweep (embedded Dask cluster or an existing scheduler)",
+        "Run a sweep TOML (docs/sweeps.md): a grid of study parameters x trials. Finished "
+        "tasks are kept in --out/tasks, so an interrupted sweep re-run with the same --out "
+        "computes only what is missing; results go to --out/sweep.nc and sweep.csv.",
+    )
+    p.add_argument("spec", nargs="?", default=None, help="sweep TOML file")
+    p.add_argument("--out", "--output", default="radarloc-sweep", help="output folder")
+    p.add_argument(
+        "--scheduler",
+        default="auto",
+        help="auto (in-process for one task, else a LocalCluster), inprocess, local, or a "
+        "Dask scheduler address tcp://HOST:PORT",
+    )
+    p.add_argument(
+        "--workers", type=opt.bounded_int(1, 1024), default=None,
+        help="LocalCluster workers (default: the machine's cores)",
+    )
+    p.add_argument(
+        "--retries", type=opt.bounded_int(0, 100), default=2, help="retries of a failing task"
+    )
+    p.add_argument("--list", action="store_true", help="list the studies and their parameters")
+    p.add_argument(
+        "--format", choices=("table", "json"), default="table",
+        help="what to print: the table (units in the headers) or JSON",
+    )
+    p.add_argument(
+        "--plot", action="store_true",
+        help="also write sweep.png: --metric against the grid's numeric parameter",
+    )
+    p.add_argument("--metric", default=None,
+                    help="the metric --plot draws (default: the study's first)")
+    p.add_argument("--quiet", "-q", **QUIET)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
     """Run a sweep TOML; on an interruption, say how much of it the store holds."""
     _require("xarray", "sweep", "Sweeps")
     from ..errors import ValidationError
@@ -120,6 +158,8 @@ def _run(args, spec, scheduler, out, store) -> int:
 
 
 def _plot(args, ds, out) -> None:
+    import numpy as np
+
     """sweep.png: a metric against the grid's numeric parameter, a line per other value."""
     missing = _extra_missing("matplotlib", "plot", "sweep --plot")
     if missing:
@@ -127,7 +167,7 @@ def _plot(args, ds, out) -> None:
         return
     from ..errors import ValidationError
     from ..io.results import atomic_write_bytes
-    from . import png_bytes
+    from ._common import png_bytes
 
     metric = args.metric or next(iter(ds.data_vars))
     if metric not in ds.data_vars:
