@@ -137,3 +137,22 @@ def test_no_module_imports_one_that_imports_it_back():
         if v not in state:
             visit(v, [])
     assert not loops, loops
+
+
+def test_files_and_functions_stay_small():
+    # (CONTRIBUTING.md: a file over 600 lines or a function over 120 lines of body is split
+    # by role)
+    big, long_ = [], []
+    for path in ROOT.rglob("*.py"):
+        text = path.read_text()
+        if text.count("\n") > 600:
+            big.append(str(path.relative_to(ROOT)))
+        for fn in ast.walk(ast.parse(text)):
+            if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            body = fn.body
+            doc = isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+            first = body[1] if doc and len(body) > 1 else body[0]
+            if fn.end_lineno - first.lineno + 1 > 120:
+                long_.append(f"{path.relative_to(ROOT)}:{fn.name}")
+    assert not big and not long_, (big, long_)

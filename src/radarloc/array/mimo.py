@@ -338,43 +338,9 @@ def detect_mimo(
         vel, vel_std = np.full(k_p, np.nan), np.full(k_p, np.nan)
     noise_amp = var / (m * n)
     snr_db = 10 * np.log10(np.maximum(snr_sample * m * n, 1e-300))
-    if elevation:  # a 2-D array: azimuth and elevation together, from every channel
-        found = []
-        for i in range(k_p):
-            d2 = direction_2d(amps[i : i + 1], virtual[:, [0, 2]], lam_e[i], noise_amp)
-            su, sw = np.sqrt(np.diag(d2.covariance[0]))
-            found.append([(float(d2.u[0]), float(su), bool(d2.ambiguous[0]), float(d2.w[0]),
-                           float(sw))])
-    elif angle == "fft":
-        # the beamformer's maximum is a spatial frequency (cycles a metre): one scan of
-        # every peak at the radar's wavelength, each direction cosine at its own
-        az = azimuth(amps[:, row], xs, lam, noise_amp)
-        scale = lam_e / lam
-        found = [[(float(np.clip(az.u[i] * scale[i], -1, 1)), float(az.u_std[i] * scale[i]),
-                   bool(az.ambiguous[i]), np.nan, np.nan)] for i in range(k_p)]
-    else:
-        found = [[(*t, np.nan, np.nan) for t in _directions(amps[i, row], xs, lam_e[i],
-                                                             noise_amp, angle)]
-                 for i in range(k_p)]
-    out = []
-    for i in range(k_p):
-        for u, u_std, amb, el, el_std in found[i]:
-            out.append((rng_m[i], rng_std[i], vel[i], vel_std[i], u, u_std, snr_db[i], dd[i],
-                        rr[i], amb or bool(doubt[i]), amps[i], el, el_std))
-    k = len(out)
-    cols = list(zip(*out, strict=True)) if k else [()] * 13
-
-    def col(i, dtype=float):
-        return np.asarray(cols[i], dtype) if k else np.zeros(0, dtype)
-
-    return MIMODetections(
-        range=col(0), range_std=col(1), velocity=col(2), velocity_std=col(3),
-        u=col(4), u_std=col(5), snr_db=col(6),
-        cell=np.column_stack([col(7, int), col(8, int)]) if k else np.zeros((0, 2), int),
-        ambiguous=col(9, bool),
-        amplitudes=np.asarray(cols[10], complex) if k else np.zeros((0, ch.size), complex),
-        map=rd, threshold=res.threshold, w=col(11), w_std=col(12),
-    )
+    found = _directions_of(amps, virtual, row, elevation, angle, lam, lam_e, noise_amp)
+    return _detections(found, rng_m, rng_std, vel, vel_std, snr_db, dd, rr, doubt, amps, rd,
+                       res.threshold, ch.size)
 
 
 #: A Doppler alias fits the channels' TDM phases better than every other by this many
@@ -472,3 +438,58 @@ def _directions(z: np.ndarray, xs: np.ndarray, lam: float, noise_amp: float, ang
             return out
     az = azimuth(z[None, :], xs, lam, noise_amp)
     return [(float(az.u[0]), float(az.u_std[0]), bool(az.ambiguous[0]))]
+
+
+def _directions_of(amps, virtual, row, elevation: bool, angle: str, lam: float, lam_e,
+                   noise_amp: float) -> list:
+    """Each peak's directions ``[(u, u_std, ambiguous, w, w_std), ...]`` from its amplitudes.
+
+    A 2-D array: azimuth and elevation together from every channel; else the virtual row's
+    beamformer (``angle='fft'``) or a super-resolution estimator (one or more directions).
+    """
+    k_p = amps.shape[0]
+    xs = virtual[row, 0]
+    if elevation:  # a 2-D array: azimuth and elevation together, from every channel
+        found = []
+        for i in range(k_p):
+            d2 = direction_2d(amps[i : i + 1], virtual[:, [0, 2]], lam_e[i], noise_amp)
+            su, sw = np.sqrt(np.diag(d2.covariance[0]))
+            found.append([(float(d2.u[0]), float(su), bool(d2.ambiguous[0]), float(d2.w[0]),
+                           float(sw))])
+    elif angle == "fft":
+        # the beamformer's maximum is a spatial frequency (cycles a metre): one scan of
+        # every peak at the radar's wavelength, each direction cosine at its own
+        az = azimuth(amps[:, row], xs, lam, noise_amp)
+        scale = lam_e / lam
+        found = [[(float(np.clip(az.u[i] * scale[i], -1, 1)), float(az.u_std[i] * scale[i]),
+                   bool(az.ambiguous[i]), np.nan, np.nan)] for i in range(k_p)]
+    else:
+        found = [[(*t, np.nan, np.nan) for t in _directions(amps[i, row], xs, lam_e[i],
+                                                             noise_amp, angle)]
+                 for i in range(k_p)]
+    return found
+
+
+def _detections(found, rng_m, rng_std, vel, vel_std, snr_db, dd, rr, doubt, amps, rd, threshold,
+                n_ch: int) -> MIMODetections:
+    """The peaks' estimates as :class:`MIMODetections`: one row per direction found."""
+    k_p = len(found)
+    out = []
+    for i in range(k_p):
+        for u, u_std, amb, el, el_std in found[i]:
+            out.append((rng_m[i], rng_std[i], vel[i], vel_std[i], u, u_std, snr_db[i], dd[i],
+                        rr[i], amb or bool(doubt[i]), amps[i], el, el_std))
+    k = len(out)
+    cols = list(zip(*out, strict=True)) if k else [()] * 13
+
+    def col(i, dtype=float):
+        return np.asarray(cols[i], dtype) if k else np.zeros(0, dtype)
+
+    return MIMODetections(
+        range=col(0), range_std=col(1), velocity=col(2), velocity_std=col(3),
+        u=col(4), u_std=col(5), snr_db=col(6),
+        cell=np.column_stack([col(7, int), col(8, int)]) if k else np.zeros((0, 2), int),
+        ambiguous=col(9, bool),
+        amplitudes=np.asarray(cols[10], complex) if k else np.zeros((0, n_ch), complex),
+        map=rd, threshold=threshold, w=col(11), w_std=col(12),
+    )

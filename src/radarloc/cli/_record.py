@@ -158,15 +158,12 @@ def cmd_record(args: argparse.Namespace) -> int:
     ``--out``); on Dask every capture's frames share the workers.
     """
     import contextlib
-    import os
     from pathlib import Path
 
-    from .. import __version__
     from ..errors import ValidationError
     from ..io import open_dca1000, read_ti_config
     from ..io.outdir import OutputFolder
     from ..io.recording import FrameJournal, file_identity, process_captures
-    from ..pipeline import PipelineConfig
 
     if args.data is None:
         raise ValidationError("--radar-config needs --data CAPTURE.bin or a folder of them")
@@ -196,17 +193,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     if args.scheduler is not None or (args.workers or 1) > 1:
         _require("distributed", "sweep", "--workers and --scheduler")
         scheduler = args.scheduler or "local"
-    if args.sensor_height is None:  # ranges, directions and velocities; no heights
-        pipe_cfg = PipelineConfig(height="none")
-        _status(args, "radarloc: note: no --sensor-height: every detection is listed with its "
-                "range, direction and radial velocity, z from elevation (from the radar) where "
-                "the array has it; multipath heights need the radar's height above the ground")
-    else:
-        budget = args.frame_budget_ms  # None: no limit (results independent of the machine)
-        if budget == "frame":  # an answer at the frame rate
-            budget = config.frame_period * 1e3 if config.frame_period > 0 else None
-        pipe_cfg = PipelineConfig(sensor_height=float(args.sensor_height),
-                                  frame_budget=None if budget is None else budget * 1e-3)
+    pipe_cfg = _pipeline_config(args, config)
     with contextlib.ExitStack() as stack:
         top = None
         if folder or len(subs) > 1:
@@ -243,67 +230,105 @@ def cmd_record(args: argparse.Namespace) -> int:
         )
         docs = []
         for (f, journal, stop, m), out, res, cap in zip(jobs, outs, results, caps, strict=True):
-            summary = _csv_and_summary(out, journal)
-            if args.netcdf:
-                from ..io.recording import objects_dataset
-                from ..io.sweep import save_sweep
-
-                save_sweep(objects_dataset(journal.records()), out.path / "objects.nc")
-                out.adopt("objects.nc")
-                _WRITTEN.append(str(out.path / "objects.nc"))
-            journal.finish()
-            out.adopt("objects.jsonl")
-            rate = res["frames"] / res["seconds"] if res["seconds"] > 0 else float("nan")
-            doc = {
-                "radarloc": __version__,
-                "data": str(f),
-                "subframe": m.get("subframe"),
-                "radar_config": [str(p) for p in args.radar_config],
-                "capture": res["capture"],
-                "config": repr(cap.config),
-                "frames": [start, stop],
-                "frames_processed_now": res["frames"],
-                "frames_resumed": res["resumed"],
-                "seconds": round(res["seconds"], 3),
-                "frames_per_second": round(rate, 2) if rate == rate else None,
-                "report": res["report"],
-                "summary": summary,
-            }
-            out.write("summary.json", json.dumps(doc, indent=1) + "\n")
-            _WRITTEN.extend(str(out.path / n) for n in _FILES)
-            _range_doppler_png(args, out, cap, start)
-            _WRITTEN.append(str(out.commit()))
-            docs.append(doc)
-            s = summary
-            what = f if "subframe" not in m else f"{f} sub-frame {m['subframe']}"
-            print(
-                f"radarloc run: {what}: {s['frames']} frames ({res['frames']} now, "
-                f"{res['resumed']} resumed, {rate:.1f} frames/s), {s['objects']} objects "
-                f"({', '.join(f'{k} {v}' for k, v in s['traversable'].items()) or 'none'}); "
-                f"{s['frames_with_lost_chirps']} frames with lost chirps"
-            )
-            period = cap.config.frame_period if cap.config is not None else 0.0
-            if pipe_cfg.frame_budget is None and period > 0 and res["frames"] and rate < 1 / period:
-                _status(args, f"radarloc: note: {rate:.1f} frames/s against the radar's "
-                        f"{1 / period:.1f}: --frame-budget-ms frame keeps each frame to its "
-                        "period (heights it leaves unsearched are reported ambiguous)")
+            docs.append(_finish_capture(args, f, journal, stop, m, out, res, cap, start,
+                                        pipe_cfg))
         if top is not None:
-            total = {k: sum(d["summary"][k] for d in docs)
-                     for k in ("frames", "objects", "frames_with_lost_chirps")}
-            seconds = results[0]["seconds"] if results else 0.0
-            now = sum(r["frames"] for r in results)
-            top.write("summary.json", json.dumps({
-                "radarloc": __version__, "data_folder": str(args.data),
-                "captures": [{"data": d["data"], "subframe": d["subframe"],
-                              "folder": os.path.relpath(o.path, top.path),
-                              "summary": d["summary"]} for d, o in zip(docs, outs, strict=True)],
-                "total": total, "seconds": round(seconds, 3),
-                "frames_per_second": round(now / seconds, 2) if seconds > 0 else None,
-            }, indent=1) + "\n")
-            _WRITTEN.append(str(top.path / "summary.json"))
-            _WRITTEN.append(str(top.commit()))
+            _write_top(args, top, docs, outs, results)
     _status(args, f"wrote {', '.join(_WRITTEN)}")
     return 0
+
+
+def _pipeline_config(args: argparse.Namespace, config):
+    """The pipeline a capture runs: heights with --sensor-height (and its frame budget)."""
+    from ..pipeline import PipelineConfig
+
+    if args.sensor_height is None:  # ranges, directions and velocities; no heights
+        pipe_cfg = PipelineConfig(height="none")
+        _status(args, "radarloc: note: no --sensor-height: every detection is listed with its "
+                "range, direction and radial velocity, z from elevation (from the radar) where "
+                "the array has it; multipath heights need the radar's height above the ground")
+    else:
+        budget = args.frame_budget_ms  # None: no limit (results independent of the machine)
+        if budget == "frame":  # an answer at the frame rate
+            budget = config.frame_period * 1e3 if config.frame_period > 0 else None
+        pipe_cfg = PipelineConfig(sensor_height=float(args.sensor_height),
+                                  frame_budget=None if budget is None else budget * 1e-3)
+    return pipe_cfg
+
+
+def _finish_capture(args, f, journal, stop, m, out, res, cap, start, pipe_cfg) -> dict:
+    """One capture's files once its frames are done, and its line on stdout.
+
+    CSV, NetCDF, summary, figure and manifest; returns the summary document.
+    """
+    from .. import __version__
+
+    summary = _csv_and_summary(out, journal)
+    if args.netcdf:
+        from ..io.recording import objects_dataset
+        from ..io.sweep import save_sweep
+
+        save_sweep(objects_dataset(journal.records()), out.path / "objects.nc")
+        out.adopt("objects.nc")
+        _WRITTEN.append(str(out.path / "objects.nc"))
+    journal.finish()
+    out.adopt("objects.jsonl")
+    rate = res["frames"] / res["seconds"] if res["seconds"] > 0 else float("nan")
+    doc = {
+        "radarloc": __version__,
+        "data": str(f),
+        "subframe": m.get("subframe"),
+        "radar_config": [str(p) for p in args.radar_config],
+        "capture": res["capture"],
+        "config": repr(cap.config),
+        "frames": [start, stop],
+        "frames_processed_now": res["frames"],
+        "frames_resumed": res["resumed"],
+        "seconds": round(res["seconds"], 3),
+        "frames_per_second": round(rate, 2) if rate == rate else None,
+        "report": res["report"],
+        "summary": summary,
+    }
+    out.write("summary.json", json.dumps(doc, indent=1) + "\n")
+    _WRITTEN.extend(str(out.path / n) for n in _FILES)
+    _range_doppler_png(args, out, cap, start)
+    _WRITTEN.append(str(out.commit()))
+    s = summary
+    what = f if "subframe" not in m else f"{f} sub-frame {m['subframe']}"
+    print(
+        f"radarloc run: {what}: {s['frames']} frames ({res['frames']} now, "
+        f"{res['resumed']} resumed, {rate:.1f} frames/s), {s['objects']} objects "
+        f"({', '.join(f'{k} {v}' for k, v in s['traversable'].items()) or 'none'}); "
+        f"{s['frames_with_lost_chirps']} frames with lost chirps"
+    )
+    period = cap.config.frame_period if cap.config is not None else 0.0
+    if pipe_cfg.frame_budget is None and period > 0 and res["frames"] and rate < 1 / period:
+        _status(args, f"radarloc: note: {rate:.1f} frames/s against the radar's "
+                f"{1 / period:.1f}: --frame-budget-ms frame keeps each frame to its "
+                "period (heights it leaves unsearched are reported ambiguous)")
+    return doc
+
+
+def _write_top(args, top, docs: list, outs: list, results: list) -> None:
+    """The folder run's summary.json over every capture, and its manifest."""
+    import os
+
+    from .. import __version__
+
+    total = {k: sum(d["summary"][k] for d in docs)
+             for k in ("frames", "objects", "frames_with_lost_chirps")}
+    seconds = results[0]["seconds"] if results else 0.0
+    now = sum(r["frames"] for r in results)
+    top.write("summary.json", json.dumps({
+        "radarloc": __version__, "data_folder": str(args.data),
+        "captures": [{"data": d["data"], "subframe": d["subframe"],
+                      "folder": os.path.relpath(o.path, top.path),
+                      "summary": d["summary"]} for d, o in zip(docs, outs, strict=True)],
+        "total": total, "seconds": round(seconds, 3),
+        "frames_per_second": round(now / seconds, 2) if seconds > 0 else None,
+    }, indent=1) + "\n")
+    _WRITTEN.append(str(top.path / "summary.json"))
+    _WRITTEN.append(str(top.commit()))
 
 
 def _range_doppler_png(args, out, cap, frame: int) -> None:

@@ -116,29 +116,7 @@ def intersect(a: Conic, b: Conic) -> IntersectionResult:
             f"batch shapes of a {a.batch_shape} and b {b.batch_shape} do not broadcast"
         ) from exc
 
-    ca, cb = a.center, b.center
-    ca, cb = np.broadcast_to(ca, shape + (2,)), np.broadcast_to(cb, shape + (2,))
-    origin = 0.5 * (ca + cb)
-    pts_all = np.stack(
-        [np.broadcast_to(x, shape + (2,)) for x in (a.anchor1, a.anchor2, b.anchor1, b.anchor2)],
-        axis=-2,
-    )
-    spread = np.max(np.linalg.norm(pts_all - origin[..., None, :], axis=-1), axis=-1)
-    levels = np.maximum(
-        np.abs(np.broadcast_to(a.level, shape)), np.abs(np.broadcast_to(b.level, shape))
-    )
-    scale = np.maximum(spread, levels)
-    scale = np.where(scale > 0, scale, 1.0)
-
-    # Frame angle: line of centres, else the focal axis of either conic, else 0.
-    axis = cb - ca
-    for alt in (a.anchor2 - a.anchor1, b.anchor2 - b.anchor1):
-        small = np.linalg.norm(axis, axis=-1) <= 1e-12 * scale
-        axis = np.where(small[..., None], np.broadcast_to(alt, shape + (2,)), axis)
-    theta = np.arctan2(axis[..., 1], axis[..., 0]) + _GENERIC_ANGLE
-    cos, sin = np.cos(theta), np.sin(theta)
-    rot = np.stack([np.stack([cos, -sin], -1), np.stack([sin, cos], -1)], -2)
-
+    origin, rot, scale = _frame(a, b, shape)
     fa = _frame_conic(a, origin, rot, scale)
     fb = _frame_conic(b, origin, rot, scale)
     pa, pb = fa[3], fb[3]
@@ -166,43 +144,11 @@ def intersect(a: Conic, b: Conic) -> IntersectionResult:
     ok = np.isfinite(y0) & (np.abs(yr.imag) <= 1e-5 * (1.0 + np.abs(y0)))
     y0 = np.where(ok, y0, 0.0)
 
-    # Abscissa: the common root of both quadratics, from the linear elimination or from a's.
-    pv, qv = polyval(p[..., None, :], y0), polyval(q[..., None, :], y0)
-    x_lin = np.divide(-pv, qv, out=np.zeros_like(pv), where=np.abs(qv) > 1e-14)
-    bb = polyval(b1[..., None, :], y0)
-    cc = polyval(c1[..., None, :], y0)
-    aa = np.broadcast_to(a1, bb.shape)
-    disc = np.sqrt(np.maximum(bb * bb - 4 * aa * cc, 0.0))
-    den = np.where(np.abs(aa) > 1e-14, 2 * aa, 1.0)
-    xs = np.stack([x_lin, (-bb + disc) / den, (-bb - disc) / den], axis=-1)
-    alg = np.abs(_conic_value(pa[..., None, :], xs, y0[..., None])) + np.abs(
-        _conic_value(pb[..., None, :], xs, y0[..., None])
-    )
-    alg = np.where(np.isfinite(alg), alg, np.inf)
-    x0 = np.take_along_axis(xs, np.argmin(alg, axis=-1)[..., None], axis=-1)[..., 0]
+    x0 = _abscissae(p, q, a1, b1, c1, pa, pb, y0)
     cand = np.stack([x0, y0], axis=-1)  # (..., 4, 2)
 
-    # Newton polish on the unsquared equations (damped Gauss-Newton, 2x2 closed form).
     start = cand.copy()
-    for _ in range(8):
-        ra, ga = _residual_and_grad(cand, fa[0], fa[1], fa[2], a.weights)
-        rb, gb = _residual_and_grad(cand, fb[0], fb[1], fb[2], b.weights)
-        j00, j01, j10, j11 = ga[..., 0], ga[..., 1], gb[..., 0], gb[..., 1]
-        det = j00 * j11 - j01 * j10
-        good = np.abs(det) > 1e-10
-        sdet = np.where(good, det, 1.0)
-        dx = np.where(good, -(j11 * ra - j01 * rb) / sdet, 0.0)
-        dy = np.where(good, -(-j10 * ra + j00 * rb) / sdet, 0.0)
-        # Near-singular (tangent) points: a gradient step on |ra|^2 + |rb|^2 instead.
-        gx = ra * j00 + rb * j10
-        gy = ra * j01 + rb * j11
-        gn = gx * gx + gy * gy
-        t = np.divide(ra * ra + rb * rb, 2 * gn, out=np.zeros_like(gn), where=gn > 1e-300)
-        dx = np.where(good, dx, -t * gx)
-        dy = np.where(good, dy, -t * gy)
-        step = np.stack([dx, dy], axis=-1)
-        step = np.where(np.isfinite(step), step, 0.0)
-        cand = cand + step
+    cand = _polish(cand, fa, fb, a.weights, b.weights)
     moved = np.linalg.norm(cand - start, axis=-1) > 1e-3
     cand = np.where(moved[..., None], start, cand)
     ra, _ = _residual_and_grad(cand, fa[0], fa[1], fa[2], a.weights)
@@ -249,3 +195,86 @@ def intersect(a: Conic, b: Conic) -> IntersectionResult:
     valid.setflags(write=False)
     status.setflags(write=False)
     return IntersectionResult(points=world, valid=valid, status=status)
+
+
+def _frame(a: Conic, b: Conic, shape: tuple) -> tuple:
+    """``(origin, rot, scale)`` of the common frame the two conics are solved in.
+
+    Centred between them, scaled to their extent, and turned to the line of centres (else
+    either conic's focal axis) plus a generic angle, so that no root lies on a degenerate
+    direction.
+    """
+    ca, cb = a.center, b.center
+    ca, cb = np.broadcast_to(ca, shape + (2,)), np.broadcast_to(cb, shape + (2,))
+    origin = 0.5 * (ca + cb)
+    pts_all = np.stack(
+        [np.broadcast_to(x, shape + (2,)) for x in (a.anchor1, a.anchor2, b.anchor1, b.anchor2)],
+        axis=-2,
+    )
+    spread = np.max(np.linalg.norm(pts_all - origin[..., None, :], axis=-1), axis=-1)
+    levels = np.maximum(
+        np.abs(np.broadcast_to(a.level, shape)), np.abs(np.broadcast_to(b.level, shape))
+    )
+    scale = np.maximum(spread, levels)
+    scale = np.where(scale > 0, scale, 1.0)
+
+    # Frame angle: line of centres, else the focal axis of either conic, else 0.
+    axis = cb - ca
+    for alt in (a.anchor2 - a.anchor1, b.anchor2 - b.anchor1):
+        small = np.linalg.norm(axis, axis=-1) <= 1e-12 * scale
+        axis = np.where(small[..., None], np.broadcast_to(alt, shape + (2,)), axis)
+    theta = np.arctan2(axis[..., 1], axis[..., 0]) + _GENERIC_ANGLE
+    cos, sin = np.cos(theta), np.sin(theta)
+    rot = np.stack([np.stack([cos, -sin], -1), np.stack([sin, cos], -1)], -2)
+
+    return origin, rot, scale
+
+
+def _abscissae(p, q, a1, b1, c1, pa, pb, y0) -> np.ndarray:
+    """Each root ordinate's abscissa: the common root of both conics' quadratics in ``x``.
+
+    From the linear elimination ``-p(y) / q(y)``, or from either root of conic a's own
+    quadratic, whichever leaves the smaller algebraic residual on both.
+    """
+    pv, qv = polyval(p[..., None, :], y0), polyval(q[..., None, :], y0)
+    x_lin = np.divide(-pv, qv, out=np.zeros_like(pv), where=np.abs(qv) > 1e-14)
+    bb = polyval(b1[..., None, :], y0)
+    cc = polyval(c1[..., None, :], y0)
+    aa = np.broadcast_to(a1, bb.shape)
+    disc = np.sqrt(np.maximum(bb * bb - 4 * aa * cc, 0.0))
+    den = np.where(np.abs(aa) > 1e-14, 2 * aa, 1.0)
+    xs = np.stack([x_lin, (-bb + disc) / den, (-bb - disc) / den], axis=-1)
+    alg = np.abs(_conic_value(pa[..., None, :], xs, y0[..., None])) + np.abs(
+        _conic_value(pb[..., None, :], xs, y0[..., None])
+    )
+    alg = np.where(np.isfinite(alg), alg, np.inf)
+    x0 = np.take_along_axis(xs, np.argmin(alg, axis=-1)[..., None], axis=-1)[..., 0]
+    return x0
+
+
+def _polish(cand, fa, fb, wa, wb) -> np.ndarray:
+    """Newton polish of candidate points on the unsquared equations (damped Gauss-Newton).
+
+    Eight steps of the 2 x 2 closed form; near-singular (tangent) points take a gradient
+    step on ``|ra|^2 + |rb|^2`` instead.
+    """
+    for _ in range(8):
+        ra, ga = _residual_and_grad(cand, fa[0], fa[1], fa[2], wa)
+        rb, gb = _residual_and_grad(cand, fb[0], fb[1], fb[2], wb)
+        j00, j01, j10, j11 = ga[..., 0], ga[..., 1], gb[..., 0], gb[..., 1]
+        det = j00 * j11 - j01 * j10
+        good = np.abs(det) > 1e-10
+        sdet = np.where(good, det, 1.0)
+        dx = np.where(good, -(j11 * ra - j01 * rb) / sdet, 0.0)
+        dy = np.where(good, -(-j10 * ra + j00 * rb) / sdet, 0.0)
+        # Near-singular (tangent) points: a gradient step on |ra|^2 + |rb|^2 instead.
+        gx = ra * j00 + rb * j10
+        gy = ra * j01 + rb * j11
+        gn = gx * gx + gy * gy
+        t = np.divide(ra * ra + rb * rb, 2 * gn, out=np.zeros_like(gn), where=gn > 1e-300)
+        dx = np.where(good, dx, -t * gx)
+        dy = np.where(good, dy, -t * gy)
+        step = np.stack([dx, dy], axis=-1)
+        step = np.where(np.isfinite(step), step, 0.0)
+        cand = cand + step
+    return cand

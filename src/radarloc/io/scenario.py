@@ -381,28 +381,7 @@ def _parse(doc: dict, source: str) -> Scenario:
     pts = targets[0]
     for t in targets[1:]:
         pts = pts + t
-    ground = None
-    if "ground" in doc:
-        g = doc["ground"]
-        _check_keys(
-            "ground",
-            g,
-            set(),
-            {"height_m", "coefficient", "permittivity_real", "permittivity_imag", "polarisation"},
-        )
-        kw = {"height": _num("ground.height_m", g.get("height_m", 0.0), kind="coordinate")}
-        if "permittivity_real" in g:
-            kw["permittivity"] = complex(
-                _num("ground.permittivity_real", g["permittivity_real"], kind="permittivity_real"),
-                _num(
-                    "ground.permittivity_imag", g.get("permittivity_imag", 0.0),
-                    kind="permittivity_imag",
-                ),
-            )
-            kw["polarisation"] = _str("ground.polarisation", g.get("polarisation", "h"), ("h", "v"))
-        elif "coefficient" in g:
-            kw["coefficient"] = _num("ground.coefficient", g["coefficient"], kind="reflection")
-        ground = _wrap("ground", GroundPlane, **kw)
+    ground = _ground(doc["ground"]) if "ground" in doc else None
     scene_opts = doc.get("scene", {})
     _check_keys("scene", scene_opts, set(), {"spreading"})
     spreading = _str("scene.spreading", scene_opts.get("spreading", "radar"), ("radar", "none"))
@@ -433,6 +412,54 @@ def _parse(doc: dict, source: str) -> Scenario:
     if snr is not None:
         snr = float(_num("simulation.snr_db", snr, kind="snr_db"))
     seed = _int("simulation.seed", sim.get("seed", 0), low=0)
+    pairs = _pairs(sim, radar_pairs, len(sensors))
+    channels = len(pairs) if pairs is not None else len(scene.default_pairs())
+    if isinstance(wf, SteppedFrequency):
+        per, real = wf.points, False
+    else:
+        per, real = wf.samples_per_chirp * wf.chirps_per_frame, not wf.complex_beat
+    _wrap("simulation", check_samples_size, f"simulation.frames = {frames}", frames, channels, per,
+          real)
+    cfg = _pipeline(doc.get("pipeline", {}))
+    return Scenario(
+        scene=scene,
+        waveform=wf,
+        frames=frames,
+        snr_db=snr,
+        seed=seed,
+        pairs=pairs,
+        pipeline=cfg,
+        source=source,
+        chirp_interval=None if timing is None else timing[0],
+        chirp_offset=None if timing is None else timing[1],
+    )
+
+
+def _ground(g) -> GroundPlane:
+    """The ``[ground]`` table: a plane at a height, by its permittivity or a coefficient."""
+    _check_keys(
+        "ground",
+        g,
+        set(),
+        {"height_m", "coefficient", "permittivity_real", "permittivity_imag", "polarisation"},
+    )
+    kw = {"height": _num("ground.height_m", g.get("height_m", 0.0), kind="coordinate")}
+    if "permittivity_real" in g:
+        kw["permittivity"] = complex(
+            _num("ground.permittivity_real", g["permittivity_real"], kind="permittivity_real"),
+            _num(
+                "ground.permittivity_imag", g.get("permittivity_imag", 0.0),
+                kind="permittivity_imag",
+            ),
+        )
+        kw["polarisation"] = _str("ground.polarisation", g.get("polarisation", "h"), ("h", "v"))
+    elif "coefficient" in g:
+        kw["coefficient"] = _num("ground.coefficient", g["coefficient"], kind="reflection")
+    return _wrap("ground", GroundPlane, **kw)
+
+
+def _pairs(sim: dict, radar_pairs, n_sensors: int):
+    """``simulation.pairs`` (``[tx, rx]`` sensor indices), or the ``[radar]``'s (None: all)."""
     pairs = radar_pairs
     if "pairs" in sim and radar_pairs is not None:
         raise ScenarioError("simulation.pairs: the [radar] makes its own (every TX x RX)")
@@ -445,18 +472,15 @@ def _parse(doc: dict, source: str) -> Scenario:
                 f"simulation.pairs = {_show(p)} must be a list of [tx, rx] sensor indices"
             )
         pairs = np.array(p, dtype=np.int64)
-        if (pairs < 0).any() or (pairs >= len(sensors)).any():
+        if (pairs < 0).any() or (pairs >= n_sensors).any():
             raise ScenarioError(
-                f"simulation.pairs {_show(p)} index sensors outside 0..{len(sensors) - 1}"
+                f"simulation.pairs {_show(p)} index sensors outside 0..{n_sensors - 1}"
             )
-    channels = len(pairs) if pairs is not None else len(scene.default_pairs())
-    if isinstance(wf, SteppedFrequency):
-        per, real = wf.points, False
-    else:
-        per, real = wf.samples_per_chirp * wf.chirps_per_frame, not wf.complex_beat
-    _wrap("simulation", check_samples_size, f"simulation.frames = {frames}", frames, channels, per,
-          real)
-    pl = doc.get("pipeline", {})
+    return pairs
+
+
+def _pipeline(pl: dict) -> PipelineConfig:
+    """The ``[pipeline]`` table: :class:`~radarloc.pipeline.PipelineConfig` by its TOML names."""
     names = {
         "estimator": "estimator",
         "order": "order",
@@ -470,19 +494,7 @@ def _parse(doc: dict, source: str) -> Scenario:
         "colocated_m": "colocated",
     }
     _check_keys("pipeline", pl, set(), set(names))
-    cfg = _wrap("pipeline", PipelineConfig, **{names[k]: v for k, v in pl.items()})
-    return Scenario(
-        scene=scene,
-        waveform=wf,
-        frames=frames,
-        snr_db=snr,
-        seed=seed,
-        pairs=pairs,
-        pipeline=cfg,
-        source=source,
-        chirp_interval=None if timing is None else timing[0],
-        chirp_offset=None if timing is None else timing[1],
-    )
+    return _wrap("pipeline", PipelineConfig, **{names[k]: v for k, v in pl.items()})
 
 
 def load_scenario(path: str | Path) -> Scenario:

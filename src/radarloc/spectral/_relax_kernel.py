@@ -30,6 +30,7 @@ from .._linalg_kernel import solve_small as _solve
 from ._relax_tones import (
     _F_TOL,
     _TWO_PI,
+    _cfar_hit,
     _power_sums,
     _refine,
     _signal,
@@ -356,31 +357,34 @@ def _polish(y, f, a, kk, r, r2, e, e2):  # pragma: no cover - numba
 
 
 @_accel.kernel(reassoc=True)
-def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
-    """Any cell above ``alpha`` times its circular CA-CFAR training mean (peaks.cfar).
+def _residual_detected(yn, f, a, k, tab_n, alpha, guard, train, cells_c, cells,
+                       prefix):  # pragma: no cover - numba
+    """Whether ``yn`` less components ``0..k-1`` still holds a detection: RELAX's stop.
 
-    Window sums from a prefix sum over the circularly extended cells: O(M), not O(M train).
+    The unpadded periodogram of the residual against its CA-CFAR level
+    (:func:`~._relax_tones._cfar_hit`); ``cells_c``, ``cells``, ``prefix``: work arrays.
     """
-    m_len = cells.shape[0]
-    half = guard + train
-    prefix[0] = 0.0
-    acc = 0.0
-    for i in range(m_len + 2 * half):  # the wrap by a compare (half < m_len), no modulo
-        j = i - half
-        if j < 0:
-            j += m_len
-        elif j >= m_len:
-            j -= m_len
-        acc += cells[j]
-        prefix[i + 1] = acc
-    scale = alpha / (2 * train)
-    for m in range(m_len):
-        # extended index of cell m is m + half; left window [m, m + train), right window
-        # [m + half + guard + 1, m + 2 half + 1)
-        s = prefix[m + train] - prefix[m] + prefix[m + 2 * half + 1] - prefix[m + half + guard + 1]
-        if cells[m] > scale * s:
-            return True
-    return False
+    n = yn.shape[0]
+    for m in range(n):  # planar copies: the loops below vectorise
+        cells_c[0, m] = yn[m].real
+        cells_c[1, m] = yn[m].imag
+    for j in range(k):
+        _dirichlet_sub(cells_c, f[j], a[j], tab_n, n, cells_c, False)
+    for m in range(n):
+        cells[m] = cells_c[0, m] ** 2 + cells_c[1, m] ** 2
+    return _cfar_hit(cells, alpha, guard, train, prefix)
+
+
+@_accel.kernel(reassoc=True)
+def _closest_gap(f, k, fs, gaps):  # pragma: no cover - numba
+    """The smallest circular gap between the ``k`` frequencies ``f[:k]`` (cycles/sample)."""
+    for i in range(k):
+        fs[i] = f[i] - np.floor(f[i])
+    fs[:k].sort()
+    for i in range(k - 1):
+        gaps[i] = fs[i + 1] - fs[i]
+    gaps[k - 1] = fs[0] + 1.0 - fs[k - 1]
+    return gaps[:k].min()
 
 
 @_accel.kernel(reassoc=True)
@@ -440,16 +444,10 @@ def _frames(
         for k in range(kmax):
             if k >= orders[b]:
                 break
-            if use_cfar:  # the stopping rule first: no padded spectrum for a last look
-                for m in range(n):  # planar copies: the loops below vectorise
-                    cells_c[0, m] = yn[b, m].real
-                    cells_c[1, m] = yn[b, m].imag
-                for j in range(k):
-                    _dirichlet_sub(cells_c, f[j], a[j], tab_n, n, cells_c, False)
-                for m in range(n):
-                    cells[m] = cells_c[0, m] ** 2 + cells_c[1, m] ** 2
-                if not _cfar_hit(cells, alpha, guard, train, prefix):
-                    break
+            # the stopping rule first: no padded spectrum for a last look
+            if use_cfar and not _residual_detected(yn[b], f, a, k, tab_n, alpha, guard, train,
+                                                   cells_c, cells, prefix):
+                break
             if k + 1 > comp.shape[0]:  # before the kernels below are kept
                 cap = min(kmax, 2 * comp.shape[0])
                 comp = np.empty((cap, n), np.complex128)
@@ -509,13 +507,7 @@ def _frames(
                         total[t] = total[t] - comp[i, t] + sig[t]
                         comp[i, t] = sig[t]
                 n_iter[b] += 1
-                for i in range(k + 1):
-                    fs[i] = f[i] - np.floor(f[i])
-                fs[: k + 1].sort()
-                for i in range(k):
-                    gaps[i] = fs[i + 1] - fs[i]
-                gaps[k] = fs[0] + 1.0 - fs[k]
-                polished = gaps[: k + 1].min() < 2.0 / n
+                polished = _closest_gap(f, k + 1, fs, gaps) < 2.0 / n
                 settled = False
                 if polished:  # the polish's own final residual energy
                     new, settled = _polish(yb, f, a, k + 1, r, r2, e, e2)

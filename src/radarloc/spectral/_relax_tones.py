@@ -3,7 +3,8 @@
 The pieces of :mod:`._relax_kernel` that work on one frequency at a time: a tone
 ``a exp(2j pi f n)`` and the DTFT of a frame at ``f`` (with its first two derivatives), both
 in :data:`_LANES` vectorised lanes of repeated products; the periodogram's power sums; the
-bracketed Newton refinement of a peak on the periodogram's derivative. Shared constants
+bracketed Newton refinement of a peak on the periodogram's derivative; the CA-CFAR test of
+the stopping rule. Shared constants
 and the refinement's stopping step serve the numpy path too (``spectral/relax.py``).
 """
 
@@ -249,3 +250,31 @@ def _refine(y, f, lo, hi):  # pragma: no cover - numba
     if abs(d) * n > 1e-6:  # stopped on the iteration cap: evaluate anew
         return f, _dtft0(y, f) / n
     return f, (x0 + d * (x1 + 0.5 * d * x2)) / n
+
+
+@_accel.kernel(reassoc=True)
+def _cfar_hit(cells, alpha, guard, train, prefix):  # pragma: no cover - numba
+    """Any cell above ``alpha`` times its circular CA-CFAR training mean (peaks.cfar).
+
+    Window sums from a prefix sum over the circularly extended cells: O(M), not O(M train).
+    """
+    m_len = cells.shape[0]
+    half = guard + train
+    prefix[0] = 0.0
+    acc = 0.0
+    for i in range(m_len + 2 * half):  # the wrap by a compare (half < m_len), no modulo
+        j = i - half
+        if j < 0:
+            j += m_len
+        elif j >= m_len:
+            j -= m_len
+        acc += cells[j]
+        prefix[i + 1] = acc
+    scale = alpha / (2 * train)
+    for m in range(m_len):
+        # extended index of cell m is m + half; left window [m, m + train), right window
+        # [m + half + guard + 1, m + 2 half + 1)
+        s = prefix[m + train] - prefix[m] + prefix[m + 2 * half + 1] - prefix[m + half + guard + 1]
+        if cells[m] > scale * s:
+            return True
+    return False
