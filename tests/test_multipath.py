@@ -17,7 +17,7 @@ from radarloc.multipath import (
     paper_height_finder,
     traversability,
 )
-from radarloc.multipath.finder import integrate_frames
+from radarloc.multipath.laribi import integrate_frames
 from radarloc.reproduce import laribi_table1
 from radarloc.results import HeightStatus
 from radarloc.simulation import (

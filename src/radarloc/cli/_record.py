@@ -125,7 +125,7 @@ def _csv_and_summary(out, journal) -> dict:
 
     The CSV is streamed to a temporary file and renamed into place when complete.
     """
-    from ..io.results import atomic_open
+    from ..io._atomic import atomic_open
 
     frames = objects = lost = 0
     labels: collections.Counter = collections.Counter()
@@ -370,7 +370,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from ..array import calibrate_channels
     from ..errors import ValidationError
     from ..io import open_dca1000, read_ti_config
-    from ..io.results import atomic_write
+    from ..io._atomic import atomic_write
     from ..io.ti_config import DEVICE_TX
 
     files = _captures(args.data)

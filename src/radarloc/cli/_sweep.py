@@ -166,7 +166,7 @@ def _plot(args, ds, out) -> None:
         _status(args, f"radarloc: note: {missing}; sweep.png not written")
         return
     from ..errors import ValidationError
-    from ..io.results import atomic_write_bytes
+    from ..io._atomic import atomic_write_bytes
     from ._common import png_bytes
 
     metric = args.metric or next(iter(ds.data_vars))

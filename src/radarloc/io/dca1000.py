@@ -43,7 +43,7 @@ from ..waveform import FMCW
 from . import _dca1000_antennas as antennas
 from . import _dca1000_checks as checks
 from . import _dca1000_packets as packets_
-from .results import atomic_write_bytes
+from ._atomic import atomic_write_bytes
 from .ti_config import DCA1000_DEVICES, TIConfig, read_ti_config
 
 __all__ = [

@@ -17,8 +17,8 @@ import numpy as np
 from ..data import FMCWData, SweepData
 from ..errors import ValidationError
 from ..limits import check_bytes, format_bytes
+from ._atomic import atomic_write_bytes
 from .npz import check_declared, from_fields, to_fields
-from .results import atomic_write_bytes
 
 __all__ = ["save_hdf5", "load_hdf5"]
 

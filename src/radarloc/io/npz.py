@@ -14,7 +14,7 @@ from ..data import FMCWData, SweepData
 from ..errors import ValidationError
 from ..limits import check_bytes, format_bytes
 from ..waveform import FMCW, SteppedFrequency
-from .results import atomic_write_bytes
+from ._atomic import atomic_write_bytes
 
 __all__ = ["save_npz", "load_npz", "NPZ_SCHEMA", "check_declared"]
 

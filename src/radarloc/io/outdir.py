@@ -26,7 +26,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import ValidationError
-from .results import atomic_write_bytes
+from ._atomic import atomic_write_bytes
 
 __all__ = ["MANIFEST", "OutputFolder", "verify"]
 

@@ -1,19 +1,18 @@
-"""Object lists as JSON (versioned schema) and CSV, written atomically."""
+"""Object lists as JSON (versioned schema) and CSV, written atomically (:mod:`._atomic`)."""
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import io
 import json
 import os
-import uuid
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
 from ..pipeline import ObjectList
+from ._atomic import atomic_open, atomic_write, atomic_write_bytes
 from ._read import read_small
 
 #: Largest results JSON read back (a frame of thousands of objects is a few MB).
@@ -33,43 +32,6 @@ __all__ = [
 
 #: Version of the JSON results schema (bump on incompatible changes).
 RESULTS_SCHEMA_VERSION = 1
-
-
-@contextlib.contextmanager
-def atomic_open(path: str | os.PathLike, mode: str = "wb", **kwargs):
-    """A file to write that replaces ``path`` only when complete (see :func:`atomic_write_bytes`).
-
-    ``mode`` is ``'wb'`` or ``'w'`` (``kwargs`` go to :func:`open`); on any exception the
-    temporary file is removed and ``path`` is left as it was.
-    """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.parent / f".{target.name}.{uuid.uuid4().hex}.tmp"
-    try:
-        with open(tmp, mode.replace("w", "x"), **kwargs) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    """Write ``data`` to a fresh temporary file beside ``path``, then rename it over ``path``.
-
-    An interrupted write leaves the previous file intact (the rename is atomic on POSIX);
-    the file gets the usual permissions (the process umask applies).
-    """
-    with atomic_open(path, "wb") as fh:
-        fh.write(data)
-    return Path(path)
-
-
-def atomic_write(path: str | os.PathLike, text: str) -> Path:
-    """Text (UTF-8) version of :func:`atomic_write_bytes`."""
-    return atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def _num(v: float) -> float | None:

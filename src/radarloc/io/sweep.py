@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import ValidationError
 from ..sweep import MAX_POINTS
-from .results import atomic_write, atomic_write_bytes
+from ._atomic import atomic_write, atomic_write_bytes
 from .scenario import ScenarioError, _check_keys, _num, read_toml
 
 __all__ = ["SWEEP_SCHEMA", "load_sweep_spec", "parse_sweep_spec", "SweepStore", "save_sweep"]

@@ -1,10 +1,14 @@
 """Target height from ground multipath with one FMCW radar (Laribi 2017), exact and faithful.
 
-- Geometry: :func:`echo_ranges`, :func:`exact_height` (``(ACB^2 - AB^2) / 4 h_s``),
-  :func:`paper_height` (Laribi 2017 eq 6), :func:`ground_distance`, :func:`calibrate_sensor_height`.
-- Laribi 2017's pipeline, one step per function, chained by :func:`paper_height_finder`.
-- radarloc's finder, :func:`height_finder` = :func:`detect_targets` +
-  :func:`fit_multipath` (joint three-echo fit, exact heights with uncertainties).
+- The two-ray geometry (:mod:`.two_ray`): :func:`echo_ranges`, :func:`exact_height`
+  (``(ACB^2 - AB^2) / 4 h_s``), :func:`paper_height` (Laribi 2017 eq 6),
+  :func:`ground_distance`, :func:`calibrate_sensor_height`.
+- Laribi 2017's pipeline (:mod:`.laribi`), one step per function, chained by
+  :func:`paper_height_finder`.
+- radarloc's finder (:mod:`.fit`, its parts in ``_problem``, ``_search``, ``_uncertainty``),
+  :func:`height_finder` = :func:`detect_targets` (:mod:`.detect`) + :func:`fit_multipath`
+  (joint three-echo fit by variable projection, :mod:`.model`; exact heights with
+  uncertainties).
 - :func:`traversability`: drive over, drive under, or obstacle.
 
 References
@@ -14,7 +18,8 @@ References
    applications," Adv. Radio Sci. 15, 2017.
 """
 
-from .finder import (
+from .fit import detect_targets, fit_multipath, height_finder
+from .laribi import (
     integrate_frames,
     paper_height_finder,
     pick_direct_and_indirect,
@@ -23,8 +28,8 @@ from .finder import (
     subband_signal,
     suppress_near_range,
 )
-from .fit import detect_targets, fit_multipath, height_finder
-from .geometry import (
+from .traversability import LABELS, Traversability, traversability
+from .two_ray import (
     ECHO_SCALE,
     calibrate_sensor_height,
     echo_ranges,
@@ -34,7 +39,6 @@ from .geometry import (
     indirect_length,
     paper_height,
 )
-from .traversability import LABELS, Traversability, traversability
 
 __all__ = [
     "ECHO_SCALE",

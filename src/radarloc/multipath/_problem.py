@@ -17,9 +17,9 @@ import numpy as np
 from .._signal import unit_peak
 from ..waveform import FMCW
 from .detect import hann_power, peak_groups, profile, threshold
-from .geometry import _exact_height, _ground_distance
 from .grid import grid_init
 from .model import fit, vp_eval
+from .two_ray import _exact_height, _ground_distance
 
 #: Targets whose spread is this many cells or more have amplitudes firm enough for
 #: :func:`_credible_mix`.

@@ -15,9 +15,9 @@ import numpy as np
 from ..results import HeightResult
 from ._problem import _Fit, _physical, _plausible, _Problem
 from ._search import AMBIGUITY_MDL
-from .geometry import _exact_height
 from .grid import grid_init
 from .model import vp_eval
+from .two_ray import _exact_height
 
 #: Rival solutions whose heights agree within this (metres) are the same solution.
 SAME_HEIGHT = 0.01

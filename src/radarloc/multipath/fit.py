@@ -47,9 +47,9 @@ from .detect import (
     detect,
     detect_targets,
 )
-from .finder import integrate_frames
-from .geometry import _exact_height, _ground_distance, as_height
+from .laribi import integrate_frames
 from .model import covariance
+from .two_ray import _exact_height, _ground_distance, as_height
 
 __all__ = ["fit_multipath", "height_finder", "detect_targets"]
 

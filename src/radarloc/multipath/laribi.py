@@ -17,7 +17,7 @@ from ..errors import ValidationError
 from ..results import HeightResult, HeightStatus
 from ..spectral import adaptive_threshold, range_profile, relax
 from ..waveform import FMCW
-from .geometry import ECHO_SCALE, Echo, as_height, ground_distance, paper_height
+from .two_ray import ECHO_SCALE, Echo, as_height, ground_distance, paper_height
 
 __all__ = [
     "integrate_frames",
