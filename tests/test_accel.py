@@ -529,13 +529,13 @@ def test_vp_kernels_equal_numpy_path_and_skip_only_unused_jacobians(monkeypatch)
             [g.uniform(2.0, 8.0, (40, t_n)), g.uniform(0.0, 0.6, (40, t_n))], axis=1
         )
         theta[:5, t_n:] = 0.0  # merged echoes: the SVD path
-        fast = mmodel.vp_eval(w, x, theta, t_n, False, True)
-        fast_nj = mmodel.vp_eval(w, x, theta, t_n, False, False)
+        fast = mmodel.vp_eval(w, x, theta, t_n, real=False, jac=True)
+        fast_nj = mmodel.vp_eval(w, x, theta, t_n)
         assert fast_nj[4] is None
         for a, b in zip(fast[:4], fast_nj[:4], strict=True):
             np.testing.assert_array_equal(a, b)
         monkeypatch.setattr(_accel, "enabled", False)
-        slow = mmodel.vp_eval(w, x, theta, t_n, False, True)
+        slow = mmodel.vp_eval(w, x, theta, t_n, real=False, jac=True)
         monkeypatch.setattr(_accel, "enabled", True)
         scale = float(np.vdot(x, x).real)
         np.testing.assert_allclose(fast[0], slow[0], rtol=1e-9, atol=1e-12 * scale)
@@ -553,7 +553,7 @@ def test_vp_kernels_equal_numpy_path_and_skip_only_unused_jacobians(monkeypatch)
     for a, b in zip(keep[:4], lean[:4], strict=True):
         np.testing.assert_array_equal(a, b)
     # the kept final Jacobian is the one at the final point
-    at_end = mmodel.vp_eval(w, x, keep[0], 1, False, True)[4]
+    at_end = mmodel.vp_eval(w, x, keep[0], 1, jac=True).jacobian
     np.testing.assert_array_equal(keep[4], at_end)
     monkeypatch.setattr(_accel, "enabled", False)
     slow = mmodel.vp_lm(w, x, starts, 1, lo, hi, False, need_jac=False, **kw)

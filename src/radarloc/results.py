@@ -274,6 +274,10 @@ class HeightResult:
         names = np.array([s.name.lower() for s in HeightStatus])
         return names[self.status]
 
+    def paths(self) -> np.ndarray:
+        """Each target's echo ranges (T, 3): direct ``AB``, mixed ``(AB + ACB) / 2``, ``ACB``."""
+        return np.column_stack([self.direct, (self.direct + self.indirect) / 2, self.indirect])
+
     def take(self, keep: np.ndarray) -> HeightResult:
         """The targets ``keep`` selects (a boolean mask or indices), in their order."""
         idx = np.arange(len(self))[np.asarray(keep)]

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..constants import C
 from ..data import FMCWData
-from .frame import RadarFrame, _half_bin, chirp_averages
+from .frame import RadarFrame, chirp_averages, chirp_taper, moves
 
 __all__ = ["beam_average", "beamformed_height", "static_heights"]
 
@@ -63,8 +63,7 @@ def beam_average(fr: RadarFrame, *, distance: float, velocity: float, u: float,
     if x.shape[0] == 0:
         return None
     if taper and x.shape[0] >= 3:
-        t = np.hanning(x.shape[0] + 2)[1:-1]
-        x = x * (t / t.mean())[:, None]
+        x = x * chirp_taper(x.shape[0])[:, None]
     return x, fd
 
 
@@ -131,7 +130,7 @@ def beamformed_height(fr: RadarFrame, finder, *, distance: float, velocity: floa
         return None
     # the fit reads the beat as range: a mover's Doppler frequency is in it too
     shift = fd * C / (2 * w.slope)
-    paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
+    paths = res.paths()[i]
     return (float(res.height[i]), float(res.height_std[i]), float(res.ground_distance[i]),
             paths - shift)
 
@@ -165,7 +164,7 @@ def static_heights(fr: RadarFrame, res, velocity, u, *, spread: float = 1.0,
     import dataclasses
 
     from ..multipath.fit import refit_multipath
-    from ..multipath.model import vp_eval
+    from ..multipath.model import project_out
     from ..results import HeightStatus
 
     data, lost, h_s = fr.data, fr.lost, fr.sensor_height
@@ -184,8 +183,8 @@ def static_heights(fr: RadarFrame, res, velocity, u, *, spread: float = 1.0,
     names = ("direct", "indirect", "height", "height_std", "ground_distance", "amplitudes")
     cols = {k: np.array(getattr(res, k)) for k in names}
     seeds = np.isfinite(res.direct) & np.isfinite(res.indirect)
-    speed = np.abs(np.asarray(velocity, float))  # NaN: none measured (no chirp timing)
-    still = ~(speed >= _half_bin(data)) if data.chirp_interval is not None else np.ones(t, bool)
+    # (a NaN velocity, none measured, is still)
+    still = ~moves(data, velocity) if data.chirp_interval is not None else np.ones(t, bool)
     reach = spread + NEAR_CELLS * w.range_resolution
     changed = False
     for i in range(t):
@@ -202,8 +201,7 @@ def static_heights(fr: RadarFrame, res, velocity, u, *, spread: float = 1.0,
         far = seeds & ~near
         others = None
         if far.any():
-            theta = np.concatenate((res.direct[far], res.indirect[far] - res.direct[far]))
-            beam = vp_eval(w, beam, theta[None, :], int(far.sum()), False, False)[2][0]
+            beam = project_out(w, beam, res.direct[far], res.indirect[far] - res.direct[far])
             others = (res.direct[far], res.indirect[far])
         fit = refit_multipath(beam, w, sensor_height=h_s, direct=res.direct[near],
                               indirect=res.indirect[near], max_spread=spread,

@@ -15,7 +15,7 @@ import numpy as np
 from ..data import FMCWData
 
 __all__ = ["RadarFrame", "LEAKAGE_CELLS", "detections", "in_view", "chirp_weights",
-           "chirp_averages"]
+           "chirp_taper", "chirp_averages", "moves"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,6 +108,14 @@ def in_view(res, data: FMCWData) -> np.ndarray:
     return ok
 
 
+def moves(data: FMCWData, velocity) -> np.ndarray:
+    """Whether radial velocities (m/s) are half a Doppler bin or more (NaN: False).
+
+    Such an echo turns its phase over the frame: it smears in a chirp average.
+    """
+    return np.abs(np.asarray(velocity, float)) >= _half_bin(data)
+
+
 def _half_bin(data: FMCWData) -> float:
     """Half a Doppler bin, m/s."""
     w = data.waveform
@@ -123,8 +131,13 @@ def chirp_weights(det, data: FMCWData, chirps: int) -> np.ndarray | None:
     Doppler bin or more), a Hann taper over the chirps keeps its leakage 80 dB down at ten
     bins, for 1.8 dB of the static echoes' SNR.
     """
-    if det is None or chirps < 3 or not (np.abs(det.velocity) >= _half_bin(data)).any():
+    if det is None or chirps < 3 or not moves(data, det.velocity).any():
         return None
+    return chirp_taper(chirps)
+
+
+def chirp_taper(chirps: int) -> np.ndarray:
+    """The Hann taper over ``chirps`` chirps (no zero end points), mean 1."""
     w = np.hanning(chirps + 2)[1:-1]
     return w / w.mean()
 

@@ -14,7 +14,7 @@ import scipy.special
 
 from .beams import beamformed_height
 from .directions import plan
-from .frame import RadarFrame, _half_bin
+from .frame import RadarFrame, _half_bin, moves
 
 __all__ = ["phantoms", "same_object", "moving", "mover_height"]
 
@@ -61,7 +61,7 @@ def phantoms(fr: RadarFrame, res) -> np.ndarray:
     level = float(np.sum(rd.noise[others])) / others.size * float(
         scipy.special.gammaincinv(others.size, 1.0 - PHANTOM_PFA))
     for i in range(t):
-        paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
+        paths = res.paths()[i]
         paths = paths[np.isfinite(paths)]
         if not paths.size:
             continue
@@ -130,7 +130,6 @@ def moving(fr: RadarFrame, centre: float, res, u, u_std, height=None):
     if det is None:
         return none, u, u_std, None, np.zeros(t, bool)
     cell = data.waveform.range_resolution
-    half_bin = _half_bin(data)
 
     def spread(r):
         # an echo's cell also holds its ground paths, whose direction cosine along the row
@@ -142,7 +141,7 @@ def moving(fr: RadarFrame, centre: float, res, u, u_std, height=None):
     foreign = {}  # object -> echoes of other objects on its ground paths
     rows, ghosts = [], []
     for i in range(t):
-        paths = np.array([res.direct[i], (res.direct[i] + res.indirect[i]) / 2, res.indirect[i]])
+        paths = res.paths()[i]
         gap = np.abs(det.range[:, None] - paths[None, :])  # (detections, paths)
         mine = np.nonzero(~used & (np.nanmin(gap, axis=1, initial=np.inf) <= cell))[0]
         if not mine.size:
@@ -165,8 +164,8 @@ def moving(fr: RadarFrame, centre: float, res, u, u_std, height=None):
         # for a mover (half a Doppler bin or more: it smears in the chirp average, whose
         # sigma does not say so) or where the chirp average's is worse or missing
         su = np.hypot(det.u_std[near], det.u[near] * spread(det.range[near]))
-        moves = abs(det.velocity[near]) >= half_bin
-        if not det.ambiguous[near] and (moves or not su >= u_std[i]):  # NaN: none measured
+        mover = bool(moves(data, det.velocity[near]))
+        if not det.ambiguous[near] and (mover or not su >= u_std[i]):  # NaN: none measured
             u[i], u_std[i] = det.u[near], su
         ghosts += [(i, j) for j in mine if j != near or not gap[j, 0] <= cell]
     # a height whose ground paths lie on an echo that moves or lies otherwise, and that no
@@ -174,8 +173,7 @@ def moving(fr: RadarFrame, centre: float, res, u, u_std, height=None):
     borrowed = np.zeros(t, bool)
     for i, js in foreign.items():
         for j in js:
-            gaps = np.abs(np.column_stack([res.direct, (res.direct + res.indirect) / 2,
-                                           res.indirect]) - det.range[j])
+            gaps = np.abs(res.paths() - det.range[j])
             gaps[i] = np.inf
             borrowed[i] |= not (np.nanmin(gaps, initial=np.inf) <= cell)
     xs, ys = plan(sensor, centre, res, u)
@@ -190,7 +188,7 @@ def moving(fr: RadarFrame, centre: float, res, u, u_std, height=None):
         used[j] = True
         r = det.range[j]
         dx = r * det.u[j] if np.isfinite(det.u[j]) and not det.ambiguous[j] else np.nan
-        found = height(j) if height is not None and abs(det.velocity[j]) >= half_bin else None
+        found = height(j) if height is not None and moves(data, det.velocity[j]) else None
         if found is not None:
             h, h_std, _, paths = found
             heights[j] = h_std

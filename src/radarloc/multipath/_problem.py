@@ -18,7 +18,7 @@ from .._signal import unit_peak
 from ..waveform import FMCW
 from .detect import hann_power, peak_groups, profile, threshold
 from .grid import grid_init
-from .model import fit, vp_eval
+from .model import fit, project_out
 from .two_ray import _exact_height, _ground_distance
 
 #: Targets whose spread is this many cells or more have amplitudes firm enough for
@@ -149,11 +149,8 @@ def _initial(xs, w, guess, spread, a_ref, r1=None, dr=None, only=None):
     for _sweep in range(1 if apart else 2):
         for t in todo:
             others = [k for k in range(t_n) if k != t]
-            y = xs
-            if others:
-                # the residual of the others' projection (the VP evaluation: compiled)
-                theta = np.concatenate((r1[others], dr[others]))[None, :]
-                y = vp_eval(w, xs, theta, len(others), False, False)[2][0]
+            # the residual of the others' projection (the VP evaluation: compiled)
+            y = project_out(w, xs, r1[others], dr[others]) if others else xs
             # the refined starts' own projected costs and amplitudes: plausible starts first
             # (two-ray amplitude pattern), then by cost
             starts, cost, amps = grid_init(y, w, guess[t], spread)

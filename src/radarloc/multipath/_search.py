@@ -171,7 +171,7 @@ def _echo_starts(pb: _Problem, r1k, drk, peaks: list, k: int, offsets=NEAR_CELLS
         return []
     theta = np.array(rows, float)
     t_n = r1k.size + k
-    cost = vp_eval(pb.w, pb.xs, theta, t_n, False, False)[0]
+    cost = vp_eval(pb.w, pb.xs, theta, t_n).cost
     order = np.argsort(cost, kind="stable")[:ECHO_STARTS]
     # the grid's starts are for the analytic signal (a real beat's fit re-projects them)
     return [theta[i] for i in order]

@@ -16,7 +16,7 @@ from ..results import HeightResult
 from ._problem import _Fit, _physical, _plausible, _Problem
 from ._search import AMBIGUITY_MDL
 from .grid import grid_init
-from .model import vp_eval
+from .model import project_out, vp_eval
 from .two_ray import _exact_height
 
 #: Rival solutions whose heights agree within this (metres) are the same solution.
@@ -68,7 +68,7 @@ def _one_echo(pb: _Problem, best: _Fit, t: int) -> tuple[float, float, complex]:
         grid = np.linspace(lo, hi, 41)
         th = np.repeat(best.theta[None, :], grid.size, axis=0)
         th[:, t], th[:, t_n + t] = grid, 0.0
-        cost, amps = vp_eval(pb.w, pb.x_fit, th, t_n, pb.real, False)[:2]
+        cost, amps = vp_eval(pb.w, pb.x_fit, th, t_n, real=pb.real)[:2]
         k = int(np.argmin(cost))
         step = grid[1] - grid[0]
         lo, hi = grid[k] - 2 * step, grid[k] + 2 * step
@@ -118,10 +118,7 @@ def _echo_doubt(pb: _Problem, f: _Fit, t: int) -> float:
     """
     r1, dr = f.starts()
     others = [k for k in range(f.t_n) if k != t]
-    y = pb.xs
-    if others:
-        theta = np.concatenate((r1[others], dr[others]))[None, :]
-        y = vp_eval(pb.w, pb.xs, theta, len(others), False, False)[2][0]
+    y = project_out(pb.w, pb.xs, r1[others], dr[others]) if others else pb.xs
     starts, cost, amps = grid_init(y, pb.w, r1[t] + dr[t], pb.spread, n_start=DOUBT_STARTS)
     h_all = _exact_height(starts[:, 0], starts[:, 0] + starts[:, 1], pb.hs)
     real = _physical(starts[:, 0], starts[:, 1], pb.hs)
@@ -173,7 +170,7 @@ def _profile_sigma(pb: _Problem, f: _Fit, t: int, hs: float) -> float:
     steps, k = steps[keep], k[keep]
     theta = np.tile(f.theta, (steps.size, 1))
     theta[:, f.t_n + t] = steps
-    cost = vp_eval(pb.w, pb.xs, theta, f.t_n, False, False)[0].tolist()
+    cost = vp_eval(pb.w, pb.xs, theta, f.t_n).cost.tolist()
     steps = steps.tolist()
     s2 = f.cost / f.dof
     i0 = int(np.nonzero(k == 0)[0][0])  # the fit's own spread

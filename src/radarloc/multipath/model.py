@@ -10,6 +10,8 @@ compiled kernels of :mod:`radarloc.multipath._vp_kernel` run the same computatio
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .. import _accel
@@ -17,7 +19,7 @@ from ..constants import C
 from ..waveform import FMCW
 from . import _vp_kernel as _k
 
-__all__ = ["covariance", "fit", "vp_eval", "vp_lm"]
+__all__ = ["covariance", "fit", "vp_eval", "vp_lm", "Projection", "project_out"]
 
 
 def _tones(w: FMCW, ranges: np.ndarray, n: int) -> np.ndarray:
@@ -52,9 +54,25 @@ def _model_parts(
     return e, 2j * np.pi * rate * e, alpha
 
 
+class Projection(NamedTuple):
+    """:func:`vp_eval`'s answer at each of S parameter rows."""
+
+    #: (S,) residual energy.
+    cost: np.ndarray
+    #: (S, 3T) the least-squares echo amplitudes (direct, mixed, double of each target).
+    amplitudes: np.ndarray
+    #: (S, N) the residual, the data less their projection on the targets' echoes.
+    residual: np.ndarray
+    #: (S, m) the residual stacked real (``[Re r, Im r]`` for complex data).
+    stacked: np.ndarray
+    #: (S, m, 2T) Kaufman's Jacobian, or None where not asked for.
+    jacobian: np.ndarray | None
+
+
 def vp_eval(
-    w: FMCW, x: np.ndarray, theta: np.ndarray, t_n: int, real: bool, jac: bool
-) -> tuple[np.ndarray, ...]:
+    w: FMCW, x: np.ndarray, theta: np.ndarray, t_n: int, *, real: bool = False,
+    jac: bool = False,
+) -> Projection:
     """Variable projection at batched ``theta`` (S, 2T): cost, amplitudes, residual, J.
 
     Amplitudes are the least-squares ones (pseudo-inverse, rcond 1e-10); ``J`` (S, m, 2T)
@@ -75,7 +93,7 @@ def vp_eval(
             float(w.carrier), float(w.slope), float(w.sample_rate), float(C),
             cost, amps, resid, stack, j_stack, bool(jac),
         )
-        return cost, amps, resid, stack, (j_stack if jac else None)
+        return Projection(cost, amps, resid, stack, j_stack if jac else None)
     e, de, alpha = _model_parts(w, theta, t_n, n, real)
     v = np.concatenate([e.real, -e.imag], axis=-1) if real else e
     u, sv, vh = np.linalg.svd(v, full_matrices=False)
@@ -90,7 +108,7 @@ def vp_eval(
     cost = (stack * stack).sum(axis=-1)
     amps = lin[:, : 3 * t_n] + 1j * lin[:, 3 * t_n :] if real else lin
     if not jac:
-        return cost, amps, resid, stack, None
+        return Projection(cost, amps, resid, stack, None)
     # d(model)/d theta_j: sum over the target's three columns of (d rho_c / d theta_j) e'_c A_c
     contrib = (de * amps[:, None, :]).reshape(theta.shape[0], n, t_n, 3)
     d_r1 = contrib.sum(axis=-1)  # (S, n, T)
@@ -101,7 +119,18 @@ def vp_eval(
     proj = dm - uk @ (ukh @ dm)
     jm = -proj
     j_stack = jm if real else np.concatenate([jm.real, jm.imag], axis=1)
-    return cost, amps, resid, stack, j_stack
+    return Projection(cost, amps, resid, stack, j_stack)
+
+
+def project_out(w: FMCW, x: np.ndarray, direct: np.ndarray, spread: np.ndarray) -> np.ndarray:
+    """``x`` (N,) less its projection on the echoes of targets at ``direct``, ``spread``.
+
+    Each target's three echoes (``AB``, ``AB + dr / 2``, ``AB + dr``; metres, (T,) each) with
+    their least-squares amplitudes: what the other targets leave of the data, for one to be
+    searched or refitted against.
+    """
+    theta = np.concatenate((np.asarray(direct, float), np.asarray(spread, float)))[None, :]
+    return vp_eval(w, x, theta, theta.shape[1] // 2).residual[0]
 
 
 def vp_lm(
@@ -143,7 +172,7 @@ def vp_lm(
         )
         return theta, cost, amps, resid, (jac if need_jac else None)
     theta = np.clip(theta0, lo, hi).astype(float)
-    cost, amps, resid, stack, jac = vp_eval(w, x, theta, t_n, real, True)
+    cost, amps, resid, stack, jac = vp_eval(w, x, theta, t_n, real=real, jac=True)
     lam = np.full(theta.shape[0], 1e-3)
     nu = np.full(theta.shape[0], 2.0)
     live = np.arange(theta.shape[0])
@@ -163,7 +192,7 @@ def vp_lm(
         except np.linalg.LinAlgError:
             step = -np.einsum("sij,sj->si", np.linalg.pinv(lhs), jtr)
         trial = np.clip(theta[live] + step, lo, hi)
-        c_new, a_new, r_new, s_new, j_new = vp_eval(w, x, trial, t_n, real, True)
+        c_new, a_new, r_new, s_new, j_new = vp_eval(w, x, trial, t_n, real=real, jac=True)
         ok = c_new < cost[live]
         gain = cost[live] - c_new
         moved = np.abs(trial - theta[live]).max(axis=-1)
