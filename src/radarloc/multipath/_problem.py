@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -98,36 +99,56 @@ def _noise_variance(xs: np.ndarray, real: bool) -> float:
     return var if real else 0.5 * var  # complex: sigma^2 per complex sample, halved
 
 
+@dataclass(frozen=True, eq=False)
 class _Fit:
-    """One joint fit of ``t_n`` targets and what the order selection needs of it."""
+    """One joint fit of ``t_n`` targets and what the order selection needs of it.
 
-    def __init__(self, w, x_fit, start, t_n, spread, real, a_ref, hs, floor):
-        theta, amps, resid, jac = fit(w, x_fit, start, t_n, spread, real)
-        alist = amps.tolist()
-        if not all(_plausible(alist[3 * t : 3 * t + 3], a_ref) for t in range(t_n)):
-            # the joint fit slid into near-cancelling echoes: keep the start
-            theta, amps, resid, jac = fit(w, x_fit, start, t_n, spread, real, max_iter=0)
-        self.theta, self.amps, self.resid, self.jac, self.t_n = theta, amps, resid, jac, t_n
-        self.cost = float(np.vdot(resid, resid).real)
-        n_real = x_fit.shape[0] * (1 if real else 2)
-        self.dof = max(n_real - 8 * t_n, 1)  # two ranges and three complex amplitudes each
-        # the order criterion (Rissanen's MDL, as for sinusoids in spectral.order): the
-        # log-likelihood of white Gaussian noise, 3/2 ln N per range, 1/2 ln N per real
-        # amplitude parameter (2 * (2 * 3/2 + 6 * 1/2) = 12 ln N a target)
-        n = x_fit.shape[0]
-        self.mdl = n_real * math.log(max(self.cost, 1e-300) / n_real) + 12.0 * t_n * math.log(n)
-        # every target's echoes those of a point above flat ground (|h - h_s| <= AB: a
-        # mixed echo taken for a double one can fit about as well at twice the true spread,
-        # past what the geometry allows), and none a mixed echo its direct and double ones
-        # cannot have made (:func:`_credible_mix`)
-        r1, dr = theta[:t_n], theta[t_n:]
-        self.credible = bool(_physical(r1, dr, hs).all()) and all(
-            _credible_mix(alist[3 * t : 3 * t + 3], floor)
-            for t in range(t_n) if dr[t] >= FIRM_CELLS * w.range_resolution
-        )
+    ``theta`` (2T,) the ranges ``AB`` then the spreads ``ACB - AB``, ``amps`` (3T,) the
+    echoes' amplitudes, ``resid`` and ``jac`` the fit's residual and Jacobian; ``cost`` its
+    residual energy, ``dof`` the real degrees of freedom left, ``mdl`` Rissanen's
+    criterion, ``credible`` whether every target's echoes are a point's above flat ground.
+    Made by :meth:`_Problem.fit`.
+    """
+
+    theta: np.ndarray
+    amps: np.ndarray
+    resid: np.ndarray
+    jac: np.ndarray
+    t_n: int
+    cost: float
+    dof: int
+    mdl: float
+    credible: bool
 
     def starts(self) -> tuple[np.ndarray, np.ndarray]:
         return self.theta[: self.t_n].copy(), self.theta[self.t_n :].copy()
+
+
+def _joint_fit(w, x_fit, start, t_n, spread, real, a_ref, hs, floor) -> _Fit:
+    """The joint fit of ``t_n`` targets from ``start`` and its order-selection figures."""
+    theta, amps, resid, jac = fit(w, x_fit, start, t_n, spread, real)
+    alist = amps.tolist()
+    if not all(_plausible(alist[3 * t : 3 * t + 3], a_ref) for t in range(t_n)):
+        # the joint fit slid into near-cancelling echoes: keep the start
+        theta, amps, resid, jac = fit(w, x_fit, start, t_n, spread, real, max_iter=0)
+    cost = float(np.vdot(resid, resid).real)
+    n_real = x_fit.shape[0] * (1 if real else 2)
+    dof = max(n_real - 8 * t_n, 1)  # two ranges and three complex amplitudes each
+    # the order criterion (Rissanen's MDL, as for sinusoids in spectral.order): the
+    # log-likelihood of white Gaussian noise, 3/2 ln N per range, 1/2 ln N per real
+    # amplitude parameter (2 * (2 * 3/2 + 6 * 1/2) = 12 ln N a target)
+    n = x_fit.shape[0]
+    mdl = n_real * math.log(max(cost, 1e-300) / n_real) + 12.0 * t_n * math.log(n)
+    # every target's echoes those of a point above flat ground (|h - h_s| <= AB: a
+    # mixed echo taken for a double one can fit about as well at twice the true spread,
+    # past what the geometry allows), and none a mixed echo its direct and double ones
+    # cannot have made (:func:`_credible_mix`)
+    r1, dr = theta[:t_n], theta[t_n:]
+    credible = bool(_physical(r1, dr, hs).all()) and all(
+        _credible_mix(alist[3 * t : 3 * t + 3], floor)
+        for t in range(t_n) if dr[t] >= FIRM_CELLS * w.range_resolution
+    )
+    return _Fit(theta, amps, resid, jac, t_n, cost, dof, mdl, credible)
 
 
 def _initial(xs, w, guess, spread, a_ref, r1=None, dr=None, only=None):
@@ -174,15 +195,15 @@ POLISH_ROUNDS = 3
 class _Problem:
     """The data and settings every fit of one call shares."""
 
-    def __init__(self, w, xs, x_fit, spread, real, a_ref, noise, r_min, thr, hs):
+    def __init__(self, *, w, xs, x_fit, spread, real, a_ref, noise, r_min, thr, hs):
         self.w, self.xs, self.x_fit, self.spread, self.real = w, xs, x_fit, spread, real
         self.a_ref, self.noise, self.r_min, self.thr, self.hs = a_ref, noise, r_min, thr, hs
         # the standard deviation of a fitted echo amplitude in noise alone
         self.floor = math.sqrt(2.0 * noise / x_fit.shape[0])
 
     def fit(self, r1, dr) -> _Fit:
-        return _Fit(self.w, self.x_fit, np.concatenate((r1, dr)), r1.size, self.spread,
-                    self.real, self.a_ref, self.hs, self.floor)
+        return _joint_fit(self.w, self.x_fit, np.concatenate((r1, dr)), r1.size, self.spread,
+                          self.real, self.a_ref, self.hs, self.floor)
 
     def start(self, guess, r1, dr, only) -> _Fit:
         """Start targets ``only`` from ``guess``, fit, then polish by block coordinates.
@@ -241,7 +262,9 @@ def _problem(xs, w: FMCW, hs: float, spread: float, a_ref, r_min: float, thr):
         thr = threshold(spec, DETECT_PFA, DETECT_DYN_DB)
         found = peak_groups(spec, ranges, thr, spread) if thr is not None else []
         thr = np.inf if thr is None else thr
-    return _Problem(w, xs, x_fit, spread, real, a_ref, noise, r_min, thr, hs), unit, found
+    pb = _Problem(w=w, xs=xs, x_fit=x_fit, spread=spread, real=real, a_ref=a_ref, noise=noise,
+                  r_min=r_min, thr=thr, hs=hs)
+    return pb, unit, found
 
 
 def _late(deadline: float | None) -> bool:

@@ -11,11 +11,24 @@ targets came from.
 from __future__ import annotations
 
 import itertools
+from typing import NamedTuple
 
 import numpy as np
 
 from ._problem import _Fit, _late, _Problem
 from .model import vp_eval
+
+
+class Hypothesis(NamedTuple):
+    """One explanation of a group's peaks the search tried."""
+
+    #: Rissanen's MDL criterion of the fit (lower explains the data better per parameter).
+    mdl: float
+    #: The joint fit of every target, the other groups' first.
+    fit: _Fit
+    #: The group each of its targets came from.
+    members: list
+
 
 #: Peaks of a group tried as the echoes targets are started from (the strongest).
 SEARCH_PEAKS = 5
@@ -62,30 +75,30 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list,
             g = np.concatenate((r1[keep], combo))
             f = pb.start(g, g.copy(), np.concatenate((dr[keep], np.zeros(k))),
                          range(len(keep), len(keep) + k))
-            tried.append((f.mdl, f, m_k))
+            tried.append(Hypothesis(f.mdl, f, m_k))
         if k <= 2 and not _late(deadline):
             tried += _echo_fits(pb, r1[keep], dr[keep], sorted(cands), k, m_k, NEAR_CELLS,
                                 deadline)
     tried.sort(key=_rank)
     if _late(deadline):
-        return tried[0][1], tried[0][2], [], False
+        return tried[0].fit, tried[0].members, [], False
     # backward elimination: the best hypothesis less each of its targets, polished. A
     # search that missed the optimum of k targets often fits k + 1 instead, one of them
     # taking up what the misplaced others leave; dropping it lets the rest settle
-    f0, m0 = tried[0][1], tried[0][2]
+    f0, m0 = tried[0].fit, tried[0].members
     mine = [t for t in range(f0.t_n) if m0[t] == gi]
     if len(mine) > 1 and not _late(deadline):
         r1b, drb = f0.starts()
         for t in mine:
             rest = [u for u in range(f0.t_n) if u != t]
             f = pb.start(r1b[rest], r1b[rest], drb[rest], ())
-            tried.append((f.mdl, f, [m0[u] for u in rest]))
+            tried.append(Hypothesis(f.mdl, f, [m0[u] for u in rest]))
         tried.sort(key=_rank)
     # echo roles: a target's mixed echo (half its spread) taken for its double one or its
     # direct one, or the reverse, is a local optimum of its own; the best with each
     # target's echoes moved one role: the spread halved or doubled, its direct echo where
     # its mixed one was (the double kept) or its mixed one where its direct one was
-    f0, m0 = tried[0][1], tried[0][2]
+    f0, m0 = tried[0].fit, tried[0].members
     r1b, drb = f0.starts()
     for t in (t for t in range(f0.t_n) if m0[t] == gi and not _late(deadline)):
         a, d = r1b[t], drb[t]
@@ -93,9 +106,9 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list,
             r1_t, dr_all = r1b.copy(), drb.copy()
             r1_t[t], dr_all[t] = ab_t, min(dr_t, pb.spread)
             f = pb.start(r1_t, r1_t.copy(), dr_all, ())
-            tried.append((f.mdl, f, m0))
+            tried.append(Hypothesis(f.mdl, f, m0))
     tried.sort(key=_rank)
-    if pb.misfit(tried[0][1]) and not _late(deadline):
+    if pb.misfit(tried[0].fit) and not _late(deadline):
         # nothing tried explains the data: the group's peaks are blends of echoes further
         # from them than a cell; echo placements half a cell apart, up to two cells below
         for k in range(1, min(2, len(cands)) + 1):
@@ -106,7 +119,7 @@ def _search_group(pb: _Problem, best: _Fit, members: list, gi: int, peaks: list,
     mdl0, f0, m0 = tried[0]
     # an impossible pattern that fits about as well, or better, still says the echoes'
     # attribution is in doubt (another credible one may fit as well, unfound): a rival
-    rivals = [e for e in tried[1:] if e[0] < mdl0 + AMBIGUITY_MDL]
+    rivals = [e for e in tried[1:] if e.mdl < mdl0 + AMBIGUITY_MDL]
     return f0, m0, rivals, not _late(deadline)
 
 
@@ -118,20 +131,20 @@ NEAR_CELLS = (-1.0, 0.0, 1.0)
 WIDE_CELLS = (-2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0)
 
 
-def _rank(entry) -> tuple:
-    """Sort key of a tried hypothesis ``(mdl, fit, members)``: credible ones first, by MDL."""
-    return (not entry[1].credible, entry[0])
+def _rank(entry: Hypothesis) -> tuple:
+    """Sort key of a tried :class:`Hypothesis`: credible ones first, by MDL."""
+    return (not entry.fit.credible, entry.mdl)
 
 
 def _echo_fits(pb: _Problem, r1k, drk, peaks: list, k: int, members: list, offsets,
                deadline: float | None = None) -> list:
-    """The hypotheses ``(mdl, fit, members)`` refined from :func:`_echo_starts`."""
+    """The :class:`Hypothesis` refined from each of :func:`_echo_starts`."""
     out = []
     for start in _echo_starts(pb, r1k, drk, peaks, k, offsets):
         if _late(deadline):
             break
         f = pb.fit(start[: start.size // 2], start[start.size // 2 :])
-        out.append((f.mdl, f, members))
+        out.append(Hypothesis(f.mdl, f, members))
     return out
 
 

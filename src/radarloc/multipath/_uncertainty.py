@@ -38,7 +38,8 @@ def _disagreement(f: _Fit, members: list, gi: int, rivals: list, hs: float) -> n
 
     mine = sorted((t for t in range(f.t_n) if members[t] == gi), key=lambda t: f.theta[t])
     h0 = heights(f, mine)
-    for _, g, m in rivals:
+    for rival in rivals:
+        g, m = rival.fit, rival.members
         theirs = sorted((t for t in range(g.t_n) if m[t] == gi), key=lambda t: g.theta[t])
         if len(theirs) != len(mine):
             out[mine] = np.inf
