@@ -56,9 +56,9 @@ MAX_ORDER = 1000
 
 
 def _check_order(order: object, estimator: str) -> None:
-    from .spectral.order import CRITERIA
+    from .spectral.order import order_names
 
-    names = CRITERIA + (("cfar",) if estimator == "relax" else ())
+    names = order_names(estimator)
     if isinstance(order, str):
         if order not in names:
             raise ValidationError(f"order={order!r} must be an integer or one of {names}")

@@ -20,6 +20,8 @@ from ..results import SpectralResult
 __all__ = [
     "as_samples",
     "check_order",
+    "order_names",
+    "CRITERIA",
     "fit_amplitudes",
     "hankel",
     "pack",
@@ -49,12 +51,20 @@ def smooth_length(n: int) -> int:
     return best
 
 
+#: Information criteria an order may name (:func:`radarloc.spectral.estimate_order`).
+CRITERIA: tuple[str, ...] = ("mdl", "aic")
+
+
+def order_names(method: str) -> tuple[str, ...]:
+    """The names an estimator's ``order`` may take: the criteria, and ``'cfar'`` for RELAX."""
+    return CRITERIA + (("cfar",) if method == "relax" else ())
+
+
 def check_order(order: object, *, n_samples: int, max_order: int, method: str) -> int:
     """Check a fixed model order ``K`` against what ``n_samples`` can support."""
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
         raise ValidationError(
-            f"order={order!r} must be a positive integer or one of 'mdl', 'aic'"
-            + (", 'cfar'" if method == "relax" else "")
+            f"order={order!r} must be a positive integer or one of {order_names(method)}"
         )
     k = int(order)
     if k < 1:

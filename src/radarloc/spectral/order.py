@@ -13,12 +13,19 @@ import numpy as np
 
 from .._signal import unit_peak
 from ..errors import ValidationError
-from ._common import as_samples, check_order, fit_amplitudes, hankel, principal_right
+from ._common import (
+    CRITERIA,
+    as_samples,
+    check_order,
+    fit_amplitudes,
+    hankel,
+    order_names,
+    principal_right,
+)
 
-__all__ = ["estimate_order", "order_criterion", "CRITERIA"]
+__all__ = ["estimate_order", "order_criterion", "CRITERIA", "order_names"]
 
 #: Names accepted by :func:`estimate_order` (and by ``order=`` of the estimators).
-CRITERIA: tuple[str, ...] = ("mdl", "aic")
 
 
 def order_criterion(
@@ -148,9 +155,8 @@ def resolve_orders(
     n = flat.shape[-1]
     if isinstance(order, str):
         if order not in CRITERIA:
-            extra = ("cfar",) if method == "relax" else ()
             raise ValidationError(
-                f"order={order!r} must be a positive integer or one of {CRITERIA + extra}"
+                f"order={order!r} must be a positive integer or one of {order_names(method)}"
             )
         orders = np.minimum(estimate_order(flat, criterion=order).reshape(-1), cap)  # type: ignore[arg-type]
         return orders, max(int(orders.max(initial=0)), 1)
