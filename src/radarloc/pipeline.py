@@ -197,8 +197,9 @@ class Pipeline:
         if config is not None and options:
             raise ValidationError("give a PipelineConfig or keyword options, not both")
         self.config = config if config is not None else PipelineConfig(**options)
-        self._layout: tuple | None = None  # (key, axis, model, plane) of the last frame's sensors
-        self._fmcw_layout: tuple | None = None  # (key, channels) of the last FMCW frame's
+        # (key, axis, model, plane) of the last frame's sensors; (key, radars) of its FMCW
+        self._geometry_cache: tuple | None = None
+        self._radar_cache: tuple | None = None
 
     def run(self, data: SweepData | FMCWData, *, frame: int = 0) -> ObjectList:
         """Process one frame of ``data`` (the first by default).
@@ -257,11 +258,11 @@ class Pipeline:
         validation worth a tenth of the association.
         """
         key = (positions.shape, positions.tobytes(), pairs.shape, pairs.tobytes())
-        if self._layout is None or self._layout[0] != key:
+        if self._geometry_cache is None or self._geometry_cache[0] != key:
             axis = _plane_axis(positions)
             model = _channel_model(positions, pairs, axis)
-            self._layout = (key, axis, model, frozen(positions[:, [axis, 1]]))
-        return self._layout[1:]
+            self._geometry_cache = (key, axis, model, frozen(positions[:, [axis, 1]]))
+        return self._geometry_cache[1:]
 
     def _run_sweep(self, data: SweepData, frame: int) -> ObjectList:
         cfg = self.config
@@ -323,7 +324,7 @@ class Pipeline:
         key = (positions.shape, positions.tobytes(), pairs.shape, pairs.tobytes())
         if lost is not None:
             key = key + (lost.all(axis=1).tobytes(),)
-        if self._fmcw_layout is None or self._fmcw_layout[0] != key:
+        if self._radar_cache is None or self._radar_cache[0] != key:
             mids = (positions[pairs[:, 0]] + positions[pairs[:, 1]]) / 2
             mono = np.linalg.norm(positions[pairs[:, 0]] - positions[pairs[:, 1]], axis=-1)
             alive = np.ones(len(pairs), bool) if lost is None else ~lost.all(axis=1)
@@ -346,8 +347,8 @@ class Pipeline:
                 near = np.linalg.norm(mids - sensor, axis=-1) <= cfg.colocated
                 members = np.nonzero(near & (mono <= cfg.colocated) & alive)[0]
                 chosen.append((p, int(tx), int(rx), sensor, float(hs), members))
-            self._fmcw_layout = (key, chosen)
-        return self._fmcw_layout[1]
+            self._radar_cache = (key, chosen)
+        return self._radar_cache[1]
 
     def _run_fmcw(self, data: FMCWData, frame: int) -> ObjectList:
         cfg = self.config

@@ -151,18 +151,18 @@ def _enbw_of(window: object, n: int) -> float:
     return float(n * np.sum(w**2) / np.sum(w) ** 2)
 
 
-def _layout(positions: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+def _virtual_array(positions: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     """``(virtual (C, 3), the azimuth row's indices, elevation?)`` of a radar's channels.
 
     ``virtual = p_t + p_r``; elevation where the array spans heights and is x-wide. The same
     radar frame after frame: cached, read-only.
     """
     pos, pr = np.asarray(positions, float), np.asarray(pairs, np.int64)
-    return _layout_of(pos.tobytes(), pos.shape, pr.tobytes(), pr.shape)
+    return _virtual_array_of(pos.tobytes(), pos.shape, pr.tobytes(), pr.shape)
 
 
 @functools.lru_cache(maxsize=16)
-def _layout_of(pos: bytes, pos_shape: tuple, pairs: bytes, pairs_shape: tuple):
+def _virtual_array_of(pos: bytes, pos_shape: tuple, pairs: bytes, pairs_shape: tuple):
     p = np.frombuffer(pos).reshape(pos_shape)
     pr = np.frombuffer(pairs, np.int64).reshape(pairs_shape)
     virtual = p[pr[:, 0]] + p[pr[:, 1]]
@@ -286,7 +286,7 @@ def detect_mimo(
     var = float(noise.mean()) * n * m / (_enbw(window, n) * _enbw(doppler_window, m))
     if remove_static:
         x = x - x.mean(axis=-2, keepdims=True)
-    virtual, row, elevation = _layout(data.positions, data.pairs[ch])
+    virtual, row, elevation = _virtual_array(data.positions, data.pairs[ch])
     xs = virtual[row, 0]
     if angle != "fft" and (elevation or xs.size < 4 or _uniform_step(xs) is None):
         why = ("has vertical aperture (its directions come from the 2-D beamformer)"

@@ -56,7 +56,7 @@ __all__ = [
 ]
 
 _LANES = 4  # interleaved devices always stream four lanes
-def _layout(device: str) -> str:
+def _lanes(device: str) -> str:
     if device not in DCA1000_DEVICES:
         raise ValidationError(f"device={device!r}; expected one of {sorted(DCA1000_DEVICES)}")
     return DCA1000_DEVICES[device]
@@ -65,7 +65,7 @@ def _layout(device: str) -> str:
 def _check_config(waveform: FMCW, n_tx: int, n_rx: int, device: str) -> str:
     if not isinstance(waveform, FMCW):
         raise ValidationError(f"waveform must be an FMCW, got {type(waveform).__name__}")
-    lay = _layout(device)
+    lay = _lanes(device)
     if lay == "interleaved" and n_rx > _LANES:
         raise ValidationError(f"{device} has {_LANES} receive lanes; got {n_rx} receivers")
     per = waveform.chirps_per_frame * n_tx * n_rx * waveform.samples_per_chirp
@@ -364,7 +364,7 @@ def open_dca1000(
         dev = config.family
         if device is not None and DCA1000_DEVICES.get(device) != DCA1000_DEVICES[dev]:
             raise ValidationError(
-                f"device={device!r} has the {_layout(device)} lane layout, but the "
+                f"device={device!r} has the {_lanes(device)} lane layout, but the "
                 f"configuration's is {DCA1000_DEVICES[dev]}"
             )
         device = device or dev
@@ -384,7 +384,7 @@ def open_dca1000(
         iq_swap = False if iq_swap is None else iq_swap
     if not isinstance(waveform, FMCW):
         raise ValidationError(f"waveform must be an FMCW, got {type(waveform).__name__}")
-    _layout(device)
+    _lanes(device)
     if adc_bits not in (12, 14, 16) or isinstance(adc_bits, bool):
         raise ValidationError(f"adc_bits={adc_bits!r}; expected 12, 14 or 16")
     if not isinstance(iq_swap, bool):
