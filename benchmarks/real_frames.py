@@ -82,13 +82,13 @@ def case_real_frames(rows: list, timer, *, frames: int = 1000, repeat: int = 7) 
     with tempfile.TemporaryDirectory() as tmp:
         crowd = T._capture(x, Path(tmp))
     t = timer([chain(crowd), lambda: cut.run(crowd)], max(3, repeat // 2))
-    t_full = [time.perf_counter()]
+    t0 = time.perf_counter()
     o = full.run(crowd)
-    t_full = [time.perf_counter() - t_full[0]]
+    t_full = time.perf_counter() - t0
     n_det = len(detect_mimo(crowd))
     _row(rows, f"crowded real frame (+40 echoes): Pipeline, {period * 1e3:.0f} ms budget",
          t[1], t[0], f"{n_det} detections; {len(o)} objects; no budget: one frame "
-         f"{t_full[0]:.2f} s", n_det)
+         f"{t_full:.2f} s", n_det)
 
     # a capture: every frame the real one with fresh noise and a walker moving through
     sigma = noise / np.sqrt(2)

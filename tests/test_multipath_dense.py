@@ -124,7 +124,7 @@ def test_one_object_is_one_object_at_low_snr():
 def test_unresolved_heights_are_ambiguous_and_of_unknown_traversability(monkeypatch):
     import radarloc.pipeline as pipeline
 
-    def finder(x, w, *, sensor_height):
+    def finder(x, w, *, sensor_height, budget=None):
         n = 2
         return HeightResult(
             direct=np.array([6.0, 6.3]), indirect=np.array([6.4, 6.5]),

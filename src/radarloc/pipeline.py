@@ -359,9 +359,7 @@ class Pipeline:
         def finder(x, w, *, sensor_height):
             if cfg.height != "exact":
                 return paper_height_finder(x, w, sensor_height=sensor_height)
-            if deadline is None:
-                return height_finder(x, w, sensor_height=sensor_height)
-            left = max(deadline - time.perf_counter(), 0.0)
+            left = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
             return height_finder(x, w, sensor_height=sensor_height, budget=left)
 
         lost = _lost(data, frame)

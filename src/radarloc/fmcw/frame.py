@@ -54,7 +54,7 @@ class RadarFrame:
 
     @classmethod
     def of(cls, data: FMCWData, frame: int, channel: int, members, sensor, sensor_height: float,
-           lost) -> RadarFrame:  # noqa: D102
+           lost) -> RadarFrame:
         """The radar's frame with its detections and chirp taper."""
         det = detections(data, frame, members)
         kept = data.samples.shape[2] if lost is None else int((~lost[channel]).sum())

@@ -60,8 +60,9 @@ def phantoms(fr: RadarFrame, res) -> np.ndarray:
     step = float(rd.range[1] - rd.range[0]) if len(rd.range) > 1 else 1.0
     level = float(np.sum(rd.noise[others])) / others.size * float(
         scipy.special.gammaincinv(others.size, 1.0 - PHANTOM_PFA))
+    every = res.paths()
     for i in range(t):
-        paths = res.paths()[i]
+        paths = every[i]
         paths = paths[np.isfinite(paths)]
         if not paths.size:
             continue
@@ -140,8 +141,9 @@ def moving(fr: RadarFrame, centre: float, res, u, u_std, height=None):
     used = np.zeros(len(det), bool)
     foreign = {}  # object -> echoes of other objects on its ground paths
     rows, ghosts = [], []
+    every = res.paths()
     for i in range(t):
-        paths = res.paths()[i]
+        paths = every[i]
         gap = np.abs(det.range[:, None] - paths[None, :])  # (detections, paths)
         mine = np.nonzero(~used & (np.nanmin(gap, axis=1, initial=np.inf) <= cell))[0]
         if not mine.size:
@@ -173,7 +175,7 @@ def moving(fr: RadarFrame, centre: float, res, u, u_std, height=None):
     borrowed = np.zeros(t, bool)
     for i, js in foreign.items():
         for j in js:
-            gaps = np.abs(res.paths() - det.range[j])
+            gaps = np.abs(every - det.range[j])
             gaps[i] = np.inf
             borrowed[i] |= not (np.nanmin(gaps, initial=np.inf) <= cell)
     xs, ys = plan(sensor, centre, res, u)

@@ -15,11 +15,11 @@ import numpy as np
 
 from ..results import HeightStatus, ObjectList
 from .beams import static_heights
-from .directions import azimuths, direction_objects, elevations, plan
+from .directions import azimuths, elevations, plan
 from .frame import RadarFrame, in_view
 from .movers import mover_height, moving, phantoms
 
-__all__ = ["radar_objects", "fuse_elevation", "direction_objects"]
+__all__ = ["radar_objects", "fuse_elevation"]
 
 
 def radar_objects(fr: RadarFrame, finder, *, method: str, labels, deadline: float | None):

@@ -119,8 +119,7 @@ def fit_multipath(
 
 
 def _finish(pb: _Problem, best: _Fit, widen: np.ndarray, unit: float,
-            others: tuple | None = None, deadline: float | None = None,
-            ) -> HeightResult:
+            others: tuple | None = None, deadline: float | None = None) -> HeightResult:
     """The targets of the fit ``best``, their height sigmas widened by ``widen`` (metres).
 
     ``others``: ``(AB, ACB)`` of objects held out of the fit (their echoes projected out of
@@ -254,13 +253,13 @@ def _fit_targets(
                                                             deadline)
             # the other groups' targets come first, in their order (see _search_group)
             widen = np.concatenate((widen[kept], np.zeros(best.t_n - len(kept))))
+            mine = np.array([m == gi for m in members], bool)
             if rivals:
                 # a joint fit couples the group's targets: where the rivals move one, the
                 # others' attribution of the echoes is in doubt too, so all get the largest
-                mine = np.array([m == gi for m in members])
                 widen[mine] = _disagreement(best, members, gi, rivals, hs).max()
             if not complete:  # a search cut short vouches for no height of the group
-                widen[np.array([m == gi for m in members], bool)] = np.inf
+                widen[mine] = np.inf
         # each searched target's other placements of its echoes against the others' fits:
         # the search's rivals are the optima it reached, not every one the data allow
         for t in range(best.t_n):
